@@ -1,0 +1,133 @@
+//! Compiles every shader under `glsl/` (`*.comp`, `*.vert`, `*.frag`) to SPIR-V in OUT_DIR with the vendored
+//! glslang, resolving `#include "..."` relative to the including file and to `glsl/common/`. Errors are
+//! reported as `file:line: message`. Writes `shaders.rs`, a table of every module, for `src/vk/shaders.rs`.
+
+use glslang::include::{IncludeHandler, IncludeResult, IncludeType};
+use glslang::{
+    Compiler, CompilerOptions, ShaderInput, ShaderSource, ShaderStage, SpirvVersion, Target,
+    VulkanVersion,
+};
+use std::collections::BTreeSet;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Resolves includes from disk and remembers every file read, for `rerun-if-changed`.
+struct Includes {
+    common: PathBuf,
+    seen: BTreeSet<PathBuf>,
+}
+
+impl IncludeHandler for Includes {
+    fn include(
+        &mut self,
+        _ty: IncludeType,
+        header: &str,
+        includer: &str,
+        _depth: usize,
+    ) -> Option<IncludeResult> {
+        let beside = Path::new(includer).parent().map(|dir| dir.join(header));
+        let candidates = beside.into_iter().chain([self.common.join(header)]);
+        for path in candidates {
+            if let Ok(data) = std::fs::read_to_string(&path) {
+                self.seen.insert(path.clone());
+                return Some(IncludeResult { name: path.display().to_string(), data });
+            }
+        }
+        None
+    }
+}
+
+fn stage_of(path: &Path) -> Option<ShaderStage> {
+    match path.extension()?.to_str()? {
+        "comp" => Some(ShaderStage::Compute),
+        "vert" => Some(ShaderStage::Vertex),
+        "frag" => Some(ShaderStage::Fragment),
+        _ => None,
+    }
+}
+
+fn shader_files(dir: &Path, out: &mut Vec<PathBuf>) {
+    let mut entries: Vec<_> = std::fs::read_dir(dir)
+        .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
+        .map(|e| e.expect("readable directory entry").path())
+        .collect();
+    entries.sort();
+    for path in entries {
+        if path.is_dir() {
+            shader_files(&path, out);
+        } else if stage_of(&path).is_some() {
+            out.push(path);
+        }
+    }
+}
+
+/// glslang logs look like `ERROR: 0:12: 'x' : undeclared identifier`, where `0` is the top-level source and
+/// included files appear by name; rewrite them as `file:line: message`.
+fn format_log(path: &Path, log: &str) -> String {
+    log.lines()
+        .filter_map(|line| {
+            let rest = line.strip_prefix("ERROR: ").or_else(|| line.strip_prefix("WARNING: "))?;
+            let rest = match rest.strip_prefix("0:") {
+                Some(tail) => format!("{}:{tail}", path.display()),
+                None => rest.to_string(),
+            };
+            (rest.contains(':') && !rest.contains("compilation terminated")).then(|| rest.trim().to_string())
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+fn main() {
+    let root = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").unwrap()).join("glsl");
+    let out_dir = PathBuf::from(std::env::var("OUT_DIR").unwrap());
+    println!("cargo:rerun-if-changed={}", root.display());
+    let compiler = Compiler::acquire().expect("glslang initialises");
+    let options = CompilerOptions {
+        target: Target::Vulkan { version: VulkanVersion::Vulkan1_3, spirv_version: SpirvVersion::SPIRV1_6 },
+        ..CompilerOptions::default()
+    };
+
+    let mut files = Vec::new();
+    shader_files(&root, &mut files);
+    let mut table = String::from("/// Every compiled shader: (path under glsl/, SPIR-V words).\npub const MODULES: &[(&str, &[u8])] = &[\n");
+    let mut failures = Vec::new();
+    for path in &files {
+        println!("cargo:rerun-if-changed={}", path.display());
+        let mut includes = Includes { common: root.join("common"), seen: BTreeSet::new() };
+        let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let source = ShaderSource::from(text);
+        let stage = stage_of(path).unwrap();
+        let result = ShaderInput::new(&source, stage, &options, None::<&[(&str, Option<&str>)]>, Some(&mut includes))
+            .map_err(|e| e.to_string())
+            .and_then(|input| compiler.create_shader(input).map_err(|e| e.to_string()))
+            .and_then(|shader| shader.compile().map_err(|e| e.to_string()));
+        // Every file read while compiling, also for failed compiles, so that fixing an include rebuilds.
+        for seen in &includes.seen {
+            println!("cargo:rerun-if-changed={}", seen.display());
+        }
+        let rel = path.strip_prefix(&root).unwrap().display().to_string();
+        match result {
+            Ok(words) => {
+                let spv = out_dir.join(rel.replace('/', "__") + ".spv");
+                std::fs::write(&spv, bytemuck_bytes(&words)).unwrap();
+                writeln!(table, "    ({rel:?}, include_bytes!({:?})),", spv.display().to_string()).unwrap();
+            }
+            Err(log) => {
+                let msg = format_log(path, &log);
+                failures.push(if msg.is_empty() { format!("{}: {log}", path.display()) } else { msg });
+            }
+        }
+    }
+    if !failures.is_empty() {
+        for f in &failures {
+            println!("cargo:warning={}", f.replace('\n', "\ncargo:warning="));
+        }
+        panic!("shader compilation failed:\n{}", failures.join("\n"));
+    }
+    table.push_str("];\n");
+    std::fs::write(out_dir.join("shaders.rs"), table).unwrap();
+}
+
+fn bytemuck_bytes(words: &[u32]) -> Vec<u8> {
+    words.iter().flat_map(|w| w.to_le_bytes()).collect()
+}

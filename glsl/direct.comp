@@ -1,0 +1,76 @@
+#version 460
+#extension GL_GOOGLE_include_directive : require
+// Direct light: emission seen by the camera plus every punctual light, shadowed by its distance map.
+#include "scene.glsl"
+#include "brdf.glsl"
+#include "distance_map.glsl"
+
+layout(local_size_x = 8, local_size_y = 8) in;
+
+layout(binding = 0, rgba32f) uniform readonly image2D gb_position_depth;
+layout(binding = 1, rgba32f) uniform readonly image2D gb_normal_roughness;
+layout(binding = 2, rgba32f) uniform readonly image2D gb_base_metallic;
+layout(binding = 3, rgba32f) uniform readonly image2D gb_emission_material;
+layout(std430, binding = 4) readonly buffer Materials { Material materials[]; };
+layout(std430, binding = 5) readonly buffer Lights { Light lights[]; };
+layout(binding = 6) uniform sampler2DArray cube_maps;
+layout(binding = 7) uniform sampler2DArray ortho_maps;
+layout(binding = 8, rgba32f) uniform writeonly image2D out_direct;
+
+layout(push_constant) uniform Push {
+    vec4 eye;
+    uint light_count;
+} pc;
+
+// Radiance arriving from light `l` at p along unit `to_light` (times visibility), before the BRDF.
+vec3 incident(Light l, vec3 p, vec3 n, out vec3 to_light) {
+    uint type = light_type(l);
+    vec3 power = l.intensity_map.rgb;
+    uint map = uint(l.intensity_map.w + 0.5);
+    if (type == LIGHT_DIRECTIONAL) {
+        to_light = -l.direction_range.xyz;
+        return power * ortho_visibility(ortho_maps, map, l.direction_range.xyz, l.cone_ortho.xyz, l.cone_ortho.w, p, n);
+    }
+    vec3 d = l.position_type.xyz - p;
+    float dist2 = max(dot(d, d), 1e-12);
+    to_light = d * inversesqrt(dist2);
+    float falloff = 1.0 / dist2;
+    float range = l.direction_range.w;
+    if (range > 0.0) {
+        // KHR_lights_punctual's recommended range window.
+        float r = sqrt(dist2) / range;
+        falloff *= clamp(1.0 - r * r * r * r, 0.0, 1.0);
+    }
+    if (type == LIGHT_SPOT) {
+        float cd = dot(-to_light, l.direction_range.xyz);
+        float t = clamp((cd - l.cone_ortho.x) * l.cone_ortho.y, 0.0, 1.0);
+        falloff *= t * t;
+    }
+    if (falloff <= 0.0) return vec3(0.0);
+    return power * falloff * cube_visibility(cube_maps, map, l.position_type.xyz, p, n);
+}
+
+void main() {
+    ivec2 pixel = ivec2(gl_GlobalInvocationID.xy);
+    if (any(greaterThanEqual(pixel, imageSize(out_direct)))) return;
+    vec4 pd = imageLoad(gb_position_depth, pixel);
+    vec4 em = imageLoad(gb_emission_material, pixel);
+    if (pd.w <= 0.0) {
+        imageStore(out_direct, pixel, vec4(0.0));
+        return;
+    }
+    vec4 nr = imageLoad(gb_normal_roughness, pixel);
+    vec4 bm = imageLoad(gb_base_metallic, pixel);
+    Material m = materials[uint(em.w + 0.5)];
+    Surface s = Surface(bm.rgb, bm.a, nr.a, m.params.z, m.params.w, m.specular_color.rgb, m.emission_transmission.a);
+    vec3 p = pd.xyz;
+    vec3 n = nr.xyz;
+    vec3 v = normalize(pc.eye.xyz - p);
+    vec3 radiance = em.rgb;
+    for (uint i = 0u; i < pc.light_count; ++i) {
+        vec3 l;
+        vec3 e = incident(lights[i], p, n, l);
+        radiance += e * brdf_cos(s, n, v, l);
+    }
+    imageStore(out_direct, pixel, vec4(radiance, 1.0));
+}

@@ -1,0 +1,32 @@
+#version 460
+#extension GL_GOOGLE_include_directive : require
+// Renders scene triangles into a distance map: cube face `face` around `centre`, or (ortho = 1) an
+// orthographic view along a directional light.
+#include "distance_map.glsl"
+
+layout(location = 0) in vec3 position;
+layout(location = 0) out vec3 from_centre;
+
+layout(push_constant) uniform Push {
+    vec4 centre_near;   // xyz: cube centre or ortho map centre; w: near plane (cube)
+    vec4 dir_half;      // ortho: direction the light travels, half size of the map square
+    float far_plane;
+    uint ortho;
+    uint face;
+} pc;
+
+void main() {
+    vec3 d = position - pc.centre_near.xyz;
+    from_centre = d;
+    if (pc.ortho == 0u) {
+        vec3 f = cube_face_coords(pc.face, d);
+        float n = pc.centre_near.w, fa = pc.far_plane;
+        // Perspective depth of the face's major axis; clip w = ma gives u, v of the face table.
+        gl_Position = vec4(f.x, f.y, f.z * fa / (fa - n) - fa * n / (fa - n), f.z);
+    } else {
+        vec3 u, v;
+        ortho_basis(pc.dir_half.xyz, u, v);
+        float h = pc.dir_half.w;
+        gl_Position = vec4(dot(d, u) / h, dot(d, v) / h, (dot(d, pc.dir_half.xyz) + h) / (2.0 * h), 1.0);
+    }
+}

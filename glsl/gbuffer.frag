@@ -1,0 +1,48 @@
+#version 460
+#extension GL_GOOGLE_include_directive : require
+// Writes the G-buffer of the camera; every draw is one material, with its textures bound.
+#include "scene.glsl"
+
+// glTF front faces are counter-clockwise; whether the rasteriser calls them front depends on the clip-space
+// y flip, so the pass tells the shader which gl_FrontFacing value means "glTF front".
+layout(constant_id = 0) const uint FRONT_IS_FRONT_FACING = 1;
+
+layout(location = 0) in vec3 world_position;
+layout(location = 1) in vec3 world_normal;
+layout(location = 2) in vec2 tex_uv;
+
+layout(location = 0) out vec4 out_position_depth;   // xyz world position, w view depth (0 = nothing hit)
+layout(location = 1) out vec4 out_normal_roughness; // shading normal facing the viewer, roughness
+layout(location = 2) out vec4 out_base_metallic;    // linear base colour, metallic
+layout(location = 3) out vec4 out_emission_material;// emitted radiance toward the camera, material index
+
+layout(std430, binding = 0) readonly buffer Materials { Material materials[]; };
+// The draw's material textures (base colour, metallic-roughness, emissive), white where the material has none.
+layout(binding = 1) uniform sampler2D base_color_texture;
+layout(binding = 2) uniform sampler2D metallic_roughness_texture;
+layout(binding = 3) uniform sampler2D emissive_texture;
+
+layout(push_constant) uniform Push {
+    mat4 view_projection;
+    vec4 eye;
+    vec4 forward;
+    uint material;
+} pc;
+
+void main() {
+    Material m = materials[pc.material];
+    vec4 base = m.base_color * texture(base_color_texture, transform_uv(m, 0u, tex_uv));
+    vec4 mr = texture(metallic_roughness_texture, transform_uv(m, 1u, tex_uv));
+    vec3 emission = m.emission_transmission.rgb * texture(emissive_texture, transform_uv(m, 2u, tex_uv)).rgb;
+
+    vec3 to_eye = pc.eye.xyz - world_position;
+    vec3 n = normalize(world_normal);
+    // Surfaces reflect on both sides (as the reference assumes): shade with the normal facing the viewer.
+    if (dot(n, to_eye) < 0.0) n = -n;
+    bool glTF_front = gl_FrontFacing == (FRONT_IS_FRONT_FACING == 1u);
+
+    out_position_depth = vec4(world_position, dot(-to_eye, pc.forward.xyz));
+    out_normal_roughness = vec4(n, clamp(m.params.y * mr.g, 0.0, 1.0));
+    out_base_metallic = vec4(base.rgb, clamp(m.params.x * mr.b, 0.0, 1.0));
+    out_emission_material = vec4(glTF_front ? emission : vec3(0.0), float(pc.material));
+}

@@ -1,0 +1,23 @@
+#version 460
+// Camera G-buffer: world position, shading normal and uv per fragment.
+layout(location = 0) in vec3 position;
+layout(location = 1) in vec3 normal;
+layout(location = 2) in vec2 uv;
+
+layout(location = 0) out vec3 world_position;
+layout(location = 1) out vec3 world_normal;
+layout(location = 2) out vec2 tex_uv;
+
+layout(push_constant) uniform Push {
+    mat4 view_projection;
+    vec4 eye;
+    vec4 forward;
+    uint material;
+} pc;
+
+void main() {
+    world_position = position;
+    world_normal = normal;
+    tex_uv = uv;
+    gl_Position = pc.view_projection * vec4(position, 1.0);
+}

@@ -1,0 +1,11 @@
+//! photongi: headless, Vulkan-native global illumination of glTF 2.0 scenes, written as linear HDR EXR.
+//!
+//! Layout follows DESIGN.md: `vk` is the thin ash layer, `scene` turns glTF into flat GPU-ready data, `passes`
+//! holds one file per GPU pass, `frame` orders them, `output` writes EXR/PNG, `metrics` compares images.
+
+pub mod frame;
+pub mod metrics;
+pub mod output;
+pub mod passes;
+pub mod scene;
+pub mod vk;

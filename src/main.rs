@@ -1,0 +1,262 @@
+//! The photongi command line: `render` a glTF scene to EXR (+ PNG preview), `info` about a scene or devices.
+
+use anyhow::{bail, Context as _, Result};
+use clap::{Args, Parser, Subcommand};
+use glam::Vec3;
+use photongi::frame::{FrameSettings, Renderer};
+use photongi::scene::{self, CameraOverride, Scene};
+use photongi::vk::{Context, ContextOptions};
+use std::path::PathBuf;
+use std::sync::Arc;
+
+#[derive(Parser)]
+#[command(name = "photongi", version, about = "Headless Vulkan global illumination of glTF 2.0 scenes, written as linear HDR EXR")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render a scene (or the embedded default Cornell box) to a linear HDR EXR with AOV layers.
+    Render(RenderArgs),
+    /// Print what a scene contains (triangles, materials, lights, emitters, cameras, bounds, extensions),
+    /// or the Vulkan devices with --devices.
+    Info(InfoArgs),
+}
+
+/// The scene, its camera and extra lights: shared by every command that renders.
+#[derive(Args, Clone)]
+struct SceneArgs {
+    /// glTF 2.0 file (.gltf or .glb); without it, the embedded default scene (a Cornell box with a point light).
+    scene: Option<PathBuf>,
+    /// Use the file's camera with this name or index.
+    #[arg(long)]
+    camera: Option<String>,
+    /// Camera position X,Y,Z (metres, glTF frame), replacing the chosen camera's.
+    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
+    eye: Option<Vec3>,
+    /// Point the camera looks at, X,Y,Z.
+    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
+    target: Option<Vec3>,
+    /// Vertical field of view in degrees.
+    #[arg(long, value_parser = parse_fov)]
+    fov: Option<f32>,
+    /// Add a light: point:X,Y,Z:INTENSITY[:R,G,B] (intensity in cd, read as W/sr), or
+    /// spot:X,Y,Z:DX,DY,DZ:INTENSITY:INNER_DEG,OUTER_DEG[:R,G,B]. Repeatable.
+    #[arg(long, allow_hyphen_values = true)]
+    light: Vec<String>,
+    /// Add a directional light: DX,DY,DZ:ILLUMINANCE[:R,G,B] (direction it travels; lux read as W/m2). Repeatable.
+    #[arg(long, allow_hyphen_values = true)]
+    sun: Vec<String>,
+}
+
+/// Which Vulkan device and whether to validate.
+#[derive(Args, Clone)]
+struct DeviceArgs {
+    /// Vulkan device index (see `photongi info --devices`); default: env PHOTONGI_DEVICE, else the first GPU.
+    #[arg(long)]
+    device: Option<usize>,
+    /// Enable the Khronos validation layer with synchronization validation; any message fails the command.
+    #[arg(long)]
+    validate: bool,
+}
+
+#[derive(Args)]
+struct RenderArgs {
+    #[command(flatten)]
+    scene: SceneArgs,
+    #[command(flatten)]
+    gpu: DeviceArgs,
+    /// Output EXR: radiance as R,G,B plus layers direct, albedo, normal, depth.
+    #[arg(short, long, default_value = "out.exr")]
+    output: PathBuf,
+    /// Image width in pixels.
+    #[arg(long, default_value_t = 512, value_parser = clap::value_parser!(u32).range(1..=16384))]
+    width: u32,
+    /// Image height in pixels.
+    #[arg(long, default_value_t = 512, value_parser = clap::value_parser!(u32).range(1..=16384))]
+    height: u32,
+    /// Also write a tone-mapped sRGB PNG preview; without a value, next to the EXR with .png.
+    #[arg(long, num_args = 0..=1)]
+    png: Option<Option<PathBuf>>,
+    /// Preview exposure in stops (radiance x 2^EV before tone mapping).
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    exposure: f32,
+    /// Texels per side of each light's distance cube-map face (directional maps get twice as many).
+    #[arg(long, default_value_t = 512, value_parser = clap::value_parser!(u32).range(16..=8192))]
+    shadow_res: u32,
+    /// Write per-pass GPU milliseconds as JSON.
+    #[arg(long)]
+    timings_json: Option<PathBuf>,
+}
+
+#[derive(Args)]
+struct InfoArgs {
+    /// glTF 2.0 file; without it, the embedded default scene.
+    scene: Option<PathBuf>,
+    /// List the Vulkan 1.3 devices instead.
+    #[arg(long)]
+    devices: bool,
+}
+
+fn parse_vec3(s: &str) -> Result<Vec3, String> {
+    let parts: Vec<f32> = s.split(',').map(|p| p.trim().parse::<f32>()).collect::<Result<_, _>>().map_err(|e| format!("'{s}': {e}"))?;
+    match parts[..] {
+        [x, y, z] if parts.iter().all(|v| v.is_finite()) => Ok(Vec3::new(x, y, z)),
+        _ => Err(format!("'{s}': expected three finite numbers X,Y,Z")),
+    }
+}
+
+fn parse_fov(s: &str) -> Result<f32, String> {
+    match s.parse::<f32>() {
+        Ok(v) if v > 0.0 && v < 180.0 => Ok(v),
+        _ => Err(format!("'{s}': expected degrees in (0, 180)")),
+    }
+}
+
+fn load_scene(path: &Option<PathBuf>) -> Result<Scene> {
+    match path {
+        Some(p) => scene::load(p),
+        None => scene::load_default(),
+    }
+}
+
+impl SceneArgs {
+    /// The scene with the command-line lights added.
+    fn scene(&self) -> Result<Scene> {
+        let mut scene = load_scene(&self.scene)?;
+        for l in &self.light {
+            scene.lights.push(scene::parse_light(l)?);
+        }
+        for s in &self.sun {
+            scene.lights.push(scene::parse_sun(s)?);
+        }
+        for w in &scene.warnings {
+            eprintln!("warning: {}: {w}", scene.source);
+        }
+        if scene.lights.is_empty() {
+            if scene.emissive_triangle_count() == 0 {
+                bail!("{}: the scene has no lights and no emissive surfaces; add one with --light or --sun", scene.source);
+            }
+            eprintln!("note: {}: only emissive surfaces; they are visible but do not light other surfaces yet", scene.source);
+        }
+        Ok(scene)
+    }
+
+    fn camera_override(&self) -> CameraOverride {
+        CameraOverride { select: self.camera.clone(), eye: self.eye, target: self.target, fov_deg: self.fov }
+    }
+}
+
+fn context(gpu: &DeviceArgs) -> Result<Arc<Context>> {
+    let ctx = Context::new(&ContextOptions { validate: gpu.validate, device_index: gpu.device })?;
+    eprintln!("device: {} ({}, Vulkan {})", ctx.info.name, ctx.info.kind, ctx.info.api_version);
+    Ok(Arc::new(ctx))
+}
+
+/// With --validate, any validation message is a failure.
+fn check_validation(ctx: &Context) -> Result<()> {
+    let m = ctx.messages();
+    if m.errors() + m.warnings() > 0 {
+        bail!("validation reported {} errors and {} warnings", m.errors(), m.warnings());
+    }
+    Ok(())
+}
+
+fn render(args: &RenderArgs) -> Result<()> {
+    let scene = args.scene.scene()?;
+    let camera = scene::choose_camera(&scene.cameras, &args.scene.camera_override(), &scene.bounds)?;
+    eprintln!(
+        "scene: {} ({} triangles, {} lights); camera '{}' at {:.3?} looking {:.3?}, fov {:.1} deg",
+        scene.source,
+        scene.triangle_count(),
+        scene.lights.len(),
+        camera.name,
+        camera.eye.to_array(),
+        camera.forward.to_array(),
+        camera.yfov.to_degrees()
+    );
+    let ctx = context(&args.gpu)?;
+    let settings = FrameSettings { width: args.width, height: args.height, shadow_resolution: args.shadow_res };
+    let mut renderer = Renderer::new(&ctx, &scene, &settings)?;
+    let frame = renderer.render(&camera)?;
+    photongi::output::write_exr(&args.output, &frame.image)?;
+    println!("wrote {}", args.output.display());
+    if let Some(png) = &args.png {
+        let path = png.clone().unwrap_or_else(|| args.output.with_extension("png"));
+        let rgb = frame.image.rgb("")?;
+        photongi::output::write_png_preview(&path, &rgb, args.width, args.height, args.exposure)?;
+        println!("wrote {}", path.display());
+    }
+    let total: f64 = frame.timings.iter().filter_map(|t| t.ms).sum();
+    for t in &frame.timings {
+        match t.ms {
+            Some(ms) => println!("  {:<12} {ms:9.3} ms", t.pass),
+            None => println!("  {:<12}       n/a", t.pass),
+        }
+    }
+    println!("  {:<12} {total:9.3} ms (GPU, {})", "total", ctx.info.name);
+    if let Some(path) = &args.timings_json {
+        let json = serde_json::json!({
+            "device": ctx.info,
+            "scene": scene.source,
+            "width": args.width,
+            "height": args.height,
+            "passes": frame.timings,
+            "total_ms": total,
+        });
+        std::fs::write(path, serde_json::to_string_pretty(&json)?).with_context(|| format!("writing {}", path.display()))?;
+    }
+    check_validation(&ctx)
+}
+
+fn info(args: &InfoArgs) -> Result<()> {
+    if args.devices {
+        for (i, d) in Context::list_devices()?.iter().enumerate() {
+            println!("{i}: {} ({})", d.0, d.1);
+        }
+        return Ok(());
+    }
+    let scene = load_scene(&args.scene)?;
+    print!("{}", scene::describe(&scene));
+    Ok(())
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Command::Render(a) => render(a),
+        Command::Info(a) => info(a),
+    };
+    if let Err(e) = result {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::CommandFactory;
+
+    #[test]
+    fn cli_definition_is_consistent() {
+        Cli::command().debug_assert();
+    }
+
+    #[test]
+    fn vectors_and_fov_parse_or_explain() {
+        assert_eq!(parse_vec3("1,-2, 3.5").unwrap(), Vec3::new(1.0, -2.0, 3.5));
+        assert!(parse_vec3("1,2").unwrap_err().contains("X,Y,Z"));
+        assert!(parse_vec3("1,nan,2").is_err());
+        assert!(parse_fov("0").is_err() && parse_fov("180").is_err() && parse_fov("39.3").is_ok());
+    }
+
+    #[test]
+    fn png_path_defaults_next_to_the_exr() {
+        let cli = Cli::try_parse_from(["photongi", "render", "-o", "x/y.exr", "--png"]).unwrap();
+        let Command::Render(r) = cli.command else { panic!("render") };
+        assert_eq!(r.png, Some(None));
+    }
+}

@@ -1,0 +1,272 @@
+//! Image error metrics of a render against a reference, as `photongi compare`, `bench` and the
+//! tests use them. Images are linear RGB, one `[R, G, B]` per pixel, row-major; per-pixel metrics
+//! are averaged over all pixels and the three channels, in f64.
+
+use anyhow::{ensure, Result};
+use serde::Serialize;
+
+use crate::output::mean_luminance;
+
+/// The `eps` of relMSE that [`compare`] uses: it keeps black reference pixels from dominating.
+pub const REL_MSE_EPS: f64 = 0.01;
+
+/// The range of log10(per-pixel relMSE) that [`error_image`] spans, low to high.
+pub const ERROR_LOG10_RANGE: (f64, f64) = (-4.0, 0.0);
+
+/// The colour ramp of [`error_image`]: viridis (matplotlib) sampled at 0, 1/4, 1/2, 3/4 and 1, in
+/// sRGB. Over [`ERROR_LOG10_RANGE`] each stop is one decade: 1e-4 dark purple, 1e-3 blue, 1e-2
+/// teal, 1e-1 green, 1 (or more) yellow.
+const VIRIDIS: [[u8; 3]; 5] = [
+    [68, 1, 84],
+    [59, 82, 139],
+    [33, 145, 140],
+    [94, 201, 98],
+    [253, 231, 37],
+];
+
+/// The error summary that `compare` prints and writes as JSON.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Metrics {
+    /// [`rel_mse`] with [`REL_MSE_EPS`].
+    pub rel_mse: f64,
+    pub smape: f64,
+    pub rmse: f64,
+    /// Mean Rec.709 luminance of the image and of the reference.
+    pub mean_luminance_image: f64,
+    pub mean_luminance_reference: f64,
+    /// `mean_luminance_image / mean_luminance_reference`: 1 when the image has the right overall
+    /// energy (infinite or NaN, serialised as JSON `null`, for a black reference).
+    pub luminance_ratio: f64,
+}
+
+/// All metrics of `img` against `reference`; errors when their pixel counts differ or they are
+/// empty.
+pub fn compare(img: &[[f32; 3]], reference: &[[f32; 3]]) -> Result<Metrics> {
+    ensure!(
+        img.len() == reference.len(),
+        "image and reference differ in size: {} and {} pixels",
+        img.len(),
+        reference.len()
+    );
+    ensure!(!img.is_empty(), "cannot compare empty images");
+    let (mean_luminance_image, mean_luminance_reference) =
+        (mean_luminance(img), mean_luminance(reference));
+    Ok(Metrics {
+        rel_mse: rel_mse(img, reference, REL_MSE_EPS),
+        smape: smape(img, reference),
+        rmse: rmse(img, reference),
+        mean_luminance_image,
+        mean_luminance_reference,
+        luminance_ratio: mean_luminance_image / mean_luminance_reference,
+    })
+}
+
+/// Relative mean squared error: the mean of (x - y)^2 / (y^2 + eps), y the reference.
+pub fn rel_mse(img: &[[f32; 3]], reference: &[[f32; 3]], eps: f64) -> f64 {
+    mean_over_samples(img, reference, |x, y| rel_se(x, y, eps))
+}
+
+/// Symmetric mean absolute percentage error, without the factor 2 (so in [0, 1]): the mean of
+/// |x - y| / (|x| + |y|), where 0/0 counts as 0.
+pub fn smape(img: &[[f32; 3]], reference: &[[f32; 3]]) -> f64 {
+    mean_over_samples(img, reference, |x, y| {
+        let sum = x.abs() + y.abs();
+        if sum == 0.0 {
+            0.0
+        } else {
+            (x - y).abs() / sum
+        }
+    })
+}
+
+/// Root mean squared error, in radiance units.
+pub fn rmse(img: &[[f32; 3]], reference: &[[f32; 3]]) -> f64 {
+    mean_over_samples(img, reference, |x, y| (x - y).powi(2)).sqrt()
+}
+
+/// A false-colour map of the per-pixel relMSE (mean over R, G, B, with [`REL_MSE_EPS`]): log10 of
+/// it over [`ERROR_LOG10_RANGE`], clamped, through a viridis ramp (see `VIRIDIS`); a NaN error
+/// shows black.
+pub fn error_image(img: &[[f32; 3]], reference: &[[f32; 3]]) -> Vec<[u8; 3]> {
+    assert_same_size(img, reference);
+    let (lo, hi) = ERROR_LOG10_RANGE;
+    let colour = |t: f64| -> [u8; 3] {
+        let s = t * (VIRIDIS.len() - 1) as f64;
+        let i = (s.floor() as usize).min(VIRIDIS.len() - 2);
+        let f = s - i as f64;
+        std::array::from_fn(|c| {
+            (VIRIDIS[i][c] as f64 * (1.0 - f) + VIRIDIS[i + 1][c] as f64 * f).round() as u8
+        })
+    };
+    let pixel_error = |p: &[f32; 3], q: &[f32; 3]| -> f64 {
+        p.iter()
+            .zip(q)
+            .map(|(&x, &y)| rel_se(x as f64, y as f64, REL_MSE_EPS))
+            .sum::<f64>()
+            / 3.0
+    };
+    img.iter()
+        .zip(reference)
+        .map(|(p, q)| {
+            let e = pixel_error(p, q);
+            if e.is_nan() {
+                [0; 3]
+            } else {
+                colour(((e.log10() - lo) / (hi - lo)).clamp(0.0, 1.0))
+            }
+        })
+        .collect()
+}
+
+/// Mean R, G, B over the pixels x0 <= x < x1, y0 <= y < y1 of an image `width` pixels wide.
+///
+/// Panics when the region is empty or reaches outside the image.
+pub fn region_mean(rgb: &[[f32; 3]], width: u32, x0: u32, y0: u32, x1: u32, y1: u32) -> [f64; 3] {
+    let (width, x0, y0, x1, y1) = (
+        width as usize,
+        x0 as usize,
+        y0 as usize,
+        x1 as usize,
+        y1 as usize,
+    );
+    assert!(
+        x0 < x1 && x1 <= width && y0 < y1 && y1 * width <= rgb.len(),
+        "region [{x0}, {x1}) x [{y0}, {y1}) is empty or outside the image ({width} wide, {} pixels)",
+        rgb.len()
+    );
+    let mut sum = [0.0; 3];
+    for row in rgb.chunks_exact(width).take(y1).skip(y0) {
+        for p in &row[x0..x1] {
+            for (s, &v) in sum.iter_mut().zip(p) {
+                *s += v as f64;
+            }
+        }
+    }
+    sum.map(|s| s / ((x1 - x0) * (y1 - y0)) as f64)
+}
+
+/// Squared error relative to the squared reference, the per-sample term of relMSE.
+fn rel_se(x: f64, y: f64, eps: f64) -> f64 {
+    (x - y).powi(2) / (y * y + eps)
+}
+
+fn mean_over_samples(
+    img: &[[f32; 3]],
+    reference: &[[f32; 3]],
+    term: impl Fn(f64, f64) -> f64,
+) -> f64 {
+    assert_same_size(img, reference);
+    let samples = img.as_flattened().iter().zip(reference.as_flattened());
+    samples
+        .map(|(&x, &y)| term(x as f64, y as f64))
+        .sum::<f64>()
+        / (3 * img.len()) as f64
+}
+
+fn assert_same_size(img: &[[f32; 3]], reference: &[[f32; 3]]) {
+    assert_eq!(
+        img.len(),
+        reference.len(),
+        "image and reference differ in pixel count"
+    );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    // Sample pairs (x, y): (2, 1), (0, 0), (1, 1) | (0, 0), (0, 0), (0, 2).
+    const IMG: [[f32; 3]; 2] = [[2.0, 0.0, 1.0], [0.0, 0.0, 0.0]];
+    const REF: [[f32; 3]; 2] = [[1.0, 0.0, 1.0], [0.0, 0.0, 2.0]];
+
+    fn close(a: f64, b: f64) -> bool {
+        (a - b).abs() < 1e-12
+    }
+
+    #[test]
+    fn metrics_by_hand() {
+        let m = compare(&IMG, &REF).unwrap();
+        // Non-zero terms: (2-1)^2 / (1 + 0.01) and (0-2)^2 / (4 + 0.01), over 6 samples.
+        assert!(
+            close(m.rel_mse, (1.0 / 1.01 + 4.0 / 4.01) / 6.0),
+            "{}",
+            m.rel_mse
+        );
+        // |2-1| / 3 and |0-2| / 2; the two 0/0 samples count as 0.
+        assert!(close(m.smape, (1.0 / 3.0 + 1.0) / 6.0), "{}", m.smape);
+        // Squared errors 1 and 4.
+        assert!(close(m.rmse, (5.0f64 / 6.0).sqrt()), "{}", m.rmse);
+        // Y = 0.2126 R + 0.7152 G + 0.0722 B per pixel, then the mean.
+        let (y_img, y_ref) = (
+            (0.2126 * 2.0 + 0.0722) / 2.0,
+            (0.2126 + 0.0722 + 0.0722 * 2.0) / 2.0,
+        );
+        assert!(close(m.mean_luminance_image, y_img) && close(m.mean_luminance_reference, y_ref));
+        assert!(close(m.luminance_ratio, y_img / y_ref));
+    }
+
+    #[test]
+    fn identical_images_have_zero_error() {
+        let m = compare(&REF, &REF).unwrap();
+        assert_eq!(
+            (m.rel_mse, m.smape, m.rmse, m.luminance_ratio),
+            (0.0, 0.0, 0.0, 1.0)
+        );
+    }
+
+    #[test]
+    fn size_mismatch_and_empty_are_errors() {
+        let message = compare(&IMG, &REF[..1]).unwrap_err().to_string();
+        assert!(message.contains("2 and 1 pixels"), "{message}");
+        assert!(compare(&[], &[]).is_err());
+    }
+
+    #[test]
+    fn metrics_serialise_to_json() {
+        let json = serde_json::to_value(compare(&IMG, &REF).unwrap()).unwrap();
+        for key in [
+            "rel_mse",
+            "smape",
+            "rmse",
+            "mean_luminance_image",
+            "mean_luminance_reference",
+            "luminance_ratio",
+        ] {
+            assert!(json[key].is_f64(), "{key} in {json}");
+        }
+    }
+
+    #[test]
+    fn error_image_spans_the_ramp() {
+        let reference = [[1.0; 3]; 5];
+        // Against y = 1 the relMSE of x is (x - 1)^2 / 1.01.
+        let with_error = |e: f64| [(1.0 + (1.01 * e).sqrt()) as f32; 3];
+        let img = [
+            [1.0; 3],
+            with_error(1e-3),
+            with_error(1e-2),
+            with_error(1e-1),
+            with_error(100.0),
+        ];
+        assert_eq!(
+            error_image(&img, &reference),
+            [VIRIDIS[0], VIRIDIS[1], VIRIDIS[2], VIRIDIS[3], VIRIDIS[4]]
+        );
+        assert_eq!(error_image(&[[f32::NAN; 3]], &[[1.0; 3]]), [[0; 3]]);
+    }
+
+    #[test]
+    fn region_mean_averages_the_window() {
+        // 3x2 image, pixel value = index.
+        let rgb: Vec<[f32; 3]> = (0..6).map(|i| [i as f32, 2.0 * i as f32, 1.0]).collect();
+        // Pixels (1,0), (2,0), (1,1), (2,1) = indices 1, 2, 4, 5.
+        assert_eq!(region_mean(&rgb, 3, 1, 0, 3, 2), [3.0, 6.0, 1.0]);
+        assert_eq!(region_mean(&rgb, 3, 0, 1, 1, 2), [3.0, 6.0, 1.0]);
+    }
+
+    #[test]
+    #[should_panic(expected = "outside")]
+    fn region_mean_rejects_regions_outside() {
+        region_mean(&[[0.0; 3]; 6], 3, 0, 0, 4, 1);
+    }
+}

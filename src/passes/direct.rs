@@ -1,0 +1,63 @@
+//! Direct light (compute): camera-visible emission plus every punctual light through the glTF BRDF, shadowed
+//! by the light's distance map with 2x2 percentage-closer filtering.
+
+use super::gbuffer::GBuffer;
+use super::impostors::Impostors;
+use crate::scene::gpu::SceneGpu;
+use crate::vk::{vk, image_barrier, Access, Binding, ComputePipeline, Context, DescriptorWrites, GpuTimer, Image, ImageDesc, Sampler};
+use anyhow::Result;
+use std::sync::Arc;
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct Push {
+    eye: [f32; 4],
+    light_count: u32,
+    _pad: [u32; 3],
+}
+
+pub struct Direct {
+    pipeline: ComputePipeline,
+    ctx: Arc<Context>,
+    /// Point sampling only: distance maps must never be filtered.
+    nearest: Sampler,
+    /// Emission + direct light, RGBA32F.
+    pub radiance: Image,
+}
+
+impl Direct {
+    pub fn new(ctx: &Arc<Context>, width: u32, height: u32) -> Result<Self> {
+        let bindings: Vec<Binding> = (0..4)
+            .map(Binding::storage_image)
+            .chain([Binding::storage_buffer(4), Binding::storage_buffer(5), Binding::sampled(6, 1), Binding::sampled(7, 1), Binding::storage_image(8)])
+            .collect();
+        let usage = vk::ImageUsageFlags::STORAGE;
+        Ok(Self {
+            pipeline: ComputePipeline::new(ctx, "direct.comp", &bindings, std::mem::size_of::<Push>() as u32, &[])?,
+            ctx: ctx.clone(),
+            nearest: Sampler::nearest_clamped(ctx, "distance maps (nearest)")?,
+            radiance: Image::new(ctx, ImageDesc { name: "direct radiance".into(), format: vk::Format::R32G32B32A32_SFLOAT, width, height, layers: 1, usage })?,
+        })
+    }
+
+    /// Expects the G-buffer readable by compute and the distance maps sampled; leaves `radiance` ComputeWrite.
+    pub fn record(&self, cmd: vk::CommandBuffer, timer: &mut GpuTimer, scene: &SceneGpu, gbuffer: &GBuffer, maps: &Impostors, eye: glam::Vec3) {
+        timer.begin(cmd, "direct");
+        image_barrier(&self.ctx, cmd, &self.radiance, Access::Undefined, Access::ComputeWrite);
+        let [g0, g1, g2, g3] = gbuffer.targets();
+        let writes = DescriptorWrites::new()
+            .storage_image(0, g0.view)
+            .storage_image(1, g1.view)
+            .storage_image(2, g2.view)
+            .storage_image(3, g3.view)
+            .storage_buffer(4, &scene.materials)
+            .storage_buffer(5, &scene.lights)
+            .sampled(6, &[(maps.cube_array, self.nearest.raw)])
+            .sampled(7, &[(maps.ortho_array, self.nearest.raw)])
+            .storage_image(8, self.radiance.view);
+        let push = Push { eye: eye.extend(1.0).into(), light_count: scene.light_count, _pad: [0; 3] };
+        let (w, h) = (self.radiance.desc.width, self.radiance.desc.height);
+        self.pipeline.dispatch(cmd, &writes, bytemuck::bytes_of(&push), [w, h, 1], [8, 8, 1]);
+        timer.end(cmd);
+    }
+}

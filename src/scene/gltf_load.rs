@@ -1,0 +1,677 @@
+//! glTF 2.0 (`.gltf` with external or `data:` buffers and images, or `.glb`) -> [`Scene`].
+//!
+//! gltf parses and checks index references; buffers and images are resolved here, so that each failure names
+//! the file and the problem, and every accessor is range- and type-checked before gltf's reader touches it
+//! (the reader panics on some malformed input).
+
+use super::{Bounds, Camera, Light, LightKind, Material, SamplerDesc, Scene, Texture, TextureRef, Vertex};
+use anyhow::{anyhow, bail, Context, Result};
+use base64::Engine as _;
+use glam::{Mat3, Mat4, Vec2, Vec3};
+use gltf::accessor::{DataType, Dimensions};
+use gltf::mesh::{Mode, Semantic};
+use std::borrow::Cow;
+use std::collections::{HashMap, HashSet};
+use std::path::Path;
+
+/// The name [`load_default`] gives as [`Scene::source`].
+pub const DEFAULT_SCENE_NAME: &str = "CornellBox-Point (embedded)";
+const DEFAULT_GLTF: &[u8] = include_bytes!("../../assets/CornellBox-Point/CornellBox-Point.gltf");
+const DEFAULT_BIN_URI: &str = "CornellBox-Point.bin";
+const DEFAULT_BIN: &[u8] = include_bytes!("../../assets/CornellBox-Point/CornellBox-Point.bin");
+
+/// The extensions whose data the loader reads; a file that requires any other one is refused.
+const SUPPORTED_EXTENSIONS: &[&str] = &[
+    "KHR_lights_punctual",
+    "KHR_materials_transmission",
+    "KHR_materials_ior",
+    "KHR_materials_volume",
+    "KHR_materials_emissive_strength",
+    "KHR_materials_specular",
+    "KHR_texture_transform",
+];
+
+const VEC3_F32: &[(DataType, Dimensions)] = &[(DataType::F32, Dimensions::Vec3)];
+const TEXCOORD: &[(DataType, Dimensions)] =
+    &[(DataType::F32, Dimensions::Vec2), (DataType::U8, Dimensions::Vec2), (DataType::U16, Dimensions::Vec2)];
+const INDEX: &[(DataType, Dimensions)] =
+    &[(DataType::U8, Dimensions::Scalar), (DataType::U16, Dimensions::Scalar), (DataType::U32, Dimensions::Scalar)];
+
+/// Reads what a relative (still percent-encoded) URI names: a file beside the glTF, or an embedded asset.
+type UriReader<'a> = &'a dyn Fn(&str) -> Result<Vec<u8>>;
+
+/// Loads a `.gltf` or `.glb` file; errors start with the path and name the problem.
+pub fn load(path: &Path) -> Result<Scene> {
+    let source = path.display().to_string();
+    let bytes = read_file(path).map_err(|e| anyhow!("{source}: {e}"))?;
+    let dir = path.parent().unwrap_or(Path::new(""));
+    load_bytes(&source, &bytes, &|uri| read_file(&dir.join(String::from_utf8_lossy(&percent_decode(uri)).as_ref())))
+}
+
+/// The embedded default scene (assets/CornellBox-Point), resolved from memory.
+pub fn load_default() -> Result<Scene> {
+    load_bytes(DEFAULT_SCENE_NAME, DEFAULT_GLTF, &|uri| match uri {
+        DEFAULT_BIN_URI => Ok(DEFAULT_BIN.to_vec()),
+        _ => bail!("'{uri}' is not embedded"),
+    })
+}
+
+fn read_file(path: &Path) -> Result<Vec<u8>> {
+    std::fs::read(path).map_err(|e| {
+        let shown = std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf());
+        match e.kind() {
+            std::io::ErrorKind::NotFound => anyhow!("file not found at {}", shown.display()),
+            _ => anyhow!("cannot read {}: {e}", shown.display()),
+        }
+    })
+}
+
+fn load_bytes(source: &str, bytes: &[u8], read_uri: UriReader) -> Result<Scene> {
+    convert(source, bytes, read_uri).map_err(|e| anyhow!("{source}: {e:#}"))
+}
+
+fn convert(source: &str, bytes: &[u8], read_uri: UriReader) -> Result<Scene> {
+    let gltf::Gltf { document, blob } = parse(bytes)?;
+    let mut warnings: Vec<String> = document
+        .extensions_used()
+        .filter(|e| !SUPPORTED_EXTENSIONS.contains(e))
+        .map(|e| format!("extension {e} is not supported: ignored"))
+        .collect();
+    let buffers = resolve_buffers(&document, blob, read_uri)?;
+    let mut loader = Loader {
+        read_uri,
+        buffers,
+        warnings: Vec::new(),
+        materials: Vec::new(),
+        material_slots: HashMap::new(),
+        textures: Vec::new(),
+        texture_slots: HashMap::new(),
+    };
+    let nodes = walk(&document)?;
+
+    let mut lights = Vec::new();
+    let mut cameras = Vec::new();
+    let mut meshes: HashMap<usize, Vec<LocalPrimitive>> = HashMap::new();
+    let (mut vertices, mut indices) = (Vec::new(), Vec::new());
+    for (node, world) in &nodes {
+        let label = label("node", node.index(), node.name());
+        if let Some(light) = node.light() {
+            lights.push(convert_light(node, &light, world).with_context(|| label.clone())?);
+        }
+        if let Some(camera) = node.camera() {
+            match convert_camera(node, &camera, world, cameras.len()).with_context(|| label.clone())? {
+                Some(camera) => cameras.push(camera),
+                None => warnings.push(format!("{label}: orthographic camera {} skipped (only perspective)", camera.index())),
+            }
+        }
+        if let Some(mesh) = node.mesh() {
+            if !meshes.contains_key(&mesh.index()) {
+                let primitives = loader.read_mesh(&mesh)?;
+                meshes.insert(mesh.index(), primitives);
+            }
+            for primitive in &meshes[&mesh.index()] {
+                emit(primitive, *world, &mut vertices, &mut indices);
+            }
+        }
+    }
+    if indices.is_empty() {
+        bail!("no triangles to render");
+    }
+
+    let mut bounds = Bounds::empty();
+    for &i in &indices {
+        bounds.grow(Vec3::from(vertices[i as usize].position));
+    }
+    // glTF's infinite projection (no zfar): keep its near plane, take a far plane that holds the scene.
+    for camera in cameras.iter_mut().filter(|c| c.zfar.is_infinite()) {
+        let znear = camera.znear;
+        camera.fit_clip_planes(&bounds);
+        camera.znear = znear;
+        camera.zfar = camera.zfar.max(2.0 * znear);
+    }
+    let mut extensions_used: Vec<String> = document.extensions_used().map(str::to_owned).collect();
+    extensions_used.sort();
+    warnings.append(&mut loader.warnings);
+    Ok(Scene {
+        source: source.into(),
+        vertices,
+        indices,
+        materials: loader.materials,
+        textures: loader.textures,
+        lights,
+        cameras,
+        bounds,
+        extensions_used,
+        warnings,
+    })
+}
+
+/// Parses and validates; extensionsRequired is checked against what this loader reads (not gltf's own list).
+fn parse(bytes: &[u8]) -> Result<gltf::Gltf> {
+    let gltf::Gltf { document, blob } = gltf::Gltf::from_slice_without_validation(bytes).map_err(|e| match e {
+        gltf::Error::Binary(e) => anyhow!("invalid GLB: {e}"),
+        e => anyhow!("invalid glTF JSON: {e}"),
+    })?;
+    let mut json = document.into_json();
+    let unsupported: Vec<&str> =
+        json.extensions_required.iter().map(String::as_str).filter(|e| !SUPPORTED_EXTENSIONS.contains(e)).collect();
+    if !unsupported.is_empty() {
+        bail!(
+            "requires unsupported extension(s) {} (photongi reads {})",
+            unsupported.join(", "),
+            SUPPORTED_EXTENSIONS.join(", ")
+        );
+    }
+    json.extensions_required.clear();
+    let document = gltf::Document::from_json(json).map_err(|e| match e {
+        gltf::Error::Validation(errors) => {
+            let list: Vec<String> =
+                errors.iter().map(|(path, e)| format!("{path}: {}", e.to_string().to_lowercase())).collect();
+            anyhow!("invalid glTF: {}", list.join("; "))
+        }
+        e => anyhow!("invalid glTF: {e}"),
+    })?;
+    Ok(gltf::Gltf { document, blob })
+}
+
+/// Every buffer's bytes (at least its byteLength), with every buffer view checked to lie inside its buffer.
+fn resolve_buffers(doc: &gltf::Document, mut blob: Option<Vec<u8>>, read_uri: UriReader) -> Result<Vec<Vec<u8>>> {
+    let buffers = doc
+        .buffers()
+        .map(|buffer| {
+            let (label, data) = match buffer.source() {
+                gltf::buffer::Source::Bin => {
+                    let label = format!("buffer {} (GLB BIN chunk)", buffer.index());
+                    let data = blob.take().ok_or_else(|| anyhow!("{label}: the file has no BIN chunk"))?;
+                    (label, data)
+                }
+                gltf::buffer::Source::Uri(uri) => {
+                    let label = format!("buffer {} '{}'", buffer.index(), uri_label(uri));
+                    let data = resolve_uri(uri, read_uri).with_context(|| label.clone())?;
+                    (label, data)
+                }
+            };
+            if data.len() < buffer.length() {
+                bail!("{label}: truncated: byteLength is {} but it holds {} bytes", buffer.length(), data.len());
+            }
+            Ok(data)
+        })
+        .collect::<Result<Vec<_>>>()?;
+    for view in doc.views() {
+        let buffer = view.buffer();
+        if view.offset().checked_add(view.length()).is_none_or(|end| end > buffer.length()) {
+            bail!(
+                "bufferView {}: bytes {}..+{} lie outside buffer {} ({} bytes)",
+                view.index(),
+                view.offset(),
+                view.length(),
+                buffer.index(),
+                buffer.length()
+            );
+        }
+    }
+    Ok(buffers)
+}
+
+fn resolve_uri(uri: &str, read_uri: UriReader) -> Result<Vec<u8>> {
+    match uri.strip_prefix("data:") {
+        Some(data) => {
+            let (header, payload) = data.split_once(',').context("malformed data: URI (no ',')")?;
+            if header.ends_with(";base64") {
+                base64::engine::general_purpose::STANDARD
+                    .decode(payload)
+                    .map_err(|e| anyhow!("bad base64 in data: URI: {e}"))
+            } else {
+                Ok(percent_decode(payload))
+            }
+        }
+        None if uri.contains("://") => bail!("unsupported URI scheme (only relative paths and data: URIs)"),
+        None => read_uri(uri),
+    }
+}
+
+/// A URI for messages: data: URIs are too long to print.
+fn uri_label(uri: &str) -> &str {
+    if uri.starts_with("data:") {
+        "data: URI"
+    } else {
+        uri
+    }
+}
+
+/// glTF URIs are percent-encoded (a space is `%20`).
+fn percent_decode(s: &str) -> Vec<u8> {
+    let bytes = s.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        let hex = bytes
+            .get(i + 1..i + 3)
+            .filter(|h| bytes[i] == b'%' && h.iter().all(u8::is_ascii_hexdigit))
+            .and_then(|h| u8::from_str_radix(std::str::from_utf8(h).ok()?, 16).ok());
+        match hex {
+            Some(byte) => {
+                out.push(byte);
+                i += 3;
+            }
+            None => {
+                out.push(bytes[i]);
+                i += 1;
+            }
+        }
+    }
+    out
+}
+
+/// `kind index 'name'`, how messages name a glTF object.
+fn label(kind: &str, index: usize, name: Option<&str>) -> String {
+    match name {
+        Some(name) => format!("{kind} {index} '{name}'"),
+        None => format!("{kind} {index}"),
+    }
+}
+
+/// The nodes of the default scene (else scene 0, else every root node) in depth-first pre-order, with their
+/// world transforms. glTF nodes form trees, so a node met twice (a cycle, a second parent) is an error.
+fn walk(doc: &gltf::Document) -> Result<Vec<(gltf::Node<'_>, Mat4)>> {
+    let roots: Vec<gltf::Node> = match doc.default_scene().or_else(|| doc.scenes().next()) {
+        Some(scene) => scene.nodes().collect(),
+        None => {
+            let children: HashSet<usize> = doc.nodes().flat_map(|n| n.children()).map(|c| c.index()).collect();
+            doc.nodes().filter(|n| !children.contains(&n.index())).collect()
+        }
+    };
+    let mut seen = vec![false; doc.nodes().len()];
+    let mut stack: Vec<(gltf::Node, Mat4)> = roots.into_iter().rev().map(|n| (n, Mat4::IDENTITY)).collect();
+    let mut out = Vec::new();
+    while let Some((node, parent)) = stack.pop() {
+        let label = label("node", node.index(), node.name());
+        if std::mem::replace(&mut seen[node.index()], true) {
+            bail!("{label}: met twice in the node hierarchy (a cycle, or a second parent)");
+        }
+        let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
+        if !world.is_finite() {
+            bail!("{label}: transform is not finite");
+        }
+        let children: Vec<gltf::Node> = node.children().collect();
+        stack.extend(children.into_iter().rev().map(|c| (c, world)));
+        out.push((node, world));
+    }
+    Ok(out)
+}
+
+fn convert_light(node: &gltf::Node, light: &gltf::khr_lights_punctual::Light, world: &Mat4) -> Result<Light> {
+    use gltf::khr_lights_punctual::Kind;
+    let kind = match light.kind() {
+        Kind::Point => LightKind::Point,
+        Kind::Spot { inner_cone_angle, outer_cone_angle } => {
+            LightKind::Spot { inner_cone: inner_cone_angle, outer_cone: outer_cone_angle }
+        }
+        Kind::Directional => LightKind::Directional,
+    };
+    let direction = match (world.transform_vector3(Vec3::NEG_Z).try_normalize(), kind) {
+        (Some(direction), _) => direction,
+        // A point light has no use for a direction; the others need a non-singular node transform.
+        (None, LightKind::Point) => Vec3::NEG_Z,
+        (None, _) => bail!("light {}: the node's transform is singular, so it has no direction", light.index()),
+    };
+    Ok(Light {
+        name: light.name().or(node.name()).map_or_else(|| format!("light {}", light.index()), str::to_owned),
+        kind,
+        position: world.transform_point3(Vec3::ZERO),
+        direction,
+        intensity: Vec3::from(light.color()) * light.intensity(),
+        range: light.range(),
+    })
+}
+
+/// A perspective camera (zfar infinite where glTF gives none), or None for an orthographic one.
+fn convert_camera(node: &gltf::Node, camera: &gltf::Camera, world: &Mat4, slot: usize) -> Result<Option<Camera>> {
+    let gltf::camera::Projection::Perspective(p) = camera.projection() else {
+        return Ok(None);
+    };
+    let forward = world.transform_vector3(Vec3::NEG_Z).try_normalize();
+    let up = world.transform_vector3(Vec3::Y);
+    let frame = forward.and_then(|f| Some((f, (up - f * up.dot(f)).try_normalize()?)));
+    let Some((forward, up)) = frame else {
+        bail!("camera {}: the node's transform is singular, so it has no view direction", camera.index());
+    };
+    Ok(Some(Camera {
+        name: camera.name().or(node.name()).map_or_else(|| format!("camera {slot}"), str::to_owned),
+        eye: world.transform_point3(Vec3::ZERO),
+        forward,
+        up,
+        yfov: p.yfov(),
+        znear: p.znear(),
+        zfar: p.zfar().unwrap_or(f32::INFINITY),
+    }))
+}
+
+/// A triangle primitive in its mesh's frame, validated: indices in range, finite attributes.
+struct LocalPrimitive {
+    positions: Vec<Vec3>,
+    normals: Option<Vec<Vec3>>,
+    uvs: Vec<Vec2>,
+    triangles: Vec<[u32; 3]>,
+    material: u32,
+}
+
+/// Appends a primitive instance in world space. Normals go through the inverse transpose; a mirroring transform
+/// gets its winding reversed so that CCW stays front-facing; missing normals become flat face normals.
+fn emit(primitive: &LocalPrimitive, world: Mat4, vertices: &mut Vec<Vertex>, indices: &mut Vec<u32>) {
+    let linear = Mat3::from_mat4(world);
+    let normal_matrix = linear.inverse().transpose();
+    let mirrored = linear.determinant() < 0.0;
+    let positions: Vec<Vec3> = primitive.positions.iter().map(|&p| world.transform_point3(p)).collect();
+    let triangles: Vec<[u32; 3]> =
+        primitive.triangles.iter().map(|&[a, b, c]| if mirrored { [a, c, b] } else { [a, b, c] }).collect();
+    // Unnormalised: its length is twice the area, which weights the averages below.
+    let face_normal = |[a, b, c]: [u32; 3]| {
+        let [a, b, c] = [a, b, c].map(|i| positions[i as usize]);
+        (b - a).cross(c - a)
+    };
+    // Zero-area triangles have no normal; any unit vector keeps the Vertex contract.
+    let unit = |n: Vec3| n.normalize_or(Vec3::Y);
+    let vertex = |i: u32, normal: Vec3| Vertex {
+        position: positions[i as usize].into(),
+        normal: normal.into(),
+        uv: primitive.uvs[i as usize].into(),
+        material: primitive.material,
+    };
+    match &primitive.normals {
+        None => {
+            for t in triangles {
+                let normal = unit(face_normal(t));
+                for i in t {
+                    indices.push(vertices.len() as u32);
+                    vertices.push(vertex(i, normal));
+                }
+            }
+        }
+        Some(normals) => {
+            let mut normals: Vec<Vec3> = normals.iter().map(|&n| (normal_matrix * n).normalize_or_zero()).collect();
+            // Zero normals (in the data, or from a singular transform) take the normal of the faces around them.
+            let broken: Vec<bool> = normals.iter().map(|&n| n == Vec3::ZERO).collect();
+            if broken.contains(&true) {
+                for &t in &triangles {
+                    for i in t.into_iter().filter(|&i| broken[i as usize]) {
+                        normals[i as usize] += face_normal(t);
+                    }
+                }
+            }
+            let base = vertices.len() as u32;
+            vertices.extend((0..positions.len() as u32).map(|i| vertex(i, unit(normals[i as usize]))));
+            indices.extend(triangles.iter().flatten().map(|&i| base + i));
+        }
+    }
+}
+
+/// Fails unless the accessor has one of the `allowed` layouts and every element it reads (including sparse
+/// indices and values) lies inside its buffer view: what gltf's reader assumes.
+fn check_accessor(accessor: &gltf::Accessor, allowed: &[(DataType, Dimensions)]) -> Result<()> {
+    let layout = (accessor.data_type(), accessor.dimensions());
+    if !allowed.contains(&layout) {
+        bail!("layout {:?} {:?} is not one this attribute can have ({allowed:?})", layout.0, layout.1);
+    }
+    if accessor.count() == 0 {
+        bail!("count is 0");
+    }
+    if let Some(view) = accessor.view() {
+        check_elements(&view, accessor.offset(), accessor.size(), accessor.count())?;
+    }
+    if let Some(sparse) = accessor.sparse() {
+        let (indices, values) = (sparse.indices(), sparse.values());
+        let index_size = match indices.index_type() {
+            gltf::accessor::sparse::IndexType::U8 => 1,
+            gltf::accessor::sparse::IndexType::U16 => 2,
+            gltf::accessor::sparse::IndexType::U32 => 4,
+        };
+        check_elements(&indices.view(), indices.offset(), index_size, sparse.count()).context("sparse indices")?;
+        check_elements(&values.view(), values.offset(), accessor.size(), sparse.count()).context("sparse values")?;
+    }
+    Ok(())
+}
+
+/// `count` elements of `size` bytes from `offset`, at the view's stride, lie inside the view.
+fn check_elements(view: &gltf::buffer::View, offset: usize, size: usize, count: usize) -> Result<()> {
+    let stride = view.stride().unwrap_or(size);
+    if stride < size {
+        bail!("bufferView {}: byteStride {stride} is less than an element ({size} bytes)", view.index());
+    }
+    let end = count.checked_sub(1).and_then(|n| n.checked_mul(stride)?.checked_add(offset)?.checked_add(size));
+    if end.is_none_or(|end| end > view.length()) {
+        bail!(
+            "{count} elements of {size} bytes (stride {stride}) from byte {offset} overrun bufferView {} ({} bytes)",
+            view.index(),
+            view.length()
+        );
+    }
+    Ok(())
+}
+
+fn ensure_finite<T: Copy + std::fmt::Debug>(name: &str, values: &[T], finite: impl Fn(T) -> bool) -> Result<()> {
+    match values.iter().position(|&v| !finite(v)) {
+        Some(i) => bail!("{name}[{i}] is not finite: {:?}", values[i]),
+        None => Ok(()),
+    }
+}
+
+/// Turns a triangle mode's vertex sequence into a triangle list; None for points and lines.
+fn triangulator(mode: Mode) -> Option<fn(&[u32]) -> Vec<[u32; 3]>> {
+    match mode {
+        Mode::Triangles => Some(|s| s.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect()),
+        // glTF 2.0 spec 3.7.2.1: every odd strip triangle swaps its last two corners to keep the winding.
+        Mode::TriangleStrip => Some(|s| {
+            s.windows(3).enumerate().map(|(i, w)| if i % 2 == 0 { [w[0], w[1], w[2]] } else { [w[0], w[2], w[1]] }).collect()
+        }),
+        Mode::TriangleFan => Some(|s| s.windows(2).skip(1).map(|w| [w[0], w[1], s[0]]).collect()),
+        Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip => None,
+    }
+}
+
+/// State shared while converting meshes and materials.
+struct Loader<'a> {
+    read_uri: UriReader<'a>,
+    buffers: Vec<Vec<u8>>,
+    warnings: Vec<String>,
+    materials: Vec<Material>,
+    /// glTF material index (None = the default material) -> index in `materials`.
+    material_slots: HashMap<Option<usize>, u32>,
+    textures: Vec<Texture>,
+    /// (glTF texture index, sRGB) -> index in `textures`.
+    texture_slots: HashMap<(usize, bool), u32>,
+}
+
+impl Loader<'_> {
+    fn read_mesh(&mut self, mesh: &gltf::Mesh) -> Result<Vec<LocalPrimitive>> {
+        let mut out = Vec::new();
+        for primitive in mesh.primitives() {
+            let label = format!("{} primitive {}", label("mesh", mesh.index(), mesh.name()), primitive.index());
+            match triangulator(primitive.mode()) {
+                Some(triangulate) => out.push(self.read_primitive(&primitive, triangulate).with_context(|| label.clone())?),
+                None => self.warnings.push(format!("{label}: mode {:?} is not triangles: skipped", primitive.mode())),
+            }
+        }
+        Ok(out)
+    }
+
+    fn read_primitive(
+        &mut self,
+        primitive: &gltf::Primitive,
+        triangulate: fn(&[u32]) -> Vec<[u32; 3]>,
+    ) -> Result<LocalPrimitive> {
+        let accessors = [
+            ("POSITION", primitive.get(&Semantic::Positions), VEC3_F32),
+            ("NORMAL", primitive.get(&Semantic::Normals), VEC3_F32),
+            ("TEXCOORD_0", primitive.get(&Semantic::TexCoords(0)), TEXCOORD),
+            ("indices", primitive.indices(), INDEX),
+        ];
+        for (name, accessor, allowed) in &accessors {
+            if let Some(accessor) = accessor {
+                check_accessor(accessor, allowed).with_context(|| format!("{name} (accessor {})", accessor.index()))?;
+            }
+        }
+
+        let buffers = &self.buffers;
+        let reader = primitive.reader(|buffer| buffers.get(buffer.index()).map(Vec::as_slice));
+        let positions: Vec<Vec3> = reader.read_positions().context("POSITION is missing")?.map(Vec3::from).collect();
+        let normals: Option<Vec<Vec3>> = reader.read_normals().map(|n| n.map(Vec3::from).collect());
+        let uvs: Option<Vec<Vec2>> = reader.read_tex_coords(0).map(|t| t.into_f32().map(Vec2::from).collect());
+        let sequence: Vec<u32> = match reader.read_indices() {
+            Some(indices) => indices.into_u32().collect(),
+            None => (0..positions.len() as u32).collect(),
+        };
+
+        ensure_finite("POSITION", &positions, Vec3::is_finite)?;
+        for (name, len) in [("NORMAL", normals.as_ref().map(Vec::len)), ("TEXCOORD_0", uvs.as_ref().map(Vec::len))] {
+            if len.is_some_and(|len| len != positions.len()) {
+                bail!("{name} has {} elements but POSITION has {}", len.unwrap_or(0), positions.len());
+            }
+        }
+        if let Some(normals) = &normals {
+            ensure_finite("NORMAL", normals, Vec3::is_finite)?;
+        }
+        if let Some(uvs) = &uvs {
+            ensure_finite("TEXCOORD_0", uvs, Vec2::is_finite)?;
+        }
+        if let Some(&bad) = sequence.iter().find(|&&i| i as usize >= positions.len()) {
+            bail!("index {bad} >= vertex count {}", positions.len());
+        }
+        let triangles = triangulate(&sequence);
+        let uvs = uvs.unwrap_or_else(|| vec![Vec2::ZERO; positions.len()]);
+        let material = self.material_slot(primitive.material())?;
+        Ok(LocalPrimitive { positions, normals, uvs, triangles, material })
+    }
+
+    /// The scene material for a glTF material (or the default one), converted on first use.
+    fn material_slot(&mut self, material: gltf::Material) -> Result<u32> {
+        if let Some(&slot) = self.material_slots.get(&material.index()) {
+            return Ok(slot);
+        }
+        let converted = match material.index() {
+            None => Material::default(),
+            Some(index) => {
+                let label = label("material", index, material.name());
+                self.convert_material(&material, index).with_context(|| label.clone())?
+            }
+        };
+        let slot = self.materials.len() as u32;
+        self.materials.push(converted);
+        self.material_slots.insert(material.index(), slot);
+        Ok(slot)
+    }
+
+    fn convert_material(&mut self, m: &gltf::Material, index: usize) -> Result<Material> {
+        let pbr = m.pbr_metallic_roughness();
+        let default = Material::default();
+        Ok(Material {
+            name: m.name().map_or_else(|| format!("material {index}"), str::to_owned),
+            base_color: pbr.base_color_factor(),
+            base_color_texture: self.texture_ref(pbr.base_color_texture(), true, "baseColorTexture")?,
+            metallic: pbr.metallic_factor(),
+            roughness: pbr.roughness_factor(),
+            metallic_roughness_texture: self.texture_ref(
+                pbr.metallic_roughness_texture(),
+                false,
+                "metallicRoughnessTexture",
+            )?,
+            emissive: (Vec3::from(m.emissive_factor()) * m.emissive_strength().unwrap_or(1.0)).into(),
+            emissive_texture: self.texture_ref(m.emissive_texture(), true, "emissiveTexture")?,
+            transmission: m.transmission().map_or(0.0, |t| t.transmission_factor()),
+            ior: m.ior().unwrap_or(default.ior),
+            specular: m.specular().map_or(default.specular, |s| s.specular_factor()),
+            specular_color: m.specular().map_or(default.specular_color, |s| s.specular_color_factor()),
+            volume: m.volume().is_some(),
+            double_sided: m.double_sided(),
+        })
+    }
+
+    /// A material's texture reference with its KHR_texture_transform as `T * R * S` (the extension's order).
+    fn texture_ref(&mut self, info: Option<gltf::texture::Info>, srgb: bool, slot: &str) -> Result<Option<TextureRef>> {
+        let Some(info) = info else {
+            return Ok(None);
+        };
+        let transform = info.texture_transform();
+        let set = transform.as_ref().and_then(|t| t.tex_coord()).unwrap_or(info.tex_coord());
+        if set != 0 {
+            self.warnings.push(format!("{slot} reads TEXCOORD_{set}: TEXCOORD_0 used instead"));
+        }
+        // The extension's rotation matrix [[cos, sin], [-sin, cos]] is glam's 2D rotation by -rotation.
+        let m = transform.map_or(Mat3::IDENTITY, |t| {
+            Mat3::from_scale_angle_translation(t.scale().into(), -t.rotation(), t.offset().into())
+        });
+        let texture = self.texture_slot(&info.texture(), srgb).with_context(|| slot.to_owned())?;
+        Ok(Some(TextureRef { texture, transform: [m.x_axis.truncate().into(), m.y_axis.truncate().into(), m.z_axis.truncate().into()] }))
+    }
+
+    /// The scene texture for a glTF texture in a colour space, decoded on first use.
+    fn texture_slot(&mut self, texture: &gltf::Texture, srgb: bool) -> Result<u32> {
+        if let Some(&slot) = self.texture_slots.get(&(texture.index(), srgb)) {
+            return Ok(slot);
+        }
+        let image = texture.source();
+        let (image_label, bytes) = match image.source() {
+            gltf::image::Source::View { view, .. } => {
+                let bytes = &self.buffers[view.buffer().index()][view.offset()..view.offset() + view.length()];
+                (label("image", image.index(), image.name()), Cow::Borrowed(bytes))
+            }
+            gltf::image::Source::Uri { uri, .. } => {
+                let label = format!("image {} '{}'", image.index(), uri_label(uri));
+                let bytes = resolve_uri(uri, self.read_uri).with_context(|| label.clone())?;
+                (label, Cow::Owned(bytes))
+            }
+        };
+        let rgba = image::load_from_memory(&bytes).map_err(|e| anyhow!("{image_label}: cannot decode: {e}"))?.into_rgba8();
+        let sampler = texture.sampler();
+        let wrap = |mode| match mode {
+            gltf::texture::WrappingMode::ClampToEdge => 0,
+            gltf::texture::WrappingMode::MirroredRepeat => 1,
+            gltf::texture::WrappingMode::Repeat => 2,
+        };
+        let slot = self.textures.len() as u32;
+        self.textures.push(Texture {
+            name: texture.name().or(image.name()).map_or_else(|| format!("texture {}", texture.index()), str::to_owned),
+            width: rgba.width(),
+            height: rgba.height(),
+            rgba8: rgba.into_raw(),
+            srgb,
+            sampler: SamplerDesc {
+                wrap_s: wrap(sampler.wrap_s()),
+                wrap_t: wrap(sampler.wrap_t()),
+                nearest: sampler.mag_filter() == Some(gltf::texture::MagFilter::Nearest),
+            },
+        });
+        self.texture_slots.insert((texture.index(), srgb), slot);
+        Ok(slot)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn strips_and_fans_keep_the_winding_of_their_first_triangle() {
+        let list = |mode, sequence: &[u32]| triangulator(mode).unwrap()(sequence);
+        assert_eq!(list(Mode::TriangleStrip, &[0, 1, 2, 3, 4]), [[0, 1, 2], [1, 3, 2], [2, 3, 4]]);
+        assert_eq!(list(Mode::TriangleFan, &[0, 1, 2, 3]), [[1, 2, 0], [2, 3, 0]]);
+        assert_eq!(list(Mode::Triangles, &[0, 1, 2, 3]), [[0, 1, 2]]);
+        assert!(list(Mode::TriangleFan, &[0]).is_empty());
+        assert!(triangulator(Mode::Lines).is_none());
+    }
+
+    #[test]
+    fn percent_decoding_of_uris() {
+        assert_eq!(percent_decode("a%20b%2Fc.bin"), b"a b/c.bin");
+        assert_eq!(percent_decode("100%.bin%2"), b"100%.bin%2");
+    }
+
+    #[test]
+    fn data_uris_decode_base64_and_plain() {
+        let no_files: UriReader = &|uri| bail!("unexpected read of {uri}");
+        assert_eq!(resolve_uri("data:application/octet-stream;base64,AAEC", no_files).unwrap(), [0, 1, 2]);
+        assert_eq!(resolve_uri("data:,a%20b", no_files).unwrap(), b"a b");
+        assert!(resolve_uri("data:;base64,***", no_files).unwrap_err().to_string().contains("bad base64"));
+        assert!(resolve_uri("https://example.com/x.bin", no_files).unwrap_err().to_string().contains("scheme"));
+    }
+}

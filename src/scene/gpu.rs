@@ -1,0 +1,203 @@
+//! The scene on the GPU: vertex and index buffers (triangles grouped by material for per-material draws),
+//! materials, lights and textures, in the std430 layouts of `glsl/common/scene.glsl`.
+
+use super::{LightKind, Scene, TextureRef};
+use crate::vk::{vk, Buffer, Context, Image, ImageDesc, Sampler};
+use anyhow::Result;
+use std::sync::Arc;
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct GpuMaterial {
+    base_color: [f32; 4],
+    emission_transmission: [f32; 4],
+    params: [f32; 4],
+    specular_color: [f32; 4],
+    textures: [i32; 4],
+    uv_transform: [[f32; 4]; 6],
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct GpuLight {
+    position_type: [f32; 4],
+    direction_range: [f32; 4],
+    intensity_map: [f32; 4],
+    cone_ortho: [f32; 4],
+}
+
+/// Light type codes of scene.glsl.
+const LIGHT_POINT: f32 = 0.0;
+const LIGHT_SPOT: f32 = 1.0;
+const LIGHT_DIRECTIONAL: f32 = 2.0;
+
+/// A run of triangles of one material in the index buffer.
+#[derive(Clone, Copy, Debug)]
+pub struct DrawRange {
+    pub material: u32,
+    pub first_index: u32,
+    pub index_count: u32,
+}
+
+/// Where a light's distance map is: cube `index` (point, spot) or orthographic layer `index` (directional).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LightMap {
+    Cube { index: u32, centre: glam::Vec3 },
+    Ortho { index: u32, dir: glam::Vec3, centre: glam::Vec3, half_size: f32 },
+}
+
+pub struct SceneGpu {
+    pub vertices: Buffer,
+    pub indices: Buffer,
+    pub materials: Buffer,
+    pub lights: Buffer,
+    pub light_count: u32,
+    pub light_maps: Vec<LightMap>,
+    pub draws: Vec<DrawRange>,
+    pub textures: Vec<Image>,
+    /// One sampler per texture (glTF sampler state), parallel to `textures`.
+    pub samplers: Vec<Sampler>,
+    /// Per material: texture of its base colour, metallic-roughness and emissive slots.
+    pub material_textures: Vec<[Option<u32>; 3]>,
+    pub bounds: super::Bounds,
+}
+
+fn texture_slot(slot: &Option<TextureRef>) -> (i32, [[f32; 4]; 2]) {
+    match slot {
+        Some(t) => {
+            let m = t.transform;
+            (t.texture as i32, [[m[0][0], m[0][1], m[1][0], m[1][1]], [m[2][0], m[2][1], 0.0, 0.0]])
+        }
+        None => (-1, [[1.0, 0.0, 0.0, 1.0], [0.0; 4]]),
+    }
+}
+
+fn sampler_for(ctx: &Arc<Context>, name: &str, desc: &super::SamplerDesc) -> Result<Sampler> {
+    let wrap = |w: u32| match w {
+        0 => vk::SamplerAddressMode::CLAMP_TO_EDGE,
+        1 => vk::SamplerAddressMode::MIRRORED_REPEAT,
+        _ => vk::SamplerAddressMode::REPEAT,
+    };
+    let filter = if desc.nearest { vk::Filter::NEAREST } else { vk::Filter::LINEAR };
+    let info = vk::SamplerCreateInfo::default()
+        .mag_filter(filter)
+        .min_filter(filter)
+        .address_mode_u(wrap(desc.wrap_s))
+        .address_mode_v(wrap(desc.wrap_t))
+        .address_mode_w(vk::SamplerAddressMode::REPEAT)
+        .max_lod(0.0);
+    Sampler::new(ctx, name, &info)
+}
+
+impl SceneGpu {
+    pub fn upload(ctx: &Arc<Context>, scene: &Scene) -> Result<Self> {
+        // Group triangles by material: one draw per material keeps texture indices dynamically uniform.
+        let mut triangles: Vec<[u32; 3]> = scene.indices.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect();
+        let material_of = |t: &[u32; 3]| scene.vertices[t[0] as usize].material;
+        triangles.sort_by_key(material_of);
+        let mut draws: Vec<DrawRange> = Vec::new();
+        for (i, t) in triangles.iter().enumerate() {
+            let material = material_of(t);
+            match draws.last_mut() {
+                Some(d) if d.material == material => d.index_count += 3,
+                _ => draws.push(DrawRange { material, first_index: i as u32 * 3, index_count: 3 }),
+            }
+        }
+
+        let materials: Vec<GpuMaterial> = scene
+            .materials
+            .iter()
+            .map(|m| {
+                let slots = [texture_slot(&m.base_color_texture), texture_slot(&m.metallic_roughness_texture), texture_slot(&m.emissive_texture)];
+                let mut uv_transform = [[0.0; 4]; 6];
+                for (i, (_, t)) in slots.iter().enumerate() {
+                    uv_transform[2 * i] = t[0];
+                    uv_transform[2 * i + 1] = t[1];
+                }
+                GpuMaterial {
+                    base_color: m.base_color,
+                    emission_transmission: [m.emissive[0], m.emissive[1], m.emissive[2], m.transmission],
+                    params: [m.metallic, m.roughness, m.ior, m.specular],
+                    specular_color: [m.specular_color[0], m.specular_color[1], m.specular_color[2], f32::from(u8::from(m.volume))],
+                    textures: [slots[0].0, slots[1].0, slots[2].0, -1],
+                    uv_transform,
+                }
+            })
+            .collect();
+
+        let (centre, half_size) = (scene.bounds.center(), scene.bounds.radius().max(1e-3) * 1.01);
+        let (mut cubes, mut orthos) = (0u32, 0u32);
+        let mut light_maps = Vec::new();
+        let lights: Vec<GpuLight> = scene
+            .lights
+            .iter()
+            .map(|l| {
+                let (kind, map, cone_ortho) = match l.kind {
+                    LightKind::Directional => {
+                        light_maps.push(LightMap::Ortho { index: orthos, dir: l.direction, centre, half_size });
+                        orthos += 1;
+                        (LIGHT_DIRECTIONAL, orthos - 1, [centre.x, centre.y, centre.z, half_size])
+                    }
+                    LightKind::Point | LightKind::Spot { .. } => {
+                        light_maps.push(LightMap::Cube { index: cubes, centre: l.position });
+                        cubes += 1;
+                        match l.kind {
+                            LightKind::Spot { inner_cone, outer_cone } => {
+                                let (ci, co) = (inner_cone.cos(), outer_cone.cos());
+                                (LIGHT_SPOT, cubes - 1, [co, 1.0 / (ci - co).max(1e-3), 0.0, 0.0])
+                            }
+                            _ => (LIGHT_POINT, cubes - 1, [0.0; 4]),
+                        }
+                    }
+                };
+                GpuLight {
+                    position_type: [l.position.x, l.position.y, l.position.z, kind],
+                    direction_range: [l.direction.x, l.direction.y, l.direction.z, l.range.unwrap_or(0.0)],
+                    intensity_map: [l.intensity.x, l.intensity.y, l.intensity.z, map as f32],
+                    cone_ortho,
+                }
+            })
+            .collect();
+
+        let mut textures = Vec::with_capacity(scene.textures.len());
+        let mut samplers = Vec::with_capacity(scene.textures.len());
+        for (i, t) in scene.textures.iter().enumerate() {
+            let name = format!("texture {i} '{}'", t.name);
+            let format = if t.srgb { vk::Format::R8G8B8A8_SRGB } else { vk::Format::R8G8B8A8_UNORM };
+            let image = Image::new(
+                ctx,
+                ImageDesc { name: name.clone(), format, width: t.width, height: t.height, layers: 1, usage: vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST },
+            )?;
+            image.upload(&t.rgba8)?;
+            textures.push(image);
+            samplers.push(sampler_for(ctx, &name, &t.sampler)?);
+        }
+
+        let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
+        Ok(Self {
+            vertices: Buffer::with_data(ctx, "vertices", bytemuck::cast_slice(&scene.vertices), vk::BufferUsageFlags::VERTEX_BUFFER | storage)?,
+            indices: Buffer::with_data(ctx, "indices (by material)", bytemuck::cast_slice(&triangles), vk::BufferUsageFlags::INDEX_BUFFER | storage)?,
+            materials: Buffer::with_data(ctx, "materials", bytemuck::cast_slice(&materials), storage)?,
+            lights: Buffer::with_data(ctx, "lights", bytemuck::cast_slice(&lights), storage)?,
+            light_count: lights.len() as u32,
+            material_textures: scene
+                .materials
+                .iter()
+                .map(|m| [&m.base_color_texture, &m.metallic_roughness_texture, &m.emissive_texture].map(|t| t.map(|t| t.texture)))
+                .collect(),
+            light_maps,
+            draws,
+            textures,
+            samplers,
+            bounds: scene.bounds,
+        })
+    }
+
+    pub fn cube_count(&self) -> u32 {
+        self.light_maps.iter().filter(|m| matches!(m, LightMap::Cube { .. })).count() as u32
+    }
+
+    pub fn ortho_count(&self) -> u32 {
+        self.light_maps.len() as u32 - self.cube_count()
+    }
+}

@@ -1,0 +1,192 @@
+//! glTF 2.0 -> a flat, GPU-ready [`Scene`]: world-space triangles, materials, textures, lights, cameras.
+//!
+//! Loading validates what it reads and fails with an error that names the file and the problem; the renderer
+//! can then trust every index and every float in a `Scene`.
+
+mod camera;
+mod describe;
+pub mod gpu;
+mod gltf_load;
+mod lights_cli;
+
+pub use camera::{auto_camera, choose_camera, Camera, CameraOverride};
+pub use describe::describe;
+pub use gltf_load::{load, load_default, DEFAULT_SCENE_NAME};
+pub use lights_cli::{parse_light, parse_sun};
+
+use glam::Vec3;
+
+/// One vertex of the flattened scene, in world space (node transforms applied).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct Vertex {
+    pub position: [f32; 3],
+    /// Unit shading normal (flat face normal where the primitive has none, as glTF requires).
+    pub normal: [f32; 3],
+    pub uv: [f32; 2],
+    /// Index into [`Scene::materials`].
+    pub material: u32,
+}
+
+/// How a texture is sampled: glTF wrap modes (`gltf::texture::WrappingMode` as u32: 0 clamp, 1 mirrored, 2 repeat)
+/// and whether magnification/minification is nearest.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct SamplerDesc {
+    pub wrap_s: u32,
+    pub wrap_t: u32,
+    pub nearest: bool,
+}
+
+/// A decoded image, RGBA8, with the colour space it is read in (base colour and emissive are sRGB).
+#[derive(Clone, Debug)]
+pub struct Texture {
+    pub name: String,
+    pub width: u32,
+    pub height: u32,
+    pub rgba8: Vec<u8>,
+    pub srgb: bool,
+    pub sampler: SamplerDesc,
+}
+
+/// A texture reference of a material: texture index and the KHR_texture_transform as a 2x3 matrix (column-major,
+/// uv' = M * (u, v, 1)).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TextureRef {
+    pub texture: u32,
+    pub transform: [[f32; 2]; 3],
+}
+
+/// A glTF metallic-roughness material with the extensions photongi reads.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Material {
+    pub name: String,
+    /// Linear RGBA base colour factor.
+    pub base_color: [f32; 4],
+    pub base_color_texture: Option<TextureRef>,
+    pub metallic: f32,
+    pub roughness: f32,
+    /// Metallic in B, roughness in G (glTF layout).
+    pub metallic_roughness_texture: Option<TextureRef>,
+    /// Emitted radiance: emissiveFactor x KHR_materials_emissive_strength (W/(m2 sr) at efficacy 1).
+    pub emissive: [f32; 3],
+    pub emissive_texture: Option<TextureRef>,
+    /// KHR_materials_transmission factor (0 = opaque).
+    pub transmission: f32,
+    /// KHR_materials_ior (1.5 by default).
+    pub ior: f32,
+    /// KHR_materials_specular: specular factor and colour (1 and white by default).
+    pub specular: f32,
+    pub specular_color: [f32; 3],
+    /// KHR_materials_volume present: transmission is through a solid (refracting) body, else thin-walled.
+    pub volume: bool,
+    pub double_sided: bool,
+}
+
+impl Default for Material {
+    /// The glTF default material: white, fully rough, dielectric.
+    fn default() -> Self {
+        Self {
+            name: "default".into(),
+            base_color: [1.0; 4],
+            base_color_texture: None,
+            metallic: 1.0,
+            roughness: 1.0,
+            metallic_roughness_texture: None,
+            emissive: [0.0; 3],
+            emissive_texture: None,
+            transmission: 0.0,
+            ior: 1.5,
+            specular: 1.0,
+            specular_color: [1.0; 3],
+            volume: false,
+            double_sided: false,
+        }
+    }
+}
+
+impl Material {
+    pub fn is_emissive(&self) -> bool {
+        self.emissive.iter().any(|&e| e > 0.0)
+    }
+    /// Mirror-like or refracting: a material that makes caustic paths (L S+ D).
+    pub fn is_specular(&self) -> bool {
+        self.transmission > 0.0 || (self.metallic > 0.5 && self.roughness < 0.2)
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LightKind {
+    Point,
+    /// Cone angles in radians, as KHR_lights_punctual.
+    Spot { inner_cone: f32, outer_cone: f32 },
+    Directional,
+}
+
+/// A punctual light in world space. `intensity` is linear RGB colour x glTF intensity, read radiometrically:
+/// W/sr for point and spot (cd), W/m2 for directional (lux).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Light {
+    pub name: String,
+    pub kind: LightKind,
+    pub position: Vec3,
+    /// Unit direction the light travels in (the node's -Z), for spot and directional lights.
+    pub direction: Vec3,
+    pub intensity: Vec3,
+    /// KHR_lights_punctual range (None = infinite).
+    pub range: Option<f32>,
+}
+
+/// Axis-aligned bounds of the scene's triangles.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Bounds {
+    pub min: Vec3,
+    pub max: Vec3,
+}
+
+impl Bounds {
+    pub fn empty() -> Self {
+        Self { min: Vec3::splat(f32::INFINITY), max: Vec3::splat(f32::NEG_INFINITY) }
+    }
+    pub fn grow(&mut self, p: Vec3) {
+        self.min = self.min.min(p);
+        self.max = self.max.max(p);
+    }
+    pub fn center(&self) -> Vec3 {
+        (self.min + self.max) * 0.5
+    }
+    /// Radius of the bounding sphere around [`Bounds::center`].
+    pub fn radius(&self) -> f32 {
+        (self.max - self.min).length() * 0.5
+    }
+}
+
+/// The flattened scene the renderer consumes.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    /// Where it came from (a path, or the name of the embedded default scene), for messages.
+    pub source: String,
+    pub vertices: Vec<Vertex>,
+    /// Three per triangle, each < vertices.len().
+    pub indices: Vec<u32>,
+    pub materials: Vec<Material>,
+    pub textures: Vec<Texture>,
+    pub lights: Vec<Light>,
+    pub cameras: Vec<Camera>,
+    pub bounds: Bounds,
+    pub extensions_used: Vec<String>,
+    /// Things skipped or defaulted while loading (non-triangle primitives, ...), printed by the CLI.
+    pub warnings: Vec<String>,
+}
+
+impl Scene {
+    pub fn triangle_count(&self) -> usize {
+        self.indices.len() / 3
+    }
+    /// Triangles whose material emits light.
+    pub fn emissive_triangle_count(&self) -> usize {
+        self.indices
+            .chunks_exact(3)
+            .filter(|t| self.materials[self.vertices[t[0] as usize].material as usize].is_emissive())
+            .count()
+    }
+}

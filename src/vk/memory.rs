@@ -1,0 +1,285 @@
+//! Buffers, images and samplers backed by named gpu-allocator allocations; each frees itself on drop.
+
+use super::barrier::{buffer_barrier, image_barrier, Access};
+use super::Context;
+use anyhow::{Context as _, Result};
+use ash::vk;
+use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
+pub use gpu_allocator::MemoryLocation;
+use std::sync::{Arc, Mutex};
+
+pub struct Buffer {
+    ctx: Arc<Context>,
+    pub raw: vk::Buffer,
+    pub size: u64,
+    allocation: Option<Allocation>,
+}
+
+impl Buffer {
+    pub fn new(
+        ctx: &Arc<Context>,
+        name: &str,
+        size: u64,
+        usage: vk::BufferUsageFlags,
+        location: MemoryLocation,
+    ) -> Result<Self> {
+        // Vulkan forbids zero-sized buffers; an empty list still gets a valid (tiny) binding.
+        let size = size.max(16);
+        let raw = unsafe {
+            ctx.device.create_buffer(
+                &vk::BufferCreateInfo::default().size(size).usage(usage).sharing_mode(vk::SharingMode::EXCLUSIVE),
+                None,
+            )?
+        };
+        let requirements = unsafe { ctx.device.get_buffer_memory_requirements(raw) };
+        let allocation = ctx
+            .allocator()
+            .allocate(&AllocationCreateDesc {
+                name,
+                requirements,
+                location,
+                linear: true,
+                allocation_scheme: AllocationScheme::GpuAllocatorManaged,
+            })
+            .with_context(|| format!("allocating buffer '{name}' of {size} bytes"));
+        let allocation = match allocation {
+            Ok(a) => a,
+            Err(e) => {
+                unsafe { ctx.device.destroy_buffer(raw, None) };
+                return Err(e);
+            }
+        };
+        unsafe { ctx.device.bind_buffer_memory(raw, allocation.memory(), allocation.offset())? };
+        ctx.set_name(raw, name);
+        Ok(Self { ctx: ctx.clone(), raw, size, allocation: Some(allocation) })
+    }
+
+    /// A GPU-only buffer holding `data`, uploaded through a staging buffer; ready for any read afterwards.
+    pub fn with_data(ctx: &Arc<Context>, name: &str, data: &[u8], usage: vk::BufferUsageFlags) -> Result<Self> {
+        let buffer = Self::new(ctx, name, data.len() as u64, usage | vk::BufferUsageFlags::TRANSFER_DST, MemoryLocation::GpuOnly)?;
+        let staging = Self::staging(ctx, name, data)?;
+        ctx.submit_and_wait(&format!("upload {name}"), |cmd| {
+            let region = [vk::BufferCopy::default().size(data.len().max(1) as u64)];
+            if !data.is_empty() {
+                unsafe { ctx.device.cmd_copy_buffer(cmd, staging.raw, buffer.raw, &region) };
+            }
+            buffer_barrier(ctx, cmd, &buffer, Access::TransferDst, Access::AnyRead);
+            Ok(())
+        })?;
+        Ok(buffer)
+    }
+
+    /// A host-visible buffer filled with `data`, the source of an upload copy.
+    pub fn staging(ctx: &Arc<Context>, name: &str, data: &[u8]) -> Result<Self> {
+        let mut staging = Self::new(
+            ctx,
+            &format!("{name} (staging)"),
+            data.len() as u64,
+            vk::BufferUsageFlags::TRANSFER_SRC,
+            MemoryLocation::CpuToGpu,
+        )?;
+        staging.mapped_mut()?[..data.len()].copy_from_slice(data);
+        Ok(staging)
+    }
+
+    /// The mapped bytes of a host-visible buffer (after the GPU work that wrote it has been waited for).
+    pub fn mapped(&self) -> Result<&[u8]> {
+        let a = self.allocation.as_ref().expect("live allocation");
+        a.mapped_slice().context("buffer is not host-visible")
+    }
+
+    pub fn mapped_mut(&mut self) -> Result<&mut [u8]> {
+        let a = self.allocation.as_mut().expect("live allocation");
+        a.mapped_slice_mut().context("buffer is not host-visible")
+    }
+}
+
+impl Drop for Buffer {
+    fn drop(&mut self) {
+        if let Some(a) = self.allocation.take() {
+            // Freeing can only fail on a foreign allocation, which cannot happen here.
+            let _ = self.ctx.allocator().free(a);
+        }
+        unsafe { self.ctx.device.destroy_buffer(self.raw, None) };
+    }
+}
+
+/// What an image is: a 2D image, or an array of `layers`.
+#[derive(Clone, Debug)]
+pub struct ImageDesc {
+    pub name: String,
+    pub format: vk::Format,
+    pub width: u32,
+    pub height: u32,
+    pub layers: u32,
+    pub usage: vk::ImageUsageFlags,
+}
+
+pub struct Image {
+    ctx: Arc<Context>,
+    pub raw: vk::Image,
+    /// A view of every layer (2D, or 2D array when there are several).
+    pub view: vk::ImageView,
+    pub desc: ImageDesc,
+    allocation: Option<Allocation>,
+    /// Extra views made by [`Image::layer_view`], destroyed with the image.
+    extra_views: Mutex<Vec<vk::ImageView>>,
+}
+
+impl Image {
+    pub fn new(ctx: &Arc<Context>, desc: ImageDesc) -> Result<Self> {
+        let limit = ctx.limits.max_image_dimension2_d;
+        if desc.width == 0 || desc.height == 0 || desc.width > limit || desc.height > limit {
+            anyhow::bail!(
+                "image '{}' of {}x{} is outside what the device supports (1..={limit} per side)",
+                desc.name,
+                desc.width,
+                desc.height
+            );
+        }
+        let raw = unsafe {
+            ctx.device.create_image(
+                &vk::ImageCreateInfo::default()
+                    .image_type(vk::ImageType::TYPE_2D)
+                    .format(desc.format)
+                    .extent(vk::Extent3D { width: desc.width, height: desc.height, depth: 1 })
+                    .mip_levels(1)
+                    .array_layers(desc.layers)
+                    .samples(vk::SampleCountFlags::TYPE_1)
+                    .tiling(vk::ImageTiling::OPTIMAL)
+                    .usage(desc.usage)
+                    .initial_layout(vk::ImageLayout::UNDEFINED),
+                None,
+            )
+        }
+        .with_context(|| format!("creating image '{}' ({}x{}x{})", desc.name, desc.width, desc.height, desc.layers))?;
+        let requirements = unsafe { ctx.device.get_image_memory_requirements(raw) };
+        let allocation = ctx
+            .allocator()
+            .allocate(&AllocationCreateDesc {
+                name: &desc.name,
+                requirements,
+                location: MemoryLocation::GpuOnly,
+                linear: false,
+                allocation_scheme: AllocationScheme::GpuAllocatorManaged,
+            })
+            .with_context(|| format!("allocating image '{}' ({} bytes)", desc.name, requirements.size));
+        let allocation = match allocation {
+            Ok(a) => a,
+            Err(e) => {
+                unsafe { ctx.device.destroy_image(raw, None) };
+                return Err(e);
+            }
+        };
+        unsafe { ctx.device.bind_image_memory(raw, allocation.memory(), allocation.offset())? };
+        ctx.set_name(raw, &desc.name);
+        let mut image = Self { ctx: ctx.clone(), raw, view: vk::ImageView::null(), desc, allocation: Some(allocation), extra_views: Mutex::new(Vec::new()) };
+        let view_type = if image.desc.layers == 1 { vk::ImageViewType::TYPE_2D } else { vk::ImageViewType::TYPE_2D_ARRAY };
+        image.view = image.make_view(0, image.desc.layers, view_type, "all layers")?;
+        Ok(image)
+    }
+
+    fn aspect(&self) -> vk::ImageAspectFlags {
+        match self.desc.format {
+            vk::Format::D32_SFLOAT | vk::Format::D16_UNORM => vk::ImageAspectFlags::DEPTH,
+            _ => vk::ImageAspectFlags::COLOR,
+        }
+    }
+
+    /// Every layer of the image, for barriers.
+    pub fn full_range(&self) -> vk::ImageSubresourceRange {
+        vk::ImageSubresourceRange::default().aspect_mask(self.aspect()).level_count(1).layer_count(self.desc.layers)
+    }
+
+    fn make_view(&self, base: u32, count: u32, view_type: vk::ImageViewType, what: &str) -> Result<vk::ImageView> {
+        let range = vk::ImageSubresourceRange::default()
+            .aspect_mask(self.aspect())
+            .level_count(1)
+            .base_array_layer(base)
+            .layer_count(count);
+        let view = unsafe {
+            self.ctx.device.create_image_view(
+                &vk::ImageViewCreateInfo::default()
+                    .image(self.raw)
+                    .view_type(view_type)
+                    .format(self.desc.format)
+                    .subresource_range(range),
+                None,
+            )?
+        };
+        self.ctx.set_name(view, &format!("{} ({what})", self.desc.name));
+        Ok(view)
+    }
+
+    /// A 2D-array view of `count` layers from `base` (the six faces of one cube as a multiview target; an
+    /// array of any size for `sampler2DArray`).
+    pub fn layer_view(&self, base: u32, count: u32) -> Result<vk::ImageView> {
+        let view = self.make_view(base, count, vk::ImageViewType::TYPE_2D_ARRAY, &format!("layers {base}..{}", base + count))?;
+        self.extra_views.lock().expect("views lock").push(view);
+        Ok(view)
+    }
+
+    /// Uploads tightly packed texels of layer 0 and leaves the image ready for sampling in any shader.
+    pub fn upload(&self, texels: &[u8]) -> Result<()> {
+        let ctx = &self.ctx;
+        let staging = Buffer::staging(ctx, &self.desc.name, texels)?;
+        ctx.submit_and_wait(&format!("upload {}", self.desc.name), |cmd| {
+            image_barrier(ctx, cmd, self, Access::Undefined, Access::TransferDst);
+            let region = [vk::BufferImageCopy::default()
+                .image_subresource(vk::ImageSubresourceLayers::default().aspect_mask(self.aspect()).layer_count(1))
+                .image_extent(vk::Extent3D { width: self.desc.width, height: self.desc.height, depth: 1 })];
+            unsafe {
+                ctx.device.cmd_copy_buffer_to_image(cmd, staging.raw, self.raw, vk::ImageLayout::TRANSFER_DST_OPTIMAL, &region)
+            };
+            image_barrier(ctx, cmd, self, Access::TransferDst, Access::AnySampled);
+            Ok(())
+        })
+    }
+}
+
+impl Drop for Image {
+    fn drop(&mut self) {
+        unsafe {
+            for view in self.extra_views.get_mut().expect("views lock").drain(..) {
+                self.ctx.device.destroy_image_view(view, None);
+            }
+            self.ctx.device.destroy_image_view(self.view, None);
+        }
+        if let Some(a) = self.allocation.take() {
+            let _ = self.ctx.allocator().free(a);
+        }
+        unsafe { self.ctx.device.destroy_image(self.raw, None) };
+    }
+}
+
+/// A sampler object, destroyed on drop.
+pub struct Sampler {
+    ctx: Arc<Context>,
+    pub raw: vk::Sampler,
+}
+
+impl Sampler {
+    pub fn new(ctx: &Arc<Context>, name: &str, info: &vk::SamplerCreateInfo) -> Result<Self> {
+        let raw = unsafe { ctx.device.create_sampler(info, None)? };
+        ctx.set_name(raw, name);
+        Ok(Self { ctx: ctx.clone(), raw })
+    }
+
+    /// Nearest texel, clamped: for distance maps, which must never be filtered.
+    pub fn nearest_clamped(ctx: &Arc<Context>, name: &str) -> Result<Self> {
+        let info = vk::SamplerCreateInfo::default()
+            .mag_filter(vk::Filter::NEAREST)
+            .min_filter(vk::Filter::NEAREST)
+            .mipmap_mode(vk::SamplerMipmapMode::NEAREST)
+            .address_mode_u(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+            .address_mode_v(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+            .address_mode_w(vk::SamplerAddressMode::CLAMP_TO_EDGE);
+        Self::new(ctx, name, &info)
+    }
+}
+
+impl Drop for Sampler {
+    fn drop(&mut self) {
+        unsafe { self.ctx.device.destroy_sampler(self.raw, None) };
+    }
+}
