@@ -3,9 +3,6 @@
 // Writes the G-buffer of the camera; every draw is one material, with its textures bound.
 #include "scene.glsl"
 
-// glTF front faces are counter-clockwise; whether the rasteriser calls them front depends on the clip-space
-// y flip, so the pass tells the shader which gl_FrontFacing value means "glTF front".
-layout(constant_id = 0) const uint FRONT_IS_FRONT_FACING = 1;
 
 layout(location = 0) in vec3 world_position;
 layout(location = 1) in vec3 world_normal;
@@ -39,10 +36,12 @@ void main() {
     vec3 n = normalize(world_normal);
     // Surfaces reflect on both sides (as the reference assumes): shade with the normal facing the viewer.
     if (dot(n, to_eye) < 0.0) n = -n;
-    bool glTF_front = gl_FrontFacing == (FRONT_IS_FRONT_FACING == 1u);
 
     out_position_depth = vec4(world_position, dot(-to_eye, pc.forward.xyz));
     out_normal_roughness = vec4(n, clamp(m.params.y * mr.g, 0.0, 1.0));
     out_base_metallic = vec4(base.rgb, clamp(m.params.x * mr.b, 0.0, 1.0));
-    out_emission_material = vec4(glTF_front ? emission : vec3(0.0), float(pc.material));
+    // glTF front faces are counter-clockwise. Vulkan decides facing in framebuffer coordinates (y down) and the
+    // camera projection flips clip-space y, so the flips cancel and CCW front faces are gl_FrontFacing under
+    // FrontFace::COUNTER_CLOCKWISE (tests/emission.rs checks both windings).
+    out_emission_material = vec4(gl_FrontFacing ? emission : vec3(0.0), float(pc.material));
 }

@@ -29,10 +29,6 @@ pub struct GBuffer {
     placeholder: (Image, Sampler),
 }
 
-/// The fragment shader's FRONT_IS_FRONT_FACING: with the clip-space y flip of `Camera::projection`, a glTF
-/// counter-clockwise triangle is clockwise in Vulkan framebuffer coordinates, so it is not "front facing"
-/// under FrontFace::COUNTER_CLOCKWISE (checked by tests/render.rs).
-const FRONT_IS_FRONT_FACING: u32 = 0;
 
 impl GBuffer {
     pub fn new(ctx: &Arc<Context>, width: u32, height: u32) -> Result<Self> {
@@ -63,7 +59,7 @@ impl GBuffer {
                 depth_format: Some(vk::Format::D32_SFLOAT),
                 bindings: &[Binding::storage_buffer(0), Binding::sampled(1, 1), Binding::sampled(2, 1), Binding::sampled(3, 1)],
                 push_bytes: std::mem::size_of::<Push>() as u32,
-                spec: &[FRONT_IS_FRONT_FACING],
+                spec: &[],
             },
         )?;
         Ok(Self {

@@ -4,13 +4,16 @@
 //! the file and the problem, and every accessor is range- and type-checked before gltf's reader touches it
 //! (the reader panics on some malformed input).
 
-use super::{Bounds, Camera, Light, LightKind, Material, SamplerDesc, Scene, Texture, TextureRef, Vertex};
+use super::{
+    Bounds, Camera, Light, LightKind, Material, SamplerDesc, Scene, Texture, TextureRef, Vertex,
+};
 use anyhow::{anyhow, bail, Context, Result};
 use base64::Engine as _;
 use glam::{Mat3, Mat4, Vec2, Vec3};
 use gltf::accessor::{DataType, Dimensions};
 use gltf::mesh::{Mode, Semantic};
 use std::borrow::Cow;
+use std::collections::hash_map::Entry;
 use std::collections::{HashMap, HashSet};
 use std::path::Path;
 
@@ -32,10 +35,16 @@ const SUPPORTED_EXTENSIONS: &[&str] = &[
 ];
 
 const VEC3_F32: &[(DataType, Dimensions)] = &[(DataType::F32, Dimensions::Vec3)];
-const TEXCOORD: &[(DataType, Dimensions)] =
-    &[(DataType::F32, Dimensions::Vec2), (DataType::U8, Dimensions::Vec2), (DataType::U16, Dimensions::Vec2)];
-const INDEX: &[(DataType, Dimensions)] =
-    &[(DataType::U8, Dimensions::Scalar), (DataType::U16, Dimensions::Scalar), (DataType::U32, Dimensions::Scalar)];
+const TEXCOORD: &[(DataType, Dimensions)] = &[
+    (DataType::F32, Dimensions::Vec2),
+    (DataType::U8, Dimensions::Vec2),
+    (DataType::U16, Dimensions::Vec2),
+];
+const INDEX: &[(DataType, Dimensions)] = &[
+    (DataType::U8, Dimensions::Scalar),
+    (DataType::U16, Dimensions::Scalar),
+    (DataType::U32, Dimensions::Scalar),
+];
 
 /// Reads what a relative (still percent-encoded) URI names: a file beside the glTF, or an embedded asset.
 type UriReader<'a> = &'a dyn Fn(&str) -> Result<Vec<u8>>;
@@ -45,7 +54,9 @@ pub fn load(path: &Path) -> Result<Scene> {
     let source = path.display().to_string();
     let bytes = read_file(path).map_err(|e| anyhow!("{source}: {e}"))?;
     let dir = path.parent().unwrap_or(Path::new(""));
-    load_bytes(&source, &bytes, &|uri| read_file(&dir.join(String::from_utf8_lossy(&percent_decode(uri)).as_ref())))
+    load_bytes(&source, &bytes, &|uri| {
+        read_file(&dir.join(String::from_utf8_lossy(&percent_decode(uri)).as_ref()))
+    })
 }
 
 /// The embedded default scene (assets/CornellBox-Point), resolved from memory.
@@ -99,17 +110,22 @@ fn convert(source: &str, bytes: &[u8], read_uri: UriReader) -> Result<Scene> {
             lights.push(convert_light(node, &light, world).with_context(|| label.clone())?);
         }
         if let Some(camera) = node.camera() {
-            match convert_camera(node, &camera, world, cameras.len()).with_context(|| label.clone())? {
+            match convert_camera(node, &camera, world, cameras.len())
+                .with_context(|| label.clone())?
+            {
                 Some(camera) => cameras.push(camera),
-                None => warnings.push(format!("{label}: orthographic camera {} skipped (only perspective)", camera.index())),
+                None => warnings.push(format!(
+                    "{label}: orthographic camera {} skipped (only perspective)",
+                    camera.index()
+                )),
             }
         }
         if let Some(mesh) = node.mesh() {
-            if !meshes.contains_key(&mesh.index()) {
-                let primitives = loader.read_mesh(&mesh)?;
-                meshes.insert(mesh.index(), primitives);
-            }
-            for primitive in &meshes[&mesh.index()] {
+            let primitives = match meshes.entry(mesh.index()) {
+                Entry::Occupied(read) => read.into_mut(),
+                Entry::Vacant(slot) => slot.insert(loader.read_mesh(&mesh)?),
+            };
+            for primitive in primitives.iter() {
                 emit(primitive, *world, &mut vertices, &mut indices);
             }
         }
@@ -148,13 +164,18 @@ fn convert(source: &str, bytes: &[u8], read_uri: UriReader) -> Result<Scene> {
 
 /// Parses and validates; extensionsRequired is checked against what this loader reads (not gltf's own list).
 fn parse(bytes: &[u8]) -> Result<gltf::Gltf> {
-    let gltf::Gltf { document, blob } = gltf::Gltf::from_slice_without_validation(bytes).map_err(|e| match e {
-        gltf::Error::Binary(e) => anyhow!("invalid GLB: {e}"),
-        e => anyhow!("invalid glTF JSON: {e}"),
-    })?;
+    let gltf::Gltf { document, blob } =
+        gltf::Gltf::from_slice_without_validation(bytes).map_err(|e| match e {
+            gltf::Error::Binary(e) => anyhow!("invalid GLB: {e}"),
+            e => anyhow!("invalid glTF JSON: {e}"),
+        })?;
     let mut json = document.into_json();
-    let unsupported: Vec<&str> =
-        json.extensions_required.iter().map(String::as_str).filter(|e| !SUPPORTED_EXTENSIONS.contains(e)).collect();
+    let unsupported: Vec<&str> = json
+        .extensions_required
+        .iter()
+        .map(String::as_str)
+        .filter(|e| !SUPPORTED_EXTENSIONS.contains(e))
+        .collect();
     if !unsupported.is_empty() {
         bail!(
             "requires unsupported extension(s) {} (photongi reads {})",
@@ -165,8 +186,10 @@ fn parse(bytes: &[u8]) -> Result<gltf::Gltf> {
     json.extensions_required.clear();
     let document = gltf::Document::from_json(json).map_err(|e| match e {
         gltf::Error::Validation(errors) => {
-            let list: Vec<String> =
-                errors.iter().map(|(path, e)| format!("{path}: {}", e.to_string().to_lowercase())).collect();
+            let list: Vec<String> = errors
+                .iter()
+                .map(|(path, e)| format!("{path}: {}", e.to_string().to_lowercase()))
+                .collect();
             anyhow!("invalid glTF: {}", list.join("; "))
         }
         e => anyhow!("invalid glTF: {e}"),
@@ -175,14 +198,20 @@ fn parse(bytes: &[u8]) -> Result<gltf::Gltf> {
 }
 
 /// Every buffer's bytes (at least its byteLength), with every buffer view checked to lie inside its buffer.
-fn resolve_buffers(doc: &gltf::Document, mut blob: Option<Vec<u8>>, read_uri: UriReader) -> Result<Vec<Vec<u8>>> {
+fn resolve_buffers(
+    doc: &gltf::Document,
+    mut blob: Option<Vec<u8>>,
+    read_uri: UriReader,
+) -> Result<Vec<Vec<u8>>> {
     let buffers = doc
         .buffers()
         .map(|buffer| {
             let (label, data) = match buffer.source() {
                 gltf::buffer::Source::Bin => {
                     let label = format!("buffer {} (GLB BIN chunk)", buffer.index());
-                    let data = blob.take().ok_or_else(|| anyhow!("{label}: the file has no BIN chunk"))?;
+                    let data = blob
+                        .take()
+                        .ok_or_else(|| anyhow!("{label}: the file has no BIN chunk"))?;
                     (label, data)
                 }
                 gltf::buffer::Source::Uri(uri) => {
@@ -192,14 +221,22 @@ fn resolve_buffers(doc: &gltf::Document, mut blob: Option<Vec<u8>>, read_uri: Ur
                 }
             };
             if data.len() < buffer.length() {
-                bail!("{label}: truncated: byteLength is {} but it holds {} bytes", buffer.length(), data.len());
+                bail!(
+                    "{label}: truncated: byteLength is {} but it holds {} bytes",
+                    buffer.length(),
+                    data.len()
+                );
             }
             Ok(data)
         })
         .collect::<Result<Vec<_>>>()?;
     for view in doc.views() {
         let buffer = view.buffer();
-        if view.offset().checked_add(view.length()).is_none_or(|end| end > buffer.length()) {
+        if view
+            .offset()
+            .checked_add(view.length())
+            .is_none_or(|end| end > buffer.length())
+        {
             bail!(
                 "bufferView {}: bytes {}..+{} lie outside buffer {} ({} bytes)",
                 view.index(),
@@ -216,7 +253,9 @@ fn resolve_buffers(doc: &gltf::Document, mut blob: Option<Vec<u8>>, read_uri: Ur
 fn resolve_uri(uri: &str, read_uri: UriReader) -> Result<Vec<u8>> {
     match uri.strip_prefix("data:") {
         Some(data) => {
-            let (header, payload) = data.split_once(',').context("malformed data: URI (no ',')")?;
+            let (header, payload) = data
+                .split_once(',')
+                .context("malformed data: URI (no ',')")?;
             if header.ends_with(";base64") {
                 base64::engine::general_purpose::STANDARD
                     .decode(payload)
@@ -225,7 +264,9 @@ fn resolve_uri(uri: &str, read_uri: UriReader) -> Result<Vec<u8>> {
                 Ok(percent_decode(payload))
             }
         }
-        None if uri.contains("://") => bail!("unsupported URI scheme (only relative paths and data: URIs)"),
+        None if uri.contains("://") => {
+            bail!("unsupported URI scheme (only relative paths and data: URIs)")
+        }
         None => read_uri(uri),
     }
 }
@@ -277,12 +318,22 @@ fn walk(doc: &gltf::Document) -> Result<Vec<(gltf::Node<'_>, Mat4)>> {
     let roots: Vec<gltf::Node> = match doc.default_scene().or_else(|| doc.scenes().next()) {
         Some(scene) => scene.nodes().collect(),
         None => {
-            let children: HashSet<usize> = doc.nodes().flat_map(|n| n.children()).map(|c| c.index()).collect();
-            doc.nodes().filter(|n| !children.contains(&n.index())).collect()
+            let children: HashSet<usize> = doc
+                .nodes()
+                .flat_map(|n| n.children())
+                .map(|c| c.index())
+                .collect();
+            doc.nodes()
+                .filter(|n| !children.contains(&n.index()))
+                .collect()
         }
     };
     let mut seen = vec![false; doc.nodes().len()];
-    let mut stack: Vec<(gltf::Node, Mat4)> = roots.into_iter().rev().map(|n| (n, Mat4::IDENTITY)).collect();
+    let mut stack: Vec<(gltf::Node, Mat4)> = roots
+        .into_iter()
+        .rev()
+        .map(|n| (n, Mat4::IDENTITY))
+        .collect();
     let mut out = Vec::new();
     while let Some((node, parent)) = stack.pop() {
         let label = label("node", node.index(), node.name());
@@ -300,23 +351,37 @@ fn walk(doc: &gltf::Document) -> Result<Vec<(gltf::Node<'_>, Mat4)>> {
     Ok(out)
 }
 
-fn convert_light(node: &gltf::Node, light: &gltf::khr_lights_punctual::Light, world: &Mat4) -> Result<Light> {
+fn convert_light(
+    node: &gltf::Node,
+    light: &gltf::khr_lights_punctual::Light,
+    world: &Mat4,
+) -> Result<Light> {
     use gltf::khr_lights_punctual::Kind;
     let kind = match light.kind() {
         Kind::Point => LightKind::Point,
-        Kind::Spot { inner_cone_angle, outer_cone_angle } => {
-            LightKind::Spot { inner_cone: inner_cone_angle, outer_cone: outer_cone_angle }
-        }
+        Kind::Spot {
+            inner_cone_angle,
+            outer_cone_angle,
+        } => LightKind::Spot {
+            inner_cone: inner_cone_angle,
+            outer_cone: outer_cone_angle,
+        },
         Kind::Directional => LightKind::Directional,
     };
     let direction = match (world.transform_vector3(Vec3::NEG_Z).try_normalize(), kind) {
         (Some(direction), _) => direction,
         // A point light has no use for a direction; the others need a non-singular node transform.
         (None, LightKind::Point) => Vec3::NEG_Z,
-        (None, _) => bail!("light {}: the node's transform is singular, so it has no direction", light.index()),
+        (None, _) => bail!(
+            "light {}: the node's transform is singular, so it has no direction",
+            light.index()
+        ),
     };
     Ok(Light {
-        name: light.name().or(node.name()).map_or_else(|| format!("light {}", light.index()), str::to_owned),
+        name: light
+            .name()
+            .or(node.name())
+            .map_or_else(|| format!("light {}", light.index()), str::to_owned),
         kind,
         position: world.transform_point3(Vec3::ZERO),
         direction,
@@ -326,7 +391,12 @@ fn convert_light(node: &gltf::Node, light: &gltf::khr_lights_punctual::Light, wo
 }
 
 /// A perspective camera (zfar infinite where glTF gives none), or None for an orthographic one.
-fn convert_camera(node: &gltf::Node, camera: &gltf::Camera, world: &Mat4, slot: usize) -> Result<Option<Camera>> {
+fn convert_camera(
+    node: &gltf::Node,
+    camera: &gltf::Camera,
+    world: &Mat4,
+    slot: usize,
+) -> Result<Option<Camera>> {
     let gltf::camera::Projection::Perspective(p) = camera.projection() else {
         return Ok(None);
     };
@@ -334,10 +404,16 @@ fn convert_camera(node: &gltf::Node, camera: &gltf::Camera, world: &Mat4, slot: 
     let up = world.transform_vector3(Vec3::Y);
     let frame = forward.and_then(|f| Some((f, (up - f * up.dot(f)).try_normalize()?)));
     let Some((forward, up)) = frame else {
-        bail!("camera {}: the node's transform is singular, so it has no view direction", camera.index());
+        bail!(
+            "camera {}: the node's transform is singular, so it has no view direction",
+            camera.index()
+        );
     };
     Ok(Some(Camera {
-        name: camera.name().or(node.name()).map_or_else(|| format!("camera {slot}"), str::to_owned),
+        name: camera
+            .name()
+            .or(node.name())
+            .map_or_else(|| format!("camera {slot}"), str::to_owned),
         eye: world.transform_point3(Vec3::ZERO),
         forward,
         up,
@@ -358,13 +434,25 @@ struct LocalPrimitive {
 
 /// Appends a primitive instance in world space. Normals go through the inverse transpose; a mirroring transform
 /// gets its winding reversed so that CCW stays front-facing; missing normals become flat face normals.
-fn emit(primitive: &LocalPrimitive, world: Mat4, vertices: &mut Vec<Vertex>, indices: &mut Vec<u32>) {
+fn emit(
+    primitive: &LocalPrimitive,
+    world: Mat4,
+    vertices: &mut Vec<Vertex>,
+    indices: &mut Vec<u32>,
+) {
     let linear = Mat3::from_mat4(world);
     let normal_matrix = linear.inverse().transpose();
     let mirrored = linear.determinant() < 0.0;
-    let positions: Vec<Vec3> = primitive.positions.iter().map(|&p| world.transform_point3(p)).collect();
-    let triangles: Vec<[u32; 3]> =
-        primitive.triangles.iter().map(|&[a, b, c]| if mirrored { [a, c, b] } else { [a, b, c] }).collect();
+    let positions: Vec<Vec3> = primitive
+        .positions
+        .iter()
+        .map(|&p| world.transform_point3(p))
+        .collect();
+    let triangles: Vec<[u32; 3]> = primitive
+        .triangles
+        .iter()
+        .map(|&[a, b, c]| if mirrored { [a, c, b] } else { [a, b, c] })
+        .collect();
     // Unnormalised: its length is twice the area, which weights the averages below.
     let face_normal = |[a, b, c]: [u32; 3]| {
         let [a, b, c] = [a, b, c].map(|i| positions[i as usize]);
@@ -389,7 +477,10 @@ fn emit(primitive: &LocalPrimitive, world: Mat4, vertices: &mut Vec<Vertex>, ind
             }
         }
         Some(normals) => {
-            let mut normals: Vec<Vec3> = normals.iter().map(|&n| (normal_matrix * n).normalize_or_zero()).collect();
+            let mut normals: Vec<Vec3> = normals
+                .iter()
+                .map(|&n| (normal_matrix * n).normalize_or_zero())
+                .collect();
             // Zero normals (in the data, or from a singular transform) take the normal of the faces around them.
             let broken: Vec<bool> = normals.iter().map(|&n| n == Vec3::ZERO).collect();
             if broken.contains(&true) {
@@ -400,7 +491,8 @@ fn emit(primitive: &LocalPrimitive, world: Mat4, vertices: &mut Vec<Vertex>, ind
                 }
             }
             let base = vertices.len() as u32;
-            vertices.extend((0..positions.len() as u32).map(|i| vertex(i, unit(normals[i as usize]))));
+            vertices
+                .extend((0..positions.len() as u32).map(|i| vertex(i, unit(normals[i as usize]))));
             indices.extend(triangles.iter().flatten().map(|&i| base + i));
         }
     }
@@ -411,7 +503,11 @@ fn emit(primitive: &LocalPrimitive, world: Mat4, vertices: &mut Vec<Vertex>, ind
 fn check_accessor(accessor: &gltf::Accessor, allowed: &[(DataType, Dimensions)]) -> Result<()> {
     let layout = (accessor.data_type(), accessor.dimensions());
     if !allowed.contains(&layout) {
-        bail!("layout {:?} {:?} is not one this attribute can have ({allowed:?})", layout.0, layout.1);
+        bail!(
+            "layout {:?} {:?} is not one this attribute can have ({allowed:?})",
+            layout.0,
+            layout.1
+        );
     }
     if accessor.count() == 0 {
         bail!("count is 0");
@@ -426,19 +522,43 @@ fn check_accessor(accessor: &gltf::Accessor, allowed: &[(DataType, Dimensions)])
             gltf::accessor::sparse::IndexType::U16 => 2,
             gltf::accessor::sparse::IndexType::U32 => 4,
         };
-        check_elements(&indices.view(), indices.offset(), index_size, sparse.count()).context("sparse indices")?;
-        check_elements(&values.view(), values.offset(), accessor.size(), sparse.count()).context("sparse values")?;
+        check_elements(
+            &indices.view(),
+            indices.offset(),
+            index_size,
+            sparse.count(),
+        )
+        .context("sparse indices")?;
+        check_elements(
+            &values.view(),
+            values.offset(),
+            accessor.size(),
+            sparse.count(),
+        )
+        .context("sparse values")?;
     }
     Ok(())
 }
 
 /// `count` elements of `size` bytes from `offset`, at the view's stride, lie inside the view.
-fn check_elements(view: &gltf::buffer::View, offset: usize, size: usize, count: usize) -> Result<()> {
+fn check_elements(
+    view: &gltf::buffer::View,
+    offset: usize,
+    size: usize,
+    count: usize,
+) -> Result<()> {
     let stride = view.stride().unwrap_or(size);
     if stride < size {
-        bail!("bufferView {}: byteStride {stride} is less than an element ({size} bytes)", view.index());
+        bail!(
+            "bufferView {}: byteStride {stride} is less than an element ({size} bytes)",
+            view.index()
+        );
     }
-    let end = count.checked_sub(1).and_then(|n| n.checked_mul(stride)?.checked_add(offset)?.checked_add(size));
+    let end = count.checked_sub(1).and_then(|n| {
+        n.checked_mul(stride)?
+            .checked_add(offset)?
+            .checked_add(size)
+    });
     if end.is_none_or(|end| end > view.length()) {
         bail!(
             "{count} elements of {size} bytes (stride {stride}) from byte {offset} overrun bufferView {} ({} bytes)",
@@ -449,20 +569,36 @@ fn check_elements(view: &gltf::buffer::View, offset: usize, size: usize, count: 
     Ok(())
 }
 
-fn ensure_finite<T: Copy + std::fmt::Debug>(name: &str, values: &[T], finite: impl Fn(T) -> bool) -> Result<()> {
+fn ensure_finite<T: Copy + std::fmt::Debug>(
+    name: &str,
+    values: &[T],
+    finite: impl Fn(T) -> bool,
+) -> Result<()> {
     match values.iter().position(|&v| !finite(v)) {
         Some(i) => bail!("{name}[{i}] is not finite: {:?}", values[i]),
         None => Ok(()),
     }
 }
 
-/// Turns a triangle mode's vertex sequence into a triangle list; None for points and lines.
-fn triangulator(mode: Mode) -> Option<fn(&[u32]) -> Vec<[u32; 3]>> {
+/// Turns a primitive's vertex sequence into a triangle list.
+type Triangulate = fn(&[u32]) -> Vec<[u32; 3]>;
+
+/// How a triangle mode makes triangles of its vertex sequence; None for points and lines.
+fn triangulator(mode: Mode) -> Option<Triangulate> {
     match mode {
         Mode::Triangles => Some(|s| s.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect()),
         // glTF 2.0 spec 3.7.2.1: every odd strip triangle swaps its last two corners to keep the winding.
         Mode::TriangleStrip => Some(|s| {
-            s.windows(3).enumerate().map(|(i, w)| if i % 2 == 0 { [w[0], w[1], w[2]] } else { [w[0], w[2], w[1]] }).collect()
+            s.windows(3)
+                .enumerate()
+                .map(|(i, w)| {
+                    if i % 2 == 0 {
+                        [w[0], w[1], w[2]]
+                    } else {
+                        [w[0], w[2], w[1]]
+                    }
+                })
+                .collect()
         }),
         Mode::TriangleFan => Some(|s| s.windows(2).skip(1).map(|w| [w[0], w[1], s[0]]).collect()),
         Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip => None,
@@ -486,10 +622,20 @@ impl Loader<'_> {
     fn read_mesh(&mut self, mesh: &gltf::Mesh) -> Result<Vec<LocalPrimitive>> {
         let mut out = Vec::new();
         for primitive in mesh.primitives() {
-            let label = format!("{} primitive {}", label("mesh", mesh.index(), mesh.name()), primitive.index());
+            let label = format!(
+                "{} primitive {}",
+                label("mesh", mesh.index(), mesh.name()),
+                primitive.index()
+            );
             match triangulator(primitive.mode()) {
-                Some(triangulate) => out.push(self.read_primitive(&primitive, triangulate).with_context(|| label.clone())?),
-                None => self.warnings.push(format!("{label}: mode {:?} is not triangles: skipped", primitive.mode())),
+                Some(triangulate) => out.push(
+                    self.read_primitive(&primitive, triangulate)
+                        .with_context(|| label.clone())?,
+                ),
+                None => self.warnings.push(format!(
+                    "{label}: mode {:?} is not triangles: skipped",
+                    primitive.mode()
+                )),
             }
         }
         Ok(out)
@@ -498,34 +644,52 @@ impl Loader<'_> {
     fn read_primitive(
         &mut self,
         primitive: &gltf::Primitive,
-        triangulate: fn(&[u32]) -> Vec<[u32; 3]>,
+        triangulate: Triangulate,
     ) -> Result<LocalPrimitive> {
         let accessors = [
             ("POSITION", primitive.get(&Semantic::Positions), VEC3_F32),
             ("NORMAL", primitive.get(&Semantic::Normals), VEC3_F32),
-            ("TEXCOORD_0", primitive.get(&Semantic::TexCoords(0)), TEXCOORD),
+            (
+                "TEXCOORD_0",
+                primitive.get(&Semantic::TexCoords(0)),
+                TEXCOORD,
+            ),
             ("indices", primitive.indices(), INDEX),
         ];
         for (name, accessor, allowed) in &accessors {
             if let Some(accessor) = accessor {
-                check_accessor(accessor, allowed).with_context(|| format!("{name} (accessor {})", accessor.index()))?;
+                check_accessor(accessor, allowed)
+                    .with_context(|| format!("{name} (accessor {})", accessor.index()))?;
             }
         }
 
         let buffers = &self.buffers;
         let reader = primitive.reader(|buffer| buffers.get(buffer.index()).map(Vec::as_slice));
-        let positions: Vec<Vec3> = reader.read_positions().context("POSITION is missing")?.map(Vec3::from).collect();
+        let positions: Vec<Vec3> = reader
+            .read_positions()
+            .context("POSITION is missing")?
+            .map(Vec3::from)
+            .collect();
         let normals: Option<Vec<Vec3>> = reader.read_normals().map(|n| n.map(Vec3::from).collect());
-        let uvs: Option<Vec<Vec2>> = reader.read_tex_coords(0).map(|t| t.into_f32().map(Vec2::from).collect());
+        let uvs: Option<Vec<Vec2>> = reader
+            .read_tex_coords(0)
+            .map(|t| t.into_f32().map(Vec2::from).collect());
         let sequence: Vec<u32> = match reader.read_indices() {
             Some(indices) => indices.into_u32().collect(),
             None => (0..positions.len() as u32).collect(),
         };
 
         ensure_finite("POSITION", &positions, Vec3::is_finite)?;
-        for (name, len) in [("NORMAL", normals.as_ref().map(Vec::len)), ("TEXCOORD_0", uvs.as_ref().map(Vec::len))] {
+        for (name, len) in [
+            ("NORMAL", normals.as_ref().map(Vec::len)),
+            ("TEXCOORD_0", uvs.as_ref().map(Vec::len)),
+        ] {
             if len.is_some_and(|len| len != positions.len()) {
-                bail!("{name} has {} elements but POSITION has {}", len.unwrap_or(0), positions.len());
+                bail!(
+                    "{name} has {} elements but POSITION has {}",
+                    len.unwrap_or(0),
+                    positions.len()
+                );
             }
         }
         if let Some(normals) = &normals {
@@ -540,7 +704,13 @@ impl Loader<'_> {
         let triangles = triangulate(&sequence);
         let uvs = uvs.unwrap_or_else(|| vec![Vec2::ZERO; positions.len()]);
         let material = self.material_slot(primitive.material())?;
-        Ok(LocalPrimitive { positions, normals, uvs, triangles, material })
+        Ok(LocalPrimitive {
+            positions,
+            normals,
+            uvs,
+            triangles,
+            material,
+        })
     }
 
     /// The scene material for a glTF material (or the default one), converted on first use.
@@ -552,7 +722,8 @@ impl Loader<'_> {
             None => Material::default(),
             Some(index) => {
                 let label = label("material", index, material.name());
-                self.convert_material(&material, index).with_context(|| label.clone())?
+                self.convert_material(&material, index)
+                    .with_context(|| label.clone())?
             }
         };
         let slot = self.materials.len() as u32;
@@ -565,9 +736,15 @@ impl Loader<'_> {
         let pbr = m.pbr_metallic_roughness();
         let default = Material::default();
         Ok(Material {
-            name: m.name().map_or_else(|| format!("material {index}"), str::to_owned),
+            name: m
+                .name()
+                .map_or_else(|| format!("material {index}"), str::to_owned),
             base_color: pbr.base_color_factor(),
-            base_color_texture: self.texture_ref(pbr.base_color_texture(), true, "baseColorTexture")?,
+            base_color_texture: self.texture_ref(
+                pbr.base_color_texture(),
+                true,
+                "baseColorTexture",
+            )?,
             metallic: pbr.metallic_factor(),
             roughness: pbr.roughness_factor(),
             metallic_roughness_texture: self.texture_ref(
@@ -575,33 +752,57 @@ impl Loader<'_> {
                 false,
                 "metallicRoughnessTexture",
             )?,
-            emissive: (Vec3::from(m.emissive_factor()) * m.emissive_strength().unwrap_or(1.0)).into(),
+            emissive: (Vec3::from(m.emissive_factor()) * m.emissive_strength().unwrap_or(1.0))
+                .into(),
             emissive_texture: self.texture_ref(m.emissive_texture(), true, "emissiveTexture")?,
             transmission: m.transmission().map_or(0.0, |t| t.transmission_factor()),
             ior: m.ior().unwrap_or(default.ior),
-            specular: m.specular().map_or(default.specular, |s| s.specular_factor()),
-            specular_color: m.specular().map_or(default.specular_color, |s| s.specular_color_factor()),
+            specular: m
+                .specular()
+                .map_or(default.specular, |s| s.specular_factor()),
+            specular_color: m
+                .specular()
+                .map_or(default.specular_color, |s| s.specular_color_factor()),
             volume: m.volume().is_some(),
             double_sided: m.double_sided(),
         })
     }
 
     /// A material's texture reference with its KHR_texture_transform as `T * R * S` (the extension's order).
-    fn texture_ref(&mut self, info: Option<gltf::texture::Info>, srgb: bool, slot: &str) -> Result<Option<TextureRef>> {
+    fn texture_ref(
+        &mut self,
+        info: Option<gltf::texture::Info>,
+        srgb: bool,
+        slot: &str,
+    ) -> Result<Option<TextureRef>> {
         let Some(info) = info else {
             return Ok(None);
         };
         let transform = info.texture_transform();
-        let set = transform.as_ref().and_then(|t| t.tex_coord()).unwrap_or(info.tex_coord());
+        let set = transform
+            .as_ref()
+            .and_then(|t| t.tex_coord())
+            .unwrap_or(info.tex_coord());
         if set != 0 {
-            self.warnings.push(format!("{slot} reads TEXCOORD_{set}: TEXCOORD_0 used instead"));
+            self.warnings.push(format!(
+                "{slot} reads TEXCOORD_{set}: TEXCOORD_0 used instead"
+            ));
         }
         // The extension's rotation matrix [[cos, sin], [-sin, cos]] is glam's 2D rotation by -rotation.
         let m = transform.map_or(Mat3::IDENTITY, |t| {
             Mat3::from_scale_angle_translation(t.scale().into(), -t.rotation(), t.offset().into())
         });
-        let texture = self.texture_slot(&info.texture(), srgb).with_context(|| slot.to_owned())?;
-        Ok(Some(TextureRef { texture, transform: [m.x_axis.truncate().into(), m.y_axis.truncate().into(), m.z_axis.truncate().into()] }))
+        let texture = self
+            .texture_slot(&info.texture(), srgb)
+            .with_context(|| slot.to_owned())?;
+        Ok(Some(TextureRef {
+            texture,
+            transform: [
+                m.x_axis.truncate().into(),
+                m.y_axis.truncate().into(),
+                m.z_axis.truncate().into(),
+            ],
+        }))
     }
 
     /// The scene texture for a glTF texture in a colour space, decoded on first use.
@@ -612,8 +813,12 @@ impl Loader<'_> {
         let image = texture.source();
         let (image_label, bytes) = match image.source() {
             gltf::image::Source::View { view, .. } => {
-                let bytes = &self.buffers[view.buffer().index()][view.offset()..view.offset() + view.length()];
-                (label("image", image.index(), image.name()), Cow::Borrowed(bytes))
+                let bytes = &self.buffers[view.buffer().index()]
+                    [view.offset()..view.offset() + view.length()];
+                (
+                    label("image", image.index(), image.name()),
+                    Cow::Borrowed(bytes),
+                )
             }
             gltf::image::Source::Uri { uri, .. } => {
                 let label = format!("image {} '{}'", image.index(), uri_label(uri));
@@ -621,7 +826,9 @@ impl Loader<'_> {
                 (label, Cow::Owned(bytes))
             }
         };
-        let rgba = image::load_from_memory(&bytes).map_err(|e| anyhow!("{image_label}: cannot decode: {e}"))?.into_rgba8();
+        let rgba = image::load_from_memory(&bytes)
+            .map_err(|e| anyhow!("{image_label}: cannot decode: {e}"))?
+            .into_rgba8();
         let sampler = texture.sampler();
         let wrap = |mode| match mode {
             gltf::texture::WrappingMode::ClampToEdge => 0,
@@ -630,7 +837,10 @@ impl Loader<'_> {
         };
         let slot = self.textures.len() as u32;
         self.textures.push(Texture {
-            name: texture.name().or(image.name()).map_or_else(|| format!("texture {}", texture.index()), str::to_owned),
+            name: texture
+                .name()
+                .or(image.name())
+                .map_or_else(|| format!("texture {}", texture.index()), str::to_owned),
             width: rgba.width(),
             height: rgba.height(),
             rgba8: rgba.into_raw(),
@@ -653,8 +863,14 @@ mod tests {
     #[test]
     fn strips_and_fans_keep_the_winding_of_their_first_triangle() {
         let list = |mode, sequence: &[u32]| triangulator(mode).unwrap()(sequence);
-        assert_eq!(list(Mode::TriangleStrip, &[0, 1, 2, 3, 4]), [[0, 1, 2], [1, 3, 2], [2, 3, 4]]);
-        assert_eq!(list(Mode::TriangleFan, &[0, 1, 2, 3]), [[1, 2, 0], [2, 3, 0]]);
+        assert_eq!(
+            list(Mode::TriangleStrip, &[0, 1, 2, 3, 4]),
+            [[0, 1, 2], [1, 3, 2], [2, 3, 4]]
+        );
+        assert_eq!(
+            list(Mode::TriangleFan, &[0, 1, 2, 3]),
+            [[1, 2, 0], [2, 3, 0]]
+        );
         assert_eq!(list(Mode::Triangles, &[0, 1, 2, 3]), [[0, 1, 2]]);
         assert!(list(Mode::TriangleFan, &[0]).is_empty());
         assert!(triangulator(Mode::Lines).is_none());
@@ -669,9 +885,18 @@ mod tests {
     #[test]
     fn data_uris_decode_base64_and_plain() {
         let no_files: UriReader = &|uri| bail!("unexpected read of {uri}");
-        assert_eq!(resolve_uri("data:application/octet-stream;base64,AAEC", no_files).unwrap(), [0, 1, 2]);
+        assert_eq!(
+            resolve_uri("data:application/octet-stream;base64,AAEC", no_files).unwrap(),
+            [0, 1, 2]
+        );
         assert_eq!(resolve_uri("data:,a%20b", no_files).unwrap(), b"a b");
-        assert!(resolve_uri("data:;base64,***", no_files).unwrap_err().to_string().contains("bad base64"));
-        assert!(resolve_uri("https://example.com/x.bin", no_files).unwrap_err().to_string().contains("scheme"));
+        assert!(resolve_uri("data:;base64,***", no_files)
+            .unwrap_err()
+            .to_string()
+            .contains("bad base64"));
+        assert!(resolve_uri("https://example.com/x.bin", no_files)
+            .unwrap_err()
+            .to_string()
+            .contains("scheme"));
     }
 }

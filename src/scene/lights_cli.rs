@@ -6,7 +6,8 @@ use super::{Light, LightKind};
 use anyhow::{anyhow, bail, Result};
 use glam::Vec3;
 
-const LIGHT_FORMS: &str = "point:X,Y,Z:INTENSITY[:R,G,B] or spot:X,Y,Z:DX,DY,DZ:INTENSITY:INNER_DEG,OUTER_DEG[:R,G,B]";
+const LIGHT_FORMS: &str =
+    "point:X,Y,Z:INTENSITY[:R,G,B] or spot:X,Y,Z:DX,DY,DZ:INTENSITY:INNER_DEG,OUTER_DEG[:R,G,B]";
 const SUN_FORM: &str = "DX,DY,DZ:ILLUMINANCE[:R,G,B]";
 
 /// A point or spot light from `--light`.
@@ -32,7 +33,10 @@ fn light(s: &str) -> Result<Light> {
             if !(0.0 <= inner && inner < outer && outer <= 90.0) {
                 bail!("cone angles '{cones}' must satisfy 0 <= INNER_DEG < OUTER_DEG <= 90");
             }
-            let kind = LightKind::Spot { inner_cone: inner.to_radians(), outer_cone: outer.to_radians() };
+            let kind = LightKind::Spot {
+                inner_cone: inner.to_radians(),
+                outer_cone: outer.to_radians(),
+            };
             let mut light = new_light(s, kind, intensity, color.first())?;
             light.position = Vec3::from(floats(position, "position")?);
             light.direction = unit_direction(direction)?;
@@ -75,7 +79,9 @@ fn new_light(arg: &str, kind: LightKind, intensity: &str, color: Option<&&str>) 
 }
 
 fn unit_direction(s: &str) -> Result<Vec3> {
-    Vec3::from(floats(s, "direction")?).try_normalize().ok_or_else(|| anyhow!("direction '{s}' is zero"))
+    Vec3::from(floats(s, "direction")?)
+        .try_normalize()
+        .ok_or_else(|| anyhow!("direction '{s}' is zero"))
 }
 
 /// Exactly N comma-separated finite numbers.
@@ -85,7 +91,9 @@ fn floats<const N: usize>(s: &str, what: &str) -> Result<[f32; N]> {
         .map(|v| v.trim().parse::<f32>().ok().filter(|v| v.is_finite()))
         .collect::<Option<Vec<f32>>>()
         .ok_or_else(|| anyhow!("{what} '{s}' is not {N} finite number(s)"))?;
-    values.try_into().map_err(|_| anyhow!("{what} '{s}' is not {N} comma-separated number(s)"))
+    values
+        .try_into()
+        .map_err(|_| anyhow!("{what} '{s}' is not {N} comma-separated number(s)"))
 }
 
 #[cfg(test)]
@@ -95,7 +103,15 @@ mod tests {
     #[test]
     fn point_light_with_and_without_colour() {
         let l = parse_light("point:0,1.8,0:8").unwrap();
-        assert_eq!((l.kind, l.position, l.intensity, l.range), (LightKind::Point, Vec3::new(0.0, 1.8, 0.0), Vec3::splat(8.0), None));
+        assert_eq!(
+            (l.kind, l.position, l.intensity, l.range),
+            (
+                LightKind::Point,
+                Vec3::new(0.0, 1.8, 0.0),
+                Vec3::splat(8.0),
+                None
+            )
+        );
         let l = parse_light("point:1,2,3:2:1,0.5,0").unwrap();
         assert_eq!(l.intensity, Vec3::new(2.0, 1.0, 0.0));
         assert_eq!(l.name, "point:1,2,3:2:1,0.5,0");
@@ -105,9 +121,23 @@ mod tests {
     fn spot_light_normalises_its_direction_and_converts_cones_to_radians() {
         let l = parse_light("spot:0,2,0:0,-2,0:10:15,30").unwrap();
         assert_eq!(l.direction, Vec3::NEG_Y);
-        let LightKind::Spot { inner_cone, outer_cone } = l.kind else { panic!("{:?}", l.kind) };
-        assert!((inner_cone - 15f32.to_radians()).abs() < 1e-6 && (outer_cone - 30f32.to_radians()).abs() < 1e-6);
-        assert_eq!(parse_light("spot:0,2,0:0,-1,0:10:15,30:0,1,0").unwrap().intensity, Vec3::new(0.0, 10.0, 0.0));
+        let LightKind::Spot {
+            inner_cone,
+            outer_cone,
+        } = l.kind
+        else {
+            panic!("{:?}", l.kind)
+        };
+        assert!(
+            (inner_cone - 15f32.to_radians()).abs() < 1e-6
+                && (outer_cone - 30f32.to_radians()).abs() < 1e-6
+        );
+        assert_eq!(
+            parse_light("spot:0,2,0:0,-1,0:10:15,30:0,1,0")
+                .unwrap()
+                .intensity,
+            Vec3::new(0.0, 10.0, 0.0)
+        );
     }
 
     #[test]
@@ -116,7 +146,10 @@ mod tests {
         assert_eq!(l.kind, LightKind::Directional);
         assert!((l.direction - Vec3::new(0.0, -0.6, 0.8)).length() < 1e-6);
         assert_eq!(l.intensity, Vec3::splat(100.0));
-        assert_eq!(parse_sun("0,-1,0:2:0.5,0.5,1").unwrap().intensity, Vec3::new(1.0, 1.0, 2.0));
+        assert_eq!(
+            parse_sun("0,-1,0:2:0.5,0.5,1").unwrap().intensity,
+            Vec3::new(1.0, 1.0, 2.0)
+        );
     }
 
     #[test]
@@ -134,11 +167,21 @@ mod tests {
             ("spot:0,1,0:0,-1,0:1:30,20", "INNER_DEG < OUTER_DEG"),
         ] {
             let e = err(parse_light(arg));
-            assert!(e.contains(&format!("--light '{arg}'")) && e.contains(reason), "{arg}: {e}");
+            assert!(
+                e.contains(&format!("--light '{arg}'")) && e.contains(reason),
+                "{arg}: {e}"
+            );
         }
-        for (arg, reason) in [("0,0,0:1", "direction '0,0,0' is zero"), ("0,-1,0", "expected DX,DY,DZ"), ("0,-1,0:inf", "not 1 finite")] {
+        for (arg, reason) in [
+            ("0,0,0:1", "direction '0,0,0' is zero"),
+            ("0,-1,0", "expected DX,DY,DZ"),
+            ("0,-1,0:inf", "not 1 finite"),
+        ] {
             let e = err(parse_sun(arg));
-            assert!(e.contains(&format!("--sun '{arg}'")) && e.contains(reason), "{arg}: {e}");
+            assert!(
+                e.contains(&format!("--sun '{arg}'")) && e.contains(reason),
+                "{arg}: {e}"
+            );
         }
     }
 }

@@ -29,10 +29,22 @@ pub struct Geometry {
 
 impl Geometry {
     pub fn indexed(positions: Vec<[f32; 3]>, indices: Vec<u32>) -> Self {
-        Self { positions, normals: None, uvs: None, indices: Some(indices), mode: 4 }
+        Self {
+            positions,
+            normals: None,
+            uvs: None,
+            indices: Some(indices),
+            mode: 4,
+        }
     }
     pub fn unindexed(positions: Vec<[f32; 3]>) -> Self {
-        Self { positions, normals: None, uvs: None, indices: None, mode: 4 }
+        Self {
+            positions,
+            normals: None,
+            uvs: None,
+            indices: None,
+            mode: 4,
+        }
     }
     pub fn normals(mut self, normals: Vec<[f32; 3]>) -> Self {
         self.normals = Some(normals);
@@ -55,9 +67,12 @@ impl Geometry {
 /// A `size` x `size` square in the XZ plane at y = 0, centred on the origin, facing +Y, with uvs over [0, 1]^2.
 pub fn plane(size: f32) -> Geometry {
     let h = size / 2.0;
-    Geometry::indexed(vec![[-h, 0.0, h], [h, 0.0, h], [h, 0.0, -h], [-h, 0.0, -h]], vec![0, 1, 2, 0, 2, 3])
-        .normals(vec![[0.0, 1.0, 0.0]; 4])
-        .uvs(vec![[0.0, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]])
+    Geometry::indexed(
+        vec![[-h, 0.0, h], [h, 0.0, h], [h, 0.0, -h], [-h, 0.0, -h]],
+        vec![0, 1, 2, 0, 2, 3],
+    )
+    .normals(vec![[0.0, 1.0, 0.0]; 4])
+    .uvs(vec![[0.0, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]])
 }
 
 /// The unit cube [-0.5, 0.5]^3: 6 faces of 4 vertices with outward normals, CCW seen from outside.
@@ -71,17 +86,22 @@ pub fn cube() -> Geometry {
         ([0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]),
         ([0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]),
     ];
-    let (mut positions, mut normals, mut uvs, mut indices) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut positions, mut normals, mut uvs, mut indices) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for (n, u, v) in faces {
         let base = positions.len() as u32;
         for (su, sv) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
-            positions.push(std::array::from_fn(|k| 0.5 * (n[k] + su * u[k] + sv * v[k])));
+            positions.push(std::array::from_fn(|k| {
+                0.5 * (n[k] + su * u[k] + sv * v[k])
+            }));
             normals.push(n);
             uvs.push([(su + 1.0) / 2.0, (1.0 - sv) / 2.0]);
         }
         indices.extend([0, 1, 2, 0, 2, 3].map(|i| base + i));
     }
-    Geometry::indexed(positions, indices).normals(normals).uvs(uvs)
+    Geometry::indexed(positions, indices)
+        .normals(normals)
+        .uvs(uvs)
 }
 
 /// A reference from a material to a texture of the builder, with an optional KHR_texture_transform.
@@ -95,7 +115,11 @@ pub struct TextureRef {
 
 impl TextureRef {
     pub fn new(texture: usize) -> Self {
-        Self { texture, tex_coord: 0, transform: None }
+        Self {
+            texture,
+            tex_coord: 0,
+            transform: None,
+        }
     }
     pub fn transform(mut self, offset: [f32; 2], rotation: f32, scale: [f32; 2]) -> Self {
         self.transform = Some((offset, rotation, scale));
@@ -217,13 +241,20 @@ pub struct Texture {
 impl Texture {
     /// Encoded image bytes (PNG or JPEG, or anything, to test decoding errors), repeat wrap, linear filter.
     pub fn encoded(image: Vec<u8>) -> Self {
-        Self { image, wrap: [10497; 2], nearest: false }
+        Self {
+            image,
+            wrap: [10497; 2],
+            nearest: false,
+        }
     }
     /// A PNG of `width` x `height` RGBA8 pixels.
     pub fn rgba(width: u32, height: u32, rgba8: &[u8]) -> Self {
-        let image = image::RgbaImage::from_raw(width, height, rgba8.to_vec()).expect("width * height * 4 bytes");
+        let image = image::RgbaImage::from_raw(width, height, rgba8.to_vec())
+            .expect("width * height * 4 bytes");
         let mut png = std::io::Cursor::new(Vec::new());
-        image.write_to(&mut png, image::ImageFormat::Png).expect("PNG encodes");
+        image
+            .write_to(&mut png, image::ImageFormat::Png)
+            .expect("PNG encodes");
         Self::encoded(png.into_inner())
     }
     /// GL wrap codes: 33071 clamp-to-edge, 33648 mirrored repeat, 10497 repeat.
@@ -251,14 +282,27 @@ pub struct Light {
 impl Light {
     /// `candela` cd (W/sr at efficacy 1).
     pub fn point(candela: f32) -> Self {
-        Self { kind: "point", intensity: candela, color: [1.0; 3], range: None, cones: None }
+        Self {
+            kind: "point",
+            intensity: candela,
+            color: [1.0; 3],
+            range: None,
+            cones: None,
+        }
     }
     pub fn spot(candela: f32, inner_cone: f32, outer_cone: f32) -> Self {
-        Self { kind: "spot", cones: Some((inner_cone, outer_cone)), ..Self::point(candela) }
+        Self {
+            kind: "spot",
+            cones: Some((inner_cone, outer_cone)),
+            ..Self::point(candela)
+        }
     }
     /// `lux` lx (W/m2 at efficacy 1).
     pub fn directional(lux: f32) -> Self {
-        Self { kind: "directional", ..Self::point(lux) }
+        Self {
+            kind: "directional",
+            ..Self::point(lux)
+        }
     }
     pub fn color(mut self, rgb: [f32; 3]) -> Self {
         self.color = rgb;
@@ -282,7 +326,12 @@ pub struct Camera {
 
 impl Camera {
     pub fn perspective(yfov: f32) -> Self {
-        Self { name: None, yfov, znear: 0.01, zfar: Some(100.0) }
+        Self {
+            name: None,
+            yfov,
+            znear: 0.01,
+            zfar: Some(100.0),
+        }
     }
     pub fn name(mut self, name: &str) -> Self {
         self.name = Some(name.into());
@@ -353,15 +402,21 @@ impl Node {
     }
 }
 
+/// A mesh primitive: its geometry and material (None = the glTF default material).
+pub type Primitive = (Geometry, Option<usize>);
+
+/// A change to the JSON made just before writing.
+type JsonEdit = Box<dyn Fn(&mut Value)>;
+
 /// Collects a glTF document; `write*` serialise it. See the module docs.
 #[derive(Default)]
 pub struct GltfBuilder {
     materials: Vec<Material>,
     textures: Vec<Texture>,
-    meshes: Vec<Vec<(Geometry, Option<usize>)>>,
+    meshes: Vec<Vec<Primitive>>,
     nodes: Vec<Node>,
     required: Vec<String>,
-    edits: Vec<Box<dyn Fn(&mut Value)>>,
+    edits: Vec<JsonEdit>,
 }
 
 /// The binary buffer being written, with its views and accessors.
@@ -374,10 +429,9 @@ struct Bin {
 
 impl Bin {
     fn view(&mut self, data: &[u8]) -> usize {
-        while self.bytes.len() % 4 != 0 {
-            self.bytes.push(0);
-        }
-        self.views.push(json!({ "buffer": 0, "byteOffset": self.bytes.len(), "byteLength": data.len() }));
+        self.bytes.resize(self.bytes.len().next_multiple_of(4), 0);
+        self.views
+            .push(json!({ "buffer": 0, "byteOffset": self.bytes.len(), "byteLength": data.len() }));
         self.bytes.extend_from_slice(data);
         self.views.len() - 1
     }
@@ -390,12 +444,23 @@ impl Bin {
 
     /// FLOAT VEC2/VEC3; with `bounds`, min and max of the finite values (POSITION must have them).
     fn floats<const N: usize>(&mut self, values: &[[f32; N]], bounds: bool) -> usize {
-        let bytes: Vec<u8> = values.iter().flatten().flat_map(|v| v.to_le_bytes()).collect();
+        let bytes: Vec<u8> = values
+            .iter()
+            .flatten()
+            .flat_map(|v| v.to_le_bytes())
+            .collect();
         let index = self.accessor(&bytes, 5126, &format!("VEC{N}"), values.len());
         if bounds {
             let fold = |pick: fn(f32, f32) -> f32| -> Vec<f32> {
                 (0..N)
-                    .map(|k| values.iter().map(|v| v[k]).filter(|x| x.is_finite()).reduce(pick).unwrap_or(0.0))
+                    .map(|k| {
+                        values
+                            .iter()
+                            .map(|v| v[k])
+                            .filter(|x| x.is_finite())
+                            .reduce(pick)
+                            .unwrap_or(0.0)
+                    })
                     .collect()
             };
             self.accessors[index]["min"] = json!(fold(f32::min));
@@ -422,7 +487,7 @@ impl GltfBuilder {
         self.mesh_of(vec![(geometry, material)])
     }
     /// A mesh of several primitives.
-    pub fn mesh_of(mut self, primitives: Vec<(Geometry, Option<usize>)>) -> Self {
+    pub fn mesh_of(mut self, primitives: Vec<Primitive>) -> Self {
         self.meshes.push(primitives);
         self
     }
@@ -454,7 +519,10 @@ impl GltfBuilder {
     pub fn write_embedded(&self, dir: &Path, name: &str) -> PathBuf {
         use base64::Engine as _;
         let (_, bin) = self.build(None);
-        let uri = format!("data:application/octet-stream;base64,{}", base64::engine::general_purpose::STANDARD.encode(&bin));
+        let uri = format!(
+            "data:application/octet-stream;base64,{}",
+            base64::engine::general_purpose::STANDARD.encode(&bin)
+        );
         let (json, _) = self.build(Some(uri));
         let path = dir.join(format!("{name}.gltf"));
         write_file(&path, &serde_json::to_vec_pretty(&json).unwrap());
@@ -507,8 +575,10 @@ impl GltfBuilder {
                         }
                         let mut p = json!({ "attributes": attributes, "mode": g.mode });
                         if let Some(indices) = &g.indices {
-                            let bytes: Vec<u8> = indices.iter().flat_map(|i| i.to_le_bytes()).collect();
-                            p["indices"] = bin.accessor(&bytes, 5125, "SCALAR", indices.len()).into();
+                            let bytes: Vec<u8> =
+                                indices.iter().flat_map(|i| i.to_le_bytes()).collect();
+                            p["indices"] =
+                                bin.accessor(&bytes, 5125, "SCALAR", indices.len()).into();
                         }
                         if let Some(m) = material {
                             p["material"] = (*m).into();
@@ -602,7 +672,8 @@ impl GltfBuilder {
                     }
                 }
                 if let Some(l) = &n.light {
-                    let mut light = json!({ "type": l.kind, "intensity": l.intensity, "color": l.color });
+                    let mut light =
+                        json!({ "type": l.kind, "intensity": l.intensity, "color": l.color });
                     if let Some(range) = l.range {
                         light["range"] = range.into();
                     }
@@ -628,8 +699,14 @@ impl GltfBuilder {
             })
             .collect();
 
-        let children: BTreeSet<usize> = self.nodes.iter().flat_map(|n| n.children.iter().copied()).collect();
-        let roots: Vec<usize> = (0..self.nodes.len()).filter(|i| !children.contains(i)).collect();
+        let children: BTreeSet<usize> = self
+            .nodes
+            .iter()
+            .flat_map(|n| n.children.iter().copied())
+            .collect();
+        let roots: Vec<usize> = (0..self.nodes.len())
+            .filter(|i| !children.contains(i))
+            .collect();
         let mut root = json!({
             "asset": { "version": "2.0", "generator": "photongi tests/common/gltf_builder.rs" },
             "scene": 0,
@@ -649,8 +726,18 @@ impl GltfBuilder {
             ("cameras", cameras),
             ("accessors", bin.accessors),
             ("bufferViews", bin.views),
-            ("buffers", if bin.bytes.is_empty() { vec![] } else { vec![buffer] }),
-            ("extensionsRequired", self.required.iter().map(|e| e.as_str().into()).collect()),
+            (
+                "buffers",
+                if bin.bytes.is_empty() {
+                    vec![]
+                } else {
+                    vec![buffer]
+                },
+            ),
+            (
+                "extensionsRequired",
+                self.required.iter().map(|e| e.as_str().into()).collect(),
+            ),
         ] {
             if !list.is_empty() {
                 root[key] = list.into();

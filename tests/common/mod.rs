@@ -3,3 +3,4 @@
 #![allow(dead_code)]
 
 pub mod gltf_builder;
+pub mod gpu;

@@ -1,0 +1,87 @@
+//! The GPU side of the integration tests: a validated device, rendering a scene, reading AOVs at pixels.
+
+use photongi::frame::{FrameResult, FrameSettings, Renderer};
+use photongi::output::Image;
+use photongi::scene::{Camera, Scene};
+use photongi::vk::{Context, ContextOptions};
+use std::path::PathBuf;
+use std::sync::Arc;
+
+/// A device with validation and synchronization validation on.
+pub fn context() -> Arc<Context> {
+    Arc::new(
+        Context::new(&ContextOptions {
+            validate: true,
+            device_index: None,
+        })
+        .expect("a Vulkan 1.3 device with validation layers (run tools/test.sh)"),
+    )
+}
+
+/// Fails the test on any validation message seen by `ctx`.
+pub fn assert_no_validation_messages(ctx: &Context) {
+    let m = ctx.messages();
+    assert_eq!(
+        (m.errors(), m.warnings()),
+        (0, 0),
+        "validation errors and warnings (printed above)"
+    );
+}
+
+/// Renders one frame of `scene` from `camera` on a fresh validated device, asserting a clean validation log.
+pub fn render(scene: &Scene, camera: &Camera, width: u32, height: u32) -> FrameResult {
+    let ctx = context();
+    let settings = FrameSettings {
+        width,
+        height,
+        ..FrameSettings::default()
+    };
+    let frame = Renderer::new(&ctx, scene, &settings)
+        .expect("renderer")
+        .render(camera)
+        .expect("frame");
+    assert_no_validation_messages(&ctx);
+    frame
+}
+
+pub fn shared(path: &str) -> PathBuf {
+    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared")).join(path)
+}
+
+/// The world point at `p` projected to its pixel (x, y) and its view depth, or None when off-screen.
+pub fn project(camera: &Camera, width: u32, height: u32, p: glam::Vec3) -> Option<(u32, u32, f32)> {
+    let clip = camera.projection(width as f32 / height as f32) * camera.view() * p.extend(1.0);
+    if clip.w <= 0.0 {
+        return None;
+    }
+    let (x, y) = (
+        (clip.x / clip.w * 0.5 + 0.5) * width as f32,
+        (clip.y / clip.w * 0.5 + 0.5) * height as f32,
+    );
+    let inside = (0.0..width as f32).contains(&x) && (0.0..height as f32).contains(&y);
+    inside.then(|| (x as u32, y as u32, (p - camera.eye).dot(camera.forward)))
+}
+
+/// The channels of layer `layer` at pixel (x, y).
+pub fn at(image: &Image, layer: &str, x: u32, y: u32) -> Vec<f32> {
+    image
+        .layer(layer)
+        .unwrap_or_else(|| panic!("layer '{layer}'"))
+        .pixel(image.width, x, y)
+        .to_vec()
+}
+
+pub fn luminance(rgb: &[f32]) -> f32 {
+    0.2126 * rgb[0] + 0.7152 * rgb[1] + 0.0722 * rgb[2]
+}
+
+/// Every sample of every layer is finite.
+pub fn assert_finite(image: &Image) {
+    for layer in &image.layers {
+        assert!(
+            layer.data.iter().all(|v| v.is_finite()),
+            "non-finite value in layer '{}'",
+            layer.name
+        );
+    }
+}

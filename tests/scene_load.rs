@@ -1,0 +1,800 @@
+//! glTF loading without a GPU: the shared scenes, the embedded default, transforms, normals, materials, lights,
+//! cameras, and bad input that must fail with a message naming the file and the problem.
+
+mod common;
+
+use common::gltf_builder::{
+    cube, plane, Camera, Geometry, GltfBuilder, Light, Material, Node, Texture, TextureRef,
+};
+use glam::{Mat4, Quat, Vec2, Vec3};
+use photongi::scene::{self, LightKind, Scene};
+use std::f32::consts::FRAC_PI_2;
+use std::path::{Path, PathBuf};
+
+const SCENES: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/scenes");
+
+fn shared(file: &str) -> PathBuf {
+    Path::new(SCENES).join(file)
+}
+
+fn load(path: &Path) -> Scene {
+    scene::load(path).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Loading fails with a message that starts with the path and contains every part.
+fn assert_fails(path: &Path, parts: &[&str]) {
+    let err = scene::load(path)
+        .expect_err("loads, but must not")
+        .to_string();
+    assert!(
+        err.starts_with(&format!("{}: ", path.display())),
+        "does not name the file: {err}"
+    );
+    for part in parts {
+        assert!(err.contains(part), "lacks {part:?}: {err}");
+    }
+}
+
+fn triangle() -> Geometry {
+    Geometry::indexed(
+        vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+        vec![0, 1, 2],
+    )
+}
+
+/// One mesh (the given geometry, default material) on one node.
+fn single(geometry: Geometry) -> GltfBuilder {
+    GltfBuilder::new()
+        .mesh(geometry, None)
+        .node(Node::new().mesh(0))
+}
+
+fn position(s: &Scene, i: u32) -> Vec3 {
+    Vec3::from(s.vertices[i as usize].position)
+}
+
+fn normal(s: &Scene, i: u32) -> Vec3 {
+    Vec3::from(s.vertices[i as usize].normal)
+}
+
+/// Unit normal of each triangle from its CCW winding.
+fn face_normals(s: &Scene) -> Vec<Vec3> {
+    s.indices
+        .chunks_exact(3)
+        .map(|t| {
+            (position(s, t[1]) - position(s, t[0]))
+                .cross(position(s, t[2]) - position(s, t[0]))
+                .normalize()
+        })
+        .collect()
+}
+
+/// Every vertex normal of a flat-faced mesh equals its triangle's winding normal and points away from `centre`.
+fn assert_front_faces_outward(s: &Scene, centre: Vec3) {
+    for (t, face) in s.indices.chunks_exact(3).zip(face_normals(s)) {
+        let mid = (position(s, t[0]) + position(s, t[1]) + position(s, t[2])) / 3.0;
+        assert!(face.dot(mid - centre) > 0.0, "triangle {t:?} winds inward");
+        for &i in t {
+            assert!(
+                normal(s, i).dot(face) > 0.999,
+                "vertex {i}: normal {} vs face {face}",
+                normal(s, i)
+            );
+        }
+    }
+}
+
+// ---- the shared scenes -------------------------------------------------------------------------------------
+
+#[test]
+fn cornell_box_point() {
+    let s = load(&shared("CornellBox-Point/CornellBox-Point.gltf"));
+    assert_eq!(s.triangle_count(), 34);
+    assert_eq!(s.lights.len(), 1);
+    let light = &s.lights[0];
+    assert_eq!(
+        (light.kind, light.position, light.intensity),
+        (LightKind::Point, Vec3::new(0.0, 1.8, 0.0), Vec3::splat(8.0))
+    );
+    assert_eq!(s.cameras.len(), 1);
+    let cam = &s.cameras[0];
+    assert_eq!(
+        (cam.name.as_str(), cam.eye, cam.forward, cam.up),
+        ("main", Vec3::new(0.0, 1.0, 3.9), Vec3::NEG_Z, Vec3::Y)
+    );
+    assert!(cam.znear > 0.0 && cam.zfar > cam.znear);
+    assert_eq!(s.materials.len(), 3);
+    assert!(s
+        .materials
+        .iter()
+        .all(|m| m.metallic == 0.0 && m.roughness == 1.0 && !m.is_emissive()));
+    assert!(
+        (s.bounds.min - Vec3::new(-1.0, 0.0, -1.0)).length() < 1e-4,
+        "{:?}",
+        s.bounds
+    );
+    assert!(
+        (s.bounds.max - Vec3::new(1.0, 2.0, 1.0)).length() < 1e-4,
+        "{:?}",
+        s.bounds
+    );
+    assert_eq!(s.extensions_used, ["KHR_lights_punctual"]);
+    assert!(s.warnings.is_empty(), "{:?}", s.warnings);
+}
+
+#[test]
+fn cornell_box_bevy_glb_is_lit_by_its_emissive_ceiling() {
+    let s = load(&shared("CornellBox-Bevy/CornellBox.glb"));
+    assert_eq!(s.triangle_count(), 36);
+    assert!(s.lights.is_empty() && s.cameras.is_empty());
+    let emitters: Vec<_> = s.materials.iter().filter(|m| m.is_emissive()).collect();
+    assert_eq!(emitters.len(), 1);
+    assert_eq!(
+        emitters[0].emissive, [100.0; 3],
+        "emissiveFactor 1 x KHR_materials_emissive_strength 100"
+    );
+    assert_eq!(s.emissive_triangle_count(), 2);
+}
+
+#[test]
+fn cornell_box_glass_mirror_khr_has_glass_mirror_and_emitter() {
+    let s = load(&shared("CornellBox-GlassMirror-nvpro/cornellBox.khr.gltf"));
+    assert_eq!(s.triangle_count(), 16732);
+    assert_eq!(s.cameras.len(), 1);
+    assert!(s.lights.is_empty());
+    let glass: Vec<_> = s
+        .materials
+        .iter()
+        .filter(|m| m.transmission > 0.0)
+        .collect();
+    assert_eq!(glass.len(), 1);
+    assert_eq!(
+        (glass[0].transmission, glass[0].ior, glass[0].volume),
+        (1.0, 1.5, true)
+    );
+    assert!(
+        s.materials
+            .iter()
+            .any(|m| m.metallic == 1.0 && m.roughness == 0.0 && m.is_specular()),
+        "the mirror"
+    );
+    assert!(s.materials.iter().any(|m| m.emissive == [10.0; 3]));
+    assert!(s.emissive_triangle_count() > 0);
+}
+
+#[test]
+fn original_cornell_box_glass_mirror_names_its_dangling_texture() {
+    assert_fails(
+        &shared("CornellBox-GlassMirror-nvpro/cornellBox.gltf"),
+        &["invalid glTF: textures[0].source: index out of bounds"],
+    );
+}
+
+#[test]
+fn zdm2_glb_has_no_materials_so_gets_the_default_one() {
+    let s = load(&shared("zdm2-Sauerbraten-Godot/zdm2.glb"));
+    assert_eq!(s.triangle_count(), 58772);
+    assert_eq!(s.materials, [photongi::scene::Material::default()]);
+    assert!(s.lights.is_empty() && s.cameras.is_empty());
+    for v in &s.vertices {
+        assert!((Vec3::from(v.normal).length() - 1.0).abs() < 1e-4);
+    }
+}
+
+#[test]
+fn embedded_default_scene_equals_the_shared_file() {
+    let embedded = scene::load_default().unwrap();
+    let file = load(&shared("CornellBox-Point/CornellBox-Point.gltf"));
+    assert_eq!(embedded.source, scene::DEFAULT_SCENE_NAME);
+    assert_eq!(embedded.vertices, file.vertices);
+    assert_eq!(embedded.indices, file.indices);
+    assert_eq!(embedded.materials, file.materials);
+    assert_eq!(embedded.lights, file.lights);
+    assert_eq!(embedded.cameras, file.cameras);
+    assert_eq!(embedded.bounds, file.bounds);
+    assert_eq!(embedded.extensions_used, file.extensions_used);
+}
+
+// ---- bad input ---------------------------------------------------------------------------------------------
+
+#[test]
+fn missing_scene_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("nope.gltf");
+    assert_fails(&path, &[&format!("file not found at {}", path.display())]);
+}
+
+#[test]
+fn missing_bin_file_is_named_with_its_absolute_path() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = single(triangle()).write(dir.path(), "tri");
+    std::fs::remove_file(dir.path().join("tri.bin")).unwrap();
+    assert_fails(
+        &path,
+        &[&format!(
+            "buffer 0 'tri.bin': file not found at {}",
+            dir.path().join("tri.bin").display()
+        )],
+    );
+}
+
+#[test]
+fn truncated_bin() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = single(triangle()).write(dir.path(), "tri");
+    let bin = dir.path().join("tri.bin");
+    let len = std::fs::metadata(&bin).unwrap().len();
+    std::fs::File::options()
+        .write(true)
+        .open(&bin)
+        .unwrap()
+        .set_len(len - 4)
+        .unwrap();
+    assert_fails(
+        &path,
+        &[
+            "buffer 0 'tri.bin': truncated",
+            &format!("byteLength is {len} but it holds {} bytes", len - 4),
+        ],
+    );
+}
+
+#[test]
+fn index_out_of_range() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut g = triangle();
+    g.indices = Some(vec![0, 1, 7]);
+    assert_fails(
+        &single(g).write(dir.path(), "bad"),
+        &["mesh 0 primitive 0: index 7 >= vertex count 3"],
+    );
+}
+
+#[test]
+fn non_finite_attributes() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut g = triangle();
+    g.positions[1][0] = f32::NAN;
+    assert_fails(
+        &single(g).write(dir.path(), "nan"),
+        &["mesh 0 primitive 0: POSITION[1] is not finite"],
+    );
+    let g = triangle().normals(vec![
+        [0.0, 0.0, 1.0],
+        [0.0, 0.0, f32::INFINITY],
+        [0.0, 0.0, 1.0],
+    ]);
+    assert_fails(
+        &single(g).write(dir.path(), "inf"),
+        &["NORMAL[1] is not finite"],
+    );
+    let g = triangle().uvs(vec![[0.0, 0.0], [0.0, 0.0], [f32::NAN, 0.0]]);
+    assert_fails(
+        &single(g).write(dir.path(), "uv"),
+        &["TEXCOORD_0[2] is not finite"],
+    );
+}
+
+#[test]
+fn required_extensions_we_do_not_read_are_refused_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let b = single(triangle())
+        .require_extension("KHR_materials_volume")
+        .require_extension("KHR_draco_mesh_compression");
+    assert_fails(
+        &b.write(dir.path(), "draco"),
+        &["requires unsupported extension(s) KHR_draco_mesh_compression ("],
+    );
+    // gltf itself does not know KHR_materials_volume; the loader reads it, so requiring it is fine.
+    let s = load(
+        &single(triangle())
+            .require_extension("KHR_materials_volume")
+            .write(dir.path(), "volume"),
+    );
+    assert_eq!(s.triangle_count(), 1);
+}
+
+#[test]
+fn scene_without_triangles() {
+    let dir = tempfile::tempdir().unwrap();
+    let empty = GltfBuilder::new().node(Node::new().name("nothing"));
+    assert_fails(
+        &empty.write(dir.path(), "empty"),
+        &["no triangles to render"],
+    );
+    let lines = single(Geometry::unindexed(vec![[0.0; 3], [1.0, 0.0, 0.0]]).mode(1));
+    assert_fails(
+        &lines.write(dir.path(), "lines"),
+        &["no triangles to render"],
+    );
+}
+
+#[test]
+fn accessor_and_view_ranges_are_checked_before_reading() {
+    let dir = tempfile::tempdir().unwrap();
+    type Edit = fn(&mut serde_json::Value);
+    let cases: [(&str, Edit, &str); 6] = [
+        (
+            "count",
+            |j| j["accessors"][0]["count"] = 4.into(),
+            "mesh 0 primitive 0: POSITION (accessor 0): 4 elements of 12 bytes (stride 12) from byte 0 overrun bufferView 0 (36 bytes)",
+        ),
+        ("offset", |j| j["accessors"][0]["byteOffset"] = (1u64 << 62).into(), "overrun bufferView 0"),
+        ("stride", |j| j["bufferViews"][0]["byteStride"] = 4.into(), "byteStride 4 is less than an element (12 bytes)"),
+        ("view", |j| j["bufferViews"][1]["byteLength"] = 1000.into(), "bufferView 1: bytes 36..+1000 lie outside buffer 0"),
+        ("layout", |j| j["accessors"][1]["componentType"] = 5126.into(), "indices (accessor 1): layout F32 Scalar is not one"),
+        ("zero", |j| j["accessors"][1]["count"] = 0.into(), "indices (accessor 1): count is 0"),
+    ];
+    for (name, edit, message) in cases {
+        assert_fails(
+            &single(triangle()).edit_json(edit).write(dir.path(), name),
+            &[message],
+        );
+    }
+}
+
+#[test]
+fn node_cycles_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let b = single(triangle()).edit_json(|j| j["nodes"][0]["children"] = serde_json::json!([0]));
+    assert_fails(
+        &b.write(dir.path(), "cycle"),
+        &["node 0: met twice in the node hierarchy"],
+    );
+}
+
+#[test]
+fn undecodable_image() {
+    let dir = tempfile::tempdir().unwrap();
+    let b = GltfBuilder::new()
+        .texture(Texture::encoded(b"not an image".to_vec()))
+        .material(
+            Material::diffuse([1.0; 3])
+                .name("paint")
+                .base_color_texture(TextureRef::new(0)),
+        )
+        .mesh(triangle(), Some(0))
+        .node(Node::new().mesh(0));
+    assert_fails(
+        &b.write(dir.path(), "img"),
+        &["material 0 'paint': baseColorTexture: image 0: cannot decode"],
+    );
+}
+
+// ---- containers and URIs -----------------------------------------------------------------------------------
+
+#[test]
+fn external_embedded_and_glb_containers_load_the_same() {
+    let dir = tempfile::tempdir().unwrap();
+    let b = single(cube());
+    let external = load(&b.write(dir.path(), "external"));
+    let embedded = load(&b.write_embedded(dir.path(), "embedded"));
+    let glb = load(&b.write_glb(dir.path(), "binary"));
+    let encoded = load(
+        &b.edit_json(|j| j["buffers"][0]["uri"] = "with%20space.bin".into())
+            .write(dir.path(), "with space"),
+    );
+    for other in [&embedded, &glb, &encoded] {
+        assert_eq!(other.vertices, external.vertices);
+        assert_eq!(other.indices, external.indices);
+    }
+}
+
+// ---- geometry ----------------------------------------------------------------------------------------------
+
+#[test]
+fn nested_trs_and_matrix_nodes_equal_their_flattened_twin() {
+    let dir = tempfile::tempdir().unwrap();
+    let (t, r, s) = (
+        Vec3::new(1.0, 2.0, 3.0),
+        Quat::from_rotation_y(0.7),
+        Vec3::new(2.0, 1.0, 0.5),
+    );
+    let middle = Mat4::from_rotation_x(0.3) * Mat4::from_translation(Vec3::new(0.0, -1.0, 0.5));
+    let (lt, lr, ls) = (
+        Vec3::new(0.2, 0.0, 0.0),
+        Quat::from_rotation_z(-1.1),
+        Vec3::new(1.0, 3.0, 1.0),
+    );
+    let nested = GltfBuilder::new()
+        .mesh(cube(), None)
+        .node(
+            Node::new()
+                .translation(t.into())
+                .rotation(r.into())
+                .scale(s.into())
+                .children([1]),
+        )
+        .node(Node::new().matrix(middle.to_cols_array()).children([2]))
+        .node(
+            Node::new()
+                .translation(lt.into())
+                .rotation(lr.into())
+                .scale(ls.into())
+                .mesh(0),
+        );
+    let world = Mat4::from_scale_rotation_translation(s, r, t)
+        * middle
+        * Mat4::from_scale_rotation_translation(ls, lr, lt);
+    let flat = GltfBuilder::new()
+        .mesh(cube(), None)
+        .node(Node::new().matrix(world.to_cols_array()).mesh(0));
+    let (a, b) = (
+        load(&nested.write(dir.path(), "nested")),
+        load(&flat.write(dir.path(), "flat")),
+    );
+    assert_eq!(a.indices, b.indices);
+    for (va, vb) in a.vertices.iter().zip(&b.vertices) {
+        assert!(
+            (Vec3::from(va.position) - Vec3::from(vb.position)).length() < 1e-5,
+            "{va:?} vs {vb:?}"
+        );
+        assert!(
+            (Vec3::from(va.normal) - Vec3::from(vb.normal)).length() < 1e-5,
+            "{va:?} vs {vb:?}"
+        );
+    }
+    // Non-uniform scale and shear: normals still match the faces (the inverse transpose).
+    assert_front_faces_outward(&a, world.transform_point3(Vec3::ZERO));
+}
+
+#[test]
+fn mirroring_node_keeps_ccw_front_faces() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = load(
+        &GltfBuilder::new()
+            .mesh(cube(), None)
+            .node(Node::new().scale([-1.0, 2.0, 1.0]).mesh(0))
+            .write(dir.path(), "mirror"),
+    );
+    assert_front_faces_outward(&s, Vec3::ZERO);
+}
+
+#[test]
+fn missing_normals_become_flat_face_normals() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = load(&single(cube().without_normals()).write(dir.path(), "flat"));
+    assert_eq!(
+        (s.triangle_count(), s.vertices.len()),
+        (12, 36),
+        "vertices are duplicated per triangle"
+    );
+    assert_front_faces_outward(&s, Vec3::ZERO);
+}
+
+#[test]
+fn zero_normals_are_replaced_by_the_face_normal() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut g = plane(2.0);
+    g.normals = Some(vec![[0.0, 1.0, 0.0], [0.0; 3], [0.0; 3], [0.0, 1.0, 0.0]]);
+    let s = load(&single(g).write(dir.path(), "zero"));
+    assert!(
+        s.vertices.iter().all(|v| v.normal == [0.0, 1.0, 0.0]),
+        "{:?}",
+        s.vertices
+    );
+}
+
+#[test]
+fn strips_and_fans_become_lists_and_lines_are_skipped_with_a_warning() {
+    let dir = tempfile::tempdir().unwrap();
+    let quad = vec![
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [1.0, 1.0, 0.0],
+    ];
+    let fan = vec![
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [1.0, 1.0, 0.0],
+        [0.0, 1.0, 0.0],
+    ];
+    let b = GltfBuilder::new()
+        .mesh_of(vec![
+            (Geometry::unindexed(quad).mode(5), None),
+            (Geometry::unindexed(fan).mode(6), None),
+            (
+                Geometry::unindexed(vec![[0.0; 3], [1.0, 0.0, 0.0]]).mode(1),
+                None,
+            ),
+        ])
+        .node(Node::new().mesh(0));
+    let s = load(&b.write(dir.path(), "modes"));
+    assert_eq!(s.triangle_count(), 4);
+    assert!(
+        face_normals(&s).iter().all(|n| n.dot(Vec3::Z) > 0.999),
+        "all face +Z: {:?}",
+        face_normals(&s)
+    );
+    assert_eq!(s.warnings.len(), 1);
+    assert!(
+        s.warnings[0].contains("mesh 0 primitive 2: mode Lines"),
+        "{:?}",
+        s.warnings
+    );
+}
+
+#[test]
+fn uvs_are_read_and_default_to_zero() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = load(&single(plane(1.0)).write(dir.path(), "uv"));
+    assert_eq!(
+        s.vertices.iter().map(|v| v.uv).collect::<Vec<_>>(),
+        [[0.0, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]]
+    );
+    let s = load(&single(triangle()).write(dir.path(), "no_uv"));
+    assert!(s.vertices.iter().all(|v| v.uv == [0.0; 2]));
+}
+
+// ---- materials and textures --------------------------------------------------------------------------------
+
+#[test]
+fn material_factors_and_extensions() {
+    let dir = tempfile::tempdir().unwrap();
+    let b = GltfBuilder::new()
+        .material(
+            Material::diffuse([0.5, 0.25, 1.0])
+                .name("lamp")
+                .emissive([1.0, 0.5, 0.0], 4.0)
+                .specular_color(0.0, [1.0, 0.0, 0.0]),
+        )
+        .material(
+            Material::diffuse([1.0; 3])
+                .name("glass")
+                .roughness(0.0)
+                .transmission(1.0)
+                .ior(1.33)
+                .volume(0.1)
+                .double_sided(),
+        )
+        .mesh(triangle(), Some(1))
+        .mesh(triangle(), Some(0))
+        .mesh(triangle(), None)
+        .mesh(triangle(), None)
+        .node(Node::new().mesh(0))
+        .node(Node::new().mesh(1))
+        .node(Node::new().mesh(2))
+        .node(Node::new().mesh(3));
+    let s = load(&b.write(dir.path(), "materials"));
+    // In order of first use; the default material is appended once.
+    let names: Vec<_> = s.materials.iter().map(|m| m.name.as_str()).collect();
+    assert_eq!(names, ["glass", "lamp", "default"]);
+    let (glass, lamp) = (&s.materials[0], &s.materials[1]);
+    assert_eq!(
+        (
+            glass.transmission,
+            glass.ior,
+            glass.volume,
+            glass.double_sided,
+            glass.roughness
+        ),
+        (1.0, 1.33, true, true, 0.0)
+    );
+    assert_eq!(
+        (lamp.base_color, lamp.emissive),
+        ([0.5, 0.25, 1.0, 1.0], [4.0, 2.0, 0.0])
+    );
+    assert_eq!(
+        (
+            lamp.specular,
+            lamp.specular_color,
+            lamp.metallic,
+            lamp.transmission
+        ),
+        (0.0, [1.0, 0.0, 0.0], 0.0, 0.0)
+    );
+    assert_eq!(
+        s.materials[2].metallic, 1.0,
+        "the glTF default material is metallic"
+    );
+    let per_triangle: Vec<u32> = s
+        .indices
+        .chunks_exact(3)
+        .map(|t| s.vertices[t[0] as usize].material)
+        .collect();
+    assert_eq!(per_triangle, [0, 1, 2, 2]);
+    assert_eq!(
+        s.extensions_used,
+        [
+            "KHR_materials_emissive_strength",
+            "KHR_materials_ior",
+            "KHR_materials_specular",
+            "KHR_materials_transmission",
+            "KHR_materials_volume"
+        ]
+    );
+}
+
+#[test]
+fn textures_per_colour_space_with_sampler_and_texture_transform() {
+    let dir = tempfile::tempdir().unwrap();
+    let pixels: Vec<u8> = (0..16).collect();
+    let b = GltfBuilder::new()
+        .texture(Texture::rgba(2, 2, &pixels).nearest().wrap(33071, 33648))
+        .material(
+            Material::diffuse([1.0; 3])
+                .base_color_texture(TextureRef::new(0).transform(
+                    [0.5, 0.25],
+                    FRAC_PI_2,
+                    [2.0, 3.0],
+                ))
+                .emissive_texture(TextureRef::new(0))
+                .metallic_roughness_texture(TextureRef::new(0).tex_coord(1)),
+        )
+        .mesh(plane(1.0), Some(0))
+        .node(Node::new().mesh(0));
+    let s = load(&b.write(dir.path(), "textured"));
+    let m = &s.materials[0];
+    let (base, emissive, mr) = (
+        m.base_color_texture.unwrap(),
+        m.emissive_texture.unwrap(),
+        m.metallic_roughness_texture.unwrap(),
+    );
+    assert_eq!(
+        s.textures.len(),
+        2,
+        "one sRGB texture shared by base colour and emission, one linear"
+    );
+    assert_eq!(base.texture, emissive.texture);
+    assert_ne!(base.texture, mr.texture);
+    let (srgb, linear) = (
+        &s.textures[base.texture as usize],
+        &s.textures[mr.texture as usize],
+    );
+    assert!(srgb.srgb && !linear.srgb);
+    assert_eq!(
+        (srgb.width, srgb.height, srgb.rgba8.as_slice()),
+        (2, 2, pixels.as_slice())
+    );
+    assert_eq!(
+        (
+            srgb.sampler.wrap_s,
+            srgb.sampler.wrap_t,
+            srgb.sampler.nearest
+        ),
+        (0, 1, true)
+    );
+    // uv' = T * R * S * uv with R = [[cos, sin], [-sin, cos]]: (1, 0) -> S (2, 0) -> R (0, -2) -> T (0.5, -1.75).
+    let apply = |t: [[f32; 2]; 3], uv: Vec2| {
+        Vec2::from(t[0]) * uv.x + Vec2::from(t[1]) * uv.y + Vec2::from(t[2])
+    };
+    assert!(
+        (apply(base.transform, Vec2::X) - Vec2::new(0.5, -1.75)).length() < 1e-6,
+        "{:?}",
+        base.transform
+    );
+    assert!(
+        (apply(base.transform, Vec2::Y) - Vec2::new(3.5, 0.25)).length() < 1e-6,
+        "{:?}",
+        base.transform
+    );
+    assert_eq!(emissive.transform, [[1.0, 0.0], [0.0, 1.0], [0.0, 0.0]]);
+    assert!(
+        s.warnings
+            .iter()
+            .any(|w| w.contains("metallicRoughnessTexture reads TEXCOORD_1")),
+        "{:?}",
+        s.warnings
+    );
+    assert_eq!(s.extensions_used, ["KHR_texture_transform"]);
+}
+
+// ---- lights and cameras ------------------------------------------------------------------------------------
+
+#[test]
+fn punctual_lights_take_their_node_transform() {
+    let dir = tempfile::tempdir().unwrap();
+    let down = Quat::from_rotation_x(-FRAC_PI_2);
+    let b = single(plane(4.0))
+        .node(
+            Node::new()
+                .name("bulb")
+                .translation([0.0, 1.0, 0.0])
+                .light(Light::point(2.0).color([1.0, 0.5, 0.25]).range(10.0)),
+        )
+        .node(
+            Node::new()
+                .translation([1.0, 2.0, 0.0])
+                .rotation(down.into())
+                .children([3]),
+        )
+        .node(
+            Node::new()
+                .translation([0.0, 0.0, -1.0])
+                .light(Light::spot(5.0, 0.2, 0.4)),
+        )
+        .node(
+            Node::new()
+                .rotation(down.into())
+                .scale([3.0, 3.0, 3.0])
+                .light(Light::directional(100.0)),
+        );
+    let s = load(&b.write(dir.path(), "lights"));
+    assert_eq!(s.lights.len(), 3);
+    let (point, spot, sun) = (&s.lights[0], &s.lights[1], &s.lights[2]);
+    assert_eq!(
+        (point.name.as_str(), point.kind, point.range),
+        ("bulb", LightKind::Point, Some(10.0))
+    );
+    assert_eq!(
+        (point.position, point.intensity),
+        (Vec3::new(0.0, 1.0, 0.0), Vec3::new(2.0, 1.0, 0.5))
+    );
+    assert_eq!(
+        spot.kind,
+        LightKind::Spot {
+            inner_cone: 0.2,
+            outer_cone: 0.4
+        }
+    );
+    assert!(
+        (spot.position - Vec3::new(1.0, 1.0, 0.0)).length() < 1e-6,
+        "1 m along the parent's -Z (down): {}",
+        spot.position
+    );
+    assert!(
+        (spot.direction - Vec3::NEG_Y).length() < 1e-6,
+        "{}",
+        spot.direction
+    );
+    assert_eq!(
+        (spot.name.as_str(), spot.intensity, spot.range),
+        ("light 1", Vec3::splat(5.0), None)
+    );
+    assert_eq!(sun.kind, LightKind::Directional);
+    assert!(
+        (sun.direction - Vec3::NEG_Y).length() < 1e-6,
+        "normalised despite the scale: {}",
+        sun.direction
+    );
+}
+
+#[test]
+fn perspective_cameras_in_node_order_and_orthographic_ones_skipped() {
+    let dir = tempfile::tempdir().unwrap();
+    let b = single(cube())
+        .node(Node::new().camera(Camera::perspective(0.8).name("a")).translation([0.0, 0.0, 5.0]).children([3]))
+        .node(Node::new().name("node c").camera(Camera::perspective(0.5).clip(0.1, None)).translation([0.0, 0.0, 50.0]))
+        .node(Node::new().camera(Camera::perspective(0.6)).translation([5.0, 0.0, 0.0]).rotation(Quat::from_rotation_y(FRAC_PI_2).into()))
+        .node(Node::new().name("ortho").translation([0.0, 5.0, 0.0]))
+        .edit_json(|j| {
+            j["cameras"].as_array_mut().unwrap().push(serde_json::json!({ "type": "orthographic", "orthographic": { "xmag": 1.0, "ymag": 1.0, "znear": 0.1, "zfar": 10.0 } }));
+            j["nodes"][4]["camera"] = 3.into();
+        });
+    let s = load(&b.write(dir.path(), "cameras"));
+    let names: Vec<_> = s.cameras.iter().map(|c| c.name.as_str()).collect();
+    assert_eq!(
+        names,
+        ["a", "camera 1", "node c"],
+        "depth-first node order; names from camera, node, or position"
+    );
+    let side = &s.cameras[1];
+    assert!(
+        (side.eye - Vec3::new(5.0, 0.0, 5.0)).length() < 1e-6,
+        "child of the camera node at z = 5: {}",
+        side.eye
+    );
+    assert!(
+        (side.forward - Vec3::NEG_X).length() < 1e-6 && (side.up - Vec3::Y).length() < 1e-6,
+        "{side:?}"
+    );
+    assert_eq!((side.yfov, side.znear, side.zfar), (0.6, 0.01, 100.0));
+    let far = &s.cameras[2];
+    assert_eq!(
+        far.znear, 0.1,
+        "an infinite projection keeps its near plane"
+    );
+    assert!(
+        far.zfar.is_finite() && far.zfar > 50.0 + 0.5,
+        "and gets a far plane that holds the scene: {}",
+        far.zfar
+    );
+    assert!(
+        s.warnings
+            .iter()
+            .any(|w| w.contains("node 4 'ortho': orthographic camera 3 skipped")),
+        "{:?}",
+        s.warnings
+    );
+}
