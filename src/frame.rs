@@ -30,6 +30,19 @@ pub struct FrameResult {
     pub timings: Vec<PassTiming>,
 }
 
+/// Bytes of GPU memory a frame needs: per pixel the G-buffer (4 x RGBA32F + depth), direct radiance, the packed
+/// AOVs and their readback copy; the distance maps; the scene's buffers and textures.
+fn frame_bytes(scene: &Scene, settings: &FrameSettings) -> u64 {
+    const BYTES_PER_PIXEL: u64 = 4 * 16 + 4 + 16 + 64 + 64;
+    let pixels = settings.width as u64 * settings.height as u64;
+    let cube_texels = (settings.shadow_resolution as u64).pow(2);
+    let (orthos, cubes) = scene.lights.iter().partition::<Vec<_>, _>(|l| l.kind == crate::scene::LightKind::Directional);
+    let maps = 4 * (cube_texels * (6 * cubes.len().max(1) as u64 + 1) + 4 * cube_texels * (orthos.len().max(1) as u64 + 1));
+    let scene_bytes = (scene.vertices.len() * std::mem::size_of::<crate::scene::Vertex>() + scene.indices.len() * 4) as u64
+        + scene.textures.iter().map(|t| t.rgba8.len() as u64).sum::<u64>();
+    pixels * BYTES_PER_PIXEL + maps + scene_bytes
+}
+
 /// Everything needed to render a scene repeatedly: uploaded scene data, passes and their resources.
 pub struct Renderer {
     ctx: Arc<Context>,
@@ -48,6 +61,19 @@ impl Renderer {
             if v == 0 || v > limit {
                 bail!("{what} {v} is outside what the device supports (1..={limit})");
             }
+        }
+        let needed = frame_bytes(scene, settings);
+        let available = ctx.device_local_bytes();
+        if needed > available {
+            bail!(
+                "{}x{} with {} shadow texels needs about {:.1} GiB of GPU memory; '{}' has {:.1} GiB",
+                settings.width,
+                settings.height,
+                settings.shadow_resolution,
+                needed as f64 / (1u64 << 30) as f64,
+                ctx.info.name,
+                available as f64 / (1u64 << 30) as f64
+            );
         }
         let gpu = SceneGpu::upload(ctx, scene)?;
         Ok(Self {

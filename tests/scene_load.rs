@@ -322,7 +322,7 @@ fn accessor_and_view_ranges_are_checked_before_reading() {
         ("offset", |j| j["accessors"][0]["byteOffset"] = (1u64 << 62).into(), "overrun bufferView 0"),
         ("stride", |j| j["bufferViews"][0]["byteStride"] = 4.into(), "byteStride 4 is less than an element (12 bytes)"),
         ("view", |j| j["bufferViews"][1]["byteLength"] = 1000.into(), "bufferView 1: bytes 36..+1000 lie outside buffer 0"),
-        ("layout", |j| j["accessors"][1]["componentType"] = 5126.into(), "indices (accessor 1): layout F32 Scalar is not one"),
+        ("layout", |j| j["accessors"][1]["componentType"] = 5126.into(), "indices (accessor 1): is F32 Scalar, allowed: U8 Scalar, U16 Scalar, U32 Scalar"),
         ("zero", |j| j["accessors"][1]["count"] = 0.into(), "indices (accessor 1): count is 0"),
     ];
     for (name, edit, message) in cases {
@@ -334,6 +334,31 @@ fn accessor_and_view_ranges_are_checked_before_reading() {
 }
 
 #[test]
+fn sparse_accessors_are_read_and_range_checked() {
+    let dir = tempfile::tempdir().unwrap();
+    // One sparse value: vertex (index 0, from the index buffer) takes vertex 2's position (bytes 24.. of view 0).
+    let sparse = |indices_offset: u32| {
+        move |j: &mut serde_json::Value| {
+            j["accessors"][0]["sparse"] = serde_json::json!({
+                "count": 1,
+                "indices": { "bufferView": 1, "byteOffset": indices_offset, "componentType": 5125 },
+                "values": { "bufferView": 0, "byteOffset": 24 },
+            })
+        }
+    };
+    let s = load(
+        &single(triangle())
+            .edit_json(sparse(0))
+            .write(dir.path(), "sparse"),
+    );
+    assert_eq!(s.vertices[0].position, [0.0, 1.0, 0.0]);
+    assert_fails(
+        &single(triangle()).edit_json(sparse(100)).write(dir.path(), "bad_sparse"),
+        &["POSITION (accessor 0): sparse indices: 1 elements of 4 bytes (stride 4) from byte 100 overrun bufferView 1"],
+    );
+}
+
+#[test]
 fn node_cycles_are_refused() {
     let dir = tempfile::tempdir().unwrap();
     let b = single(triangle()).edit_json(|j| j["nodes"][0]["children"] = serde_json::json!([0]));
@@ -341,6 +366,31 @@ fn node_cycles_are_refused() {
         &b.write(dir.path(), "cycle"),
         &["node 0: met twice in the node hierarchy"],
     );
+}
+
+#[test]
+fn dangling_light_index_is_a_validation_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let b = single(triangle())
+        .node(Node::new().light(Light::point(1.0)))
+        .edit_json(|j| j["nodes"][1]["extensions"]["KHR_lights_punctual"]["light"] = 5.into());
+    assert_fails(&b.write(dir.path(), "light"), &["invalid glTF: nodes[1]"]);
+}
+
+#[test]
+fn every_truncation_of_a_glb_fails_cleanly() {
+    let dir = tempfile::tempdir().unwrap();
+    let b = GltfBuilder::new()
+        .texture(Texture::rgba(1, 1, &[255; 4]))
+        .material(Material::diffuse([1.0; 3]).base_color_texture(TextureRef::new(0)))
+        .mesh(cube(), Some(0))
+        .node(Node::new().mesh(0));
+    let glb = std::fs::read(b.write_glb(dir.path(), "whole")).unwrap();
+    let path = dir.path().join("cut.glb");
+    for len in 0..glb.len() {
+        std::fs::write(&path, &glb[..len]).unwrap();
+        assert_fails(&path, &[]);
+    }
 }
 
 #[test]

@@ -83,16 +83,15 @@ fn load_bytes(source: &str, bytes: &[u8], read_uri: UriReader) -> Result<Scene> 
 
 fn convert(source: &str, bytes: &[u8], read_uri: UriReader) -> Result<Scene> {
     let gltf::Gltf { document, blob } = parse(bytes)?;
-    let mut warnings: Vec<String> = document
-        .extensions_used()
-        .filter(|e| !SUPPORTED_EXTENSIONS.contains(e))
-        .map(|e| format!("extension {e} is not supported: ignored"))
-        .collect();
     let buffers = resolve_buffers(&document, blob, read_uri)?;
     let mut loader = Loader {
         read_uri,
         buffers,
-        warnings: Vec::new(),
+        warnings: document
+            .extensions_used()
+            .filter(|e| !SUPPORTED_EXTENSIONS.contains(e))
+            .map(|e| format!("extension {e} is not supported: ignored"))
+            .collect(),
         materials: Vec::new(),
         material_slots: HashMap::new(),
         textures: Vec::new(),
@@ -114,7 +113,7 @@ fn convert(source: &str, bytes: &[u8], read_uri: UriReader) -> Result<Scene> {
                 .with_context(|| label.clone())?
             {
                 Some(camera) => cameras.push(camera),
-                None => warnings.push(format!(
+                None => loader.warnings.push(format!(
                     "{label}: orthographic camera {} skipped (only perspective)",
                     camera.index()
                 )),
@@ -147,7 +146,6 @@ fn convert(source: &str, bytes: &[u8], read_uri: UriReader) -> Result<Scene> {
     }
     let mut extensions_used: Vec<String> = document.extensions_used().map(str::to_owned).collect();
     extensions_used.sort();
-    warnings.append(&mut loader.warnings);
     Ok(Scene {
         source: source.into(),
         vertices,
@@ -158,7 +156,7 @@ fn convert(source: &str, bytes: &[u8], read_uri: UriReader) -> Result<Scene> {
         cameras,
         bounds,
         extensions_used,
-        warnings,
+        warnings: loader.warnings,
     })
 }
 
@@ -183,6 +181,7 @@ fn parse(bytes: &[u8]) -> Result<gltf::Gltf> {
             SUPPORTED_EXTENSIONS.join(", ")
         );
     }
+    // gltf's own validation would refuse extensions it does not parse itself (KHR_materials_volume, ...).
     json.extensions_required.clear();
     let document = gltf::Document::from_json(json).map_err(|e| match e {
         gltf::Error::Validation(errors) => {
@@ -503,17 +502,21 @@ fn emit(
 fn check_accessor(accessor: &gltf::Accessor, allowed: &[(DataType, Dimensions)]) -> Result<()> {
     let layout = (accessor.data_type(), accessor.dimensions());
     if !allowed.contains(&layout) {
+        let names: Vec<String> = allowed
+            .iter()
+            .map(|(t, d)| format!("{t:?} {d:?}"))
+            .collect();
         bail!(
-            "layout {:?} {:?} is not one this attribute can have ({allowed:?})",
+            "is {:?} {:?}, allowed: {}",
             layout.0,
-            layout.1
+            layout.1,
+            names.join(", ")
         );
     }
-    if accessor.count() == 0 {
-        bail!("count is 0");
-    }
-    if let Some(view) = accessor.view() {
-        check_elements(&view, accessor.offset(), accessor.size(), accessor.count())?;
+    match accessor.view() {
+        Some(view) => check_elements(&view, accessor.offset(), accessor.size(), accessor.count())?,
+        // Its `count` zeros would be bounded by nothing in the file (a huge count is an allocation bomb).
+        None => bail!("a sparse accessor without bufferView is not supported"),
     }
     if let Some(sparse) = accessor.sparse() {
         let (indices, values) = (sparse.indices(), sparse.values());
@@ -547,6 +550,9 @@ fn check_elements(
     size: usize,
     count: usize,
 ) -> Result<()> {
+    if count == 0 {
+        bail!("count is 0");
+    }
     let stride = view.stride().unwrap_or(size);
     if stride < size {
         bail!(
@@ -554,11 +560,9 @@ fn check_elements(
             view.index()
         );
     }
-    let end = count.checked_sub(1).and_then(|n| {
-        n.checked_mul(stride)?
-            .checked_add(offset)?
-            .checked_add(size)
-    });
+    let end = (count - 1)
+        .checked_mul(stride)
+        .and_then(|n| n.checked_add(offset)?.checked_add(size));
     if end.is_none_or(|end| end > view.length()) {
         bail!(
             "{count} elements of {size} bytes (stride {stride}) from byte {offset} overrun bufferView {} ({} bytes)",
@@ -684,10 +688,9 @@ impl Loader<'_> {
             ("NORMAL", normals.as_ref().map(Vec::len)),
             ("TEXCOORD_0", uvs.as_ref().map(Vec::len)),
         ] {
-            if len.is_some_and(|len| len != positions.len()) {
+            if let Some(len) = len.filter(|&len| len != positions.len()) {
                 bail!(
-                    "{name} has {} elements but POSITION has {}",
-                    len.unwrap_or(0),
+                    "{name} has {len} elements but POSITION has {}",
                     positions.len()
                 );
             }

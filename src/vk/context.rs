@@ -277,6 +277,12 @@ impl Context {
         devices
     }
 
+    /// Size of the largest device-local memory heap, what a frame's resources must fit in.
+    pub fn device_local_bytes(&self) -> u64 {
+        let props = unsafe { self.instance.get_physical_device_memory_properties(self.physical) };
+        props.memory_heaps_as_slice().iter().filter(|h| h.flags.contains(vk::MemoryHeapFlags::DEVICE_LOCAL)).map(|h| h.size).max().unwrap_or(0)
+    }
+
     /// Validation warnings and errors so far (always 0 without `--validate`).
     pub fn messages(&self) -> &MessageCounts {
         &self.messages

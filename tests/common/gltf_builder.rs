@@ -557,87 +557,19 @@ impl GltfBuilder {
     /// The document and its buffer; `uri` None = the GLB BIN chunk.
     fn build(&self, uri: Option<String>) -> (Value, Vec<u8>) {
         let mut bin = Bin::default();
-
         let meshes: Vec<Value> = self
             .meshes
             .iter()
             .map(|primitives| {
                 let primitives: Vec<Value> = primitives
                     .iter()
-                    .map(|(g, material)| {
-                        let mut attributes = Map::new();
-                        attributes.insert("POSITION".into(), bin.floats(&g.positions, true).into());
-                        if let Some(normals) = &g.normals {
-                            attributes.insert("NORMAL".into(), bin.floats(normals, false).into());
-                        }
-                        if let Some(uvs) = &g.uvs {
-                            attributes.insert("TEXCOORD_0".into(), bin.floats(uvs, false).into());
-                        }
-                        let mut p = json!({ "attributes": attributes, "mode": g.mode });
-                        if let Some(indices) = &g.indices {
-                            let bytes: Vec<u8> =
-                                indices.iter().flat_map(|i| i.to_le_bytes()).collect();
-                            p["indices"] =
-                                bin.accessor(&bytes, 5125, "SCALAR", indices.len()).into();
-                        }
-                        if let Some(m) = material {
-                            p["material"] = (*m).into();
-                        }
-                        p
-                    })
+                    .map(|(g, material)| g.to_json(&mut bin, *material))
                     .collect();
                 json!({ "primitives": primitives })
             })
             .collect();
-
-        let texture_info = |t: &TextureRef| {
-            let mut info = json!({ "index": t.texture, "texCoord": t.tex_coord });
-            if let Some((offset, rotation, scale)) = t.transform {
-                info["extensions"] = json!({ "KHR_texture_transform": { "offset": offset, "rotation": rotation, "scale": scale } });
-            }
-            info
-        };
-        let materials: Vec<Value> = self
-            .materials
-            .iter()
-            .map(|m| {
-                let mut pbr = json!({ "baseColorFactor": m.base_color, "metallicFactor": m.metallic, "roughnessFactor": m.roughness });
-                if let Some(t) = &m.base_color_texture {
-                    pbr["baseColorTexture"] = texture_info(t);
-                }
-                if let Some(t) = &m.metallic_roughness_texture {
-                    pbr["metallicRoughnessTexture"] = texture_info(t);
-                }
-                let mut out = json!({ "name": m.name, "pbrMetallicRoughness": pbr, "emissiveFactor": m.emissive, "doubleSided": m.double_sided });
-                if let Some(t) = &m.emissive_texture {
-                    out["emissiveTexture"] = texture_info(t);
-                }
-                let mut ext = Map::new();
-                if m.emissive_strength != 1.0 {
-                    ext.insert("KHR_materials_emissive_strength".into(), json!({ "emissiveStrength": m.emissive_strength }));
-                }
-                if let Some((factor, color)) = m.specular {
-                    ext.insert("KHR_materials_specular".into(), json!({ "specularFactor": factor, "specularColorFactor": color }));
-                }
-                if let Some(t) = m.transmission {
-                    ext.insert("KHR_materials_transmission".into(), json!({ "transmissionFactor": t }));
-                }
-                if let Some(ior) = m.ior {
-                    ext.insert("KHR_materials_ior".into(), json!({ "ior": ior }));
-                }
-                if let Some(thickness) = m.volume {
-                    ext.insert("KHR_materials_volume".into(), json!({ "thicknessFactor": thickness }));
-                }
-                if !ext.is_empty() {
-                    out["extensions"] = ext.into();
-                }
-                out
-            })
-            .collect();
-
-        let mut images = Vec::new();
-        let mut samplers = Vec::new();
-        let mut textures = Vec::new();
+        let materials: Vec<Value> = self.materials.iter().map(Material::to_json).collect();
+        let (mut images, mut samplers, mut textures) = (Vec::new(), Vec::new(), Vec::new());
         for (i, t) in self.textures.iter().enumerate() {
             images.push(json!({ "bufferView": bin.view(&t.image), "mimeType": "image/png" }));
             let filter = if t.nearest { 9728 } else { 9729 };
@@ -645,55 +577,22 @@ impl GltfBuilder {
             textures.push(json!({ "source": i, "sampler": i }));
         }
 
-        let mut lights = Vec::new();
-        let mut cameras = Vec::new();
+        let (mut lights, mut cameras) = (Vec::new(), Vec::new());
         let nodes: Vec<Value> = self
             .nodes
             .iter()
             .map(|n| {
-                let mut out = json!({});
-                if let Some(name) = &n.name {
-                    out["name"] = name.as_str().into();
-                }
-                if let Some(mesh) = n.mesh {
-                    out["mesh"] = mesh.into();
-                }
-                if !n.children.is_empty() {
-                    out["children"] = json!(n.children);
-                }
-                for (key, value) in [
-                    ("translation", n.translation.map(|v| json!(v))),
-                    ("rotation", n.rotation.map(|v| json!(v))),
-                    ("scale", n.scale.map(|v| json!(v))),
-                    ("matrix", n.matrix.map(|v| json!(v))),
-                ] {
-                    if let Some(value) = value {
-                        out[key] = value;
-                    }
-                }
-                if let Some(l) = &n.light {
-                    let mut light =
-                        json!({ "type": l.kind, "intensity": l.intensity, "color": l.color });
-                    if let Some(range) = l.range {
-                        light["range"] = range.into();
-                    }
-                    if let Some((inner, outer)) = l.cones {
-                        light["spot"] = json!({ "innerConeAngle": inner, "outerConeAngle": outer });
-                    }
+                let mut out = json!({
+                    "name": n.name, "mesh": n.mesh, "translation": n.translation, "rotation": n.rotation,
+                    "scale": n.scale, "matrix": n.matrix, "children": n.children,
+                });
+                if let Some(light) = &n.light {
                     out["extensions"] = json!({ "KHR_lights_punctual": { "light": lights.len() } });
-                    lights.push(light);
+                    lights.push(light.to_json());
                 }
-                if let Some(c) = &n.camera {
-                    let mut perspective = json!({ "yfov": c.yfov, "znear": c.znear });
-                    if let Some(zfar) = c.zfar {
-                        perspective["zfar"] = zfar.into();
-                    }
-                    let mut camera = json!({ "type": "perspective", "perspective": perspective });
-                    if let Some(name) = &c.name {
-                        camera["name"] = name.as_str().into();
-                    }
+                if let Some(camera) = &n.camera {
                     out["camera"] = cameras.len().into();
-                    cameras.push(camera);
+                    cameras.push(camera.to_json());
                 }
                 out
             })
@@ -712,10 +611,11 @@ impl GltfBuilder {
             "scene": 0,
             "scenes": [{ "nodes": roots }],
         });
-        let mut buffer = json!({ "byteLength": bin.bytes.len() });
-        if let Some(uri) = uri {
-            buffer["uri"] = uri.into();
-        }
+        let buffers = match bin.bytes.len() {
+            0 => vec![],
+            len => vec![json!({ "byteLength": len, "uri": uri })],
+        };
+        let required = self.required.iter().map(|e| json!(e)).collect();
         for (key, list) in [
             ("nodes", nodes),
             ("meshes", meshes),
@@ -726,18 +626,8 @@ impl GltfBuilder {
             ("cameras", cameras),
             ("accessors", bin.accessors),
             ("bufferViews", bin.views),
-            (
-                "buffers",
-                if bin.bytes.is_empty() {
-                    vec![]
-                } else {
-                    vec![buffer]
-                },
-            ),
-            (
-                "extensionsRequired",
-                self.required.iter().map(|e| e.as_str().into()).collect(),
-            ),
+            ("buffers", buffers),
+            ("extensionsRequired", required),
         ] {
             if !list.is_empty() {
                 root[key] = list.into();
@@ -746,6 +636,7 @@ impl GltfBuilder {
         if !lights.is_empty() {
             root["extensions"] = json!({ "KHR_lights_punctual": { "lights": lights } });
         }
+        drop_nulls_and_empty_lists(&mut root);
         let mut used: BTreeSet<String> = self.required.iter().cloned().collect();
         collect_extensions(&root, &mut used);
         if !used.is_empty() {
@@ -755,6 +646,99 @@ impl GltfBuilder {
             edit(&mut root);
         }
         (root, bin.bytes)
+    }
+}
+
+impl Geometry {
+    /// The primitive, its data appended to `bin`.
+    fn to_json(&self, bin: &mut Bin, material: Option<usize>) -> Value {
+        let mut attributes = Map::new();
+        attributes.insert("POSITION".into(), bin.floats(&self.positions, true).into());
+        if let Some(normals) = &self.normals {
+            attributes.insert("NORMAL".into(), bin.floats(normals, false).into());
+        }
+        if let Some(uvs) = &self.uvs {
+            attributes.insert("TEXCOORD_0".into(), bin.floats(uvs, false).into());
+        }
+        let indices = self.indices.as_ref().map(|indices| {
+            let bytes: Vec<u8> = indices.iter().flat_map(|i| i.to_le_bytes()).collect();
+            bin.accessor(&bytes, 5125, "SCALAR", indices.len())
+        });
+        json!({ "attributes": attributes, "indices": indices, "material": material, "mode": self.mode })
+    }
+}
+
+impl TextureRef {
+    fn to_json(&self) -> Value {
+        let transform = self.transform.map(|(offset, rotation, scale)| {
+            json!({ "KHR_texture_transform": { "offset": offset, "rotation": rotation, "scale": scale } })
+        });
+        json!({ "index": self.texture, "texCoord": self.tex_coord, "extensions": transform })
+    }
+}
+
+impl Material {
+    fn to_json(&self) -> Value {
+        let texture = |t: &Option<TextureRef>| t.as_ref().map(TextureRef::to_json);
+        let extensions = json!({
+            "KHR_materials_emissive_strength": (self.emissive_strength != 1.0)
+                .then(|| json!({ "emissiveStrength": self.emissive_strength })),
+            "KHR_materials_specular": self.specular
+                .map(|(factor, color)| json!({ "specularFactor": factor, "specularColorFactor": color })),
+            "KHR_materials_transmission": self.transmission.map(|t| json!({ "transmissionFactor": t })),
+            "KHR_materials_ior": self.ior.map(|ior| json!({ "ior": ior })),
+            "KHR_materials_volume": self.volume.map(|t| json!({ "thicknessFactor": t })),
+        });
+        json!({
+            "name": self.name,
+            "pbrMetallicRoughness": {
+                "baseColorFactor": self.base_color,
+                "metallicFactor": self.metallic,
+                "roughnessFactor": self.roughness,
+                "baseColorTexture": texture(&self.base_color_texture),
+                "metallicRoughnessTexture": texture(&self.metallic_roughness_texture),
+            },
+            "emissiveFactor": self.emissive,
+            "emissiveTexture": texture(&self.emissive_texture),
+            "doubleSided": self.double_sided,
+            "extensions": extensions,
+        })
+    }
+}
+
+impl Light {
+    fn to_json(&self) -> Value {
+        let spot = self
+            .cones
+            .map(|(inner, outer)| json!({ "innerConeAngle": inner, "outerConeAngle": outer }));
+        json!({ "type": self.kind, "intensity": self.intensity, "color": self.color, "range": self.range, "spot": spot })
+    }
+}
+
+impl Camera {
+    fn to_json(&self) -> Value {
+        json!({
+            "name": self.name,
+            "type": "perspective",
+            "perspective": { "yfov": self.yfov, "znear": self.znear, "zfar": self.zfar },
+        })
+    }
+}
+
+/// Optional fields are written as null above; glTF wants them absent (and no empty arrays or objects).
+fn drop_nulls_and_empty_lists(value: &mut Value) {
+    match value {
+        Value::Object(map) => {
+            map.values_mut().for_each(drop_nulls_and_empty_lists);
+            map.retain(|_, v| match v {
+                Value::Null => false,
+                Value::Array(items) => !items.is_empty(),
+                Value::Object(fields) => !fields.is_empty(),
+                _ => true,
+            });
+        }
+        Value::Array(items) => items.iter_mut().for_each(drop_nulls_and_empty_lists),
+        _ => {}
     }
 }
 
