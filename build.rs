@@ -30,7 +30,10 @@ impl IncludeHandler for Includes {
         for path in candidates {
             if let Ok(data) = std::fs::read_to_string(&path) {
                 self.seen.insert(path.clone());
-                return Some(IncludeResult { name: path.display().to_string(), data });
+                return Some(IncludeResult {
+                    name: path.display().to_string(),
+                    data,
+                });
             }
         }
         None
@@ -66,12 +69,15 @@ fn shader_files(dir: &Path, out: &mut Vec<PathBuf>) {
 fn format_log(path: &Path, log: &str) -> String {
     log.lines()
         .filter_map(|line| {
-            let rest = line.strip_prefix("ERROR: ").or_else(|| line.strip_prefix("WARNING: "))?;
+            let rest = line
+                .strip_prefix("ERROR: ")
+                .or_else(|| line.strip_prefix("WARNING: "))?;
             let rest = match rest.strip_prefix("0:") {
                 Some(tail) => format!("{}:{tail}", path.display()),
                 None => rest.to_string(),
             };
-            (rest.contains(':') && !rest.contains("compilation terminated")).then(|| rest.trim().to_string())
+            (rest.contains(':') && !rest.contains("compilation terminated"))
+                .then(|| rest.trim().to_string())
         })
         .collect::<Vec<_>>()
         .join("\n")
@@ -83,7 +89,10 @@ fn main() {
     println!("cargo:rerun-if-changed={}", root.display());
     let compiler = Compiler::acquire().expect("glslang initialises");
     let options = CompilerOptions {
-        target: Target::Vulkan { version: VulkanVersion::Vulkan1_3, spirv_version: SpirvVersion::SPIRV1_6 },
+        target: Target::Vulkan {
+            version: VulkanVersion::Vulkan1_3,
+            spirv_version: SpirvVersion::SPIRV1_6,
+        },
         ..CompilerOptions::default()
     };
 
@@ -93,14 +102,24 @@ fn main() {
     let mut failures = Vec::new();
     for path in &files {
         println!("cargo:rerun-if-changed={}", path.display());
-        let mut includes = Includes { common: root.join("common"), seen: BTreeSet::new() };
-        let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let mut includes = Includes {
+            common: root.join("common"),
+            seen: BTreeSet::new(),
+        };
+        let text =
+            std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         let source = ShaderSource::from(text);
         let stage = stage_of(path).unwrap();
-        let result = ShaderInput::new(&source, stage, &options, None::<&[(&str, Option<&str>)]>, Some(&mut includes))
-            .map_err(|e| e.to_string())
-            .and_then(|input| compiler.create_shader(input).map_err(|e| e.to_string()))
-            .and_then(|shader| shader.compile().map_err(|e| e.to_string()));
+        let result = ShaderInput::new(
+            &source,
+            stage,
+            &options,
+            None::<&[(&str, Option<&str>)]>,
+            Some(&mut includes),
+        )
+        .map_err(|e| e.to_string())
+        .and_then(|input| compiler.create_shader(input).map_err(|e| e.to_string()))
+        .and_then(|shader| shader.compile().map_err(|e| e.to_string()));
         // Every file read while compiling, also for failed compiles, so that fixing an include rebuilds.
         for seen in &includes.seen {
             println!("cargo:rerun-if-changed={}", seen.display());
@@ -110,11 +129,20 @@ fn main() {
             Ok(words) => {
                 let spv = out_dir.join(rel.replace('/', "__") + ".spv");
                 std::fs::write(&spv, bytemuck_bytes(&words)).unwrap();
-                writeln!(table, "    ({rel:?}, include_bytes!({:?})),", spv.display().to_string()).unwrap();
+                writeln!(
+                    table,
+                    "    ({rel:?}, include_bytes!({:?})),",
+                    spv.display().to_string()
+                )
+                .unwrap();
             }
             Err(log) => {
                 let msg = format_log(path, &log);
-                failures.push(if msg.is_empty() { format!("{}: {log}", path.display()) } else { msg });
+                failures.push(if msg.is_empty() {
+                    format!("{}: {log}", path.display())
+                } else {
+                    msg
+                });
             }
         }
     }

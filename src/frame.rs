@@ -21,7 +21,11 @@ pub struct FrameSettings {
 
 impl Default for FrameSettings {
     fn default() -> Self {
-        Self { width: 512, height: 512, shadow_resolution: 512 }
+        Self {
+            width: 512,
+            height: 512,
+            shadow_resolution: 512,
+        }
     }
 }
 
@@ -36,10 +40,20 @@ fn frame_bytes(scene: &Scene, settings: &FrameSettings) -> u64 {
     const BYTES_PER_PIXEL: u64 = 4 * 16 + 4 + 16 + 64 + 64;
     let pixels = settings.width as u64 * settings.height as u64;
     let cube_texels = (settings.shadow_resolution as u64).pow(2);
-    let (orthos, cubes) = scene.lights.iter().partition::<Vec<_>, _>(|l| l.kind == crate::scene::LightKind::Directional);
-    let maps = 4 * (cube_texels * (6 * cubes.len().max(1) as u64 + 1) + 4 * cube_texels * (orthos.len().max(1) as u64 + 1));
-    let scene_bytes = (scene.vertices.len() * std::mem::size_of::<crate::scene::Vertex>() + scene.indices.len() * 4) as u64
-        + scene.textures.iter().map(|t| t.rgba8.len() as u64).sum::<u64>();
+    let (orthos, cubes) = scene
+        .lights
+        .iter()
+        .partition::<Vec<_>, _>(|l| l.kind == crate::scene::LightKind::Directional);
+    let maps = 4
+        * (cube_texels * (6 * cubes.len().max(1) as u64 + 1)
+            + 4 * cube_texels * (orthos.len().max(1) as u64 + 1));
+    let scene_bytes = (scene.vertices.len() * std::mem::size_of::<crate::scene::Vertex>()
+        + scene.indices.len() * 4) as u64
+        + scene
+            .textures
+            .iter()
+            .map(|t| t.rgba8.len() as u64)
+            .sum::<u64>();
     pixels * BYTES_PER_PIXEL + maps + scene_bytes
 }
 
@@ -57,7 +71,11 @@ pub struct Renderer {
 impl Renderer {
     pub fn new(ctx: &Arc<Context>, scene: &Scene, settings: &FrameSettings) -> Result<Self> {
         let limit = ctx.limits.max_image_dimension2_d;
-        for (what, v) in [("width", settings.width), ("height", settings.height), ("shadow resolution", settings.shadow_resolution * 2)] {
+        for (what, v) in [
+            ("width", settings.width),
+            ("height", settings.height),
+            ("shadow resolution", settings.shadow_resolution * 2),
+        ] {
             if v == 0 || v > limit {
                 bail!("{what} {v} is outside what the device supports (1..={limit})");
             }
@@ -90,21 +108,50 @@ impl Renderer {
     /// Renders one frame from `camera` and reads back its radiance and AOVs.
     pub fn render(&mut self, camera: &Camera) -> Result<FrameResult> {
         let ctx = self.ctx.clone();
-        let Self { scene, impostors, gbuffer, direct, composite, timer, .. } = self;
+        let Self {
+            scene,
+            impostors,
+            gbuffer,
+            direct,
+            composite,
+            timer,
+            ..
+        } = self;
         ctx.submit_and_wait("frame", |cmd| {
             impostors.record(cmd, timer, scene);
             gbuffer.record(cmd, timer, scene, camera);
             for maps in [&impostors.cubes, &impostors.orthos] {
-                image_barrier(&ctx, cmd, maps, Access::ColorAttachmentWrite, Access::ComputeSampled);
+                image_barrier(
+                    &ctx,
+                    cmd,
+                    maps,
+                    Access::ColorAttachmentWrite,
+                    Access::ComputeSampled,
+                );
             }
             for target in gbuffer.targets() {
-                image_barrier(&ctx, cmd, target, Access::ColorAttachmentWrite, Access::ComputeRead);
+                image_barrier(
+                    &ctx,
+                    cmd,
+                    target,
+                    Access::ColorAttachmentWrite,
+                    Access::ComputeRead,
+                );
             }
             direct.record(cmd, timer, scene, gbuffer, impostors, camera.eye);
-            image_barrier(&ctx, cmd, &direct.radiance, Access::ComputeWrite, Access::ComputeRead);
+            image_barrier(
+                &ctx,
+                cmd,
+                &direct.radiance,
+                Access::ComputeWrite,
+                Access::ComputeRead,
+            );
             composite.record(cmd, timer, gbuffer, &direct.radiance);
             Ok(())
         })?;
-        Ok(FrameResult { image: composite.read()?, timings: timer.results()? })
+        Ok(FrameResult {
+            image: composite.read()?,
+            timings: timer.results()?,
+        })
     }
 }

@@ -10,7 +10,11 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 #[derive(Parser)]
-#[command(name = "photongi", version, about = "Headless Vulkan global illumination of glTF 2.0 scenes, written as linear HDR EXR")]
+#[command(
+    name = "photongi",
+    version,
+    about = "Headless Vulkan global illumination of glTF 2.0 scenes, written as linear HDR EXR"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -19,7 +23,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Render a scene (or the embedded default Cornell box) to a linear HDR EXR with AOV layers.
-    Render(RenderArgs),
+    Render(Box<RenderArgs>),
     /// Print what a scene contains (triangles, materials, lights, emitters, cameras, bounds, extensions),
     /// or the Vulkan devices with --devices.
     Info(InfoArgs),
@@ -101,7 +105,11 @@ struct InfoArgs {
 }
 
 fn parse_vec3(s: &str) -> Result<Vec3, String> {
-    let parts: Vec<f32> = s.split(',').map(|p| p.trim().parse::<f32>()).collect::<Result<_, _>>().map_err(|e| format!("'{s}': {e}"))?;
+    let parts: Vec<f32> = s
+        .split(',')
+        .map(|p| p.trim().parse::<f32>())
+        .collect::<Result<_, _>>()
+        .map_err(|e| format!("'{s}': {e}"))?;
     match parts[..] {
         [x, y, z] if parts.iter().all(|v| v.is_finite()) => Ok(Vec3::new(x, y, z)),
         _ => Err(format!("'{s}': expected three finite numbers X,Y,Z")),
@@ -145,13 +153,24 @@ impl SceneArgs {
     }
 
     fn camera_override(&self) -> CameraOverride {
-        CameraOverride { select: self.camera.clone(), eye: self.eye, target: self.target, fov_deg: self.fov }
+        CameraOverride {
+            select: self.camera.clone(),
+            eye: self.eye,
+            target: self.target,
+            fov_deg: self.fov,
+        }
     }
 }
 
 fn context(gpu: &DeviceArgs) -> Result<Arc<Context>> {
-    let ctx = Context::new(&ContextOptions { validate: gpu.validate, device_index: gpu.device })?;
-    eprintln!("device: {} ({}, Vulkan {})", ctx.info.name, ctx.info.kind, ctx.info.api_version);
+    let ctx = Context::new(&ContextOptions {
+        validate: gpu.validate,
+        device_index: gpu.device,
+    })?;
+    eprintln!(
+        "device: {} ({}, Vulkan {})",
+        ctx.info.name, ctx.info.kind, ctx.info.api_version
+    );
     Ok(Arc::new(ctx))
 }
 
@@ -159,14 +178,19 @@ fn context(gpu: &DeviceArgs) -> Result<Arc<Context>> {
 fn check_validation(ctx: &Context) -> Result<()> {
     let m = ctx.messages();
     if m.errors() + m.warnings() > 0 {
-        bail!("validation reported {} errors and {} warnings", m.errors(), m.warnings());
+        bail!(
+            "validation reported {} errors and {} warnings",
+            m.errors(),
+            m.warnings()
+        );
     }
     Ok(())
 }
 
 fn render(args: &RenderArgs) -> Result<()> {
     let scene = args.scene.scene()?;
-    let camera = scene::choose_camera(&scene.cameras, &args.scene.camera_override(), &scene.bounds)?;
+    let camera =
+        scene::choose_camera(&scene.cameras, &args.scene.camera_override(), &scene.bounds)?;
     eprintln!(
         "scene: {} ({} triangles, {} lights); camera '{}' at {:.3?} looking {:.3?}, fov {:.1} deg",
         scene.source,
@@ -178,13 +202,19 @@ fn render(args: &RenderArgs) -> Result<()> {
         camera.yfov.to_degrees()
     );
     let ctx = context(&args.gpu)?;
-    let settings = FrameSettings { width: args.width, height: args.height, shadow_resolution: args.shadow_res };
+    let settings = FrameSettings {
+        width: args.width,
+        height: args.height,
+        shadow_resolution: args.shadow_res,
+    };
     let mut renderer = Renderer::new(&ctx, &scene, &settings)?;
     let frame = renderer.render(&camera)?;
     photongi::output::write_exr(&args.output, &frame.image)?;
     println!("wrote {}", args.output.display());
     if let Some(png) = &args.png {
-        let path = png.clone().unwrap_or_else(|| args.output.with_extension("png"));
+        let path = png
+            .clone()
+            .unwrap_or_else(|| args.output.with_extension("png"));
         let rgb = frame.image.rgb("")?;
         photongi::output::write_png_preview(&path, &rgb, args.width, args.height, args.exposure)?;
         println!("wrote {}", path.display());
@@ -206,7 +236,8 @@ fn render(args: &RenderArgs) -> Result<()> {
             "passes": frame.timings,
             "total_ms": total,
         });
-        std::fs::write(path, serde_json::to_string_pretty(&json)?).with_context(|| format!("writing {}", path.display()))?;
+        std::fs::write(path, serde_json::to_string_pretty(&json)?)
+            .with_context(|| format!("writing {}", path.display()))?;
     }
     check_validation(&ctx)
 }
@@ -256,7 +287,9 @@ mod tests {
     #[test]
     fn png_path_defaults_next_to_the_exr() {
         let cli = Cli::try_parse_from(["photongi", "render", "-o", "x/y.exr", "--png"]).unwrap();
-        let Command::Render(r) = cli.command else { panic!("render") };
+        let Command::Render(r) = cli.command else {
+            panic!("render")
+        };
         assert_eq!(r.png, Some(None));
     }
 }

@@ -8,7 +8,10 @@ use std::path::Path;
 use std::process::{Command, Output};
 
 fn photongi(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_photongi")).args(args).output().expect("run photongi")
+    Command::new(env!("CARGO_BIN_EXE_photongi"))
+        .args(args)
+        .output()
+        .expect("run photongi")
 }
 
 /// Runs `render` on `scene` (16x16 unless `extra` sets a size) and asserts a clean failure whose message
@@ -23,10 +26,17 @@ fn assert_render_fails(scene: &str, extra: &[&str], expect: &[&str]) {
     args.extend_from_slice(extra);
     let result = photongi(&args);
     let stderr = String::from_utf8_lossy(&result.stderr);
-    assert!(matches!(result.status.code(), Some(1 | 2)), "exit status {:?} for {scene} {extra:?}; stderr:\n{stderr}", result.status.code());
+    assert!(
+        matches!(result.status.code(), Some(1 | 2)),
+        "exit status {:?} for {scene} {extra:?}; stderr:\n{stderr}",
+        result.status.code()
+    );
     assert!(!stderr.contains("panicked"), "panic for {scene}:\n{stderr}");
     for e in expect {
-        assert!(stderr.contains(e), "stderr for {scene} {extra:?} lacks '{e}':\n{stderr}");
+        assert!(
+            stderr.contains(e),
+            "stderr for {scene} {extra:?} lacks '{e}':\n{stderr}"
+        );
     }
     assert!(!exr.exists(), "no output is written on failure");
 }
@@ -36,23 +46,56 @@ fn lit_plane(geometry: Geometry) -> GltfBuilder {
         .material(Material::diffuse([0.5; 3]))
         .mesh(geometry, Some(0))
         .node(Node::new().mesh(0))
-        .node(Node::new().light(Light::point(1.0)).translation([0.0, 1.0, 0.0]))
+        .node(
+            Node::new()
+                .light(Light::point(1.0))
+                .translation([0.0, 1.0, 0.0]),
+        )
 }
 
 #[test]
 fn render_writes_exr_png_and_timings() {
     let out = tempfile::tempdir().unwrap();
-    let (exr, png, json) = (out.path().join("d.exr"), out.path().join("d.png"), out.path().join("t.json"));
-    let result = photongi(&["render", "-o", exr.to_str().unwrap(), "--png", "--width", "48", "--height", "32", "--validate", "--timings-json", json.to_str().unwrap()]);
-    assert!(result.status.success(), "{}", String::from_utf8_lossy(&result.stderr));
+    let (exr, png, json) = (
+        out.path().join("d.exr"),
+        out.path().join("d.png"),
+        out.path().join("t.json"),
+    );
+    let result = photongi(&[
+        "render",
+        "-o",
+        exr.to_str().unwrap(),
+        "--png",
+        "--width",
+        "48",
+        "--height",
+        "32",
+        "--validate",
+        "--timings-json",
+        json.to_str().unwrap(),
+    ]);
+    assert!(
+        result.status.success(),
+        "{}",
+        String::from_utf8_lossy(&result.stderr)
+    );
     let image = photongi::output::read_exr(&exr).unwrap();
     assert_eq!((image.width, image.height), (48, 32));
     let names: Vec<_> = image.layers.iter().map(|l| l.name.as_str()).collect();
     assert_eq!(names, ["", "albedo", "depth", "direct", "normal"]);
     assert_eq!(image::open(&png).unwrap().to_rgb8().dimensions(), (48, 32));
-    let timings: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
-    let passes: Vec<_> = timings["passes"].as_array().unwrap().iter().map(|p| p["pass"].as_str().unwrap().to_string()).collect();
-    assert_eq!(passes, ["impostors", "gbuffer", "direct", "composite", "readback"]);
+    let timings: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let passes: Vec<_> = timings["passes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["pass"].as_str().unwrap().to_string())
+        .collect();
+    assert_eq!(
+        passes,
+        ["impostors", "gbuffer", "direct", "composite", "readback"]
+    );
     assert!(timings["total_ms"].as_f64().unwrap() > 0.0);
 }
 
@@ -77,14 +120,22 @@ fn truncated_bin() {
     let path = lit_plane(plane(1.0)).write(dir.path(), "t");
     let bin = dir.path().join("t.bin");
     let len = std::fs::metadata(&bin).unwrap().len();
-    std::fs::OpenOptions::new().write(true).open(&bin).unwrap().set_len(len / 2).unwrap();
+    std::fs::OpenOptions::new()
+        .write(true)
+        .open(&bin)
+        .unwrap()
+        .set_len(len / 2)
+        .unwrap();
     assert_render_fails(path.to_str().unwrap(), &[], &["t.gltf", "t.bin"]);
 }
 
 #[test]
 fn index_out_of_range() {
     let dir = tempfile::tempdir().unwrap();
-    let geometry = Geometry::indexed(vec![[0.0; 3], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]], vec![0, 1, 7]);
+    let geometry = Geometry::indexed(
+        vec![[0.0; 3], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]],
+        vec![0, 1, 7],
+    );
     let path = lit_plane(geometry).write(dir.path(), "idx");
     assert_render_fails(path.to_str().unwrap(), &[], &["idx.gltf", "7"]);
 }
@@ -92,7 +143,10 @@ fn index_out_of_range() {
 #[test]
 fn nan_position() {
     let dir = tempfile::tempdir().unwrap();
-    let geometry = Geometry::indexed(vec![[0.0; 3], [f32::NAN, 0.0, 0.0], [0.0, 0.0, 1.0]], vec![0, 1, 2]);
+    let geometry = Geometry::indexed(
+        vec![[0.0; 3], [f32::NAN, 0.0, 0.0], [0.0, 0.0, 1.0]],
+        vec![0, 1, 2],
+    );
     let path = lit_plane(geometry).write(dir.path(), "nan");
     assert_render_fails(path.to_str().unwrap(), &[], &["nan.gltf", "NaN"]);
 }
@@ -100,28 +154,48 @@ fn nan_position() {
 #[test]
 fn unsupported_required_extension() {
     let dir = tempfile::tempdir().unwrap();
-    let path = lit_plane(plane(1.0)).require_extension("KHR_draco_mesh_compression").write(dir.path(), "draco");
-    assert_render_fails(path.to_str().unwrap(), &[], &["draco.gltf", "KHR_draco_mesh_compression"]);
+    let path = lit_plane(plane(1.0))
+        .require_extension("KHR_draco_mesh_compression")
+        .write(dir.path(), "draco");
+    assert_render_fails(
+        path.to_str().unwrap(),
+        &[],
+        &["draco.gltf", "KHR_draco_mesh_compression"],
+    );
 }
 
 #[test]
 fn dangling_texture_source_of_the_original_nvpro_cornell_box() {
     let path = shared("scenes/CornellBox-GlassMirror-nvpro/cornellBox.gltf");
-    assert_render_fails(path.to_str().unwrap(), &[], &["cornellBox.gltf", "textures[0].source"]);
+    assert_render_fails(
+        path.to_str().unwrap(),
+        &[],
+        &["cornellBox.gltf", "textures[0].source"],
+    );
 }
 
 #[test]
 fn empty_scene() {
     let dir = tempfile::tempdir().unwrap();
-    let path = GltfBuilder::new().node(Node::new().light(Light::point(1.0))).write(dir.path(), "empty");
+    let path = GltfBuilder::new()
+        .node(Node::new().light(Light::point(1.0)))
+        .write(dir.path(), "empty");
     assert_render_fails(path.to_str().unwrap(), &[], &["empty.gltf", "no triangles"]);
 }
 
 #[test]
 fn scene_without_lights() {
     let dir = tempfile::tempdir().unwrap();
-    let path = GltfBuilder::new().material(Material::diffuse([0.5; 3])).mesh(plane(1.0), Some(0)).node(Node::new().mesh(0)).write(dir.path(), "dark");
-    assert_render_fails(path.to_str().unwrap(), &[], &["dark.gltf", "no lights", "--light"]);
+    let path = GltfBuilder::new()
+        .material(Material::diffuse([0.5; 3]))
+        .mesh(plane(1.0), Some(0))
+        .node(Node::new().mesh(0))
+        .write(dir.path(), "dark");
+    assert_render_fails(
+        path.to_str().unwrap(),
+        &[],
+        &["dark.gltf", "no lights", "--light"],
+    );
 }
 
 #[test]
@@ -130,7 +204,11 @@ fn bad_sizes() {
     let scene = default.to_str().unwrap();
     assert_render_fails(scene, &["--width", "0"], &["--width", "0"]);
     assert_render_fails(scene, &["--width", "1000000"], &["--width", "1000000"]);
-    assert_render_fails(scene, &["--width", "16384", "--height", "16384"], &["GiB of GPU memory"]);
+    assert_render_fails(
+        scene,
+        &["--width", "16384", "--height", "16384"],
+        &["GiB of GPU memory"],
+    );
     assert_render_fails(scene, &["--light", "point:1,2:3"], &["point:1,2:3"]);
     assert!(Path::new(scene).exists());
 }

@@ -10,7 +10,15 @@ use photongi::scene::{self, Camera};
 /// A quad in the plane z = 0 facing +Z when `indices` run counter-clockwise seen from +Z.
 fn quad_scene(indices: Vec<u32>) -> scene::Scene {
     let dir = tempfile::tempdir().unwrap();
-    let quad = Geometry::indexed(vec![[-1.0, -1.0, 0.0], [1.0, -1.0, 0.0], [1.0, 1.0, 0.0], [-1.0, 1.0, 0.0]], indices);
+    let quad = Geometry::indexed(
+        vec![
+            [-1.0, -1.0, 0.0],
+            [1.0, -1.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [-1.0, 1.0, 0.0],
+        ],
+        indices,
+    );
     let path = GltfBuilder::new()
         .material(Material::diffuse([0.5; 3]).emissive([0.5, 1.0, 0.25], 4.0))
         .mesh(quad, Some(0))
@@ -21,11 +29,29 @@ fn quad_scene(indices: Vec<u32>) -> scene::Scene {
 
 #[test]
 fn emission_shows_on_the_front_face_only() {
-    let camera = Camera::look_at("front", Vec3::new(0.0, 0.0, 3.0), Vec3::ZERO, 0.8, 0.01, 10.0);
+    let camera = Camera::look_at(
+        "front",
+        Vec3::new(0.0, 0.0, 3.0),
+        Vec3::ZERO,
+        0.8,
+        0.01,
+        10.0,
+    );
     let front = gpu::render(&quad_scene(vec![0, 1, 2, 0, 2, 3]), &camera, 32, 32);
-    assert_eq!(at(&front.image, "", 16, 16), vec![2.0, 4.0, 1.0], "front face: emissive factor x strength");
+    assert_eq!(
+        at(&front.image, "", 16, 16),
+        vec![2.0, 4.0, 1.0],
+        "front face: emissive factor x strength"
+    );
     assert_eq!(at(&front.image, "", 0, 0), vec![0.0; 3], "background");
     let back = gpu::render(&quad_scene(vec![0, 2, 1, 0, 3, 2]), &camera, 32, 32);
-    assert_eq!(at(&back.image, "", 16, 16), vec![0.0; 3], "back face emits nothing");
-    assert!(at(&back.image, "depth", 16, 16)[0] > 2.9, "the back face is still seen");
+    assert_eq!(
+        at(&back.image, "", 16, 16),
+        vec![0.0; 3],
+        "back face emits nothing"
+    );
+    assert!(
+        at(&back.image, "depth", 16, 16)[0] > 2.9,
+        "the back face is still seen"
+    );
 }

@@ -23,12 +23,18 @@ fn default_scene_is_lit_shadowed_where_the_tall_box_blocks_the_light_and_determi
     let sample = |p: Vec3| {
         let (x, y, depth) = gpu::project(&camera, w, h, p).expect("on screen");
         let seen_depth = at(&frame.image, "depth", x, y)[0];
-        assert!((seen_depth - depth).abs() < 0.05 * depth, "the floor is what the pixel sees: {seen_depth} vs {depth}");
+        assert!(
+            (seen_depth - depth).abs() < 0.05 * depth,
+            "the floor is what the pixel sees: {seen_depth} vs {depth}"
+        );
         luminance(&at(&frame.image, "direct", x, y))
     };
     let (dark, bright) = (sample(shadowed), sample(lit));
     assert!(bright > 0.1, "lit floor radiance {bright}");
-    assert!(dark < 1e-4, "floor in the tall box's shadow has radiance {dark}");
+    assert!(
+        dark < 1e-4,
+        "floor in the tall box's shadow has radiance {dark}"
+    );
 
     let again = gpu::render(&scene, &camera, w, h);
     assert_eq!(frame.image, again.image, "a second render differs");
@@ -37,41 +43,74 @@ fn default_scene_is_lit_shadowed_where_the_tall_box_blocks_the_light_and_determi
 #[test]
 fn bevy_cornell_box_with_a_point_light_has_lit_floor_and_box_shadows() {
     let mut scene = scene::load(&gpu::shared("scenes/CornellBox-Bevy/CornellBox.glb")).unwrap();
-    scene.lights.push(scene::parse_light("point:-278,500,-280:100000").unwrap());
-    let over = CameraOverride { eye: Some(Vec3::new(-278.0, 273.0, 800.0)), target: Some(Vec3::new(-278.0, 273.0, -280.0)), fov_deg: Some(39.3), select: None };
+    scene
+        .lights
+        .push(scene::parse_light("point:-278,500,-280:100000").unwrap());
+    let over = CameraOverride {
+        eye: Some(Vec3::new(-278.0, 273.0, 800.0)),
+        target: Some(Vec3::new(-278.0, 273.0, -280.0)),
+        fov_deg: Some(39.3),
+        select: None,
+    };
     let camera = choose_camera(&scene.cameras, &over, &scene.bounds).unwrap();
     let (w, h) = (96, 96);
     let frame = gpu::render(&scene, &camera, w, h);
     gpu::assert_finite(&frame.image);
     // The emissive ceiling quad is seen with its radiance (emission 100 on the front face).
-    let peak = frame.image.rgb("").unwrap().iter().map(|p| luminance(p)).fold(0.0, f32::max);
-    assert!(peak > 50.0, "brightest pixel {peak}: the emitter is not visible");
+    let peak = frame
+        .image
+        .rgb("")
+        .unwrap()
+        .iter()
+        .map(|p| luminance(p))
+        .fold(0.0, f32::max);
+    assert!(
+        peak > 50.0,
+        "brightest pixel {peak}: the emitter is not visible"
+    );
     // Floor pixels (normal up): most lit, and a real fraction in the boxes' shadows.
     let floor: Vec<f32> = (0..h)
         .flat_map(|y| (0..w).map(move |x| (x, y)))
-        .filter(|&(x, y)| at(&frame.image, "normal", x, y)[1] > 0.95 && at(&frame.image, "depth", x, y)[0] > 0.0)
+        .filter(|&(x, y)| {
+            at(&frame.image, "normal", x, y)[1] > 0.95 && at(&frame.image, "depth", x, y)[0] > 0.0
+        })
         .map(|(x, y)| luminance(&at(&frame.image, "direct", x, y)))
         .collect();
     let mut sorted = floor.clone();
     sorted.sort_by(f32::total_cmp);
     let median = sorted[sorted.len() / 2];
     let dark = floor.iter().filter(|&&v| v < 0.02 * median).count() as f32 / floor.len() as f32;
-    assert!(floor.len() > 500 && median > 0.01, "{} floor pixels, median {median}", floor.len());
-    assert!((0.02..0.5).contains(&dark), "fraction of the floor in shadow {dark}");
+    assert!(
+        floor.len() > 500 && median > 0.01,
+        "{} floor pixels, median {median}",
+        floor.len()
+    );
+    assert!(
+        (0.02..0.5).contains(&dark),
+        "fraction of the floor in shadow {dark}"
+    );
     let again = gpu::render(&scene, &camera, w, h);
     assert_eq!(frame.image, again.image, "a second render differs");
 }
 
 #[test]
 fn direct_light_matches_mitsuba() {
-    let scene = scene::load(&gpu::shared("scenes/CornellBox-Point/CornellBox-Point.gltf")).unwrap();
+    let scene = scene::load(&gpu::shared(
+        "scenes/CornellBox-Point/CornellBox-Point.gltf",
+    ))
+    .unwrap();
     let camera = choose_camera(&scene.cameras, &CameraOverride::default(), &scene.bounds).unwrap();
     let frame = gpu::render(&scene, &camera, 256, 256);
-    let reference = photongi::output::read_exr(gpu::shared("reference/CornellBox-Point/direct.exr")).unwrap();
+    let reference =
+        photongi::output::read_exr(gpu::shared("reference/CornellBox-Point/direct.exr")).unwrap();
     assert_eq!((reference.width, reference.height), (256, 256));
     let ours = frame.image.rgb("direct").unwrap();
     let metrics = photongi::metrics::compare(&ours, &reference.rgb("").unwrap()).unwrap();
     eprintln!("CornellBox-Point direct vs Mitsuba 3: {metrics:?}");
-    assert!((metrics.luminance_ratio - 1.0).abs() < 0.03, "mean luminance ratio {}", metrics.luminance_ratio);
+    assert!(
+        (metrics.luminance_ratio - 1.0).abs() < 0.03,
+        "mean luminance ratio {}",
+        metrics.luminance_ratio
+    );
     assert!(metrics.rel_mse < 0.05, "relMSE {}", metrics.rel_mse);
 }

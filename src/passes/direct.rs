@@ -4,7 +4,10 @@
 use super::gbuffer::GBuffer;
 use super::impostors::Impostors;
 use crate::scene::gpu::SceneGpu;
-use crate::vk::{vk, image_barrier, Access, Binding, ComputePipeline, Context, DescriptorWrites, GpuTimer, Image, ImageDesc, Sampler};
+use crate::vk::{
+    image_barrier, vk, Access, Binding, ComputePipeline, Context, DescriptorWrites, GpuTimer,
+    Image, ImageDesc, Sampler,
+};
 use anyhow::Result;
 use std::sync::Arc;
 
@@ -29,21 +32,57 @@ impl Direct {
     pub fn new(ctx: &Arc<Context>, width: u32, height: u32) -> Result<Self> {
         let bindings: Vec<Binding> = (0..4)
             .map(Binding::storage_image)
-            .chain([Binding::storage_buffer(4), Binding::storage_buffer(5), Binding::sampled(6, 1), Binding::sampled(7, 1), Binding::storage_image(8)])
+            .chain([
+                Binding::storage_buffer(4),
+                Binding::storage_buffer(5),
+                Binding::sampled(6, 1),
+                Binding::sampled(7, 1),
+                Binding::storage_image(8),
+            ])
             .collect();
         let usage = vk::ImageUsageFlags::STORAGE;
         Ok(Self {
-            pipeline: ComputePipeline::new(ctx, "direct.comp", &bindings, std::mem::size_of::<Push>() as u32, &[])?,
+            pipeline: ComputePipeline::new(
+                ctx,
+                "direct.comp",
+                &bindings,
+                std::mem::size_of::<Push>() as u32,
+                &[],
+            )?,
             ctx: ctx.clone(),
             nearest: Sampler::nearest_clamped(ctx, "distance maps (nearest)")?,
-            radiance: Image::new(ctx, ImageDesc { name: "direct radiance".into(), format: vk::Format::R32G32B32A32_SFLOAT, width, height, layers: 1, usage })?,
+            radiance: Image::new(
+                ctx,
+                ImageDesc {
+                    name: "direct radiance".into(),
+                    format: vk::Format::R32G32B32A32_SFLOAT,
+                    width,
+                    height,
+                    layers: 1,
+                    usage,
+                },
+            )?,
         })
     }
 
     /// Expects the G-buffer readable by compute and the distance maps sampled; leaves `radiance` ComputeWrite.
-    pub fn record(&self, cmd: vk::CommandBuffer, timer: &mut GpuTimer, scene: &SceneGpu, gbuffer: &GBuffer, maps: &Impostors, eye: glam::Vec3) {
+    pub fn record(
+        &self,
+        cmd: vk::CommandBuffer,
+        timer: &mut GpuTimer,
+        scene: &SceneGpu,
+        gbuffer: &GBuffer,
+        maps: &Impostors,
+        eye: glam::Vec3,
+    ) {
         timer.begin(cmd, "direct");
-        image_barrier(&self.ctx, cmd, &self.radiance, Access::Undefined, Access::ComputeWrite);
+        image_barrier(
+            &self.ctx,
+            cmd,
+            &self.radiance,
+            Access::Undefined,
+            Access::ComputeWrite,
+        );
         let [g0, g1, g2, g3] = gbuffer.targets();
         let writes = DescriptorWrites::new()
             .storage_image(0, g0.view)
@@ -55,9 +94,19 @@ impl Direct {
             .sampled(6, &[(maps.cube_array, self.nearest.raw)])
             .sampled(7, &[(maps.ortho_array, self.nearest.raw)])
             .storage_image(8, self.radiance.view);
-        let push = Push { eye: eye.extend(1.0).into(), light_count: scene.light_count, _pad: [0; 3] };
+        let push = Push {
+            eye: eye.extend(1.0).into(),
+            light_count: scene.light_count,
+            _pad: [0; 3],
+        };
         let (w, h) = (self.radiance.desc.width, self.radiance.desc.height);
-        self.pipeline.dispatch(cmd, &writes, bytemuck::bytes_of(&push), [w, h, 1], [8, 8, 1]);
+        self.pipeline.dispatch(
+            cmd,
+            &writes,
+            bytemuck::bytes_of(&push),
+            [w, h, 1],
+            [8, 8, 1],
+        );
         timer.end(cmd);
     }
 }

@@ -3,7 +3,10 @@
 
 use crate::scene::gpu::SceneGpu;
 use crate::scene::Camera;
-use crate::vk::{vk, image_barrier, Access, Binding, Context, DescriptorWrites, GpuTimer, GraphicsPipeline, GraphicsPipelineDesc, Image, ImageDesc, Sampler};
+use crate::vk::{
+    image_barrier, vk, Access, Binding, Context, DescriptorWrites, GpuTimer, GraphicsPipeline,
+    GraphicsPipelineDesc, Image, ImageDesc, Sampler,
+};
 use anyhow::Result;
 use std::sync::Arc;
 
@@ -29,7 +32,6 @@ pub struct GBuffer {
     placeholder: (Image, Sampler),
 }
 
-
 impl GBuffer {
     pub fn new(ctx: &Arc<Context>, width: u32, height: u32) -> Result<Self> {
         let target = |name: &str, format| {
@@ -38,15 +40,35 @@ impl GBuffer {
             } else {
                 vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::STORAGE
             };
-            Image::new(ctx, ImageDesc { name: name.into(), format, width, height, layers: 1, usage })
+            Image::new(
+                ctx,
+                ImageDesc {
+                    name: name.into(),
+                    format,
+                    width,
+                    height,
+                    layers: 1,
+                    usage,
+                },
+            )
         };
         let rgba = vk::Format::R32G32B32A32_SFLOAT;
         let placeholder = Image::new(
             ctx,
-            ImageDesc { name: "placeholder texture".into(), format: vk::Format::R8G8B8A8_UNORM, width: 1, height: 1, layers: 1, usage: vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST },
+            ImageDesc {
+                name: "placeholder texture".into(),
+                format: vk::Format::R8G8B8A8_UNORM,
+                width: 1,
+                height: 1,
+                layers: 1,
+                usage: vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST,
+            },
         )?;
         placeholder.upload(&[255; 4])?;
-        let placeholder = (placeholder, Sampler::nearest_clamped(ctx, "placeholder sampler")?);
+        let placeholder = (
+            placeholder,
+            Sampler::nearest_clamped(ctx, "placeholder sampler")?,
+        );
         let pipeline = GraphicsPipeline::new(
             ctx,
             &GraphicsPipelineDesc {
@@ -54,10 +76,19 @@ impl GBuffer {
                 vertex_shader: "gbuffer.vert",
                 fragment_shader: "gbuffer.frag",
                 vertex_stride: std::mem::size_of::<crate::scene::Vertex>() as u32,
-                attributes: &[(0, vk::Format::R32G32B32_SFLOAT, 0), (1, vk::Format::R32G32B32_SFLOAT, 12), (2, vk::Format::R32G32_SFLOAT, 24)],
+                attributes: &[
+                    (0, vk::Format::R32G32B32_SFLOAT, 0),
+                    (1, vk::Format::R32G32B32_SFLOAT, 12),
+                    (2, vk::Format::R32G32_SFLOAT, 24),
+                ],
                 color_formats: &[rgba; 4],
                 depth_format: Some(vk::Format::D32_SFLOAT),
-                bindings: &[Binding::storage_buffer(0), Binding::sampled(1, 1), Binding::sampled(2, 1), Binding::sampled(3, 1)],
+                bindings: &[
+                    Binding::storage_buffer(0),
+                    Binding::sampled(1, 1),
+                    Binding::sampled(2, 1),
+                    Binding::sampled(3, 1),
+                ],
                 push_bytes: std::mem::size_of::<Push>() as u32,
                 spec: &[],
             },
@@ -75,18 +106,44 @@ impl GBuffer {
     }
 
     pub fn targets(&self) -> [&Image; 4] {
-        [&self.position_depth, &self.normal_roughness, &self.base_metallic, &self.emission_material]
+        [
+            &self.position_depth,
+            &self.normal_roughness,
+            &self.base_metallic,
+            &self.emission_material,
+        ]
     }
 
     /// Rasterises the scene, one draw per material. Leaves the four targets in ColorAttachmentWrite.
-    pub fn record(&self, cmd: vk::CommandBuffer, timer: &mut GpuTimer, scene: &SceneGpu, camera: &Camera) {
+    pub fn record(
+        &self,
+        cmd: vk::CommandBuffer,
+        timer: &mut GpuTimer,
+        scene: &SceneGpu,
+        camera: &Camera,
+    ) {
         timer.begin(cmd, "gbuffer");
         let ctx = &self.ctx;
         for image in self.targets() {
-            image_barrier(ctx, cmd, image, Access::Undefined, Access::ColorAttachmentWrite);
+            image_barrier(
+                ctx,
+                cmd,
+                image,
+                Access::Undefined,
+                Access::ColorAttachmentWrite,
+            );
         }
-        image_barrier(ctx, cmd, &self.depth, Access::Undefined, Access::DepthAttachmentWrite);
-        let extent = vk::Extent2D { width: self.depth.desc.width, height: self.depth.desc.height };
+        image_barrier(
+            ctx,
+            cmd,
+            &self.depth,
+            Access::Undefined,
+            Access::DepthAttachmentWrite,
+        );
+        let extent = vk::Extent2D {
+            width: self.depth.desc.width,
+            height: self.depth.desc.height,
+        };
         let colors: Vec<_> = self
             .targets()
             .iter()
@@ -96,7 +153,9 @@ impl GBuffer {
                     .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
                     .load_op(vk::AttachmentLoadOp::CLEAR)
                     .store_op(vk::AttachmentStoreOp::STORE)
-                    .clear_value(vk::ClearValue { color: vk::ClearColorValue { float32: [0.0; 4] } })
+                    .clear_value(vk::ClearValue {
+                        color: vk::ClearColorValue { float32: [0.0; 4] },
+                    })
             })
             .collect();
         let depth = vk::RenderingAttachmentInfo::default()
@@ -104,9 +163,17 @@ impl GBuffer {
             .image_layout(vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL)
             .load_op(vk::AttachmentLoadOp::CLEAR)
             .store_op(vk::AttachmentStoreOp::DONT_CARE)
-            .clear_value(vk::ClearValue { depth_stencil: vk::ClearDepthStencilValue { depth: 1.0, stencil: 0 } });
+            .clear_value(vk::ClearValue {
+                depth_stencil: vk::ClearDepthStencilValue {
+                    depth: 1.0,
+                    stencil: 0,
+                },
+            });
         let rendering = vk::RenderingInfo::default()
-            .render_area(vk::Rect2D { offset: vk::Offset2D::default(), extent })
+            .render_area(vk::Rect2D {
+                offset: vk::Offset2D::default(),
+                extent,
+            })
             .layer_count(1)
             .color_attachments(&colors)
             .depth_attachment(&depth);
@@ -120,23 +187,37 @@ impl GBuffer {
         };
         unsafe {
             ctx.device.cmd_begin_rendering(cmd, &rendering);
-            self.pipeline.bind(cmd, &DescriptorWrites::new(), bytemuck::bytes_of(&push), extent);
-            ctx.device.cmd_bind_vertex_buffers(cmd, 0, &[scene.vertices.raw], &[0]);
-            ctx.device.cmd_bind_index_buffer(cmd, scene.indices.raw, 0, vk::IndexType::UINT32);
+            self.pipeline.bind(
+                cmd,
+                &DescriptorWrites::new(),
+                bytemuck::bytes_of(&push),
+                extent,
+            );
+            ctx.device
+                .cmd_bind_vertex_buffers(cmd, 0, &[scene.vertices.raw], &[0]);
+            ctx.device
+                .cmd_bind_index_buffer(cmd, scene.indices.raw, 0, vk::IndexType::UINT32);
             for draw in &scene.draws {
                 push.material = draw.material;
                 // No dynamic indexing of sampler arrays on every device (lavapipe): push this material's textures.
                 let mut writes = DescriptorWrites::new().storage_buffer(0, &scene.materials);
-                for (slot, texture) in scene.material_textures[draw.material as usize].iter().enumerate() {
+                for (slot, texture) in scene.material_textures[draw.material as usize]
+                    .iter()
+                    .enumerate()
+                {
                     let bound = match texture {
-                        Some(t) => (scene.textures[*t as usize].view, scene.samplers[*t as usize].raw),
+                        Some(t) => (
+                            scene.textures[*t as usize].view,
+                            scene.samplers[*t as usize].raw,
+                        ),
                         None => (self.placeholder.0.view, self.placeholder.1.raw),
                     };
                     writes = writes.sampled(slot as u32 + 1, &[bound]);
                 }
                 self.pipeline.push_descriptors(cmd, &writes);
                 self.pipeline.push_constants(cmd, bytemuck::bytes_of(&push));
-                ctx.device.cmd_draw_indexed(cmd, draw.index_count, 1, draw.first_index, 0, 0);
+                ctx.device
+                    .cmd_draw_indexed(cmd, draw.index_count, 1, draw.first_index, 0, 0);
             }
             ctx.device.cmd_end_rendering(cmd);
         }

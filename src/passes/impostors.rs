@@ -3,7 +3,10 @@
 //! cube is its light's shadow map (and, later, the exact first-hit table of its photons).
 
 use crate::scene::gpu::{LightMap, SceneGpu};
-use crate::vk::{vk, image_barrier, Access, Context, DescriptorWrites, GpuTimer, GraphicsPipeline, GraphicsPipelineDesc, Image, ImageDesc};
+use crate::vk::{
+    image_barrier, vk, Access, Context, DescriptorWrites, GpuTimer, GraphicsPipeline,
+    GraphicsPipelineDesc, Image, ImageDesc,
+};
 use anyhow::Result;
 use std::sync::Arc;
 
@@ -43,7 +46,14 @@ fn desc(name: &str, format: vk::Format, res: u32, layers: u32) -> ImageDesc {
     } else {
         vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::SAMPLED
     };
-    ImageDesc { name: name.into(), format, width: res, height: res, layers, usage }
+    ImageDesc {
+        name: name.into(),
+        format,
+        width: res,
+        height: res,
+        layers,
+        usage,
+    }
 }
 
 impl Impostors {
@@ -51,12 +61,35 @@ impl Impostors {
     pub fn new(ctx: &Arc<Context>, scene: &SceneGpu, cube_res: u32) -> Result<Self> {
         let ortho_res = cube_res * 2;
         let (n_cubes, n_orthos) = (scene.cube_count(), scene.ortho_count());
-        let cubes = Image::new(ctx, desc("cube distance maps", vk::Format::R32_SFLOAT, cube_res, 6 * n_cubes.max(1)))?;
-        let orthos = Image::new(ctx, desc("directional distance maps", vk::Format::R32_SFLOAT, ortho_res, n_orthos.max(1)))?;
+        let cubes = Image::new(
+            ctx,
+            desc(
+                "cube distance maps",
+                vk::Format::R32_SFLOAT,
+                cube_res,
+                6 * n_cubes.max(1),
+            ),
+        )?;
+        let orthos = Image::new(
+            ctx,
+            desc(
+                "directional distance maps",
+                vk::Format::R32_SFLOAT,
+                ortho_res,
+                n_orthos.max(1),
+            ),
+        )?;
         let cube_depth = Image::new(ctx, desc("cube depth", vk::Format::D32_SFLOAT, cube_res, 1))?;
-        let ortho_depth = Image::new(ctx, desc("directional depth", vk::Format::D32_SFLOAT, ortho_res, 1))?;
-        let cube_targets = (0..6 * n_cubes).map(|i| cubes.layer_view(i, 1)).collect::<Result<_>>()?;
-        let ortho_targets = (0..n_orthos).map(|i| orthos.layer_view(i, 1)).collect::<Result<_>>()?;
+        let ortho_depth = Image::new(
+            ctx,
+            desc("directional depth", vk::Format::D32_SFLOAT, ortho_res, 1),
+        )?;
+        let cube_targets = (0..6 * n_cubes)
+            .map(|i| cubes.layer_view(i, 1))
+            .collect::<Result<_>>()?;
+        let ortho_targets = (0..n_orthos)
+            .map(|i| orthos.layer_view(i, 1))
+            .collect::<Result<_>>()?;
         let cube_array = cubes.layer_view(0, cubes.desc.layers)?;
         let ortho_array = orthos.layer_view(0, orthos.desc.layers)?;
         // One face per draw rather than multiview: lavapipe (Mesa 22.3) writes wrong layers with multiview.
@@ -93,26 +126,66 @@ impl Impostors {
     pub fn record(&self, cmd: vk::CommandBuffer, timer: &mut GpuTimer, scene: &SceneGpu) {
         timer.begin(cmd, "impostors");
         let ctx = &self.ctx;
-        image_barrier(ctx, cmd, &self.cubes, Access::Undefined, Access::ColorAttachmentWrite);
-        image_barrier(ctx, cmd, &self.orthos, Access::Undefined, Access::ColorAttachmentWrite);
+        image_barrier(
+            ctx,
+            cmd,
+            &self.cubes,
+            Access::Undefined,
+            Access::ColorAttachmentWrite,
+        );
+        image_barrier(
+            ctx,
+            cmd,
+            &self.orthos,
+            Access::Undefined,
+            Access::ColorAttachmentWrite,
+        );
         let (mut cube_depth_used, mut ortho_depth_used) = (false, false);
         let radius = scene.bounds.radius().max(1e-3);
         for map in &scene.light_maps {
             let (targets, depth, depth_used, mut push) = match *map {
                 LightMap::Cube { index, centre } => {
                     let far = 2.0 * ((centre - scene.bounds.center()).length() + radius) + 1e-3;
-                    let push = Push { centre_near: [centre.x, centre.y, centre.z, far * 1e-5], dir_half: [0.0; 4], far_plane: far, ortho: 0, face: 0, _pad: 0 };
+                    let push = Push {
+                        centre_near: [centre.x, centre.y, centre.z, far * 1e-5],
+                        dir_half: [0.0; 4],
+                        far_plane: far,
+                        ortho: 0,
+                        face: 0,
+                        _pad: 0,
+                    };
                     let faces = &self.cube_targets[6 * index as usize..6 * index as usize + 6];
                     (faces, &self.cube_depth, &mut cube_depth_used, push)
                 }
-                LightMap::Ortho { index, dir, centre, half_size } => {
-                    let push = Push { centre_near: [centre.x, centre.y, centre.z, 0.0], dir_half: [dir.x, dir.y, dir.z, half_size], far_plane: 0.0, ortho: 1, face: 0, _pad: 0 };
-                    (std::slice::from_ref(&self.ortho_targets[index as usize]), &self.ortho_depth, &mut ortho_depth_used, push)
+                LightMap::Ortho {
+                    index,
+                    dir,
+                    centre,
+                    half_size,
+                } => {
+                    let push = Push {
+                        centre_near: [centre.x, centre.y, centre.z, 0.0],
+                        dir_half: [dir.x, dir.y, dir.z, half_size],
+                        far_plane: 0.0,
+                        ortho: 1,
+                        face: 0,
+                        _pad: 0,
+                    };
+                    (
+                        std::slice::from_ref(&self.ortho_targets[index as usize]),
+                        &self.ortho_depth,
+                        &mut ortho_depth_used,
+                        push,
+                    )
                 }
             };
             for (face, &target) in targets.iter().enumerate() {
                 // The depth buffer is reused from face to face: order the previous depth writes first.
-                let prev = if *depth_used { Access::DepthAttachmentWrite } else { Access::Undefined };
+                let prev = if *depth_used {
+                    Access::DepthAttachmentWrite
+                } else {
+                    Access::Undefined
+                };
                 image_barrier(ctx, cmd, depth, prev, Access::DepthAttachmentWrite);
                 *depth_used = true;
                 push.face = face as u32;
@@ -122,29 +195,56 @@ impl Impostors {
         timer.end(cmd);
     }
 
-    fn draw(&self, cmd: vk::CommandBuffer, target: vk::ImageView, depth: &Image, push: &Push, scene: &SceneGpu) {
-        let extent = vk::Extent2D { width: depth.desc.width, height: depth.desc.height };
+    fn draw(
+        &self,
+        cmd: vk::CommandBuffer,
+        target: vk::ImageView,
+        depth: &Image,
+        push: &Push,
+        scene: &SceneGpu,
+    ) {
+        let extent = vk::Extent2D {
+            width: depth.desc.width,
+            height: depth.desc.height,
+        };
         let device = &self.ctx.device;
         let color = [vk::RenderingAttachmentInfo::default()
             .image_view(target)
             .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
             .load_op(vk::AttachmentLoadOp::CLEAR)
             .store_op(vk::AttachmentStoreOp::STORE)
-            .clear_value(vk::ClearValue { color: vk::ClearColorValue { float32: [EMPTY_DISTANCE; 4] } })];
+            .clear_value(vk::ClearValue {
+                color: vk::ClearColorValue {
+                    float32: [EMPTY_DISTANCE; 4],
+                },
+            })];
         let depth_attachment = vk::RenderingAttachmentInfo::default()
             .image_view(depth.view)
             .image_layout(vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL)
             .load_op(vk::AttachmentLoadOp::CLEAR)
             .store_op(vk::AttachmentStoreOp::DONT_CARE)
-            .clear_value(vk::ClearValue { depth_stencil: vk::ClearDepthStencilValue { depth: 1.0, stencil: 0 } });
+            .clear_value(vk::ClearValue {
+                depth_stencil: vk::ClearDepthStencilValue {
+                    depth: 1.0,
+                    stencil: 0,
+                },
+            });
         let rendering = vk::RenderingInfo::default()
-            .render_area(vk::Rect2D { offset: vk::Offset2D::default(), extent })
+            .render_area(vk::Rect2D {
+                offset: vk::Offset2D::default(),
+                extent,
+            })
             .layer_count(1)
             .color_attachments(&color)
             .depth_attachment(&depth_attachment);
         unsafe {
             device.cmd_begin_rendering(cmd, &rendering);
-            self.pipeline.bind(cmd, &DescriptorWrites::new(), bytemuck::bytes_of(push), extent);
+            self.pipeline.bind(
+                cmd,
+                &DescriptorWrites::new(),
+                bytemuck::bytes_of(push),
+                extent,
+            );
             device.cmd_bind_vertex_buffers(cmd, 0, &[scene.vertices.raw], &[0]);
             device.cmd_bind_index_buffer(cmd, scene.indices.raw, 0, vk::IndexType::UINT32);
             let index_count: u32 = scene.draws.iter().map(|d| d.index_count).sum();

@@ -33,9 +33,21 @@ impl Camera {
     /// A camera at `eye` looking at `target` with world +Y up (or +Z when looking straight along Y).
     pub fn look_at(name: &str, eye: Vec3, target: Vec3, yfov: f32, znear: f32, zfar: f32) -> Self {
         let forward = (target - eye).normalize();
-        let world_up = if forward.y.abs() > 0.999 { Vec3::Z } else { Vec3::Y };
+        let world_up = if forward.y.abs() > 0.999 {
+            Vec3::Z
+        } else {
+            Vec3::Y
+        };
         let right = forward.cross(world_up).normalize();
-        Self { name: name.into(), eye, forward, up: right.cross(forward), yfov, znear, zfar }
+        Self {
+            name: name.into(),
+            eye,
+            forward,
+            up: right.cross(forward),
+            yfov,
+            znear,
+            zfar,
+        }
     }
 
     /// World -> view (right-handed, looking down -Z).
@@ -61,7 +73,9 @@ impl Camera {
     pub fn with_override(mut self, o: &CameraOverride, bounds: &Bounds) -> Self {
         if o.eye.is_some() || o.target.is_some() {
             let eye = o.eye.unwrap_or(self.eye);
-            let target = o.target.unwrap_or(self.eye + self.forward * (bounds.center() - self.eye).length().max(1e-3));
+            let target = o.target.unwrap_or(
+                self.eye + self.forward * (bounds.center() - self.eye).length().max(1e-3),
+            );
             let name = format!("{} (overridden)", self.name);
             self = Camera::look_at(&name, eye, target, self.yfov, self.znear, self.zfar);
         }
@@ -80,26 +94,51 @@ pub fn auto_camera(bounds: &Bounds) -> Camera {
     let radius = bounds.radius().max(1e-3);
     let distance = radius / (yfov * 0.5).sin();
     let dir = Vec3::new(0.0, 0.25, 1.0).normalize();
-    let mut cam = Camera::look_at("auto", bounds.center() + dir * distance, bounds.center(), yfov, 0.01, 1.0);
+    let mut cam = Camera::look_at(
+        "auto",
+        bounds.center() + dir * distance,
+        bounds.center(),
+        yfov,
+        0.01,
+        1.0,
+    );
     cam.fit_clip_planes(bounds);
     cam
 }
 
 /// The camera a render uses: `--camera NAME|INDEX` from the file, else the file's first camera, else
 /// [`auto_camera`]; then the overrides. Errors name the cameras that exist.
-pub fn choose_camera(cameras: &[Camera], o: &CameraOverride, bounds: &Bounds) -> anyhow::Result<Camera> {
+pub fn choose_camera(
+    cameras: &[Camera],
+    o: &CameraOverride,
+    bounds: &Bounds,
+) -> anyhow::Result<Camera> {
     let base = match &o.select {
         Some(sel) => {
             let found = match sel.parse::<usize>() {
                 Ok(i) => cameras.get(i),
                 Err(_) => cameras.iter().find(|c| &c.name == sel),
             };
-            let names: Vec<_> = cameras.iter().enumerate().map(|(i, c)| format!("{i}:{}", c.name)).collect();
+            let names: Vec<_> = cameras
+                .iter()
+                .enumerate()
+                .map(|(i, c)| format!("{i}:{}", c.name))
+                .collect();
             found.cloned().ok_or_else(|| {
-                anyhow::anyhow!("--camera {sel}: no such camera (the scene has {})", if names.is_empty() { "none".into() } else { names.join(", ") })
+                anyhow::anyhow!(
+                    "--camera {sel}: no such camera (the scene has {})",
+                    if names.is_empty() {
+                        "none".into()
+                    } else {
+                        names.join(", ")
+                    }
+                )
             })?
         }
-        None => cameras.first().cloned().unwrap_or_else(|| auto_camera(bounds)),
+        None => cameras
+            .first()
+            .cloned()
+            .unwrap_or_else(|| auto_camera(bounds)),
     };
     Ok(base.with_override(o, bounds))
 }
@@ -110,7 +149,10 @@ mod tests {
 
     #[test]
     fn auto_camera_sees_every_corner_of_the_bounds() {
-        let b = Bounds { min: Vec3::new(-3.0, 0.0, -1.0), max: Vec3::new(5.0, 2.0, 4.0) };
+        let b = Bounds {
+            min: Vec3::new(-3.0, 0.0, -1.0),
+            max: Vec3::new(5.0, 2.0, 4.0),
+        };
         let cam = auto_camera(&b);
         let clip = cam.projection(1.0) * cam.view();
         for i in 0..8 {
@@ -121,7 +163,10 @@ mod tests {
             );
             let p = clip * c.extend(1.0);
             let ndc = p.truncate() / p.w;
-            assert!(p.w > 0.0 && ndc.x.abs() <= 1.0 && ndc.y.abs() <= 1.0, "corner {c} at ndc {ndc}");
+            assert!(
+                p.w > 0.0 && ndc.x.abs() <= 1.0 && ndc.y.abs() <= 1.0,
+                "corner {c} at ndc {ndc}"
+            );
             assert!((0.0..=1.0).contains(&ndc.z), "corner {c} depth {}", ndc.z);
         }
     }
@@ -130,26 +175,57 @@ mod tests {
     fn projection_puts_world_up_at_the_top_of_the_image() {
         let cam = Camera::look_at("t", Vec3::ZERO, -Vec3::Z, 1.0, 0.1, 10.0);
         let p = cam.projection(1.0) * cam.view() * Vec3::new(0.0, 1.0, -5.0).extend(1.0);
-        assert!(p.y / p.w < 0.0, "Vulkan NDC y is down: a point above the axis has negative y");
+        assert!(
+            p.y / p.w < 0.0,
+            "Vulkan NDC y is down: a point above the axis has negative y"
+        );
     }
 
     #[test]
     fn camera_selection_by_name_index_and_error() {
-        let b = Bounds { min: Vec3::splat(-1.0), max: Vec3::splat(1.0) };
-        let cams = vec![Camera::look_at("a", Vec3::Z * 4.0, Vec3::ZERO, 0.8, 0.1, 10.0), Camera::look_at("b", Vec3::X * 4.0, Vec3::ZERO, 0.8, 0.1, 10.0)];
-        let pick = |s: &str| choose_camera(&cams, &CameraOverride { select: Some(s.into()), ..Default::default() }, &b);
+        let b = Bounds {
+            min: Vec3::splat(-1.0),
+            max: Vec3::splat(1.0),
+        };
+        let cams = vec![
+            Camera::look_at("a", Vec3::Z * 4.0, Vec3::ZERO, 0.8, 0.1, 10.0),
+            Camera::look_at("b", Vec3::X * 4.0, Vec3::ZERO, 0.8, 0.1, 10.0),
+        ];
+        let pick = |s: &str| {
+            choose_camera(
+                &cams,
+                &CameraOverride {
+                    select: Some(s.into()),
+                    ..Default::default()
+                },
+                &b,
+            )
+        };
         assert_eq!(pick("b").unwrap().eye, Vec3::X * 4.0);
         assert_eq!(pick("0").unwrap().eye, Vec3::Z * 4.0);
         let err = pick("c").unwrap_err().to_string();
         assert!(err.contains("0:a") && err.contains("1:b"), "{err}");
-        assert_eq!(choose_camera(&[], &CameraOverride::default(), &b).unwrap().name, "auto");
+        assert_eq!(
+            choose_camera(&[], &CameraOverride::default(), &b)
+                .unwrap()
+                .name,
+            "auto"
+        );
     }
 
     #[test]
     fn override_of_eye_keeps_looking_at_the_target() {
-        let b = Bounds { min: Vec3::splat(-1.0), max: Vec3::splat(1.0) };
+        let b = Bounds {
+            min: Vec3::splat(-1.0),
+            max: Vec3::splat(1.0),
+        };
         let cam = auto_camera(&b).with_override(
-            &CameraOverride { eye: Some(Vec3::new(0.0, 0.0, 5.0)), target: Some(Vec3::ZERO), fov_deg: Some(30.0), select: None },
+            &CameraOverride {
+                eye: Some(Vec3::new(0.0, 0.0, 5.0)),
+                target: Some(Vec3::ZERO),
+                fov_deg: Some(30.0),
+                select: None,
+            },
             &b,
         );
         assert!((cam.forward - Vec3::new(0.0, 0.0, -1.0)).length() < 1e-6);

@@ -11,7 +11,13 @@ pub fn describe(scene: &Scene) -> String {
         writeln!(s, "scene: {}", scene.source)?;
         writeln!(s, "triangles: {}", scene.triangle_count())?;
         writeln!(s, "vertices: {}", scene.vertices.len())?;
-        writeln!(s, "bounds: min {:?} max {:?} (size {:?})", b.min.to_array(), b.max.to_array(), (b.max - b.min).to_array())?;
+        writeln!(
+            s,
+            "bounds: min {:?} max {:?} (size {:?})",
+            b.min.to_array(),
+            b.max.to_array(),
+            (b.max - b.min).to_array()
+        )?;
         writeln!(s, "materials: {}", scene.materials.len())?;
         for (i, m) in scene.materials.iter().enumerate() {
             let mut traits = Vec::new();
@@ -19,9 +25,17 @@ pub fn describe(scene: &Scene) -> String {
                 traits.push(format!("emissive {:?}", m.emissive));
             }
             if m.transmission > 0.0 {
-                traits.push(format!("transmission {} ior {}{}", m.transmission, m.ior, if m.volume { " (solid)" } else { " (thin)" }));
+                traits.push(format!(
+                    "transmission {} ior {}{}",
+                    m.transmission,
+                    m.ior,
+                    if m.volume { " (solid)" } else { " (thin)" }
+                ));
             }
-            if m.base_color_texture.is_some() || m.metallic_roughness_texture.is_some() || m.emissive_texture.is_some() {
+            if m.base_color_texture.is_some()
+                || m.metallic_roughness_texture.is_some()
+                || m.emissive_texture.is_some()
+            {
                 traits.push("textured".into());
             }
             writeln!(
@@ -40,10 +54,24 @@ pub fn describe(scene: &Scene) -> String {
         for l in &scene.lights {
             let kind = match l.kind {
                 LightKind::Point => "point".to_string(),
-                LightKind::Spot { inner_cone, outer_cone } => format!("spot (cone {:.1}..{:.1} deg)", inner_cone.to_degrees(), outer_cone.to_degrees()),
+                LightKind::Spot {
+                    inner_cone,
+                    outer_cone,
+                } => format!(
+                    "spot (cone {:.1}..{:.1} deg)",
+                    inner_cone.to_degrees(),
+                    outer_cone.to_degrees()
+                ),
                 LightKind::Directional => "directional".to_string(),
             };
-            writeln!(s, "  '{}' {kind} at {:?} dir {:?} intensity {:?}", l.name, l.position.to_array(), l.direction.to_array(), l.intensity.to_array())?;
+            writeln!(
+                s,
+                "  '{}' {kind} at {:?} dir {:?} intensity {:?}",
+                l.name,
+                l.position.to_array(),
+                l.direction.to_array(),
+                l.intensity.to_array()
+            )?;
         }
         let emitters = scene.emissive_triangle_count();
         writeln!(s, "emissive triangles: {emitters}")?;
@@ -52,12 +80,27 @@ pub fn describe(scene: &Scene) -> String {
         }
         writeln!(s, "cameras: {}", scene.cameras.len())?;
         for c in &scene.cameras {
-            writeln!(s, "  '{}' eye {:?} forward {:?} yfov {:.2} deg", c.name, c.eye.to_array(), c.forward.to_array(), c.yfov.to_degrees())?;
+            writeln!(
+                s,
+                "  '{}' eye {:?} forward {:?} yfov {:.2} deg",
+                c.name,
+                c.eye.to_array(),
+                c.forward.to_array(),
+                c.yfov.to_degrees()
+            )?;
         }
         if scene.cameras.is_empty() {
             writeln!(s, "  (none: renders use an automatic camera framing the bounds, printed at render time)")?;
         }
-        writeln!(s, "extensions used: {}", if scene.extensions_used.is_empty() { "none".into() } else { scene.extensions_used.join(", ") })?;
+        writeln!(
+            s,
+            "extensions used: {}",
+            if scene.extensions_used.is_empty() {
+                "none".into()
+            } else {
+                scene.extensions_used.join(", ")
+            }
+        )?;
         for w in &scene.warnings {
             writeln!(s, "warning: {w}")?;
         }

@@ -42,8 +42,16 @@ pub struct DrawRange {
 /// Where a light's distance map is: cube `index` (point, spot) or orthographic layer `index` (directional).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum LightMap {
-    Cube { index: u32, centre: glam::Vec3 },
-    Ortho { index: u32, dir: glam::Vec3, centre: glam::Vec3, half_size: f32 },
+    Cube {
+        index: u32,
+        centre: glam::Vec3,
+    },
+    Ortho {
+        index: u32,
+        dir: glam::Vec3,
+        centre: glam::Vec3,
+        half_size: f32,
+    },
 }
 
 pub struct SceneGpu {
@@ -66,7 +74,13 @@ fn texture_slot(slot: &Option<TextureRef>) -> (i32, [[f32; 4]; 2]) {
     match slot {
         Some(t) => {
             let m = t.transform;
-            (t.texture as i32, [[m[0][0], m[0][1], m[1][0], m[1][1]], [m[2][0], m[2][1], 0.0, 0.0]])
+            (
+                t.texture as i32,
+                [
+                    [m[0][0], m[0][1], m[1][0], m[1][1]],
+                    [m[2][0], m[2][1], 0.0, 0.0],
+                ],
+            )
         }
         None => (-1, [[1.0, 0.0, 0.0, 1.0], [0.0; 4]]),
     }
@@ -78,7 +92,11 @@ fn sampler_for(ctx: &Arc<Context>, name: &str, desc: &super::SamplerDesc) -> Res
         1 => vk::SamplerAddressMode::MIRRORED_REPEAT,
         _ => vk::SamplerAddressMode::REPEAT,
     };
-    let filter = if desc.nearest { vk::Filter::NEAREST } else { vk::Filter::LINEAR };
+    let filter = if desc.nearest {
+        vk::Filter::NEAREST
+    } else {
+        vk::Filter::LINEAR
+    };
     let info = vk::SamplerCreateInfo::default()
         .mag_filter(filter)
         .min_filter(filter)
@@ -92,7 +110,11 @@ fn sampler_for(ctx: &Arc<Context>, name: &str, desc: &super::SamplerDesc) -> Res
 impl SceneGpu {
     pub fn upload(ctx: &Arc<Context>, scene: &Scene) -> Result<Self> {
         // Group triangles by material: one draw per material keeps texture indices dynamically uniform.
-        let mut triangles: Vec<[u32; 3]> = scene.indices.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect();
+        let mut triangles: Vec<[u32; 3]> = scene
+            .indices
+            .chunks_exact(3)
+            .map(|t| [t[0], t[1], t[2]])
+            .collect();
         let material_of = |t: &[u32; 3]| scene.vertices[t[0] as usize].material;
         triangles.sort_by_key(material_of);
         let mut draws: Vec<DrawRange> = Vec::new();
@@ -100,7 +122,11 @@ impl SceneGpu {
             let material = material_of(t);
             match draws.last_mut() {
                 Some(d) if d.material == material => d.index_count += 3,
-                _ => draws.push(DrawRange { material, first_index: i as u32 * 3, index_count: 3 }),
+                _ => draws.push(DrawRange {
+                    material,
+                    first_index: i as u32 * 3,
+                    index_count: 3,
+                }),
             }
         }
 
@@ -108,7 +134,11 @@ impl SceneGpu {
             .materials
             .iter()
             .map(|m| {
-                let slots = [texture_slot(&m.base_color_texture), texture_slot(&m.metallic_roughness_texture), texture_slot(&m.emissive_texture)];
+                let slots = [
+                    texture_slot(&m.base_color_texture),
+                    texture_slot(&m.metallic_roughness_texture),
+                    texture_slot(&m.emissive_texture),
+                ];
                 let mut uv_transform = [[0.0; 4]; 6];
                 for (i, (_, t)) in slots.iter().enumerate() {
                     uv_transform[2 * i] = t[0];
@@ -116,16 +146,29 @@ impl SceneGpu {
                 }
                 GpuMaterial {
                     base_color: m.base_color,
-                    emission_transmission: [m.emissive[0], m.emissive[1], m.emissive[2], m.transmission],
+                    emission_transmission: [
+                        m.emissive[0],
+                        m.emissive[1],
+                        m.emissive[2],
+                        m.transmission,
+                    ],
                     params: [m.metallic, m.roughness, m.ior, m.specular],
-                    specular_color: [m.specular_color[0], m.specular_color[1], m.specular_color[2], f32::from(u8::from(m.volume))],
+                    specular_color: [
+                        m.specular_color[0],
+                        m.specular_color[1],
+                        m.specular_color[2],
+                        f32::from(u8::from(m.volume)),
+                    ],
                     textures: [slots[0].0, slots[1].0, slots[2].0, -1],
                     uv_transform,
                 }
             })
             .collect();
 
-        let (centre, half_size) = (scene.bounds.center(), scene.bounds.radius().max(1e-3) * 1.01);
+        let (centre, half_size) = (
+            scene.bounds.center(),
+            scene.bounds.radius().max(1e-3) * 1.01,
+        );
         let (mut cubes, mut orthos) = (0u32, 0u32);
         let mut light_maps = Vec::new();
         let lights: Vec<GpuLight> = scene
@@ -134,17 +177,36 @@ impl SceneGpu {
             .map(|l| {
                 let (kind, map, cone_ortho) = match l.kind {
                     LightKind::Directional => {
-                        light_maps.push(LightMap::Ortho { index: orthos, dir: l.direction, centre, half_size });
+                        light_maps.push(LightMap::Ortho {
+                            index: orthos,
+                            dir: l.direction,
+                            centre,
+                            half_size,
+                        });
                         orthos += 1;
-                        (LIGHT_DIRECTIONAL, orthos - 1, [centre.x, centre.y, centre.z, half_size])
+                        (
+                            LIGHT_DIRECTIONAL,
+                            orthos - 1,
+                            [centre.x, centre.y, centre.z, half_size],
+                        )
                     }
                     LightKind::Point | LightKind::Spot { .. } => {
-                        light_maps.push(LightMap::Cube { index: cubes, centre: l.position });
+                        light_maps.push(LightMap::Cube {
+                            index: cubes,
+                            centre: l.position,
+                        });
                         cubes += 1;
                         match l.kind {
-                            LightKind::Spot { inner_cone, outer_cone } => {
+                            LightKind::Spot {
+                                inner_cone,
+                                outer_cone,
+                            } => {
                                 let (ci, co) = (inner_cone.cos(), outer_cone.cos());
-                                (LIGHT_SPOT, cubes - 1, [co, 1.0 / (ci - co).max(1e-3), 0.0, 0.0])
+                                (
+                                    LIGHT_SPOT,
+                                    cubes - 1,
+                                    [co, 1.0 / (ci - co).max(1e-3), 0.0, 0.0],
+                                )
                             }
                             _ => (LIGHT_POINT, cubes - 1, [0.0; 4]),
                         }
@@ -152,7 +214,12 @@ impl SceneGpu {
                 };
                 GpuLight {
                     position_type: [l.position.x, l.position.y, l.position.z, kind],
-                    direction_range: [l.direction.x, l.direction.y, l.direction.z, l.range.unwrap_or(0.0)],
+                    direction_range: [
+                        l.direction.x,
+                        l.direction.y,
+                        l.direction.z,
+                        l.range.unwrap_or(0.0),
+                    ],
                     intensity_map: [l.intensity.x, l.intensity.y, l.intensity.z, map as f32],
                     cone_ortho,
                 }
@@ -163,10 +230,21 @@ impl SceneGpu {
         let mut samplers = Vec::with_capacity(scene.textures.len());
         for (i, t) in scene.textures.iter().enumerate() {
             let name = format!("texture {i} '{}'", t.name);
-            let format = if t.srgb { vk::Format::R8G8B8A8_SRGB } else { vk::Format::R8G8B8A8_UNORM };
+            let format = if t.srgb {
+                vk::Format::R8G8B8A8_SRGB
+            } else {
+                vk::Format::R8G8B8A8_UNORM
+            };
             let image = Image::new(
                 ctx,
-                ImageDesc { name: name.clone(), format, width: t.width, height: t.height, layers: 1, usage: vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST },
+                ImageDesc {
+                    name: name.clone(),
+                    format,
+                    width: t.width,
+                    height: t.height,
+                    layers: 1,
+                    usage: vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST,
+                },
             )?;
             image.upload(&t.rgba8)?;
             textures.push(image);
@@ -175,15 +253,37 @@ impl SceneGpu {
 
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
         Ok(Self {
-            vertices: Buffer::with_data(ctx, "vertices", bytemuck::cast_slice(&scene.vertices), vk::BufferUsageFlags::VERTEX_BUFFER | storage)?,
-            indices: Buffer::with_data(ctx, "indices (by material)", bytemuck::cast_slice(&triangles), vk::BufferUsageFlags::INDEX_BUFFER | storage)?,
-            materials: Buffer::with_data(ctx, "materials", bytemuck::cast_slice(&materials), storage)?,
+            vertices: Buffer::with_data(
+                ctx,
+                "vertices",
+                bytemuck::cast_slice(&scene.vertices),
+                vk::BufferUsageFlags::VERTEX_BUFFER | storage,
+            )?,
+            indices: Buffer::with_data(
+                ctx,
+                "indices (by material)",
+                bytemuck::cast_slice(&triangles),
+                vk::BufferUsageFlags::INDEX_BUFFER | storage,
+            )?,
+            materials: Buffer::with_data(
+                ctx,
+                "materials",
+                bytemuck::cast_slice(&materials),
+                storage,
+            )?,
             lights: Buffer::with_data(ctx, "lights", bytemuck::cast_slice(&lights), storage)?,
             light_count: lights.len() as u32,
             material_textures: scene
                 .materials
                 .iter()
-                .map(|m| [&m.base_color_texture, &m.metallic_roughness_texture, &m.emissive_texture].map(|t| t.map(|t| t.texture)))
+                .map(|m| {
+                    [
+                        &m.base_color_texture,
+                        &m.metallic_roughness_texture,
+                        &m.emissive_texture,
+                    ]
+                    .map(|t| t.map(|t| t.texture))
+                })
                 .collect(),
             light_maps,
             draws,
@@ -194,7 +294,10 @@ impl SceneGpu {
     }
 
     pub fn cube_count(&self) -> u32 {
-        self.light_maps.iter().filter(|m| matches!(m, LightMap::Cube { .. })).count() as u32
+        self.light_maps
+            .iter()
+            .filter(|m| matches!(m, LightMap::Cube { .. }))
+            .count() as u32
     }
 
     pub fn ortho_count(&self) -> u32 {

@@ -5,8 +5,8 @@
 
 mod camera;
 mod describe;
-pub mod gpu;
 mod gltf_load;
+pub mod gpu;
 mod lights_cli;
 
 pub use camera::{auto_camera, choose_camera, Camera, CameraOverride};
@@ -118,7 +118,10 @@ impl Material {
 pub enum LightKind {
     Point,
     /// Cone angles in radians, as KHR_lights_punctual.
-    Spot { inner_cone: f32, outer_cone: f32 },
+    Spot {
+        inner_cone: f32,
+        outer_cone: f32,
+    },
     Directional,
 }
 
@@ -145,7 +148,10 @@ pub struct Bounds {
 
 impl Bounds {
     pub fn empty() -> Self {
-        Self { min: Vec3::splat(f32::INFINITY), max: Vec3::splat(f32::NEG_INFINITY) }
+        Self {
+            min: Vec3::splat(f32::INFINITY),
+            max: Vec3::splat(f32::NEG_INFINITY),
+        }
     }
     pub fn grow(&mut self, p: Vec3) {
         self.min = self.min.min(p);
@@ -186,7 +192,9 @@ impl Scene {
     pub fn emissive_triangle_count(&self) -> usize {
         self.indices
             .chunks_exact(3)
-            .filter(|t| self.materials[self.vertices[t[0] as usize].material as usize].is_emissive())
+            .filter(|t| {
+                self.materials[self.vertices[t[0] as usize].material as usize].is_emissive()
+            })
             .count()
     }
 }

@@ -69,7 +69,9 @@ fn required_features() -> Required {
             .timeline_semaphore(true)
             .host_query_reset(true)
             .shader_buffer_int64_atomics(true),
-        v13: vk::PhysicalDeviceVulkan13Features::default().synchronization2(true).dynamic_rendering(true),
+        v13: vk::PhysicalDeviceVulkan13Features::default()
+            .synchronization2(true)
+            .dynamic_rendering(true),
         core: vk::PhysicalDeviceFeatures::default()
             .shader_int64(true)
             .fragment_stores_and_atomics(true),
@@ -81,7 +83,10 @@ fn missing_features(instance: &ash::Instance, physical: vk::PhysicalDevice) -> V
     let mut v11 = vk::PhysicalDeviceVulkan11Features::default();
     let mut v12 = vk::PhysicalDeviceVulkan12Features::default();
     let mut v13 = vk::PhysicalDeviceVulkan13Features::default();
-    let mut all = vk::PhysicalDeviceFeatures2::default().push_next(&mut v11).push_next(&mut v12).push_next(&mut v13);
+    let mut all = vk::PhysicalDeviceFeatures2::default()
+        .push_next(&mut v11)
+        .push_next(&mut v12)
+        .push_next(&mut v13);
     unsafe { instance.get_physical_device_features2(physical, &mut all) };
     let core = all.features;
     let checks = [
@@ -93,7 +98,11 @@ fn missing_features(instance: &ash::Instance, physical: vk::PhysicalDevice) -> V
         (core.shader_int64, "shaderInt64"),
         (core.fragment_stores_and_atomics, "fragmentStoresAndAtomics"),
     ];
-    checks.iter().filter(|(have, _)| *have == vk::FALSE).map(|(_, name)| *name).collect()
+    checks
+        .iter()
+        .filter(|(have, _)| *have == vk::FALSE)
+        .map(|(_, name)| *name)
+        .collect()
 }
 
 fn device_kind(t: vk::PhysicalDeviceType) -> (&'static str, u32) {
@@ -107,7 +116,12 @@ fn device_kind(t: vk::PhysicalDeviceType) -> (&'static str, u32) {
 }
 
 fn version_string(v: u32) -> String {
-    format!("{}.{}.{}", vk::api_version_major(v), vk::api_version_minor(v), vk::api_version_patch(v))
+    format!(
+        "{}.{}.{}",
+        vk::api_version_major(v),
+        vk::api_version_minor(v),
+        vk::api_version_patch(v)
+    )
 }
 
 impl Context {
@@ -121,32 +135,42 @@ impl Context {
             bail!("validation was requested but VK_LAYER_KHRONOS_validation is not installed (Debian: apt-get install vulkan-validationlayers)");
         }
         let extensions = unsafe { entry.enumerate_instance_extension_properties(None)? };
-        let has_debug_utils =
-            extensions.iter().any(|e| e.extension_name_as_c_str() == Ok(ash::ext::debug_utils::NAME));
+        let has_debug_utils = extensions
+            .iter()
+            .any(|e| e.extension_name_as_c_str() == Ok(ash::ext::debug_utils::NAME));
 
         let app = vk::ApplicationInfo::default()
             .application_name(c"photongi")
             .engine_name(c"photongi")
             .api_version(vk::API_VERSION_1_3);
-        let layer_names: Vec<*const c_char> =
-            if options.validate { vec![VALIDATION_LAYER.as_ptr()] } else { vec![] };
-        let ext_names: Vec<*const c_char> =
-            if has_debug_utils { vec![ash::ext::debug_utils::NAME.as_ptr()] } else { vec![] };
+        let layer_names: Vec<*const c_char> = if options.validate {
+            vec![VALIDATION_LAYER.as_ptr()]
+        } else {
+            vec![]
+        };
+        let ext_names: Vec<*const c_char> = if has_debug_utils {
+            vec![ash::ext::debug_utils::NAME.as_ptr()]
+        } else {
+            vec![]
+        };
         let enabled_validation = [vk::ValidationFeatureEnableEXT::SYNCHRONIZATION_VALIDATION];
         let mut validation_features =
             vk::ValidationFeaturesEXT::default().enabled_validation_features(&enabled_validation);
         let messages = Box::<MessageCounts>::default();
-        let messenger_info = || vk::DebugUtilsMessengerCreateInfoEXT::default()
-            .message_severity(
-                vk::DebugUtilsMessageSeverityFlagsEXT::WARNING | vk::DebugUtilsMessageSeverityFlagsEXT::ERROR,
-            )
-            .message_type(
-                vk::DebugUtilsMessageTypeFlagsEXT::GENERAL
-                    | vk::DebugUtilsMessageTypeFlagsEXT::VALIDATION
-                    | vk::DebugUtilsMessageTypeFlagsEXT::PERFORMANCE,
-            )
-            .pfn_user_callback(Some(on_message))
-            .user_data(&*messages as *const MessageCounts as *mut _);
+        let messenger_info = || {
+            vk::DebugUtilsMessengerCreateInfoEXT::default()
+                .message_severity(
+                    vk::DebugUtilsMessageSeverityFlagsEXT::WARNING
+                        | vk::DebugUtilsMessageSeverityFlagsEXT::ERROR,
+                )
+                .message_type(
+                    vk::DebugUtilsMessageTypeFlagsEXT::GENERAL
+                        | vk::DebugUtilsMessageTypeFlagsEXT::VALIDATION
+                        | vk::DebugUtilsMessageTypeFlagsEXT::PERFORMANCE,
+                )
+                .pfn_user_callback(Some(on_message))
+                .user_data(&*messages as *const MessageCounts as *mut _)
+        };
         let mut instance_messenger_info = messenger_info();
         let mut create = vk::InstanceCreateInfo::default()
             .application_info(&app)
@@ -159,10 +183,12 @@ impl Context {
             // Also catches messages of instance creation itself.
             create = create.push_next(&mut instance_messenger_info);
         }
-        let instance = unsafe { entry.create_instance(&create, None) }.context("vkCreateInstance failed")?;
+        let instance =
+            unsafe { entry.create_instance(&create, None) }.context("vkCreateInstance failed")?;
         let debug_instance = if has_debug_utils {
             let loader = ash::ext::debug_utils::Instance::new(&entry, &instance);
-            let messenger = unsafe { loader.create_debug_utils_messenger(&messenger_info(), None)? };
+            let messenger =
+                unsafe { loader.create_debug_utils_messenger(&messenger_info(), None)? };
             Some((loader, messenger))
         } else {
             None
@@ -170,13 +196,23 @@ impl Context {
 
         let physical = pick_device(&instance, options.device_index)?;
         let props = unsafe { instance.get_physical_device_properties(physical) };
-        let name = props.device_name_as_c_str().unwrap_or(c"?").to_string_lossy().into_owned();
+        let name = props
+            .device_name_as_c_str()
+            .unwrap_or(c"?")
+            .to_string_lossy()
+            .into_owned();
         let missing = missing_features(&instance, physical);
         if !missing.is_empty() {
-            bail!("Vulkan device '{name}' lacks required features: {}", missing.join(", "));
+            bail!(
+                "Vulkan device '{name}' lacks required features: {}",
+                missing.join(", ")
+            );
         }
         let device_exts = unsafe { instance.enumerate_device_extension_properties(physical)? };
-        if !device_exts.iter().any(|e| e.extension_name_as_c_str() == Ok(ash::khr::push_descriptor::NAME)) {
+        if !device_exts
+            .iter()
+            .any(|e| e.extension_name_as_c_str() == Ok(ash::khr::push_descriptor::NAME))
+        {
             bail!("Vulkan device '{name}' lacks the required extension VK_KHR_push_descriptor");
         }
         let families = unsafe { instance.get_physical_device_queue_family_properties(physical) };
@@ -190,8 +226,9 @@ impl Context {
 
         let mut req = required_features();
         let priorities = [1.0];
-        let queue_info =
-            [vk::DeviceQueueCreateInfo::default().queue_family_index(queue_family).queue_priorities(&priorities)];
+        let queue_info = [vk::DeviceQueueCreateInfo::default()
+            .queue_family_index(queue_family)
+            .queue_priorities(&priorities)];
         let device_ext_names = [ash::khr::push_descriptor::NAME.as_ptr()];
         let mut features2 = vk::PhysicalDeviceFeatures2::default()
             .features(req.core)
@@ -205,7 +242,8 @@ impl Context {
         let device = unsafe { instance.create_device(physical, &device_info, None) }
             .with_context(|| format!("vkCreateDevice failed on '{name}'"))?;
         let queue = unsafe { device.get_device_queue(queue_family, 0) };
-        let debug_utils = has_debug_utils.then(|| ash::ext::debug_utils::Device::new(&instance, &device));
+        let debug_utils =
+            has_debug_utils.then(|| ash::ext::debug_utils::Device::new(&instance, &device));
         let push_descriptor = ash::khr::push_descriptor::Device::new(&instance, &device);
 
         let allocator = Allocator::new(&AllocatorCreateDesc {
@@ -224,10 +262,15 @@ impl Context {
                 None,
             )?
         };
-        let mut timeline_type =
-            vk::SemaphoreTypeCreateInfo::default().semaphore_type(vk::SemaphoreType::TIMELINE).initial_value(0);
-        let timeline =
-            unsafe { device.create_semaphore(&vk::SemaphoreCreateInfo::default().push_next(&mut timeline_type), None)? };
+        let mut timeline_type = vk::SemaphoreTypeCreateInfo::default()
+            .semaphore_type(vk::SemaphoreType::TIMELINE)
+            .initial_value(0);
+        let timeline = unsafe {
+            device.create_semaphore(
+                &vk::SemaphoreCreateInfo::default().push_next(&mut timeline_type),
+                None,
+            )?
+        };
 
         let timestamps = valid_bits > 0 && props.limits.timestamp_compute_and_graphics == vk::TRUE;
         let info = DeviceInfo {
@@ -269,18 +312,37 @@ impl Context {
 
     /// Names and kinds of the Vulkan 1.3 devices, in `--device` order (a short-lived instance of its own).
     pub fn list_devices() -> Result<Vec<(String, &'static str)>> {
-        let entry = unsafe { ash::Entry::load() }.map_err(|e| anyhow!("cannot load the Vulkan loader: {e}"))?;
+        let entry = unsafe { ash::Entry::load() }
+            .map_err(|e| anyhow!("cannot load the Vulkan loader: {e}"))?;
         let app = vk::ApplicationInfo::default().api_version(vk::API_VERSION_1_3);
-        let instance = unsafe { entry.create_instance(&vk::InstanceCreateInfo::default().application_info(&app), None)? };
-        let devices = devices_of(&instance).map(|d| d.into_iter().map(|(_, name, kind, _)| (name, kind)).collect());
+        let instance = unsafe {
+            entry.create_instance(
+                &vk::InstanceCreateInfo::default().application_info(&app),
+                None,
+            )?
+        };
+        let devices = devices_of(&instance).map(|d| {
+            d.into_iter()
+                .map(|(_, name, kind, _)| (name, kind))
+                .collect()
+        });
         unsafe { instance.destroy_instance(None) };
         devices
     }
 
     /// Size of the largest device-local memory heap, what a frame's resources must fit in.
     pub fn device_local_bytes(&self) -> u64 {
-        let props = unsafe { self.instance.get_physical_device_memory_properties(self.physical) };
-        props.memory_heaps_as_slice().iter().filter(|h| h.flags.contains(vk::MemoryHeapFlags::DEVICE_LOCAL)).map(|h| h.size).max().unwrap_or(0)
+        let props = unsafe {
+            self.instance
+                .get_physical_device_memory_properties(self.physical)
+        };
+        props
+            .memory_heaps_as_slice()
+            .iter()
+            .filter(|h| h.flags.contains(vk::MemoryHeapFlags::DEVICE_LOCAL))
+            .map(|h| h.size)
+            .max()
+            .unwrap_or(0)
     }
 
     /// Validation warnings and errors so far (always 0 without `--validate`).
@@ -296,7 +358,9 @@ impl Context {
     pub fn set_name<H: vk::Handle>(&self, handle: H, name: &str) {
         if let Some(du) = &self.debug_utils {
             let name = std::ffi::CString::new(name.replace('\0', " ")).expect("no NUL left");
-            let info = vk::DebugUtilsObjectNameInfoEXT::default().object_handle(handle).object_name(&name);
+            let info = vk::DebugUtilsObjectNameInfoEXT::default()
+                .object_handle(handle)
+                .object_name(&name);
             // Naming is best effort: a failure must not stop rendering.
             let _ = unsafe { du.set_debug_utils_object_name(&info) };
         }
@@ -306,7 +370,12 @@ impl Context {
     pub fn begin_label(&self, cmd: vk::CommandBuffer, name: &str) {
         if let Some(du) = &self.debug_utils {
             let name = std::ffi::CString::new(name).unwrap_or_default();
-            unsafe { du.cmd_begin_debug_utils_label(cmd, &vk::DebugUtilsLabelEXT::default().label_name(&name)) };
+            unsafe {
+                du.cmd_begin_debug_utils_label(
+                    cmd,
+                    &vk::DebugUtilsLabelEXT::default().label_name(&name),
+                )
+            };
         }
     }
 
@@ -318,11 +387,17 @@ impl Context {
 
     /// Records `record` into a fresh command buffer, submits it on the queue signalling the next timeline value,
     /// and waits for that value on the CPU (vkWaitSemaphores; no device-wide idle).
-    pub fn submit_and_wait<T>(&self, name: &str, record: impl FnOnce(vk::CommandBuffer) -> Result<T>) -> Result<T> {
+    pub fn submit_and_wait<T>(
+        &self,
+        name: &str,
+        record: impl FnOnce(vk::CommandBuffer) -> Result<T>,
+    ) -> Result<T> {
         let pool = self.command_pool.lock().expect("command pool lock");
         let cmd = unsafe {
             self.device.allocate_command_buffers(
-                &vk::CommandBufferAllocateInfo::default().command_pool(*pool).command_buffer_count(1),
+                &vk::CommandBufferAllocateInfo::default()
+                    .command_pool(*pool)
+                    .command_buffer_count(1),
             )?[0]
         };
         self.set_name(cmd, name);
@@ -330,7 +405,8 @@ impl Context {
             unsafe {
                 self.device.begin_command_buffer(
                     cmd,
-                    &vk::CommandBufferBeginInfo::default().flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
+                    &vk::CommandBufferBeginInfo::default()
+                        .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
                 )?
             };
             let value = record(cmd)?;
@@ -341,14 +417,22 @@ impl Context {
                 .semaphore(self.timeline)
                 .value(signal)
                 .stage_mask(vk::PipelineStageFlags2::ALL_COMMANDS)];
-            let submit =
-                [vk::SubmitInfo2::default().command_buffer_infos(&cmd_info).signal_semaphore_infos(&signal_info)];
+            let submit = [vk::SubmitInfo2::default()
+                .command_buffer_infos(&cmd_info)
+                .signal_semaphore_infos(&signal_info)];
             unsafe {
-                self.device.queue_submit2(self.queue, &submit, vk::Fence::null()).context("vkQueueSubmit2")?;
+                self.device
+                    .queue_submit2(self.queue, &submit, vk::Fence::null())
+                    .context("vkQueueSubmit2")?;
                 let semaphores = [self.timeline];
                 let values = [signal];
                 self.device
-                    .wait_semaphores(&vk::SemaphoreWaitInfo::default().semaphores(&semaphores).values(&values), u64::MAX)
+                    .wait_semaphores(
+                        &vk::SemaphoreWaitInfo::default()
+                            .semaphores(&semaphores)
+                            .values(&values),
+                        u64::MAX,
+                    )
                     .with_context(|| format!("waiting for '{name}' on the GPU"))?;
             }
             Ok(value)
@@ -359,7 +443,9 @@ impl Context {
 }
 
 /// The Vulkan 1.3 devices as (handle, name, kind, preference rank), in the order `--device` counts them.
-fn devices_of(instance: &ash::Instance) -> Result<Vec<(vk::PhysicalDevice, String, &'static str, u32)>> {
+fn devices_of(
+    instance: &ash::Instance,
+) -> Result<Vec<(vk::PhysicalDevice, String, &'static str, u32)>> {
     let devices = unsafe { instance.enumerate_physical_devices()? };
     Ok(devices
         .into_iter()
@@ -367,7 +453,11 @@ fn devices_of(instance: &ash::Instance) -> Result<Vec<(vk::PhysicalDevice, Strin
             let props = unsafe { instance.get_physical_device_properties(pd) };
             (props.api_version >= vk::API_VERSION_1_3).then(|| {
                 let (kind, rank) = device_kind(props.device_type);
-                let name = props.device_name_as_c_str().unwrap_or(c"?").to_string_lossy().into_owned();
+                let name = props
+                    .device_name_as_c_str()
+                    .unwrap_or(c"?")
+                    .to_string_lossy()
+                    .into_owned();
                 (pd, name, kind, rank)
             })
         })
@@ -377,20 +467,30 @@ fn devices_of(instance: &ash::Instance) -> Result<Vec<(vk::PhysicalDevice, Strin
 fn pick_device(instance: &ash::Instance, index: Option<usize>) -> Result<vk::PhysicalDevice> {
     let devices = devices_of(instance)?;
     let describe = || {
-        devices.iter().enumerate().map(|(i, d)| format!("{i}: {} ({})", d.1, d.2)).collect::<Vec<_>>().join("; ")
+        devices
+            .iter()
+            .enumerate()
+            .map(|(i, d)| format!("{i}: {} ({})", d.1, d.2))
+            .collect::<Vec<_>>()
+            .join("; ")
     };
     if devices.is_empty() {
         bail!("no Vulkan 1.3 device found (for a CPU device install lavapipe: apt-get install mesa-vulkan-drivers)");
     }
     let from_env = match std::env::var(DEVICE_ENV) {
-        Ok(v) => Some(v.parse::<usize>().map_err(|_| anyhow!("{DEVICE_ENV}={v}: not a device index"))?),
+        Ok(v) => Some(
+            v.parse::<usize>()
+                .map_err(|_| anyhow!("{DEVICE_ENV}={v}: not a device index"))?,
+        ),
         Err(_) => None,
     };
     match index.or(from_env) {
-        Some(i) => devices
-            .get(i)
-            .map(|d| d.0)
-            .ok_or_else(|| anyhow!("device {i} does not exist; Vulkan 1.3 devices: {}", describe())),
+        Some(i) => devices.get(i).map(|d| d.0).ok_or_else(|| {
+            anyhow!(
+                "device {i} does not exist; Vulkan 1.3 devices: {}",
+                describe()
+            )
+        }),
         None => Ok(devices.iter().min_by_key(|d| d.3).expect("non-empty").0),
     }
 }
@@ -401,7 +501,8 @@ impl Drop for Context {
             // Teardown, not the frame path: every submission has already been waited for.
             let _ = self.device.device_wait_idle();
             self.device.destroy_semaphore(self.timeline, None);
-            self.device.destroy_command_pool(*self.command_pool.get_mut().expect("pool lock"), None);
+            self.device
+                .destroy_command_pool(*self.command_pool.get_mut().expect("pool lock"), None);
             ManuallyDrop::drop(&mut self.allocator);
             self.device.destroy_device(None);
             if let Some((loader, messenger)) = self.debug_instance.take() {

@@ -27,7 +27,10 @@ impl Buffer {
         let size = size.max(16);
         let raw = unsafe {
             ctx.device.create_buffer(
-                &vk::BufferCreateInfo::default().size(size).usage(usage).sharing_mode(vk::SharingMode::EXCLUSIVE),
+                &vk::BufferCreateInfo::default()
+                    .size(size)
+                    .usage(usage)
+                    .sharing_mode(vk::SharingMode::EXCLUSIVE),
                 None,
             )?
         };
@@ -49,19 +52,41 @@ impl Buffer {
                 return Err(e);
             }
         };
-        unsafe { ctx.device.bind_buffer_memory(raw, allocation.memory(), allocation.offset())? };
+        unsafe {
+            ctx.device
+                .bind_buffer_memory(raw, allocation.memory(), allocation.offset())?
+        };
         ctx.set_name(raw, name);
-        Ok(Self { ctx: ctx.clone(), raw, size, allocation: Some(allocation) })
+        Ok(Self {
+            ctx: ctx.clone(),
+            raw,
+            size,
+            allocation: Some(allocation),
+        })
     }
 
     /// A GPU-only buffer holding `data`, uploaded through a staging buffer; ready for any read afterwards.
-    pub fn with_data(ctx: &Arc<Context>, name: &str, data: &[u8], usage: vk::BufferUsageFlags) -> Result<Self> {
-        let buffer = Self::new(ctx, name, data.len() as u64, usage | vk::BufferUsageFlags::TRANSFER_DST, MemoryLocation::GpuOnly)?;
+    pub fn with_data(
+        ctx: &Arc<Context>,
+        name: &str,
+        data: &[u8],
+        usage: vk::BufferUsageFlags,
+    ) -> Result<Self> {
+        let buffer = Self::new(
+            ctx,
+            name,
+            data.len() as u64,
+            usage | vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuOnly,
+        )?;
         let staging = Self::staging(ctx, name, data)?;
         ctx.submit_and_wait(&format!("upload {name}"), |cmd| {
             let region = [vk::BufferCopy::default().size(data.len().max(1) as u64)];
             if !data.is_empty() {
-                unsafe { ctx.device.cmd_copy_buffer(cmd, staging.raw, buffer.raw, &region) };
+                unsafe {
+                    ctx.device
+                        .cmd_copy_buffer(cmd, staging.raw, buffer.raw, &region)
+                };
             }
             buffer_barrier(ctx, cmd, &buffer, Access::TransferDst, Access::AnyRead);
             Ok(())
@@ -142,7 +167,11 @@ impl Image {
                 &vk::ImageCreateInfo::default()
                     .image_type(vk::ImageType::TYPE_2D)
                     .format(desc.format)
-                    .extent(vk::Extent3D { width: desc.width, height: desc.height, depth: 1 })
+                    .extent(vk::Extent3D {
+                        width: desc.width,
+                        height: desc.height,
+                        depth: 1,
+                    })
                     .mip_levels(1)
                     .array_layers(desc.layers)
                     .samples(vk::SampleCountFlags::TYPE_1)
@@ -152,7 +181,12 @@ impl Image {
                 None,
             )
         }
-        .with_context(|| format!("creating image '{}' ({}x{}x{})", desc.name, desc.width, desc.height, desc.layers))?;
+        .with_context(|| {
+            format!(
+                "creating image '{}' ({}x{}x{})",
+                desc.name, desc.width, desc.height, desc.layers
+            )
+        })?;
         let requirements = unsafe { ctx.device.get_image_memory_requirements(raw) };
         let allocation = ctx
             .allocator()
@@ -163,7 +197,12 @@ impl Image {
                 linear: false,
                 allocation_scheme: AllocationScheme::GpuAllocatorManaged,
             })
-            .with_context(|| format!("allocating image '{}' ({} bytes)", desc.name, requirements.size));
+            .with_context(|| {
+                format!(
+                    "allocating image '{}' ({} bytes)",
+                    desc.name, requirements.size
+                )
+            });
         let allocation = match allocation {
             Ok(a) => a,
             Err(e) => {
@@ -171,10 +210,24 @@ impl Image {
                 return Err(e);
             }
         };
-        unsafe { ctx.device.bind_image_memory(raw, allocation.memory(), allocation.offset())? };
+        unsafe {
+            ctx.device
+                .bind_image_memory(raw, allocation.memory(), allocation.offset())?
+        };
         ctx.set_name(raw, &desc.name);
-        let mut image = Self { ctx: ctx.clone(), raw, view: vk::ImageView::null(), desc, allocation: Some(allocation), extra_views: Mutex::new(Vec::new()) };
-        let view_type = if image.desc.layers == 1 { vk::ImageViewType::TYPE_2D } else { vk::ImageViewType::TYPE_2D_ARRAY };
+        let mut image = Self {
+            ctx: ctx.clone(),
+            raw,
+            view: vk::ImageView::null(),
+            desc,
+            allocation: Some(allocation),
+            extra_views: Mutex::new(Vec::new()),
+        };
+        let view_type = if image.desc.layers == 1 {
+            vk::ImageViewType::TYPE_2D
+        } else {
+            vk::ImageViewType::TYPE_2D_ARRAY
+        };
         image.view = image.make_view(0, image.desc.layers, view_type, "all layers")?;
         Ok(image)
     }
@@ -188,10 +241,19 @@ impl Image {
 
     /// Every layer of the image, for barriers.
     pub fn full_range(&self) -> vk::ImageSubresourceRange {
-        vk::ImageSubresourceRange::default().aspect_mask(self.aspect()).level_count(1).layer_count(self.desc.layers)
+        vk::ImageSubresourceRange::default()
+            .aspect_mask(self.aspect())
+            .level_count(1)
+            .layer_count(self.desc.layers)
     }
 
-    fn make_view(&self, base: u32, count: u32, view_type: vk::ImageViewType, what: &str) -> Result<vk::ImageView> {
+    fn make_view(
+        &self,
+        base: u32,
+        count: u32,
+        view_type: vk::ImageViewType,
+        what: &str,
+    ) -> Result<vk::ImageView> {
         let range = vk::ImageSubresourceRange::default()
             .aspect_mask(self.aspect())
             .level_count(1)
@@ -207,14 +269,20 @@ impl Image {
                 None,
             )?
         };
-        self.ctx.set_name(view, &format!("{} ({what})", self.desc.name));
+        self.ctx
+            .set_name(view, &format!("{} ({what})", self.desc.name));
         Ok(view)
     }
 
     /// A 2D-array view of `count` layers from `base` (the six faces of one cube as a multiview target; an
     /// array of any size for `sampler2DArray`).
     pub fn layer_view(&self, base: u32, count: u32) -> Result<vk::ImageView> {
-        let view = self.make_view(base, count, vk::ImageViewType::TYPE_2D_ARRAY, &format!("layers {base}..{}", base + count))?;
+        let view = self.make_view(
+            base,
+            count,
+            vk::ImageViewType::TYPE_2D_ARRAY,
+            &format!("layers {base}..{}", base + count),
+        )?;
         self.extra_views.lock().expect("views lock").push(view);
         Ok(view)
     }
@@ -226,10 +294,24 @@ impl Image {
         ctx.submit_and_wait(&format!("upload {}", self.desc.name), |cmd| {
             image_barrier(ctx, cmd, self, Access::Undefined, Access::TransferDst);
             let region = [vk::BufferImageCopy::default()
-                .image_subresource(vk::ImageSubresourceLayers::default().aspect_mask(self.aspect()).layer_count(1))
-                .image_extent(vk::Extent3D { width: self.desc.width, height: self.desc.height, depth: 1 })];
+                .image_subresource(
+                    vk::ImageSubresourceLayers::default()
+                        .aspect_mask(self.aspect())
+                        .layer_count(1),
+                )
+                .image_extent(vk::Extent3D {
+                    width: self.desc.width,
+                    height: self.desc.height,
+                    depth: 1,
+                })];
             unsafe {
-                ctx.device.cmd_copy_buffer_to_image(cmd, staging.raw, self.raw, vk::ImageLayout::TRANSFER_DST_OPTIMAL, &region)
+                ctx.device.cmd_copy_buffer_to_image(
+                    cmd,
+                    staging.raw,
+                    self.raw,
+                    vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                    &region,
+                )
             };
             image_barrier(ctx, cmd, self, Access::TransferDst, Access::AnySampled);
             Ok(())
@@ -262,7 +344,10 @@ impl Sampler {
     pub fn new(ctx: &Arc<Context>, name: &str, info: &vk::SamplerCreateInfo) -> Result<Self> {
         let raw = unsafe { ctx.device.create_sampler(info, None)? };
         ctx.set_name(raw, name);
-        Ok(Self { ctx: ctx.clone(), raw })
+        Ok(Self {
+            ctx: ctx.clone(),
+            raw,
+        })
     }
 
     /// Nearest texel, clamped: for distance maps, which must never be filtered.

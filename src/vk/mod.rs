@@ -15,5 +15,7 @@ pub use barrier::{buffer_barrier, image_barrier, Access};
 pub use context::{Context, ContextOptions, DeviceInfo};
 pub use debug::MessageCounts;
 pub use memory::{Buffer, Image, ImageDesc, MemoryLocation, Sampler};
-pub use pipeline::{Binding, ComputePipeline, DescriptorWrites, GraphicsPipeline, GraphicsPipelineDesc};
+pub use pipeline::{
+    Binding, ComputePipeline, DescriptorWrites, GraphicsPipeline, GraphicsPipelineDesc,
+};
 pub use timer::{GpuTimer, PassTiming};

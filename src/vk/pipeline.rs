@@ -16,13 +16,25 @@ pub struct Binding {
 
 impl Binding {
     pub fn storage_buffer(binding: u32) -> Self {
-        Self { binding, kind: vk::DescriptorType::STORAGE_BUFFER, count: 1 }
+        Self {
+            binding,
+            kind: vk::DescriptorType::STORAGE_BUFFER,
+            count: 1,
+        }
     }
     pub fn storage_image(binding: u32) -> Self {
-        Self { binding, kind: vk::DescriptorType::STORAGE_IMAGE, count: 1 }
+        Self {
+            binding,
+            kind: vk::DescriptorType::STORAGE_IMAGE,
+            count: 1,
+        }
     }
     pub fn sampled(binding: u32, count: u32) -> Self {
-        Self { binding, kind: vk::DescriptorType::COMBINED_IMAGE_SAMPLER, count }
+        Self {
+            binding,
+            kind: vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
+            count,
+        }
     }
 }
 
@@ -35,7 +47,13 @@ struct PipelineParts {
 }
 
 impl PipelineParts {
-    fn layouts(ctx: &Arc<Context>, name: &str, bindings: &[Binding], push_bytes: u32, stages: vk::ShaderStageFlags) -> Result<(vk::DescriptorSetLayout, vk::PipelineLayout)> {
+    fn layouts(
+        ctx: &Arc<Context>,
+        name: &str,
+        bindings: &[Binding],
+        push_bytes: u32,
+        stages: vk::ShaderStageFlags,
+    ) -> Result<(vk::DescriptorSetLayout, vk::PipelineLayout)> {
         let vk_bindings: Vec<_> = bindings
             .iter()
             .map(|b| {
@@ -55,7 +73,9 @@ impl PipelineParts {
             )?
         };
         ctx.set_name(set_layout, name);
-        let ranges = [vk::PushConstantRange::default().stage_flags(stages).size(push_bytes)];
+        let ranges = [vk::PushConstantRange::default()
+            .stage_flags(stages)
+            .size(push_bytes)];
         let set_layouts = [set_layout];
         let mut info = vk::PipelineLayoutCreateInfo::default().set_layouts(&set_layouts);
         if push_bytes > 0 {
@@ -72,7 +92,9 @@ impl Drop for PipelineParts {
         unsafe {
             self.ctx.device.destroy_pipeline(self.pipeline, None);
             self.ctx.device.destroy_pipeline_layout(self.layout, None);
-            self.ctx.device.destroy_descriptor_set_layout(self.set_layout, None);
+            self.ctx
+                .device
+                .destroy_descriptor_set_layout(self.set_layout, None);
         }
     }
 }
@@ -86,12 +108,22 @@ struct Specialization {
 impl Specialization {
     fn new(values: &[u32]) -> Self {
         let entries = (0..values.len() as u32)
-            .map(|i| vk::SpecializationMapEntry::default().constant_id(i).offset(i * 4).size(4))
+            .map(|i| {
+                vk::SpecializationMapEntry::default()
+                    .constant_id(i)
+                    .offset(i * 4)
+                    .size(4)
+            })
             .collect();
-        Self { entries, data: bytemuck::cast_slice(values).to_vec() }
+        Self {
+            entries,
+            data: bytemuck::cast_slice(values).to_vec(),
+        }
     }
     fn info(&self) -> vk::SpecializationInfo<'_> {
-        vk::SpecializationInfo::default().map_entries(&self.entries).data(&self.data)
+        vk::SpecializationInfo::default()
+            .map_entries(&self.entries)
+            .data(&self.data)
     }
 }
 
@@ -101,8 +133,20 @@ pub struct ComputePipeline {
 
 impl ComputePipeline {
     /// A pipeline of the embedded compute shader `shader`, with specialization constants `spec` (ids 0..).
-    pub fn new(ctx: &Arc<Context>, shader: &str, bindings: &[Binding], push_bytes: u32, spec: &[u32]) -> Result<Self> {
-        let (set_layout, layout) = PipelineParts::layouts(ctx, shader, bindings, push_bytes, vk::ShaderStageFlags::COMPUTE)?;
+    pub fn new(
+        ctx: &Arc<Context>,
+        shader: &str,
+        bindings: &[Binding],
+        push_bytes: u32,
+        spec: &[u32],
+    ) -> Result<Self> {
+        let (set_layout, layout) = PipelineParts::layouts(
+            ctx,
+            shader,
+            bindings,
+            push_bytes,
+            vk::ShaderStageFlags::COMPUTE,
+        )?;
         let module = shaders::create_module(ctx, shader)?;
         let specialization = Specialization::new(spec);
         let spec_info = specialization.info();
@@ -114,27 +158,56 @@ impl ComputePipeline {
         let created = unsafe {
             ctx.device.create_compute_pipelines(
                 vk::PipelineCache::null(),
-                &[vk::ComputePipelineCreateInfo::default().stage(stage).layout(layout)],
+                &[vk::ComputePipelineCreateInfo::default()
+                    .stage(stage)
+                    .layout(layout)],
                 None,
             )
         };
         unsafe { ctx.device.destroy_shader_module(module, None) };
-        let pipeline = created.map_err(|(_, e)| anyhow::anyhow!("creating compute pipeline '{shader}': {e}"))?[0];
+        let pipeline = created
+            .map_err(|(_, e)| anyhow::anyhow!("creating compute pipeline '{shader}': {e}"))?[0];
         ctx.set_name(pipeline, shader);
-        Ok(Self { parts: PipelineParts { ctx: ctx.clone(), set_layout, layout, pipeline } })
+        Ok(Self {
+            parts: PipelineParts {
+                ctx: ctx.clone(),
+                set_layout,
+                layout,
+                pipeline,
+            },
+        })
     }
 
     /// Binds the pipeline, pushes `writes` and `push` constants, and dispatches enough groups of
     /// `group` invocations to cover `extent`.
-    pub fn dispatch(&self, cmd: vk::CommandBuffer, writes: &DescriptorWrites, push: &[u8], extent: [u32; 3], group: [u32; 3]) {
+    pub fn dispatch(
+        &self,
+        cmd: vk::CommandBuffer,
+        writes: &DescriptorWrites,
+        push: &[u8],
+        extent: [u32; 3],
+        group: [u32; 3],
+    ) {
         let ctx = &self.parts.ctx;
         unsafe {
-            ctx.device.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, self.parts.pipeline);
+            ctx.device
+                .cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, self.parts.pipeline);
             writes.push(ctx, cmd, vk::PipelineBindPoint::COMPUTE, self.parts.layout);
             if !push.is_empty() {
-                ctx.device.cmd_push_constants(cmd, self.parts.layout, vk::ShaderStageFlags::COMPUTE, 0, push);
+                ctx.device.cmd_push_constants(
+                    cmd,
+                    self.parts.layout,
+                    vk::ShaderStageFlags::COMPUTE,
+                    0,
+                    push,
+                );
             }
-            ctx.device.cmd_dispatch(cmd, extent[0].div_ceil(group[0]), extent[1].div_ceil(group[1]), extent[2].div_ceil(group[2]));
+            ctx.device.cmd_dispatch(
+                cmd,
+                extent[0].div_ceil(group[0]),
+                extent[1].div_ceil(group[1]),
+                extent[2].div_ceil(group[2]),
+            );
         }
     }
 }
@@ -163,7 +236,8 @@ impl GraphicsPipeline {
     /// less, dynamic viewport and scissor.
     pub fn new(ctx: &Arc<Context>, desc: &GraphicsPipelineDesc) -> Result<Self> {
         let stages_flags = vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT;
-        let (set_layout, layout) = PipelineParts::layouts(ctx, desc.name, desc.bindings, desc.push_bytes, stages_flags)?;
+        let (set_layout, layout) =
+            PipelineParts::layouts(ctx, desc.name, desc.bindings, desc.push_bytes, stages_flags)?;
         let vs = shaders::create_module(ctx, desc.vertex_shader)?;
         let fs = shaders::create_module(ctx, desc.fragment_shader);
         let fs = match fs {
@@ -176,24 +250,47 @@ impl GraphicsPipeline {
         let specialization = Specialization::new(desc.spec);
         let spec_info = specialization.info();
         let stages = [
-            vk::PipelineShaderStageCreateInfo::default().stage(vk::ShaderStageFlags::VERTEX).module(vs).name(c"main").specialization_info(&spec_info),
-            vk::PipelineShaderStageCreateInfo::default().stage(vk::ShaderStageFlags::FRAGMENT).module(fs).name(c"main").specialization_info(&spec_info),
+            vk::PipelineShaderStageCreateInfo::default()
+                .stage(vk::ShaderStageFlags::VERTEX)
+                .module(vs)
+                .name(c"main")
+                .specialization_info(&spec_info),
+            vk::PipelineShaderStageCreateInfo::default()
+                .stage(vk::ShaderStageFlags::FRAGMENT)
+                .module(fs)
+                .name(c"main")
+                .specialization_info(&spec_info),
         ];
-        let vertex_bindings = [vk::VertexInputBindingDescription::default().binding(0).stride(desc.vertex_stride).input_rate(vk::VertexInputRate::VERTEX)];
+        let vertex_bindings = [vk::VertexInputBindingDescription::default()
+            .binding(0)
+            .stride(desc.vertex_stride)
+            .input_rate(vk::VertexInputRate::VERTEX)];
         let attributes: Vec<_> = desc
             .attributes
             .iter()
-            .map(|&(location, format, offset)| vk::VertexInputAttributeDescription::default().location(location).binding(0).format(format).offset(offset))
+            .map(|&(location, format, offset)| {
+                vk::VertexInputAttributeDescription::default()
+                    .location(location)
+                    .binding(0)
+                    .format(format)
+                    .offset(offset)
+            })
             .collect();
-        let vertex_input = vk::PipelineVertexInputStateCreateInfo::default().vertex_binding_descriptions(&vertex_bindings).vertex_attribute_descriptions(&attributes);
-        let assembly = vk::PipelineInputAssemblyStateCreateInfo::default().topology(vk::PrimitiveTopology::TRIANGLE_LIST);
-        let viewport = vk::PipelineViewportStateCreateInfo::default().viewport_count(1).scissor_count(1);
+        let vertex_input = vk::PipelineVertexInputStateCreateInfo::default()
+            .vertex_binding_descriptions(&vertex_bindings)
+            .vertex_attribute_descriptions(&attributes);
+        let assembly = vk::PipelineInputAssemblyStateCreateInfo::default()
+            .topology(vk::PrimitiveTopology::TRIANGLE_LIST);
+        let viewport = vk::PipelineViewportStateCreateInfo::default()
+            .viewport_count(1)
+            .scissor_count(1);
         let raster = vk::PipelineRasterizationStateCreateInfo::default()
             .polygon_mode(vk::PolygonMode::FILL)
             .cull_mode(vk::CullModeFlags::NONE)
             .front_face(vk::FrontFace::COUNTER_CLOCKWISE)
             .line_width(1.0);
-        let multisample = vk::PipelineMultisampleStateCreateInfo::default().rasterization_samples(vk::SampleCountFlags::TYPE_1);
+        let multisample = vk::PipelineMultisampleStateCreateInfo::default()
+            .rasterization_samples(vk::SampleCountFlags::TYPE_1);
         let depth = vk::PipelineDepthStencilStateCreateInfo::default()
             .depth_test_enable(desc.depth_format.is_some())
             .depth_write_enable(desc.depth_format.is_some())
@@ -201,9 +298,13 @@ impl GraphicsPipeline {
         let blend_attachments: Vec<_> = desc
             .color_formats
             .iter()
-            .map(|_| vk::PipelineColorBlendAttachmentState::default().color_write_mask(vk::ColorComponentFlags::RGBA))
+            .map(|_| {
+                vk::PipelineColorBlendAttachmentState::default()
+                    .color_write_mask(vk::ColorComponentFlags::RGBA)
+            })
             .collect();
-        let blend = vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend_attachments);
+        let blend =
+            vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend_attachments);
         let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
         let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
         let mut rendering = vk::PipelineRenderingCreateInfo::default()
@@ -221,40 +322,83 @@ impl GraphicsPipeline {
             .dynamic_state(&dynamic)
             .layout(layout)
             .push_next(&mut rendering);
-        let created = unsafe { ctx.device.create_graphics_pipelines(vk::PipelineCache::null(), &[info], None) };
+        let created = unsafe {
+            ctx.device
+                .create_graphics_pipelines(vk::PipelineCache::null(), &[info], None)
+        };
         unsafe {
             ctx.device.destroy_shader_module(vs, None);
             ctx.device.destroy_shader_module(fs, None);
         }
-        let pipeline = created.map_err(|(_, e)| anyhow::anyhow!("creating graphics pipeline '{}': {e}", desc.name))?[0];
+        let pipeline = created
+            .map_err(|(_, e)| anyhow::anyhow!("creating graphics pipeline '{}': {e}", desc.name))?
+            [0];
         ctx.set_name(pipeline, desc.name);
-        Ok(Self { parts: PipelineParts { ctx: ctx.clone(), set_layout, layout, pipeline } })
+        Ok(Self {
+            parts: PipelineParts {
+                ctx: ctx.clone(),
+                set_layout,
+                layout,
+                pipeline,
+            },
+        })
     }
 
     /// Binds the pipeline, its descriptors and push constants, and sets a full-extent viewport and scissor.
-    pub fn bind(&self, cmd: vk::CommandBuffer, writes: &DescriptorWrites, push: &[u8], extent: vk::Extent2D) {
+    pub fn bind(
+        &self,
+        cmd: vk::CommandBuffer,
+        writes: &DescriptorWrites,
+        push: &[u8],
+        extent: vk::Extent2D,
+    ) {
         let ctx = &self.parts.ctx;
         unsafe {
-            ctx.device.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.parts.pipeline);
+            ctx.device
+                .cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.parts.pipeline);
             writes.push(ctx, cmd, vk::PipelineBindPoint::GRAPHICS, self.parts.layout);
             if !push.is_empty() {
                 self.push_constants(cmd, push);
             }
-            let viewport = vk::Viewport { x: 0.0, y: 0.0, width: extent.width as f32, height: extent.height as f32, min_depth: 0.0, max_depth: 1.0 };
+            let viewport = vk::Viewport {
+                x: 0.0,
+                y: 0.0,
+                width: extent.width as f32,
+                height: extent.height as f32,
+                min_depth: 0.0,
+                max_depth: 1.0,
+            };
             ctx.device.cmd_set_viewport(cmd, 0, &[viewport]);
-            ctx.device.cmd_set_scissor(cmd, 0, &[vk::Rect2D { offset: vk::Offset2D::default(), extent }]);
+            ctx.device.cmd_set_scissor(
+                cmd,
+                0,
+                &[vk::Rect2D {
+                    offset: vk::Offset2D::default(),
+                    extent,
+                }],
+            );
         }
     }
 
     /// Replaces the pushed descriptors between draws.
     pub fn push_descriptors(&self, cmd: vk::CommandBuffer, writes: &DescriptorWrites) {
-        writes.push(&self.parts.ctx, cmd, vk::PipelineBindPoint::GRAPHICS, self.parts.layout);
+        writes.push(
+            &self.parts.ctx,
+            cmd,
+            vk::PipelineBindPoint::GRAPHICS,
+            self.parts.layout,
+        );
     }
 
     /// Updates the push constants between draws.
     pub fn push_constants(&self, cmd: vk::CommandBuffer, push: &[u8]) {
         let stages = vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT;
-        unsafe { self.parts.ctx.device.cmd_push_constants(cmd, self.parts.layout, stages, 0, push) };
+        unsafe {
+            self.parts
+                .ctx
+                .device
+                .cmd_push_constants(cmd, self.parts.layout, stages, 0, push)
+        };
     }
 }
 
@@ -275,15 +419,27 @@ impl DescriptorWrites {
     }
 
     pub fn storage_buffer(mut self, binding: u32, buffer: &Buffer) -> Self {
-        let info = vk::DescriptorBufferInfo::default().buffer(buffer.raw).range(vk::WHOLE_SIZE);
-        self.entries.push((binding, vk::DescriptorType::STORAGE_BUFFER, Entry::Buffer(info)));
+        let info = vk::DescriptorBufferInfo::default()
+            .buffer(buffer.raw)
+            .range(vk::WHOLE_SIZE);
+        self.entries.push((
+            binding,
+            vk::DescriptorType::STORAGE_BUFFER,
+            Entry::Buffer(info),
+        ));
         self
     }
 
     /// A storage image in the GENERAL layout.
     pub fn storage_image(mut self, binding: u32, view: vk::ImageView) -> Self {
-        let info = vk::DescriptorImageInfo::default().image_view(view).image_layout(vk::ImageLayout::GENERAL);
-        self.entries.push((binding, vk::DescriptorType::STORAGE_IMAGE, Entry::Images(vec![info])));
+        let info = vk::DescriptorImageInfo::default()
+            .image_view(view)
+            .image_layout(vk::ImageLayout::GENERAL);
+        self.entries.push((
+            binding,
+            vk::DescriptorType::STORAGE_IMAGE,
+            Entry::Images(vec![info]),
+        ));
         self
     }
 
@@ -292,14 +448,27 @@ impl DescriptorWrites {
         let infos = images
             .iter()
             .map(|&(view, sampler)| {
-                vk::DescriptorImageInfo::default().image_view(view).sampler(sampler).image_layout(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)
+                vk::DescriptorImageInfo::default()
+                    .image_view(view)
+                    .sampler(sampler)
+                    .image_layout(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)
             })
             .collect();
-        self.entries.push((binding, vk::DescriptorType::COMBINED_IMAGE_SAMPLER, Entry::Images(infos)));
+        self.entries.push((
+            binding,
+            vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
+            Entry::Images(infos),
+        ));
         self
     }
 
-    fn push(&self, ctx: &Context, cmd: vk::CommandBuffer, bind_point: vk::PipelineBindPoint, layout: vk::PipelineLayout) {
+    fn push(
+        &self,
+        ctx: &Context,
+        cmd: vk::CommandBuffer,
+        bind_point: vk::PipelineBindPoint,
+        layout: vk::PipelineLayout,
+    ) {
         if self.entries.is_empty() {
             return;
         }
@@ -307,13 +476,18 @@ impl DescriptorWrites {
             .entries
             .iter()
             .map(|(binding, kind, entry)| {
-                let w = vk::WriteDescriptorSet::default().dst_binding(*binding).descriptor_type(*kind);
+                let w = vk::WriteDescriptorSet::default()
+                    .dst_binding(*binding)
+                    .descriptor_type(*kind);
                 match entry {
                     Entry::Buffer(info) => w.buffer_info(std::slice::from_ref(info)),
                     Entry::Images(infos) => w.image_info(infos),
                 }
             })
             .collect();
-        unsafe { ctx.push_descriptor.cmd_push_descriptor_set(cmd, bind_point, layout, 0, &writes) };
+        unsafe {
+            ctx.push_descriptor
+                .cmd_push_descriptor_set(cmd, bind_point, layout, 0, &writes)
+        };
     }
 }

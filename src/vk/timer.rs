@@ -27,25 +27,46 @@ impl GpuTimer {
         let capacity = max_scopes * 2;
         let pool = unsafe {
             ctx.device.create_query_pool(
-                &vk::QueryPoolCreateInfo::default().query_type(vk::QueryType::TIMESTAMP).query_count(capacity),
+                &vk::QueryPoolCreateInfo::default()
+                    .query_type(vk::QueryType::TIMESTAMP)
+                    .query_count(capacity),
                 None,
             )?
         };
         ctx.set_name(pool, "pass timestamps");
         // Host reset (hostQueryReset) before recording: queries must be reset before they are written.
         unsafe { ctx.device.reset_query_pool(pool, 0, capacity) };
-        Ok(Self { ctx: ctx.clone(), pool, capacity, names: Vec::new(), open: None })
+        Ok(Self {
+            ctx: ctx.clone(),
+            pool,
+            capacity,
+            names: Vec::new(),
+            open: None,
+        })
     }
 
     /// Opens the scope of pass `name`: a debug label and a top-of-pass timestamp.
     pub fn begin(&mut self, cmd: vk::CommandBuffer, name: &str) {
-        assert!(self.open.is_none(), "pass scope '{name}' opened inside another");
-        assert!((self.names.len() as u32) * 2 < self.capacity, "more pass scopes than the timer was made for");
+        assert!(
+            self.open.is_none(),
+            "pass scope '{name}' opened inside another"
+        );
+        assert!(
+            (self.names.len() as u32) * 2 < self.capacity,
+            "more pass scopes than the timer was made for"
+        );
         let index = self.names.len() as u32;
         self.names.push(name.to_string());
         self.ctx.begin_label(cmd, name);
         if self.ctx.timestamp_mask != 0 {
-            unsafe { self.ctx.device.cmd_write_timestamp2(cmd, vk::PipelineStageFlags2::ALL_COMMANDS, self.pool, index * 2) };
+            unsafe {
+                self.ctx.device.cmd_write_timestamp2(
+                    cmd,
+                    vk::PipelineStageFlags2::ALL_COMMANDS,
+                    self.pool,
+                    index * 2,
+                )
+            };
         }
         self.open = Some(index);
     }
@@ -54,7 +75,14 @@ impl GpuTimer {
     pub fn end(&mut self, cmd: vk::CommandBuffer) {
         let index = self.open.take().expect("a pass scope is open");
         if self.ctx.timestamp_mask != 0 {
-            unsafe { self.ctx.device.cmd_write_timestamp2(cmd, vk::PipelineStageFlags2::ALL_COMMANDS, self.pool, index * 2 + 1) };
+            unsafe {
+                self.ctx.device.cmd_write_timestamp2(
+                    cmd,
+                    vk::PipelineStageFlags2::ALL_COMMANDS,
+                    self.pool,
+                    index * 2 + 1,
+                )
+            };
         }
         self.ctx.end_label(cmd);
     }
@@ -66,8 +94,15 @@ impl GpuTimer {
         let mask = self.ctx.timestamp_mask;
         if mask != 0 && count > 0 {
             unsafe {
-                self.ctx.device.get_query_pool_results(self.pool, 0, &mut ticks, vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT)?;
-                self.ctx.device.reset_query_pool(self.pool, 0, self.capacity);
+                self.ctx.device.get_query_pool_results(
+                    self.pool,
+                    0,
+                    &mut ticks,
+                    vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT,
+                )?;
+                self.ctx
+                    .device
+                    .reset_query_pool(self.pool, 0, self.capacity);
             }
         }
         let period_ns = self.ctx.limits.timestamp_period as f64;
@@ -79,7 +114,10 @@ impl GpuTimer {
                 let (start, end) = (ticks[2 * i] & mask, ticks[2 * i + 1] & mask);
                 // Masked counters may wrap once within a frame.
                 let delta = end.wrapping_sub(start) & mask;
-                PassTiming { pass, ms: (mask != 0).then(|| delta as f64 * period_ns * 1e-6) }
+                PassTiming {
+                    pass,
+                    ms: (mask != 0).then_some(delta as f64 * period_ns * 1e-6),
+                }
             })
             .collect();
         Ok(timings)
