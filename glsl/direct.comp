@@ -3,6 +3,7 @@
 // Direct light: emission seen by the camera plus every punctual light, shadowed by its distance map.
 #include "scene.glsl"
 #include "brdf.glsl"
+#include "lights.glsl"
 #include "distance_map.glsl"
 
 layout(local_size_x = 8, local_size_y = 8) in;
@@ -22,32 +23,16 @@ layout(push_constant) uniform Push {
     uint light_count;
 } pc;
 
-// Radiance arriving from light `l` at p along unit `to_light` (times visibility), before the BRDF.
+// Light arriving from `l` at p along unit `to_light`, shadowed by the light's distance map.
 vec3 incident(Light l, vec3 p, vec3 n, out vec3 to_light) {
-    uint type = light_type(l);
-    vec3 power = l.intensity_map.rgb;
+    float dist;
+    vec3 e = punctual_incident(l, p, to_light, dist);
+    if (all(equal(e, vec3(0.0)))) return e;
     uint map = uint(l.intensity_map.w + 0.5);
-    if (type == LIGHT_DIRECTIONAL) {
-        to_light = -l.direction_range.xyz;
-        return power * ortho_visibility(ortho_maps, map, l.direction_range.xyz, l.cone_ortho.xyz, l.cone_ortho.w, p, n);
+    if (light_type(l) == LIGHT_DIRECTIONAL) {
+        return e * ortho_visibility(ortho_maps, map, l.direction_range.xyz, l.cone_ortho.xyz, l.cone_ortho.w, p, n);
     }
-    vec3 d = l.position_type.xyz - p;
-    float dist2 = max(dot(d, d), 1e-12);
-    to_light = d * inversesqrt(dist2);
-    float falloff = 1.0 / dist2;
-    float range = l.direction_range.w;
-    if (range > 0.0) {
-        // KHR_lights_punctual's recommended range window.
-        float r = sqrt(dist2) / range;
-        falloff *= clamp(1.0 - r * r * r * r, 0.0, 1.0);
-    }
-    if (type == LIGHT_SPOT) {
-        float cd = dot(-to_light, l.direction_range.xyz);
-        float t = clamp((cd - l.cone_ortho.x) * l.cone_ortho.y, 0.0, 1.0);
-        falloff *= t * t;
-    }
-    if (falloff <= 0.0) return vec3(0.0);
-    return power * falloff * cube_visibility(cube_maps, map, l.position_type.xyz, p, n);
+    return e * cube_visibility(cube_maps, map, l.position_type.xyz, p, n);
 }
 
 void main() {

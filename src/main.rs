@@ -4,6 +4,8 @@ use anyhow::{bail, Context as _, Result};
 use clap::{Args, Parser, Subcommand};
 use glam::Vec3;
 use photongi::frame::{FrameSettings, Renderer};
+use photongi::passes::pathtrace::{PathTraceSettings, PathTracer};
+use photongi::scene::gpu::SceneGpu;
 use photongi::scene::{self, CameraOverride, Scene};
 use photongi::vk::{Context, ContextOptions};
 use std::path::PathBuf;
@@ -24,6 +26,11 @@ struct Cli {
 enum Command {
     /// Render a scene (or the embedded default Cornell box) to a linear HDR EXR with AOV layers.
     Render(Box<RenderArgs>),
+    /// Render the ground truth with the GPU path tracer: same scene, camera, lights, size and AOV layers as
+    /// `render`, plus `indirect` (everything but emission and one-bounce direct light).
+    Reference(Box<ReferenceArgs>),
+    /// Compare an EXR with a reference EXR: prints JSON (relMSE, SMAPE, RMSE, mean luminances, FLIP).
+    Compare(CompareArgs),
     /// Print what a scene contains (triangles, materials, lights, emitters, cameras, bounds, extensions),
     /// or the Vulkan devices with --devices.
     Info(InfoArgs),
@@ -66,13 +73,10 @@ struct DeviceArgs {
     validate: bool,
 }
 
-#[derive(Args)]
-struct RenderArgs {
-    #[command(flatten)]
-    scene: SceneArgs,
-    #[command(flatten)]
-    gpu: DeviceArgs,
-    /// Output EXR: radiance as R,G,B plus layers direct, albedo, normal, depth.
+/// Where the image goes and how big it is.
+#[derive(Args, Clone)]
+struct ImageArgs {
+    /// Output EXR: radiance as R,G,B plus AOV layers (direct, albedo, normal, depth; the reference adds indirect).
     #[arg(short, long, default_value = "out.exr")]
     output: PathBuf,
     /// Image width in pixels.
@@ -87,12 +91,58 @@ struct RenderArgs {
     /// Preview exposure in stops (radiance x 2^EV before tone mapping).
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     exposure: f32,
+}
+
+#[derive(Args)]
+struct RenderArgs {
+    #[command(flatten)]
+    scene: SceneArgs,
+    #[command(flatten)]
+    gpu: DeviceArgs,
+    #[command(flatten)]
+    image: ImageArgs,
     /// Texels per side of each light's distance cube-map face (directional maps get twice as many).
     #[arg(long, default_value_t = 512, value_parser = clap::value_parser!(u32).range(16..=8192))]
     shadow_res: u32,
     /// Write per-pass GPU milliseconds as JSON.
     #[arg(long)]
     timings_json: Option<PathBuf>,
+}
+
+#[derive(Args)]
+struct ReferenceArgs {
+    #[command(flatten)]
+    scene: SceneArgs,
+    #[command(flatten)]
+    gpu: DeviceArgs,
+    #[command(flatten)]
+    image: ImageArgs,
+    /// Samples per pixel.
+    #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+    spp: u32,
+    /// Longest path in segments, camera to light, as Mitsuba's max_depth (1: emitters, 2: direct light).
+    #[arg(long, default_value_t = 12, value_parser = clap::value_parser!(u32).range(1..=1024))]
+    max_depth: u32,
+    /// Random seed: the same seed and settings give a bit-identical image.
+    #[arg(long, default_value_t = 0)]
+    seed: u32,
+}
+
+#[derive(Args)]
+struct CompareArgs {
+    /// The image to judge (EXR).
+    image: PathBuf,
+    /// The reference (EXR), e.g. from `photongi reference` or ../shared/reference.
+    reference: PathBuf,
+    /// Layer of IMAGE to compare ("" = the main R,G,B).
+    #[arg(long, default_value = "")]
+    layer: String,
+    /// Layer of REFERENCE to compare (default: the same name as --layer).
+    #[arg(long)]
+    reference_layer: Option<String>,
+    /// Write a false-colour map of per-pixel relMSE (log10 from 1e-4 to 1, viridis).
+    #[arg(long)]
+    error_png: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -187,10 +237,32 @@ fn check_validation(ctx: &Context) -> Result<()> {
     Ok(())
 }
 
-fn render(args: &RenderArgs) -> Result<()> {
-    let scene = args.scene.scene()?;
-    let camera =
-        scene::choose_camera(&scene.cameras, &args.scene.camera_override(), &scene.bounds)?;
+impl ImageArgs {
+    /// Writes the EXR and, when asked, the PNG preview of its radiance.
+    fn write(&self, image: &photongi::output::Image) -> Result<()> {
+        photongi::output::write_exr(&self.output, image)?;
+        println!("wrote {}", self.output.display());
+        if let Some(png) = &self.png {
+            let path = png
+                .clone()
+                .unwrap_or_else(|| self.output.with_extension("png"));
+            photongi::output::write_png_preview(
+                &path,
+                &image.rgb("")?,
+                image.width,
+                image.height,
+                self.exposure,
+            )?;
+            println!("wrote {}", path.display());
+        }
+        Ok(())
+    }
+}
+
+/// The scene with its command-line lights, and the camera to render it from (printed).
+fn scene_and_camera(args: &SceneArgs) -> Result<(Scene, scene::Camera)> {
+    let scene = args.scene()?;
+    let camera = scene::choose_camera(&scene.cameras, &args.camera_override(), &scene.bounds)?;
     eprintln!(
         "scene: {} ({} triangles, {} lights); camera '{}' at {:.3?} looking {:.3?}, fov {:.1} deg",
         scene.source,
@@ -201,24 +273,20 @@ fn render(args: &RenderArgs) -> Result<()> {
         camera.forward.to_array(),
         camera.yfov.to_degrees()
     );
+    Ok((scene, camera))
+}
+
+fn render(args: &RenderArgs) -> Result<()> {
+    let (scene, camera) = scene_and_camera(&args.scene)?;
     let ctx = context(&args.gpu)?;
     let settings = FrameSettings {
-        width: args.width,
-        height: args.height,
+        width: args.image.width,
+        height: args.image.height,
         shadow_resolution: args.shadow_res,
     };
     let mut renderer = Renderer::new(&ctx, &scene, &settings)?;
     let frame = renderer.render(&camera)?;
-    photongi::output::write_exr(&args.output, &frame.image)?;
-    println!("wrote {}", args.output.display());
-    if let Some(png) = &args.png {
-        let path = png
-            .clone()
-            .unwrap_or_else(|| args.output.with_extension("png"));
-        let rgb = frame.image.rgb("")?;
-        photongi::output::write_png_preview(&path, &rgb, args.width, args.height, args.exposure)?;
-        println!("wrote {}", path.display());
-    }
+    args.image.write(&frame.image)?;
     let total: f64 = frame.timings.iter().filter_map(|t| t.ms).sum();
     for t in &frame.timings {
         match t.ms {
@@ -231,8 +299,8 @@ fn render(args: &RenderArgs) -> Result<()> {
         let json = serde_json::json!({
             "device": ctx.info,
             "scene": scene.source,
-            "width": args.width,
-            "height": args.height,
+            "width": args.image.width,
+            "height": args.image.height,
             "passes": frame.timings,
             "total_ms": total,
         });
@@ -240,6 +308,87 @@ fn render(args: &RenderArgs) -> Result<()> {
             .with_context(|| format!("writing {}", path.display()))?;
     }
     check_validation(&ctx)
+}
+
+fn reference(args: &ReferenceArgs) -> Result<()> {
+    let (scene, camera) = scene_and_camera(&args.scene)?;
+    let ctx = context(&args.gpu)?;
+    let gpu = SceneGpu::upload(&ctx, &scene)?;
+    let mut tracer = PathTracer::new(&ctx, args.image.width, args.image.height)?;
+    let settings = PathTraceSettings {
+        spp: args.spp,
+        max_depth: args.max_depth,
+        seed: args.seed,
+    };
+    let bar = indicatif::ProgressBar::new(args.spp as u64).with_style(
+        indicatif::ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:40}] {pos}/{len} spp, {per_sec}, eta {eta}",
+        )
+        .expect("valid template")
+        .progress_chars("=> "),
+    );
+    let started = std::time::Instant::now();
+    let result = tracer.render(&gpu, &camera, &settings, |done| {
+        bar.set_position(done as u64)
+    })?;
+    bar.finish_and_clear();
+    let wall = started.elapsed().as_secs_f64();
+    args.image.write(&result.image)?;
+    let paths = args.spp as f64 * args.image.width as f64 * args.image.height as f64;
+    println!(
+        "  {} spp in {wall:.2} s wall ({:.1} ms per spp), {:.2} M paths/s, {:.2} M rays/s, GPU {} ({})",
+        args.spp,
+        wall * 1e3 / args.spp as f64,
+        paths / wall * 1e-6,
+        result.rays as f64 / wall * 1e-6,
+        result.gpu_ms.map_or("n/a".to_string(), |ms| format!("{ms:.1} ms")),
+        ctx.info.name
+    );
+    check_validation(&ctx)
+}
+
+fn compare(args: &CompareArgs) -> Result<()> {
+    let image = photongi::output::read_exr(&args.image)?;
+    let reference = photongi::output::read_exr(&args.reference)?;
+    if (image.width, image.height) != (reference.width, reference.height) {
+        bail!(
+            "{} is {}x{} but {} is {}x{}",
+            args.image.display(),
+            image.width,
+            image.height,
+            args.reference.display(),
+            reference.width,
+            reference.height
+        );
+    }
+    let ref_layer = args.reference_layer.as_deref().unwrap_or(&args.layer);
+    let ours = image
+        .rgb(&args.layer)
+        .with_context(|| args.image.display().to_string())?;
+    let theirs = reference
+        .rgb(ref_layer)
+        .with_context(|| args.reference.display().to_string())?;
+    let metrics = photongi::metrics::compare(&ours, &theirs)?;
+    let flip = photongi::metrics::flip_ldr(&ours, &theirs, image.width, image.height)?;
+    let json = serde_json::json!({
+        "image": args.image.display().to_string(),
+        "reference": args.reference.display().to_string(),
+        "layer": args.layer,
+        "reference_layer": ref_layer,
+        "width": image.width,
+        "height": image.height,
+        "rel_mse_eps": photongi::metrics::REL_MSE_EPS,
+        "metrics": metrics,
+        "flip_mean": flip,
+        "flip_variant": photongi::metrics::FLIP_VARIANT,
+    });
+    println!("{}", serde_json::to_string_pretty(&json)?);
+    if let Some(path) = &args.error_png {
+        let map = photongi::metrics::error_image(&ours, &theirs);
+        photongi::output::write_png_rgb8(path, &map, image.width, image.height)?;
+        eprintln!("wrote {}", path.display());
+    }
+    Ok(())
 }
 
 fn info(args: &InfoArgs) -> Result<()> {
@@ -258,6 +407,8 @@ fn main() {
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Render(a) => render(a),
+        Command::Reference(a) => reference(a),
+        Command::Compare(a) => compare(a),
         Command::Info(a) => info(a),
     };
     if let Err(e) = result {
@@ -290,6 +441,6 @@ mod tests {
         let Command::Render(r) = cli.command else {
             panic!("render")
         };
-        assert_eq!(r.png, Some(None));
+        assert_eq!(r.image.png, Some(None));
     }
 }

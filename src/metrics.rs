@@ -171,8 +171,51 @@ fn assert_same_size(img: &[[f32; 3]], reference: &[[f32; 3]]) {
     );
 }
 
+/// Which FLIP [`flip_ldr`] computes, for reports.
+pub const FLIP_VARIANT: &str =
+    "LDR-FLIP (NVlabs FLIP via the nv-flip crate) of the PNG-preview tone mapping at exposure 0, 67 pixels per degree";
+
+/// Mean LDR-FLIP error of `img` against `reference` (both `width` x `height`), each first mapped to 8-bit
+/// sRGB by the PNG preview transform at exposure 0. HDR-FLIP has no maintained Rust crate; see [`FLIP_VARIANT`].
+pub fn flip_ldr(img: &[[f32; 3]], reference: &[[f32; 3]], width: u32, height: u32) -> Result<f64> {
+    let pixels = width as usize * height as usize;
+    ensure!(
+        img.len() == pixels && reference.len() == pixels,
+        "FLIP needs two {width}x{height} images, got {} and {} pixels",
+        img.len(),
+        reference.len()
+    );
+    let to_flip = |rgb: &[[f32; 3]]| {
+        let codes = crate::output::preview_rgb8(rgb, 0.0);
+        nv_flip::FlipImageRgb8::with_data(width, height, codes.as_flattened())
+    };
+    let error = nv_flip::flip(
+        to_flip(reference),
+        to_flip(img),
+        nv_flip::DEFAULT_PIXELS_PER_DEGREE,
+    );
+    Ok(nv_flip::FlipPool::from_image(&error).mean() as f64)
+}
+
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn flip_is_zero_for_equal_images_and_grows_with_the_difference() {
+        let a: Vec<[f32; 3]> = (0..64).map(|i| [i as f32 / 64.0, 0.5, 0.2]).collect();
+        let b: Vec<[f32; 3]> = a.iter().map(|p| [p[0] * 0.9, p[1], p[2] * 1.3]).collect();
+        let c: Vec<[f32; 3]> = a.iter().map(|p| [p[2], p[0], 1.0]).collect();
+        assert_eq!(flip_ldr(&a, &a, 8, 8).unwrap(), 0.0);
+        let (small, large) = (
+            flip_ldr(&b, &a, 8, 8).unwrap(),
+            flip_ldr(&c, &a, 8, 8).unwrap(),
+        );
+        assert!(
+            0.0 < small && small < large && large <= 1.0,
+            "{small} {large}"
+        );
+        assert!(flip_ldr(&a, &a[..32], 8, 8).is_err());
+    }
     use super::*;
 
     // Sample pairs (x, y): (2, 1), (0, 0), (1, 1) | (0, 0), (0, 0), (0, 2).

@@ -5,7 +5,7 @@ mod exr;
 mod png;
 
 pub use self::exr::{read_exr, write_exr};
-pub use self::png::{write_png_preview, write_png_rgb8};
+pub use self::png::{preview_rgb8, write_png_preview, write_png_rgb8};
 
 use anyhow::{bail, ensure, Context, Result};
 

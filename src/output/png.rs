@@ -39,12 +39,15 @@ pub fn write_png_preview(
     image
         .validate()
         .with_context(|| format!("writing {}", path.display()))?;
+    write_png_rgb8(path, &preview_rgb8(rgb, exposure_ev), width, height)
+}
+
+/// The 8-bit sRGB codes of the preview transform of [`write_png_preview`], without writing a file.
+pub fn preview_rgb8(rgb: &[[f32; 3]], exposure_ev: f32) -> Vec<[u8; 3]> {
     let scale = 2f64.powf(exposure_ev as f64);
-    let pixels: Vec<[u8; 3]> = rgb
-        .iter()
+    rgb.iter()
         .map(|p| p.map(|v| preview_code(v as f64 * scale)))
-        .collect();
-    write_png_rgb8(path, &pixels, width, height)
+        .collect()
 }
 
 /// Writes 8-bit RGB pixels (row-major, top row first) as a PNG, unchanged.

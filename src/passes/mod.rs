@@ -5,3 +5,5 @@ pub mod composite;
 pub mod direct;
 pub mod gbuffer;
 pub mod impostors;
+pub mod pathtrace;
+pub mod raycast;

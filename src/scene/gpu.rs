@@ -1,6 +1,8 @@
 //! The scene on the GPU: vertex and index buffers (triangles grouped by material for per-material draws),
 //! materials, lights and textures, in the std430 layouts of `glsl/common/scene.glsl`.
 
+use super::bvh::Bvh;
+use super::emitters::emitter_table;
 use super::{LightKind, Scene, TextureRef};
 use crate::vk::{vk, Buffer, Context, Image, ImageDesc, Sampler};
 use anyhow::Result;
@@ -57,9 +59,17 @@ pub enum LightMap {
 pub struct SceneGpu {
     pub vertices: Buffer,
     pub indices: Buffer,
+    /// The BVH over the triangles of `indices` (layouts of `glsl/common/bvh.glsl`).
+    pub bvh_nodes: Buffer,
+    pub bvh_triangles: Buffer,
     pub materials: Buffer,
     pub lights: Buffer,
     pub light_count: u32,
+    /// Emissive triangles with the cumulative power shares that choose them (`emitters::Emitter`).
+    pub emitters: Buffer,
+    pub emitter_count: u32,
+    /// Sum of area x luminance over the emitters: normalises the choice probabilities.
+    pub emitter_total: f32,
     pub light_maps: Vec<LightMap>,
     pub draws: Vec<DrawRange>,
     pub textures: Vec<Image>,
@@ -107,16 +117,22 @@ fn sampler_for(ctx: &Arc<Context>, name: &str, desc: &super::SamplerDesc) -> Res
     Sampler::new(ctx, name, &info)
 }
 
+/// The scene's triangles grouped by material, in the order of [`SceneGpu::indices`]: one draw per material keeps
+/// texture indices dynamically uniform. BVH hits name triangles by their position in this list.
+pub fn triangles_by_material(scene: &Scene) -> Vec<[u32; 3]> {
+    let mut triangles: Vec<[u32; 3]> = scene
+        .indices
+        .chunks_exact(3)
+        .map(|t| [t[0], t[1], t[2]])
+        .collect();
+    triangles.sort_by_key(|t| scene.vertices[t[0] as usize].material);
+    triangles
+}
+
 impl SceneGpu {
     pub fn upload(ctx: &Arc<Context>, scene: &Scene) -> Result<Self> {
-        // Group triangles by material: one draw per material keeps texture indices dynamically uniform.
-        let mut triangles: Vec<[u32; 3]> = scene
-            .indices
-            .chunks_exact(3)
-            .map(|t| [t[0], t[1], t[2]])
-            .collect();
+        let triangles = triangles_by_material(scene);
         let material_of = |t: &[u32; 3]| scene.vertices[t[0] as usize].material;
-        triangles.sort_by_key(material_of);
         let mut draws: Vec<DrawRange> = Vec::new();
         for (i, t) in triangles.iter().enumerate() {
             let material = material_of(t);
@@ -251,6 +267,9 @@ impl SceneGpu {
             samplers.push(sampler_for(ctx, &name, &t.sampler)?);
         }
 
+        let bvh = Bvh::build(&scene.vertices, &triangles);
+        let (emitters, emitter_total) =
+            emitter_table(&scene.vertices, &triangles, &scene.materials);
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
         Ok(Self {
             vertices: Buffer::with_data(
@@ -265,6 +284,18 @@ impl SceneGpu {
                 bytemuck::cast_slice(&triangles),
                 vk::BufferUsageFlags::INDEX_BUFFER | storage,
             )?,
+            bvh_nodes: Buffer::with_data(
+                ctx,
+                "bvh nodes",
+                bytemuck::cast_slice(&bvh.nodes),
+                storage,
+            )?,
+            bvh_triangles: Buffer::with_data(
+                ctx,
+                "bvh triangles",
+                bytemuck::cast_slice(&bvh.triangles),
+                storage,
+            )?,
             materials: Buffer::with_data(
                 ctx,
                 "materials",
@@ -273,6 +304,9 @@ impl SceneGpu {
             )?,
             lights: Buffer::with_data(ctx, "lights", bytemuck::cast_slice(&lights), storage)?,
             light_count: lights.len() as u32,
+            emitters: Buffer::with_data(ctx, "emitters", bytemuck::cast_slice(&emitters), storage)?,
+            emitter_count: emitters.len() as u32,
+            emitter_total,
             material_textures: scene
                 .materials
                 .iter()

@@ -3,8 +3,10 @@
 //! Loading validates what it reads and fails with an error that names the file and the problem; the renderer
 //! can then trust every index and every float in a `Scene`.
 
+pub mod bvh;
 mod camera;
 mod describe;
+pub mod emitters;
 mod gltf_load;
 pub mod gpu;
 mod lights_cli;

@@ -1,0 +1,130 @@
+// Exact ray tracing against the scene BVH of src/scene/bvh.rs (whose Bvh::intersect is this traversal on the
+// CPU). Define BVH_NODES_BINDING and BVH_TRIANGLES_BINDING before including; this declares both buffers.
+//
+//   bool trace_closest(vec3 origin, vec3 dir, float t_max, out RayHit hit); // nearest hit with t in (0, t_max)
+//   bool trace_any(vec3 origin, vec3 dir, float t_max);                      // any hit in (0, t_max)
+//
+// dir need not be unit length (t is in units of dir). hit.triangle indexes the triangle list the BVH was built
+// from (SceneGpu.indices[3 t .. 3 t + 3]); the hit point is v0 + u (v1 - v0) + v (v2 - v0).
+#ifndef BVH_GLSL
+#define BVH_GLSL
+
+#if !defined(BVH_NODES_BINDING) || !defined(BVH_TRIANGLES_BINDING)
+#error "define BVH_NODES_BINDING and BVH_TRIANGLES_BINDING before including bvh.glsl"
+#endif
+
+// Inner node: count 0, children left_or_first and left_or_first + 1. Leaf: triangles left_or_first ..
+// left_or_first + count. count 0 with left_or_first 0 is the empty leaf of a scene without triangles.
+struct BvhNode {
+    vec3 box_min;
+    uint left_or_first;
+    vec3 box_max;
+    uint count;
+};
+
+layout(std430, binding = BVH_NODES_BINDING) readonly buffer BvhNodes { BvhNode bvh_nodes[]; };
+// Three per triangle: (v0, triangle index as uint bits), (v1 - v0, 0), (v2 - v0, 0).
+layout(std430, binding = BVH_TRIANGLES_BINDING) readonly buffer BvhTriangles { vec4 bvh_triangles[]; };
+
+struct RayHit {
+    float t;
+    float u;
+    float v;
+    uint triangle;
+};
+
+const uint BVH_MISS = 0xffffffffu;
+// Leaves sit at most MAX_DEPTH (bvh.rs) levels deep and traversal pushes at most one node per level.
+const uint BVH_STACK_SIZE = 64u;
+// Below this |determinant| the ray is parallel to the triangle; 1/det stays finite.
+const float BVH_MIN_DET = 1e-30;
+// Smaller direction components (the least normal float) are replaced by it before inverting: no NaN from
+// 0 * inf, and a zero component still gives a slab of practically infinite reach.
+const float BVH_MIN_DIR = 1.1754944e-38;
+// Slab exits pushed out by 1 + 2 gamma(3) (Ize): rounding cannot miss the flat box of an axis-aligned triangle.
+const float BVH_SLAB_EXIT_SCALE = 1.0000004;
+
+bool bvh_is_leaf(BvhNode node) {
+    return node.count > 0u || node.left_or_first == 0u;
+}
+
+// Where the ray enters the box of node i (clamped to 0), if it does so before t_max.
+bool bvh_box_entry(uint i, vec3 origin, vec3 inv_dir, float t_max, out float t_entry) {
+    vec3 t0 = (bvh_nodes[i].box_min - origin) * inv_dir;
+    vec3 t1 = (bvh_nodes[i].box_max - origin) * inv_dir;
+    vec3 lo = min(t0, t1);
+    vec3 hi = max(t0, t1);
+    t_entry = max(max(max(lo.x, lo.y), lo.z), 0.0);
+    float t_exit = min(min(hi.x, hi.y), hi.z) * BVH_SLAB_EXIT_SCALE;
+    return t_entry <= t_exit && t_entry < t_max;
+}
+
+// Möller-Trumbore with inclusive edge tests (no gaps along shared edges); a hit needs t in (0, t_max).
+bool bvh_hit_triangle(uint i, vec3 origin, vec3 dir, float t_max, out RayHit hit) {
+    vec4 a = bvh_triangles[3u * i];
+    vec3 e1 = bvh_triangles[3u * i + 1u].xyz;
+    vec3 e2 = bvh_triangles[3u * i + 2u].xyz;
+    hit = RayHit(0.0, 0.0, 0.0, floatBitsToUint(a.w));
+    vec3 p = cross(dir, e2);
+    float det = dot(e1, p);
+    if (abs(det) < BVH_MIN_DET) return false;
+    float inv_det = 1.0 / det;
+    vec3 s = origin - a.xyz;
+    hit.u = dot(s, p) * inv_det;
+    vec3 q = cross(s, e1);
+    hit.v = dot(dir, q) * inv_det;
+    hit.t = dot(e2, q) * inv_det;
+    return hit.u >= 0.0 && hit.v >= 0.0 && hit.u + hit.v <= 1.0 && hit.t > 0.0 && hit.t < t_max;
+}
+
+// Depth-first, near child first. any_hit stops at the first hit found.
+bool bvh_trace(vec3 origin, vec3 dir, float t_max, bool any_hit, out RayHit hit) {
+    hit = RayHit(0.0, 0.0, 0.0, BVH_MISS);
+    vec3 inv_dir = 1.0 / mix(dir, vec3(BVH_MIN_DIR), lessThan(abs(dir), vec3(BVH_MIN_DIR)));
+    float t_best = t_max;
+    uint stack[BVH_STACK_SIZE];
+    uint sp = 0u;
+    uint index = 0u;
+    while (true) {
+        BvhNode node = bvh_nodes[index];
+        if (bvh_is_leaf(node)) {
+            for (uint i = node.left_or_first; i < node.left_or_first + node.count; ++i) {
+                RayHit h;
+                if (bvh_hit_triangle(i, origin, dir, t_best, h)) {
+                    hit = h;
+                    t_best = h.t;
+                    if (any_hit) return true;
+                }
+            }
+        } else {
+            uint left = node.left_or_first;
+            float ta, tb;
+            bool a = bvh_box_entry(left, origin, inv_dir, t_best, ta);
+            bool b = bvh_box_entry(left + 1u, origin, inv_dir, t_best, tb);
+            if (a && b) {
+                uint near = ta <= tb ? left : left + 1u;
+                stack[sp++] = 2u * left + 1u - near;
+                index = near;
+                continue;
+            }
+            if (a || b) {
+                index = a ? left : left + 1u;
+                continue;
+            }
+        }
+        if (sp == 0u) break;
+        index = stack[--sp];
+    }
+    return hit.triangle != BVH_MISS;
+}
+
+bool trace_closest(vec3 origin, vec3 dir, float t_max, out RayHit hit) {
+    return bvh_trace(origin, dir, t_max, false, hit);
+}
+
+bool trace_any(vec3 origin, vec3 dir, float t_max) {
+    RayHit hit;
+    return bvh_trace(origin, dir, t_max, true, hit);
+}
+
+#endif

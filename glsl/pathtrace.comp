@@ -1,0 +1,216 @@
+#version 460
+#extension GL_GOOGLE_include_directive : require
+#extension GL_EXT_shader_explicit_arithmetic_types_int64 : require
+#extension GL_EXT_shader_atomic_int64 : require
+// Ground truth: a unidirectional path tracer over the BVH with the same materials, lights and units as the
+// estimators. Next-event estimation for punctual lights (every light, shadow rays) and for emissive
+// triangles (one, chosen by power, MIS with BSDF sampling, power heuristic); Russian roulette after
+// RR_START bounces. Each invocation owns one pixel and adds one jittered sample (box filter) to its sums: a
+// dispatch is one sample per pixel, so that no invocation runs long (lavapipe loses the results of
+// invocations that trace thousands of rays).
+// Path length counts segments camera-to-light like Mitsuba's max_depth: emission seen directly is 1,
+// one-bounce direct light is 2. The `direct` sum holds paths of at most 2 segments.
+
+#define BVH_NODES_BINDING 5
+#define BVH_TRIANGLES_BINDING 6
+#include "scene.glsl"
+#include "bsdf.glsl"
+#include "lights.glsl"
+#include "random.glsl"
+#include "bvh.glsl"
+
+layout(local_size_x = 8, local_size_y = 8) in;
+
+struct Vertex { float px, py, pz, nx, ny, nz, u, v; uint material; };
+// An emissive triangle and the cumulative share of emitted power (area x luminance) up to and including it.
+struct Emitter { uint triangle; float cdf; };
+struct Accum { vec4 radiance; vec4 direct; vec4 albedo; vec4 normal_depth; };
+
+layout(std430, binding = 0) readonly buffer Vertices { Vertex vertices[]; };
+layout(std430, binding = 1) readonly buffer Indices { uint indices[]; };
+layout(std430, binding = 2) readonly buffer Materials { Material materials[]; };
+layout(std430, binding = 3) readonly buffer Lights { Light lights[]; };
+layout(std430, binding = 4) readonly buffer Emitters { Emitter emitters[]; };
+layout(std430, binding = 7) buffer Sums { Accum sums[]; };
+// Rays traced (closest-hit and shadow), for rays/s.
+layout(std430, binding = 8) buffer RayCount { uint64_t ray_count; };
+
+layout(push_constant) uniform Push {
+    vec4 eye_epsilon;       // camera position; w: ray offset against self-intersection (scene-scaled)
+    vec4 forward_tan;       // view direction; w: tan(yfov / 2)
+    vec4 up_aspect;         // camera up; w: width / height
+    uvec4 size_sample;      // width, height, sample index, -
+    uvec4 counts;           // light count, emitter count, max path segments, seed
+    float emitter_total;    // sum over emitters of area x luminance(emission): normalises their choice
+} pc;
+
+const uint RR_START = 3u;
+
+vec3 vertex_position(uint i) { return vec3(vertices[i].px, vertices[i].py, vertices[i].pz); }
+
+struct Hit {
+    vec3 p;
+    vec3 ng;      // geometric normal of the CCW front face
+    vec3 ns;      // interpolated shading normal
+    uint material;
+};
+
+Hit surface(RayHit h) {
+    uint i0 = indices[3u * h.triangle], i1 = indices[3u * h.triangle + 1u], i2 = indices[3u * h.triangle + 2u];
+    vec3 p0 = vertex_position(i0), p1 = vertex_position(i1), p2 = vertex_position(i2);
+    float w = 1.0 - h.u - h.v;
+    Hit o;
+    o.p = w * p0 + h.u * p1 + h.v * p2;
+    o.ng = normalize(cross(p1 - p0, p2 - p0));
+    vec3 n0 = vec3(vertices[i0].nx, vertices[i0].ny, vertices[i0].nz);
+    vec3 n1 = vec3(vertices[i1].nx, vertices[i1].ny, vertices[i1].nz);
+    vec3 n2 = vec3(vertices[i2].nx, vertices[i2].ny, vertices[i2].nz);
+    vec3 ns = w * n0 + h.u * n1 + h.v * n2;
+    o.ns = dot(ns, ns) > 0.0 ? normalize(ns) : o.ng;
+    o.material = vertices[i0].material;
+    return o;
+}
+
+float luminance(vec3 c) { return dot(c, vec3(0.2126, 0.7152, 0.0722)); }
+
+// Probability density (solid angle, from p) of choosing the emitter point q on `triangle` by light sampling.
+float emitter_pdf(uint triangle, vec3 p, vec3 q, vec3 ng_e) {
+    uint i0 = indices[3u * triangle], i1 = indices[3u * triangle + 1u], i2 = indices[3u * triangle + 2u];
+    vec3 p0 = vertex_position(i0), p1 = vertex_position(i1), p2 = vertex_position(i2);
+    float area = 0.5 * length(cross(p1 - p0, p2 - p0));
+    vec3 e = materials[vertices[i0].material].emission_transmission.rgb;
+    float select = area * luminance(e) / pc.emitter_total;
+    vec3 d = q - p;
+    float cos_e = abs(dot(ng_e, normalize(d)));
+    return select / area * dot(d, d) / max(cos_e, 1e-7);
+}
+
+uint pick_emitter(float u) {
+    uint lo = 0u, hi = pc.counts.y - 1u;
+    while (lo < hi) {
+        uint mid = (lo + hi) / 2u;
+        if (emitters[mid].cdf < u) lo = mid + 1u; else hi = mid;
+    }
+    return lo;
+}
+
+void main() {
+    uvec2 pixel = gl_GlobalInvocationID.xy;
+    uint width = pc.size_sample.x, height = pc.size_sample.y;
+    if (pixel.x >= width || pixel.y >= height) return;
+    vec3 eye = pc.eye_epsilon.xyz;
+    float eps = pc.eye_epsilon.w;
+    vec3 forward = pc.forward_tan.xyz, up = pc.up_aspect.xyz, right = cross(forward, up);
+    uint max_segments = pc.counts.z;
+    Accum acc = sums[pixel.y * width + pixel.x];
+    uint rays = 0u;
+
+    {
+        Rng rng = rng_seed(pixel.y * width + pixel.x, pc.size_sample.z, pc.counts.w);
+        vec2 film = (vec2(pixel) + vec2(rng_next(rng), rng_next(rng))) / vec2(width, height);
+        vec3 dir = normalize(forward + (2.0 * film.x - 1.0) * pc.forward_tan.w * pc.up_aspect.w * right
+                                     + (1.0 - 2.0 * film.y) * pc.forward_tan.w * up);
+        vec3 origin = eye;
+        vec3 throughput = vec3(1.0), radiance = vec3(0.0), direct = vec3(0.0);
+        float prev_pdf = 0.0;  // density of the last BSDF sample (0: delta or camera)
+        vec3 prev_p = eye;
+        for (uint vertex = 0u; vertex + 1u <= max_segments; ++vertex) {
+            RayHit rh;
+            ++rays;
+            if (!trace_closest(origin, dir, 1e30, rh)) break;
+            Hit h = surface(rh);
+            Material m = materials[h.material];
+            vec3 v = -dir;
+            bool front = dot(h.ng, v) > 0.0;
+            // Emission (front face only), weighed against emitter sampling at the previous vertex.
+            vec3 le = front ? m.emission_transmission.rgb : vec3(0.0);
+            if (any(greaterThan(le, vec3(0.0)))) {
+                float w = 1.0;
+                if (prev_pdf > 0.0 && pc.counts.y > 0u) {
+                    float pl = emitter_pdf(rh.triangle, prev_p, h.p, h.ng);
+                    w = prev_pdf * prev_pdf / (prev_pdf * prev_pdf + pl * pl);
+                }
+                vec3 c = throughput * le * w;
+                radiance += c;
+                if (vertex <= 1u) direct += c;
+            }
+            if (vertex == 0u) {
+                acc.albedo.rgb += m.base_color.rgb;
+                acc.normal_depth += vec4(front ? h.ns : -h.ns, dot(h.p - eye, forward));
+            }
+            if (vertex + 2u > max_segments) break;
+
+            // Both sides reflect: orient the normals toward the viewer.
+            vec3 ng = front ? h.ng : -h.ng;
+            vec3 n = front ? h.ns : -h.ns;
+            if (dot(n, v) <= 0.0) n = ng;
+            bool solid = m.specular_color.a > 0.5;
+            // Leaving a solid, the relative IOR inverts (Fresnel, refraction and total internal reflection).
+            float ior = solid && !front ? 1.0 / m.params.z : m.params.z;
+            Surface s = Surface(m.base_color.rgb, m.params.x, m.params.y, ior, m.params.w, m.specular_color.rgb, m.emission_transmission.a);
+            vec3 lit_origin = h.p + ng * eps;
+
+            // Next-event estimation: every punctual light.
+            for (uint i = 0u; i < pc.counts.x; ++i) {
+                vec3 l;
+                float dist;
+                vec3 e = punctual_incident(lights[i], h.p, l, dist);
+                vec3 f = brdf_cos(s, n, v, l);
+                if (dot(ng, l) <= 0.0 || all(equal(e * f, vec3(0.0)))) continue;
+                ++rays;
+                // Shadow rays start at the offset origin: measure the distance to the light from there.
+                float reach = light_type(lights[i]) == LIGHT_DIRECTIONAL ? dist : distance(lights[i].position_type.xyz, lit_origin);
+                if (trace_any(lit_origin, l, reach)) continue;
+                vec3 c = throughput * e * f;
+                radiance += c;
+                if (vertex == 0u) direct += c;
+            }
+            // Next-event estimation: one point on one emissive triangle, by power.
+            if (pc.counts.y > 0u) {
+                Emitter em = emitters[pick_emitter(rng_next(rng))];
+                uint i0 = indices[3u * em.triangle], i1 = indices[3u * em.triangle + 1u], i2 = indices[3u * em.triangle + 2u];
+                vec3 p0 = vertex_position(i0), p1 = vertex_position(i1), p2 = vertex_position(i2);
+                float su = sqrt(rng_next(rng)), sv = rng_next(rng);
+                vec3 q = (1.0 - su) * p0 + su * (1.0 - sv) * p1 + su * sv * p2;
+                vec3 ng_e = normalize(cross(p1 - p0, p2 - p0));
+                // From the offset origin, so that the shadow ray ends just short of q at any angle.
+                vec3 d = q - lit_origin;
+                float dist = length(d);
+                vec3 l = d / max(dist, 1e-20);
+                vec3 f = brdf_cos(s, n, v, l);
+                bool unoccluded = false;
+                if (dot(ng_e, -l) > 0.0 && dot(ng, l) > 0.0 && any(greaterThan(f, vec3(0.0)))) {
+                    ++rays;
+                    unoccluded = !trace_any(lit_origin, l, dist - eps);
+                }
+                if (unoccluded) {
+                    float pl = emitter_pdf(em.triangle, h.p, q, ng_e);
+                    float pb = bsdf_pdf(s, n, v, l);
+                    vec3 c = throughput * f * materials[vertices[i0].material].emission_transmission.rgb
+                             * (pl / (pl * pl + pb * pb));
+                    radiance += c;
+                    if (vertex == 0u) direct += c;
+                }
+            }
+
+            // Continue the path.
+            BsdfSample bs = sample_bsdf(s, n, v, solid, rng_next(rng), rng_next(rng), rng_next(rng));
+            if (!bs.valid) break;
+            throughput *= bs.weight;
+            prev_pdf = bs.pdf;
+            prev_p = h.p;
+            // Offset to the side the new ray leaves on (through the surface for transmission).
+            origin = h.p + (dot(bs.dir, ng) > 0.0 ? ng : -ng) * eps;
+            dir = bs.dir;
+            if (vertex + 1u >= RR_START) {
+                float q = clamp(max(throughput.r, max(throughput.g, throughput.b)), 0.05, 0.95);
+                if (rng_next(rng) >= q) break;
+                throughput /= q;
+            }
+        }
+        acc.radiance.rgb += radiance;
+        acc.direct.rgb += direct;
+    }
+    sums[pixel.y * width + pixel.x] = acc;
+    atomicAdd(ray_count, uint64_t(rays));
+}

@@ -1,0 +1,164 @@
+//! Ray casting (compute): a batch of rays traced exactly against the scene BVH, giving the closest hit of each
+//! ray or whether anything blocks it. The ground truth that the impostor tracers' hits are measured against.
+
+use crate::scene::bvh::RayHit;
+use crate::scene::gpu::SceneGpu;
+use crate::vk::{
+    buffer_barrier, vk, Access, Binding, Buffer, ComputePipeline, Context, DescriptorWrites,
+    GpuTimer, MemoryLocation, PassTiming,
+};
+use anyhow::{Context as _, Result};
+use glam::Vec3;
+use std::sync::Arc;
+
+/// One ray (`Ray` of raycast.comp): hits count for t in (0, t_max), in units of `dir`, which need not be unit
+/// length. `t_max` may be infinite.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct Ray {
+    pub origin: [f32; 3],
+    pub t_max: f32,
+    pub dir: [f32; 3],
+    _pad: f32,
+}
+
+impl Ray {
+    pub fn new(origin: Vec3, dir: Vec3, t_max: f32) -> Self {
+        Self {
+            origin: origin.into(),
+            t_max,
+            dir: dir.into(),
+            _pad: 0.0,
+        }
+    }
+}
+
+/// What a ray asks for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Query {
+    /// The closest hit.
+    Closest,
+    /// Only whether anything is hit (shadow rays): `is_hit()` of the result, whose other fields are 0.
+    Any,
+}
+
+/// Rays on the GPU and where their hits go: `count` [`Ray`]s in `rays`, as many [`RayHit`]s into `hits`.
+pub struct RayBatch<'a> {
+    pub rays: &'a Buffer,
+    pub hits: &'a Buffer,
+    pub count: u32,
+}
+
+/// Hits of [`RayCast::trace`], one per ray (misses have triangle [`crate::scene::bvh::MISS`]), and the GPU time.
+pub struct Traced {
+    pub hits: Vec<RayHit>,
+    pub timing: PassTiming,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct Push {
+    count: u32,
+    any_hit: u32,
+}
+
+const GROUP: u32 = 64;
+
+pub struct RayCast {
+    pipeline: ComputePipeline,
+    ctx: Arc<Context>,
+}
+
+impl RayCast {
+    pub fn new(ctx: &Arc<Context>) -> Result<Self> {
+        let bindings: Vec<Binding> = (0..4).map(Binding::storage_buffer).collect();
+        Ok(Self {
+            pipeline: ComputePipeline::new(
+                ctx,
+                "raycast.comp",
+                &bindings,
+                std::mem::size_of::<Push>() as u32,
+                &[],
+            )?,
+            ctx: ctx.clone(),
+        })
+    }
+
+    /// Expects the batch's rays readable by compute; leaves its hits ComputeWrite.
+    pub fn record(
+        &self,
+        cmd: vk::CommandBuffer,
+        timer: &mut GpuTimer,
+        scene: &SceneGpu,
+        batch: &RayBatch,
+        query: Query,
+    ) {
+        timer.begin(cmd, "raycast");
+        let writes = DescriptorWrites::new()
+            .storage_buffer(0, &scene.bvh_nodes)
+            .storage_buffer(1, &scene.bvh_triangles)
+            .storage_buffer(2, batch.rays)
+            .storage_buffer(3, batch.hits);
+        let push = Push {
+            count: batch.count,
+            any_hit: u32::from(query == Query::Any),
+        };
+        // Rows of at most the device's group count limit in x (and of fewer than 2^32 invocations).
+        let groups = batch.count.div_ceil(GROUP);
+        let limit = self.ctx.limits.max_compute_work_group_count[0].min(u32::MAX / GROUP);
+        let row = groups.clamp(1, limit);
+        self.pipeline.dispatch(
+            cmd,
+            &writes,
+            bytemuck::bytes_of(&push),
+            [row * GROUP, groups.div_ceil(row), 1],
+            [GROUP, 1, 1],
+        );
+        timer.end(cmd);
+    }
+
+    /// Uploads `rays`, traces them, waits and reads the hits back.
+    pub fn trace(&self, scene: &SceneGpu, rays: &[Ray], query: Query) -> Result<Traced> {
+        let ctx = &self.ctx;
+        let count = u32::try_from(rays.len()).context("more than 2^32 rays in one batch")?;
+        let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
+        let ray_bytes: &[u8] = bytemuck::cast_slice(rays);
+        let mut ray_buffer = Buffer::new(
+            ctx,
+            "raycast rays",
+            ray_bytes.len() as u64,
+            storage,
+            MemoryLocation::CpuToGpu,
+        )?;
+        ray_buffer.mapped_mut()?[..ray_bytes.len()].copy_from_slice(ray_bytes);
+        let hit_bytes = rays.len() * std::mem::size_of::<RayHit>();
+        let hit_buffer = Buffer::new(
+            ctx,
+            "raycast hits",
+            hit_bytes as u64,
+            storage,
+            MemoryLocation::GpuToCpu,
+        )?;
+        let mut timer = GpuTimer::new(ctx, 1)?;
+        // Host writes before a submission are visible to it; only the hits need a barrier, for the host.
+        ctx.submit_and_wait("raycast", |cmd| {
+            let batch = RayBatch {
+                rays: &ray_buffer,
+                hits: &hit_buffer,
+                count,
+            };
+            self.record(cmd, &mut timer, scene, &batch, query);
+            buffer_barrier(
+                ctx,
+                cmd,
+                &hit_buffer,
+                Access::ComputeWrite,
+                Access::HostRead,
+            );
+            Ok(())
+        })?;
+        let hits = bytemuck::cast_slice(&hit_buffer.mapped()?[..hit_bytes]).to_vec();
+        let timing = timer.results()?.pop().expect("the raycast scope");
+        Ok(Traced { hits, timing })
+    }
+}

@@ -1,0 +1,485 @@
+//! The ground truth path tracer against closed forms and against Mitsuba 3: white furnace, analytic direct
+//! light (point light and emissive quad), convergence rate, Fresnel transmission of a glass slab, agreement
+//! with ../shared/reference.
+
+mod common;
+use common::gltf_builder::{plane, Geometry, GltfBuilder, Light, Material, Node};
+use common::gpu::{self, at};
+use glam::Vec3;
+use photongi::output::Image;
+use photongi::passes::pathtrace::{PathTraceSettings, PathTracer};
+use photongi::scene::gpu::SceneGpu;
+use photongi::scene::{self, Camera, Scene};
+use std::f32::consts::PI;
+
+/// Path-traces `scene` on a validated device.
+fn trace(scene: &Scene, camera: &Camera, size: (u32, u32), settings: PathTraceSettings) -> Image {
+    let ctx = gpu::context();
+    let gpu = SceneGpu::upload(&ctx, scene).unwrap();
+    let image = PathTracer::new(&ctx, size.0, size.1)
+        .unwrap()
+        .render(&gpu, camera, &settings, |_| {})
+        .unwrap()
+        .image;
+    gpu::assert_no_validation_messages(&ctx);
+    gpu::assert_finite(&image);
+    image
+}
+
+fn load(b: GltfBuilder) -> Scene {
+    let dir = tempfile::tempdir().unwrap();
+    scene::load(&b.write(dir.path(), "s")).unwrap()
+}
+
+/// Mean of channel 0 of `layer` over the pixel rectangle [x0, x1) x [y0, y1).
+fn mean(image: &Image, layer: &str, (x0, y0, x1, y1): (u32, u32, u32, u32)) -> f32 {
+    let mut sum = 0.0;
+    for y in y0..y1 {
+        for x in x0..x1 {
+            sum += at(image, layer, x, y)[0];
+        }
+    }
+    sum / ((x1 - x0) * (y1 - y0)) as f32
+}
+
+#[test]
+fn emissive_quad_lights_a_plane_as_its_form_factor_says() {
+    // A 0.5 m square emitter of radiance L facing down at height h over a white Lambertian plane.
+    let (l, h, rho) = (3.0f32, 0.3f32, 0.8f32);
+    let s = 0.25f32;
+    let emitter = Geometry::indexed(
+        vec![[-s, h, -s], [-s, h, s], [s, h, s], [s, h, -s]],
+        vec![0, 2, 1, 0, 3, 2],
+    )
+    .normals(vec![[0.0, -1.0, 0.0]; 4]);
+    let scene = load(
+        GltfBuilder::new()
+            .material(Material::diffuse([rho; 3]).specular(0.0))
+            .material(
+                Material::diffuse([0.0; 3])
+                    .specular(0.0)
+                    .emissive([1.0; 3], l),
+            )
+            .mesh(plane(20.0), Some(0))
+            .mesh(emitter, Some(1))
+            .node(Node::new().mesh(0))
+            .node(Node::new().mesh(1)),
+    );
+    // Looking straight down from below the emitter's height, offset so that the emitter does not hide the view.
+    let camera = Camera::look_at(
+        "c",
+        Vec3::new(0.6, 0.2, 0.0),
+        Vec3::new(0.6, 0.0, 0.0),
+        1.2,
+        0.01,
+        10.0,
+    );
+    let image = trace(
+        &scene,
+        &camera,
+        (32, 32),
+        PathTraceSettings {
+            spp: 512,
+            max_depth: 2,
+            seed: 1,
+        },
+    );
+    // Irradiance at p by numerical integration over the emitter.
+    let irradiance = |p: Vec3| {
+        let n = 200;
+        let mut e = 0.0;
+        for i in 0..n {
+            for j in 0..n {
+                let q = Vec3::new(
+                    -s + (i as f32 + 0.5) / n as f32 * 2.0 * s,
+                    h,
+                    -s + (j as f32 + 0.5) / n as f32 * 2.0 * s,
+                );
+                let d = q - p;
+                let (cos_r, cos_e) = (d.y / d.length(), d.y / d.length());
+                e += l * cos_r * cos_e / d.length_squared() * (2.0 * s / n as f32).powi(2);
+            }
+        }
+        e
+    };
+    for (x, y) in [(4, 16), (16, 16), (28, 16), (16, 4)] {
+        let ray_point = {
+            let ndc = glam::Vec2::new(
+                (x as f32 + 0.5) / 32.0 * 2.0 - 1.0,
+                (y as f32 + 0.5) / 32.0 * 2.0 - 1.0,
+            );
+            let t = (camera.yfov * 0.5).tan();
+            let right = camera.forward.cross(camera.up);
+            let dir = camera.forward + ndc.x * t * right - ndc.y * t * camera.up;
+            camera.eye + dir * (camera.eye.y / -dir.y)
+        };
+        let expected = rho / PI * irradiance(ray_point);
+        let got = mean(&image, "", (x - 1, y - 1, x + 2, y + 2));
+        eprintln!("pixel ({x},{y}) at {ray_point}: {got} vs {expected}");
+        assert!(
+            (got - expected).abs() < 0.03 * expected,
+            "pixel ({x},{y}) at {ray_point}: {got}, expected {expected}"
+        );
+    }
+}
+
+/// A closed cube seen from inside, every face emitting Le with albedo rho (faces turned inward).
+fn furnace(material: Material) -> Scene {
+    let mut inside = common::gltf_builder::cube();
+    inside
+        .indices
+        .as_mut()
+        .expect("indexed cube")
+        .chunks_exact_mut(3)
+        .for_each(|t| t.swap(1, 2));
+    if let Some(n) = inside.normals.as_mut() {
+        n.iter_mut().for_each(|v| *v = v.map(|c| -c));
+    }
+    load(
+        GltfBuilder::new()
+            .material(material)
+            .mesh(inside, Some(0))
+            .node(Node::new().mesh(0).scale([4.0; 3])),
+    )
+}
+
+#[test]
+fn white_furnace_radiance_is_le_over_one_minus_rho() {
+    let (rho, le) = (0.95f32, 0.5f32);
+    let scene = furnace(
+        Material::diffuse([rho; 3])
+            .specular(0.0)
+            .emissive([1.0; 3], le),
+    );
+    let camera = Camera::look_at(
+        "c",
+        Vec3::new(0.3, -0.2, 0.4),
+        Vec3::new(-1.0, 0.5, -1.0),
+        1.4,
+        0.01,
+        10.0,
+    );
+    let image = trace(
+        &scene,
+        &camera,
+        (16, 16),
+        PathTraceSettings {
+            spp: 256,
+            max_depth: 200,
+            seed: 3,
+        },
+    );
+    let expected = le / (1.0 - rho);
+    let got = mean(&image, "", (0, 0, 16, 16));
+    eprintln!("furnace: {got} vs {expected}");
+    assert!(
+        (got - expected).abs() < 0.01 * expected,
+        "furnace radiance {got}, expected {expected}"
+    );
+}
+
+#[test]
+fn point_light_over_a_plane_matches_the_direct_pass() {
+    let scene = load(
+        GltfBuilder::new()
+            .material(Material::diffuse([0.7, 0.5, 0.3]))
+            .mesh(plane(8.0), Some(0))
+            .node(Node::new().mesh(0))
+            .node(
+                Node::new()
+                    .light(Light::point(4.0))
+                    .translation([0.4, 1.2, -0.3]),
+            ),
+    );
+    let camera = Camera::look_at("c", Vec3::new(0.0, 2.0, 2.5), Vec3::ZERO, 0.9, 0.01, 20.0);
+    let size = (32, 24);
+    let traced = trace(
+        &scene,
+        &camera,
+        size,
+        PathTraceSettings {
+            spp: 64,
+            max_depth: 2,
+            seed: 5,
+        },
+    );
+    let raster = gpu::render(&scene, &camera, size.0, size.1).image;
+    // The path tracer's box filter averages each pixel; the raster samples its centre: compare 4x4 blocks, away
+    // from the horizon (top rows), where one pixel spans metres of floor and the two filters differ.
+    for (bx, by) in [(2, 4), (3, 2), (7, 5), (4, 3)] {
+        let block = (bx * 4, by * 4, bx * 4 + 4, by * 4 + 4);
+        let (a, b) = (
+            mean(&traced, "direct", block),
+            mean(&raster, "direct", block),
+        );
+        assert!(
+            (a - b).abs() < 0.03 * b + 1e-4,
+            "block ({bx},{by}): path tracer {a}, direct pass {b}"
+        );
+    }
+    // Point lights have no indirect light on a lone plane.
+    assert!(mean(&traced, "indirect", (0, 0, 32, 24)) < 1e-6);
+}
+
+#[test]
+fn glass_slab_transmits_and_reflects_what_fresnel_says() {
+    // A solid glass slab between the camera and an emitter; a second emitter behind the camera sees the
+    // reflection. At normal incidence, with every internal reflection, T = (1 - R) / (1 + R), R = 0.04.
+    let slab = |front: f32, back: f32| {
+        let mut box_ = common::gltf_builder::cube();
+        box_.positions
+            .iter_mut()
+            .for_each(|p| *p = [p[0] * 4.0, p[1] * 4.0, p[2] * 0.2]);
+        let facing = |z: f32, toward_positive: bool| {
+            let idx = if toward_positive {
+                vec![0, 1, 2, 0, 2, 3]
+            } else {
+                vec![0, 2, 1, 0, 3, 2]
+            };
+            Geometry::indexed(
+                vec![
+                    [-4.0, -4.0, z],
+                    [4.0, -4.0, z],
+                    [4.0, 4.0, z],
+                    [-4.0, 4.0, z],
+                ],
+                idx,
+            )
+        };
+        let mut b = GltfBuilder::new()
+            .material(
+                Material::diffuse([1.0; 3])
+                    .roughness(0.0)
+                    .transmission(1.0)
+                    .ior(1.5)
+                    .volume(0.2),
+            )
+            .mesh(box_, Some(0))
+            .node(Node::new().mesh(0));
+        if back > 0.0 {
+            b = b
+                .material(
+                    Material::diffuse([0.0; 3])
+                        .specular(0.0)
+                        .emissive([1.0; 3], back),
+                )
+                .mesh(facing(-2.0, true), Some(1))
+                .node(Node::new().mesh(1));
+        }
+        if front > 0.0 {
+            b = b
+                .material(
+                    Material::diffuse([0.0; 3])
+                        .specular(0.0)
+                        .emissive([1.0; 3], front),
+                )
+                .mesh(facing(6.0, false), Some(1))
+                .node(Node::new().mesh(1));
+        }
+        load(b)
+    };
+    let camera = Camera::look_at(
+        "c",
+        Vec3::new(0.0, 0.0, 3.0),
+        Vec3::ZERO,
+        10f32.to_radians(),
+        0.01,
+        20.0,
+    );
+    let settings = PathTraceSettings {
+        spp: 256,
+        max_depth: 32,
+        seed: 7,
+    };
+    let r = 0.04f32;
+    let transmitted = mean(
+        &trace(&slab(0.0, 1.0), &camera, (16, 16), settings.clone()),
+        "",
+        (0, 0, 16, 16),
+    );
+    let reflected = mean(
+        &trace(&slab(1.0, 0.0), &camera, (16, 16), settings),
+        "",
+        (0, 0, 16, 16),
+    );
+    eprintln!("glass slab: T {transmitted} R {reflected}");
+    assert!(
+        (transmitted - (1.0 - r) / (1.0 + r)).abs() < 0.006,
+        "transmitted {transmitted}"
+    );
+    assert!(
+        (reflected - 2.0 * r / (1.0 + r)).abs() < 0.006,
+        "reflected {reflected}"
+    );
+    assert!(
+        (transmitted + reflected - 1.0).abs() < 0.006,
+        "energy {}",
+        transmitted + reflected
+    );
+}
+
+#[test]
+fn error_falls_as_one_over_sqrt_spp() {
+    let scene = scene::load_default().unwrap();
+    let camera = scene::choose_camera(&scene.cameras, &Default::default(), &scene.bounds).unwrap();
+    let size = (24, 24);
+    let truth = trace(
+        &scene,
+        &camera,
+        size,
+        PathTraceSettings {
+            spp: 2048,
+            max_depth: 8,
+            seed: 100,
+        },
+    )
+    .rgb("")
+    .unwrap();
+    let rmse = |spp, seed| {
+        let img = trace(
+            &scene,
+            &camera,
+            size,
+            PathTraceSettings {
+                spp,
+                max_depth: 8,
+                seed,
+            },
+        )
+        .rgb("")
+        .unwrap();
+        photongi::metrics::rmse(&img, &truth)
+    };
+    let (coarse, fine) = (rmse(16, 1), rmse(64, 2));
+    eprintln!(
+        "RMSE 16 spp {coarse}, 64 spp {fine}, ratio {}",
+        coarse / fine
+    );
+    assert!(
+        (1.6..2.5).contains(&(coarse / fine)),
+        "4x the samples cut RMSE by {} (expected about 2)",
+        coarse / fine
+    );
+}
+
+/// A reference EXR box-filtered down by `factor` (its pixels are box-filtered too, so this is exact).
+fn downsample(image: &Image, factor: u32) -> Vec<[f32; 3]> {
+    let rgb = image.rgb("").unwrap();
+    let (w, h) = (image.width / factor, image.height / factor);
+    (0..h * w)
+        .map(|i| {
+            let (x, y) = (i % w, i / w);
+            let mut sum = [0.0f32; 3];
+            for dy in 0..factor {
+                for dx in 0..factor {
+                    let p = rgb[((y * factor + dy) * image.width + x * factor + dx) as usize];
+                    (0..3).for_each(|c| sum[c] += p[c]);
+                }
+            }
+            sum.map(|s| s / (factor * factor) as f32)
+        })
+        .collect()
+}
+
+/// Our reference of a shared scene against Mitsuba's at a quarter of its resolution: mean-luminance ratio
+/// within 2% and relMSE below `max_rel_mse` (noise of both, at these sample counts).
+fn agrees_with_mitsuba(
+    name: &str,
+    file: &str,
+    camera: scene::CameraOverride,
+    which: &str,
+    spp: u32,
+    max_rel_mse: f64,
+) {
+    let scene = scene::load(&gpu::shared(&format!("scenes/{name}/{file}"))).unwrap();
+    let camera = scene::choose_camera(&scene.cameras, &camera, &scene.bounds).unwrap();
+    let mitsuba =
+        photongi::output::read_exr(gpu::shared(&format!("reference/{name}/{which}.exr"))).unwrap();
+    let size = (mitsuba.width / 4, mitsuba.height / 4);
+    let max_depth = if which == "direct" { 2 } else { 12 };
+    let ours = trace(
+        &scene,
+        &camera,
+        size,
+        PathTraceSettings {
+            spp,
+            max_depth,
+            seed: 11,
+        },
+    )
+    .rgb("")
+    .unwrap();
+    let m = photongi::metrics::compare(&ours, &downsample(&mitsuba, 4)).unwrap();
+    eprintln!("{name} {which}: {m:?}");
+    assert!(
+        (m.luminance_ratio - 1.0).abs() < 0.02,
+        "{name} {which}: mean luminance ratio {}",
+        m.luminance_ratio
+    );
+    assert!(
+        m.rel_mse < max_rel_mse,
+        "{name} {which}: relMSE {}",
+        m.rel_mse
+    );
+}
+
+fn bevy_camera() -> scene::CameraOverride {
+    scene::CameraOverride {
+        eye: Some(Vec3::new(-278.0, 273.0, 800.0)),
+        target: Some(Vec3::new(-278.0, 273.0, -280.0)),
+        fov_deg: Some(39.3),
+        select: None,
+    }
+}
+
+#[test]
+fn agrees_with_mitsuba_on_the_point_lit_cornell_box() {
+    agrees_with_mitsuba(
+        "CornellBox-Point",
+        "CornellBox-Point.gltf",
+        Default::default(),
+        "full",
+        256,
+        0.02,
+    );
+    agrees_with_mitsuba(
+        "CornellBox-Point",
+        "CornellBox-Point.gltf",
+        Default::default(),
+        "direct",
+        64,
+        0.02,
+    );
+}
+
+#[test]
+fn agrees_with_mitsuba_on_the_emissive_quad_cornell_box() {
+    agrees_with_mitsuba(
+        "CornellBox-Bevy",
+        "CornellBox.glb",
+        bevy_camera(),
+        "full",
+        256,
+        0.02,
+    );
+    agrees_with_mitsuba(
+        "CornellBox-Bevy",
+        "CornellBox.glb",
+        bevy_camera(),
+        "direct",
+        64,
+        0.02,
+    );
+}
+
+#[test]
+fn agrees_with_mitsuba_on_direct_light_of_the_glass_and_mirror_box() {
+    agrees_with_mitsuba(
+        "CornellBox-GlassMirror-nvpro",
+        "cornellBox.khr.gltf",
+        Default::default(),
+        "direct",
+        64,
+        0.05,
+    );
+}
