@@ -7,8 +7,9 @@ vulkan_packages="libvulkan1 mesa-vulkan-drivers vulkan-validationlayers"
 vulkan_missing() {
     local missing=""
     ldconfig -p 2>/dev/null | grep -q 'libvulkan\.so\.1' || missing="$missing libvulkan1"
-    ls /usr/share/vulkan/icd.d/*.json /etc/vulkan/icd.d/*.json >/dev/null 2>&1 || missing="$missing mesa-vulkan-drivers"
-    ls /usr/share/vulkan/explicit_layer.d/VkLayer_khronos_validation.json >/dev/null 2>&1 || missing="$missing vulkan-validationlayers"
+    compgen -G "/usr/share/vulkan/icd.d/*.json" >/dev/null || compgen -G "/etc/vulkan/icd.d/*.json" >/dev/null ||
+        missing="$missing mesa-vulkan-drivers"
+    [ -f /usr/share/vulkan/explicit_layer.d/VkLayer_khronos_validation.json ] || missing="$missing vulkan-validationlayers"
     echo "$missing"
 }
 
