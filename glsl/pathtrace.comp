@@ -13,11 +13,14 @@
 
 #define BVH_NODES_BINDING 5
 #define BVH_TRIANGLES_BINDING 6
+#define TEXTURES_SRGB_BINDING 9
+#define TEXTURES_LINEAR_BINDING 10
 #include "scene.glsl"
 #include "bsdf.glsl"
 #include "lights.glsl"
 #include "random.glsl"
 #include "bvh.glsl"
+#include "textures.glsl"
 
 layout(local_size_x = 8, local_size_y = 8) in;
 
@@ -52,8 +55,19 @@ struct Hit {
     vec3 p;
     vec3 ng;      // geometric normal of the CCW front face
     vec3 ns;      // interpolated shading normal
+    vec2 uv;
     uint material;
 };
+
+vec2 vertex_uv(uint i) { return vec2(vertices[i].u, vertices[i].v); }
+
+// Emitted radiance of triangle `t`'s material at barycentrics (b1, b2), with its emissive texture.
+vec3 emission_at(uint t, float b1, float b2) {
+    uint i0 = indices[3u * t], i1 = indices[3u * t + 1u], i2 = indices[3u * t + 2u];
+    Material m = materials[vertices[i0].material];
+    vec2 uv = (1.0 - b1 - b2) * vertex_uv(i0) + b1 * vertex_uv(i1) + b2 * vertex_uv(i2);
+    return m.emission_transmission.rgb * material_texture(m, 2u, uv).rgb;
+}
 
 Hit surface(RayHit h) {
     uint i0 = indices[3u * h.triangle], i1 = indices[3u * h.triangle + 1u], i2 = indices[3u * h.triangle + 2u];
@@ -67,6 +81,7 @@ Hit surface(RayHit h) {
     vec3 n2 = vec3(vertices[i2].nx, vertices[i2].ny, vertices[i2].nz);
     vec3 ns = w * n0 + h.u * n1 + h.v * n2;
     o.ns = dot(ns, ns) > 0.0 ? normalize(ns) : o.ng;
+    o.uv = w * vertex_uv(i0) + h.u * vertex_uv(i1) + h.v * vertex_uv(i2);
     o.material = vertices[i0].material;
     return o;
 }
@@ -123,7 +138,7 @@ void main() {
             vec3 v = -dir;
             bool front = dot(h.ng, v) > 0.0;
             // Emission (front face only), weighed against emitter sampling at the previous vertex.
-            vec3 le = front ? m.emission_transmission.rgb : vec3(0.0);
+            vec3 le = front ? emission_at(rh.triangle, rh.u, rh.v) : vec3(0.0);
             if (any(greaterThan(le, vec3(0.0)))) {
                 float w = 1.0;
                 if (prev_pdf > 0.0 && pc.counts.y > 0u) {
@@ -134,8 +149,10 @@ void main() {
                 radiance += c;
                 if (vertex <= 1u) direct += c;
             }
+            vec3 base = m.base_color.rgb * material_texture(m, 0u, h.uv).rgb;
+            vec4 mr = material_texture(m, 1u, h.uv);
             if (vertex == 0u) {
-                acc.albedo.rgb += m.base_color.rgb;
+                acc.albedo.rgb += base;
                 acc.normal_depth += vec4(front ? h.ns : -h.ns, dot(h.p - eye, forward));
             }
             if (vertex + 2u > max_segments) break;
@@ -147,7 +164,8 @@ void main() {
             bool solid = m.specular_color.a > 0.5;
             // Leaving a solid, the relative IOR inverts (Fresnel, refraction and total internal reflection).
             float ior = solid && !front ? 1.0 / m.params.z : m.params.z;
-            Surface s = Surface(m.base_color.rgb, m.params.x, m.params.y, ior, m.params.w, m.specular_color.rgb, m.emission_transmission.a);
+            Surface s = Surface(base, clamp(m.params.x * mr.b, 0.0, 1.0), clamp(m.params.y * mr.g, 0.0, 1.0), ior, m.params.w,
+                                m.specular_color.rgb, m.emission_transmission.a);
             vec3 lit_origin = h.p + ng * eps;
 
             // Next-event estimation: every punctual light.
@@ -186,7 +204,7 @@ void main() {
                 if (unoccluded) {
                     float pl = emitter_pdf(em.triangle, h.p, q, ng_e);
                     float pb = bsdf_pdf(s, n, v, l);
-                    vec3 c = throughput * f * materials[vertices[i0].material].emission_transmission.rgb
+                    vec3 c = throughput * f * emission_at(em.triangle, su * (1.0 - sv), su * sv)
                              * (pl / (pl * pl + pb * pb));
                     radiance += c;
                     if (vertex == 0u) direct += c;

@@ -212,3 +212,72 @@ fn bad_sizes() {
     assert_render_fails(scene, &["--light", "point:1,2:3"], &["point:1,2:3"]);
     assert!(Path::new(scene).exists());
 }
+
+#[test]
+fn reference_then_compare_prints_metrics_json() {
+    let out = tempfile::tempdir().unwrap();
+    let (a, b, err) = (
+        out.path().join("a.exr"),
+        out.path().join("b.exr"),
+        out.path().join("e.png"),
+    );
+    for (path, seed) in [(&a, "1"), (&b, "2")] {
+        let r = photongi(&[
+            "reference",
+            "-o",
+            path.to_str().unwrap(),
+            "--width",
+            "16",
+            "--height",
+            "12",
+            "--spp",
+            "4",
+            "--seed",
+            seed,
+            "--validate",
+        ]);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    }
+    let layers: Vec<_> = photongi::output::read_exr(&a)
+        .unwrap()
+        .layers
+        .into_iter()
+        .map(|l| l.name)
+        .collect();
+    assert_eq!(
+        layers,
+        ["", "albedo", "depth", "direct", "indirect", "normal"]
+    );
+    let r = photongi(&[
+        "compare",
+        a.to_str().unwrap(),
+        b.to_str().unwrap(),
+        "--error-png",
+        err.to_str().unwrap(),
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let json: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    let m = &json["metrics"];
+    for key in [
+        "rel_mse",
+        "smape",
+        "rmse",
+        "mean_luminance_image",
+        "mean_luminance_reference",
+        "luminance_ratio",
+    ] {
+        assert!(m[key].as_f64().unwrap().is_finite(), "{key} in {json}");
+    }
+    assert!(m["rel_mse"].as_f64().unwrap() > 0.0, "two seeds differ");
+    assert!(json["flip_mean"].as_f64().unwrap() > 0.0);
+    assert_eq!(image::open(&err).unwrap().to_rgb8().dimensions(), (16, 12));
+    // Comparing with an image of another size is an error naming both files.
+    let mitsuba = shared("reference/CornellBox-Point/direct.exr");
+    let r = photongi(&["compare", a.to_str().unwrap(), mitsuba.to_str().unwrap()]);
+    let stderr = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("a.exr") && stderr.contains("direct.exr") && stderr.contains("16x12"),
+        "{stderr}"
+    );
+}

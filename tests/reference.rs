@@ -31,15 +31,18 @@ fn load(b: GltfBuilder) -> Scene {
     scene::load(&b.write(dir.path(), "s")).unwrap()
 }
 
-/// Mean of channel 0 of `layer` over the pixel rectangle [x0, x1) x [y0, y1).
+/// Mean over the channels of `layer` and the pixel rectangle [x0, x1) x [y0, y1).
 fn mean(image: &Image, layer: &str, (x0, y0, x1, y1): (u32, u32, u32, u32)) -> f32 {
     let mut sum = 0.0;
+    let mut count = 0;
     for y in y0..y1 {
         for x in x0..x1 {
-            sum += at(image, layer, x, y)[0];
+            let p = at(image, layer, x, y);
+            sum += p.iter().sum::<f32>();
+            count += p.len();
         }
     }
-    sum / ((x1 - x0) * (y1 - y0)) as f32
+    sum / count as f32
 }
 
 #[test]
@@ -482,4 +485,77 @@ fn agrees_with_mitsuba_on_direct_light_of_the_glass_and_mirror_box() {
         64,
         0.05,
     );
+}
+
+#[test]
+fn same_seed_is_bit_identical_and_another_seed_is_not() {
+    let scene = scene::load_default().unwrap();
+    let camera = scene::choose_camera(&scene.cameras, &Default::default(), &scene.bounds).unwrap();
+    let settings = |seed| PathTraceSettings {
+        spp: 4,
+        max_depth: 6,
+        seed,
+    };
+    let a = trace(&scene, &camera, (16, 16), settings(1));
+    assert_eq!(a, trace(&scene, &camera, (16, 16), settings(1)));
+    assert_ne!(
+        a.rgb("").unwrap(),
+        trace(&scene, &camera, (16, 16), settings(2))
+            .rgb("")
+            .unwrap()
+    );
+}
+
+#[test]
+fn textured_emitter_matches_the_raster_g_buffer() {
+    // A 2x2 sRGB emissive texture with a transform, on a quad that fills the view: the path tracer (texture
+    // arrays) and the G-buffer (bound textures) must decode and place it the same.
+    let texels = [
+        255, 0, 0, 255, 0, 255, 0, 255, 0, 0, 255, 255, 255, 255, 255, 255,
+    ];
+    let quad = Geometry::indexed(
+        vec![
+            [-1.0, -1.0, 0.0],
+            [1.0, -1.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [-1.0, 1.0, 0.0],
+        ],
+        vec![0, 1, 2, 0, 2, 3],
+    )
+    .uvs(vec![[0.0, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]]);
+    let emissive = Material::diffuse([0.0; 3])
+        .specular(0.0)
+        .emissive([1.0; 3], 2.0)
+        .emissive_texture(common::gltf_builder::TextureRef::new(0).transform(
+            [0.25, 0.0],
+            0.3,
+            [1.5, 1.0],
+        ));
+    let scene = load(
+        GltfBuilder::new()
+            .texture(common::gltf_builder::Texture::rgba(2, 2, &texels))
+            .material(emissive)
+            .mesh(quad, Some(0))
+            .node(Node::new().mesh(0)),
+    );
+    let camera = Camera::look_at("c", Vec3::new(0.0, 0.0, 2.0), Vec3::ZERO, 0.8, 0.01, 10.0);
+    let traced = trace(
+        &scene,
+        &camera,
+        (32, 32),
+        PathTraceSettings {
+            spp: 64,
+            max_depth: 1,
+            seed: 9,
+        },
+    );
+    let raster = gpu::render(&scene, &camera, 32, 32).image;
+    for (bx, by) in [(1, 1), (4, 2), (6, 6), (2, 5)] {
+        let block = (bx * 4, by * 4, bx * 4 + 4, by * 4 + 4);
+        let (a, b) = (mean(&traced, "", block), mean(&raster, "", block));
+        assert!(
+            (a - b).abs() < 0.05 * b.max(0.05),
+            "block ({bx},{by}): path tracer {a}, G-buffer {b}"
+        );
+    }
 }

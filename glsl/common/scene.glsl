@@ -7,7 +7,9 @@ struct Material {
     vec4 emission_transmission;   // rgb: emitted radiance, a: transmission factor
     vec4 params;                  // metallic, roughness, ior, specular factor
     vec4 specular_color;          // rgb: KHR_materials_specular colour, a: 1 if KHR_materials_volume
-    ivec4 textures;               // base colour, metallic-roughness, emissive texture index; -1 = none
+    ivec4 textures;               // xyz: base colour, metallic-roughness, emissive layer in the texture arrays
+                                  // (-1 = none); w: sampler, 5 bits per slot: wrap s, wrap t (2 bits each: 0 clamp,
+                                  // 1 mirrored repeat, 2 repeat), nearest
     vec4 uv_transform[6];         // per texture slot: (m00, m10, m01, m11), (m02, m12, -, -)
 };
 

@@ -73,7 +73,10 @@ pub struct Reference {
 impl PathTracer {
     pub fn new(ctx: &Arc<Context>, width: u32, height: u32) -> Result<Self> {
         let bytes = width as u64 * height as u64 * FLOATS_PER_PIXEL as u64 * 4;
-        let bindings: Vec<Binding> = (0..9).map(Binding::storage_buffer).collect();
+        let bindings: Vec<Binding> = (0..9)
+            .map(Binding::storage_buffer)
+            .chain([Binding::sampled(9, 1), Binding::sampled(10, 1)])
+            .collect();
         let usage = vk::BufferUsageFlags::STORAGE_BUFFER
             | vk::BufferUsageFlags::TRANSFER_SRC
             | vk::BufferUsageFlags::TRANSFER_DST;
@@ -139,7 +142,21 @@ impl PathTracer {
             .storage_buffer(5, &scene.bvh_nodes)
             .storage_buffer(6, &scene.bvh_triangles)
             .storage_buffer(7, &self.sums)
-            .storage_buffer(8, &self.ray_count);
+            .storage_buffer(8, &self.ray_count)
+            .sampled(
+                9,
+                &[(
+                    scene.texture_arrays.srgb_view,
+                    scene.texture_arrays.sampler.raw,
+                )],
+            )
+            .sampled(
+                10,
+                &[(
+                    scene.texture_arrays.linear_view,
+                    scene.texture_arrays.sampler.raw,
+                )],
+            );
         let (w, h) = (self.width, self.height);
         let mut push = Push {
             eye_epsilon: camera

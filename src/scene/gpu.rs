@@ -3,6 +3,7 @@
 
 use super::bvh::Bvh;
 use super::emitters::emitter_table;
+use super::texture_arrays::TextureArrays;
 use super::{LightKind, Scene, TextureRef};
 use crate::vk::{vk, Buffer, Context, Image, ImageDesc, Sampler};
 use anyhow::Result;
@@ -77,6 +78,8 @@ pub struct SceneGpu {
     pub samplers: Vec<Sampler>,
     /// Per material: texture of its base colour, metallic-roughness and emissive slots.
     pub material_textures: Vec<[Option<u32>; 3]>,
+    /// The same textures as array layers, for compute passes (`GpuMaterial::textures` holds the layers).
+    pub texture_arrays: TextureArrays,
     pub bounds: super::Bounds,
 }
 
@@ -146,6 +149,7 @@ impl SceneGpu {
             }
         }
 
+        let texture_arrays = TextureArrays::upload(ctx, &scene.source, &scene.textures)?;
         let materials: Vec<GpuMaterial> = scene
             .materials
             .iter()
@@ -160,6 +164,25 @@ impl SceneGpu {
                     uv_transform[2 * i] = t[0];
                     uv_transform[2 * i + 1] = t[1];
                 }
+                // Array layers for compute passes, and each slot's sampler: wrap s, wrap t (2 bits each), nearest.
+                let layer = |slot: &(i32, [[f32; 4]; 2])| {
+                    if slot.0 < 0 {
+                        -1
+                    } else {
+                        texture_arrays.layer_of[slot.0 as usize] as i32
+                    }
+                };
+                let wraps = [
+                    &m.base_color_texture,
+                    &m.metallic_roughness_texture,
+                    &m.emissive_texture,
+                ]
+                .iter()
+                .enumerate()
+                .filter_map(|(i, t)| t.map(|t| (i, scene.textures[t.texture as usize].sampler)))
+                .fold(0u32, |bits, (i, s)| {
+                    bits | (s.wrap_s | s.wrap_t << 2 | u32::from(s.nearest) << 4) << (5 * i)
+                });
                 GpuMaterial {
                     base_color: m.base_color,
                     emission_transmission: [
@@ -175,7 +198,12 @@ impl SceneGpu {
                         m.specular_color[2],
                         f32::from(u8::from(m.volume)),
                     ],
-                    textures: [slots[0].0, slots[1].0, slots[2].0, -1],
+                    textures: [
+                        layer(&slots[0]),
+                        layer(&slots[1]),
+                        layer(&slots[2]),
+                        wraps as i32,
+                    ],
                     uv_transform,
                 }
             })
@@ -323,6 +351,7 @@ impl SceneGpu {
             draws,
             textures,
             samplers,
+            texture_arrays,
             bounds: scene.bounds,
         })
     }

@@ -10,6 +10,7 @@ pub mod emitters;
 mod gltf_load;
 pub mod gpu;
 mod lights_cli;
+pub mod texture_arrays;
 
 pub use camera::{auto_camera, choose_camera, Camera, CameraOverride};
 pub use describe::describe;

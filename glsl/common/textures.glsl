@@ -1,0 +1,44 @@
+// Material textures for compute passes: layers of two 2D arrays (src/scene/texture_arrays.rs), sRGB for base
+// colour and emissive, linear for metallic-roughness. Define TEXTURES_SRGB_BINDING and TEXTURES_LINEAR_BINDING
+// before including. Wrapping and nearest/bilinear filtering follow each texture's glTF sampler (no mipmaps).
+#ifndef TEXTURES_GLSL
+#define TEXTURES_GLSL
+#include "scene.glsl"
+
+layout(binding = TEXTURES_SRGB_BINDING) uniform sampler2DArray textures_srgb;
+layout(binding = TEXTURES_LINEAR_BINDING) uniform sampler2DArray textures_linear;
+
+// Texel index i of a row of n texels under a glTF wrap mode (0 clamp, 1 mirrored repeat, 2 repeat).
+int wrap_texel(int i, int n, uint mode) {
+    if (mode == 0u) return clamp(i, 0, n - 1);
+    int m = ((i % (2 * n)) + 2 * n) % (2 * n);
+    if (mode == 1u) return m < n ? m : 2 * n - 1 - m;
+    return m % n;
+}
+
+// Bilinear (or nearest) filtering by hand, so that every texture wraps by its own mode at its edges.
+vec4 filtered_texel(sampler2DArray array, int layer, vec2 t, uint wrap_s, uint wrap_t, bool nearest) {
+    ivec2 n = textureSize(array, 0).xy;
+    vec2 x = t * vec2(n) - (nearest ? vec2(0.0) : vec2(0.5));
+    ivec2 i0 = ivec2(floor(x));
+    vec2 f = nearest ? vec2(0.0) : x - vec2(i0);
+    vec4 c[4];
+    for (int k = 0; k < 4; ++k) {
+        ivec2 i = i0 + ivec2(k & 1, k >> 1);
+        c[k] = texelFetch(array, ivec3(wrap_texel(i.x, n.x, wrap_s), wrap_texel(i.y, n.y, wrap_t), layer), 0);
+    }
+    return mix(mix(c[0], c[1], f.x), mix(c[2], c[3], f.x), f.y);
+}
+
+// Texture slot 0 (base colour), 1 (metallic-roughness) or 2 (emissive) of material m at uv; white without one.
+vec4 material_texture(Material m, uint slot, vec2 uv) {
+    int layer = m.textures[slot];
+    if (layer < 0) return vec4(1.0);
+    uint bits = uint(m.textures.w) >> (5u * slot);
+    vec2 t = transform_uv(m, slot, uv);
+    bool nearest = (bits & 16u) != 0u;
+    return slot == 1u ? filtered_texel(textures_linear, layer, t, bits & 3u, (bits >> 2u) & 3u, nearest)
+                      : filtered_texel(textures_srgb, layer, t, bits & 3u, (bits >> 2u) & 3u, nearest);
+}
+
+#endif
