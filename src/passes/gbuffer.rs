@@ -4,8 +4,8 @@
 use crate::scene::gpu::SceneGpu;
 use crate::scene::Camera;
 use crate::vk::{
-    image_barrier, vk, Access, Binding, Context, DescriptorWrites, GpuTimer, GraphicsPipeline,
-    GraphicsPipelineDesc, Image, ImageDesc, Sampler,
+    begin_rendering, image_barrier, vk, Access, Binding, Context, DescriptorWrites, GpuTimer,
+    GraphicsPipeline, GraphicsPipelineDesc, Image, ImageDesc, Sampler,
 };
 use anyhow::Result;
 use std::sync::Arc;
@@ -144,39 +144,7 @@ impl GBuffer {
             width: self.depth.desc.width,
             height: self.depth.desc.height,
         };
-        let colors: Vec<_> = self
-            .targets()
-            .iter()
-            .map(|image| {
-                vk::RenderingAttachmentInfo::default()
-                    .image_view(image.view)
-                    .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
-                    .load_op(vk::AttachmentLoadOp::CLEAR)
-                    .store_op(vk::AttachmentStoreOp::STORE)
-                    .clear_value(vk::ClearValue {
-                        color: vk::ClearColorValue { float32: [0.0; 4] },
-                    })
-            })
-            .collect();
-        let depth = vk::RenderingAttachmentInfo::default()
-            .image_view(self.depth.view)
-            .image_layout(vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL)
-            .load_op(vk::AttachmentLoadOp::CLEAR)
-            .store_op(vk::AttachmentStoreOp::DONT_CARE)
-            .clear_value(vk::ClearValue {
-                depth_stencil: vk::ClearDepthStencilValue {
-                    depth: 1.0,
-                    stencil: 0,
-                },
-            });
-        let rendering = vk::RenderingInfo::default()
-            .render_area(vk::Rect2D {
-                offset: vk::Offset2D::default(),
-                extent,
-            })
-            .layer_count(1)
-            .color_attachments(&colors)
-            .depth_attachment(&depth);
+        let colors = self.targets().map(|image| (image.view, [0.0; 4]));
         let aspect = extent.width as f32 / extent.height as f32;
         let mut push = Push {
             view_projection: (camera.projection(aspect) * camera.view()).to_cols_array_2d(),
@@ -186,7 +154,7 @@ impl GBuffer {
             _pad: [0; 3],
         };
         unsafe {
-            ctx.device.cmd_begin_rendering(cmd, &rendering);
+            begin_rendering(ctx, cmd, extent, &colors, self.depth.view);
             self.pipeline.bind(
                 cmd,
                 &DescriptorWrites::new(),

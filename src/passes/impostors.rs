@@ -4,8 +4,8 @@
 
 use crate::scene::gpu::{LightMap, SceneGpu};
 use crate::vk::{
-    image_barrier, vk, Access, Context, DescriptorWrites, GpuTimer, GraphicsPipeline,
-    GraphicsPipelineDesc, Image, ImageDesc,
+    begin_rendering, image_barrier, vk, Access, Context, DescriptorWrites, GpuTimer,
+    GraphicsPipeline, GraphicsPipelineDesc, Image, ImageDesc,
 };
 use anyhow::Result;
 use std::sync::Arc;
@@ -208,37 +208,14 @@ impl Impostors {
             height: depth.desc.height,
         };
         let device = &self.ctx.device;
-        let color = [vk::RenderingAttachmentInfo::default()
-            .image_view(target)
-            .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
-            .load_op(vk::AttachmentLoadOp::CLEAR)
-            .store_op(vk::AttachmentStoreOp::STORE)
-            .clear_value(vk::ClearValue {
-                color: vk::ClearColorValue {
-                    float32: [EMPTY_DISTANCE; 4],
-                },
-            })];
-        let depth_attachment = vk::RenderingAttachmentInfo::default()
-            .image_view(depth.view)
-            .image_layout(vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL)
-            .load_op(vk::AttachmentLoadOp::CLEAR)
-            .store_op(vk::AttachmentStoreOp::DONT_CARE)
-            .clear_value(vk::ClearValue {
-                depth_stencil: vk::ClearDepthStencilValue {
-                    depth: 1.0,
-                    stencil: 0,
-                },
-            });
-        let rendering = vk::RenderingInfo::default()
-            .render_area(vk::Rect2D {
-                offset: vk::Offset2D::default(),
-                extent,
-            })
-            .layer_count(1)
-            .color_attachments(&color)
-            .depth_attachment(&depth_attachment);
         unsafe {
-            device.cmd_begin_rendering(cmd, &rendering);
+            begin_rendering(
+                &self.ctx,
+                cmd,
+                extent,
+                &[(target, [EMPTY_DISTANCE; 4])],
+                depth.view,
+            );
             self.pipeline.bind(
                 cmd,
                 &DescriptorWrites::new(),

@@ -8,6 +8,27 @@ use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
 pub use gpu_allocator::MemoryLocation;
 use std::sync::{Arc, Mutex};
 
+/// A named allocation from gpu-allocator; `what` describes the resource in the error.
+fn allocate(
+    ctx: &Context,
+    name: &str,
+    requirements: vk::MemoryRequirements,
+    location: MemoryLocation,
+    linear: bool,
+    what: impl FnOnce() -> String,
+) -> Result<Allocation> {
+    let desc = AllocationCreateDesc {
+        name,
+        requirements,
+        location,
+        linear,
+        allocation_scheme: AllocationScheme::GpuAllocatorManaged,
+    };
+    ctx.allocator()
+        .allocate(&desc)
+        .with_context(|| format!("allocating {}", what()))
+}
+
 pub struct Buffer {
     ctx: Arc<Context>,
     pub raw: vk::Buffer,
@@ -35,17 +56,8 @@ impl Buffer {
             )?
         };
         let requirements = unsafe { ctx.device.get_buffer_memory_requirements(raw) };
-        let allocation = ctx
-            .allocator()
-            .allocate(&AllocationCreateDesc {
-                name,
-                requirements,
-                location,
-                linear: true,
-                allocation_scheme: AllocationScheme::GpuAllocatorManaged,
-            })
-            .with_context(|| format!("allocating buffer '{name}' of {size} bytes"));
-        let allocation = match allocation {
+        let what = || format!("buffer '{name}' of {size} bytes");
+        let allocation = match allocate(ctx, name, requirements, location, true, what) {
             Ok(a) => a,
             Err(e) => {
                 unsafe { ctx.device.destroy_buffer(raw, None) };
@@ -188,22 +200,15 @@ impl Image {
             )
         })?;
         let requirements = unsafe { ctx.device.get_image_memory_requirements(raw) };
-        let allocation = ctx
-            .allocator()
-            .allocate(&AllocationCreateDesc {
-                name: &desc.name,
-                requirements,
-                location: MemoryLocation::GpuOnly,
-                linear: false,
-                allocation_scheme: AllocationScheme::GpuAllocatorManaged,
-            })
-            .with_context(|| {
-                format!(
-                    "allocating image '{}' ({} bytes)",
-                    desc.name, requirements.size
-                )
-            });
-        let allocation = match allocation {
+        let what = || format!("image '{}' ({} bytes)", desc.name, requirements.size);
+        let allocation = match allocate(
+            ctx,
+            &desc.name,
+            requirements,
+            MemoryLocation::GpuOnly,
+            false,
+            what,
+        ) {
             Ok(a) => a,
             Err(e) => {
                 unsafe { ctx.device.destroy_image(raw, None) };

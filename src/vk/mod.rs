@@ -16,6 +16,7 @@ pub use context::{Context, ContextOptions, DeviceInfo};
 pub use debug::MessageCounts;
 pub use memory::{Buffer, Image, ImageDesc, MemoryLocation, Sampler};
 pub use pipeline::{
-    Binding, ComputePipeline, DescriptorWrites, GraphicsPipeline, GraphicsPipelineDesc,
+    begin_rendering, Binding, ComputePipeline, DescriptorWrites, GraphicsPipeline,
+    GraphicsPipelineDesc,
 };
 pub use timer::{GpuTimer, PassTiming};

@@ -402,6 +402,49 @@ impl GraphicsPipeline {
     }
 }
 
+/// Begins dynamic rendering into `colors` (each cleared to its value) and `depth` (cleared to 1, not stored).
+pub fn begin_rendering(
+    ctx: &Context,
+    cmd: vk::CommandBuffer,
+    extent: vk::Extent2D,
+    colors: &[(vk::ImageView, [f32; 4])],
+    depth: vk::ImageView,
+) {
+    let color_attachments: Vec<_> = colors
+        .iter()
+        .map(|&(view, clear)| {
+            vk::RenderingAttachmentInfo::default()
+                .image_view(view)
+                .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+                .load_op(vk::AttachmentLoadOp::CLEAR)
+                .store_op(vk::AttachmentStoreOp::STORE)
+                .clear_value(vk::ClearValue {
+                    color: vk::ClearColorValue { float32: clear },
+                })
+        })
+        .collect();
+    let depth_attachment = vk::RenderingAttachmentInfo::default()
+        .image_view(depth)
+        .image_layout(vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL)
+        .load_op(vk::AttachmentLoadOp::CLEAR)
+        .store_op(vk::AttachmentStoreOp::DONT_CARE)
+        .clear_value(vk::ClearValue {
+            depth_stencil: vk::ClearDepthStencilValue {
+                depth: 1.0,
+                stencil: 0,
+            },
+        });
+    let rendering = vk::RenderingInfo::default()
+        .render_area(vk::Rect2D {
+            offset: vk::Offset2D::default(),
+            extent,
+        })
+        .layer_count(1)
+        .color_attachments(&color_attachments)
+        .depth_attachment(&depth_attachment);
+    unsafe { ctx.device.cmd_begin_rendering(cmd, &rendering) };
+}
+
 enum Entry {
     Buffer(vk::DescriptorBufferInfo),
     Images(Vec<vk::DescriptorImageInfo>),
