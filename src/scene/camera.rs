@@ -87,13 +87,13 @@ impl Camera {
     }
 }
 
-/// A camera that frames the whole scene: from the +Z side of the bounds (slightly above), looking at the
+/// A camera that frames the whole scene: from the +Z side of the bounds, above and to the right, looking at the
 /// centre, far enough that the bounding sphere fits a 45 degree vertical field of view.
 pub fn auto_camera(bounds: &Bounds) -> Camera {
     let yfov = 45f32.to_radians();
     let radius = bounds.radius().max(1e-3);
     let distance = radius / (yfov * 0.5).sin();
-    let dir = Vec3::new(0.0, 0.25, 1.0).normalize();
+    let dir = Vec3::new(0.35, 0.6, 1.0).normalize();
     let mut cam = Camera::look_at(
         "auto",
         bounds.center() + dir * distance,
