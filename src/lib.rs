@@ -8,4 +8,5 @@ pub mod metrics;
 pub mod output;
 pub mod passes;
 pub mod scene;
+pub mod tracing;
 pub mod vk;
