@@ -7,6 +7,7 @@ pub mod frame;
 pub mod metrics;
 pub mod output;
 pub mod passes;
+pub mod random;
 pub mod scene;
 pub mod tracing;
 pub mod vk;

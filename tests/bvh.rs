@@ -5,31 +5,14 @@ mod common;
 use common::gpu::{assert_no_validation_messages, context, shared};
 use glam::Vec3;
 use photongi::passes::raycast::{Query, Ray, RayCast};
+use photongi::random::SplitMix64 as Rng;
 use photongi::scene::bvh::Bvh;
 use photongi::scene::gpu::{triangles_by_material, SceneGpu};
 use photongi::scene::{self, Scene};
 
-/// SplitMix64: reproducible random numbers without a dependency.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> f32 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        ((z ^ (z >> 31)) >> 40) as f32 / (1u64 << 24) as f32
-    }
-    fn in_bounds(&mut self, scene: &Scene) -> Vec3 {
-        let (min, max) = (scene.bounds.min, scene.bounds.max);
-        min + (max - min) * Vec3::new(self.next(), self.next(), self.next())
-    }
-    fn direction(&mut self) -> Vec3 {
-        let z = 2.0 * self.next() - 1.0;
-        let phi = std::f32::consts::TAU * self.next();
-        let r = (1.0 - z * z).max(0.0).sqrt();
-        Vec3::new(r * phi.cos(), r * phi.sin(), z)
-    }
+/// Uniform in the scene's bounds.
+fn in_bounds(rng: &mut Rng, scene: &Scene) -> Vec3 {
+    rng.in_box(scene.bounds.min, scene.bounds.max)
 }
 
 const AXES: [Vec3; 6] = [
@@ -48,14 +31,14 @@ fn rays(scene: &Scene) -> Vec<Ray> {
     let (centre, radius) = (scene.bounds.center(), scene.bounds.radius());
     let mut rays = Vec::new();
     for i in 0..3000 {
-        let o = rng.in_bounds(scene);
+        let o = in_bounds(&mut rng, scene);
         let d = if i % 3 == 0 {
             AXES[i % 6]
         } else {
             rng.direction()
         };
         let t_max = if i % 5 == 0 {
-            radius * rng.next()
+            radius * rng.next_f32()
         } else {
             f32::INFINITY
         };
@@ -66,13 +49,13 @@ fn rays(scene: &Scene) -> Vec<Ray> {
         let d = if i % 4 == 0 {
             outside - centre
         } else {
-            rng.in_bounds(scene) - outside
+            in_bounds(&mut rng, scene) - outside
         };
         rays.push(Ray::new(outside, d, f32::INFINITY));
     }
     for axis in AXES {
         for _ in 0..100 {
-            let o = rng.in_bounds(scene) - axis * 2.0 * radius;
+            let o = in_bounds(&mut rng, scene) - axis * 2.0 * radius;
             rays.push(Ray::new(o, axis, f32::INFINITY));
         }
     }

@@ -259,28 +259,7 @@ fn intersect_triangle(record: &[[f32; 4]], origin: Vec3, dir: Vec3, t_max: f32) 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// SplitMix64: reproducible random numbers without a dependency.
-    struct Rng(u64);
-
-    impl Rng {
-        fn next(&mut self) -> f32 {
-            self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-            let mut z = self.0;
-            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-            ((z ^ (z >> 31)) >> 40) as f32 / (1u64 << 24) as f32
-        }
-        fn in_box(&mut self, min: Vec3, max: Vec3) -> Vec3 {
-            min + (max - min) * Vec3::new(self.next(), self.next(), self.next())
-        }
-        fn direction(&mut self) -> Vec3 {
-            let z = 2.0 * self.next() - 1.0;
-            let phi = std::f32::consts::TAU * self.next();
-            let r = (1.0 - z * z).max(0.0).sqrt();
-            Vec3::new(r * phi.cos(), r * phi.sin(), z)
-        }
-    }
+    use crate::random::SplitMix64 as Rng;
 
     fn vertex(position: Vec3) -> Vertex {
         Vertex {
@@ -372,7 +351,7 @@ mod tests {
         (0..count)
             .map(|_| {
                 let c = rng.in_box(Vec3::splat(-1.0), Vec3::splat(1.0));
-                let size = 0.02 + 0.2 * rng.next();
+                let size = 0.02 + 0.2 * rng.next_f32();
                 [c, c + size * rng.direction(), c + size * rng.direction()]
             })
             .collect()
@@ -386,7 +365,7 @@ mod tests {
             .map(|i| {
                 let o = rng.in_box(Vec3::splat(-1.5), Vec3::splat(1.5));
                 let t_max = if i % 4 == 0 {
-                    rng.next()
+                    rng.next_f32()
                 } else {
                     f32::INFINITY
                 };

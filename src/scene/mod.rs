@@ -9,7 +9,9 @@ mod describe;
 pub mod emitters;
 mod gltf_load;
 pub mod gpu;
+pub mod light_power;
 mod lights_cli;
+pub mod probes;
 pub mod texture_arrays;
 
 pub use camera::{auto_camera, choose_camera, Camera, CameraOverride};

@@ -75,26 +75,13 @@ pub fn energy(p: Vec3, origin: Vec3, r_hat: Vec3) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// SplitMix64, for reproducible cases without a dependency.
-    struct Rng(u64);
-    impl Rng {
-        fn next(&mut self) -> f32 {
-            self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-            let mut z = self.0;
-            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-            ((z ^ (z >> 31)) >> 40) as f32 / (1u64 << 24) as f32
-        }
-        fn vec(&mut self) -> Vec3 {
-            Vec3::new(self.next(), self.next(), self.next()) * 4.0 - 2.0
-        }
-    }
+    use crate::random::SplitMix64;
 
     fn cases() -> impl Iterator<Item = (Vec3, Vec3, Vec3, Fan)> {
-        let mut rng = Rng(7);
+        let mut rng = SplitMix64(7);
+        let (min, max) = (Vec3::splat(-2.0), Vec3::splat(2.0));
         (0..2000).filter_map(move |_| {
-            let (o, r, c) = (rng.vec(), rng.vec().normalize(), rng.vec());
+            let (o, r, c) = (rng.in_box(min, max), rng.direction(), rng.in_box(min, max));
             Fan::new(o, r, c).map(|f| (o, r, c, f))
         })
     }

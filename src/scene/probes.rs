@@ -1,0 +1,501 @@
+//! Scene probes: the points that distance impostors (cube maps of radial distance) are centred on. Besides the
+//! probes at point and spot lights, the scene needs probes from which (nearly) every surface point is visible,
+//! or an impostor tracer has nothing to hit there.
+//!
+//! Visibility is measured on area-weighted surface samples with exact BVH ray casts ([`coverage`]); automatic
+//! placement is a greedy set cover over a grid of candidate points in open space ([`place_probes`]).
+
+use super::gpu::{triangles_by_material, SceneGpu};
+use super::{Bounds, Scene};
+use crate::passes::raycast::{Query, Ray, RayCast};
+use crate::random::SplitMix64;
+use crate::scene::bvh::RayHit;
+use crate::vk::Context;
+use anyhow::Result;
+use glam::Vec3;
+use std::sync::Arc;
+
+/// Surface samples that [`place_probes`] measures coverage on: 1/4096 of the surface area per sample.
+pub const PLACEMENT_SAMPLES: usize = 4096;
+
+/// About as many candidate points as [`place_probes`] starts from (before those not in open space are dropped).
+pub const GRID_CANDIDATES: usize = 512;
+
+/// Rays in random directions, besides the 6 axis directions, that test whether a candidate is in open space.
+const RANDOM_RAYS: usize = 10;
+
+/// A candidate whose nearest surface is closer than this fraction of the scene radius is rejected: its cube map
+/// would spend most texels on one nearby wall.
+const MIN_CLEARANCE: f32 = 0.02;
+
+/// Below this |cosine| between a sample's normal and the direction to a probe, the probe sees the surface edge-on
+/// and its impostor holds no texel of it.
+const MIN_COSINE: f32 = 1e-3;
+
+const PLACEMENT_SEED: u64 = 0x5eed_9b0e;
+
+/// The share of the surface samples that some probe sees.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Coverage {
+    /// Covered samples / samples, in [0, 1]; 1 without samples.
+    pub fraction: f64,
+    pub samples: usize,
+}
+
+impl Coverage {
+    fn of(covered: &[bool]) -> Self {
+        let count = covered.iter().filter(|&&c| c).count();
+        Self {
+            fraction: if covered.is_empty() {
+                1.0
+            } else {
+                count as f64 / covered.len() as f64
+            },
+            samples: covered.len(),
+        }
+    }
+}
+
+/// Probes of [`place_probes`]: the fixed ones first, then the placed ones in the order they were chosen.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Placement {
+    pub probes: Vec<Vec3>,
+    /// Coverage of all `probes` on [`PLACEMENT_SAMPLES`] samples.
+    pub coverage: Coverage,
+}
+
+/// `count` points on the scene's triangles with their unit geometric normals, distributed by area: the triangle of
+/// sample i is stratified (the i-th of `count` equal slices of the total area, jittered), its point inside the
+/// triangle uniform. The same scene, count and seed give the same samples. Empty when the scene has no area.
+pub fn surface_samples(scene: &Scene, count: usize, seed: u64) -> Vec<(Vec3, Vec3)> {
+    // Degenerate triangles have no normal and no area: they are never sampled.
+    let mut triangles = Vec::new();
+    let mut cumulative_area = Vec::new();
+    let mut total = 0.0f64;
+    for t in scene.indices.chunks_exact(3) {
+        let [a, b, c] = [0, 1, 2].map(|k| Vec3::from(scene.vertices[t[k] as usize].position));
+        let cross = (b - a).cross(c - a);
+        if let Some(normal) = cross.try_normalize() {
+            total += 0.5 * f64::from(cross.length());
+            triangles.push(([a, b, c], normal));
+            cumulative_area.push(total);
+        }
+    }
+    if triangles.is_empty() {
+        return Vec::new();
+    }
+    let mut rng = SplitMix64(seed);
+    (0..count)
+        .map(|i| {
+            let area = (i as f64 + f64::from(rng.next_f32())) / count as f64 * total;
+            // Rounding can put `area` at the very end of the table.
+            let index = cumulative_area
+                .partition_point(|&c| c <= area)
+                .min(triangles.len() - 1);
+            let ([a, b, c], normal) = triangles[index];
+            // Uniform on the triangle (Osada et al.): sqrt warps the first coordinate to the triangle's density.
+            let (r1, r2) = (rng.next_f32().sqrt(), rng.next_f32());
+            let point = a * (1.0 - r1) + b * (r1 * (1.0 - r2)) + c * (r1 * r2);
+            (point, normal)
+        })
+        .collect()
+}
+
+/// How far from a sample a ray's hit may be and still be at the sample.
+fn tolerance(bounds: &Bounds) -> f32 {
+    1e-4 * bounds.radius() + 1e-6
+}
+
+/// Whether `probe` sees `sample`, given the closest hit of the ray from the probe to the sample (direction
+/// sample - probe, so the sample is at t = 1): nothing is in between and the surface does not lie edge-on to the
+/// probe (either side faces it: surfaces reflect on both sides).
+fn sees(probe: Vec3, (point, normal): (Vec3, Vec3), hit: &RayHit, tolerance: f32) -> bool {
+    let to_probe = probe - point;
+    let distance = to_probe.length();
+    hit.is_hit()
+        && (hit.t - 1.0).abs() * distance < tolerance
+        && normal.dot(to_probe).abs() > MIN_COSINE * distance
+}
+
+/// Which probes see which samples: row-major, one row of `samples.len()` per probe. One ray per pair, cast in as
+/// few batches as the device's storage buffer range allows.
+fn visibility(
+    ctx: &Context,
+    raycast: &RayCast,
+    scene_gpu: &SceneGpu,
+    probes: &[Vec3],
+    samples: &[(Vec3, Vec3)],
+) -> Result<Vec<bool>> {
+    // Batches fit the storage buffer range; 2^21 rays (64 MiB) also bound the host memory of one.
+    let batch = (ctx.limits.max_storage_buffer_range as usize / std::mem::size_of::<Ray>())
+        .clamp(1, 1 << 21);
+    let tolerance = tolerance(&scene_gpu.bounds);
+    let pair = |i: usize| (probes[i / samples.len()], samples[i % samples.len()]);
+    let pairs = probes.len() * samples.len();
+    let mut seen = Vec::with_capacity(pairs);
+    for start in (0..pairs).step_by(batch) {
+        let range = start..(start + batch).min(pairs);
+        let rays: Vec<Ray> = range
+            .clone()
+            .map(|i| {
+                let (probe, (point, _)) = pair(i);
+                // Just past the sample: the hit is there or in front of it, and traversal stops early.
+                let t_max = 1.0 + 2.0 * tolerance / probe.distance(point);
+                Ray::new(probe, point - probe, t_max)
+            })
+            .collect();
+        let hits = raycast.trace(scene_gpu, &rays, Query::Closest)?.hits;
+        seen.extend(range.zip(&hits).map(|(i, hit)| {
+            let (probe, sample) = pair(i);
+            sees(probe, sample, hit, tolerance)
+        }));
+    }
+    Ok(seen)
+}
+
+/// Row `index` of a [`visibility`] matrix of `samples` columns.
+fn row(seen: &[bool], samples: usize, index: usize) -> &[bool] {
+    &seen[index * samples..(index + 1) * samples]
+}
+
+/// Marks the samples that row `index` sees as covered.
+fn cover_with(covered: &mut [bool], seen: &[bool], index: usize) {
+    let samples = covered.len();
+    for (c, &s) in covered.iter_mut().zip(row(seen, samples, index)) {
+        *c |= s;
+    }
+}
+
+/// The samples that any of `rows` of a [`visibility`] matrix sees.
+fn union(seen: &[bool], samples: usize, rows: impl IntoIterator<Item = usize>) -> Vec<bool> {
+    let mut covered = vec![false; samples];
+    for index in rows {
+        cover_with(&mut covered, seen, index);
+    }
+    covered
+}
+
+/// Coverage of `samples` (points with normals, e.g. from [`surface_samples`]) by `probes`, and which samples are
+/// covered. A sample is covered when the ray from some probe to it hits the surface at the sample (within
+/// 1e-4 x scene radius) and the probe does not see that surface edge-on. Casts probes x samples rays.
+pub fn coverage(
+    ctx: &Arc<Context>,
+    scene_gpu: &SceneGpu,
+    probes: &[Vec3],
+    samples: &[(Vec3, Vec3)],
+) -> Result<(Coverage, Vec<bool>)> {
+    let seen = visibility(ctx, &RayCast::new(ctx)?, scene_gpu, probes, samples)?;
+    let covered = union(&seen, samples.len(), 0..probes.len());
+    Ok((Coverage::of(&covered), covered))
+}
+
+/// Cell centres of a grid of about [`GRID_CANDIDATES`] cells of about equal size over `bounds`; the centres keep
+/// half a cell from the bounds. An axis shorter than a cell (a flat scene) gets one layer of cells.
+fn candidate_grid(bounds: &Bounds) -> Vec<Vec3> {
+    let size = bounds.max - bounds.min;
+    let mut sorted = size.to_array();
+    sorted.sort_by(f32::total_cmp);
+    let n = GRID_CANDIDATES as f32;
+    // Cubic cells, unless the shortest axes are thinner than such a cell: then they hold a single cell each and
+    // the others share the count.
+    let cube = (sorted[0] * sorted[1] * sorted[2] / n).cbrt();
+    let square = (sorted[1] * sorted[2] / n).sqrt();
+    let cell = if sorted[0] > cube {
+        cube
+    } else if sorted[1] > square {
+        square
+    } else {
+        sorted[2] / n
+    };
+    let cells = size
+        .to_array()
+        .map(|s| ((s / cell).round() as usize).max(1));
+    let step = size / Vec3::new(cells[0] as f32, cells[1] as f32, cells[2] as f32);
+    let mut grid = Vec::with_capacity(cells.iter().product());
+    for z in 0..cells[2] {
+        for y in 0..cells[1] {
+            for x in 0..cells[0] {
+                let centre = Vec3::new(x as f32, y as f32, z as f32) + 0.5;
+                grid.push(bounds.min + centre * step);
+            }
+        }
+    }
+    grid
+}
+
+/// The points of `grid` in open space: from each, 6 axis rays and [`RANDOM_RAYS`] random ones must hit front faces
+/// (counter-clockwise seen from the point) at least as often as back faces, which all rays from inside a closed
+/// object hit, and no nearer than [`MIN_CLEARANCE`] x scene radius.
+fn open_candidates(
+    raycast: &RayCast,
+    scene_gpu: &SceneGpu,
+    scene: &Scene,
+    grid: &[Vec3],
+) -> Result<Vec<Vec3>> {
+    let mut rng = SplitMix64(PLACEMENT_SEED);
+    let directions: Vec<Vec3> = [Vec3::X, Vec3::Y, Vec3::Z, -Vec3::X, -Vec3::Y, -Vec3::Z]
+        .into_iter()
+        .chain((0..RANDOM_RAYS).map(|_| rng.direction()))
+        .collect();
+    let rays: Vec<Ray> = grid
+        .iter()
+        .flat_map(|&p| {
+            directions
+                .iter()
+                .map(move |&d| Ray::new(p, d, f32::INFINITY))
+        })
+        .collect();
+    let hits = raycast.trace(scene_gpu, &rays, Query::Closest)?.hits;
+    // BVH hits index the triangles in the GPU order.
+    let triangles = triangles_by_material(scene);
+    let winding_normal = |triangle: u32| {
+        let [a, b, c] =
+            triangles[triangle as usize].map(|i| Vec3::from(scene.vertices[i as usize].position));
+        (b - a).cross(c - a)
+    };
+    let clearance = MIN_CLEARANCE * scene.bounds.radius();
+    Ok(grid
+        .iter()
+        .zip(hits.chunks_exact(directions.len()))
+        .filter(|(_, hits)| {
+            let mut back_minus_front = 0i32;
+            for (hit, &d) in hits.iter().zip(&directions) {
+                if !hit.is_hit() {
+                    continue;
+                }
+                if hit.t < clearance {
+                    return false;
+                }
+                back_minus_front += if winding_normal(hit.triangle).dot(d) > 0.0 {
+                    1
+                } else {
+                    -1
+                };
+            }
+            back_minus_front <= 0
+        })
+        .map(|(&p, _)| p)
+        .collect())
+}
+
+/// Greedy set cover on a [`visibility`] matrix whose first `fixed` rows are always kept: adds the row that sees
+/// the most still uncovered samples (the first of equals) until the covered fraction reaches `target`, `max_added`
+/// rows were added or no row adds anything. Returns the added rows and the samples covered in the end.
+fn greedy_cover(
+    seen: &[bool],
+    samples: usize,
+    fixed: usize,
+    max_added: usize,
+    target: f64,
+) -> (Vec<usize>, Vec<bool>) {
+    let rows = seen.len().checked_div(samples).unwrap_or(0);
+    let mut covered = union(seen, samples, 0..fixed);
+    let mut added = Vec::new();
+    while added.len() < max_added && Coverage::of(&covered).fraction < target {
+        let gain = |index: usize| {
+            row(seen, samples, index)
+                .iter()
+                .zip(&covered)
+                .filter(|&(&s, &c)| s && !c)
+                .count()
+        };
+        let Some((best, best_gain)) = (fixed..rows)
+            .map(|index| (index, gain(index)))
+            .reduce(|best, next| if next.1 > best.1 { next } else { best })
+        else {
+            break;
+        };
+        if best_gain == 0 {
+            break;
+        }
+        added.push(best);
+        cover_with(&mut covered, seen, best);
+    }
+    (added, covered)
+}
+
+/// Probes that cover the scene's surfaces: `fixed` (light positions and user probes, always kept and counted
+/// first), then up to `max_probes` points chosen by greedy set cover until the coverage of
+/// [`PLACEMENT_SAMPLES`] surface samples reaches `target`. Candidates are the cell centres of a grid of about
+/// [`GRID_CANDIDATES`] equal cells over the scene bounds, less those inside closed objects or close to a surface.
+/// Deterministic: the same scene and arguments give the same probes.
+///
+/// Cost: grid x 16 rays (6 axis and 10 random directions) to find the open candidates, then (fixed + open
+/// candidates) x [`PLACEMENT_SAMPLES`] rays for the visibility matrix, e.g. 512 x 16 + 512 x 4096 = 2.1 M rays
+/// for a cube-shaped scene; the set cover itself is CPU work of at most max_probes x candidates x samples steps.
+pub fn place_probes(
+    ctx: &Arc<Context>,
+    scene_gpu: &SceneGpu,
+    scene: &Scene,
+    fixed: &[Vec3],
+    max_probes: usize,
+    target: f64,
+) -> Result<Placement> {
+    let raycast = RayCast::new(ctx)?;
+    let samples = surface_samples(scene, PLACEMENT_SAMPLES, PLACEMENT_SEED);
+    let candidates = open_candidates(&raycast, scene_gpu, scene, &candidate_grid(&scene.bounds))?;
+    let probes: Vec<Vec3> = fixed.iter().chain(&candidates).copied().collect();
+    let seen = visibility(ctx, &raycast, scene_gpu, &probes, &samples)?;
+    let (added, covered) = greedy_cover(&seen, samples.len(), fixed.len(), max_probes, target);
+    Ok(Placement {
+        probes: fixed
+            .iter()
+            .copied()
+            .chain(added.iter().map(|&row| probes[row]))
+            .collect(),
+        coverage: Coverage::of(&covered),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{Material, Vertex};
+
+    fn scene(triangles: &[[Vec3; 3]]) -> Scene {
+        let mut bounds = Bounds::empty();
+        let vertices = triangles
+            .iter()
+            .flatten()
+            .map(|&p| {
+                bounds.grow(p);
+                Vertex {
+                    position: p.into(),
+                    normal: [0.0, 0.0, 1.0],
+                    uv: [0.0; 2],
+                    material: 0,
+                }
+            })
+            .collect();
+        Scene {
+            source: "test".into(),
+            vertices,
+            indices: (0..3 * triangles.len() as u32).collect(),
+            materials: vec![Material::default()],
+            textures: Vec::new(),
+            lights: Vec::new(),
+            cameras: Vec::new(),
+            bounds,
+            extensions_used: Vec::new(),
+            warnings: Vec::new(),
+        }
+    }
+
+    /// Area 0.5 facing +Z, area 1.5 facing +X, and one without area.
+    const SMALL: [Vec3; 3] = [Vec3::ZERO, Vec3::X, Vec3::Y];
+    const LARGE: [Vec3; 3] = [
+        Vec3::new(5.0, 0.0, 0.0),
+        Vec3::new(5.0, 1.0, 0.0),
+        Vec3::new(5.0, 0.0, 3.0),
+    ];
+    const DEGENERATE: [Vec3; 3] = [Vec3::ZERO, Vec3::X, Vec3::new(2.0, 0.0, 0.0)];
+
+    /// Whether `p` lies on triangle `t` (in its plane, inside its edges).
+    fn on_triangle(p: Vec3, [a, b, c]: [Vec3; 3]) -> bool {
+        let n = (b - a).cross(c - a);
+        let inside = [(a, b), (b, c), (c, a)]
+            .iter()
+            .all(|&(u, v)| (v - u).cross(p - u).dot(n) >= -1e-6);
+        (p - a).dot(n.normalize()).abs() < 1e-5 && inside
+    }
+
+    #[test]
+    fn surface_samples_are_area_weighted_points_on_the_triangles() {
+        let samples = surface_samples(&scene(&[SMALL, DEGENERATE, LARGE]), 4000, 3);
+        assert_eq!(samples.len(), 4000);
+        let on_small = samples
+            .iter()
+            .filter(|&&(p, n)| {
+                if on_triangle(p, SMALL) {
+                    assert_eq!(n, Vec3::Z);
+                    true
+                } else {
+                    assert!(on_triangle(p, LARGE), "{p} is on no triangle");
+                    assert_eq!(n, Vec3::X);
+                    false
+                }
+            })
+            .count();
+        // Stratified by area: exactly a quarter, up to the sample straddling the boundary.
+        assert!((999..=1001).contains(&on_small), "{on_small} of 4000");
+    }
+
+    #[test]
+    fn surface_samples_are_reproducible() {
+        let scene = scene(&[SMALL, LARGE]);
+        assert_eq!(
+            surface_samples(&scene, 100, 7),
+            surface_samples(&scene, 100, 7)
+        );
+        assert_ne!(
+            surface_samples(&scene, 100, 7),
+            surface_samples(&scene, 100, 8)
+        );
+        assert!(surface_samples(&scene, 0, 7).is_empty());
+        assert!(surface_samples(&self::scene(&[DEGENERATE]), 100, 7).is_empty());
+    }
+
+    #[test]
+    fn a_probe_sees_a_sample_when_the_hit_is_at_it_and_not_edge_on() {
+        let sample = (Vec3::new(0.0, 0.0, 0.0), Vec3::Z);
+        let hit = |t: f32| RayHit {
+            t,
+            u: 0.0,
+            v: 0.0,
+            triangle: 0,
+        };
+        let miss = RayHit {
+            triangle: crate::scene::bvh::MISS,
+            ..hit(1.0)
+        };
+        let tolerance = 1e-4;
+        let above = Vec3::new(1.0, 0.0, 2.0);
+        assert!(sees(above, sample, &hit(1.0 - 1e-5), tolerance));
+        assert!(sees(-above, sample, &hit(1.0), tolerance), "the back side");
+        assert!(!sees(above, sample, &hit(0.5), tolerance), "occluded");
+        assert!(!sees(above, sample, &miss, tolerance));
+        assert!(!sees(Vec3::X, sample, &hit(1.0), tolerance), "edge-on");
+    }
+
+    #[test]
+    fn candidate_grids_have_about_equal_cells_inside_the_bounds() {
+        let bounds = |max: Vec3| Bounds {
+            min: Vec3::splat(-1.0),
+            max,
+        };
+        let cube = candidate_grid(&bounds(Vec3::ONE));
+        assert_eq!(cube.len(), 512);
+        let margin = 2.0 / 8.0 / 2.0;
+        assert!(cube
+            .iter()
+            .all(|p| p.abs().max_element() <= 1.0 - margin + 1e-6));
+        // A 4 x 1 x 2 box: cells of 2 / 8 = 0.25 give 16 x 4 x 8.
+        let long = candidate_grid(&bounds(Vec3::new(3.0, 0.0, 1.0)));
+        assert_eq!(long.len(), 16 * 4 * 8);
+        // Flat: one layer of 23 x 23 (cells of sqrt(4 / 512)).
+        let flat = candidate_grid(&bounds(Vec3::new(1.0, -1.0, 1.0)));
+        assert_eq!(flat.len(), 23 * 23);
+        assert!(flat.iter().all(|p| p.y == -1.0));
+    }
+
+    #[test]
+    fn greedy_cover_adds_the_largest_gain_first_until_a_limit() {
+        let rows = [
+            [true, false, false, false, false], // fixed
+            [true, true, false, false, false],
+            [false, true, true, false, false],
+            [false, false, true, true, false], // ties with row 2 at first, then adds one
+        ];
+        let seen: Vec<bool> = rows.iter().flatten().copied().collect();
+        // Sample 4 is seen by no row: coverage stops at 0.8 when nothing adds anything.
+        let (added, covered) = greedy_cover(&seen, 5, 1, 8, 1.0);
+        assert_eq!(added, vec![2, 3]);
+        assert_eq!(covered, vec![true, true, true, true, false]);
+        assert_eq!(greedy_cover(&seen, 5, 1, 1, 1.0).0, vec![2]);
+        assert_eq!(greedy_cover(&seen, 5, 1, 8, 0.6).0, vec![2]);
+        let (added, covered) = greedy_cover(&seen, 5, 1, 8, 0.2);
+        assert!(added.is_empty());
+        assert_eq!(covered, rows[0]);
+        assert_eq!(greedy_cover(&[], 0, 0, 8, 1.0), (Vec::new(), Vec::new()));
+    }
+}
