@@ -152,6 +152,12 @@ struct InfoArgs {
     /// List the Vulkan 1.3 devices instead.
     #[arg(long)]
     devices: bool,
+    /// Also measure (on the GPU) how much of the surface the light probes see, and place up to N scene probes
+    /// for a 99% target.
+    #[arg(long, value_name = "N")]
+    probes: Option<usize>,
+    #[command(flatten)]
+    gpu: DeviceArgs,
 }
 
 fn parse_vec3(s: &str) -> Result<Vec3, String> {
@@ -400,6 +406,37 @@ fn info(args: &InfoArgs) -> Result<()> {
     }
     let scene = load_scene(&args.scene)?;
     print!("{}", scene::describe(&scene));
+    if let Some(max_probes) = args.probes {
+        let ctx = context(&args.gpu)?;
+        let gpu = SceneGpu::upload(&ctx, &scene)?;
+        let lights: Vec<Vec3> = scene
+            .lights
+            .iter()
+            .filter(|l| l.kind != scene::LightKind::Directional)
+            .map(|l| l.position)
+            .collect();
+        let placement = scene::probes::place_probes(&ctx, &gpu, &scene, &lights, max_probes, 0.99)?;
+        let samples = scene::probes::surface_samples(&scene, scene::probes::PLACEMENT_SAMPLES, 1);
+        let (alone, _) = scene::probes::coverage(&ctx, &gpu, &lights, &samples)?;
+        println!(
+            "probe coverage (fraction of surface area seen from some probe, {} samples):",
+            samples.len()
+        );
+        println!(
+            "  light probes alone ({}): {:.3}",
+            lights.len(),
+            alone.fraction
+        );
+        println!(
+            "  with {} scene probes placed: {:.3}",
+            placement.probes.len() - lights.len(),
+            placement.coverage.fraction
+        );
+        for p in &placement.probes[lights.len()..] {
+            println!("    probe at {:.3?}", p.to_array());
+        }
+        check_validation(&ctx)?;
+    }
     Ok(())
 }
 

@@ -1,5 +1,6 @@
 //! The text of `photongi info`: what a scene holds and what the renderer will do with it.
 
+use super::light_power::ScenePower;
 use super::{LightKind, Scene};
 use std::fmt::Write as _;
 
@@ -51,7 +52,8 @@ pub fn describe(scene: &Scene) -> String {
         }
         writeln!(s, "textures: {}", scene.textures.len())?;
         writeln!(s, "lights: {}", scene.lights.len())?;
-        for l in &scene.lights {
+        let power = ScenePower::of(scene);
+        for (l, p) in scene.lights.iter().zip(&power.punctual) {
             let kind = match l.kind {
                 LightKind::Point => "point".to_string(),
                 LightKind::Spot {
@@ -66,15 +68,25 @@ pub fn describe(scene: &Scene) -> String {
             };
             writeln!(
                 s,
-                "  '{}' {kind} at {:?} dir {:?} intensity {:?}",
+                "  '{}' {kind} at {:?} dir {:?} intensity {:?}, power {:?} W",
                 l.name,
                 l.position.to_array(),
                 l.direction.to_array(),
-                l.intensity.to_array()
+                l.intensity.to_array(),
+                p.to_array()
             )?;
         }
         let emitters = scene.emissive_triangle_count();
-        writeln!(s, "emissive triangles: {emitters}")?;
+        writeln!(
+            s,
+            "emissive triangles: {emitters} (power {:?} W)",
+            power.emissive.to_array()
+        )?;
+        writeln!(
+            s,
+            "total light power: {:?} W (directional lights through the disc covering the scene)",
+            power.total().to_array()
+        )?;
         if emitters > 0 {
             writeln!(s, "  note: emissive surfaces are rendered with their radiance but do not light other surfaces yet")?;
         }
