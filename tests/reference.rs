@@ -559,3 +559,108 @@ fn textured_emitter_matches_the_raster_g_buffer() {
         );
     }
 }
+
+/// The glTF BRDF of glsl/common/brdf.glsl times cos, on the CPU, for directional albedos.
+fn brdf_cos(base: f32, metallic: f32, roughness: f32, n_v: f32, l: Vec3) -> f32 {
+    let (n, v) = (Vec3::Z, Vec3::new((1.0 - n_v * n_v).sqrt(), 0.0, n_v));
+    let (nl, nv) = (n.dot(l), n.dot(v));
+    if nl <= 0.0 {
+        return 0.0;
+    }
+    let h = (v + l).normalize();
+    let (vh, nh) = (v.dot(h), n.dot(h));
+    let a2 = (roughness * roughness).powi(2);
+    let d = a2 / (PI * (nh * nh * (a2 - 1.0) + 1.0).powi(2));
+    let g1 = |x: f32| 2.0 * x / (x + (a2 + (1.0 - a2) * x * x).sqrt());
+    let micro = d * g1(nl) * g1(nv) / (4.0 * nl * nv);
+    let fresnel_dielectric = |c: f32| {
+        let g = (1.5f32 * 1.5 - 1.0 + c * c).sqrt();
+        let (a, b) = ((g - c) / (g + c), (c * (g + c) - 1.0) / (c * (g - c) + 1.0));
+        0.5 * a * a * (1.0 + b * b)
+    };
+    let dielectric = 0.96 * base / PI + fresnel_dielectric(vh) * micro;
+    let metal = (base + (1.0 - base) * (1.0 - vh).powi(5)) * micro;
+    (dielectric * (1.0 - metallic) + metal * metallic) * nl
+}
+
+/// Directional albedo: the integral of brdf_cos over the hemisphere, by the midpoint rule.
+fn albedo(base: f32, metallic: f32, roughness: f32, n_v: f32) -> f32 {
+    let (nt, np) = (400, 400);
+    let mut sum = 0.0;
+    for i in 0..nt {
+        let theta = (i as f32 + 0.5) / nt as f32 * PI / 2.0;
+        for j in 0..np {
+            let phi = (j as f32 + 0.5) / np as f32 * 2.0 * PI;
+            let l = Vec3::new(
+                theta.sin() * phi.cos(),
+                theta.sin() * phi.sin(),
+                theta.cos(),
+            );
+            sum += brdf_cos(base, metallic, roughness, n_v, l)
+                * theta.sin()
+                * (PI / 2.0 / nt as f32)
+                * (2.0 * PI / np as f32);
+        }
+    }
+    sum
+}
+
+#[test]
+fn a_plate_in_a_uniformly_glowing_black_box_shows_the_brdf_albedo() {
+    // Inside a black box glowing with Le everywhere, a plate reflects Le times its directional albedo: this checks
+    // BSDF sampling and emitter sampling (and their MIS) against the BRDF's own integral, lobe by lobe.
+    let le = 1.0f32;
+    for (base, metallic, roughness) in [
+        (1.0f32, 1.0f32, 1.0f32),
+        (1.0, 1.0, 0.5),
+        (1.0, 0.0, 1.0),
+        (0.5, 0.0, 0.3),
+    ] {
+        let mut b = GltfBuilder::new()
+            .material(
+                Material::diffuse([0.0; 3])
+                    .specular(0.0)
+                    .emissive([1.0; 3], le),
+            )
+            .material(
+                Material::diffuse([base; 3])
+                    .metallic(metallic)
+                    .roughness(roughness),
+            );
+        let mut inside = common::gltf_builder::cube();
+        inside
+            .indices
+            .as_mut()
+            .expect("indexed cube")
+            .chunks_exact_mut(3)
+            .for_each(|t| t.swap(1, 2));
+        b = b
+            .mesh(inside, Some(0))
+            .node(Node::new().mesh(0).scale([20.0; 3]));
+        b = b.mesh(plane(2.0), Some(1)).node(Node::new().mesh(1));
+        let scene = load(b);
+        // Viewed at 60 degrees from the normal.
+        let n_v = 0.5f32;
+        let eye = Vec3::new((1.0 - n_v * n_v).sqrt(), n_v, 0.0) * 3.0;
+        let camera = Camera::look_at("c", eye, Vec3::ZERO, 0.05, 0.01, 50.0);
+        let image = trace(
+            &scene,
+            &camera,
+            (8, 8),
+            PathTraceSettings {
+                spp: 512,
+                max_depth: 2,
+                seed: 13,
+            },
+        );
+        let got = mean(&image, "", (0, 0, 8, 8));
+        let want = le * albedo(base, metallic, roughness, n_v);
+        eprintln!(
+            "plate base {base} metallic {metallic} roughness {roughness}: {got} vs albedo {want}"
+        );
+        assert!(
+            (got - want).abs() < 0.02 * want,
+            "base {base} metallic {metallic} roughness {roughness}: {got} vs {want}"
+        );
+    }
+}
