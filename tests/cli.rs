@@ -286,13 +286,29 @@ fn reference_then_compare_prints_metrics_json() {
 fn info_reports_light_power_and_probe_coverage() {
     let result = photongi(&["info", "--probes", "3", "--validate"]);
     let text = String::from_utf8_lossy(&result.stdout);
-    assert!(result.status.success(), "{}", String::from_utf8_lossy(&result.stderr));
+    assert!(
+        result.status.success(),
+        "{}",
+        String::from_utf8_lossy(&result.stderr)
+    );
     // 8 cd point light: 4 pi 8 = 100.53 W per channel.
-    assert!(text.contains("power [100.53") && text.contains("total light power"), "{text}");
+    assert!(
+        text.contains("power [100.53") && text.contains("total light power"),
+        "{text}"
+    );
     let coverage = |label: &str| -> f64 {
-        let line = text.lines().find(|l| l.contains(label)).unwrap_or_else(|| panic!("no '{label}' in {text}"));
+        let line = text
+            .lines()
+            .find(|l| l.contains(label))
+            .unwrap_or_else(|| panic!("no '{label}' in {text}"));
         line.rsplit(' ').next().unwrap().parse().unwrap()
     };
-    let (alone, placed) = (coverage("light probes alone"), coverage("scene probes placed"));
-    assert!(alone > 0.5 && placed > alone, "coverage {alone} -> {placed}");
+    let (alone, placed) = (
+        coverage("light probes alone"),
+        coverage("scene probes placed"),
+    );
+    assert!(
+        alone > 0.5 && placed > alone,
+        "coverage {alone} -> {placed}"
+    );
 }
