@@ -21,19 +21,12 @@
 #include "random.glsl"
 #include "bvh.glsl"
 #include "textures.glsl"
+#include "scene_hits.glsl"
 
 layout(local_size_x = 8, local_size_y = 8) in;
 
-struct Vertex { float px, py, pz, nx, ny, nz, u, v; uint material; };
-// An emissive triangle and the cumulative share of emitted power (area x luminance) up to and including it.
-struct Emitter { uint triangle; float cdf; };
 struct Accum { vec4 radiance; vec4 direct; vec4 albedo; vec4 normal_depth; };
 
-layout(std430, binding = 0) readonly buffer Vertices { Vertex vertices[]; };
-layout(std430, binding = 1) readonly buffer Indices { uint indices[]; };
-layout(std430, binding = 2) readonly buffer Materials { Material materials[]; };
-layout(std430, binding = 3) readonly buffer Lights { Light lights[]; };
-layout(std430, binding = 4) readonly buffer Emitters { Emitter emitters[]; };
 layout(std430, binding = 7) buffer Sums { Accum sums[]; };
 // Rays traced (closest-hit and shadow), for rays/s.
 layout(std430, binding = 8) buffer RayCount { uint64_t ray_count; };
@@ -49,45 +42,6 @@ layout(push_constant) uniform Push {
 
 const uint RR_START = 3u;
 
-vec3 vertex_position(uint i) { return vec3(vertices[i].px, vertices[i].py, vertices[i].pz); }
-
-struct Hit {
-    vec3 p;
-    vec3 ng;      // geometric normal of the CCW front face
-    vec3 ns;      // interpolated shading normal
-    vec2 uv;
-    uint material;
-};
-
-vec2 vertex_uv(uint i) { return vec2(vertices[i].u, vertices[i].v); }
-
-// Emitted radiance of triangle `t`'s material at barycentrics (b1, b2), with its emissive texture.
-vec3 emission_at(uint t, float b1, float b2) {
-    uint i0 = indices[3u * t], i1 = indices[3u * t + 1u], i2 = indices[3u * t + 2u];
-    Material m = materials[vertices[i0].material];
-    vec2 uv = (1.0 - b1 - b2) * vertex_uv(i0) + b1 * vertex_uv(i1) + b2 * vertex_uv(i2);
-    return m.emission_transmission.rgb * material_texture(m, 2u, uv).rgb;
-}
-
-Hit surface(RayHit h) {
-    uint i0 = indices[3u * h.triangle], i1 = indices[3u * h.triangle + 1u], i2 = indices[3u * h.triangle + 2u];
-    vec3 p0 = vertex_position(i0), p1 = vertex_position(i1), p2 = vertex_position(i2);
-    float w = 1.0 - h.u - h.v;
-    Hit o;
-    o.p = w * p0 + h.u * p1 + h.v * p2;
-    o.ng = normalize(cross(p1 - p0, p2 - p0));
-    vec3 n0 = vec3(vertices[i0].nx, vertices[i0].ny, vertices[i0].nz);
-    vec3 n1 = vec3(vertices[i1].nx, vertices[i1].ny, vertices[i1].nz);
-    vec3 n2 = vec3(vertices[i2].nx, vertices[i2].ny, vertices[i2].nz);
-    vec3 ns = w * n0 + h.u * n1 + h.v * n2;
-    o.ns = dot(ns, ns) > 0.0 ? normalize(ns) : o.ng;
-    o.uv = w * vertex_uv(i0) + h.u * vertex_uv(i1) + h.v * vertex_uv(i2);
-    o.material = vertices[i0].material;
-    return o;
-}
-
-float luminance(vec3 c) { return dot(c, vec3(0.2126, 0.7152, 0.0722)); }
-
 // Probability density (solid angle, from p) of choosing the emitter point q on `triangle` by light sampling.
 float emitter_pdf(uint triangle, vec3 p, vec3 q, vec3 ng_e) {
     uint i0 = indices[3u * triangle], i1 = indices[3u * triangle + 1u], i2 = indices[3u * triangle + 2u];
@@ -98,15 +52,6 @@ float emitter_pdf(uint triangle, vec3 p, vec3 q, vec3 ng_e) {
     vec3 d = q - p;
     float cos_e = abs(dot(ng_e, normalize(d)));
     return select / area * dot(d, d) / max(cos_e, 1e-7);
-}
-
-uint pick_emitter(float u) {
-    uint lo = 0u, hi = pc.counts.y - 1u;
-    while (lo < hi) {
-        uint mid = (lo + hi) / 2u;
-        if (emitters[mid].cdf < u) lo = mid + 1u; else hi = mid;
-    }
-    return lo;
 }
 
 void main() {
@@ -149,23 +94,16 @@ void main() {
                 radiance += c;
                 if (vertex <= 1u) direct += c;
             }
-            vec3 base = m.base_color.rgb * material_texture(m, 0u, h.uv).rgb;
-            vec4 mr = material_texture(m, 1u, h.uv);
+            bool solid;
+            Surface s = material_surface(m, h.uv, front, solid);
             if (vertex == 0u) {
-                acc.albedo.rgb += base;
+                acc.albedo.rgb += s.base;
                 acc.normal_depth += vec4(front ? h.ns : -h.ns, dot(h.p - eye, forward));
             }
             if (vertex + 2u > max_segments) break;
 
-            // Both sides reflect: orient the normals toward the viewer.
-            vec3 ng = front ? h.ng : -h.ng;
-            vec3 n = front ? h.ns : -h.ns;
-            if (dot(n, v) <= 0.0) n = ng;
-            bool solid = m.specular_color.a > 0.5;
-            // Leaving a solid, the relative IOR inverts (Fresnel, refraction and total internal reflection).
-            float ior = solid && !front ? 1.0 / m.params.z : m.params.z;
-            Surface s = Surface(base, clamp(m.params.x * mr.b, 0.0, 1.0), clamp(m.params.y * mr.g, 0.0, 1.0), ior, m.params.w,
-                                m.specular_color.rgb, m.emission_transmission.a);
+            vec3 ng, n;
+            facing_normals(h, v, ng, n);
             vec3 lit_origin = h.p + ng * eps;
 
             // Next-event estimation: every punctual light.
@@ -185,7 +123,7 @@ void main() {
             }
             // Next-event estimation: one point on one emissive triangle, by power.
             if (pc.counts.y > 0u) {
-                Emitter em = emitters[pick_emitter(rng_next(rng))];
+                Emitter em = emitters[pick_emitter(rng_next(rng), pc.counts.y)];
                 uint i0 = indices[3u * em.triangle], i1 = indices[3u * em.triangle + 1u], i2 = indices[3u * em.triangle + 2u];
                 vec3 p0 = vertex_position(i0), p1 = vertex_position(i1), p2 = vertex_position(i2);
                 float su = sqrt(rng_next(rng)), sv = rng_next(rng);

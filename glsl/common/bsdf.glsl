@@ -17,11 +17,17 @@ LobeProbabilities lobe_probabilities(Surface s, float nv) {
 
 bool is_smooth(Surface s) { return s.roughness * s.roughness < MIN_ALPHA; }
 
+// An orthonormal basis (t, b) perpendicular to unit n.
+void basis(vec3 n, out vec3 t, out vec3 b) {
+    t = normalize(abs(n.x) > 0.5 ? cross(n, vec3(0.0, 1.0, 0.0)) : cross(n, vec3(1.0, 0.0, 0.0)));
+    b = cross(n, t);
+}
+
 // A direction around n with density cos(theta) / pi.
 vec3 sample_cosine(vec3 n, float u1, float u2) {
     float r = sqrt(u1), phi = 2.0 * PI * u2;
-    vec3 t = normalize(abs(n.x) > 0.5 ? cross(n, vec3(0.0, 1.0, 0.0)) : cross(n, vec3(1.0, 0.0, 0.0)));
-    vec3 b = cross(n, t);
+    vec3 t, b;
+    basis(n, t, b);
     return normalize(r * cos(phi) * t + r * sin(phi) * b + sqrt(max(0.0, 1.0 - u1)) * n);
 }
 
@@ -30,8 +36,8 @@ vec3 sample_ggx_half(vec3 n, float alpha, float u1, float u2) {
     float tan2 = alpha * alpha * u1 / max(1.0 - u1, 1e-7);
     float cos_t = inversesqrt(1.0 + tan2), sin_t = sqrt(max(0.0, 1.0 - cos_t * cos_t));
     float phi = 2.0 * PI * u2;
-    vec3 t = normalize(abs(n.x) > 0.5 ? cross(n, vec3(0.0, 1.0, 0.0)) : cross(n, vec3(1.0, 0.0, 0.0)));
-    vec3 b = cross(n, t);
+    vec3 t, b;
+    basis(n, t, b);
     return normalize(sin_t * cos(phi) * t + sin_t * sin(phi) * b + cos_t * n);
 }
 

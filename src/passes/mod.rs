@@ -6,4 +6,5 @@ pub mod direct;
 pub mod gbuffer;
 pub mod impostors;
 pub mod pathtrace;
+pub mod photons;
 pub mod raycast;

@@ -1,0 +1,32 @@
+// Photon hit records (DESIGN.md "Records"), written by every photon tracer and read by the gatherers; mirrored
+// by `PhotonRecord` in src/passes/photons.rs. Photon p owns slots p * max_bounces .. (p + 1) * max_bounces, its
+// hits in path order; slots after its last hit have flags PHOTON_UNUSED and are zero otherwise.
+#ifndef PHOTON_RECORDS_GLSL
+#define PHOTON_RECORDS_GLSL
+
+// 64 bytes (std430 packs a scalar after a vec3 into its 16 bytes).
+struct PhotonRecord {
+    vec3 position;           // hit point
+    uint flags;              // below
+    vec3 normal;             // shading normal on the side the photon came from
+    uint material;
+    vec3 direction;          // unit direction the photon travelled
+    float segment;           // length of the segment that ended here: its origin is position - segment * direction
+    vec3 flux;               // flux arriving (W), before the bounce
+    float pad;
+};
+
+// Bits 0-7: scattering events before this hit (0 = straight from the light).
+const uint PHOTON_BOUNCES_MASK = 0xffu;
+// Every earlier scattering event was a delta one (mirror, smooth dielectric); true for first hits, so a caustic
+// arrival (L S+ D) is this flag with a bounce count above 0.
+const uint PHOTON_SPECULAR_ONLY = 0x100u;
+const uint PHOTON_UNUSED = 0xffffffffu;
+
+// Per photon: the flux it left its light with (W) and its number of records.
+struct PhotonEmitted {
+    vec3 flux;
+    uint hits;
+};
+
+#endif

@@ -1,0 +1,88 @@
+// The uploaded scene as compute passes read it (src/scene/gpu.rs), at fixed bindings 0-4: vertices, indices
+// (triangles grouped by material), materials, lights, emitters; and what a ray hit means there: position,
+// normals, uv, and the material as a BSDF Surface. Include after bvh.glsl (RayHit) and textures.glsl.
+#ifndef SCENE_HITS_GLSL
+#define SCENE_HITS_GLSL
+#include "scene.glsl"
+#include "brdf.glsl"
+
+struct Vertex { float px, py, pz, nx, ny, nz, u, v; uint material; };
+// An emissive triangle and the cumulative share of emitted power (area x luminance) up to and including it.
+struct Emitter { uint triangle; float cdf; };
+
+layout(std430, binding = 0) readonly buffer Vertices { Vertex vertices[]; };
+layout(std430, binding = 1) readonly buffer Indices { uint indices[]; };
+layout(std430, binding = 2) readonly buffer Materials { Material materials[]; };
+layout(std430, binding = 3) readonly buffer Lights { Light lights[]; };
+layout(std430, binding = 4) readonly buffer Emitters { Emitter emitters[]; };
+
+vec3 vertex_position(uint i) { return vec3(vertices[i].px, vertices[i].py, vertices[i].pz); }
+vec2 vertex_uv(uint i) { return vec2(vertices[i].u, vertices[i].v); }
+
+float luminance(vec3 c) { return dot(c, vec3(0.2126, 0.7152, 0.0722)); }
+
+// The emitter whose cumulative share first reaches u, of `count` emitters.
+uint pick_emitter(float u, uint count) {
+    uint lo = 0u, hi = count - 1u;
+    while (lo < hi) {
+        uint mid = (lo + hi) / 2u;
+        if (emitters[mid].cdf < u) lo = mid + 1u; else hi = mid;
+    }
+    return lo;
+}
+
+// Emitted radiance of triangle `t`'s material at barycentrics (b1, b2), with its emissive texture.
+vec3 emission_at(uint t, float b1, float b2) {
+    uint i0 = indices[3u * t], i1 = indices[3u * t + 1u], i2 = indices[3u * t + 2u];
+    Material m = materials[vertices[i0].material];
+    vec2 uv = (1.0 - b1 - b2) * vertex_uv(i0) + b1 * vertex_uv(i1) + b2 * vertex_uv(i2);
+    return m.emission_transmission.rgb * material_texture(m, 2u, uv).rgb;
+}
+
+struct Hit {
+    vec3 p;
+    vec3 ng;      // geometric normal of the CCW front face
+    vec3 ns;      // interpolated shading normal
+    vec2 uv;
+    uint material;
+};
+
+Hit surface(RayHit h) {
+    uint i0 = indices[3u * h.triangle], i1 = indices[3u * h.triangle + 1u], i2 = indices[3u * h.triangle + 2u];
+    vec3 p0 = vertex_position(i0), p1 = vertex_position(i1), p2 = vertex_position(i2);
+    float w = 1.0 - h.u - h.v;
+    Hit o;
+    o.p = w * p0 + h.u * p1 + h.v * p2;
+    o.ng = normalize(cross(p1 - p0, p2 - p0));
+    vec3 n0 = vec3(vertices[i0].nx, vertices[i0].ny, vertices[i0].nz);
+    vec3 n1 = vec3(vertices[i1].nx, vertices[i1].ny, vertices[i1].nz);
+    vec3 n2 = vec3(vertices[i2].nx, vertices[i2].ny, vertices[i2].nz);
+    vec3 ns = w * n0 + h.u * n1 + h.v * n2;
+    o.ns = dot(ns, ns) > 0.0 ? normalize(ns) : o.ng;
+    o.uv = w * vertex_uv(i0) + h.u * vertex_uv(i1) + h.v * vertex_uv(i2);
+    o.material = vertices[i0].material;
+    return o;
+}
+
+// Both sides reflect: the geometric and shading normals turned toward v (the shading one replaced by the
+// geometric one when it points away).
+void facing_normals(Hit h, vec3 v, out vec3 ng, out vec3 n) {
+    bool front = dot(h.ng, v) > 0.0;
+    ng = front ? h.ng : -h.ng;
+    n = front ? h.ns : -h.ns;
+    if (dot(n, v) <= 0.0) n = ng;
+}
+
+// The BSDF of material m at uv (textures applied), seen from the front face or not; `solid` is whether it
+// refracts into a KHR_materials_volume body. Leaving a solid, the relative IOR inverts (Fresnel, refraction,
+// total internal reflection).
+Surface material_surface(Material m, vec2 uv, bool front, out bool solid) {
+    vec3 base = m.base_color.rgb * material_texture(m, 0u, uv).rgb;
+    vec4 mr = material_texture(m, 1u, uv);
+    solid = m.specular_color.a > 0.5;
+    float ior = solid && !front ? 1.0 / m.params.z : m.params.z;
+    return Surface(base, clamp(m.params.x * mr.b, 0.0, 1.0), clamp(m.params.y * mr.g, 0.0, 1.0), ior, m.params.w,
+                   m.specular_color.rgb, m.emission_transmission.a);
+}
+
+#endif

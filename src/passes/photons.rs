@@ -1,0 +1,428 @@
+//! Photons (compute, glsl/photons.comp): emission from every light in proportion to its power, and the `exact`
+//! tracer, which follows each photon through the scene BVH and records every hit (DESIGN.md "A frame" step 3).
+//! One invocation per photon, deterministic from (photon index, seed); photons are dispatched in chunks so
+//! that no dispatch runs long.
+
+use crate::scene::emitters::luminance;
+use crate::scene::gpu::SceneGpu;
+use crate::scene::light_power::ScenePower;
+use crate::scene::Scene;
+use crate::vk::{
+    buffer_barrier, vk, Access, Binding, Buffer, ComputePipeline, Context, DescriptorWrites,
+    GpuTimer, MemoryLocation,
+};
+use anyhow::{bail, ensure, Result};
+use glam::Vec3;
+use std::sync::Arc;
+
+#[derive(Clone, Debug)]
+pub struct PhotonSettings {
+    /// Photons emitted, over all lights.
+    pub photons: u32,
+    /// Hits recorded (and traced) per photon at most.
+    pub max_bounces: u32,
+    pub seed: u32,
+}
+
+impl Default for PhotonSettings {
+    fn default() -> Self {
+        Self {
+            photons: 1 << 16,
+            max_bounces: 8,
+            seed: 0,
+        }
+    }
+}
+
+/// Bounds per-invocation work: lavapipe loses the results of invocations that trace very many rays.
+pub const MAX_BOUNCES: u32 = 16;
+
+/// Flag bits of [`PhotonRecord::flags`] (glsl/common/photon_records.glsl).
+const BOUNCES_MASK: u32 = 0xff;
+const SPECULAR_ONLY: u32 = 0x100;
+const UNUSED: u32 = u32::MAX;
+
+/// One photon hit (`PhotonRecord` of glsl/common/photon_records.glsl, 64 bytes).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct PhotonRecord {
+    pub position: [f32; 3],
+    /// Bits 0-7: scattering events before this hit; bit 8: all of them were delta events; all ones: unused slot.
+    pub flags: u32,
+    /// Shading normal on the side the photon arrived from.
+    pub normal: [f32; 3],
+    /// Material of the surface hit.
+    pub material: u32,
+    /// Unit direction the photon travelled.
+    pub direction: [f32; 3],
+    /// Length of the segment that ended here (its origin is `position - segment * direction`).
+    pub segment: f32,
+    /// Flux arriving (W per channel), before the surface scatters it.
+    pub flux: [f32; 3],
+    _pad: f32,
+}
+
+impl PhotonRecord {
+    pub fn is_used(&self) -> bool {
+        self.flags != UNUSED
+    }
+    /// Scattering events before this hit: 0 for a photon straight from its light.
+    pub fn bounces(&self) -> u32 {
+        self.flags & BOUNCES_MASK
+    }
+    /// Every earlier scattering event was a mirror or smooth-dielectric one (true for first hits: a caustic
+    /// arrival is this with `bounces() > 0`).
+    pub fn specular_only(&self) -> bool {
+        self.flags & SPECULAR_ONLY != 0
+    }
+    /// Where the segment that ended here started.
+    pub fn origin(&self) -> Vec3 {
+        Vec3::from(self.position) - self.segment * Vec3::from(self.direction)
+    }
+}
+
+/// `PhotonEmitted` of photon_records.glsl.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct Emitted {
+    flux: [f32; 3],
+    hits: u32,
+}
+
+/// `Source` of photons.comp: photons `first .. first + count` come from light `light`.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct Source {
+    first: u32,
+    count: u32,
+    light: u32,
+    _pad: u32,
+}
+
+/// `Source::light` of the emissive triangles, taken together as one source.
+const SOURCE_EMISSIVE: u32 = u32::MAX;
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct Push {
+    centre_footprint: [f32; 4],
+    epsilon: f32,
+    emitter_total: f32,
+    photon_count: u32,
+    first_photon: u32,
+    max_bounces: u32,
+    seed: u32,
+    source_count: u32,
+    emitter_count: u32,
+}
+
+/// Photons per dispatch.
+const CHUNK: u32 = 1 << 16;
+const GROUP: u32 = 64;
+
+/// What [`PhotonTracer::read`] returns.
+pub struct PhotonReadback {
+    /// Sum of every photon's flux as it left its light (W per channel).
+    pub emitted_flux_total: [f64; 3],
+    /// `max_bounces` slots per photon, photon after photon; a photon's hits in path order, then unused slots.
+    pub records: Vec<PhotonRecord>,
+    pub max_bounces: u32,
+}
+
+impl PhotonReadback {
+    /// Each photon's hits, in path order.
+    pub fn paths(&self) -> impl Iterator<Item = &[PhotonRecord]> {
+        self.records
+            .chunks_exact(self.max_bounces as usize)
+            .map(|slots| &slots[..slots.iter().take_while(|r| r.is_used()).count()])
+    }
+}
+
+/// Photons per source (the punctual lights in order, then the emissive triangles as one), in proportion to
+/// the luminance of their power: largest-remainder rounding of `photons` x share, then every source with power
+/// gets at least one photon, taken from the source with the most.
+pub fn photon_counts(power: &ScenePower, photons: u32) -> Result<Vec<u32>> {
+    let weights: Vec<f64> = power
+        .punctual
+        .iter()
+        .chain([&power.emissive])
+        .map(|p| luminance((*p).into()).max(0.0) as f64)
+        .collect();
+    let total: f64 = weights.iter().sum();
+    ensure!(
+        total > 0.0,
+        "the scene's lights emit no power: no photons to trace"
+    );
+    let powered = weights.iter().filter(|&&w| w > 0.0).count();
+    ensure!(
+        photons as usize >= powered,
+        "{photons} photons cannot give each of the scene's {powered} lights one"
+    );
+    let exact: Vec<f64> = weights.iter().map(|w| photons as f64 * w / total).collect();
+    let mut counts: Vec<u32> = exact.iter().map(|e| e.floor() as u32).collect();
+    let mut by_remainder: Vec<usize> = (0..counts.len()).collect();
+    by_remainder
+        .sort_by(|&a, &b| (exact[b] - exact[b].floor()).total_cmp(&(exact[a] - exact[a].floor())));
+    let left = photons - counts.iter().sum::<u32>();
+    for &i in by_remainder.iter().take(left as usize) {
+        counts[i] += 1;
+    }
+    for i in 0..counts.len() {
+        if weights[i] > 0.0 && counts[i] == 0 {
+            let richest = (0..counts.len())
+                .max_by_key(|&k| counts[k])
+                .expect("a source");
+            counts[richest] -= 1;
+            counts[i] = 1;
+        }
+    }
+    Ok(counts)
+}
+
+/// Emits and traces photons with the exact (BVH) tracer. Binds the scene's buffers by handle: the [`SceneGpu`]
+/// it was made with must outlive it.
+pub struct PhotonTracer {
+    ctx: Arc<Context>,
+    pipeline: ComputePipeline,
+    writes: DescriptorWrites,
+    push: Push,
+    records: Buffer,
+    emitted: Buffer,
+    /// Keeps the source table alive for `writes`.
+    _sources: Buffer,
+    settings: PhotonSettings,
+}
+
+impl PhotonTracer {
+    pub fn new(
+        ctx: &Arc<Context>,
+        gpu: &SceneGpu,
+        scene: &Scene,
+        settings: &PhotonSettings,
+    ) -> Result<Self> {
+        let PhotonSettings {
+            photons,
+            max_bounces,
+            seed,
+        } = *settings;
+        ensure!(photons > 0, "at least one photon is needed");
+        ensure!(
+            (1..=MAX_BOUNCES).contains(&max_bounces),
+            "max bounces {max_bounces} is outside 1..={MAX_BOUNCES}"
+        );
+        let record_bytes =
+            photons as u64 * max_bounces as u64 * std::mem::size_of::<PhotonRecord>() as u64;
+        let range = ctx.limits.max_storage_buffer_range as u64;
+        let memory = ctx.device_local_bytes();
+        if record_bytes > range.min(memory) {
+            bail!(
+                "too many photons for the device: {photons} photons x {max_bounces} bounces need {:.1} MiB of \
+                 records; '{}' binds at most {:.1} MiB per storage buffer and has {:.1} MiB of GPU memory",
+                record_bytes as f64 / (1u64 << 20) as f64,
+                ctx.info.name,
+                range as f64 / (1u64 << 20) as f64,
+                memory as f64 / (1u64 << 20) as f64
+            );
+        }
+
+        let counts = photon_counts(&ScenePower::of(scene), photons)?;
+        let mut first = 0;
+        let sources: Vec<Source> = counts
+            .iter()
+            .enumerate()
+            .filter(|(_, &count)| count > 0)
+            .map(|(i, &count)| {
+                let light = if i < scene.lights.len() {
+                    i as u32
+                } else {
+                    SOURCE_EMISSIVE
+                };
+                first += count;
+                Source {
+                    first: first - count,
+                    count,
+                    light,
+                    _pad: 0,
+                }
+            })
+            .collect();
+        let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
+        let source_buffer = Buffer::with_data(
+            ctx,
+            "photon sources",
+            bytemuck::cast_slice(&sources),
+            storage,
+        )?;
+        let usage = storage | vk::BufferUsageFlags::TRANSFER_SRC;
+        let records = Buffer::new(
+            ctx,
+            "photon records",
+            record_bytes,
+            usage,
+            MemoryLocation::GpuOnly,
+        )?;
+        let emitted = Buffer::new(
+            ctx,
+            "photons emitted",
+            photons as u64 * std::mem::size_of::<Emitted>() as u64,
+            usage,
+            MemoryLocation::GpuOnly,
+        )?;
+
+        let bindings: Vec<Binding> = (0..9)
+            .map(Binding::storage_buffer)
+            .chain([
+                Binding::sampled(9, 1),
+                Binding::sampled(10, 1),
+                Binding::storage_buffer(11),
+            ])
+            .collect();
+        let textures = &gpu.texture_arrays;
+        let writes = DescriptorWrites::new()
+            .storage_buffer(0, &gpu.vertices)
+            .storage_buffer(1, &gpu.indices)
+            .storage_buffer(2, &gpu.materials)
+            .storage_buffer(3, &gpu.lights)
+            .storage_buffer(4, &gpu.emitters)
+            .storage_buffer(5, &gpu.bvh_nodes)
+            .storage_buffer(6, &gpu.bvh_triangles)
+            .storage_buffer(7, &source_buffer)
+            .storage_buffer(8, &records)
+            .sampled(9, &[(textures.srgb_view, textures.sampler.raw)])
+            .sampled(10, &[(textures.linear_view, textures.sampler.raw)])
+            .storage_buffer(11, &emitted);
+        // The same footprint as light_power's directional power: the disc the photons start on.
+        let radius = scene.bounds.radius().max(1e-3);
+        let push = Push {
+            centre_footprint: scene.bounds.center().extend(radius * 1.01).into(),
+            epsilon: 1e-5 * radius,
+            emitter_total: gpu.emitter_total,
+            photon_count: photons,
+            first_photon: 0,
+            max_bounces,
+            seed,
+            source_count: sources.len() as u32,
+            emitter_count: gpu.emitter_count,
+        };
+        Ok(Self {
+            pipeline: ComputePipeline::new(
+                ctx,
+                "photons.comp",
+                &bindings,
+                std::mem::size_of::<Push>() as u32,
+                &[],
+            )?,
+            ctx: ctx.clone(),
+            writes,
+            push,
+            records,
+            emitted,
+            _sources: source_buffer,
+            settings: settings.clone(),
+        })
+    }
+
+    /// Emits and traces every photon. Overwrites all records and emitted fluxes (earlier readers must be done);
+    /// leaves both ComputeWrite.
+    pub fn record(&self, cmd: vk::CommandBuffer, timer: &mut GpuTimer) {
+        timer.begin(cmd, "photons");
+        let mut push = self.push;
+        for first in (0..self.settings.photons).step_by(CHUNK as usize) {
+            if first > 0 {
+                // Chunks write disjoint slots, but the hazard tracking sees the whole bound buffers.
+                for buffer in [&self.records, &self.emitted] {
+                    buffer_barrier(
+                        &self.ctx,
+                        cmd,
+                        buffer,
+                        Access::ComputeWrite,
+                        Access::ComputeWrite,
+                    );
+                }
+            }
+            push.first_photon = first;
+            let count = CHUNK.min(self.settings.photons - first);
+            self.pipeline.dispatch(
+                cmd,
+                &self.writes,
+                bytemuck::bytes_of(&push),
+                [count, 1, 1],
+                [GROUP, 1, 1],
+            );
+        }
+        timer.end(cmd);
+    }
+
+    /// Copies back what the last submitted [`PhotonTracer::record`] wrote (waits for the copy).
+    pub fn read(&self) -> Result<PhotonReadback> {
+        let ctx = &self.ctx;
+        let readback = |buffer: &Buffer, name: &str| {
+            Buffer::new(
+                ctx,
+                name,
+                buffer.size,
+                vk::BufferUsageFlags::TRANSFER_DST,
+                MemoryLocation::GpuToCpu,
+            )
+        };
+        let records = readback(&self.records, "photon records readback")?;
+        let emitted = readback(&self.emitted, "photons emitted readback")?;
+        ctx.submit_and_wait("photons readback", |cmd| {
+            for (src, dst) in [(&self.records, &records), (&self.emitted, &emitted)] {
+                buffer_barrier(ctx, cmd, src, Access::ComputeWrite, Access::TransferSrc);
+                let region = [vk::BufferCopy::default().size(src.size)];
+                unsafe { ctx.device.cmd_copy_buffer(cmd, src.raw, dst.raw, &region) };
+                buffer_barrier(ctx, cmd, dst, Access::TransferDst, Access::HostRead);
+            }
+            Ok(())
+        })?;
+        let slots = self.settings.photons as usize * self.settings.max_bounces as usize;
+        let record_bytes = slots * std::mem::size_of::<PhotonRecord>();
+        let emitted_bytes = self.settings.photons as usize * std::mem::size_of::<Emitted>();
+        let emitted: &[Emitted] = bytemuck::cast_slice(&emitted.mapped()?[..emitted_bytes]);
+        let mut total = [0.0f64; 3];
+        for e in emitted {
+            for (t, f) in total.iter_mut().zip(e.flux) {
+                *t += f as f64;
+            }
+        }
+        Ok(PhotonReadback {
+            emitted_flux_total: total,
+            records: bytemuck::cast_slice(&records.mapped()?[..record_bytes]).to_vec(),
+            max_bounces: self.settings.max_bounces,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn power(punctual: &[f32], emissive: f32) -> ScenePower {
+        ScenePower {
+            punctual: punctual.iter().map(|&p| Vec3::splat(p)).collect(),
+            emissive: Vec3::splat(emissive),
+        }
+    }
+
+    #[test]
+    fn counts_follow_power_by_largest_remainder() {
+        // Shares 10 x (0.5, 0.25, 0.25): 5, 2.5, 2.5 -> the tie goes to the first.
+        assert_eq!(
+            photon_counts(&power(&[2.0, 1.0], 1.0), 10).unwrap(),
+            vec![5, 3, 2]
+        );
+        assert_eq!(
+            photon_counts(&power(&[1.0, 0.0], 3.0), 8).unwrap(),
+            vec![2, 0, 6]
+        );
+    }
+
+    #[test]
+    fn every_light_with_power_gets_a_photon() {
+        let counts = photon_counts(&power(&[1000.0, 0.001, 0.001], 0.0), 10).unwrap();
+        assert_eq!(counts, vec![8, 1, 1, 0]);
+        assert!(photon_counts(&power(&[1.0, 1.0, 1.0], 0.0), 2).is_err());
+        assert!(photon_counts(&power(&[0.0], 0.0), 10).is_err());
+    }
+}

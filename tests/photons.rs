@@ -1,0 +1,303 @@
+//! Photon emission and the exact photon tracer on lavapipe with validation on: emitted flux equals the scene's
+//! light power, first hits of a point light follow I cos / d^2, mirror paths are flagged as caustics, records
+//! are deterministic and finite, and budgets beyond the device are refused clearly.
+
+mod common;
+use common::gltf_builder::{cube, plane, GltfBuilder, Light, Material, Node};
+use common::gpu::{assert_no_validation_messages, context};
+use glam::Vec3;
+use photongi::passes::photons::{PhotonReadback, PhotonSettings, PhotonTracer};
+use photongi::scene::gpu::SceneGpu;
+use photongi::scene::light_power::ScenePower;
+use photongi::scene::{self, Scene};
+use photongi::vk::GpuTimer;
+use std::f64::consts::PI;
+
+const PHOTONS: u32 = 20_000;
+/// Light height above the floor of the point-light scene.
+const HEIGHT: f32 = 1.0;
+const INTENSITY: f32 = 10.0;
+/// Node rotations turning a light's -Z straight down, and 60 degrees down from -Z.
+const DOWN: [f32; 4] = [
+    -std::f32::consts::FRAC_1_SQRT_2,
+    0.0,
+    0.0,
+    std::f32::consts::FRAC_1_SQRT_2,
+];
+const SLANT: [f32; 4] = [-0.5, 0.0, 0.0, 0.866_025_4];
+
+fn settings(seed: u32) -> PhotonSettings {
+    PhotonSettings {
+        photons: PHOTONS,
+        max_bounces: 8,
+        seed,
+    }
+}
+
+/// A grey 20 m floor at y = 0 plus whatever `more` adds.
+fn floor_scene(name: &str, more: impl FnOnce(GltfBuilder) -> GltfBuilder) -> Scene {
+    let dir = tempfile::tempdir().unwrap();
+    let builder = GltfBuilder::new()
+        .material(Material::diffuse([0.5; 3]))
+        .mesh(plane(20.0), Some(0))
+        .node(Node::new().mesh(0));
+    scene::load(&more(builder).write(dir.path(), name)).unwrap()
+}
+
+fn with_light(light: Light, rotation: [f32; 4]) -> Scene {
+    floor_scene("light", |b| {
+        b.node(
+            Node::new()
+                .light(light)
+                .translation([0.0, HEIGHT, 0.0])
+                .rotation(rotation),
+        )
+    })
+}
+
+/// An emissive 1 m quad facing down at y = 1.
+fn emissive_quad() -> Scene {
+    floor_scene("emissive", |b| {
+        b.material(Material::diffuse([0.5; 3]).emissive([1.0, 0.5, 0.25], 3.0))
+            .mesh(plane(1.0), Some(1))
+            .node(
+                Node::new()
+                    .mesh(1)
+                    .translation([0.0, 1.0, 0.0])
+                    .rotation([1.0, 0.0, 0.0, 0.0]),
+            )
+    })
+}
+
+/// A point light between the floor and a 4 m mirror facing down at y = 2.
+fn mirror_scene() -> Scene {
+    floor_scene("mirror", |b| {
+        b.material(Material::diffuse([1.0; 3]).metallic(1.0).roughness(0.0))
+            .mesh(plane(4.0), Some(1))
+            .node(
+                Node::new()
+                    .mesh(1)
+                    .translation([0.0, 2.0, 0.0])
+                    .rotation([1.0, 0.0, 0.0, 0.0]),
+            )
+            .node(
+                Node::new()
+                    .light(Light::point(INTENSITY))
+                    .translation([0.0, HEIGHT, 0.0]),
+            )
+    })
+}
+
+/// Traces `scene` on a fresh validated device and reads the photons back; every record must be finite.
+fn trace(scene: &Scene, settings: &PhotonSettings) -> PhotonReadback {
+    let ctx = context();
+    let gpu = SceneGpu::upload(&ctx, scene).unwrap();
+    let tracer = PhotonTracer::new(&ctx, &gpu, scene, settings).unwrap();
+    let mut timer = GpuTimer::new(&ctx, 1).unwrap();
+    ctx.submit_and_wait("photons", |cmd| {
+        tracer.record(cmd, &mut timer);
+        Ok(())
+    })
+    .unwrap();
+    let photons = tracer.read().unwrap();
+    assert_no_validation_messages(&ctx);
+    assert_eq!(
+        photons.records.len(),
+        (settings.photons * settings.max_bounces) as usize
+    );
+    for r in photons.records.iter().filter(|r| r.is_used()) {
+        let values = [r.position, r.normal, r.direction, r.flux];
+        assert!(
+            values
+                .iter()
+                .flatten()
+                .chain([&r.segment])
+                .all(|v| v.is_finite()),
+            "non-finite record {r:?}"
+        );
+        assert!(r.flux.iter().all(|&f| f >= 0.0), "negative flux {r:?}");
+    }
+    photons
+}
+
+#[test]
+fn emitted_flux_equals_light_power() {
+    let cases = [
+        ("point", with_light(Light::point(INTENSITY), DOWN)),
+        ("spot", with_light(Light::spot(INTENSITY, 0.3, 0.6), DOWN)),
+        (
+            "sun",
+            with_light(Light::directional(2.0).color([1.0, 0.8, 0.6]), SLANT),
+        ),
+        ("emissive quad", emissive_quad()),
+        ("default", scene::load_default().unwrap()),
+    ];
+    for (name, scene) in cases {
+        let want = ScenePower::of(&scene).total();
+        // The default scene's photons take more than one dispatch (of 2^16): each must emit its share.
+        let photons = if name == "default" { 100_000 } else { PHOTONS };
+        let got = trace(
+            &scene,
+            &PhotonSettings {
+                photons,
+                ..settings(1)
+            },
+        )
+        .emitted_flux_total;
+        for c in 0..3 {
+            let error = got[c] / want[c] as f64 - 1.0;
+            println!(
+                "{name}: channel {c}: {} vs {} W ({:+.4}%)",
+                got[c],
+                want[c],
+                100.0 * error
+            );
+            assert!(
+                error.abs() < 0.005,
+                "{name}: channel {c}: {} vs {}",
+                got[c],
+                want[c]
+            );
+        }
+    }
+}
+
+#[test]
+fn first_hits_of_a_point_light_follow_inverse_square_cosine() {
+    let photons = trace(&with_light(Light::point(INTENSITY), DOWN), &settings(2));
+    let first: Vec<_> = photons.paths().filter_map(|p| p.first()).collect();
+    assert!(first.iter().all(|r| r.bounces() == 0 && r.specular_only()));
+    for r in &first {
+        assert!(r.position[1].abs() < 1e-4, "first hit off the floor: {r:?}");
+        assert!(
+            (Vec3::from(r.normal) - Vec3::Y).length() < 1e-4,
+            "normal {r:?}"
+        );
+        assert!(
+            (r.origin() - Vec3::new(0.0, HEIGHT, 0.0)).length() < 1e-3,
+            "origin {r:?}"
+        );
+    }
+    // Flux per ring against the integral of I cos / d^2 = I h / d^3 over it: 2 pi I h (1/d_inner - 1/d_outer).
+    let edges = [0.0, 0.25, 0.5, 1.0, 1.5, 2.0, 3.0, 5.0];
+    let h = HEIGHT as f64;
+    for ring in edges.windows(2) {
+        let measured: f64 = first
+            .iter()
+            .filter(|r| (ring[0]..ring[1]).contains(&(r.position[0].hypot(r.position[2]) as f64)))
+            .map(|r| r.flux[0] as f64)
+            .sum();
+        let d = |r: f64| (h * h + r * r).sqrt();
+        let expected = 2.0 * PI * INTENSITY as f64 * h * (1.0 / d(ring[0]) - 1.0 / d(ring[1]));
+        println!("ring {ring:?}: {measured:.4} vs {expected:.4} W");
+        assert!(
+            (measured / expected - 1.0).abs() < 0.02,
+            "ring {ring:?}: {measured} vs {expected} W"
+        );
+    }
+}
+
+#[test]
+fn mirror_paths_arrive_as_caustics() {
+    let photons = trace(&mirror_scene(), &settings(3));
+    let on_mirror =
+        |r: &photongi::passes::photons::PhotonRecord| (r.position[1] - 2.0).abs() < 1e-3;
+    let mut caustics = 0;
+    for path in photons.paths() {
+        for (i, r) in path.iter().enumerate() {
+            assert_eq!(r.bounces() as usize, i);
+            // Specular only so far exactly when every earlier hit was on the mirror.
+            assert_eq!(
+                r.specular_only(),
+                path[..i].iter().all(on_mirror),
+                "{path:?}"
+            );
+            if i > 0 && r.specular_only() && !on_mirror(r) {
+                caustics += 1;
+                // A white metal mirror (Schlick F0 = 1) reflects all: the caustic keeps the emitted flux.
+                assert!((r.flux[0] / path[0].flux[0] - 1.0).abs() < 1e-5, "{path:?}");
+                assert!(r.position[1].abs() < 1e-4, "caustic off the floor: {r:?}");
+            }
+        }
+    }
+    // The mirror subtends 2 pi (1 - 1/sqrt(5)) of the light's 4 pi: about 28% of the photons.
+    assert!(caustics > PHOTONS / 5, "only {caustics} caustic arrivals");
+}
+
+#[test]
+fn same_seed_gives_the_same_records() {
+    let scene = mirror_scene();
+    let a = trace(&scene, &settings(7));
+    let b = trace(&scene, &settings(7));
+    assert!(a.records == b.records && a.emitted_flux_total == b.emitted_flux_total);
+    assert!(trace(&scene, &settings(8)).records != a.records);
+}
+
+#[test]
+fn every_material_gives_finite_records() {
+    // A solid glass cube, a thin glass pane, a rough metal cube and the floor, lit by a point light and a sun.
+    let scene = floor_scene("materials", |b| {
+        b.material(
+            Material::diffuse([0.9; 3])
+                .roughness(0.0)
+                .transmission(1.0)
+                .volume(1.0),
+        )
+        .material(
+            Material::diffuse([0.8, 0.9, 1.0])
+                .roughness(0.0)
+                .transmission(1.0),
+        )
+        .material(
+            Material::diffuse([0.9, 0.6, 0.3])
+                .metallic(1.0)
+                .roughness(0.3),
+        )
+        .mesh(cube(), Some(1))
+        .mesh(plane(1.0), Some(2))
+        .mesh(cube(), Some(3))
+        .node(Node::new().mesh(1).translation([0.0, 0.5, 0.0]))
+        .node(
+            Node::new()
+                .mesh(2)
+                .translation([1.5, 0.8, 0.0])
+                .rotation(DOWN),
+        )
+        .node(Node::new().mesh(3).translation([-1.5, 0.5, 0.0]))
+        .node(
+            Node::new()
+                .light(Light::point(INTENSITY))
+                .translation([0.0, 3.0, 0.0]),
+        )
+        .node(Node::new().light(Light::directional(1.0)).rotation(SLANT))
+    });
+    let photons = trace(
+        &scene,
+        &PhotonSettings {
+            max_bounces: 16,
+            ..settings(4)
+        },
+    );
+    assert!(
+        photons.paths().any(|p| p.len() > 3),
+        "some photons bounce on"
+    );
+}
+
+#[test]
+fn too_many_photons_is_a_clear_error() {
+    let ctx = context();
+    let scene = scene::load_default().unwrap();
+    let gpu = SceneGpu::upload(&ctx, &scene).unwrap();
+    let settings = PhotonSettings {
+        photons: u32::MAX,
+        max_bounces: 16,
+        seed: 0,
+    };
+    let error = PhotonTracer::new(&ctx, &gpu, &scene, &settings)
+        .err()
+        .expect("an error")
+        .to_string();
+    assert!(error.contains("too many photons for the device"), "{error}");
+    assert_no_validation_messages(&ctx);
+}
