@@ -95,7 +95,7 @@ fn trace(scene: &Scene, settings: &PhotonSettings) -> PhotonReadback {
     let tracer = PhotonTracer::new(&ctx, &gpu, scene, settings).unwrap();
     let mut timer = GpuTimer::new(&ctx, 1).unwrap();
     ctx.submit_and_wait("photons", |cmd| {
-        tracer.record(cmd, &mut timer);
+        tracer.record(cmd, &mut timer, &gpu);
         Ok(())
     })
     .unwrap();

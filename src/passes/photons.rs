@@ -179,17 +179,15 @@ pub fn photon_counts(power: &ScenePower, photons: u32) -> Result<Vec<u32>> {
     Ok(counts)
 }
 
-/// Emits and traces photons with the exact (BVH) tracer. Binds the scene's buffers by handle: the [`SceneGpu`]
-/// it was made with must outlive it.
+/// Emits and traces photons with the exact (BVH) tracer, for the [`SceneGpu`] it was made with.
 pub struct PhotonTracer {
     ctx: Arc<Context>,
     pipeline: ComputePipeline,
-    writes: DescriptorWrites,
     push: Push,
     records: Buffer,
     emitted: Buffer,
-    /// Keeps the source table alive for `writes`.
-    _sources: Buffer,
+    /// Photon ranges per light.
+    sources: Buffer,
     settings: PhotonSettings,
 }
 
@@ -277,20 +275,7 @@ impl PhotonTracer {
                 Binding::storage_buffer(11),
             ])
             .collect();
-        let textures = &gpu.texture_arrays;
-        let writes = DescriptorWrites::new()
-            .storage_buffer(0, &gpu.vertices)
-            .storage_buffer(1, &gpu.indices)
-            .storage_buffer(2, &gpu.materials)
-            .storage_buffer(3, &gpu.lights)
-            .storage_buffer(4, &gpu.emitters)
-            .storage_buffer(5, &gpu.bvh_nodes)
-            .storage_buffer(6, &gpu.bvh_triangles)
-            .storage_buffer(7, &source_buffer)
-            .storage_buffer(8, &records)
-            .sampled(9, &[(textures.srgb_view, textures.sampler.raw)])
-            .sampled(10, &[(textures.linear_view, textures.sampler.raw)])
-            .storage_buffer(11, &emitted);
+
         // The same footprint as light_power's directional power: the disc the photons start on.
         let radius = scene.bounds.radius().max(1e-3);
         let push = Push {
@@ -313,19 +298,32 @@ impl PhotonTracer {
                 &[],
             )?,
             ctx: ctx.clone(),
-            writes,
             push,
             records,
             emitted,
-            _sources: source_buffer,
+            sources: source_buffer,
             settings: settings.clone(),
         })
     }
 
     /// Emits and traces every photon. Overwrites all records and emitted fluxes (earlier readers must be done);
     /// leaves both ComputeWrite.
-    pub fn record(&self, cmd: vk::CommandBuffer, timer: &mut GpuTimer) {
+    pub fn record(&self, cmd: vk::CommandBuffer, timer: &mut GpuTimer, gpu: &SceneGpu) {
         timer.begin(cmd, "photons");
+        let textures = &gpu.texture_arrays;
+        let writes = DescriptorWrites::new()
+            .storage_buffer(0, &gpu.vertices)
+            .storage_buffer(1, &gpu.indices)
+            .storage_buffer(2, &gpu.materials)
+            .storage_buffer(3, &gpu.lights)
+            .storage_buffer(4, &gpu.emitters)
+            .storage_buffer(5, &gpu.bvh_nodes)
+            .storage_buffer(6, &gpu.bvh_triangles)
+            .storage_buffer(7, &self.sources)
+            .storage_buffer(8, &self.records)
+            .sampled(9, &[(textures.srgb_view, textures.sampler.raw)])
+            .sampled(10, &[(textures.linear_view, textures.sampler.raw)])
+            .storage_buffer(11, &self.emitted);
         let mut push = self.push;
         for first in (0..self.settings.photons).step_by(CHUNK as usize) {
             if first > 0 {
@@ -344,7 +342,7 @@ impl PhotonTracer {
             let count = CHUNK.min(self.settings.photons - first);
             self.pipeline.dispatch(
                 cmd,
-                &self.writes,
+                &writes,
                 bytemuck::bytes_of(&push),
                 [count, 1, 1],
                 [GROUP, 1, 1],
