@@ -35,7 +35,7 @@ pub struct FrameResult {
 }
 
 /// Bytes of GPU memory a frame needs: per pixel the G-buffer (4 x RGBA32F + depth), direct radiance, the packed
-/// AOVs and their readback copy; the distance maps; the scene's buffers and textures.
+/// AOVs and their readback copy; the distance maps with their surfaces; the scene's buffers and textures.
 fn frame_bytes(scene: &Scene, settings: &FrameSettings) -> u64 {
     const BYTES_PER_PIXEL: u64 = 4 * 16 + 4 + 16 + 64 + 64;
     let pixels = settings.width as u64 * settings.height as u64;
@@ -44,9 +44,11 @@ fn frame_bytes(scene: &Scene, settings: &FrameSettings) -> u64 {
         .lights
         .iter()
         .partition::<Vec<_>, _>(|l| l.kind == crate::scene::LightKind::Directional);
-    let maps = 4
-        * (cube_texels * (6 * cubes.len().max(1) as u64 + 1)
-            + 4 * cube_texels * (orthos.len().max(1) as u64 + 1));
+    // Distance (4 bytes) and surface (16) per map texel, and one depth buffer (4) per map kind.
+    let maps = 20
+        * (6 * cube_texels * cubes.len().max(1) as u64
+            + 4 * cube_texels * orthos.len().max(1) as u64)
+        + 4 * (cube_texels + 4 * cube_texels);
     let scene_bytes = (scene.vertices.len() * std::mem::size_of::<crate::scene::Vertex>()
         + scene.indices.len() * 4) as u64
         + scene
@@ -95,7 +97,7 @@ impl Renderer {
         }
         let gpu = SceneGpu::upload(ctx, scene)?;
         Ok(Self {
-            impostors: Impostors::new(ctx, &gpu, settings.shadow_resolution)?,
+            impostors: Impostors::new(ctx, &gpu, &[], settings.shadow_resolution)?,
             gbuffer: GBuffer::new(ctx, settings.width, settings.height)?,
             direct: Direct::new(ctx, settings.width, settings.height)?,
             composite: Composite::new(ctx, settings.width, settings.height)?,
@@ -120,7 +122,7 @@ impl Renderer {
         ctx.submit_and_wait("frame", |cmd| {
             impostors.record(cmd, timer, scene);
             gbuffer.record(cmd, timer, scene, camera);
-            for maps in [&impostors.cubes, &impostors.orthos] {
+            for maps in impostors.images() {
                 image_barrier(
                     &ctx,
                     cmd,

@@ -1,13 +1,15 @@
 //! Distance impostors: radial-distance cube maps (R32F, point sampled) around probe centres, and an
-//! orthographic distance map per directional light. Probes are the point and spot lights for now, so each
-//! cube is its light's shadow map (and, later, the exact first-hit table of its photons).
+//! orthographic distance map per directional light, each texel with the surface's normal and material
+//! (RGBA32F). Probes are every point and spot light (its cube is its shadow map and the exact first-hit table of
+//! its photons), then the scene probes (`scene::probes`), cube index = light cubes + probe index.
 
 use crate::scene::gpu::{LightMap, SceneGpu};
 use crate::vk::{
-    begin_rendering, image_barrier, vk, Access, Context, DescriptorWrites, GpuTimer,
-    GraphicsPipeline, GraphicsPipelineDesc, Image, ImageDesc,
+    begin_rendering, buffer_barrier, image_barrier, vk, Access, Buffer, Context, DescriptorWrites,
+    GpuTimer, GraphicsPipeline, GraphicsPipelineDesc, Image, ImageDesc, MemoryLocation,
 };
 use anyhow::Result;
+use glam::Vec3;
 use std::sync::Arc;
 
 /// Stored where a texel sees no geometry: farther than anything, and finite.
@@ -30,11 +32,16 @@ pub struct Impostors {
     /// Six layers per cube probe, face order +X -X +Y -Y +Z -Z.
     pub cubes: Image,
     pub orthos: Image,
+    /// Normal (xyz, facing the probe) and material index (w) of the texels of `cubes` and `orthos`.
+    pub cube_surfaces: Image,
+    pub ortho_surfaces: Image,
+    /// Scene probe centres, after the light cubes.
+    probes: Vec<Vec3>,
     cube_depth: Image,
     ortho_depth: Image,
-    /// One single-layer view per cube face and per directional map, as render targets.
-    cube_targets: Vec<vk::ImageView>,
-    ortho_targets: Vec<vk::ImageView>,
+    /// (distance, surface) single-layer views per cube face and per directional map, as render targets.
+    cube_targets: Vec<[vk::ImageView; 2]>,
+    ortho_targets: Vec<[vk::ImageView; 2]>,
     /// 2D-array views of all layers, for `sampler2DArray` lookups.
     pub cube_array: vk::ImageView,
     pub ortho_array: vk::ImageView,
@@ -44,7 +51,9 @@ fn desc(name: &str, format: vk::Format, res: u32, layers: u32) -> ImageDesc {
     let usage = if format == vk::Format::D32_SFLOAT {
         vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT
     } else {
-        vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::SAMPLED
+        vk::ImageUsageFlags::COLOR_ATTACHMENT
+            | vk::ImageUsageFlags::SAMPLED
+            | vk::ImageUsageFlags::TRANSFER_SRC
     };
     ImageDesc {
         name: name.into(),
@@ -57,10 +66,28 @@ fn desc(name: &str, format: vk::Format, res: u32, layers: u32) -> ImageDesc {
 }
 
 impl Impostors {
-    /// `cube_res` texels per cube face side; directional maps get twice that (they cover the whole scene).
-    pub fn new(ctx: &Arc<Context>, scene: &SceneGpu, cube_res: u32) -> Result<Self> {
+    /// Cubes at the lights and at `probes`, `cube_res` texels per face side; directional maps get twice that
+    /// (they cover the whole scene).
+    pub fn new(
+        ctx: &Arc<Context>,
+        scene: &SceneGpu,
+        probes: &[Vec3],
+        cube_res: u32,
+    ) -> Result<Self> {
         let ortho_res = cube_res * 2;
-        let (n_cubes, n_orthos) = (scene.cube_count(), scene.ortho_count());
+        let (n_cubes, n_orthos) = (
+            scene.cube_count() + probes.len() as u32,
+            scene.ortho_count(),
+        );
+        let rgba = vk::Format::R32G32B32A32_SFLOAT;
+        let cube_surfaces = Image::new(
+            ctx,
+            desc("cube surfaces", rgba, cube_res, 6 * n_cubes.max(1)),
+        )?;
+        let ortho_surfaces = Image::new(
+            ctx,
+            desc("directional surfaces", rgba, ortho_res, n_orthos.max(1)),
+        )?;
         let cubes = Image::new(
             ctx,
             desc(
@@ -84,12 +111,13 @@ impl Impostors {
             ctx,
             desc("directional depth", vk::Format::D32_SFLOAT, ortho_res, 1),
         )?;
-        let cube_targets = (0..6 * n_cubes)
-            .map(|i| cubes.layer_view(i, 1))
-            .collect::<Result<_>>()?;
-        let ortho_targets = (0..n_orthos)
-            .map(|i| orthos.layer_view(i, 1))
-            .collect::<Result<_>>()?;
+        let targets = |distances: &Image, surfaces: &Image, count: u32| {
+            (0..count)
+                .map(|i| Ok([distances.layer_view(i, 1)?, surfaces.layer_view(i, 1)?]))
+                .collect::<Result<Vec<_>>>()
+        };
+        let cube_targets = targets(&cubes, &cube_surfaces, 6 * n_cubes)?;
+        let ortho_targets = targets(&orthos, &ortho_surfaces, n_orthos)?;
         let cube_array = cubes.layer_view(0, cubes.desc.layers)?;
         let ortho_array = orthos.layer_view(0, orthos.desc.layers)?;
         // One face per draw rather than multiview: lavapipe (Mesa 22.3) writes wrong layers with multiview.
@@ -100,8 +128,12 @@ impl Impostors {
                 vertex_shader: "distance_map.vert",
                 fragment_shader: "distance_map.frag",
                 vertex_stride: std::mem::size_of::<crate::scene::Vertex>() as u32,
-                attributes: &[(0, vk::Format::R32G32B32_SFLOAT, 0)],
-                color_formats: &[vk::Format::R32_SFLOAT],
+                attributes: &[
+                    (0, vk::Format::R32G32B32_SFLOAT, 0),
+                    (1, vk::Format::R32G32B32_SFLOAT, 12),
+                    (3, vk::Format::R32_UINT, 32),
+                ],
+                color_formats: &[vk::Format::R32_SFLOAT, rgba],
                 depth_format: Some(vk::Format::D32_SFLOAT),
                 bindings: &[],
                 push_bytes: std::mem::size_of::<Push>() as u32,
@@ -113,6 +145,9 @@ impl Impostors {
             pipeline,
             cubes,
             orthos,
+            cube_surfaces,
+            ortho_surfaces,
+            probes: probes.to_vec(),
             cube_depth,
             ortho_depth,
             cube_targets,
@@ -122,41 +157,107 @@ impl Impostors {
         })
     }
 
-    /// Renders every light's map. Leaves both map images in ColorAttachmentWrite (also when unused).
+    /// The texels of cube `cube` (faces in order, rows top first): radial distance and (normal, material), after
+    /// a submitted [`Impostors::record`]; `current` is the maps' access now. Waits for the copy, and leaves the maps
+    /// as they were.
+    pub fn read_cube(&self, cube: u32, current: Access) -> Result<Vec<(f32, [f32; 4])>> {
+        let ctx = &self.ctx;
+        let res = self.cubes.desc.width;
+        let texels = 6 * res as u64 * res as u64;
+        let readback = Buffer::new(
+            ctx,
+            "impostor readback",
+            texels * 20,
+            vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuToCpu,
+        )?;
+        ctx.submit_and_wait("impostor readback", |cmd| {
+            for (image, offset) in [(&self.cubes, 0), (&self.cube_surfaces, texels * 4)] {
+                image_barrier(ctx, cmd, image, current, Access::TransferSrc);
+                let region = [vk::BufferImageCopy::default()
+                    .buffer_offset(offset)
+                    .image_subresource(
+                        vk::ImageSubresourceLayers::default()
+                            .aspect_mask(vk::ImageAspectFlags::COLOR)
+                            .base_array_layer(6 * cube)
+                            .layer_count(6),
+                    )
+                    .image_extent(vk::Extent3D {
+                        width: res,
+                        height: res,
+                        depth: 1,
+                    })];
+                unsafe {
+                    ctx.device.cmd_copy_image_to_buffer(
+                        cmd,
+                        image.raw,
+                        vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                        readback.raw,
+                        &region,
+                    )
+                };
+                image_barrier(ctx, cmd, image, Access::TransferSrc, current);
+            }
+            buffer_barrier(ctx, cmd, &readback, Access::TransferDst, Access::HostRead);
+            Ok(())
+        })?;
+        let bytes = readback.mapped()?;
+        let (distances, surfaces) = bytes[..texels as usize * 20].split_at(texels as usize * 4);
+        let distances: &[f32] = bytemuck::cast_slice(distances);
+        let surfaces: &[[f32; 4]] = bytemuck::cast_slice(surfaces);
+        Ok(distances
+            .iter()
+            .copied()
+            .zip(surfaces.iter().copied())
+            .collect())
+    }
+
+    /// All map images: distances and surfaces, cubes and directional.
+    pub fn images(&self) -> [&Image; 4] {
+        [
+            &self.cubes,
+            &self.orthos,
+            &self.cube_surfaces,
+            &self.ortho_surfaces,
+        ]
+    }
+
+    /// Renders every map. Leaves all of [`Impostors::images`] in ColorAttachmentWrite (also when unused).
     pub fn record(&self, cmd: vk::CommandBuffer, timer: &mut GpuTimer, scene: &SceneGpu) {
         timer.begin(cmd, "impostors");
         let ctx = &self.ctx;
-        image_barrier(
-            ctx,
-            cmd,
-            &self.cubes,
-            Access::Undefined,
-            Access::ColorAttachmentWrite,
-        );
-        image_barrier(
-            ctx,
-            cmd,
-            &self.orthos,
-            Access::Undefined,
-            Access::ColorAttachmentWrite,
-        );
-        let (mut cube_depth_used, mut ortho_depth_used) = (false, false);
+        for image in self.images() {
+            image_barrier(
+                ctx,
+                cmd,
+                image,
+                Access::Undefined,
+                Access::ColorAttachmentWrite,
+            );
+        }
         let radius = scene.bounds.radius().max(1e-3);
-        for map in &scene.light_maps {
-            let (targets, depth, depth_used, mut push) = match *map {
-                LightMap::Cube { index, centre } => {
-                    let far = 2.0 * ((centre - scene.bounds.center()).length() + radius) + 1e-3;
-                    let push = Push {
-                        centre_near: [centre.x, centre.y, centre.z, far * 1e-5],
-                        dir_half: [0.0; 4],
-                        far_plane: far,
-                        ortho: 0,
-                        face: 0,
-                        _pad: 0,
-                    };
-                    let faces = &self.cube_targets[6 * index as usize..6 * index as usize + 6];
-                    (faces, &self.cube_depth, &mut cube_depth_used, push)
-                }
+        let cube = |index: u32, centre: Vec3| {
+            let far = 2.0 * ((centre - scene.bounds.center()).length() + radius) + 1e-3;
+            let push = Push {
+                centre_near: [centre.x, centre.y, centre.z, far * 1e-5],
+                dir_half: [0.0; 4],
+                far_plane: far,
+                ortho: 0,
+                face: 0,
+                _pad: 0,
+            };
+            (
+                &self.cube_targets[6 * index as usize..6 * index as usize + 6],
+                &self.cube_depth,
+                push,
+            )
+        };
+        let light_cubes = scene.cube_count();
+        let maps = scene
+            .light_maps
+            .iter()
+            .map(|map| match *map {
+                LightMap::Cube { index, centre } => cube(index, centre),
                 LightMap::Ortho {
                     index,
                     dir,
@@ -174,12 +275,24 @@ impl Impostors {
                     (
                         std::slice::from_ref(&self.ortho_targets[index as usize]),
                         &self.ortho_depth,
-                        &mut ortho_depth_used,
                         push,
                     )
                 }
+            })
+            .chain(
+                self.probes
+                    .iter()
+                    .enumerate()
+                    .map(|(i, &centre)| cube(light_cubes + i as u32, centre)),
+            );
+        let (mut cube_depth_used, mut ortho_depth_used) = (false, false);
+        for (targets, depth, mut push) in maps {
+            let depth_used = if push.ortho == 0 {
+                &mut cube_depth_used
+            } else {
+                &mut ortho_depth_used
             };
-            for (face, &target) in targets.iter().enumerate() {
+            for (face, target) in targets.iter().enumerate() {
                 // The depth buffer is reused from face to face: order the previous depth writes first.
                 let prev = if *depth_used {
                     Access::DepthAttachmentWrite
@@ -198,7 +311,7 @@ impl Impostors {
     fn draw(
         &self,
         cmd: vk::CommandBuffer,
-        target: vk::ImageView,
+        target: &[vk::ImageView; 2],
         depth: &Image,
         push: &Push,
         scene: &SceneGpu,
@@ -213,7 +326,7 @@ impl Impostors {
                 &self.ctx,
                 cmd,
                 extent,
-                &[(target, [EMPTY_DISTANCE; 4])],
+                &[(target[0], [EMPTY_DISTANCE; 4]), (target[1], [0.0; 4])],
                 depth.view,
             );
             self.pipeline.bind(

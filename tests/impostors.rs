@@ -1,0 +1,94 @@
+//! Distance impostors against exact ray casting: every texel of a cube around a light and around a scene
+//! probe stores the distance, normal and material of the surface the BVH finds along its centre direction.
+
+mod common;
+use common::gpu;
+use glam::Vec3;
+use photongi::passes::impostors::Impostors;
+use photongi::passes::raycast::{Query, Ray, RayCast};
+use photongi::scene::bvh::MISS;
+use photongi::scene::gpu::SceneGpu;
+use photongi::vk::{Access, GpuTimer};
+
+/// The direction through the centre of texel (i, j) of cube face `face` (Vulkan face table, row 0 on top).
+fn texel_direction(face: usize, i: u32, j: u32, res: u32) -> Vec3 {
+    let (sc, tc) = (
+        2.0 * (i as f32 + 0.5) / res as f32 - 1.0,
+        2.0 * (j as f32 + 0.5) / res as f32 - 1.0,
+    );
+    match face {
+        0 => Vec3::new(1.0, -tc, -sc),
+        1 => Vec3::new(-1.0, -tc, sc),
+        2 => Vec3::new(sc, 1.0, tc),
+        3 => Vec3::new(sc, -1.0, -tc),
+        4 => Vec3::new(sc, -tc, 1.0),
+        _ => Vec3::new(-sc, -tc, -1.0),
+    }
+    .normalize()
+}
+
+#[test]
+fn cube_texels_match_exact_hits_for_a_light_and_a_scene_probe() {
+    let scene = photongi::scene::load_default().unwrap();
+    let ctx = gpu::context();
+    let scene_gpu = SceneGpu::upload(&ctx, &scene).unwrap();
+    let probe = Vec3::new(0.3, 1.1, 0.4);
+    let res = 32;
+    let impostors = Impostors::new(&ctx, &scene_gpu, &[probe], res).unwrap();
+    let mut timer = GpuTimer::new(&ctx, 1).unwrap();
+    ctx.submit_and_wait("impostors", |cmd| {
+        impostors.record(cmd, &mut timer, &scene_gpu);
+        Ok(())
+    })
+    .unwrap();
+    let (vertices, triangles) = (
+        &scene.vertices,
+        photongi::scene::gpu::triangles_by_material(&scene),
+    );
+    let raycast = RayCast::new(&ctx).unwrap();
+    for (cube, centre) in [(0, scene.lights[0].position), (1, probe)] {
+        let texels = impostors
+            .read_cube(cube, Access::ColorAttachmentWrite)
+            .unwrap();
+        let rays: Vec<Ray> = (0..6 * res * res)
+            .map(|k| texel_direction((k / (res * res)) as usize, k % res, (k / res) % res, res))
+            .map(|d| Ray::new(centre, d, f32::INFINITY))
+            .collect();
+        let hits = raycast
+            .trace(&scene_gpu, &rays, Query::Closest)
+            .unwrap()
+            .hits;
+        let mut agree = 0;
+        for ((texel, hit), ray) in texels.iter().zip(&hits).zip(&rays) {
+            let (distance, surface) = *texel;
+            assert!(distance.is_finite() && surface.iter().all(|v| v.is_finite()));
+            if hit.triangle == MISS {
+                // The box is open at the front: nothing there, stored as farther than anything.
+                agree += usize::from(distance >= 1e29);
+                continue;
+            }
+            let t = triangles[hit.triangle as usize];
+            let p = t.map(|i| Vec3::from(vertices[i as usize].position));
+            let mut normal = (p[1] - p[0]).cross(p[2] - p[0]).normalize();
+            if normal.dot(Vec3::from(ray.dir)) > 0.0 {
+                normal = -normal;
+            }
+            let material = vertices[t[0] as usize].material as f32;
+            let same = (distance - hit.t).abs() < 1e-3 * hit.t
+                && (Vec3::new(surface[0], surface[1], surface[2]) - normal).length() < 1e-3
+                && surface[3] == material;
+            agree += usize::from(same);
+        }
+        // Texels on silhouettes may see the other surface than their exact centre ray: a few per edge at most.
+        let fraction = agree as f64 / texels.len() as f64;
+        eprintln!(
+            "cube {cube}: {agree} of {} texels agree with the exact hit ({fraction:.4})",
+            texels.len()
+        );
+        assert!(
+            fraction > 0.98,
+            "cube {cube}: only {fraction} of the texels agree with exact hits"
+        );
+    }
+    gpu::assert_no_validation_messages(&ctx);
+}
