@@ -126,8 +126,8 @@ fn emissive_quad_lights_a_plane_as_its_form_factor_says() {
     }
 }
 
-/// A closed cube seen from inside, every face emitting Le with albedo rho (faces turned inward).
-fn furnace(material: Material) -> Scene {
+/// The unit cube with its faces (winding and normals) turned inward: a closed room seen from inside.
+fn inward_cube() -> Geometry {
     let mut inside = common::gltf_builder::cube();
     inside
         .indices
@@ -138,6 +138,12 @@ fn furnace(material: Material) -> Scene {
     if let Some(n) = inside.normals.as_mut() {
         n.iter_mut().for_each(|v| *v = v.map(|c| -c));
     }
+    inside
+}
+
+/// A closed cube seen from inside, every face emitting Le with albedo rho.
+fn furnace(material: Material) -> Scene {
+    let inside = inward_cube();
     load(
         GltfBuilder::new()
             .material(material)
@@ -627,15 +633,8 @@ fn a_plate_in_a_uniformly_glowing_black_box_shows_the_brdf_albedo() {
                     .metallic(metallic)
                     .roughness(roughness),
             );
-        let mut inside = common::gltf_builder::cube();
-        inside
-            .indices
-            .as_mut()
-            .expect("indexed cube")
-            .chunks_exact_mut(3)
-            .for_each(|t| t.swap(1, 2));
         b = b
-            .mesh(inside, Some(0))
+            .mesh(inward_cube(), Some(0))
             .node(Node::new().mesh(0).scale([20.0; 3]));
         b = b.mesh(plane(2.0), Some(1)).node(Node::new().mesh(1));
         let scene = load(b);

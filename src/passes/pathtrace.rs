@@ -6,8 +6,8 @@ use crate::output::{Image as OutImage, Layer};
 use crate::scene::gpu::SceneGpu;
 use crate::scene::Camera;
 use crate::vk::{
-    buffer_barrier, vk, Access, Binding, Buffer, ComputePipeline, Context, DescriptorWrites,
-    GpuTimer, MemoryLocation,
+    buffer_barrier, vk, Access, Buffer, ComputePipeline, Context, DescriptorWrites, GpuTimer,
+    MemoryLocation,
 };
 use anyhow::{bail, Result};
 use std::sync::Arc;
@@ -73,10 +73,7 @@ pub struct Reference {
 impl PathTracer {
     pub fn new(ctx: &Arc<Context>, width: u32, height: u32) -> Result<Self> {
         let bytes = width as u64 * height as u64 * FLOATS_PER_PIXEL as u64 * 4;
-        let bindings: Vec<Binding> = (0..9)
-            .map(Binding::storage_buffer)
-            .chain([Binding::sampled(9, 1), Binding::sampled(10, 1)])
-            .collect();
+        let bindings = SceneGpu::bindings(&[7, 8]);
         let usage = vk::BufferUsageFlags::STORAGE_BUFFER
             | vk::BufferUsageFlags::TRANSFER_SRC
             | vk::BufferUsageFlags::TRANSFER_DST;
@@ -133,30 +130,11 @@ impl PathTracer {
             bail!("the reference needs at least 1 sample per pixel and a max depth of at least 1");
         }
         let ctx = self.ctx.clone();
-        let writes = DescriptorWrites::new()
-            .storage_buffer(0, &scene.vertices)
-            .storage_buffer(1, &scene.indices)
-            .storage_buffer(2, &scene.materials)
-            .storage_buffer(3, &scene.lights)
-            .storage_buffer(4, &scene.emitters)
-            .storage_buffer(5, &scene.bvh_nodes)
-            .storage_buffer(6, &scene.bvh_triangles)
-            .storage_buffer(7, &self.sums)
-            .storage_buffer(8, &self.ray_count)
-            .sampled(
-                9,
-                &[(
-                    scene.texture_arrays.srgb_view,
-                    scene.texture_arrays.sampler.raw,
-                )],
-            )
-            .sampled(
-                10,
-                &[(
-                    scene.texture_arrays.linear_view,
-                    scene.texture_arrays.sampler.raw,
-                )],
-            );
+        let writes = scene.bind(
+            DescriptorWrites::new()
+                .storage_buffer(7, &self.sums)
+                .storage_buffer(8, &self.ray_count),
+        );
         let (w, h) = (self.width, self.height);
         let mut push = Push {
             eye_epsilon: camera

@@ -8,8 +8,8 @@ use crate::scene::gpu::SceneGpu;
 use crate::scene::light_power::ScenePower;
 use crate::scene::Scene;
 use crate::vk::{
-    buffer_barrier, vk, Access, Binding, Buffer, ComputePipeline, Context, DescriptorWrites,
-    GpuTimer, MemoryLocation,
+    buffer_barrier, vk, Access, Buffer, ComputePipeline, Context, DescriptorWrites, GpuTimer,
+    MemoryLocation,
 };
 use anyhow::{bail, ensure, Result};
 use glam::Vec3;
@@ -267,14 +267,7 @@ impl PhotonTracer {
             MemoryLocation::GpuOnly,
         )?;
 
-        let bindings: Vec<Binding> = (0..9)
-            .map(Binding::storage_buffer)
-            .chain([
-                Binding::sampled(9, 1),
-                Binding::sampled(10, 1),
-                Binding::storage_buffer(11),
-            ])
-            .collect();
+        let bindings = SceneGpu::bindings(&[7, 8, 11]);
 
         // The same footprint as light_power's directional power: the disc the photons start on.
         let radius = scene.bounds.radius().max(1e-3);
@@ -310,20 +303,12 @@ impl PhotonTracer {
     /// leaves both ComputeWrite.
     pub fn record(&self, cmd: vk::CommandBuffer, timer: &mut GpuTimer, gpu: &SceneGpu) {
         timer.begin(cmd, "photons");
-        let textures = &gpu.texture_arrays;
-        let writes = DescriptorWrites::new()
-            .storage_buffer(0, &gpu.vertices)
-            .storage_buffer(1, &gpu.indices)
-            .storage_buffer(2, &gpu.materials)
-            .storage_buffer(3, &gpu.lights)
-            .storage_buffer(4, &gpu.emitters)
-            .storage_buffer(5, &gpu.bvh_nodes)
-            .storage_buffer(6, &gpu.bvh_triangles)
-            .storage_buffer(7, &self.sources)
-            .storage_buffer(8, &self.records)
-            .sampled(9, &[(textures.srgb_view, textures.sampler.raw)])
-            .sampled(10, &[(textures.linear_view, textures.sampler.raw)])
-            .storage_buffer(11, &self.emitted);
+        let writes = gpu.bind(
+            DescriptorWrites::new()
+                .storage_buffer(7, &self.sources)
+                .storage_buffer(8, &self.records)
+                .storage_buffer(11, &self.emitted),
+        );
         let mut push = self.push;
         for first in (0..self.settings.photons).step_by(CHUNK as usize) {
             if first > 0 {

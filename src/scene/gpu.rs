@@ -5,7 +5,7 @@ use super::bvh::Bvh;
 use super::emitters::emitter_table;
 use super::texture_arrays::TextureArrays;
 use super::{LightKind, Scene, TextureRef};
-use crate::vk::{vk, Buffer, Context, Image, ImageDesc, Sampler};
+use crate::vk::{vk, Binding, Buffer, Context, DescriptorWrites, Image, ImageDesc, Sampler};
 use anyhow::Result;
 use std::sync::Arc;
 
@@ -354,6 +354,31 @@ impl SceneGpu {
             texture_arrays,
             bounds: scene.bounds,
         })
+    }
+
+    /// `writes` plus the scene as compute shaders read it: scene_hits.glsl's buffers at bindings 0-4, the BVH
+    /// at 5-6 and the texture arrays at 9-10 (the pass's own resources take 7-8 and 11 on).
+    pub fn bind(&self, writes: DescriptorWrites) -> DescriptorWrites {
+        let t = &self.texture_arrays;
+        writes
+            .storage_buffer(0, &self.vertices)
+            .storage_buffer(1, &self.indices)
+            .storage_buffer(2, &self.materials)
+            .storage_buffer(3, &self.lights)
+            .storage_buffer(4, &self.emitters)
+            .storage_buffer(5, &self.bvh_nodes)
+            .storage_buffer(6, &self.bvh_triangles)
+            .sampled(9, &[(t.srgb_view, t.sampler.raw)])
+            .sampled(10, &[(t.linear_view, t.sampler.raw)])
+    }
+
+    /// The bindings of [`SceneGpu::bind`] with the pass's own storage buffers `own`.
+    pub fn bindings(own: &[u32]) -> Vec<Binding> {
+        (0..7)
+            .chain(own.iter().copied())
+            .map(Binding::storage_buffer)
+            .chain([Binding::sampled(9, 1), Binding::sampled(10, 1)])
+            .collect()
     }
 
     pub fn cube_count(&self) -> u32 {
