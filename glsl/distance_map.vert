@@ -2,15 +2,13 @@
 #extension GL_GOOGLE_include_directive : require
 // Renders scene triangles into a distance map: cube face `face` around `centre`, or (ortho = 1) an
 // orthographic view along a directional light. Besides the distance, each texel keeps the surface's normal and
-// material: what a photon tracer needs at an impostor hit.
+// triangle: what a photon tracer needs at an impostor hit.
 #include "distance_map.glsl"
 
 layout(location = 0) in vec3 position;
 layout(location = 1) in vec3 normal;
-layout(location = 3) in uint material;
 layout(location = 0) out vec3 from_centre;
 layout(location = 1) out vec3 surface_normal;
-layout(location = 2) flat out uint surface_material;
 
 layout(push_constant) uniform Push {
     vec4 centre_near;   // xyz: cube centre or ortho map centre; w: near plane (cube)
@@ -24,7 +22,6 @@ void main() {
     vec3 d = position - pc.centre_near.xyz;
     from_centre = d;
     surface_normal = normal;
-    surface_material = material;
     if (pc.ortho == 0u) {
         vec3 f = cube_face_coords(pc.face, d);
         float n = pc.centre_near.w, fa = pc.far_plane;

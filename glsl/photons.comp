@@ -1,11 +1,12 @@
 #version 460
 #extension GL_GOOGLE_include_directive : require
-// Photon emission and the `exact` tracer (DESIGN.md "A frame" step 3): one invocation per photon,
+// Photon emission and tracing (DESIGN.md "A frame" step 3): one invocation per photon,
 // deterministic from (photon index, seed). A photon belongs to one source (a punctual light, or all emissive
 // triangles as one), whose photon range the CPU sized by power; its start comes from a rotated Kronecker
 // sequence (Roberts' R2 for punctual lights, R5 for emissive triangles) over its index within the source.
-// It is then traced through the BVH for up to max_bounces hits, recording each hit before the material
-// scatters it (sample_bsdf) or Russian roulette ends it.
+// It is then traced by the tracer of tracers.glsl for up to max_bounces hits, recording each hit before the
+// material scatters it (sample_bsdf) or Russian roulette ends it. With an impostor tracer, the first segment
+// of a point, spot or directional light's photon is a lookup in the light's own map instead.
 // Photons carry importance the other way round from camera paths; with the symmetric BSDF of bsdf.glsl and no
 // shading-normal correction, the same sampling serves both.
 
@@ -19,6 +20,9 @@
 #include "bvh.glsl"
 #include "textures.glsl"
 #include "scene_hits.glsl"
+#define IMPOSTOR_BINDING 12
+#include "impostors.glsl"
+#include "tracers.glsl"
 #include "photon_records.glsl"
 
 layout(local_size_x = 64) in;
@@ -33,7 +37,7 @@ layout(std430, binding = 8) writeonly buffer Records { PhotonRecord records[]; }
 layout(std430, binding = 11) writeonly buffer Emitted { PhotonEmitted emitted[]; };
 
 layout(push_constant) uniform Push {
-    vec4 centre_footprint;  // scene centre; w: radius of the disc directional photons start on
+    vec4 centre_footprint;  // scene centre; w: radius of the disc directional photons start on (scene radius)
     float epsilon;          // ray offset against self-intersection (scene-scaled)
     float emitter_total;    // sum over emitters of area x luminance(emission factor)
     uint photon_count;
@@ -118,20 +122,41 @@ void emit(Source src, uint j, out vec3 origin, out vec3 dir, out vec3 flux) {
     flux = l.intensity_map.rgb * ramp * ramp * 2.0 * PI * (1.0 - cos_outer) / n;
 }
 
+// The first segment of a photon from light src: a lookup in the light's own map for the impostor tracers.
+bool trace_first(Source src, vec3 origin, vec3 dir, out RayHit rh) {
+    if (TRACER != TRACER_EXACT && src.light != SOURCE_EMISSIVE) {
+        Light l = lights[src.light];
+        uint map = uint(l.intensity_map.w + 0.5);
+        bool found = light_type(l) == LIGHT_DIRECTIONAL
+            ? impostor_lookup_ortho(map, dir, l.cone_ortho.xyz, l.cone_ortho.w, origin, pc.epsilon, rh)
+            : impostor_lookup_from_centre(map, origin, dir, pc.epsilon, rh);
+        // Texels at a silhouette may name a triangle the ray just misses: the tracer decides those.
+        if (found) return true;
+    }
+    return trace_segment(origin, dir, pc.epsilon, rh);
+}
+
 void main() {
     uint photon = pc.first_photon + gl_GlobalInvocationID.x;
     if (photon >= pc.photon_count) return;
+    trace_scene_radius = pc.centre_footprint.w;
     Source src = source_of(photon);
     vec3 origin, dir, flux;
     emit(src, photon - src.first, origin, dir, flux);
     vec3 emitted_flux = flux;
     Rng rng = rng_seed(photon, pc.seed, 0u);
     uint base = photon * pc.max_bounces;
-    uint hits = 0u;
+    uint hits = 0u, segments = 0u;
+    vec3 escape_origin = vec3(0.0), escape_dir = vec3(0.0);
     bool specular_only = true;
     while (hits < pc.max_bounces) {
         RayHit rh;
-        if (!trace_closest(origin, dir, 1e30, rh)) break;
+        ++segments;
+        if (!(hits == 0u ? trace_first(src, origin, dir, rh) : trace_segment(origin, dir, pc.epsilon, rh))) {
+            escape_origin = origin;
+            escape_dir = dir;
+            break;
+        }
         Hit h = surface(rh);
         vec3 v = -dir;
         bool front = dot(h.ng, v) > 0.0;
@@ -155,7 +180,7 @@ void main() {
         origin = h.p + (dot(bs.dir, ng) > 0.0 ? ng : -ng) * pc.epsilon;
         dir = bs.dir;
     }
-    emitted[photon] = PhotonEmitted(emitted_flux, hits);
+    emitted[photon] = PhotonEmitted(emitted_flux, hits, escape_origin, segments, escape_dir, impostor_fetches);
     for (uint k = hits; k < pc.max_bounces; ++k) {
         records[base + k] = PhotonRecord(vec3(0.0), PHOTON_UNUSED, vec3(0.0), 0u, vec3(0.0), 0.0, vec3(0.0), 0.0);
     }

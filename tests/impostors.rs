@@ -1,5 +1,6 @@
 //! Distance impostors against exact ray casting: every texel of a cube around a light and around a scene
-//! probe stores the distance, normal and material of the surface the BVH finds along its centre direction.
+//! probe stores the distance, shading normal and triangle of the surface the BVH finds along its centre
+//! direction.
 
 mod common;
 use common::gpu;
@@ -67,16 +68,12 @@ fn cube_texels_match_exact_hits_for_a_light_and_a_scene_probe() {
                 agree += usize::from(distance >= 1e29);
                 continue;
             }
+            // The Cornell box is flat shaded: every vertex of a triangle has its normal.
             let t = triangles[hit.triangle as usize];
-            let p = t.map(|i| Vec3::from(vertices[i as usize].position));
-            let mut normal = (p[1] - p[0]).cross(p[2] - p[0]).normalize();
-            if normal.dot(Vec3::from(ray.dir)) > 0.0 {
-                normal = -normal;
-            }
-            let material = vertices[t[0] as usize].material as f32;
+            let normal = Vec3::from(vertices[t[0] as usize].normal);
             let same = (distance - hit.t).abs() < 1e-3 * hit.t
                 && (Vec3::new(surface[0], surface[1], surface[2]) - normal).length() < 1e-3
-                && surface[3] == material;
+                && surface[3] == hit.triangle as f32;
             agree += usize::from(same);
         }
         // Texels on silhouettes may see the other surface than their exact centre ray: a few per edge at most.

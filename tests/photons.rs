@@ -6,11 +6,13 @@ mod common;
 use common::gltf_builder::{cube, plane, GltfBuilder, Light, Material, Node};
 use common::gpu::{assert_no_validation_messages, context};
 use glam::Vec3;
-use photongi::passes::photons::{PhotonReadback, PhotonSettings, PhotonTracer};
+use photongi::passes::impostors::Impostors;
+use photongi::passes::photons::{
+    trace_photons, PhotonReadback, PhotonSettings, PhotonTracer, Tracer, TracerSettings,
+};
 use photongi::scene::gpu::SceneGpu;
 use photongi::scene::light_power::ScenePower;
 use photongi::scene::{self, Scene};
-use photongi::vk::GpuTimer;
 use std::f64::consts::PI;
 
 const PHOTONS: u32 = 20_000;
@@ -31,6 +33,7 @@ fn settings(seed: u32) -> PhotonSettings {
         photons: PHOTONS,
         max_bounces: 8,
         seed,
+        tracing: TracerSettings::with(Tracer::Exact),
     }
 }
 
@@ -92,14 +95,10 @@ fn mirror_scene() -> Scene {
 fn trace(scene: &Scene, settings: &PhotonSettings) -> PhotonReadback {
     let ctx = context();
     let gpu = SceneGpu::upload(&ctx, scene).unwrap();
-    let tracer = PhotonTracer::new(&ctx, &gpu, scene, settings).unwrap();
-    let mut timer = GpuTimer::new(&ctx, 1).unwrap();
-    ctx.submit_and_wait("photons", |cmd| {
-        tracer.record(cmd, &mut timer, &gpu);
-        Ok(())
-    })
-    .unwrap();
-    let photons = tracer.read().unwrap();
+    let impostors = Impostors::new(&ctx, &gpu, &[], 64).unwrap();
+    let photons = trace_photons(&ctx, &gpu, scene, &impostors, settings)
+        .unwrap()
+        .photons;
     assert_no_validation_messages(&ctx);
     assert_eq!(
         photons.records.len(),
@@ -292,7 +291,7 @@ fn too_many_photons_is_a_clear_error() {
     let settings = PhotonSettings {
         photons: u32::MAX,
         max_bounces: 16,
-        seed: 0,
+        ..PhotonSettings::default()
     };
     let error = PhotonTracer::new(&ctx, &gpu, &scene, &settings)
         .err()

@@ -17,6 +17,18 @@ vec3 cube_face_coords(uint face, vec3 d) {
     }
 }
 
+// The unit direction through face coordinates (sc, tc) in [-1, 1] of `face` (inverse of cube_face_coords).
+vec3 cube_face_direction(uint face, vec2 st) {
+    switch (face) {
+        case 0u: return normalize(vec3(1.0, -st.y, -st.x));
+        case 1u: return normalize(vec3(-1.0, -st.y, st.x));
+        case 2u: return normalize(vec3(st.x, 1.0, st.y));
+        case 3u: return normalize(vec3(st.x, -1.0, -st.y));
+        case 4u: return normalize(vec3(st.x, -st.y, 1.0));
+        default: return normalize(vec3(-st.x, -st.y, -1.0));
+    }
+}
+
 // The face a direction falls on (major axis; ties to the lower face index).
 uint cube_face_of(vec3 d) {
     vec3 a = abs(d);

@@ -23,10 +23,15 @@ const uint PHOTON_BOUNCES_MASK = 0xffu;
 const uint PHOTON_SPECULAR_ONLY = 0x100u;
 const uint PHOTON_UNUSED = 0xffffffffu;
 
-// Per photon: the flux it left its light with (W) and its number of records.
+// Per photon: the flux it left its light with (W), its number of records, the ray it escaped the scene along
+// (escape_dir 0 when it did not escape), the segments it traced and the impostor texels fetched for them.
 struct PhotonEmitted {
     vec3 flux;
     uint hits;
+    vec3 escape_origin;
+    uint segments;
+    vec3 escape_dir;
+    uint fetches;
 };
 
 #endif

@@ -1,19 +1,23 @@
 //! Distance impostors: radial-distance cube maps (R32F, point sampled) around probe centres, and an
-//! orthographic distance map per directional light, each texel with the surface's normal and material
-//! (RGBA32F). Probes are every point and spot light (its cube is its shadow map and the exact first-hit table of
+//! orthographic distance map per directional light, each texel with the surface's shading normal and triangle
+//! index (RGBA32F). Probes are every point and spot light (its cube is its shadow map and the exact first-hit table of
 //! its photons), then the scene probes (`scene::probes`), cube index = light cubes + probe index.
 
 use crate::scene::gpu::{LightMap, SceneGpu};
 use crate::vk::{
-    begin_rendering, buffer_barrier, image_barrier, vk, Access, Buffer, Context, DescriptorWrites,
-    GpuTimer, GraphicsPipeline, GraphicsPipelineDesc, Image, ImageDesc, MemoryLocation,
+    begin_rendering, buffer_barrier, image_barrier, vk, Access, Binding, Buffer, Context,
+    DescriptorWrites, GpuTimer, GraphicsPipeline, GraphicsPipelineDesc, Image, ImageDesc,
+    MemoryLocation, Sampler,
 };
-use anyhow::Result;
+use anyhow::{ensure, Result};
 use glam::Vec3;
 use std::sync::Arc;
 
 /// Stored where a texel sees no geometry: farther than anything, and finite.
 const EMPTY_DISTANCE: f32 = 1e30;
+
+/// Texels keep their triangle index in a float, exact up to 2^24.
+const MAX_TRIANGLES: u32 = 1 << 24;
 
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
@@ -32,11 +36,15 @@ pub struct Impostors {
     /// Six layers per cube probe, face order +X -X +Y -Y +Z -Z.
     pub cubes: Image,
     pub orthos: Image,
-    /// Normal (xyz, facing the probe) and material index (w) of the texels of `cubes` and `orthos`.
+    /// Shading normal (xyz, as authored) and triangle index (w, as a float) of the texels of `cubes` and `orthos`.
     pub cube_surfaces: Image,
     pub ortho_surfaces: Image,
     /// Scene probe centres, after the light cubes.
     probes: Vec<Vec3>,
+    /// Every cube's centre for the tracers (`ImpostorCentres` of glsl/common/impostors.glsl): a header with the
+    /// cube count, then one vec4 per cube, light cubes first.
+    pub centres: Buffer,
+    cube_count: u32,
     cube_depth: Image,
     ortho_depth: Image,
     /// (distance, surface) single-layer views per cube face and per directional map, as render targets.
@@ -45,6 +53,10 @@ pub struct Impostors {
     /// 2D-array views of all layers, for `sampler2DArray` lookups.
     pub cube_array: vk::ImageView,
     pub ortho_array: vk::ImageView,
+    cube_surface_array: vk::ImageView,
+    ortho_surface_array: vk::ImageView,
+    /// Point sampling: distances are never filtered.
+    nearest: Sampler,
 }
 
 fn desc(name: &str, format: vk::Format, res: u32, layers: u32) -> ImageDesc {
@@ -74,6 +86,11 @@ impl Impostors {
         probes: &[Vec3],
         cube_res: u32,
     ) -> Result<Self> {
+        let triangles: u32 = scene.draws.iter().map(|d| d.index_count / 3).sum();
+        ensure!(
+            triangles <= MAX_TRIANGLES,
+            "the scene has {triangles} triangles; impostor texels name their triangle exactly for at most {MAX_TRIANGLES}"
+        );
         let ortho_res = cube_res * 2;
         let (n_cubes, n_orthos) = (
             scene.cube_count() + probes.len() as u32,
@@ -120,6 +137,25 @@ impl Impostors {
         let ortho_targets = targets(&orthos, &ortho_surfaces, n_orthos)?;
         let cube_array = cubes.layer_view(0, cubes.desc.layers)?;
         let ortho_array = orthos.layer_view(0, orthos.desc.layers)?;
+        let cube_surface_array = cube_surfaces.layer_view(0, cube_surfaces.desc.layers)?;
+        let ortho_surface_array = ortho_surfaces.layer_view(0, ortho_surfaces.desc.layers)?;
+        let mut centres = vec![[0.0f32; 4]; 1 + n_cubes as usize];
+        for map in &scene.light_maps {
+            if let LightMap::Cube { index, centre } = *map {
+                centres[1 + index as usize] = centre.extend(0.0).into();
+            }
+        }
+        for (i, probe) in probes.iter().enumerate() {
+            centres[1 + scene.cube_count() as usize + i] = probe.extend(0.0).into();
+        }
+        // The header's count as a uint, as the shader reads it.
+        centres[0][0] = f32::from_bits(n_cubes);
+        let centres = Buffer::with_data(
+            ctx,
+            "impostor centres",
+            bytemuck::cast_slice(&centres),
+            vk::BufferUsageFlags::STORAGE_BUFFER,
+        )?;
         // One face per draw rather than multiview: lavapipe (Mesa 22.3) writes wrong layers with multiview.
         let pipeline = GraphicsPipeline::new(
             ctx,
@@ -131,7 +167,6 @@ impl Impostors {
                 attributes: &[
                     (0, vk::Format::R32G32B32_SFLOAT, 0),
                     (1, vk::Format::R32G32B32_SFLOAT, 12),
-                    (3, vk::Format::R32_UINT, 32),
                 ],
                 color_formats: &[vk::Format::R32_SFLOAT, rgba],
                 depth_format: Some(vk::Format::D32_SFLOAT),
@@ -148,16 +183,21 @@ impl Impostors {
             cube_surfaces,
             ortho_surfaces,
             probes: probes.to_vec(),
+            centres,
+            cube_count: n_cubes,
             cube_depth,
             ortho_depth,
             cube_targets,
             ortho_targets,
             cube_array,
             ortho_array,
+            cube_surface_array,
+            ortho_surface_array,
+            nearest: Sampler::nearest_clamped(ctx, "impostor texels")?,
         })
     }
 
-    /// The texels of cube `cube` (faces in order, rows top first): radial distance and (normal, material), after
+    /// The texels of cube `cube` (faces in order, rows top first): radial distance and (normal, triangle), after
     /// a submitted [`Impostors::record`]; `current` is the maps' access now. Waits for the copy, and leaves the maps
     /// as they were.
     pub fn read_cube(&self, cube: u32, current: Access) -> Result<Vec<(f32, [f32; 4])>> {
@@ -210,6 +250,34 @@ impl Impostors {
             .copied()
             .zip(surfaces.iter().copied())
             .collect())
+    }
+
+    /// Number of cubes: the light cubes, then the scene probes.
+    pub fn cube_count(&self) -> u32 {
+        self.cube_count
+    }
+
+    /// The five bindings of glsl/common/impostors.glsl from `first` on.
+    pub fn bindings(first: u32) -> [Binding; 5] {
+        [
+            Binding::sampled(first, 1),
+            Binding::sampled(first + 1, 1),
+            Binding::storage_buffer(first + 2),
+            Binding::sampled(first + 3, 1),
+            Binding::sampled(first + 4, 1),
+        ]
+    }
+
+    /// Binds the maps as glsl/common/impostors.glsl reads them (IMPOSTOR_BINDING = `first`); they must be
+    /// ComputeSampled.
+    pub fn bind(&self, writes: DescriptorWrites, first: u32) -> DescriptorWrites {
+        let s = self.nearest.raw;
+        writes
+            .sampled(first, &[(self.cube_array, s)])
+            .sampled(first + 1, &[(self.cube_surface_array, s)])
+            .storage_buffer(first + 2, &self.centres)
+            .sampled(first + 3, &[(self.ortho_array, s)])
+            .sampled(first + 4, &[(self.ortho_surface_array, s)])
     }
 
     /// All map images: distances and surfaces, cubes and directional.

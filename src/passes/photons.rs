@@ -1,19 +1,135 @@
-//! Photons (compute, glsl/photons.comp): emission from every light in proportion to its power, and the `exact`
-//! tracer, which follows each photon through the scene BVH and records every hit (DESIGN.md "A frame" step 3).
+//! Photons (compute, glsl/photons.comp): emission from every light in proportion to its power, and tracing
+//! with the selected [`Tracer`] (glsl/common/tracers.glsl), recording every hit (DESIGN.md "A frame" step 3).
 //! One invocation per photon, deterministic from (photon index, seed); photons are dispatched in chunks so
 //! that no dispatch runs long.
 
+use super::impostors::Impostors;
 use crate::scene::emitters::luminance;
 use crate::scene::gpu::SceneGpu;
 use crate::scene::light_power::ScenePower;
 use crate::scene::Scene;
 use crate::vk::{
-    buffer_barrier, vk, Access, Buffer, ComputePipeline, Context, DescriptorWrites, GpuTimer,
-    MemoryLocation,
+    buffer_barrier, image_barrier, vk, Access, Buffer, ComputePipeline, Context, DescriptorWrites,
+    GpuTimer, MemoryLocation, PassTiming,
 };
 use anyhow::{bail, ensure, Result};
 use glam::Vec3;
 use std::sync::Arc;
+
+/// How photon segments find their hits (DESIGN.md "Tracers").
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Tracer {
+    /// BVH ray-triangle intersection: the reference.
+    Exact,
+    /// The poster's fan-partition initial point, then Szirmay-Kalos refinement in the nearest probe.
+    Fan,
+    /// The baseline: Szirmay-Kalos search from the ray origin in every impostor.
+    Yao2010,
+}
+
+impl Tracer {
+    pub const ALL: [Tracer; 3] = [Tracer::Fan, Tracer::Yao2010, Tracer::Exact];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Tracer::Exact => "exact",
+            Tracer::Fan => "fan",
+            Tracer::Yao2010 => "yao2010",
+        }
+    }
+
+    fn spec_id(self) -> u32 {
+        match self {
+            Tracer::Exact => 0,
+            Tracer::Fan => 1,
+            Tracer::Yao2010 => 2,
+        }
+    }
+}
+
+/// Parameters of the impostor tracers (specialization constants of glsl/common/tracers.glsl).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TracerSettings {
+    pub tracer: Tracer,
+    /// Fan: intervals M per level.
+    pub fan_intervals: u32,
+    /// Fan: levels L of the cascade at most.
+    pub fan_levels: u32,
+    /// Fan: the cascade stops when the best energy changes by less than this fraction.
+    pub fan_tolerance: f32,
+    /// Fan: linear search steps of the refinement in the probe nearest the initial point.
+    pub search_steps: u32,
+    /// Both: regula falsi iterations of a refinement.
+    pub secant_steps: u32,
+    /// yao2010: linear search steps per impostor, from min (rays away from the centre) to max (toward it).
+    pub yao_min_steps: u32,
+    pub yao_max_steps: u32,
+}
+
+impl Default for TracerSettings {
+    fn default() -> Self {
+        Self {
+            tracer: Tracer::Fan,
+            fan_intervals: 8,
+            fan_levels: 4,
+            fan_tolerance: 0.05,
+            search_steps: 8,
+            secant_steps: 6,
+            yao_min_steps: 10,
+            yao_max_steps: 30,
+        }
+    }
+}
+
+impl TracerSettings {
+    pub fn with(tracer: Tracer) -> Self {
+        Self {
+            tracer,
+            ..Self::default()
+        }
+    }
+
+    pub fn validate(&self) -> Result<()> {
+        ensure!(
+            (2..=64).contains(&self.fan_intervals),
+            "fan intervals {} outside 2..=64",
+            self.fan_intervals
+        );
+        ensure!(
+            (1..=16).contains(&self.fan_levels),
+            "fan levels {} outside 1..=16",
+            self.fan_levels
+        );
+        ensure!(
+            self.fan_tolerance.is_finite() && self.fan_tolerance >= 0.0,
+            "fan tolerance {} is not a non-negative number",
+            self.fan_tolerance
+        );
+        for (name, steps) in [
+            ("search steps", self.search_steps),
+            ("secant steps", self.secant_steps),
+            ("yao2010 min steps", self.yao_min_steps),
+            ("yao2010 max steps", self.yao_max_steps),
+        ] {
+            ensure!((1..=256).contains(&steps), "{name} {steps} outside 1..=256");
+        }
+        Ok(())
+    }
+
+    /// The specialization constants, ids 0.. of tracers.glsl.
+    pub fn spec(&self) -> [u32; 8] {
+        [
+            self.tracer.spec_id(),
+            self.fan_intervals,
+            self.fan_levels,
+            self.fan_tolerance.to_bits(),
+            self.search_steps,
+            self.secant_steps,
+            self.yao_min_steps,
+            self.yao_max_steps,
+        ]
+    }
+}
 
 #[derive(Clone, Debug)]
 pub struct PhotonSettings {
@@ -22,6 +138,7 @@ pub struct PhotonSettings {
     /// Hits recorded (and traced) per photon at most.
     pub max_bounces: u32,
     pub seed: u32,
+    pub tracing: TracerSettings,
 }
 
 impl Default for PhotonSettings {
@@ -30,6 +147,7 @@ impl Default for PhotonSettings {
             photons: 1 << 16,
             max_bounces: 8,
             seed: 0,
+            tracing: TracerSettings::default(),
         }
     }
 }
@@ -87,6 +205,10 @@ impl PhotonRecord {
 struct Emitted {
     flux: [f32; 3],
     hits: u32,
+    escape_origin: [f32; 3],
+    segments: u32,
+    escape_dir: [f32; 3],
+    fetches: u32,
 }
 
 /// `Source` of photons.comp: photons `first .. first + count` come from light `light`.
@@ -116,6 +238,9 @@ struct Push {
     emitter_count: u32,
 }
 
+/// IMPOSTOR_BINDING of photons.comp.
+const IMPOSTOR_BINDING: u32 = 12;
+
 /// Photons per dispatch.
 const CHUNK: u32 = 1 << 16;
 const GROUP: u32 = 64;
@@ -127,6 +252,12 @@ pub struct PhotonReadback {
     /// `max_bounces` slots per photon, photon after photon; a photon's hits in path order, then unused slots.
     pub records: Vec<PhotonRecord>,
     pub max_bounces: u32,
+    /// Segments traced (hits and escapes), over all photons.
+    pub segments: u64,
+    /// Impostor texels fetched for them (0 for the exact tracer).
+    pub fetches: u64,
+    /// The rays photons left the scene along: (origin, unit direction).
+    pub escapes: Vec<(Vec3, Vec3)>,
 }
 
 impl PhotonReadback {
@@ -179,7 +310,7 @@ pub fn photon_counts(power: &ScenePower, photons: u32) -> Result<Vec<u32>> {
     Ok(counts)
 }
 
-/// Emits and traces photons with the exact (BVH) tracer, for the [`SceneGpu`] it was made with.
+/// Emits and traces photons with a [`Tracer`], for the [`SceneGpu`] and [`Impostors`] it was made with.
 pub struct PhotonTracer {
     ctx: Arc<Context>,
     pipeline: ComputePipeline,
@@ -202,7 +333,9 @@ impl PhotonTracer {
             photons,
             max_bounces,
             seed,
+            tracing,
         } = *settings;
+        tracing.validate()?;
         ensure!(photons > 0, "at least one photon is needed");
         ensure!(
             (1..=MAX_BOUNCES).contains(&max_bounces),
@@ -267,7 +400,8 @@ impl PhotonTracer {
             MemoryLocation::GpuOnly,
         )?;
 
-        let bindings = SceneGpu::bindings(&[7, 8, 11]);
+        let mut bindings = SceneGpu::bindings(&[7, 8, 11]);
+        bindings.extend(Impostors::bindings(IMPOSTOR_BINDING));
 
         // The same footprint as light_power's directional power: the disc the photons start on.
         let radius = scene.bounds.radius().max(1e-3);
@@ -288,7 +422,7 @@ impl PhotonTracer {
                 "photons.comp",
                 &bindings,
                 std::mem::size_of::<Push>() as u32,
-                &[],
+                &tracing.spec(),
             )?,
             ctx: ctx.clone(),
             push,
@@ -299,15 +433,24 @@ impl PhotonTracer {
         })
     }
 
-    /// Emits and traces every photon. Overwrites all records and emitted fluxes (earlier readers must be done);
-    /// leaves both ComputeWrite.
-    pub fn record(&self, cmd: vk::CommandBuffer, timer: &mut GpuTimer, gpu: &SceneGpu) {
+    /// Emits and traces every photon; expects `impostors` rendered and ComputeSampled. Overwrites all records
+    /// and emitted fluxes (earlier readers must be done); leaves both ComputeWrite.
+    pub fn record(
+        &self,
+        cmd: vk::CommandBuffer,
+        timer: &mut GpuTimer,
+        gpu: &SceneGpu,
+        impostors: &Impostors,
+    ) {
         timer.begin(cmd, "photons");
-        let writes = gpu.bind(
-            DescriptorWrites::new()
-                .storage_buffer(7, &self.sources)
-                .storage_buffer(8, &self.records)
-                .storage_buffer(11, &self.emitted),
+        let writes = impostors.bind(
+            gpu.bind(
+                DescriptorWrites::new()
+                    .storage_buffer(7, &self.sources)
+                    .storage_buffer(8, &self.records)
+                    .storage_buffer(11, &self.emitted),
+            ),
+            IMPOSTOR_BINDING,
         );
         let mut push = self.push;
         for first in (0..self.settings.photons).step_by(CHUNK as usize) {
@@ -364,17 +507,63 @@ impl PhotonTracer {
         let emitted_bytes = self.settings.photons as usize * std::mem::size_of::<Emitted>();
         let emitted: &[Emitted] = bytemuck::cast_slice(&emitted.mapped()?[..emitted_bytes]);
         let mut total = [0.0f64; 3];
+        let (mut segments, mut fetches, mut escapes) = (0u64, 0u64, Vec::new());
         for e in emitted {
             for (t, f) in total.iter_mut().zip(e.flux) {
                 *t += f as f64;
+            }
+            segments += e.segments as u64;
+            fetches += e.fetches as u64;
+            if e.escape_dir != [0.0; 3] {
+                escapes.push((e.escape_origin.into(), e.escape_dir.into()));
             }
         }
         Ok(PhotonReadback {
             emitted_flux_total: total,
             records: bytemuck::cast_slice(&records.mapped()?[..record_bytes]).to_vec(),
             max_bounces: self.settings.max_bounces,
+            segments,
+            fetches,
+            escapes,
         })
     }
+}
+
+/// What [`trace_photons`] returns.
+pub struct PhotonRun {
+    pub photons: PhotonReadback,
+    /// GPU time of the "impostors" and "photons" passes.
+    pub timings: Vec<PassTiming>,
+}
+
+/// Renders `impostors`, then emits and traces photons with `settings`, in one submission; waits and reads back.
+pub fn trace_photons(
+    ctx: &Arc<Context>,
+    gpu: &SceneGpu,
+    scene: &Scene,
+    impostors: &Impostors,
+    settings: &PhotonSettings,
+) -> Result<PhotonRun> {
+    let tracer = PhotonTracer::new(ctx, gpu, scene, settings)?;
+    let mut timer = GpuTimer::new(ctx, 2)?;
+    ctx.submit_and_wait("photons", |cmd| {
+        impostors.record(cmd, &mut timer, gpu);
+        for image in impostors.images() {
+            image_barrier(
+                ctx,
+                cmd,
+                image,
+                Access::ColorAttachmentWrite,
+                Access::ComputeSampled,
+            );
+        }
+        tracer.record(cmd, &mut timer, gpu, impostors);
+        Ok(())
+    })?;
+    Ok(PhotonRun {
+        photons: tracer.read()?,
+        timings: timer.results()?,
+    })
 }
 
 #[cfg(test)]

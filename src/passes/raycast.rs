@@ -1,6 +1,8 @@
 //! Ray casting (compute): a batch of rays traced exactly against the scene BVH, giving the closest hit of each
 //! ray or whether anything blocks it. The ground truth that the impostor tracers' hits are measured against.
 
+use super::impostors::Impostors;
+use super::photons::TracerSettings;
 use crate::scene::bvh::RayHit;
 use crate::scene::gpu::SceneGpu;
 use crate::vk::{
@@ -63,6 +65,9 @@ struct Push {
 }
 
 const GROUP: u32 = 64;
+
+/// IMPOSTOR_BINDING of tracer_rays.comp.
+const IMPOSTOR_BINDING: u32 = 12;
 
 pub struct RayCast {
     pipeline: ComputePipeline,
@@ -160,5 +165,118 @@ impl RayCast {
         let hits = bytemuck::cast_slice(&hit_buffer.mapped()?[..hit_bytes]).to_vec();
         let timing = timer.results()?.pop().expect("the raycast scope");
         Ok(Traced { hits, timing })
+    }
+}
+
+/// Hits of [`TracerCast::trace`]: one per ray, with the impostor texels each fetched.
+pub struct TracedBy {
+    pub hits: Vec<RayHit>,
+    pub fetches: Vec<u32>,
+    pub timing: PassTiming,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct TracerPush {
+    count: u32,
+    scene_radius: f32,
+    epsilon: f32,
+}
+
+/// Rays through a photon tracer (glsl/tracer_rays.comp): each ray's first hit as photons would find it. Rays
+/// are normalised; `t_max` is ignored.
+pub struct TracerCast {
+    pipeline: ComputePipeline,
+    ctx: Arc<Context>,
+}
+
+impl TracerCast {
+    pub fn new(ctx: &Arc<Context>, settings: &TracerSettings) -> Result<Self> {
+        settings.validate()?;
+        let mut bindings = SceneGpu::bindings(&[7, 8, 11]);
+        bindings.extend(Impostors::bindings(IMPOSTOR_BINDING));
+        Ok(Self {
+            pipeline: ComputePipeline::new(
+                ctx,
+                "tracer_rays.comp",
+                &bindings,
+                std::mem::size_of::<TracerPush>() as u32,
+                &settings.spec(),
+            )?,
+            ctx: ctx.clone(),
+        })
+    }
+
+    /// Traces `rays` against `impostors`, which must be rendered and ComputeSampled; waits for the hits.
+    pub fn trace(
+        &self,
+        scene: &SceneGpu,
+        impostors: &Impostors,
+        rays: &[Ray],
+    ) -> Result<TracedBy> {
+        let ctx = &self.ctx;
+        let count = u32::try_from(rays.len()).context("more than 2^32 rays in one batch")?;
+        let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
+        let mut ray_buffer = Buffer::new(
+            ctx,
+            "tracer rays",
+            std::mem::size_of_val(rays).max(16) as u64,
+            storage,
+            MemoryLocation::CpuToGpu,
+        )?;
+        let ray_bytes: &[u8] = bytemuck::cast_slice(rays);
+        ray_buffer.mapped_mut()?[..ray_bytes.len()].copy_from_slice(ray_bytes);
+        let hit_bytes = rays.len() * std::mem::size_of::<RayHit>();
+        let output = |name: &str, bytes: usize| {
+            Buffer::new(
+                ctx,
+                name,
+                bytes.max(16) as u64,
+                storage,
+                MemoryLocation::GpuToCpu,
+            )
+        };
+        let (hit_buffer, fetch_buffer) = (
+            output("tracer hits", hit_bytes)?,
+            output("tracer fetches", rays.len() * 4)?,
+        );
+        let push = TracerPush {
+            count,
+            scene_radius: scene.bounds.radius().max(1e-3) * 1.01,
+            epsilon: 1e-5 * scene.bounds.radius().max(1e-3),
+        };
+        let mut timer = GpuTimer::new(ctx, 1)?;
+        ctx.submit_and_wait("tracer rays", |cmd| {
+            timer.begin(cmd, "tracer rays");
+            let writes = impostors.bind(
+                scene.bind(
+                    DescriptorWrites::new()
+                        .storage_buffer(7, &ray_buffer)
+                        .storage_buffer(8, &hit_buffer)
+                        .storage_buffer(11, &fetch_buffer),
+                ),
+                IMPOSTOR_BINDING,
+            );
+            let groups = count.div_ceil(GROUP).max(1);
+            let limit = ctx.limits.max_compute_work_group_count[0].min(u32::MAX / GROUP);
+            let row = groups.clamp(1, limit);
+            self.pipeline.dispatch(
+                cmd,
+                &writes,
+                bytemuck::bytes_of(&push),
+                [row * GROUP, groups.div_ceil(row), 1],
+                [GROUP, 1, 1],
+            );
+            timer.end(cmd);
+            for buffer in [&hit_buffer, &fetch_buffer] {
+                buffer_barrier(ctx, cmd, buffer, Access::ComputeWrite, Access::HostRead);
+            }
+            Ok(())
+        })?;
+        Ok(TracedBy {
+            hits: bytemuck::cast_slice(&hit_buffer.mapped()?[..hit_bytes]).to_vec(),
+            fetches: bytemuck::cast_slice(&fetch_buffer.mapped()?[..rays.len() * 4]).to_vec(),
+            timing: timer.results()?.pop().expect("the tracer scope"),
+        })
     }
 }

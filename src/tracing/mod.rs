@@ -1,4 +1,5 @@
-//! Geometry of the photon tracers (DESIGN.md "Tracers"), on the CPU: the closed forms the GLSL tracers use,
-//! tested here against brute force.
+//! The photon tracers on the CPU side (DESIGN.md "Tracers"): the fan's closed forms, tested against brute force,
+//! and the hit accuracy of a tracer against exact ray casting.
 
+pub mod accuracy;
 pub mod fan;

@@ -74,7 +74,9 @@ fn required_features() -> Required {
             .dynamic_rendering(true),
         core: vk::PhysicalDeviceFeatures::default()
             .shader_int64(true)
-            .fragment_stores_and_atomics(true),
+            .fragment_stores_and_atomics(true)
+            // gl_PrimitiveID in fragment shaders: impostor texels keep the triangle they see.
+            .geometry_shader(true),
     }
 }
 
@@ -97,6 +99,7 @@ fn missing_features(instance: &ash::Instance, physical: vk::PhysicalDevice) -> V
         (v13.dynamic_rendering, "dynamicRendering"),
         (core.shader_int64, "shaderInt64"),
         (core.fragment_stores_and_atomics, "fragmentStoresAndAtomics"),
+        (core.geometry_shader, "geometryShader"),
     ];
     checks
         .iter()

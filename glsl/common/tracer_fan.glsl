@@ -1,0 +1,188 @@
+// The `fan` tracer (the poster, DESIGN.md "Tracers"). In the probe nearest the ray origin that sees it, the
+// directions from the centre c that see the ray sweep the fan u(a) = cos a q^ + sin a w^, a in [0, Theta)
+// (q = o - c, Theta = angle(q^, r)); the ray point seen along u(a) is at s(a) = |q| sin a / sin(Theta - a)
+// (src/tracing/fan.rs has the same geometry on the CPU). The fan is cut into FAN_INTERVALS intervals; the
+// impostor points p_i = c + D(u(a_i)) u(a_i) at their boundaries give each interval the energy
+// E_i = f(p_i) + f(p_i+1), f(p) = d(p) (1 + |p - o| / |q|), d(p) = |p - o| - <p - o, r>: zero for a point on the
+// ray, growing off it, and nearer points preferred. The first interval whose ends change from undershoot to
+// overshoot is kept (the energy picks one when none does) and cut again, until the best energy changes by
+// less than FAN_TOLERANCE (relative) or FAN_LEVELS levels or a texel's angle. The kept point is the initial
+// test point X*; the Szirmay-Kalos search (linear + regula falsi, in the fan angle of that probe) then runs in
+// the probe nearest X*, falling back on the first probe's bracket. A bracket rejected by the acceptance test
+// (a silhouette) restarts the cascade behind it. Degenerate fans are closed-form lookups.
+// Include from tracers.glsl.
+#ifndef TRACER_FAN_GLSL
+#define TRACER_FAN_GLSL
+
+// Probes tried, nearest first, for one that sees the ray origin.
+const uint FAN_PROBE_TRIES = 4u;
+// Cascades run again behind a rejected bracket at most this often.
+const uint FAN_LAYERS = 4u;
+// Below this sine of Theta the ray runs along the line through the centre.
+const float FAN_MIN_SIN = 1e-4;
+
+struct Fan { vec3 q_hat; vec3 w_hat; float q_len; float theta; };
+
+// The fan angle of the ray point at s (inverse of s(a)).
+float fan_angle_of(Fan f, float s) {
+    return s >= 1e30 ? f.theta : atan(s * sin(f.theta), f.q_len + s * cos(f.theta));
+}
+
+SearchParam fan_param(Fan f) { return SearchParam(SEARCH_FAN, f.q_len, f.theta, f.theta); }
+
+// Whether an origin this far from a centre counts as at it.
+bool fan_at_centre(float q_len) { return q_len <= 1e-4 * impostor_footprint(1.0) * trace_scene_radius; }
+
+// The fan of ray (o, r) around c; false when it degenerates (o at c, or the ray on the line through c).
+bool make_fan(vec3 o, vec3 r, vec3 c, out Fan f) {
+    vec3 q = o - c;
+    f.q_len = length(q);
+    f.q_hat = f.q_len > 0.0 ? q / f.q_len : r;
+    vec3 along = r - dot(f.q_hat, r) * f.q_hat;
+    f.w_hat = along / max(length(along), 1e-30);
+    f.theta = acos(clamp(dot(f.q_hat, r), -1.0, 1.0));
+    return !fan_at_centre(f.q_len) && length(along) >= FAN_MIN_SIN;
+}
+
+// The poster's energy of the impostor point seen at fan angle a, with g - 1 there and the texel fetched.
+float fan_energy(uint k, vec3 o, vec3 r, Fan f, float a, out float g, out ivec3 texel) {
+    vec3 c = impostor_centre(k);
+    vec3 seen = a >= f.theta ? r : normalize(o + search_s(fan_param(f), a) * r - c);
+    texel = impostor_texel(k, seen);
+    float dist = impostor_distance(texel);
+    if (dist > IMPOSTOR_EMPTY) {
+        g = -1.0;
+        return 1e30;
+    }
+    g = a >= f.theta ? G_INFINITE : length(o + search_s(fan_param(f), a) * r - c) / dist - 1.0;
+    vec3 p = c + dist * seen - o;
+    float len = length(p);
+    return max(len - dot(p, r), 0.0) * (1.0 + len / f.q_len);
+}
+
+// Closed forms for a degenerate fan around cube k: the origin at the centre (the ray is seen along r), or the
+// ray on the line through the centre (seen along q^ while it moves away, along r beyond the centre).
+bool fan_degenerate(uint k, vec3 o, vec3 r, float s_min, out RayHit hit) {
+    vec3 q = o - impostor_centre(k);
+    float q_len = length(q);
+    bool away = !fan_at_centre(q_len) && dot(q, r) > 0.0;
+    vec3 seen = away ? q : r;
+    float d = impostor_distance(impostor_texel(k, seen));
+    hit = RayHit(0.0, 0.0, 0.0, BVH_MISS);
+    if (d > IMPOSTOR_EMPTY) return false;
+    float s = away ? d - q_len : (fan_at_centre(q_len) ? d : q_len + d);
+    return impostor_lookup(k, seen, o, r, s, s_min, hit);
+}
+
+bool trace_fan(vec3 o, vec3 r, float s_min, out RayHit hit) {
+    hit = RayHit(0.0, 0.0, 0.0, BVH_MISS);
+    uint k = impostor_nearest_seeing(o, FAN_PROBE_TRIES, impostor_count());
+    bool origin_seen = k != impostor_count();
+    if (!origin_seen) k = impostor_nearest(o, -1.0, 0u);
+    if (k == impostor_count()) return false;
+    Fan f;
+    if (!make_fan(o, r, impostor_centre(k), f)) return fan_degenerate(k, o, r, s_min, hit);
+    if (!origin_seen) {
+        // No probe sees the origin: the whole ray in the nearest probe, as the baseline would.
+        return impostor_search(k, o, r, fan_param(f), 0.0, f.theta, FAN_INTERVALS * FAN_LEVELS, SECANT_STEPS,
+                               s_min, hit);
+    }
+    float texel_angle = 1.0 / impostor_resolution();
+    float start = 0.0;
+    bool start_seen = true;
+    for (uint layer = 0u; layer < FAN_LAYERS; ++layer) {
+        float lo = start, hi = f.theta, g_lo, g_hi;
+        ivec3 tex_lo, tex_hi;
+        float e_lo = fan_energy(k, o, r, f, lo, g_lo, tex_lo);
+        float e_hi = fan_energy(k, o, r, f, hi, g_hi, tex_hi);
+        // The origin is seen (within a few texels): free space, whatever the texel's rounding says.
+        if (start_seen) g_lo = min(g_lo, -1e-6);
+        bool bracket = false;
+        float best_e = 1e38;
+        // Level 0's lowest-energy interval before its first sign change: a thin crossing between two samples.
+        float pre_lo = 0.0, pre_hi = 0.0, pre_e = 1e38;
+        for (uint level = 0u; level < FAN_LEVELS; ++level) {
+            float p_prev = lo, g_prev = g_lo, e_prev = e_lo;
+            ivec3 tex_prev = tex_lo;
+            float n_lo = lo, n_hi = hi, n_g_lo = g_lo, n_g_hi = g_hi, n_e_lo = e_lo, n_e_hi = e_hi;
+            ivec3 n_tex_lo = tex_lo, n_tex_hi = tex_hi;
+            bool found = false;
+            float level_e = 1e38;
+            for (uint i = 1u; i <= FAN_INTERVALS; ++i) {
+                float p = i == FAN_INTERVALS ? hi : lo + (hi - lo) * float(i) / float(FAN_INTERVALS);
+                float g = g_hi, e = e_hi;
+                ivec3 tex = tex_hi;
+                if (i < FAN_INTERVALS) e = fan_energy(k, o, r, f, p, g, tex);
+                bool change = g_prev < 0.0 && g >= 0.0;
+                if (level == 0u && !found && !change && e_prev + e < pre_e) {
+                    pre_lo = p_prev; pre_hi = p; pre_e = e_prev + e;
+                }
+                // The first sign change wins; the energy chooses among intervals while there is none.
+                if ((change && !found) || (!found && e_prev + e < level_e)) {
+                    n_lo = p_prev; n_g_lo = g_prev; n_e_lo = e_prev; n_tex_lo = tex_prev;
+                    n_hi = p; n_g_hi = g; n_e_hi = e; n_tex_hi = tex;
+                    level_e = e_prev + e;
+                    found = change;
+                }
+                p_prev = p; g_prev = g; e_prev = e; tex_prev = tex;
+            }
+            lo = n_lo; hi = n_hi; g_lo = n_g_lo; g_hi = n_g_hi; e_lo = n_e_lo; e_hi = n_e_hi;
+            tex_lo = n_tex_lo; tex_hi = n_tex_hi;
+            bracket = found;
+            if (level == 0u && !(found && pre_e < level_e)) pre_e = 1e38;
+            bool settled = abs(level_e - best_e) <= FAN_TOLERANCE * best_e;
+            best_e = level_e;
+            if (settled || hi - lo < texel_angle) break;
+        }
+        // The energy says the ray comes closer to a surface before the first crossing than at it: look there first.
+        if (bracket && pre_e < 1e38
+            && impostor_search(k, o, r, fan_param(f), pre_lo, pre_hi, SEARCH_STEPS, SECANT_STEPS, s_min, hit)) {
+            return true;
+        }
+        // The initial test point: where the bracket's chord crosses g = 1, or the interval's lower-energy end.
+        float a_star = e_lo <= e_hi || hi >= f.theta ? lo : hi;
+        if (bracket && g_hi < G_INFINITE) a_star = lo + (hi - lo) * (-g_lo) / (g_hi - g_lo);
+        vec3 x_star = o + search_s(fan_param(f), a_star) * r;
+        uint k2 = impostor_nearest_seeing(x_star, 1u, impostor_count());
+        Fan f2;
+        if (k2 != impostor_count() && k2 != k && make_fan(o, r, impostor_centre(k2), f2)) {
+            // The same stretch of ray, widened by half its length each way, in the fan of the nearer probe.
+            float s_lo = search_s(fan_param(f), lo), s_hi = hi >= f.theta ? 1e30 : search_s(fan_param(f), hi);
+            float a2_lo = fan_angle_of(f2, s_lo), a2_hi = fan_angle_of(f2, s_hi);
+            float widen = 0.5 * (a2_hi - a2_lo);
+            if (impostor_search(k2, o, r, fan_param(f2), max(a2_lo - widen, 0.0), min(a2_hi + widen, f2.theta),
+                                SEARCH_STEPS, SECANT_STEPS, s_min, hit)) {
+                return true;
+            }
+        }
+        if (bracket) {
+            if (search_refine(k, o, r, fan_param(f), lo, g_lo, tex_lo, hi, g_hi, tex_hi, SECANT_STEPS, s_min, hit)) {
+                return true;
+            }
+        } else {
+            // No sign change anywhere: something thin between samples, if anything. First where the energy
+            // points, then densely over the whole fan.
+            return impostor_search(k, o, r, fan_param(f), lo, hi, SEARCH_STEPS, SECANT_STEPS, s_min, hit)
+                || impostor_search(k, o, r, fan_param(f), start, f.theta, FAN_INTERVALS * FAN_LEVELS, SECANT_STEPS,
+                                   s_min, hit);
+        }
+        // Rejected: the ray passed behind a silhouette, and what it hits there this probe cannot see. Another
+        // probe that sees the last free point before it goes on from there; else this one, behind the bracket.
+        if (hi >= f.theta) break;
+        float s_free = search_s(fan_param(f), lo);
+        uint k_next = impostor_nearest_seeing(o + s_free * r, FAN_PROBE_TRIES, k);
+        Fan f_next;
+        if (k_next != impostor_count() && make_fan(o, r, impostor_centre(k_next), f_next)) {
+            k = k_next;
+            f = f_next;
+            start = fan_angle_of(f, s_free);
+            start_seen = true;
+        } else {
+            start = hi;
+            start_seen = false;
+        }
+    }
+    return false;
+}
+
+#endif

@@ -1,0 +1,35 @@
+// The photon tracers behind one call (DESIGN.md "Tracers"), chosen by specialization constant TRACER:
+//   bool trace_segment(vec3 o, vec3 r, float s_min, out RayHit hit);  // first hit, unit r
+// (impostor hits need s > s_min, against self-intersection; the BVH's t > 0 is exact enough)
+// `exact` is the BVH (bvh.glsl); `fan` and `yao2010` search the impostors (impostors.glsl). Their parameters are
+// specialization constants too, set by src/passes/photons.rs (TracerSettings). Include after impostors.glsl,
+// and set trace_scene_radius before tracing.
+#ifndef TRACERS_GLSL
+#define TRACERS_GLSL
+
+layout(constant_id = 0) const uint TRACER = 0u;
+layout(constant_id = 1) const uint FAN_INTERVALS = 8u;
+layout(constant_id = 2) const uint FAN_LEVELS = 4u;
+layout(constant_id = 3) const float FAN_TOLERANCE = 0.05;
+layout(constant_id = 4) const uint SEARCH_STEPS = 8u;
+layout(constant_id = 5) const uint SECANT_STEPS = 6u;
+layout(constant_id = 6) const uint YAO_MIN_STEPS = 10u;
+layout(constant_id = 7) const uint YAO_MAX_STEPS = 30u;
+
+const uint TRACER_EXACT = 0u;
+const uint TRACER_FAN = 1u;
+const uint TRACER_YAO2010 = 2u;
+
+// Radius of the scene's bounding sphere: the length scale of the searches' guards.
+float trace_scene_radius = 1.0;
+
+#include "tracer_fan.glsl"
+#include "tracer_yao2010.glsl"
+
+bool trace_segment(vec3 o, vec3 r, float s_min, out RayHit hit) {
+    if (TRACER == TRACER_FAN) return trace_fan(o, r, s_min, hit);
+    if (TRACER == TRACER_YAO2010) return trace_yao2010(o, r, s_min, hit);
+    return trace_closest(o, r, 1e30, hit);
+}
+
+#endif
