@@ -4,7 +4,9 @@ use anyhow::{bail, Context as _, Result};
 use clap::{Args, Parser, Subcommand};
 use glam::Vec3;
 use photongi::frame::{FrameSettings, Renderer};
+use photongi::passes::impostors::Impostors;
 use photongi::passes::pathtrace::{PathTraceSettings, PathTracer};
+use photongi::passes::photons::{PhotonSettings, Tracer, TracerSettings};
 use photongi::scene::gpu::SceneGpu;
 use photongi::scene::{self, CameraOverride, Scene};
 use photongi::vk::{Context, ContextOptions};
@@ -34,6 +36,89 @@ enum Command {
     /// Print what a scene contains (triangles, materials, lights, emitters, cameras, bounds, extensions),
     /// or the Vulkan devices with --devices.
     Info(InfoArgs),
+    /// Trace photons with each tracer (fan, yao2010, exact) and print per tracer: GPU ms of impostors and
+    /// tracing, segments, impostor fetches per segment and, with --compare-exact, hit accuracy on the same rays;
+    /// writes a PNG of the photon hits the camera sees per tracer.
+    Photons(Box<PhotonsArgs>),
+}
+
+/// Scene probes: the cube-map impostors besides the lights' own.
+#[derive(Args, Clone)]
+struct ProbeArgs {
+    /// A scene probe at X,Y,Z. Repeatable.
+    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
+    probe: Vec<Vec3>,
+    /// Place up to N more scene probes automatically (greedy cover of the surfaces), stopping at --coverage.
+    #[arg(long, default_value_t = 8, value_name = "N", value_parser = clap::value_parser!(u32).range(0..=64))]
+    probes: u32,
+    /// Surface coverage (share of area seen from some probe) at which automatic placement stops.
+    #[arg(long, default_value_t = 0.99)]
+    coverage: f64,
+    /// Texels per side of each impostor cube face.
+    #[arg(long, default_value_t = 128, value_parser = clap::value_parser!(u32).range(16..=4096))]
+    impostor_res: u32,
+}
+
+#[derive(Args)]
+struct PhotonsArgs {
+    #[command(flatten)]
+    scene: SceneArgs,
+    #[command(flatten)]
+    gpu: DeviceArgs,
+    #[command(flatten)]
+    probes: ProbeArgs,
+    /// Tracers to run, comma separated.
+    #[arg(
+        long,
+        value_enum,
+        value_delimiter = ',',
+        default_value = "fan,yao2010,exact"
+    )]
+    tracer: Vec<Tracer>,
+    /// Photons emitted over all lights.
+    #[arg(long, default_value_t = 1 << 16, value_parser = clap::value_parser!(u32).range(1..))]
+    photons: u32,
+    /// Hits per photon at most.
+    #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u32).range(1..=photongi::passes::photons::MAX_BOUNCES as i64))]
+    max_bounces: u32,
+    #[arg(long, default_value_t = 0)]
+    seed: u32,
+    /// Fan: intervals per level (M).
+    #[arg(long, default_value_t = TracerSettings::default().fan_intervals)]
+    fan_intervals: u32,
+    /// Fan: cascade levels at most (L).
+    #[arg(long, default_value_t = TracerSettings::default().fan_levels)]
+    fan_levels: u32,
+    /// Fan: stop the cascade when the best energy changes by less than this fraction.
+    #[arg(long, default_value_t = TracerSettings::default().fan_tolerance)]
+    fan_tolerance: f32,
+    /// Fan: linear steps of the refinement search.
+    #[arg(long, default_value_t = TracerSettings::default().search_steps)]
+    search_steps: u32,
+    /// Fan and yao2010: regula falsi iterations per refinement.
+    #[arg(long, default_value_t = TracerSettings::default().secant_steps)]
+    secant_steps: u32,
+    /// yao2010: linear steps per impostor for rays leaving the probe (min) and heading toward it (max).
+    #[arg(long, default_value_t = TracerSettings::default().yao_min_steps)]
+    yao_min_steps: u32,
+    #[arg(long, default_value_t = TracerSettings::default().yao_max_steps)]
+    yao_max_steps: u32,
+    /// Re-trace every segment exactly and report hit accuracy, false hits and misses.
+    #[arg(long)]
+    compare_exact: bool,
+    /// Hit tolerance of --compare-exact as a share of the scene's bounding radius.
+    #[arg(long, default_value_t = photongi::tracing::accuracy::DEFAULT_TOLERANCE)]
+    tolerance: f32,
+    /// PNG of the photon hits the camera sees, one per tracer: PREFIX-TRACER.png.
+    #[arg(long, default_value = "photons")]
+    png_prefix: String,
+    /// Size of those PNGs.
+    #[arg(long, default_value_t = 512, value_parser = clap::value_parser!(u32).range(1..=16384))]
+    png_size: u32,
+    /// Write the figures as JSON (keys per tracer: trace_ms, segments, fetches_per_segment, hit_accuracy,
+    /// false_hits, misses).
+    #[arg(long)]
+    json: Option<PathBuf>,
 }
 
 /// The scene, its camera and extra lights: shared by every command that renders.
@@ -440,6 +525,148 @@ fn info(args: &InfoArgs) -> Result<()> {
     Ok(())
 }
 
+impl ProbeArgs {
+    /// The scene probes (given, then placed) and the impostors at the lights and at them; prints coverage.
+    fn impostors(&self, ctx: &Arc<Context>, gpu: &SceneGpu, scene: &Scene) -> Result<Impostors> {
+        let lights: Vec<Vec3> = scene
+            .lights
+            .iter()
+            .filter(|l| l.kind != scene::LightKind::Directional)
+            .map(|l| l.position)
+            .collect();
+        let fixed: Vec<Vec3> = lights.iter().chain(&self.probe).copied().collect();
+        let placement = scene::probes::place_probes(
+            ctx,
+            gpu,
+            scene,
+            &fixed,
+            fixed.len() + self.probes as usize,
+            self.coverage,
+        )?;
+        let probes = &placement.probes[lights.len()..];
+        eprintln!(
+            "probes: {} at lights, {} given, {} placed; surface coverage {:.3} ({} samples)",
+            lights.len(),
+            self.probe.len(),
+            placement.probes.len() - fixed.len(),
+            placement.coverage.fraction,
+            placement.coverage.samples
+        );
+        Impostors::new(ctx, gpu, probes, self.impostor_res)
+    }
+}
+
+fn photons(args: &PhotonsArgs) -> Result<()> {
+    let (scene, camera) = scene_and_camera(&args.scene)?;
+    let ctx = context(&args.gpu)?;
+    let gpu = SceneGpu::upload(&ctx, &scene)?;
+    let impostors = args.probes.impostors(&ctx, &gpu, &scene)?;
+    let tolerance = args.tolerance * scene.bounds.radius().max(1e-3);
+    println!(
+        "{:<8} {:>13} {:>10} {:>10} {:>9} {:>9} {:>9} {:>9}",
+        "tracer",
+        "impostors ms",
+        "trace ms",
+        "segments",
+        "fetch/seg",
+        "accuracy",
+        "false",
+        "misses"
+    );
+    let mut reports = Vec::new();
+    for &tracer in &args.tracer {
+        let settings = PhotonSettings {
+            photons: args.photons,
+            max_bounces: args.max_bounces,
+            seed: args.seed,
+            tracing: TracerSettings {
+                tracer,
+                fan_intervals: args.fan_intervals,
+                fan_levels: args.fan_levels,
+                fan_tolerance: args.fan_tolerance,
+                search_steps: args.search_steps,
+                secant_steps: args.secant_steps,
+                yao_min_steps: args.yao_min_steps,
+                yao_max_steps: args.yao_max_steps,
+            },
+        };
+        let (report, photons) = photongi::tracing::report::measure(
+            &ctx,
+            &gpu,
+            &scene,
+            &impostors,
+            &settings,
+            args.compare_exact.then_some(tolerance),
+        )?;
+        let ms = |v: Option<f64>| v.map_or("n/a".into(), |v| format!("{v:.3}"));
+        let share = |f: fn(&photongi::tracing::accuracy::HitAccuracy) -> f64| {
+            report
+                .accuracy
+                .as_ref()
+                .map_or("-".into(), |a| format!("{:.4}", f(a)))
+        };
+        println!(
+            "{:<8} {:>13} {:>10} {:>10} {:>9.1} {:>9} {:>9} {:>9}",
+            report.tracer,
+            ms(report.impostors_ms),
+            ms(report.trace_ms),
+            report.segments,
+            report.fetches_per_segment,
+            share(|a| a.hit_accuracy),
+            share(|a| a.false_hits),
+            share(|a| a.misses)
+        );
+        let size = args.png_size;
+        let image =
+            photongi::tracing::report::photon_hit_image(&ctx, &gpu, &photons, &camera, size, size)?;
+        let path = PathBuf::from(format!("{}-{}.png", args.png_prefix, report.tracer));
+        photongi::output::write_png_preview(&path, &image, size, size, 0.0)?;
+        eprintln!("wrote {}", path.display());
+        reports.push(report);
+    }
+    println!(
+        "device: {}; {} photons, {} cubes of {}^2 texels per face",
+        ctx.info.name,
+        args.photons,
+        impostors.cube_count(),
+        args.probes.impostor_res
+    );
+    if let Some(path) = &args.json {
+        let tracers: serde_json::Map<String, serde_json::Value> = reports
+            .iter()
+            .map(|r| {
+                let a = r.accuracy.as_ref();
+                (
+                    r.tracer.to_string(),
+                    serde_json::json!({
+                        "impostors_ms": r.impostors_ms,
+                        "trace_ms": r.trace_ms,
+                        "segments": r.segments,
+                        "fetches_per_segment": r.fetches_per_segment,
+                        "hit_accuracy": a.map(|a| a.hit_accuracy),
+                        "false_hits": a.map(|a| a.false_hits),
+                        "misses": a.map(|a| a.misses),
+                    }),
+                )
+            })
+            .collect();
+        let json = serde_json::json!({
+            "device": ctx.info,
+            "scene": scene.source,
+            "photons": args.photons,
+            "max_bounces": args.max_bounces,
+            "cubes": impostors.cube_count(),
+            "impostor_res": args.probes.impostor_res,
+            "tolerance": args.compare_exact.then_some(tolerance),
+            "tracers": tracers,
+        });
+        std::fs::write(path, serde_json::to_string_pretty(&json)?)
+            .with_context(|| format!("writing {}", path.display()))?;
+        eprintln!("wrote {}", path.display());
+    }
+    check_validation(&ctx)
+}
+
 fn main() {
     let cli = Cli::parse();
     let result = match &cli.command {
@@ -447,6 +674,7 @@ fn main() {
         Command::Reference(a) => reference(a),
         Command::Compare(a) => compare(a),
         Command::Info(a) => info(a),
+        Command::Photons(a) => photons(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

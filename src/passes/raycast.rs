@@ -208,12 +208,7 @@ impl TracerCast {
     }
 
     /// Traces `rays` against `impostors`, which must be rendered and ComputeSampled; waits for the hits.
-    pub fn trace(
-        &self,
-        scene: &SceneGpu,
-        impostors: &Impostors,
-        rays: &[Ray],
-    ) -> Result<TracedBy> {
+    pub fn trace(&self, scene: &SceneGpu, impostors: &Impostors, rays: &[Ray]) -> Result<TracedBy> {
         let ctx = &self.ctx;
         let count = u32::try_from(rays.len()).context("more than 2^32 rays in one batch")?;
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER;

@@ -1,5 +1,6 @@
 //! The photon tracers on the CPU side (DESIGN.md "Tracers"): the fan's closed forms, tested against brute force,
-//! and the hit accuracy of a tracer against exact ray casting.
+//! the hit accuracy of a tracer against exact ray casting, and the figures `photongi photons` reports.
 
 pub mod accuracy;
 pub mod fan;
+pub mod report;
