@@ -60,7 +60,7 @@ fn cube_texels_match_exact_hits_for_a_light_and_a_scene_probe() {
             .unwrap()
             .hits;
         let mut agree = 0;
-        for ((texel, hit), ray) in texels.iter().zip(&hits).zip(&rays) {
+        for (texel, hit) in texels.iter().zip(&hits) {
             let (distance, surface) = *texel;
             assert!(distance.is_finite() && surface.iter().all(|v| v.is_finite()));
             if hit.triangle == MISS {

@@ -102,7 +102,7 @@ pub fn photon_hit_image(
     }
     let lit: Vec<f32> = image
         .iter()
-        .map(|p| crate::scene::emitters::luminance((*p).into()))
+        .map(|p| crate::scene::emitters::luminance(*p))
         .filter(|&l| l > 0.0)
         .collect();
     let mean = lit.iter().sum::<f32>() / lit.len().max(1) as f32;
