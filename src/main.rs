@@ -534,7 +534,13 @@ impl ProbeArgs {
             .filter(|l| l.kind != scene::LightKind::Directional)
             .map(|l| l.position)
             .collect();
-        let fixed: Vec<Vec3> = lights.iter().chain(&self.probe).copied().collect();
+        let refractors = scene::probes::refractor_probes(scene);
+        let fixed: Vec<Vec3> = lights
+            .iter()
+            .chain(&refractors)
+            .chain(&self.probe)
+            .copied()
+            .collect();
         let placement = scene::probes::place_probes(
             ctx,
             gpu,
@@ -545,8 +551,10 @@ impl ProbeArgs {
         )?;
         let probes = &placement.probes[lights.len()..];
         eprintln!(
-            "probes: {} at lights, {} given, {} placed; surface coverage {:.3} ({} samples)",
+            "probes: {} at lights, {} inside refracting bodies, {} given, {} placed; surface coverage {:.3} \
+             ({} samples)",
             lights.len(),
+            refractors.len(),
             self.probe.len(),
             placement.probes.len() - fixed.len(),
             placement.coverage.fraction,

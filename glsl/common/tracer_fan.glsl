@@ -74,9 +74,29 @@ bool fan_degenerate(uint k, vec3 o, vec3 r, float s_min, out RayHit hit) {
     return impostor_lookup(k, seen, o, r, s, s_min, hit);
 }
 
+// The probe nearest o that sees it and sees the ray leave it into free space (an origin on a surface is seen,
+// within texels, from both sides of it: from the probe inside a glass body too); impostor_count() if none.
+uint fan_probe(vec3 o, vec3 r) {
+    float after = -1.0;
+    uint after_k = 0u;
+    for (uint i = 0u; i < FAN_PROBE_TRIES; ++i) {
+        uint k = impostor_nearest(o, after, after_k);
+        if (k == impostor_count()) break;
+        float dist = distance(o, impostor_centre(k));
+        ivec3 texel;
+        if (impostor_sees(k, o, 3.0)
+            && impostor_g(k, o, r, 2.0 * impostor_footprint(max(dist, 1e-3 * trace_scene_radius)), texel) < 0.0) {
+            return k;
+        }
+        after = dist;
+        after_k = k;
+    }
+    return impostor_count();
+}
+
 bool trace_fan(vec3 o, vec3 r, float s_min, out RayHit hit) {
     hit = RayHit(0.0, 0.0, 0.0, BVH_MISS);
-    uint k = impostor_nearest_seeing(o, FAN_PROBE_TRIES, impostor_count());
+    uint k = fan_probe(o, r);
     bool origin_seen = k != impostor_count();
     if (!origin_seen) k = impostor_nearest(o, -1.0, 0u);
     if (k == impostor_count()) return false;

@@ -64,6 +64,49 @@ pub struct Placement {
     pub coverage: Coverage,
 }
 
+/// One probe inside every solid refracting object (KHR_materials_transmission with KHR_materials_volume): the
+/// centre of the bounding box of each connected set of such triangles (sharing vertices). From outside, no probe
+/// sees the inside of a glass body, where refracted photons travel; from its centre, a convex body's whole
+/// inner surface is seen (the refractor's own distance map of Szirmay-Kalos et al.).
+pub fn refractor_probes(scene: &Scene) -> Vec<Vec3> {
+    let refracts = |t: usize| {
+        let m = &scene.materials[scene.vertices[scene.indices[3 * t] as usize].material as usize];
+        m.transmission > 0.0 && m.volume
+    };
+    // Union-find over vertex indices of refracting triangles.
+    let mut parent: Vec<usize> = (0..scene.vertices.len()).collect();
+    fn root(parent: &mut [usize], mut i: usize) -> usize {
+        while parent[i] != i {
+            parent[i] = parent[parent[i]];
+            i = parent[i];
+        }
+        i
+    }
+    let triangles: Vec<usize> = (0..scene.triangle_count())
+        .filter(|&t| refracts(t))
+        .collect();
+    for &t in &triangles {
+        let [a, b, c] = [0, 1, 2].map(|k| scene.indices[3 * t + k] as usize);
+        for other in [b, c] {
+            let (ra, ro) = (root(&mut parent, a), root(&mut parent, other));
+            parent[ro] = ra;
+        }
+    }
+    let mut boxes: std::collections::BTreeMap<usize, Bounds> = Default::default();
+    for &t in &triangles {
+        let first = scene.indices[3 * t] as usize;
+        let bounds = boxes
+            .entry(root(&mut parent, first))
+            .or_insert_with(Bounds::empty);
+        for k in 0..3 {
+            bounds.grow(Vec3::from(
+                scene.vertices[scene.indices[3 * t + k] as usize].position,
+            ));
+        }
+    }
+    boxes.values().map(|b| b.center()).collect()
+}
+
 /// `count` points on the scene's triangles with their unit geometric normals, distributed by area: the triangle of
 /// sample i is stratified (the i-th of `count` equal slices of the total area, jittered), its point inside the
 /// triangle uniform. The same scene, count and seed give the same samples. Empty when the scene has no area.

@@ -1,0 +1,76 @@
+//! Hit accuracy of the impostor tracers on the Cornell boxes: photon segments traced by `fan` and `yao2010`,
+//! then re-traced exactly (BVH) on the same rays. Probes as `photongi photons` places them (lights, then up to 8
+//! scene probes for 99% coverage), 128^2 texels per cube face.
+//!
+//! Threshold 0.98, from measurement (tools/tracer-table.sh, docs/TRACERS.md): fan 0.986 / yao2010 0.988 on
+//! CornellBox-Point and 0.981 / 0.983 on CornellBox-Bevy. The rest are hits at sub-texel features (box edges
+//! seen edge-on from every probe) and a few surfaces hidden from the probe the search runs in; none is a NaN or a
+//! hit off the scene's triangles, since every accepted hit lies on the triangle a texel names.
+
+mod common;
+use common::gpu::{assert_no_validation_messages, context, shared};
+use glam::Vec3;
+use photongi::passes::impostors::Impostors;
+use photongi::passes::photons::{trace_photons, PhotonSettings, Tracer, TracerSettings};
+use photongi::scene::gpu::SceneGpu;
+use photongi::scene::probes::place_probes;
+use photongi::scene::{self, LightKind, Scene};
+use photongi::tracing::accuracy::{hit_accuracy, segments, DEFAULT_TOLERANCE};
+
+const THRESHOLD: f64 = 0.98;
+
+fn check(scene: &Scene) {
+    let ctx = context();
+    let gpu = SceneGpu::upload(&ctx, scene).unwrap();
+    let lights: Vec<Vec3> = scene
+        .lights
+        .iter()
+        .filter(|l| l.kind != LightKind::Directional)
+        .map(|l| l.position)
+        .collect();
+    let placement = place_probes(&ctx, &gpu, scene, &lights, lights.len() + 8, 0.99).unwrap();
+    let impostors = Impostors::new(&ctx, &gpu, &placement.probes[lights.len()..], 128).unwrap();
+    let tolerance = DEFAULT_TOLERANCE * scene.bounds.radius();
+    let mut fetches = Vec::new();
+    for tracer in [Tracer::Fan, Tracer::Yao2010] {
+        let settings = PhotonSettings {
+            photons: 10_000,
+            max_bounces: 4,
+            seed: 3,
+            tracing: TracerSettings::with(tracer),
+        };
+        let photons = trace_photons(&ctx, &gpu, scene, &impostors, &settings)
+            .unwrap()
+            .photons;
+        let accuracy = hit_accuracy(&ctx, &gpu, &segments(&photons), tolerance).unwrap();
+        let per_segment = photons.fetches as f64 / photons.segments as f64;
+        eprintln!(
+            "{}: {}: {accuracy:?}, {per_segment:.1} fetches per segment",
+            scene.source,
+            tracer.name()
+        );
+        assert!(
+            accuracy.hit_accuracy >= THRESHOLD,
+            "{}: {} hit accuracy {:.4} below {THRESHOLD}",
+            scene.source,
+            tracer.name(),
+            accuracy.hit_accuracy
+        );
+        fetches.push(per_segment);
+    }
+    assert!(
+        fetches[0] < fetches[1],
+        "the fan fetches fewer texels per segment than the baseline: {fetches:?}"
+    );
+    assert_no_validation_messages(&ctx);
+}
+
+#[test]
+fn fan_and_yao2010_hit_what_exact_rays_hit_in_the_point_light_cornell_box() {
+    check(&scene::load_default().unwrap());
+}
+
+#[test]
+fn fan_and_yao2010_hit_what_exact_rays_hit_in_the_bevy_cornell_box() {
+    check(&scene::load(&shared("scenes/CornellBox-Bevy/CornellBox.glb")).unwrap());
+}
