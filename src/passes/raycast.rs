@@ -66,6 +66,28 @@ struct Push {
 
 const GROUP: u32 = 64;
 
+/// One invocation per ray in rows of groups of at most the device's group count limit in x (and of fewer than
+/// 2^32 invocations); the shaders index rays by row.
+fn dispatch_rows(
+    ctx: &Context,
+    pipeline: &ComputePipeline,
+    cmd: vk::CommandBuffer,
+    writes: &DescriptorWrites,
+    push: &[u8],
+    count: u32,
+) {
+    let groups = count.div_ceil(GROUP);
+    let limit = ctx.limits.max_compute_work_group_count[0].min(u32::MAX / GROUP);
+    let row = groups.clamp(1, limit);
+    pipeline.dispatch(
+        cmd,
+        writes,
+        push,
+        [row * GROUP, groups.div_ceil(row), 1],
+        [GROUP, 1, 1],
+    );
+}
+
 /// IMPOSTOR_BINDING of tracer_rays.comp.
 const IMPOSTOR_BINDING: u32 = 12;
 
@@ -108,16 +130,13 @@ impl RayCast {
             count: batch.count,
             any_hit: u32::from(query == Query::Any),
         };
-        // Rows of at most the device's group count limit in x (and of fewer than 2^32 invocations).
-        let groups = batch.count.div_ceil(GROUP);
-        let limit = self.ctx.limits.max_compute_work_group_count[0].min(u32::MAX / GROUP);
-        let row = groups.clamp(1, limit);
-        self.pipeline.dispatch(
+        dispatch_rows(
+            &self.ctx,
+            &self.pipeline,
             cmd,
             &writes,
             bytemuck::bytes_of(&push),
-            [row * GROUP, groups.div_ceil(row), 1],
-            [GROUP, 1, 1],
+            batch.count,
         );
         timer.end(cmd);
     }
@@ -252,15 +271,13 @@ impl TracerCast {
                 ),
                 IMPOSTOR_BINDING,
             );
-            let groups = count.div_ceil(GROUP).max(1);
-            let limit = ctx.limits.max_compute_work_group_count[0].min(u32::MAX / GROUP);
-            let row = groups.clamp(1, limit);
-            self.pipeline.dispatch(
+            dispatch_rows(
+                ctx,
+                &self.pipeline,
                 cmd,
                 &writes,
                 bytemuck::bytes_of(&push),
-                [row * GROUP, groups.div_ceil(row), 1],
-                [GROUP, 1, 1],
+                count,
             );
             timer.end(cmd);
             for buffer in [&hit_buffer, &fetch_buffer] {
