@@ -10,7 +10,7 @@
 //! takes a crossing of a texel's triangle plane within one texel footprint outside the triangle when no crossing
 //! inside one is found: rays passing within a texel of a crease or a silhouette may end there, a texel-resolution
 //! hit. Sweeps over many directions from one point allow at most 1% of such hits (each is printed); targeted
-//! rays allow none.
+//! rays allow none, except where a case says why (rays ending a twentieth of a texel from a crease).
 
 mod common;
 use common::gltf_builder::{cube, plane, Geometry, GltfBuilder, Light, Material, Node};
@@ -30,8 +30,23 @@ const RES: u32 = 64;
 const TOLERANCE: f32 = 1e-3;
 /// A hit lies on its triangle when within this share of the scene's size of it (float precision).
 const ON_TRIANGLE: f32 = 1e-4;
-/// Share of margin hits allowed in sweeps over all directions.
-const SWEEP_MARGIN_SHARE: f64 = 0.01;
+/// What share of a case's rays may be margin hits, and may be wrong (see [`Verdict`]).
+#[derive(Clone, Copy, Debug)]
+struct Allowance {
+    margin: f64,
+    wrong: f64,
+}
+
+/// Targeted rays: every one exact.
+const EXACT: Allowance = Allowance {
+    margin: 0.0,
+    wrong: 0.0,
+};
+/// Sweeps over all directions from a point, some of which pass within a texel of an edge.
+const SWEEP: Allowance = Allowance {
+    margin: 0.01,
+    wrong: 0.0,
+};
 
 /// The impostor tracers under test.
 const TRACERS: [Tracer; 2] = [Tracer::Fan, Tracer::Yao2010];
@@ -107,6 +122,7 @@ impl Bench {
         }
     }
 
+    /// The exact (BVH) closest hits of `rays`.
     fn exact(&self, rays: &[Ray]) -> Vec<RayHit> {
         RayCast::new(&self.ctx)
             .unwrap()
@@ -115,6 +131,7 @@ impl Bench {
             .hits
     }
 
+    /// The hits of `rays` through the impostor tracer of `settings`.
     fn traced(&self, settings: &TracerSettings, rays: &[Ray]) -> Vec<RayHit> {
         TracerCast::new(&self.ctx, settings)
             .unwrap()
@@ -142,10 +159,15 @@ impl Bench {
 
     /// One texel's footprint at `p` as the farthest cube sees it: the largest margin any cube accepts there.
     fn footprint(&self, p: Vec3) -> f32 {
-        let far = self.centres.iter().map(|c| c.distance(p)).fold(0.0, f32::max);
+        let far = self
+            .centres
+            .iter()
+            .map(|c| c.distance(p))
+            .fold(0.0, f32::max);
         2.0 * far / RES as f32
     }
 
+    /// How the tracer's hit `got` of `ray` compares with the exact hit `want`.
     fn verdict(&self, ray: &Ray, got: &RayHit, want: &RayHit) -> Verdict {
         let tolerance = TOLERANCE * self.size;
         if ![got.t, got.u, got.v].iter().all(|x| x.is_finite()) {
@@ -178,23 +200,26 @@ impl Bench {
                 },
             }
         } else {
-            Verdict::Wrong(format!("hit {} {off} off its triangle; {exact}", describe(got, p)))
+            Verdict::Wrong(format!(
+                "hit {} {off} off its triangle; {exact}",
+                describe(got, p)
+            ))
         }
     }
 
     /// Traces `rays` (unit directions) with every impostor tracer at its default settings and asserts that each
     /// finds the exact hit point (or misses where the exact ray misses) for every ray.
     fn assert_exact(&self, case: &str, rays: &[Ray]) {
-        self.assert_agree(case, rays, 0.0);
+        self.assert_agree(case, rays, EXACT);
     }
 
     /// [`Self::assert_agree`] for a sweep over many directions, which may pass within a texel of edges.
     fn assert_sweep(&self, case: &str, rays: &[Ray]) {
-        self.assert_agree(case, rays, SWEEP_MARGIN_SHARE);
+        self.assert_agree(case, rays, SWEEP);
     }
 
-    /// Like [`Self::assert_exact`], but up to `margin_share` of the rays may be margin hits (see [`Verdict`]).
-    fn assert_agree(&self, case: &str, rays: &[Ray], margin_share: f64) {
+    /// Like [`Self::assert_exact`], but up to the `allowed` shares of the rays may be margin hits or wrong.
+    fn assert_agree(&self, case: &str, rays: &[Ray], allowed: Allowance) {
         let exact = self.exact(rays);
         let mut report = Vec::new();
         for tracer in TRACERS {
@@ -227,21 +252,17 @@ impl Bench {
             for line in margins.iter().chain(&wrong) {
                 println!("{line}");
             }
-            if !wrong.is_empty() {
-                report.push(format!(
-                    "{case}: {}: {} of {} rays wrong",
-                    tracer.name(),
-                    wrong.len(),
-                    rays.len()
-                ));
-            }
-            if margins.len() as f64 > margin_share * rays.len() as f64 {
-                report.push(format!(
-                    "{case}: {}: {} of {} rays are margin hits (at most {margin_share} allowed)",
-                    tracer.name(),
-                    margins.len(),
-                    rays.len()
-                ));
+            for (what, count, share) in [
+                ("wrong", wrong.len(), allowed.wrong),
+                ("margin hits", margins.len(), allowed.margin),
+            ] {
+                if count as f64 > share * rays.len() as f64 {
+                    report.push(format!(
+                        "{case}: {}: {count} of {} rays {what} (a share of {share} allowed)",
+                        tracer.name(),
+                        rays.len()
+                    ));
+                }
             }
         }
         assert!(report.is_empty(), "{}", report.join("\n"));
@@ -249,10 +270,12 @@ impl Bench {
     }
 }
 
+/// The point at distance `t` along `ray`.
 fn point(ray: &Ray, t: f32) -> Vec3 {
     Vec3::from(ray.origin) + t * Vec3::from(ray.dir)
 }
 
+/// Origin and direction, for messages.
 fn describe(ray: &Ray) -> String {
     format!("o {:?} r {:?}", Vec3::from(ray.origin), Vec3::from(ray.dir))
 }
@@ -329,10 +352,11 @@ fn room(light: Vec3, more: impl FnOnce(GltfBuilder) -> GltfBuilder) -> GltfBuild
     more(builder)
 }
 
-/// The room with a 0.8 m block on the floor, its light and a scene probe.
+/// The light of the rooms (cube 0) and their scene probe (cube 1).
 const LIGHT: Vec3 = Vec3::new(-0.5, 2.4, -0.6);
 const PROBE: Vec3 = Vec3::new(1.1, 1.3, -1.0);
 
+/// The room with a 0.8 m block on the floor (x in [0.3, 1.1], z in [0.2, 1.0]), its light and a scene probe.
 fn furnished_room() -> Bench {
     let builder = room(LIGHT, |b| {
         b.node(
@@ -357,7 +381,7 @@ fn origin_at_a_probe_centre() {
     bench.assert_sweep("origin at a probe centre", &rays);
 }
 
-/// Whether the segment from `a` to `b` is free of geometry.
+/// For each (a, b): whether the segment from a to b is free of geometry.
 fn free(bench: &Bench, pairs: &[(Vec3, Vec3)]) -> Vec<bool> {
     let rays: Vec<Ray> = pairs
         .iter()
@@ -396,13 +420,14 @@ fn ray_through_a_probe_centre() {
     bench.assert_sweep("ray through a probe centre", &rays);
 }
 
-/// Rays starting 5 mm to 5 cm above the floor, the ceiling and two walls of an empty room, nearly parallel to
-/// them (rising by 1 in 12, so that they end on the far wall well above its crease), and rays exactly parallel to
-/// them 30 cm above, find the far wall.
+/// Grazing rays in an empty room, along the floor, the ceiling and two walls toward the far wall: starting 5 mm
+/// to 5 cm above the surface and rising by 1 in 12 (ending well above the far crease), exactly parallel to it
+/// 2, 5 and 30 cm above, and exactly parallel 5 mm above. The last end 5 mm from the crease with the far wall, a
+/// twentieth of a texel footprint there, where the texels around the end may all hold the surface the ray runs
+/// along: one of those 32 rays may be missed; every other ray must be exact.
 #[test]
 fn grazing_rays_along_walls() {
     let bench = Bench::new(room(LIGHT, |b| b), &[PROBE]);
-    let mut rays = Vec::new();
     // (a corner point on the surface, its inward normal, the two directions along it into the room)
     let surfaces = [
         (Vec3::new(-1.9, 0.0, -1.9), Vec3::Y, Vec3::X, Vec3::Z),
@@ -410,6 +435,7 @@ fn grazing_rays_along_walls() {
         (Vec3::new(-2.0, 0.1, 1.9), Vec3::X, Vec3::Y, -Vec3::Z),
         (Vec3::new(1.9, 2.9, -2.0), Vec3::Z, -Vec3::X, -Vec3::Y),
     ];
+    let (mut rays, mut at_crease) = (Vec::new(), Vec::new());
     for (corner, n, a, b) in surfaces {
         for k in 0..8 {
             let angle = (k as f32 + 0.5) / 8.0 * std::f32::consts::FRAC_PI_2;
@@ -417,16 +443,37 @@ fn grazing_rays_along_walls() {
             for h in [0.005, 0.02, 0.05] {
                 rays.push(ray(corner + h * n, along + n / 12.0));
             }
-            rays.push(ray(corner + 0.3 * n, along));
+            for h in [0.02, 0.05, 0.3] {
+                rays.push(ray(corner + h * n, along));
+            }
+            at_crease.push(ray(corner + 0.005 * n, along));
         }
     }
-    let exact = bench.exact(&rays);
-    for (r, h) in rays.iter().zip(&exact) {
-        let p = point(r, h.t);
-        let height = (p - Vec3::from(r.origin)).dot(Vec3::from(r.dir));
-        assert!(h.triangle != MISS && height > 0.5, "{}", describe(r));
+    for r in rays.iter().chain(&at_crease) {
+        assert!(
+            Vec3::from(r.origin).cmpgt(ROOM_MIN).all()
+                && Vec3::from(r.origin).cmplt(ROOM_MAX).all()
+        );
+    }
+    // Every ray crosses the room to the far wall.
+    let all: Vec<Ray> = rays.iter().chain(&at_crease).copied().collect();
+    for (r, h) in all.iter().zip(bench.exact(&all)) {
+        assert!(
+            h.triangle != MISS && h.t > 2.5,
+            "{}: exact t {}",
+            describe(r),
+            h.t
+        );
     }
     bench.assert_exact("grazing rays", &rays);
+    bench.assert_agree(
+        "grazing rays 5 mm above, parallel",
+        &at_crease,
+        Allowance {
+            margin: 0.0,
+            wrong: 1.0 / 32.0,
+        },
+    );
 }
 
 /// Rays exactly along +-X, +-Y and +-Z from a grid of origins (including origins level with a probe centre, whose
@@ -497,13 +544,32 @@ fn rays_into_empty_space_miss() {
         .mesh(plane(4.0), Some(0))
         .mesh(cube(), Some(0))
         .node(Node::new().mesh(0))
-        .node(Node::new().mesh(1).translation([0.5, 0.4, 0.2]).scale([0.8; 3]))
-        .node(Node::new().light(Light::point(10.0)).translation(light.into()));
+        .node(
+            Node::new()
+                .mesh(1)
+                .translation([0.5, 0.4, 0.2])
+                .scale([0.8; 3]),
+        )
+        .node(
+            Node::new()
+                .light(Light::point(10.0))
+                .translation(light.into()),
+        );
     let bench = Bench::new(builder, &[probe]);
     let mut rays = Vec::new();
     // Everything lies below y = 0.8: from above it, every rising ray escapes.
-    for o in [light, probe, Vec3::new(1.2, 0.85, -1.5), Vec3::new(-1.9, 1.5, 1.9)] {
-        rays.extend(sphere(128).into_iter().filter(|d| d.y > 0.02).map(|d| ray(o, d)));
+    for o in [
+        light,
+        probe,
+        Vec3::new(1.2, 0.85, -1.5),
+        Vec3::new(-1.9, 1.5, 1.9),
+    ] {
+        rays.extend(
+            sphere(128)
+                .into_iter()
+                .filter(|d| d.y > 0.02)
+                .map(|d| ray(o, d)),
+        );
         rays.push(ray(o, Vec3::Y));
         rays.push(ray(o, Vec3::new(1.0, 0.0, 0.3)));
     }
@@ -517,7 +583,10 @@ fn rays_into_empty_space_miss() {
         rays.push(ray(o, out));
     }
     let exact = bench.exact(&rays);
-    assert!(exact.iter().all(|h| h.triangle == MISS), "the rays leave the scene");
+    assert!(
+        exact.iter().all(|h| h.triangle == MISS),
+        "the rays leave the scene"
+    );
     bench.assert_exact("rays into empty space", &rays);
 }
 
@@ -607,7 +676,11 @@ fn figure_1_baseline_skips_a_thin_shelf_the_fan_finds() {
         }
     }
     let exact = bench.exact(&rays);
-    let hits: Vec<Vec3> = rays.iter().zip(&exact).map(|(r, h)| point(r, h.t)).collect();
+    let hits: Vec<Vec3> = rays
+        .iter()
+        .zip(&exact)
+        .map(|(r, h)| point(r, h.t))
+        .collect();
     for (r, p) in rays.iter().zip(&hits) {
         let on_top = (p.y - (shelf.y + half.y)).abs() < 1e-4
             && (p.x - shelf.x).abs() < half.x
@@ -624,7 +697,10 @@ fn figure_1_baseline_skips_a_thin_shelf_the_fan_finds() {
         .zip(&hits)
         .map(|(r, &p)| (light, p - 1e-3 * Vec3::from(r.dir)))
         .collect();
-    assert!(free(&bench, &sight).iter().all(|&f| f), "the light sees the hits");
+    assert!(
+        free(&bench, &sight).iter().all(|&f| f),
+        "the light sees the hits"
+    );
 
     let fan = bench.traced(&TracerSettings::with(Tracer::Fan), &rays);
     let yao = bench.traced(&TracerSettings::with(Tracer::Yao2010), &rays);
@@ -665,7 +741,11 @@ fn figure_1_baseline_skips_a_thin_shelf_the_fan_finds() {
         count(&yao_ok),
         count(&fine_ok)
     );
-    assert_eq!(count(&fan_ok), rays.len(), "fan finds the shelf on every ray");
+    assert_eq!(
+        count(&fan_ok),
+        rays.len(),
+        "fan finds the shelf on every ray"
+    );
     for (i, (h, want)) in yao.iter().zip(&exact).enumerate() {
         assert!(
             h.triangle == MISS || h.t > want.t + tolerance,
