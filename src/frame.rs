@@ -122,15 +122,7 @@ impl Renderer {
         ctx.submit_and_wait("frame", |cmd| {
             impostors.record(cmd, timer, scene);
             gbuffer.record(cmd, timer, scene, camera);
-            for maps in impostors.images() {
-                image_barrier(
-                    &ctx,
-                    cmd,
-                    maps,
-                    Access::ColorAttachmentWrite,
-                    Access::ComputeSampled,
-                );
-            }
+            impostors.make_sampled(cmd);
             for target in gbuffer.targets() {
                 image_barrier(
                     &ctx,

@@ -494,12 +494,7 @@ fn info(args: &InfoArgs) -> Result<()> {
     if let Some(max_probes) = args.probes {
         let ctx = context(&args.gpu)?;
         let gpu = SceneGpu::upload(&ctx, &scene)?;
-        let lights: Vec<Vec3> = scene
-            .lights
-            .iter()
-            .filter(|l| l.kind != scene::LightKind::Directional)
-            .map(|l| l.position)
-            .collect();
+        let lights = gpu.light_cube_centres();
         let placement = scene::probes::place_probes(&ctx, &gpu, &scene, &lights, max_probes, 0.99)?;
         let samples = scene::probes::surface_samples(&scene, scene::probes::PLACEMENT_SAMPLES, 1);
         let (alone, _) = scene::probes::coverage(&ctx, &gpu, &lights, &samples)?;
@@ -528,39 +523,25 @@ fn info(args: &InfoArgs) -> Result<()> {
 impl ProbeArgs {
     /// The scene probes (given, then placed) and the impostors at the lights and at them; prints coverage.
     fn impostors(&self, ctx: &Arc<Context>, gpu: &SceneGpu, scene: &Scene) -> Result<Impostors> {
-        let lights: Vec<Vec3> = scene
-            .lights
-            .iter()
-            .filter(|l| l.kind != scene::LightKind::Directional)
-            .map(|l| l.position)
-            .collect();
-        let refractors = scene::probes::refractor_probes(scene);
-        let fixed: Vec<Vec3> = lights
-            .iter()
-            .chain(&refractors)
-            .chain(&self.probe)
-            .copied()
-            .collect();
-        let placement = scene::probes::place_probes(
+        let placement = scene::probes::scene_probes(
             ctx,
             gpu,
             scene,
-            &fixed,
-            fixed.len() + self.probes as usize,
+            &self.probe,
+            self.probes as usize,
             self.coverage,
         )?;
-        let probes = &placement.probes[lights.len()..];
         eprintln!(
             "probes: {} at lights, {} inside refracting bodies, {} given, {} placed; surface coverage {:.3} \
              ({} samples)",
-            lights.len(),
-            refractors.len(),
-            self.probe.len(),
-            placement.probes.len() - fixed.len(),
+            gpu.cube_count(),
+            placement.refractors,
+            placement.given,
+            placement.placed,
             placement.coverage.fraction,
             placement.coverage.samples
         );
-        Impostors::new(ctx, gpu, probes, self.impostor_res)
+        Impostors::new(ctx, gpu, &placement.probes, self.impostor_res)
     }
 }
 

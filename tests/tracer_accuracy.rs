@@ -1,6 +1,6 @@
 //! Hit accuracy of the impostor tracers on the Cornell boxes: photon segments traced by `fan` and `yao2010`,
 //! then re-traced exactly (BVH) on the same rays. Probes as `photongi photons` places them (lights, then up to 8
-//! scene probes for 99% coverage), 128^2 texels per cube face.
+//! scene probes for 99% coverage, `scene::probes::scene_probes`), 128^2 texels per cube face.
 //!
 //! Threshold 0.98, from measurement (tools/tracer-table.sh, docs/TRACERS.md): fan 0.986 / yao2010 0.988 on
 //! CornellBox-Point and 0.981 / 0.983 on CornellBox-Bevy. The rest are hits at sub-texel features (box edges
@@ -9,12 +9,11 @@
 
 mod common;
 use common::gpu::{assert_no_validation_messages, context, shared};
-use glam::Vec3;
 use photongi::passes::impostors::Impostors;
 use photongi::passes::photons::{trace_photons, PhotonSettings, Tracer, TracerSettings};
 use photongi::scene::gpu::SceneGpu;
-use photongi::scene::probes::place_probes;
-use photongi::scene::{self, LightKind, Scene};
+use photongi::scene::probes::scene_probes;
+use photongi::scene::{self, Scene};
 use photongi::tracing::accuracy::{hit_accuracy, segments, DEFAULT_TOLERANCE};
 
 const THRESHOLD: f64 = 0.98;
@@ -22,14 +21,8 @@ const THRESHOLD: f64 = 0.98;
 fn check(scene: &Scene) {
     let ctx = context();
     let gpu = SceneGpu::upload(&ctx, scene).unwrap();
-    let lights: Vec<Vec3> = scene
-        .lights
-        .iter()
-        .filter(|l| l.kind != LightKind::Directional)
-        .map(|l| l.position)
-        .collect();
-    let placement = place_probes(&ctx, &gpu, scene, &lights, lights.len() + 8, 0.99).unwrap();
-    let impostors = Impostors::new(&ctx, &gpu, &placement.probes[lights.len()..], 128).unwrap();
+    let placement = scene_probes(&ctx, &gpu, scene, &[], 8, 0.99).unwrap();
+    let impostors = Impostors::new(&ctx, &gpu, &placement.probes, 128).unwrap();
     let tolerance = DEFAULT_TOLERANCE * scene.bounds.radius();
     let mut fetches = Vec::new();
     for tracer in [Tracer::Fan, Tracer::Yao2010] {

@@ -150,17 +150,22 @@ uint impostor_nearest(vec3 x, float after, uint after_k) {
     return best;
 }
 
-// The nearest cube other than `exclude` that sees x (trying at most `tries` cubes by distance);
-// impostor_count() when none does.
-uint impostor_nearest_seeing(vec3 x, uint tries, uint exclude) {
+// The nearest cube other than `exclude` that sees x (trying at most `tries` cubes by distance) and, unless
+// `leaving` is 0, sees a ray leave x along `leaving` into free space (a point on a surface is seen, within
+// texels, from both sides of it: from the probe inside a glass body too); impostor_count() when none does.
+uint impostor_nearest_seeing(vec3 x, vec3 leaving, uint tries, uint exclude) {
     float after = -1.0;
     uint after_k = 0u;
     for (uint i = 0u; i < tries; ++i) {
         uint k = impostor_nearest(x, after, after_k);
         if (k == impostor_count()) break;
-        if (k != exclude && impostor_sees(k, x, 3.0)) return k;
         after = distance(x, impostor_centre(k));
         after_k = k;
+        ivec3 texel;
+        if (k != exclude && impostor_sees(k, x, 3.0)
+            && (leaving == vec3(0.0) || impostor_g(k, x, leaving, 2.0 * impostor_footprint(after), texel) < 0.0)) {
+            return k;
+        }
     }
     return impostor_count();
 }

@@ -44,18 +44,25 @@ bool make_fan(vec3 o, vec3 r, vec3 c, out Fan f) {
     return !fan_at_centre(f.q_len) && length(along) >= FAN_MIN_SIN;
 }
 
-// The poster's energy of the impostor point seen at fan angle a, with g - 1 there and the texel fetched.
+// The poster's energy of the impostor point seen at fan angle a, with g - 1 there (impostor_g: the texel's
+// plane near the surface) and the texel fetched. The impostor point is where that surface is along the
+// direction the ray point is seen in.
 float fan_energy(uint k, vec3 o, vec3 r, Fan f, float a, out float g, out ivec3 texel) {
     vec3 c = impostor_centre(k);
-    vec3 seen = a >= f.theta ? r : normalize(o + search_s(fan_param(f), a) * r - c);
-    texel = impostor_texel(k, seen);
-    float dist = impostor_distance(texel);
-    if (dist > IMPOSTOR_EMPTY) {
-        g = -1.0;
-        return 1e30;
+    vec3 seen;
+    if (a >= f.theta) {
+        // The ray point at infinity, seen along r.
+        texel = impostor_texel(k, r);
+        float dist = impostor_distance(texel);
+        g = dist > IMPOSTOR_EMPTY ? -1.0 : G_INFINITE;
+        seen = dist * r;
+    } else {
+        float s = search_s(fan_param(f), a);
+        g = impostor_g(k, o, r, s, texel);
+        seen = (o + s * r - c) / max(g + 1.0, 1e-30);
     }
-    g = a >= f.theta ? G_INFINITE : length(o + search_s(fan_param(f), a) * r - c) / dist - 1.0;
-    vec3 p = c + dist * seen - o;
+    if (g <= -1.0) return 1e30;
+    vec3 p = c + seen - o;
     float len = length(p);
     return max(len - dot(p, r), 0.0) * (1.0 + len / f.q_len);
 }
@@ -74,29 +81,9 @@ bool fan_degenerate(uint k, vec3 o, vec3 r, float s_min, out RayHit hit) {
     return impostor_lookup(k, seen, o, r, s, s_min, hit);
 }
 
-// The probe nearest o that sees it and sees the ray leave it into free space (an origin on a surface is seen,
-// within texels, from both sides of it: from the probe inside a glass body too); impostor_count() if none.
-uint fan_probe(vec3 o, vec3 r) {
-    float after = -1.0;
-    uint after_k = 0u;
-    for (uint i = 0u; i < FAN_PROBE_TRIES; ++i) {
-        uint k = impostor_nearest(o, after, after_k);
-        if (k == impostor_count()) break;
-        float dist = distance(o, impostor_centre(k));
-        ivec3 texel;
-        if (impostor_sees(k, o, 3.0)
-            && impostor_g(k, o, r, 2.0 * impostor_footprint(max(dist, 1e-3 * trace_scene_radius)), texel) < 0.0) {
-            return k;
-        }
-        after = dist;
-        after_k = k;
-    }
-    return impostor_count();
-}
-
 bool trace_fan(vec3 o, vec3 r, float s_min, out RayHit hit) {
     hit = RayHit(0.0, 0.0, 0.0, BVH_MISS);
-    uint k = fan_probe(o, r);
+    uint k = impostor_nearest_seeing(o, r, FAN_PROBE_TRIES, impostor_count());
     bool origin_seen = k != impostor_count();
     if (!origin_seen) k = impostor_nearest(o, -1.0, 0u);
     if (k == impostor_count()) return false;
@@ -163,7 +150,7 @@ bool trace_fan(vec3 o, vec3 r, float s_min, out RayHit hit) {
         float a_star = e_lo <= e_hi || hi >= f.theta ? lo : hi;
         if (bracket && g_hi < G_INFINITE) a_star = lo + (hi - lo) * (-g_lo) / (g_hi - g_lo);
         vec3 x_star = o + search_s(fan_param(f), a_star) * r;
-        uint k2 = impostor_nearest_seeing(x_star, 1u, impostor_count());
+        uint k2 = impostor_nearest_seeing(x_star, vec3(0.0), 1u, impostor_count());
         Fan f2;
         if (k2 != impostor_count() && k2 != k && make_fan(o, r, impostor_centre(k2), f2)) {
             // The same stretch of ray, widened by half its length each way, in the fan of the nearer probe.
@@ -190,7 +177,7 @@ bool trace_fan(vec3 o, vec3 r, float s_min, out RayHit hit) {
         // probe that sees the last free point before it goes on from there; else this one, behind the bracket.
         if (hi >= f.theta) break;
         float s_free = search_s(fan_param(f), lo);
-        uint k_next = impostor_nearest_seeing(o + s_free * r, FAN_PROBE_TRIES, k);
+        uint k_next = impostor_nearest_seeing(o + s_free * r, vec3(0.0), FAN_PROBE_TRIES, k);
         Fan f_next;
         if (k_next != impostor_count() && make_fan(o, r, impostor_centre(k_next), f_next)) {
             k = k_next;

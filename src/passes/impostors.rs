@@ -280,6 +280,19 @@ impl Impostors {
             .sampled(first + 4, &[(self.ortho_surface_array, s)])
     }
 
+    /// Makes every map readable by compute shaders after [`Impostors::record`] (as [`Impostors::bind`] needs).
+    pub fn make_sampled(&self, cmd: vk::CommandBuffer) {
+        for image in self.images() {
+            image_barrier(
+                &self.ctx,
+                cmd,
+                image,
+                Access::ColorAttachmentWrite,
+                Access::ComputeSampled,
+            );
+        }
+    }
+
     /// All map images: distances and surfaces, cubes and directional.
     pub fn images(&self) -> [&Image; 4] {
         [

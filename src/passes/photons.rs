@@ -9,8 +9,8 @@ use crate::scene::gpu::SceneGpu;
 use crate::scene::light_power::ScenePower;
 use crate::scene::Scene;
 use crate::vk::{
-    buffer_barrier, image_barrier, vk, Access, Buffer, ComputePipeline, Context, DescriptorWrites,
-    GpuTimer, MemoryLocation, PassTiming,
+    buffer_barrier, vk, Access, Buffer, ComputePipeline, Context, DescriptorWrites, GpuTimer,
+    MemoryLocation, PassTiming,
 };
 use anyhow::{bail, ensure, Result};
 use glam::Vec3;
@@ -548,15 +548,7 @@ pub fn trace_photons(
     let mut timer = GpuTimer::new(ctx, 2)?;
     ctx.submit_and_wait("photons", |cmd| {
         impostors.record(cmd, &mut timer, gpu);
-        for image in impostors.images() {
-            image_barrier(
-                ctx,
-                cmd,
-                image,
-                Access::ColorAttachmentWrite,
-                Access::ComputeSampled,
-            );
-        }
+        impostors.make_sampled(cmd);
         tracer.record(cmd, &mut timer, gpu, impostors);
         Ok(())
     })?;

@@ -381,6 +381,17 @@ impl SceneGpu {
             .collect()
     }
 
+    /// Centres of the light cubes, in cube order (point and spot lights as they come).
+    pub fn light_cube_centres(&self) -> Vec<glam::Vec3> {
+        self.light_maps
+            .iter()
+            .filter_map(|m| match *m {
+                LightMap::Cube { centre, .. } => Some(centre),
+                LightMap::Ortho { .. } => None,
+            })
+            .collect()
+    }
+
     pub fn cube_count(&self) -> u32 {
         self.light_maps
             .iter()

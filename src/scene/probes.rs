@@ -390,6 +390,46 @@ pub fn place_probes(
     })
 }
 
+/// The scene probes of the impostors (besides the light cubes) and how they came about.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ScenePlacement {
+    /// Refractor probes, then the given ones, then the placed ones.
+    pub probes: Vec<Vec3>,
+    pub refractors: usize,
+    pub given: usize,
+    pub placed: usize,
+    /// Coverage of the light cubes and all `probes`.
+    pub coverage: Coverage,
+}
+
+/// Probes for the impostor tracers: one inside every refracting body ([`refractor_probes`]), the `given` ones, and
+/// up to `extra` more placed by [`place_probes`] until `target` coverage, counting what the light cubes see.
+pub fn scene_probes(
+    ctx: &Arc<Context>,
+    scene_gpu: &SceneGpu,
+    scene: &Scene,
+    given: &[Vec3],
+    extra: usize,
+    target: f64,
+) -> Result<ScenePlacement> {
+    let lights = scene_gpu.light_cube_centres();
+    let refractors = refractor_probes(scene);
+    let fixed: Vec<Vec3> = lights
+        .iter()
+        .chain(&refractors)
+        .chain(given)
+        .copied()
+        .collect();
+    let placement = place_probes(ctx, scene_gpu, scene, &fixed, fixed.len() + extra, target)?;
+    Ok(ScenePlacement {
+        refractors: refractors.len(),
+        given: given.len(),
+        placed: placement.probes.len() - fixed.len(),
+        probes: placement.probes[lights.len()..].to_vec(),
+        coverage: placement.coverage,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
