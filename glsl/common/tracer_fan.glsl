@@ -106,7 +106,9 @@ bool trace_fan(vec3 o, vec3 r, float s_min, out RayHit hit) {
         if (start_seen) g_lo = min(g_lo, -1e-6);
         bool bracket = false;
         float best_e = 1e38;
-        // Level 0's lowest-energy interval before its first sign change: a thin crossing between two samples.
+        // The lowest-energy interval before a level's first sign change, with its neighbours (the crossing may lie
+        // just beside it): a thin crossing between two samples. `pre_*` is the best such interval of all levels,
+        // `cand_*` the current level's.
         float pre_lo = 0.0, pre_hi = 0.0, pre_e = 1e38;
         for (uint level = 0u; level < FAN_LEVELS; ++level) {
             float p_prev = lo, g_prev = g_lo, e_prev = e_lo;
@@ -115,14 +117,16 @@ bool trace_fan(vec3 o, vec3 r, float s_min, out RayHit hit) {
             ivec3 n_tex_lo = tex_lo, n_tex_hi = tex_hi;
             bool found = false;
             float level_e = 1e38;
+            float cand_lo = 0.0, cand_hi = 0.0, cand_e = 1e38;
+            float width = (hi - lo) / float(FAN_INTERVALS);
             for (uint i = 1u; i <= FAN_INTERVALS; ++i) {
                 float p = i == FAN_INTERVALS ? hi : lo + (hi - lo) * float(i) / float(FAN_INTERVALS);
                 float g = g_hi, e = e_hi;
                 ivec3 tex = tex_hi;
                 if (i < FAN_INTERVALS) e = fan_energy(k, o, r, f, p, g, tex);
                 bool change = g_prev < 0.0 && g >= 0.0;
-                if (level == 0u && !found && !change && e_prev + e < pre_e) {
-                    pre_lo = p_prev; pre_hi = p; pre_e = e_prev + e;
+                if (!found && !change && e_prev + e < cand_e) {
+                    cand_lo = max(p_prev - width, lo); cand_hi = p + width; cand_e = e_prev + e;
                 }
                 // The first sign change wins; the energy chooses among intervals while there is none.
                 if ((change && !found) || (!found && e_prev + e < level_e)) {
@@ -136,7 +140,9 @@ bool trace_fan(vec3 o, vec3 r, float s_min, out RayHit hit) {
             lo = n_lo; hi = n_hi; g_lo = n_g_lo; g_hi = n_g_hi; e_lo = n_e_lo; e_hi = n_e_hi;
             tex_lo = n_tex_lo; tex_hi = n_tex_hi;
             bracket = found;
-            if (level == 0u && !(found && pre_e < level_e)) pre_e = 1e38;
+            if (found && cand_e < level_e && cand_e < pre_e) {
+                pre_lo = cand_lo; pre_hi = min(cand_hi, lo); pre_e = cand_e;
+            }
             bool settled = abs(level_e - best_e) <= FAN_TOLERANCE * best_e;
             best_e = level_e;
             if (settled || hi - lo < texel_angle) break;

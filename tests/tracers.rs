@@ -210,19 +210,20 @@ impl Bench {
     /// Traces `rays` (unit directions) with every impostor tracer at its default settings and asserts that each
     /// finds the exact hit point (or misses where the exact ray misses) for every ray.
     fn assert_exact(&self, case: &str, rays: &[Ray]) {
-        self.assert_agree(case, rays, EXACT);
+        self.assert_agree(case, rays, |_| EXACT);
     }
 
     /// [`Self::assert_agree`] for a sweep over many directions, which may pass within a texel of edges.
     fn assert_sweep(&self, case: &str, rays: &[Ray]) {
-        self.assert_agree(case, rays, SWEEP);
+        self.assert_agree(case, rays, |_| SWEEP);
     }
 
-    /// Like [`Self::assert_exact`], but up to the `allowed` shares of the rays may be margin hits or wrong.
-    fn assert_agree(&self, case: &str, rays: &[Ray], allowed: Allowance) {
+    /// Like [`Self::assert_exact`], but up to the shares `allowed(tracer)` of the rays may be margin hits or wrong.
+    fn assert_agree(&self, case: &str, rays: &[Ray], allowed: impl Fn(Tracer) -> Allowance) {
         let exact = self.exact(rays);
         let mut report = Vec::new();
         for tracer in TRACERS {
+            let allowed = allowed(tracer);
             let hits = self.traced(&TracerSettings::with(tracer), rays);
             let (mut margins, mut wrong) = (Vec::new(), Vec::new());
             for (i, ((ray, got), want)) in rays.iter().zip(&hits).zip(&exact).enumerate() {
@@ -466,14 +467,12 @@ fn grazing_rays_along_walls() {
         );
     }
     bench.assert_exact("grazing rays", &rays);
-    bench.assert_agree(
-        "grazing rays 5 mm above, parallel",
-        &at_crease,
+    bench.assert_agree("grazing rays 5 mm above, parallel", &at_crease, |_| {
         Allowance {
             margin: 0.0,
             wrong: 1.0 / 32.0,
-        },
-    );
+        }
+    });
 }
 
 /// Rays exactly along +-X, +-Y and +-Z from a grid of origins (including origins level with a probe centre, whose
@@ -639,7 +638,15 @@ fn thin_objects_in_front_of_a_wall() {
             .all(|(r, h)| h.triangle != MISS && point(r, h.t).z > -1.7),
         "every ray ends on the slab or the square"
     );
-    bench.assert_exact("thin objects", &rays);
+    // yao2010's coarse steps in t may step over the zero-thickness square (the Figure 1 failure
+    // below, which is the baseline's, not the impostor's): one ray in a hundred. The fan gets every ray.
+    bench.assert_agree("thin objects", &rays, |tracer| match tracer {
+        Tracer::Yao2010 => Allowance {
+            margin: 0.0,
+            wrong: 0.01,
+        },
+        _ => EXACT,
+    });
 }
 
 /// The poster's Figure 1 case: one probe only (the light's cube), ray origins 2.2 m from it, rays descending
