@@ -163,12 +163,12 @@ void main() {
         vec3 ng, n;
         facing_normals(h, v, ng, n);
         uint flags = min(hits, PHOTON_BOUNCES_MASK) | (specular_only ? PHOTON_SPECULAR_ONLY : 0u);
-        records[base + hits] = PhotonRecord(h.p, flags, n, h.material, dir, rh.t, flux, 0.0);
+        bool solid;
+        Surface s = material_surface(materials[h.material], h.uv, front, solid);
+        records[base + hits] = PhotonRecord(h.p, flags, n, h.material, dir, rh.t, flux, pack_albedo(diffuse_albedo(s)));
         ++hits;
         if (hits == pc.max_bounces) break;
 
-        bool solid;
-        Surface s = material_surface(materials[h.material], h.uv, front, solid);
         BsdfSample bs = sample_bsdf(s, n, v, solid, rng_next(rng), rng_next(rng), rng_next(rng));
         if (!bs.valid) break;
         // Russian roulette by the sample's albedo estimate: survivors keep about the flux they had.
@@ -182,6 +182,6 @@ void main() {
     }
     emitted[photon] = PhotonEmitted(emitted_flux, hits, escape_origin, segments, escape_dir, impostor_fetches);
     for (uint k = hits; k < pc.max_bounces; ++k) {
-        records[base + k] = PhotonRecord(vec3(0.0), PHOTON_UNUSED, vec3(0.0), 0u, vec3(0.0), 0.0, vec3(0.0), 0.0);
+        records[base + k] = PhotonRecord(vec3(0.0), PHOTON_UNUSED, vec3(0.0), 0u, vec3(0.0), 0.0, vec3(0.0), 0u);
     }
 }

@@ -9,5 +9,6 @@ pub mod output;
 pub mod passes;
 pub mod random;
 pub mod scene;
+pub mod sh;
 pub mod tracing;
 pub mod vk;

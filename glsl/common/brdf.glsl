@@ -46,14 +46,23 @@ struct Surface {
     float transmission;
 };
 
+// The dielectric's Lambertian reflectance: (1 - F0) (1 - transmission) base.
+vec3 lambert_albedo(Surface s) {
+    float f0_dielectric = (s.ior - 1.0) / (s.ior + 1.0);
+    f0_dielectric *= f0_dielectric * s.specular;
+    return (1.0 - f0_dielectric) * (1.0 - s.transmission) * s.base;
+}
+
+// The whole surface's Lambertian reflectance (metals have none): what the light gathering volume treats as
+// diffuse, on both the sending and the receiving side.
+vec3 diffuse_albedo(Surface s) { return (1.0 - s.metallic) * lambert_albedo(s); }
+
 // BRDF times cos(theta_l) for unit normal n, view v and light l (all pointing away from the surface).
 vec3 brdf_cos(Surface s, vec3 n, vec3 v, vec3 l) {
     float nl = dot(n, l);
     float nv = dot(n, v);
     if (nl <= 0.0 || nv <= 0.0) return vec3(0.0);
-    float f0_dielectric = (s.ior - 1.0) / (s.ior + 1.0);
-    f0_dielectric *= f0_dielectric * s.specular;
-    vec3 diffuse = (1.0 - f0_dielectric) * (1.0 - s.transmission) * s.base / PI;
+    vec3 diffuse = lambert_albedo(s) / PI;
     float alpha = s.roughness * s.roughness;
     vec3 dielectric = diffuse;
     vec3 metal = vec3(0.0);

@@ -13,7 +13,7 @@ struct PhotonRecord {
     vec3 direction;          // unit direction the photon travelled
     float segment;           // length of the segment that ended here: its origin is position - segment * direction
     vec3 flux;               // flux arriving (W), before the bounce
-    float pad;
+    uint albedo;             // diffuse albedo at the hit (brdf.glsl diffuse_albedo), pack_albedo below
 };
 
 // Bits 0-7: scattering events before this hit (0 = straight from the light).
@@ -22,6 +22,18 @@ const uint PHOTON_BOUNCES_MASK = 0xffu;
 // arrival (L S+ D) is this flag with a bounce count above 0.
 const uint PHOTON_SPECULAR_ONLY = 0x100u;
 const uint PHOTON_UNUSED = 0xffffffffu;
+
+// Albedo in [0, 1] as the square roots of its channels in 11, 11 and 10 bits (a gamma of 2, like sRGB: relative
+// error below 0.2% above 5% albedo). Mirrored by `unpack_albedo` in src/passes/photons.rs.
+uint pack_albedo(vec3 albedo) {
+    vec3 q = round(sqrt(clamp(albedo, 0.0, 1.0)) * vec3(2047.0, 2047.0, 1023.0));
+    return uint(q.r) | (uint(q.g) << 11) | (uint(q.b) << 22);
+}
+
+vec3 unpack_albedo(uint packed) {
+    vec3 q = vec3(packed & 0x7ffu, (packed >> 11) & 0x7ffu, packed >> 22) / vec3(2047.0, 2047.0, 1023.0);
+    return q * q;
+}
 
 // Per photon: the flux it left its light with (W), its number of records, the ray it escaped the scene along
 // (escape_dir 0 when it did not escape), the segments it traced and the impostor texels fetched for them.

@@ -257,6 +257,11 @@ impl Impostors {
         self.cube_count
     }
 
+    /// Texels per side of a cube face.
+    pub fn resolution(&self) -> u32 {
+        self.cubes.desc.width
+    }
+
     /// The five bindings of glsl/common/impostors.glsl from `first` on.
     pub fn bindings(first: u32) -> [Binding; 5] {
         [

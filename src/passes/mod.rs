@@ -5,6 +5,7 @@ pub mod composite;
 pub mod direct;
 pub mod gbuffer;
 pub mod impostors;
+pub mod lgv;
 pub mod pathtrace;
 pub mod photons;
 pub mod raycast;

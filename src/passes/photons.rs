@@ -177,7 +177,8 @@ pub struct PhotonRecord {
     pub segment: f32,
     /// Flux arriving (W per channel), before the surface scatters it.
     pub flux: [f32; 3],
-    _pad: f32,
+    /// Diffuse albedo at the hit, packed (`pack_albedo` of photon_records.glsl); see [`PhotonRecord::albedo`].
+    pub packed_albedo: u32,
 }
 
 impl PhotonRecord {
@@ -196,6 +197,16 @@ impl PhotonRecord {
     /// Where the segment that ended here started.
     pub fn origin(&self) -> Vec3 {
         Vec3::from(self.position) - self.segment * Vec3::from(self.direction)
+    }
+    /// The surface's diffuse (Lambertian) albedo: `unpack_albedo` of photon_records.glsl.
+    pub fn albedo(&self) -> Vec3 {
+        let p = self.packed_albedo;
+        let q = Vec3::new(
+            (p & 0x7ff) as f32 / 2047.0,
+            ((p >> 11) & 0x7ff) as f32 / 2047.0,
+            (p >> 22) as f32 / 1023.0,
+        );
+        q * q
     }
 }
 
@@ -479,33 +490,24 @@ impl PhotonTracer {
         timer.end(cmd);
     }
 
+    /// The records buffer (slots of `PhotonRecord`, [`PhotonTracer::slots`] of them), for the gatherers.
+    pub fn records(&self) -> &Buffer {
+        &self.records
+    }
+
+    /// Record slots: photons x max bounces.
+    pub fn slots(&self) -> u32 {
+        self.settings.photons * self.settings.max_bounces
+    }
+
     /// Copies back what the last submitted [`PhotonTracer::record`] wrote (waits for the copy).
     pub fn read(&self) -> Result<PhotonReadback> {
-        let ctx = &self.ctx;
-        let readback = |buffer: &Buffer, name: &str| {
-            Buffer::new(
-                ctx,
-                name,
-                buffer.size,
-                vk::BufferUsageFlags::TRANSFER_DST,
-                MemoryLocation::GpuToCpu,
-            )
-        };
-        let records = readback(&self.records, "photon records readback")?;
-        let emitted = readback(&self.emitted, "photons emitted readback")?;
-        ctx.submit_and_wait("photons readback", |cmd| {
-            for (src, dst) in [(&self.records, &records), (&self.emitted, &emitted)] {
-                buffer_barrier(ctx, cmd, src, Access::ComputeWrite, Access::TransferSrc);
-                let region = [vk::BufferCopy::default().size(src.size)];
-                unsafe { ctx.device.cmd_copy_buffer(cmd, src.raw, dst.raw, &region) };
-                buffer_barrier(ctx, cmd, dst, Access::TransferDst, Access::HostRead);
-            }
-            Ok(())
-        })?;
+        let records = self.records.read_back(Access::ComputeWrite)?;
+        let emitted = self.emitted.read_back(Access::ComputeWrite)?;
         let slots = self.settings.photons as usize * self.settings.max_bounces as usize;
         let record_bytes = slots * std::mem::size_of::<PhotonRecord>();
         let emitted_bytes = self.settings.photons as usize * std::mem::size_of::<Emitted>();
-        let emitted: &[Emitted] = bytemuck::cast_slice(&emitted.mapped()?[..emitted_bytes]);
+        let emitted: Vec<Emitted> = bytemuck::pod_collect_to_vec(&emitted[..emitted_bytes]);
         let mut total = [0.0f64; 3];
         let (mut segments, mut fetches, mut escapes) = (0u64, 0u64, Vec::new());
         for e in emitted {
@@ -520,7 +522,7 @@ impl PhotonTracer {
         }
         Ok(PhotonReadback {
             emitted_flux_total: total,
-            records: bytemuck::cast_slice(&records.mapped()?[..record_bytes]).to_vec(),
+            records: bytemuck::pod_collect_to_vec(&records[..record_bytes]),
             max_bounces: self.settings.max_bounces,
             segments,
             fetches,

@@ -68,7 +68,7 @@ const GROUP: u32 = 64;
 
 /// One invocation per ray in rows of groups of at most the device's group count limit in x (and of fewer than
 /// 2^32 invocations); the shaders index rays by row.
-fn dispatch_rows(
+pub(crate) fn dispatch_rows(
     ctx: &Context,
     pipeline: &ComputePipeline,
     cmd: vk::CommandBuffer,

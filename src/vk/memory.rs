@@ -119,6 +119,29 @@ impl Buffer {
         Ok(staging)
     }
 
+    /// Copies a GPU buffer (needs TRANSFER_SRC usage), last used as `last`, to the host and waits for it.
+    pub fn read_back(&self, last: Access) -> Result<Vec<u8>> {
+        let ctx = &self.ctx;
+        let readback = Self::new(
+            ctx,
+            "readback",
+            self.size,
+            vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuToCpu,
+        )?;
+        ctx.submit_and_wait("readback", |cmd| {
+            buffer_barrier(ctx, cmd, self, last, Access::TransferSrc);
+            let region = [vk::BufferCopy::default().size(self.size)];
+            unsafe {
+                ctx.device
+                    .cmd_copy_buffer(cmd, self.raw, readback.raw, &region)
+            };
+            buffer_barrier(ctx, cmd, &readback, Access::TransferDst, Access::HostRead);
+            Ok(())
+        })?;
+        Ok(readback.mapped()?[..self.size as usize].to_vec())
+    }
+
     /// The mapped bytes of a host-visible buffer (after the GPU work that wrote it has been waited for).
     pub fn mapped(&self) -> Result<&[u8]> {
         let a = self.allocation.as_ref().expect("live allocation");
