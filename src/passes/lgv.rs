@@ -191,7 +191,7 @@ impl Lgv {
             cells * CELL_FLOATS * 8 <= range,
             "an LGV of {:?} cells needs {} MiB per grid; '{}' binds at most {} MiB per storage buffer",
             grid.dims(),
-            cells * CELL_FLOATS * 8 >> 20,
+            (cells * CELL_FLOATS * 8) >> 20,
             ctx.info.name,
             range >> 20
         );
