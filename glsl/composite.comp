@@ -1,6 +1,13 @@
 #version 460
+#extension GL_GOOGLE_include_directive : require
 // Composite: the final radiance and the AOVs, packed per pixel for one readback copy.
-// For now radiance = direct (emission + direct light); indirect terms join in later passes.
+// radiance = emission + direct + indirect, indirect = diffuse albedo / pi x the LGV's irradiance at the pixel's
+// surface (src/passes/lgv.rs: cell intensity / s^2 is radiance; E = max(0, <L, C(-n)>), looked up trilinearly
+// half a cell off the surface along n, where the injection put the surface's own light).
+#include "scene.glsl"
+#include "brdf.glsl"
+#include "lgv.glsl"
+#include "sh.glsl"
 layout(local_size_x = 8, local_size_y = 8) in;
 
 layout(binding = 0, rgba32f) uniform readonly image2D gb_position_depth;
@@ -11,10 +18,39 @@ layout(binding = 3, rgba32f) uniform readonly image2D direct;
 struct Pixel {
     vec4 radiance;
     vec4 direct;
+    vec4 indirect;
     vec4 albedo;
     vec4 normal_depth;
 };
 layout(std430, binding = 4) writeonly buffer Out { Pixel pixels[]; };
+layout(std430, binding = 5) readonly buffer LgvCells { vec4 lgv_cells[]; };
+layout(std430, binding = 6) readonly buffer Materials { Material materials[]; };
+layout(binding = 7, rgba32f) uniform readonly image2D gb_emission_material;
+
+layout(push_constant) uniform Push {
+    LgvGrid grid;
+    uint gather;  // 0: direct light only; 1: the LGV
+} pc;
+
+// Irradiance (W/m2, per channel) at p with normal n from the LGV.
+vec3 lgv_irradiance(vec3 p, vec3 n) {
+    float s = pc.grid.origin_cell.w;
+    vec3 c = clamp(lgv_cell_coords(pc.grid, p + 0.5 * s * n), vec3(0.0), vec3(pc.grid.dims.xyz) - 1.0);
+    // The grid has at least 3 cells per axis (a cell of margin on each side).
+    ivec3 c0 = clamp(ivec3(floor(c)), ivec3(0), ivec3(pc.grid.dims.xyz) - 2);
+    vec3 f = c - vec3(c0);
+    vec4 cosine = sh_clamped_cosine(-n);
+    vec3 e = vec3(0.0);
+    for (int i = 0; i < 8; ++i) {
+        ivec3 o = ivec3(i & 1, (i >> 1) & 1, i >> 2);
+        ivec3 cell = c0 + o;
+        vec3 w3 = mix(1.0 - f, f, vec3(o));
+        float w = w3.x * w3.y * w3.z;
+        uint base = 3u * lgv_index(pc.grid, cell);
+        for (int k = 0; k < 3; ++k) e[k] += w * dot(lgv_cells[base + uint(k)], cosine);
+    }
+    return max(e, vec3(0.0)) / (s * s);
+}
 
 void main() {
     ivec2 pixel = ivec2(gl_GlobalInvocationID.xy);
@@ -23,10 +59,20 @@ void main() {
     vec4 pd = imageLoad(gb_position_depth, pixel);
     bool hit = pd.w > 0.0;
     vec3 d = imageLoad(direct, pixel).rgb;
+    vec4 nr = imageLoad(gb_normal_roughness, pixel);
+    vec4 bm = imageLoad(gb_base_metallic, pixel);
+    vec3 indirect = vec3(0.0);
+    if (hit && pc.gather == 1u) {
+        Material m = materials[uint(imageLoad(gb_emission_material, pixel).w + 0.5)];
+        Surface s = Surface(bm.rgb, bm.a, nr.w, m.params.z, m.params.w, m.specular_color.rgb,
+                            m.emission_transmission.a);
+        indirect = diffuse_albedo(s) / PI * lgv_irradiance(pd.xyz, nr.xyz);
+    }
     Pixel o;
-    o.radiance = vec4(d, 1.0);
+    o.radiance = vec4(d + indirect, 1.0);
     o.direct = vec4(d, 1.0);
-    o.albedo = hit ? vec4(imageLoad(gb_base_metallic, pixel).rgb, 1.0) : vec4(0.0);
-    o.normal_depth = hit ? vec4(imageLoad(gb_normal_roughness, pixel).xyz, pd.w) : vec4(0.0);
+    o.indirect = vec4(indirect, 1.0);
+    o.albedo = hit ? vec4(bm.rgb, 1.0) : vec4(0.0);
+    o.normal_depth = hit ? vec4(nr.xyz, pd.w) : vec4(0.0);
     pixels[pixel.y * size.x + pixel.x] = o;
 }

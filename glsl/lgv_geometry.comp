@@ -27,6 +27,7 @@ layout(std430, binding = 7) buffer Blocking { int64_t blocking[]; };
 layout(push_constant) uniform Push {
     LgvGrid grid;
     float scale;  // fixed-point units per unit of blocking
+    uint stride;  // every stride-th texel per axis stands for the stride^2 texels around it
 } pc;
 
 // Grazing views stand for large areas; this bounds the weight of one texel.
@@ -34,7 +35,8 @@ const float MIN_VIEW_COSINE = 0.05;
 
 void main() {
     int res = int(impostor_resolution());
-    ivec3 texel = ivec3(gl_GlobalInvocationID);
+    int stride = int(pc.stride);
+    ivec3 texel = ivec3(ivec2(gl_GlobalInvocationID.xy) * stride + stride / 2, gl_GlobalInvocationID.z);
     if (texel.x >= res || texel.y >= res || uint(texel.z) >= 6u * impostor_count()) return;
     uint k = uint(texel.z) / 6u;
     float dist = impostor_distance(texel);
@@ -46,7 +48,7 @@ void main() {
     vec3 n = texelFetch(impostor_surfaces, texel, 0).xyz;
     // The side the cube sees (texels keep the authored normal).
     if (dot(n, view) > 0.0) n = -n;
-    float solid_angle = 4.0 / float(res * res) / pow(1.0 + dot(st, st), 1.5);
+    float solid_angle = 4.0 * float(stride * stride) / float(res * res) / pow(1.0 + dot(st, st), 1.5);
     float area = dist * dist * solid_angle / max(abs(dot(n, view)), MIN_VIEW_COSINE);
     float s = pc.grid.origin_cell.w;
     ivec3 corner = clamp(ivec3(round((p - pc.grid.origin_cell.xyz) / s)), ivec3(0), ivec3(pc.grid.dims.xyz));

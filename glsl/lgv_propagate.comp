@@ -11,10 +11,11 @@
 // With occlusion on, the geometry volume at the face between the two cells (the mean of its four corners) blocks
 // the fraction clamp(B(-w_f), 0, 1) of what crosses it.
 #include "brdf.glsl"
-#include "lgv.glsl"
 #include "sh.glsl"
+#include "lgv.glsl"
 layout(local_size_x = 4, local_size_y = 4, local_size_z = 4) in;
 
+// Per cell: the SH of R, G, B and their send normalisers (lgv.glsl LGV_STEP_VECTORS).
 layout(std430, binding = 0) readonly buffer Source { vec4 source[]; };
 layout(std430, binding = 1) writeonly buffer Target { vec4 target[]; };
 layout(std430, binding = 2) buffer Accumulated { vec4 accumulated[]; };
@@ -24,9 +25,6 @@ layout(push_constant) uniform Push {
     LgvGrid grid;
     uint occlusion;  // 1: the geometry volume blocks (not on the first step: VPLs sit on their own surfels)
 } pc;
-
-const float FRONT_SOLID_ANGLE = 0.4006696846;
-const float SIDE_SOLID_ANGLE = 0.4234313544;
 
 // The geometry volume's occlusion SH on the face between cell c and its neighbour c + d (d a unit axis).
 vec4 face_blocking(ivec3 c, ivec3 d) {
@@ -44,41 +42,6 @@ vec4 face_blocking(ivec3 c, ivec3 d) {
     return 0.25 * sum;
 }
 
-// Face `face` (0: the far one, 1-4: the sides) of the neighbour along `axis` (+x, -x, +y, -y, +z, -z): the unit
-// direction w from the sender's centre to the face's centre, the face's normal and its solid angle from there.
-void propagation_face(int axis, int face, out vec3 w, out vec3 normal, out float solid_angle) {
-    ivec3 d = ivec3(0);
-    d[axis >> 1] = (axis & 1) == 0 ? 1 : -1;
-    w = vec3(d);
-    normal = w;
-    solid_angle = FRONT_SOLID_ANGLE;
-    if (face > 0) {
-        ivec3 side = ivec3(0);
-        side[((axis >> 1) + 1 + ((face - 1) >> 1)) % 3] = (face & 1) == 0 ? 1 : -1;
-        normal = vec3(side);
-        w = (2.0 * vec3(d) + normal) / sqrt(5.0);
-        solid_angle = SIDE_SOLID_ANGLE;
-    }
-}
-
-// Per channel, the factor that makes the clamped face fluxes of a cell holding `light` sum to its flux.
-vec3 send_normaliser(vec4 light[3]) {
-    vec3 sent = vec3(0.0);
-    for (int axis = 0; axis < 6; ++axis) {
-        for (int face = 0; face < 5; ++face) {
-            vec3 w, normal;
-            float solid_angle;
-            propagation_face(axis, face, w, normal, solid_angle);
-            vec4 y = sh_basis(w);
-            for (int k = 0; k < 3; ++k) sent[k] += solid_angle * max(dot(light[k], y), 0.0);
-        }
-    }
-    vec3 held = 4.0 * PI * SH_Y0 * vec3(light[0].x, light[1].x, light[2].x);
-    vec3 normaliser;
-    for (int k = 0; k < 3; ++k) normaliser[k] = held[k] > 0.0 && sent[k] > 0.0 ? held[k] / sent[k] : 0.0;
-    return normaliser;
-}
-
 void main() {
     ivec3 cell = ivec3(gl_GlobalInvocationID);
     if (!lgv_inside(pc.grid, cell)) return;
@@ -89,9 +52,9 @@ void main() {
         d[axis >> 1] = (axis & 1) == 0 ? 1 : -1;
         ivec3 from = cell - d;
         if (!lgv_inside(pc.grid, from)) continue;
-        uint src = 3u * lgv_index(pc.grid, from);
+        uint src = LGV_STEP_VECTORS * lgv_index(pc.grid, from);
         vec4 light[3] = vec4[3](source[src], source[src + 1u], source[src + 2u]);
-        vec3 normaliser = send_normaliser(light);
+        vec3 normaliser = source[src + 3u].xyz;
         vec4 blocking = pc.occlusion != 0u ? face_blocking(from, d) : vec4(0.0);
         for (int face = 0; face < 5; ++face) {
             vec3 w, normal;
@@ -103,9 +66,11 @@ void main() {
             for (int k = 0; k < 3; ++k) sum[k] += normaliser[k] * max(dot(light[k], y), 0.0) * lobe;
         }
     }
-    uint dst = 3u * lgv_index(pc.grid, cell);
+    uint cell_index = lgv_index(pc.grid, cell);
+    uint dst = LGV_STEP_VECTORS * cell_index;
     for (int k = 0; k < 3; ++k) {
         target[dst + uint(k)] = sum[k];
-        accumulated[dst + uint(k)] += sum[k];
+        accumulated[3u * cell_index + uint(k)] += sum[k];
     }
+    target[dst + 3u] = vec4(send_normaliser(sum), 0.0);
 }

@@ -1,22 +1,73 @@
 //! One frame: the passes in order, with every hand-over between them stated as a barrier, timed per pass.
 //!
-//! impostors (raster) -> gbuffer (raster) -> direct (compute) -> composite (compute) -> readback (transfer)
+//! shadow maps (raster) -> impostors (raster) -> photons (compute) -> LGV inject, geometry, propagate (compute)
+//! -> gbuffer (raster) -> direct (compute) -> composite (compute) -> readback (transfer). The lights' shadow maps
+//! and the photon tracers' impostors (the lights' cubes again, and the scene probes') are separate sets, each at
+//! its own resolution. Without global illumination ([`FrameSettings::gi`] `None`) the impostors, photon and LGV
+//! passes are left out and the image is direct light only.
 
 use crate::output::Image as OutImage;
+use crate::passes::lgv::{Lgv, LgvSettings};
+use crate::passes::photons::{PhotonSettings, PhotonTracer};
 use crate::passes::{composite::Composite, direct::Direct, gbuffer::GBuffer, impostors::Impostors};
 use crate::scene::gpu::SceneGpu;
-use crate::scene::{Camera, Scene};
-use crate::vk::{image_barrier, Access, Context, GpuTimer, PassTiming};
+use crate::scene::light_power::ScenePower;
+use crate::scene::{probes::scene_probes, Camera, Scene};
+use crate::vk::{buffer_barrier, image_barrier, Access, Context, GpuTimer, PassTiming};
 use anyhow::{bail, Result};
+use glam::Vec3;
 use std::sync::Arc;
+
+/// Where the scene probes (the impostor cubes besides the lights') go.
+#[derive(Clone, Debug)]
+pub struct ProbePlan {
+    pub given: Vec<Vec3>,
+    /// Place up to this many more automatically, until `coverage`.
+    pub extra: usize,
+    /// Share of the surface area seen from some probe at which placement stops.
+    pub coverage: f64,
+}
+
+impl Default for ProbePlan {
+    fn default() -> Self {
+        Self {
+            given: Vec::new(),
+            extra: 8,
+            coverage: 0.99,
+        }
+    }
+}
+
+/// Global illumination: photons traced through the impostors, gathered in the LGV.
+#[derive(Clone, Debug)]
+pub struct GiSettings {
+    pub photons: PhotonSettings,
+    pub lgv: LgvSettings,
+    pub probes: ProbePlan,
+    /// Texels per side of each impostor cube face.
+    pub impostor_resolution: u32,
+}
+
+impl Default for GiSettings {
+    fn default() -> Self {
+        Self {
+            photons: PhotonSettings::default(),
+            lgv: LgvSettings::default(),
+            probes: ProbePlan::default(),
+            impostor_resolution: 128,
+        }
+    }
+}
 
 /// Settings of a frame that decide GPU resources.
 #[derive(Clone, Debug)]
 pub struct FrameSettings {
     pub width: u32,
     pub height: u32,
-    /// Texels per side of each distance cube-map face (directional maps get twice as many).
+    /// Texels per side of each light's shadow cube-map face (directional maps get twice as many).
     pub shadow_resolution: u32,
+    /// `None`: direct light only.
+    pub gi: Option<GiSettings>,
 }
 
 impl Default for FrameSettings {
@@ -25,6 +76,7 @@ impl Default for FrameSettings {
             width: 512,
             height: 512,
             shadow_resolution: 512,
+            gi: Some(GiSettings::default()),
         }
     }
 }
@@ -56,14 +108,28 @@ fn frame_bytes(scene: &Scene, settings: &FrameSettings) -> u64 {
             .iter()
             .map(|t| t.rgba8.len() as u64)
             .sum::<u64>();
-    pixels * BYTES_PER_PIXEL + maps + scene_bytes
+    let gi_bytes = settings.gi.as_ref().map_or(0, |gi| {
+        let records = gi.photons.photons as u64 * gi.photons.max_bounces as u64 * 64;
+        // Fixed-point injection (8 bytes), two steps and the sum (4 each) per SH coefficient.
+        let cells = (gi.lgv.resolution as u64 + 2).pow(3);
+        records + cells * 12 * (8 + 3 * 4)
+    });
+    pixels * BYTES_PER_PIXEL + maps + scene_bytes + gi_bytes
+}
+
+/// The impostors, the photon tracer and the LGV of a frame with global illumination.
+struct Gi {
+    impostors: Impostors,
+    photons: PhotonTracer,
+    lgv: Lgv,
 }
 
 /// Everything needed to render a scene repeatedly: uploaded scene data, passes and their resources.
 pub struct Renderer {
     ctx: Arc<Context>,
     scene: SceneGpu,
-    impostors: Impostors,
+    shadows: Impostors,
+    gi: Option<Gi>,
     gbuffer: GBuffer,
     direct: Direct,
     composite: Composite,
@@ -96,12 +162,31 @@ impl Renderer {
             );
         }
         let gpu = SceneGpu::upload(ctx, scene)?;
+        let gi = match &settings.gi {
+            Some(gi) => {
+                let p = &gi.probes;
+                let probes = scene_probes(ctx, &gpu, scene, &p.given, p.extra, p.coverage)?.probes;
+                let impostors = Impostors::new(ctx, &gpu, &probes, gi.impostor_resolution)?;
+                // Records never carry more flux than their photon left its light with.
+                let power = ScenePower::of(scene);
+                let total = power.punctual.iter().sum::<Vec3>() + power.emissive;
+                let flux_bound = total.max_element() as f64 * gi.photons.max_bounces as f64;
+                Some(Gi {
+                    photons: PhotonTracer::new(ctx, &gpu, scene, &gi.photons)?,
+                    lgv: Lgv::new(ctx, &scene.bounds, &gi.lgv, flux_bound, &impostors)?,
+                    impostors,
+                })
+            }
+            None => None,
+        };
         Ok(Self {
-            impostors: Impostors::new(ctx, &gpu, &[], settings.shadow_resolution)?,
+            shadows: Impostors::new(ctx, &gpu, &[], settings.shadow_resolution)?
+                .with_timer_scope("shadow maps"),
+            gi,
             gbuffer: GBuffer::new(ctx, settings.width, settings.height)?,
             direct: Direct::new(ctx, settings.width, settings.height)?,
             composite: Composite::new(ctx, settings.width, settings.height)?,
-            timer: GpuTimer::new(ctx, 8)?,
+            timer: GpuTimer::new(ctx, 16)?,
             scene: gpu,
             ctx: ctx.clone(),
         })
@@ -112,7 +197,8 @@ impl Renderer {
         let ctx = self.ctx.clone();
         let Self {
             scene,
-            impostors,
+            shadows,
+            gi,
             gbuffer,
             direct,
             composite,
@@ -120,9 +206,34 @@ impl Renderer {
             ..
         } = self;
         ctx.submit_and_wait("frame", |cmd| {
-            impostors.record(cmd, timer, scene);
+            shadows.record(cmd, timer, scene);
+            shadows.make_sampled(cmd);
+            if let Some(Gi {
+                impostors,
+                photons,
+                lgv,
+            }) = gi
+            {
+                impostors.record(cmd, timer, scene);
+                impostors.make_sampled(cmd);
+                photons.record(cmd, timer, scene, impostors);
+                buffer_barrier(
+                    &ctx,
+                    cmd,
+                    photons.records(),
+                    Access::ComputeWrite,
+                    Access::ComputeRead,
+                );
+                lgv.record(cmd, timer, scene, impostors, photons);
+                buffer_barrier(
+                    &ctx,
+                    cmd,
+                    &lgv.accumulated,
+                    Access::ComputeWrite,
+                    Access::ComputeRead,
+                );
+            }
             gbuffer.record(cmd, timer, scene, camera);
-            impostors.make_sampled(cmd);
             for target in gbuffer.targets() {
                 image_barrier(
                     &ctx,
@@ -132,7 +243,7 @@ impl Renderer {
                     Access::ComputeRead,
                 );
             }
-            direct.record(cmd, timer, scene, gbuffer, impostors, camera.eye);
+            direct.record(cmd, timer, scene, gbuffer, shadows, camera.eye);
             image_barrier(
                 &ctx,
                 cmd,
@@ -140,7 +251,8 @@ impl Renderer {
                 Access::ComputeWrite,
                 Access::ComputeRead,
             );
-            composite.record(cmd, timer, gbuffer, &direct.radiance);
+            let lgv = gi.as_ref().map(|g| &g.lgv);
+            composite.record(cmd, timer, scene, gbuffer, &direct.radiance, lgv);
             Ok(())
         })?;
         Ok(FrameResult {

@@ -3,7 +3,8 @@
 use anyhow::{bail, Context as _, Result};
 use clap::{Args, Parser, Subcommand};
 use glam::Vec3;
-use photongi::frame::{FrameSettings, Renderer};
+use photongi::frame::{FrameSettings, GiSettings, ProbePlan, Renderer};
+use photongi::passes::lgv::LgvSettings;
 use photongi::passes::impostors::Impostors;
 use photongi::passes::pathtrace::{PathTraceSettings, PathTracer};
 use photongi::passes::photons::{PhotonSettings, Tracer, TracerSettings};
@@ -54,9 +55,46 @@ struct ProbeArgs {
     /// Surface coverage (share of area seen from some probe) at which automatic placement stops.
     #[arg(long, default_value_t = 0.99)]
     coverage: f64,
-    /// Texels per side of each impostor cube face.
-    #[arg(long, default_value_t = 128, value_parser = clap::value_parser!(u32).range(16..=4096))]
-    impostor_res: u32,
+}
+
+/// The impostor tracers' parameters.
+#[derive(Args, Clone)]
+struct TracerArgs {
+    /// Fan: intervals per level (M).
+    #[arg(long, default_value_t = TracerSettings::default().fan_intervals)]
+    fan_intervals: u32,
+    /// Fan: cascade levels at most (L).
+    #[arg(long, default_value_t = TracerSettings::default().fan_levels)]
+    fan_levels: u32,
+    /// Fan: stop the cascade when the best energy changes by less than this fraction.
+    #[arg(long, default_value_t = TracerSettings::default().fan_tolerance)]
+    fan_tolerance: f32,
+    /// Fan: linear steps of the refinement search.
+    #[arg(long, default_value_t = TracerSettings::default().search_steps)]
+    search_steps: u32,
+    /// Fan and yao2010: regula falsi iterations per refinement.
+    #[arg(long, default_value_t = TracerSettings::default().secant_steps)]
+    secant_steps: u32,
+    /// yao2010: linear steps per impostor for rays leaving the probe (min) and heading toward it (max).
+    #[arg(long, default_value_t = TracerSettings::default().yao_min_steps)]
+    yao_min_steps: u32,
+    #[arg(long, default_value_t = TracerSettings::default().yao_max_steps)]
+    yao_max_steps: u32,
+}
+
+impl TracerArgs {
+    fn settings(&self, tracer: Tracer) -> TracerSettings {
+        TracerSettings {
+            tracer,
+            fan_intervals: self.fan_intervals,
+            fan_levels: self.fan_levels,
+            fan_tolerance: self.fan_tolerance,
+            search_steps: self.search_steps,
+            secant_steps: self.secant_steps,
+            yao_min_steps: self.yao_min_steps,
+            yao_max_steps: self.yao_max_steps,
+        }
+    }
 }
 
 #[derive(Args)]
@@ -83,26 +121,11 @@ struct PhotonsArgs {
     max_bounces: u32,
     #[arg(long, default_value_t = 0)]
     seed: u32,
-    /// Fan: intervals per level (M).
-    #[arg(long, default_value_t = TracerSettings::default().fan_intervals)]
-    fan_intervals: u32,
-    /// Fan: cascade levels at most (L).
-    #[arg(long, default_value_t = TracerSettings::default().fan_levels)]
-    fan_levels: u32,
-    /// Fan: stop the cascade when the best energy changes by less than this fraction.
-    #[arg(long, default_value_t = TracerSettings::default().fan_tolerance)]
-    fan_tolerance: f32,
-    /// Fan: linear steps of the refinement search.
-    #[arg(long, default_value_t = TracerSettings::default().search_steps)]
-    search_steps: u32,
-    /// Fan and yao2010: regula falsi iterations per refinement.
-    #[arg(long, default_value_t = TracerSettings::default().secant_steps)]
-    secant_steps: u32,
-    /// yao2010: linear steps per impostor for rays leaving the probe (min) and heading toward it (max).
-    #[arg(long, default_value_t = TracerSettings::default().yao_min_steps)]
-    yao_min_steps: u32,
-    #[arg(long, default_value_t = TracerSettings::default().yao_max_steps)]
-    yao_max_steps: u32,
+    #[command(flatten)]
+    tracing: TracerArgs,
+    /// Texels per side of each impostor cube face.
+    #[arg(long, default_value_t = 128, value_parser = clap::value_parser!(u32).range(16..=4096))]
+    impostor_res: u32,
     /// Re-trace every segment exactly and report hit accuracy, false hits and misses.
     #[arg(long)]
     compare_exact: bool,
@@ -186,12 +209,75 @@ struct RenderArgs {
     gpu: DeviceArgs,
     #[command(flatten)]
     image: ImageArgs,
-    /// Texels per side of each light's distance cube-map face (directional maps get twice as many).
+    /// Texels per side of each light's shadow cube-map face (directional maps get twice as many).
     #[arg(long, default_value_t = 512, value_parser = clap::value_parser!(u32).range(16..=8192))]
     shadow_res: u32,
+    /// Texels per side of each impostor cube face the photon tracers search (lights' and scene probes').
+    #[arg(long, default_value_t = GiSettings::default().impostor_resolution, value_parser = clap::value_parser!(u32).range(16..=4096))]
+    impostor_res: u32,
     /// Write per-pass GPU milliseconds as JSON.
     #[arg(long)]
     timings_json: Option<PathBuf>,
+    /// Indirect light: `lgv` (photons gathered in the light gathering volume) or `none` (direct light only).
+    #[arg(long, value_enum, default_value = "lgv")]
+    gather: Gather,
+    /// Photon tracer.
+    #[arg(long, value_enum, default_value = "fan")]
+    tracer: Tracer,
+    #[command(flatten)]
+    tracing: TracerArgs,
+    #[command(flatten)]
+    probes: ProbeArgs,
+    /// Photons emitted over all lights.
+    #[arg(long, default_value_t = PhotonSettings::default().photons, value_parser = clap::value_parser!(u32).range(1..))]
+    photons: u32,
+    /// Hits per photon at most.
+    #[arg(long, default_value_t = PhotonSettings::default().max_bounces, value_parser = clap::value_parser!(u32).range(1..=photongi::passes::photons::MAX_BOUNCES as i64))]
+    max_bounces: u32,
+    /// Photon seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u32,
+    /// LGV cells along the scene's longest side.
+    #[arg(long, default_value_t = LgvSettings::default().resolution, value_parser = clap::value_parser!(u32).range(1..=256))]
+    lgv_res: u32,
+    /// LGV propagation steps (default: the grid's cells along its longest side).
+    #[arg(long)]
+    lgv_iterations: Option<u32>,
+    /// Propagate without the geometry volume's occlusion.
+    #[arg(long)]
+    no_occlusion: bool,
+}
+
+/// How indirect light is gathered.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum Gather {
+    Lgv,
+    None,
+}
+
+impl RenderArgs {
+    fn frame_settings(&self) -> FrameSettings {
+        FrameSettings {
+            width: self.image.width,
+            height: self.image.height,
+            shadow_resolution: self.shadow_res,
+            gi: (self.gather == Gather::Lgv).then(|| GiSettings {
+                photons: PhotonSettings {
+                    photons: self.photons,
+                    max_bounces: self.max_bounces,
+                    seed: self.seed,
+                    tracing: self.tracing.settings(self.tracer),
+                },
+                lgv: LgvSettings {
+                    resolution: self.lgv_res,
+                    iterations: self.lgv_iterations,
+                    occlusion: !self.no_occlusion,
+                },
+                probes: self.probes.plan(),
+                impostor_resolution: self.impostor_res,
+            }),
+        }
+    }
 }
 
 #[derive(Args)]
@@ -370,11 +456,7 @@ fn scene_and_camera(args: &SceneArgs) -> Result<(Scene, scene::Camera)> {
 fn render(args: &RenderArgs) -> Result<()> {
     let (scene, camera) = scene_and_camera(&args.scene)?;
     let ctx = context(&args.gpu)?;
-    let settings = FrameSettings {
-        width: args.image.width,
-        height: args.image.height,
-        shadow_resolution: args.shadow_res,
-    };
+    let settings = args.frame_settings();
     let mut renderer = Renderer::new(&ctx, &scene, &settings)?;
     let frame = renderer.render(&camera)?;
     args.image.write(&frame.image)?;
@@ -521,8 +603,23 @@ fn info(args: &InfoArgs) -> Result<()> {
 }
 
 impl ProbeArgs {
-    /// The scene probes (given, then placed) and the impostors at the lights and at them; prints coverage.
-    fn impostors(&self, ctx: &Arc<Context>, gpu: &SceneGpu, scene: &Scene) -> Result<Impostors> {
+    fn plan(&self) -> ProbePlan {
+        ProbePlan {
+            given: self.probe.clone(),
+            extra: self.probes as usize,
+            coverage: self.coverage,
+        }
+    }
+
+    /// The scene probes (given, then placed) and the impostors of `res` texels per face at the lights and at
+    /// them; prints coverage.
+    fn impostors(
+        &self,
+        ctx: &Arc<Context>,
+        gpu: &SceneGpu,
+        scene: &Scene,
+        res: u32,
+    ) -> Result<Impostors> {
         let placement = scene::probes::scene_probes(
             ctx,
             gpu,
@@ -541,7 +638,7 @@ impl ProbeArgs {
             placement.coverage.fraction,
             placement.coverage.samples
         );
-        Impostors::new(ctx, gpu, &placement.probes, self.impostor_res)
+        Impostors::new(ctx, gpu, &placement.probes, res)
     }
 }
 
@@ -549,7 +646,7 @@ fn photons(args: &PhotonsArgs) -> Result<()> {
     let (scene, camera) = scene_and_camera(&args.scene)?;
     let ctx = context(&args.gpu)?;
     let gpu = SceneGpu::upload(&ctx, &scene)?;
-    let impostors = args.probes.impostors(&ctx, &gpu, &scene)?;
+    let impostors = args.probes.impostors(&ctx, &gpu, &scene, args.impostor_res)?;
     let tolerance = args.tolerance * scene.bounds.radius().max(1e-3);
     println!(
         "{:<8} {:>13} {:>10} {:>10} {:>9} {:>9} {:>9} {:>9}",
@@ -568,16 +665,7 @@ fn photons(args: &PhotonsArgs) -> Result<()> {
             photons: args.photons,
             max_bounces: args.max_bounces,
             seed: args.seed,
-            tracing: TracerSettings {
-                tracer,
-                fan_intervals: args.fan_intervals,
-                fan_levels: args.fan_levels,
-                fan_tolerance: args.fan_tolerance,
-                search_steps: args.search_steps,
-                secant_steps: args.secant_steps,
-                yao_min_steps: args.yao_min_steps,
-                yao_max_steps: args.yao_max_steps,
-            },
+            tracing: args.tracing.settings(tracer),
         };
         let (report, photons) = photongi::tracing::report::measure(
             &ctx,
@@ -618,7 +706,7 @@ fn photons(args: &PhotonsArgs) -> Result<()> {
         ctx.info.name,
         args.photons,
         impostors.cube_count(),
-        args.probes.impostor_res
+        args.impostor_res
     );
     if let Some(path) = &args.json {
         let tracers: serde_json::Map<String, serde_json::Value> = reports
@@ -645,7 +733,7 @@ fn photons(args: &PhotonsArgs) -> Result<()> {
             "photons": args.photons,
             "max_bounces": args.max_bounces,
             "cubes": impostors.cube_count(),
-            "impostor_res": args.probes.impostor_res,
+            "impostor_res": args.impostor_res,
             "tolerance": args.compare_exact.then_some(tolerance),
             "tracers": tracers,
         });

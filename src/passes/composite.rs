@@ -1,7 +1,10 @@
-//! Composite (compute): final radiance and AOVs packed per pixel into one buffer, then copied to a host-visible
-//! buffer for readback. Radiance is the direct term for now; indirect and caustics join in later passes.
+//! Composite (compute): final radiance (emission + direct + the LGV's indirect light) and AOVs packed per pixel
+//! into one buffer, then copied to a host-visible buffer for readback.
 
 use super::gbuffer::GBuffer;
+use super::lgv::{Lgv, LgvGrid};
+use crate::scene::gpu::SceneGpu;
+use bytemuck::Zeroable;
 use crate::output::{Image as OutImage, Layer};
 use crate::vk::{
     buffer_barrier, vk, Access, Binding, Buffer, ComputePipeline, Context, DescriptorWrites,
@@ -10,11 +13,21 @@ use crate::vk::{
 use anyhow::Result;
 use std::sync::Arc;
 
-/// Floats per pixel in the packed buffer: radiance, direct, albedo (RGBA each), normal + depth.
-const FLOATS_PER_PIXEL: usize = 16;
+/// Floats per pixel in the packed buffer: radiance, direct, indirect, albedo (RGBA each), normal + depth.
+const FLOATS_PER_PIXEL: usize = 20;
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct Push {
+    grid: LgvGrid,
+    gather: u32,
+    _pad: [u32; 3],
+}
 
 pub struct Composite {
     pipeline: ComputePipeline,
+    /// Bound in place of an LGV when there is none.
+    no_lgv: Buffer,
     ctx: Arc<Context>,
     packed: Buffer,
     readback: Buffer,
@@ -27,10 +40,24 @@ impl Composite {
         let bytes = (width as u64) * (height as u64) * (FLOATS_PER_PIXEL as u64) * 4;
         let bindings: Vec<Binding> = (0..4)
             .map(Binding::storage_image)
-            .chain([Binding::storage_buffer(4)])
+            .chain((4..7).map(Binding::storage_buffer))
+            .chain([Binding::storage_image(7)])
             .collect();
         Ok(Self {
-            pipeline: ComputePipeline::new(ctx, "composite.comp", &bindings, 0, &[])?,
+            pipeline: ComputePipeline::new(
+                ctx,
+                "composite.comp",
+                &bindings,
+                std::mem::size_of::<Push>() as u32,
+                &[],
+            )?,
+            no_lgv: Buffer::new(
+                ctx,
+                "composite (no LGV)",
+                16,
+                vk::BufferUsageFlags::STORAGE_BUFFER,
+                MemoryLocation::GpuOnly,
+            )?,
             ctx: ctx.clone(),
             packed: Buffer::new(
                 ctx,
@@ -51,13 +78,16 @@ impl Composite {
         })
     }
 
-    /// Expects the G-buffer and `direct` readable by compute; ends with the readback buffer host-readable.
+    /// Expects the G-buffer, `direct` and the `lgv`'s accumulated grid readable by compute; ends with the
+    /// readback buffer host-readable.
     pub fn record(
         &self,
         cmd: vk::CommandBuffer,
         timer: &mut GpuTimer,
+        scene: &SceneGpu,
         gbuffer: &GBuffer,
         direct: &Image,
+        lgv: Option<&Lgv>,
     ) {
         timer.begin(cmd, "composite");
         let writes = DescriptorWrites::new()
@@ -65,9 +95,22 @@ impl Composite {
             .storage_image(1, gbuffer.normal_roughness.view)
             .storage_image(2, gbuffer.base_metallic.view)
             .storage_image(3, direct.view)
-            .storage_buffer(4, &self.packed);
-        self.pipeline
-            .dispatch(cmd, &writes, &[], [self.width, self.height, 1], [8, 8, 1]);
+            .storage_buffer(4, &self.packed)
+            .storage_buffer(5, lgv.map_or(&self.no_lgv, |l| &l.accumulated))
+            .storage_buffer(6, &scene.materials)
+            .storage_image(7, gbuffer.emission_material.view);
+        let push = Push {
+            grid: lgv.map_or(LgvGrid::zeroed(), |l| l.grid),
+            gather: lgv.is_some() as u32,
+            _pad: [0; 3],
+        };
+        self.pipeline.dispatch(
+            cmd,
+            &writes,
+            bytemuck::bytes_of(&push),
+            [self.width, self.height, 1],
+            [8, 8, 1],
+        );
         timer.end(cmd);
 
         timer.begin(cmd, "readback");
@@ -94,7 +137,7 @@ impl Composite {
         timer.end(cmd);
     }
 
-    /// The AOVs of the last completed frame: radiance (layer ""), direct, albedo, normal, depth.
+    /// The AOVs of the last completed frame: radiance (layer ""), direct, indirect, albedo, normal, depth.
     pub fn read(&self) -> Result<OutImage> {
         let floats: &[f32] = bytemuck::cast_slice(
             &self.readback.mapped()?
@@ -114,9 +157,10 @@ impl Composite {
             layers: vec![
                 layer("", &["R", "G", "B"], 0),
                 layer("direct", &["R", "G", "B"], 4),
-                layer("albedo", &["R", "G", "B"], 8),
-                layer("normal", &["X", "Y", "Z"], 12),
-                layer("depth", &["Z"], 15),
+                layer("indirect", &["R", "G", "B"], 8),
+                layer("albedo", &["R", "G", "B"], 12),
+                layer("normal", &["X", "Y", "Z"], 16),
+                layer("depth", &["Z"], 19),
             ],
         })
     }

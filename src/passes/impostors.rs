@@ -57,6 +57,8 @@ pub struct Impostors {
     ortho_surface_array: vk::ImageView,
     /// Point sampling: distances are never filtered.
     nearest: Sampler,
+    /// The GPU timer scope of [`Impostors::record`].
+    timer_scope: &'static str,
 }
 
 fn desc(name: &str, format: vk::Format, res: u32, layers: u32) -> ImageDesc {
@@ -194,6 +196,7 @@ impl Impostors {
             cube_surface_array,
             ortho_surface_array,
             nearest: Sampler::nearest_clamped(ctx, "impostor texels")?,
+            timer_scope: "impostors",
         })
     }
 
@@ -250,6 +253,12 @@ impl Impostors {
             .copied()
             .zip(surfaces.iter().copied())
             .collect())
+    }
+
+    /// Names the GPU timer scope of [`Impostors::record`] (default "impostors").
+    pub fn with_timer_scope(mut self, scope: &'static str) -> Self {
+        self.timer_scope = scope;
+        self
     }
 
     /// Number of cubes: the light cubes, then the scene probes.
@@ -310,7 +319,7 @@ impl Impostors {
 
     /// Renders every map. Leaves all of [`Impostors::images`] in ColorAttachmentWrite (also when unused).
     pub fn record(&self, cmd: vk::CommandBuffer, timer: &mut GpuTimer, scene: &SceneGpu) {
-        timer.begin(cmd, "impostors");
+        timer.begin(cmd, self.timer_scope);
         let ctx = &self.ctx;
         for image in self.images() {
             image_barrier(

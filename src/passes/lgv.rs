@@ -128,13 +128,17 @@ struct InjectPush {
 struct GeometryPush {
     grid: LgvGrid,
     scale: f32,
-    _pad: [u32; 3],
+    stride: u32,
+    _pad: [u32; 2],
 }
+
+/// The geometry volume samples at most this many texels per cube face side: a surfel per cell face is plenty.
+const GEOMETRY_SAMPLES: u32 = 128;
 
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct ResolvePush {
-    vectors: u32,
+    cells: u32,
     corners: u32,
     inv_light_scale: f32,
     inv_geometry_scale: f32,
@@ -248,9 +252,10 @@ impl Lgv {
             )?,
             blocking_fixed: buffer("lgv geometry (fixed point)", corners * 4 * 8, fill)?,
             blocking: buffer("lgv geometry", corners * 4 * 4, readable)?,
+            // Steps keep a fourth vec4 per cell: the send normalisers (lgv.glsl).
             steps: [
-                buffer("lgv step A", grid_bytes, readable)?,
-                buffer("lgv step B", grid_bytes, readable)?,
+                buffer("lgv step A", grid_bytes / 3 * 4, readable)?,
+                buffer("lgv step B", grid_bytes / 3 * 4, readable)?,
             ],
             accumulated: buffer("lgv accumulated", grid_bytes, readable)?,
             iterations: settings
@@ -306,21 +311,24 @@ impl Lgv {
 
         timer.begin(cmd, "lgv geometry");
         if self.occlusion {
+            let res = impostors.resolution();
+            let stride = res.div_ceil(GEOMETRY_SAMPLES);
             let push = GeometryPush {
                 grid: self.grid,
                 scale: self.geometry_scale,
-                _pad: [0; 3],
+                stride,
+                _pad: [0; 2],
             };
             let writes = impostors.bind(
                 gpu.bind(DescriptorWrites::new().storage_buffer(7, &self.blocking_fixed)),
                 IMPOSTOR_BINDING,
             );
-            let res = impostors.resolution();
+            let samples = res.div_ceil(stride);
             self.geometry.dispatch(
                 cmd,
                 &writes,
                 bytemuck::bytes_of(&push),
-                [res, res, 6 * impostors.cube_count()],
+                [samples, samples, 6 * impostors.cube_count()],
                 [8, 8, 1],
             );
         }
@@ -331,7 +339,7 @@ impl Lgv {
             buffer_barrier(ctx, cmd, b, Access::ComputeReadWrite, Access::ComputeRead);
         }
         let push = ResolvePush {
-            vectors: 3 * self.grid.cell_count(),
+            cells: self.grid.cell_count(),
             corners: self.grid.corner_count(),
             inv_light_scale: 1.0 / self.light_scale,
             inv_geometry_scale: 1.0 / self.geometry_scale,
@@ -346,7 +354,7 @@ impl Lgv {
             cmd,
             &writes,
             bytemuck::bytes_of(&push),
-            [push.vectors.max(push.corners), 1, 1],
+            [push.cells.max(push.corners), 1, 1],
             [64, 1, 1],
         );
         buffer_barrier(
