@@ -7,11 +7,10 @@
 //! passes are left out and the image is direct light only.
 
 use crate::output::Image as OutImage;
-use crate::passes::lgv::{Lgv, LgvSettings};
+use crate::passes::lgv::{flux_bound, Lgv, LgvSettings};
 use crate::passes::photons::{PhotonSettings, PhotonTracer};
 use crate::passes::{composite::Composite, direct::Direct, gbuffer::GBuffer, impostors::Impostors};
 use crate::scene::gpu::SceneGpu;
-use crate::scene::light_power::ScenePower;
 use crate::scene::{probes::scene_probes, Camera, Scene};
 use crate::vk::{buffer_barrier, image_barrier, Access, Context, GpuTimer, PassTiming};
 use anyhow::{bail, Result};
@@ -167,10 +166,7 @@ impl Renderer {
                 let p = &gi.probes;
                 let probes = scene_probes(ctx, &gpu, scene, &p.given, p.extra, p.coverage)?.probes;
                 let impostors = Impostors::new(ctx, &gpu, &probes, gi.impostor_resolution)?;
-                // Records never carry more flux than their photon left its light with.
-                let power = ScenePower::of(scene);
-                let total = power.punctual.iter().sum::<Vec3>() + power.emissive;
-                let flux_bound = total.max_element() as f64 * gi.photons.max_bounces as f64;
+                let flux_bound = flux_bound(scene, gi.photons.max_bounces);
                 Some(Gi {
                     photons: PhotonTracer::new(ctx, &gpu, scene, &gi.photons)?,
                     lgv: Lgv::new(ctx, &scene.bounds, &gi.lgv, flux_bound, &impostors)?,

@@ -4,8 +4,8 @@ use anyhow::{bail, Context as _, Result};
 use clap::{Args, Parser, Subcommand};
 use glam::Vec3;
 use photongi::frame::{FrameSettings, GiSettings, ProbePlan, Renderer};
-use photongi::passes::lgv::LgvSettings;
 use photongi::passes::impostors::Impostors;
+use photongi::passes::lgv::LgvSettings;
 use photongi::passes::pathtrace::{PathTraceSettings, PathTracer};
 use photongi::passes::photons::{PhotonSettings, Tracer, TracerSettings};
 use photongi::scene::gpu::SceneGpu;
@@ -646,7 +646,9 @@ fn photons(args: &PhotonsArgs) -> Result<()> {
     let (scene, camera) = scene_and_camera(&args.scene)?;
     let ctx = context(&args.gpu)?;
     let gpu = SceneGpu::upload(&ctx, &scene)?;
-    let impostors = args.probes.impostors(&ctx, &gpu, &scene, args.impostor_res)?;
+    let impostors = args
+        .probes
+        .impostors(&ctx, &gpu, &scene, args.impostor_res)?;
     let tolerance = args.tolerance * scene.bounds.radius().max(1e-3);
     println!(
         "{:<8} {:>13} {:>10} {:>10} {:>9} {:>9} {:>9} {:>9}",

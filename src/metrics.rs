@@ -197,6 +197,26 @@ pub fn flip_ldr(img: &[[f32; 3]], reference: &[[f32; 3]], width: u32, height: u3
     Ok(nv_flip::FlipPool::from_image(&error).mean() as f64)
 }
 
+/// `rgb` (rows of `width` pixels) averaged over blocks of `factor` x `factor` pixels; partial blocks at the
+/// right and bottom edges are dropped.
+pub fn box_downsample(rgb: &[[f32; 3]], width: u32, factor: u32) -> Vec<[f32; 3]> {
+    let height = rgb.len() as u32 / width.max(1);
+    let (w, h) = (width / factor, height / factor);
+    (0..h * w)
+        .map(|i| {
+            let (x, y) = (i % w, i / w);
+            let mut sum = [0.0f32; 3];
+            for dy in 0..factor {
+                for dx in 0..factor {
+                    let p = rgb[((y * factor + dy) * width + x * factor + dx) as usize];
+                    (0..3).for_each(|c| sum[c] += p[c]);
+                }
+            }
+            sum.map(|s| s / (factor * factor) as f32)
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
 

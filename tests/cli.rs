@@ -53,6 +53,16 @@ fn lit_plane(geometry: Geometry) -> GltfBuilder {
         )
 }
 
+/// The pass names of a `--timings-json` file, in order.
+fn pass_names(timings: &serde_json::Value) -> Vec<String> {
+    timings["passes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["pass"].as_str().unwrap().to_string())
+        .collect()
+}
+
 #[test]
 fn render_writes_exr_png_and_timings() {
     let out = tempfile::tempdir().unwrap();
@@ -82,21 +92,59 @@ fn render_writes_exr_png_and_timings() {
     let image = photongi::output::read_exr(&exr).unwrap();
     assert_eq!((image.width, image.height), (48, 32));
     let names: Vec<_> = image.layers.iter().map(|l| l.name.as_str()).collect();
-    assert_eq!(names, ["", "albedo", "depth", "direct", "normal"]);
+    assert_eq!(
+        names,
+        ["", "albedo", "depth", "direct", "indirect", "normal"]
+    );
     assert_eq!(image::open(&png).unwrap().to_rgb8().dimensions(), (48, 32));
     let timings: serde_json::Value =
         serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
-    let passes: Vec<_> = timings["passes"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|p| p["pass"].as_str().unwrap().to_string())
-        .collect();
     assert_eq!(
-        passes,
-        ["impostors", "gbuffer", "direct", "composite", "readback"]
+        pass_names(&timings),
+        [
+            "shadow maps",
+            "impostors",
+            "photons",
+            "lgv inject",
+            "lgv geometry",
+            "lgv propagate",
+            "gbuffer",
+            "direct",
+            "composite",
+            "readback"
+        ]
     );
     assert!(timings["total_ms"].as_f64().unwrap() > 0.0);
+
+    // Direct light only: no impostors, photons or LGV passes, and no indirect light.
+    let result = photongi(&[
+        "render",
+        "-o",
+        exr.to_str().unwrap(),
+        "--width",
+        "48",
+        "--height",
+        "32",
+        "--gather",
+        "none",
+        "--validate",
+        "--timings-json",
+        json.to_str().unwrap(),
+    ]);
+    assert!(result.status.success());
+    let timings: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    assert_eq!(
+        pass_names(&timings),
+        ["shadow maps", "gbuffer", "direct", "composite", "readback"]
+    );
+    let image = photongi::output::read_exr(&exr).unwrap();
+    assert!(image
+        .layer("indirect")
+        .unwrap()
+        .data
+        .iter()
+        .all(|&v| v == 0.0));
 }
 
 #[test]

@@ -373,21 +373,7 @@ fn error_falls_as_one_over_sqrt_spp() {
 
 /// A reference EXR box-filtered down by `factor` (its pixels are box-filtered too, so this is exact).
 fn downsample(image: &Image, factor: u32) -> Vec<[f32; 3]> {
-    let rgb = image.rgb("").unwrap();
-    let (w, h) = (image.width / factor, image.height / factor);
-    (0..h * w)
-        .map(|i| {
-            let (x, y) = (i % w, i / w);
-            let mut sum = [0.0f32; 3];
-            for dy in 0..factor {
-                for dx in 0..factor {
-                    let p = rgb[((y * factor + dy) * image.width + x * factor + dx) as usize];
-                    (0..3).for_each(|c| sum[c] += p[c]);
-                }
-            }
-            sum.map(|s| s / (factor * factor) as f32)
-        })
-        .collect()
+    photongi::metrics::box_downsample(&image.rgb("").unwrap(), image.width, factor)
 }
 
 /// Our reference of a shared scene against Mitsuba's at a quarter of its resolution: mean-luminance ratio

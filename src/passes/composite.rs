@@ -3,14 +3,14 @@
 
 use super::gbuffer::GBuffer;
 use super::lgv::{Lgv, LgvGrid};
-use crate::scene::gpu::SceneGpu;
-use bytemuck::Zeroable;
 use crate::output::{Image as OutImage, Layer};
+use crate::scene::gpu::SceneGpu;
 use crate::vk::{
     buffer_barrier, vk, Access, Binding, Buffer, ComputePipeline, Context, DescriptorWrites,
     GpuTimer, Image, MemoryLocation,
 };
 use anyhow::Result;
+use bytemuck::Zeroable;
 use std::sync::Arc;
 
 /// Floats per pixel in the packed buffer: radiance, direct, indirect, albedo (RGBA each), normal + depth.

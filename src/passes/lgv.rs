@@ -16,7 +16,8 @@ use super::impostors::Impostors;
 use super::photons::PhotonTracer;
 use super::raycast::dispatch_rows;
 use crate::scene::gpu::SceneGpu;
-use crate::scene::Bounds;
+use crate::scene::light_power::ScenePower;
+use crate::scene::{Bounds, Scene};
 use crate::vk::{
     buffer_barrier, vk, Access, Binding, Buffer, ComputePipeline, Context, DescriptorWrites,
     GpuTimer, MemoryLocation,
@@ -106,6 +107,15 @@ impl LgvGrid {
     }
 }
 
+/// A bound on the diffusely reflected flux of all photon records together (W, any channel), for
+/// [`Lgv::new`]: a record never carries more flux than its photon left its light with, and a photon has at most
+/// `max_bounces` records.
+pub fn flux_bound(scene: &Scene, max_bounces: u32) -> f64 {
+    let power = ScenePower::of(scene);
+    let total = power.punctual.iter().sum::<Vec3>() + power.emissive;
+    total.max_element() as f64 * max_bounces as f64
+}
+
 /// The scale of 64-bit fixed-point sums whose magnitude stays below `bound`: the power of two that puts `bound`
 /// in [2^61, 2^62) (at least a factor of two of headroom below i64's 2^63). Every sum is exact to 1 / scale, so
 /// its precision is about `bound` / 2^61, and its order of addition does not matter.
@@ -179,7 +189,8 @@ pub struct Lgv {
 
 impl Lgv {
     /// An LGV over `bounds`. `flux_bound` bounds the diffusely reflected flux of all photon records together (W,
-    /// any channel); `impostors` (for the geometry volume's fixed-point range) must be those `record` gets.
+    /// any channel: [`flux_bound`]); `impostors` (for the geometry volume's fixed-point range) must be those
+    /// `record` gets.
     pub fn new(
         ctx: &Arc<Context>,
         bounds: &Bounds,

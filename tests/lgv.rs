@@ -1,0 +1,389 @@
+//! The light gathering volume on lavapipe with validation on: injection keeps the photons' diffusely reflected
+//! flux, propagation without occlusion conserves it step by step (and occlusion removes some), the indirect
+//! light of full renders agrees with Mitsuba's on the Cornell boxes within measured bounds, renders are
+//! bit-identical, and no NaN or Inf reaches an AOV on glass, metal and thin geometry.
+
+mod common;
+use common::gltf_builder::{cube, plane, GltfBuilder, Light, Material, Node};
+use common::gpu::{assert_finite, assert_no_validation_messages, context, shared};
+use glam::{Vec3, Vec4};
+use photongi::frame::{FrameSettings, Renderer};
+use photongi::passes::impostors::Impostors;
+use photongi::passes::lgv::{flux_bound, Lgv, LgvSettings};
+use photongi::passes::photons::{PhotonSettings, PhotonTracer, Tracer, TracerSettings};
+use photongi::scene::gpu::SceneGpu;
+use photongi::scene::{self, Scene};
+use photongi::sh;
+use photongi::vk::{buffer_barrier, Access, GpuTimer};
+
+/// The photons' diffusely reflected flux (W per channel) and the LGV's accumulated cells after tracing
+/// `photons` of up to `max_bounces` hits exactly and gathering them with `lgv` (impostors of the lights only,
+/// 64^2 texels).
+fn gather(
+    scene: &Scene,
+    photons: u32,
+    max_bounces: u32,
+    lgv: &LgvSettings,
+) -> ([f64; 3], Vec<[Vec4; 3]>) {
+    let ctx = context();
+    let gpu = SceneGpu::upload(&ctx, scene).unwrap();
+    let impostors = Impostors::new(&ctx, &gpu, &[], 64).unwrap();
+    let settings = PhotonSettings {
+        photons,
+        max_bounces,
+        seed: 3,
+        tracing: TracerSettings::with(Tracer::Exact),
+    };
+    let tracer = PhotonTracer::new(&ctx, &gpu, scene, &settings).unwrap();
+    let bound = flux_bound(scene, settings.max_bounces);
+    let volume = Lgv::new(&ctx, &scene.bounds, lgv, bound, &impostors).unwrap();
+    let mut timer = GpuTimer::new(&ctx, 8).unwrap();
+    ctx.submit_and_wait("lgv test", |cmd| {
+        impostors.record(cmd, &mut timer, &gpu);
+        impostors.make_sampled(cmd);
+        tracer.record(cmd, &mut timer, &gpu, &impostors);
+        buffer_barrier(
+            &ctx,
+            cmd,
+            tracer.records(),
+            Access::ComputeWrite,
+            Access::ComputeRead,
+        );
+        volume.record(cmd, &mut timer, &gpu, &impostors, &tracer);
+        Ok(())
+    })
+    .unwrap();
+    let cells = volume.read_accumulated().unwrap();
+    let mut reflected = [0.0f64; 3];
+    for r in tracer
+        .read()
+        .unwrap()
+        .records
+        .iter()
+        .filter(|r| r.is_used())
+    {
+        for (c, sum) in reflected.iter_mut().enumerate() {
+            *sum += (r.albedo()[c] * r.flux[c]) as f64;
+        }
+    }
+    assert_no_validation_messages(&ctx);
+    (reflected, cells)
+}
+
+/// The flux (W per channel) the cells hold: the integrals of their SH.
+fn flux(cells: &[[Vec4; 3]]) -> [f64; 3] {
+    let mut total = [0.0f64; 3];
+    for cell in cells {
+        for (c, sum) in total.iter_mut().enumerate() {
+            assert!(cell[c].is_finite(), "non-finite cell {cell:?}");
+            *sum += sh::integral(cell[c]) as f64;
+        }
+    }
+    total
+}
+
+fn relative(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs().max(1e-30)
+}
+
+#[test]
+fn injected_flux_equals_the_diffusely_reflected_photon_flux() {
+    let scene = scene::load_default().unwrap();
+    let settings = LgvSettings {
+        iterations: Some(0),
+        occlusion: false,
+        ..LgvSettings::default()
+    };
+    let (reflected, cells) = gather(&scene, 16_384, 8, &settings);
+    let injected = flux(&cells);
+    for c in 0..3 {
+        assert!(reflected[c] > 0.0);
+        // Fixed point loses nothing measurable; the rest is float rounding of each VPL's coefficients.
+        assert!(
+            relative(injected[c], reflected[c]) < 1e-5,
+            "channel {c}: injected {} W, reflected {} W",
+            injected[c],
+            reflected[c]
+        );
+    }
+}
+
+/// A 4 m grey floor lit by a narrow spot straight down at its centre, and a 3 m post in a corner from 1 m below
+/// the floor to 2 m above it, which gives the grid height: all photon hits are on the floor within 0.5 m of the
+/// centre (first hits), at least 8 cells (of 12.5 cm) from every side of the grid.
+fn spot_on_a_floor() -> Scene {
+    let dir = tempfile::tempdir().unwrap();
+    let down = [
+        -std::f32::consts::FRAC_1_SQRT_2,
+        0.0,
+        0.0,
+        std::f32::consts::FRAC_1_SQRT_2,
+    ];
+    let builder = GltfBuilder::new()
+        .material(Material::diffuse([0.8; 3]))
+        .mesh(plane(4.0), Some(0))
+        .mesh(cube(), Some(0))
+        .node(Node::new().mesh(0))
+        .node(
+            Node::new()
+                .mesh(1)
+                .translation([1.5, 0.5, 1.5])
+                .scale([0.5, 3.0, 0.5]),
+        )
+        .node(
+            Node::new()
+                .light(Light::spot(50.0, 0.1, 0.15))
+                .translation([0.0, 2.0, 0.0])
+                .rotation(down),
+        );
+    scene::load(&builder.write(dir.path(), "spot")).unwrap()
+}
+
+#[test]
+fn propagation_without_occlusion_conserves_flux_and_occlusion_blocks() {
+    let scene = spot_on_a_floor();
+    // Cells of 12.5 cm: light starting within 0.5 m of the centre stays inside the grid for 8 steps.
+    let run = |iterations: u32, occlusion: bool| {
+        let settings = LgvSettings {
+            resolution: 32,
+            iterations: Some(iterations),
+            occlusion,
+        };
+        // First hits only: all on the floor under the spot.
+        let (reflected, cells) = gather(&scene, 4096, 1, &settings);
+        (reflected, flux(&cells))
+    };
+    let (reflected, injected) = run(0, false);
+    let mut previous = injected;
+    for k in 1..=4 {
+        let (_, accumulated) = run(2 * k, false);
+        for c in 0..3 {
+            // Each step passes on all the flux it was given: the sum grows by the injected flux per step.
+            let per_step = (accumulated[c] - injected[c]) / (2 * k) as f64;
+            assert!(
+                relative(per_step, injected[c]) < 1e-4,
+                "{} steps, channel {c}: {per_step} W per step, {} W injected",
+                2 * k,
+                injected[c]
+            );
+        }
+        previous = accumulated;
+    }
+    assert!(relative(injected[1], reflected[1]) < 1e-5);
+    // With occlusion the floor and the cube absorb what reaches them.
+    let (_, occluded) = run(8, true);
+    assert!(
+        occluded[1] < 0.98 * previous[1],
+        "occlusion blocks light: {} vs {}",
+        occluded[1],
+        previous[1]
+    );
+}
+
+/// Full GI of a shared Cornell box at a quarter of the Mitsuba reference's size: the indirect AOV against
+/// Mitsuba's full minus direct (box-downsampled, so its noise is 16x lower): mean-luminance ratio within
+/// `ratio` and relMSE below `max_rel_mse`.
+fn indirect_against_mitsuba(
+    name: &str,
+    file: &str,
+    camera: scene::CameraOverride,
+    ratio: std::ops::Range<f64>,
+    max_rel_mse: f64,
+) {
+    let scene = scene::load(&shared(&format!("scenes/{name}/{file}"))).unwrap();
+    let camera = scene::choose_camera(&scene.cameras, &camera, &scene.bounds).unwrap();
+    let read = |which: &str| {
+        let image =
+            photongi::output::read_exr(shared(&format!("reference/{name}/{which}.exr"))).unwrap();
+        (image.width, image.rgb("").unwrap())
+    };
+    let ((width, full), (_, direct)) = (read("full"), read("direct"));
+    let indirect: Vec<[f32; 3]> = full
+        .iter()
+        .zip(&direct)
+        .map(|(f, d)| [0, 1, 2].map(|c| f[c] - d[c]))
+        .collect();
+    let reference = photongi::metrics::box_downsample(&indirect, width, 4);
+    let (w, h) = (width / 4, indirect.len() as u32 / width / 4);
+    let ctx = context();
+    let settings = FrameSettings {
+        width: w,
+        height: h,
+        shadow_resolution: 256,
+        ..FrameSettings::default()
+    };
+    let frame = Renderer::new(&ctx, &scene, &settings)
+        .unwrap()
+        .render(&camera)
+        .unwrap();
+    assert_no_validation_messages(&ctx);
+    assert_finite(&frame.image);
+    let ours = frame.image.rgb("indirect").unwrap();
+    let m = photongi::metrics::compare(&ours, &reference).unwrap();
+    eprintln!("{name} indirect: {m:?}");
+    assert!(
+        ratio.contains(&m.luminance_ratio),
+        "{name}: indirect mean luminance ratio {} outside {ratio:?}",
+        m.luminance_ratio
+    );
+    assert!(
+        m.rel_mse < max_rel_mse,
+        "{name}: indirect relMSE {}",
+        m.rel_mse
+    );
+}
+
+#[test]
+fn indirect_light_of_the_point_lit_cornell_box_against_mitsuba() {
+    indirect_against_mitsuba(
+        "CornellBox-Point",
+        "CornellBox-Point.gltf",
+        Default::default(),
+        0.9..1.1,
+        1.2,
+    );
+}
+
+#[test]
+fn indirect_light_of_the_emissive_quad_cornell_box_against_mitsuba() {
+    let camera = scene::CameraOverride {
+        eye: Some(Vec3::new(-278.0, 273.0, 800.0)),
+        target: Some(Vec3::new(-278.0, 273.0, -280.0)),
+        fov_deg: Some(39.3),
+        select: None,
+    };
+    indirect_against_mitsuba("CornellBox-Bevy", "CornellBox.glb", camera, 0.6..1.1, 0.2);
+}
+
+#[test]
+fn two_renders_are_bit_identical() {
+    let scene = scene::load_default().unwrap();
+    let camera = scene::choose_camera(&scene.cameras, &Default::default(), &scene.bounds).unwrap();
+    let ctx = context();
+    let settings = FrameSettings {
+        width: 40,
+        height: 32,
+        shadow_resolution: 128,
+        ..FrameSettings::default()
+    };
+    let mut renderer = Renderer::new(&ctx, &scene, &settings).unwrap();
+    let a = renderer.render(&camera).unwrap().image;
+    let b = Renderer::new(&ctx, &scene, &settings)
+        .unwrap()
+        .render(&camera)
+        .unwrap()
+        .image;
+    let c = renderer.render(&camera).unwrap().image;
+    for (name, other) in [("a fresh renderer", &b), ("the same renderer again", &c)] {
+        for (x, y) in a.layers.iter().zip(&other.layers) {
+            assert!(
+                x.data
+                    .iter()
+                    .zip(&y.data)
+                    .all(|(p, q)| p.to_bits() == q.to_bits()),
+                "layer '{}' differs with {name}",
+                x.name
+            );
+        }
+    }
+    let indirect = a.rgb("indirect").unwrap();
+    assert!(
+        indirect.iter().any(|p| p[1] > 0.0),
+        "there is indirect light"
+    );
+    assert_no_validation_messages(&ctx);
+}
+
+#[test]
+fn full_gi_is_finite_on_glass_metal_and_thin_geometry() {
+    // A solid glass cube, a thin glass pane, a rough metal cube, a zero-thickness diffuse card standing on
+    // its edge and a grey floor, under a point light and a sun; the camera looks at all of them.
+    let dir = tempfile::tempdir().unwrap();
+    let builder = GltfBuilder::new()
+        .material(Material::diffuse([0.5; 3]))
+        .material(
+            Material::diffuse([0.9; 3])
+                .roughness(0.0)
+                .transmission(1.0)
+                .volume(1.0),
+        )
+        .material(
+            Material::diffuse([0.8, 0.9, 1.0])
+                .roughness(0.0)
+                .transmission(1.0),
+        )
+        .material(
+            Material::diffuse([0.9, 0.6, 0.3])
+                .metallic(1.0)
+                .roughness(0.3),
+        )
+        .mesh(plane(6.0), Some(0))
+        .mesh(cube(), Some(1))
+        .mesh(plane(1.0), Some(2))
+        .mesh(cube(), Some(3))
+        .mesh(plane(0.8), Some(0))
+        .node(Node::new().mesh(0))
+        .node(Node::new().mesh(1).translation([0.0, 0.5, 0.0]))
+        .node(Node::new().mesh(2).translation([1.5, 0.8, 0.0]).rotation([
+            0.5,
+            0.0,
+            0.0,
+            0.866_025_4,
+        ]))
+        .node(Node::new().mesh(3).translation([-1.5, 0.5, 0.0]))
+        .node(Node::new().mesh(4).translation([0.0, 0.4, -1.5]).rotation([
+            std::f32::consts::FRAC_1_SQRT_2,
+            0.0,
+            0.0,
+            std::f32::consts::FRAC_1_SQRT_2,
+        ]))
+        .node(
+            Node::new()
+                .light(Light::point(20.0))
+                .translation([0.0, 3.0, 0.0]),
+        )
+        .node(
+            Node::new()
+                .light(Light::directional(1.0))
+                .rotation([-0.5, 0.0, 0.0, 0.866_025_4]),
+        );
+    let scene = scene::load(&builder.write(dir.path(), "materials")).unwrap();
+    let camera = scene::choose_camera(
+        &scene.cameras,
+        &scene::CameraOverride {
+            eye: Some(Vec3::new(0.0, 2.5, 5.0)),
+            target: Some(Vec3::new(0.0, 0.4, 0.0)),
+            ..Default::default()
+        },
+        &scene.bounds,
+    )
+    .unwrap();
+    for tracer in [Tracer::Fan, Tracer::Yao2010, Tracer::Exact] {
+        let mut settings = FrameSettings {
+            width: 48,
+            height: 32,
+            shadow_resolution: 64,
+            ..FrameSettings::default()
+        };
+        let gi = settings.gi.as_mut().unwrap();
+        gi.photons.photons = 8192;
+        gi.photons.max_bounces = 16;
+        gi.photons.tracing = TracerSettings::with(tracer);
+        gi.impostor_resolution = 64;
+        let ctx = context();
+        let image = Renderer::new(&ctx, &scene, &settings)
+            .unwrap()
+            .render(&camera)
+            .unwrap()
+            .image;
+        assert_finite(&image);
+        let indirect = image.rgb("indirect").unwrap();
+        assert!(
+            indirect.iter().all(|p| p.iter().all(|&v| v >= 0.0)),
+            "{}: negative indirect light",
+            tracer.name()
+        );
+        assert!(indirect.iter().any(|p| p[1] > 0.0));
+        assert_no_validation_messages(&ctx);
+    }
+}
