@@ -1,18 +1,21 @@
 //! One frame: the passes in order, with every hand-over between them stated as a barrier, timed per pass.
 //!
 //! shadow maps (raster) -> impostors (raster) -> photons (compute) -> LGV inject, geometry, propagate (compute)
-//! -> gbuffer (raster) -> direct (compute) -> composite (compute) -> readback (transfer). The lights' shadow maps
+//! -> gbuffer (raster) -> direct (compute) -> composite (compute) -> readback (transfer); with the splatting
+//! baseline instead of the LGV: ... gbuffer (raster) -> impostors, photons -> splat (raster) -> direct ... The lights' shadow maps
 //! and the photon tracers' impostors (the lights' cubes again, and the scene probes') are separate sets, each at
 //! its own resolution. Without global illumination ([`FrameSettings::gi`] `None`) the impostors, photon and LGV
 //! passes are left out and the image is direct light only.
 
 use crate::output::Image as OutImage;
+use crate::passes::composite::{Composite, IndirectSources};
 use crate::passes::lgv::{flux_bound, Lgv, LgvSettings};
 use crate::passes::photons::{PhotonSettings, PhotonTracer};
-use crate::passes::{composite::Composite, direct::Direct, gbuffer::GBuffer, impostors::Impostors};
+use crate::passes::splat::{default_radius, Splat};
+use crate::passes::{direct::Direct, gbuffer::GBuffer, impostors::Impostors};
 use crate::scene::gpu::SceneGpu;
 use crate::scene::{probes::scene_probes, Camera, Scene};
-use crate::vk::{buffer_barrier, image_barrier, Access, Context, GpuTimer, PassTiming};
+use crate::vk::{buffer_barrier, image_barrier, vk, Access, Context, GpuTimer, PassTiming};
 use anyhow::{bail, Result};
 use glam::Vec3;
 use std::sync::Arc;
@@ -37,11 +40,23 @@ impl Default for ProbePlan {
     }
 }
 
-/// Global illumination: photons traced through the impostors, gathered in the LGV.
+/// How photons become indirect light.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Gather {
+    /// The light gathering volume (3D SH grid, propagated).
+    Lgv,
+    /// The baseline: every arrival splatted in screen space with a kernel.
+    Splat,
+}
+
+/// Global illumination: photons traced through the impostors, gathered by `gather`.
 #[derive(Clone, Debug)]
 pub struct GiSettings {
     pub photons: PhotonSettings,
+    pub gather: Gather,
     pub lgv: LgvSettings,
+    /// Kernel radius of `splat` (m); `None`: [`default_radius`].
+    pub splat_radius: Option<f32>,
     pub probes: ProbePlan,
     /// Texels per side of each impostor cube face.
     pub impostor_resolution: u32,
@@ -51,7 +66,9 @@ impl Default for GiSettings {
     fn default() -> Self {
         Self {
             photons: PhotonSettings::default(),
+            gather: Gather::Lgv,
             lgv: LgvSettings::default(),
+            splat_radius: None,
             probes: ProbePlan::default(),
             impostor_resolution: 128,
         }
@@ -116,11 +133,17 @@ fn frame_bytes(scene: &Scene, settings: &FrameSettings) -> u64 {
     pixels * BYTES_PER_PIXEL + maps + scene_bytes + gi_bytes
 }
 
-/// The impostors, the photon tracer and the LGV of a frame with global illumination.
+/// The gatherer of a frame with global illumination.
+enum Gatherer {
+    Lgv(Box<Lgv>),
+    Splat(Box<Splat>),
+}
+
+/// The impostors, the photon tracer and the gatherer of a frame with global illumination.
 struct Gi {
     impostors: Impostors,
     photons: PhotonTracer,
-    lgv: Lgv,
+    gatherer: Gatherer,
 }
 
 /// Everything needed to render a scene repeatedly: uploaded scene data, passes and their resources.
@@ -166,10 +189,32 @@ impl Renderer {
                 let p = &gi.probes;
                 let probes = scene_probes(ctx, &gpu, scene, &p.given, p.extra, p.coverage)?.probes;
                 let impostors = Impostors::new(ctx, &gpu, &probes, gi.impostor_resolution)?;
-                let flux_bound = flux_bound(scene, gi.photons.max_bounces);
+                let gatherer = match gi.gather {
+                    Gather::Lgv => {
+                        let bound = flux_bound(scene, gi.photons.max_bounces);
+                        Gatherer::Lgv(Box::new(Lgv::new(
+                            ctx,
+                            &scene.bounds,
+                            &gi.lgv,
+                            bound,
+                            &impostors,
+                        )?))
+                    }
+                    Gather::Splat => {
+                        let radius = gi
+                            .splat_radius
+                            .unwrap_or_else(|| default_radius(scene, gi.photons.photons));
+                        Gatherer::Splat(Box::new(Splat::new(
+                            ctx,
+                            settings.width,
+                            settings.height,
+                            radius,
+                        )?))
+                    }
+                };
                 Some(Gi {
                     photons: PhotonTracer::new(ctx, &gpu, scene, &gi.photons)?,
-                    lgv: Lgv::new(ctx, &scene.bounds, &gi.lgv, flux_bound, &impostors)?,
+                    gatherer,
                     impostors,
                 })
             }
@@ -204,20 +249,20 @@ impl Renderer {
         ctx.submit_and_wait("frame", |cmd| {
             shadows.record(cmd, timer, scene);
             shadows.make_sampled(cmd);
+            let mut sources = IndirectSources::default();
             if let Some(Gi {
                 impostors,
                 photons,
-                lgv,
-            }) = gi
+                gatherer: Gatherer::Lgv(lgv),
+            }) = gi.as_ref()
             {
-                impostors.record(cmd, timer, scene);
-                impostors.make_sampled(cmd);
-                photons.record(cmd, timer, scene, impostors);
-                buffer_barrier(
+                trace(
                     &ctx,
                     cmd,
-                    photons.records(),
-                    Access::ComputeWrite,
+                    timer,
+                    scene,
+                    impostors,
+                    photons,
                     Access::ComputeRead,
                 );
                 lgv.record(cmd, timer, scene, impostors, photons);
@@ -228,9 +273,40 @@ impl Renderer {
                     Access::ComputeWrite,
                     Access::ComputeRead,
                 );
+                sources.lgv = Some(lgv);
             }
             gbuffer.record(cmd, timer, scene, camera);
-            for target in gbuffer.targets() {
+            // The splatting baseline reads positions and normals in its fragment shader first.
+            let [position, normal, base_metallic, emission_material] = gbuffer.targets();
+            let mut after_gbuffer = Access::ColorAttachmentWrite;
+            if let Some(Gi {
+                impostors,
+                photons,
+                gatherer: Gatherer::Splat(splat),
+            }) = gi.as_ref()
+            {
+                trace(&ctx, cmd, timer, scene, impostors, photons, Access::AnyRead);
+                for target in [position, normal] {
+                    image_barrier(&ctx, cmd, target, after_gbuffer, Access::FragmentRead);
+                }
+                after_gbuffer = Access::FragmentRead;
+                splat.record(cmd, timer, gbuffer, photons, camera);
+                for target in [&splat.indirect, &splat.caustic] {
+                    image_barrier(
+                        &ctx,
+                        cmd,
+                        target,
+                        Access::ColorAttachmentWrite,
+                        Access::ComputeRead,
+                    );
+                }
+                sources.indirect_irradiance = Some(&splat.indirect);
+                sources.caustic_irradiance = Some(&splat.caustic);
+            }
+            for target in [position, normal] {
+                image_barrier(&ctx, cmd, target, after_gbuffer, Access::ComputeRead);
+            }
+            for target in [base_metallic, emission_material] {
                 image_barrier(
                     &ctx,
                     cmd,
@@ -247,8 +323,7 @@ impl Renderer {
                 Access::ComputeWrite,
                 Access::ComputeRead,
             );
-            let lgv = gi.as_ref().map(|g| &g.lgv);
-            composite.record(cmd, timer, scene, gbuffer, &direct.radiance, lgv);
+            composite.record(cmd, timer, scene, gbuffer, &direct.radiance, sources);
             Ok(())
         })?;
         Ok(FrameResult {
@@ -256,4 +331,20 @@ impl Renderer {
             timings: timer.results()?,
         })
     }
+}
+
+/// Renders the impostors and traces the photons; leaves the records ready for `next`.
+fn trace(
+    ctx: &Context,
+    cmd: vk::CommandBuffer,
+    timer: &mut GpuTimer,
+    scene: &SceneGpu,
+    impostors: &Impostors,
+    photons: &PhotonTracer,
+    next: Access,
+) {
+    impostors.record(cmd, timer, scene);
+    impostors.make_sampled(cmd);
+    photons.record(cmd, timer, scene, impostors);
+    buffer_barrier(ctx, cmd, photons.records(), Access::ComputeWrite, next);
 }

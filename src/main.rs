@@ -3,7 +3,7 @@
 use anyhow::{bail, Context as _, Result};
 use clap::{Args, Parser, Subcommand};
 use glam::Vec3;
-use photongi::frame::{FrameSettings, GiSettings, ProbePlan, Renderer};
+use photongi::frame::{FrameSettings, Gather, GiSettings, ProbePlan, Renderer};
 use photongi::passes::impostors::Impostors;
 use photongi::passes::lgv::LgvSettings;
 use photongi::passes::pathtrace::{PathTraceSettings, PathTracer};
@@ -218,9 +218,13 @@ struct RenderArgs {
     /// Write per-pass GPU milliseconds as JSON.
     #[arg(long)]
     timings_json: Option<PathBuf>,
-    /// Indirect light: `lgv` (photons gathered in the light gathering volume) or `none` (direct light only).
+    /// Indirect light: `lgv` (photons gathered in the light gathering volume), `splat` (the baseline: photons
+    /// splatted in screen space) or `none` (direct light only).
     #[arg(long, value_enum, default_value = "lgv")]
-    gather: Gather,
+    gather: GatherArg,
+    /// Kernel radius of `--gather splat` in metres (default: a disc holding about 64 photons on average).
+    #[arg(long)]
+    splat_radius: Option<f32>,
     /// Photon tracer.
     #[arg(long, value_enum, default_value = "fan")]
     tracer: Tracer,
@@ -248,20 +252,28 @@ struct RenderArgs {
     no_occlusion: bool,
 }
 
-/// How indirect light is gathered.
+/// How indirect light is gathered, or not at all.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-enum Gather {
+enum GatherArg {
     Lgv,
+    Splat,
     None,
 }
 
 impl RenderArgs {
     fn frame_settings(&self) -> FrameSettings {
+        let gather = match self.gather {
+            GatherArg::Lgv => Some(Gather::Lgv),
+            GatherArg::Splat => Some(Gather::Splat),
+            GatherArg::None => None,
+        };
         FrameSettings {
             width: self.image.width,
             height: self.image.height,
             shadow_resolution: self.shadow_res,
-            gi: (self.gather == Gather::Lgv).then(|| GiSettings {
+            gi: gather.map(|gather| GiSettings {
+                gather,
+                splat_radius: self.splat_radius,
                 photons: PhotonSettings {
                     photons: self.photons,
                     max_bounces: self.max_bounces,

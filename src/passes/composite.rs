@@ -1,33 +1,50 @@
-//! Composite (compute): final radiance (emission + direct + the LGV's indirect light) and AOVs packed per pixel
-//! into one buffer, then copied to a host-visible buffer for readback.
+//! Composite (compute): final radiance (emission + direct + indirect + caustics) and AOVs packed per pixel into
+//! one buffer, then copied to a host-visible buffer for readback.
 
 use super::gbuffer::GBuffer;
 use super::lgv::{Lgv, LgvGrid};
 use crate::output::{Image as OutImage, Layer};
 use crate::scene::gpu::SceneGpu;
 use crate::vk::{
-    buffer_barrier, vk, Access, Binding, Buffer, ComputePipeline, Context, DescriptorWrites,
-    GpuTimer, Image, MemoryLocation,
+    buffer_barrier, image_barrier, vk, Access, Binding, Buffer, ComputePipeline, Context,
+    DescriptorWrites, GpuTimer, Image, ImageDesc, MemoryLocation,
 };
 use anyhow::Result;
 use bytemuck::Zeroable;
 use std::sync::Arc;
 
-/// Floats per pixel in the packed buffer: radiance, direct, indirect, albedo (RGBA each), normal + depth.
-const FLOATS_PER_PIXEL: usize = 20;
+/// Floats per pixel in the packed buffer: radiance, direct, indirect, caustics, albedo (RGBA each), normal +
+/// depth.
+const FLOATS_PER_PIXEL: usize = 24;
+
+/// Bits of `Push::sources` (composite.comp).
+const FROM_LGV: u32 = 1;
+const FROM_INDIRECT_IMAGE: u32 = 2;
+const FROM_CAUSTIC_IMAGE: u32 = 4;
 
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct Push {
     grid: LgvGrid,
-    gather: u32,
+    sources: u32,
     _pad: [u32; 3],
+}
+
+/// Where a frame's indirect light and caustics come from; each `None` is black.
+#[derive(Clone, Copy, Default)]
+pub struct IndirectSources<'a> {
+    pub lgv: Option<&'a Lgv>,
+    /// Screen-space irradiance of the indirect light (the splatting baseline), ComputeRead.
+    pub indirect_irradiance: Option<&'a Image>,
+    /// Screen-space irradiance of the caustics, ComputeRead.
+    pub caustic_irradiance: Option<&'a Image>,
 }
 
 pub struct Composite {
     pipeline: ComputePipeline,
-    /// Bound in place of an LGV when there is none.
+    /// Bound in place of an LGV and of irradiance images when there are none.
     no_lgv: Buffer,
+    no_image: Image,
     ctx: Arc<Context>,
     packed: Buffer,
     readback: Buffer,
@@ -41,7 +58,7 @@ impl Composite {
         let bindings: Vec<Binding> = (0..4)
             .map(Binding::storage_image)
             .chain((4..7).map(Binding::storage_buffer))
-            .chain([Binding::storage_image(7)])
+            .chain((7..10).map(Binding::storage_image))
             .collect();
         Ok(Self {
             pipeline: ComputePipeline::new(
@@ -57,6 +74,17 @@ impl Composite {
                 16,
                 vk::BufferUsageFlags::STORAGE_BUFFER,
                 MemoryLocation::GpuOnly,
+            )?,
+            no_image: Image::new(
+                ctx,
+                ImageDesc {
+                    name: "composite (no irradiance)".into(),
+                    format: vk::Format::R32G32B32A32_SFLOAT,
+                    width: 1,
+                    height: 1,
+                    layers: 1,
+                    usage: vk::ImageUsageFlags::STORAGE,
+                },
             )?,
             ctx: ctx.clone(),
             packed: Buffer::new(
@@ -78,8 +106,8 @@ impl Composite {
         })
     }
 
-    /// Expects the G-buffer, `direct` and the `lgv`'s accumulated grid readable by compute; ends with the
-    /// readback buffer host-readable.
+    /// Expects the G-buffer, `direct` and the `sources` readable by compute; ends with the readback buffer
+    /// host-readable.
     pub fn record(
         &self,
         cmd: vk::CommandBuffer,
@@ -87,9 +115,18 @@ impl Composite {
         scene: &SceneGpu,
         gbuffer: &GBuffer,
         direct: &Image,
-        lgv: Option<&Lgv>,
+        sources: IndirectSources,
     ) {
         timer.begin(cmd, "composite");
+        image_barrier(
+            &self.ctx,
+            cmd,
+            &self.no_image,
+            Access::Undefined,
+            Access::ComputeRead,
+        );
+        let lgv = sources.lgv;
+        let image = |i: Option<&Image>| i.unwrap_or(&self.no_image).view;
         let writes = DescriptorWrites::new()
             .storage_image(0, gbuffer.position_depth.view)
             .storage_image(1, gbuffer.normal_roughness.view)
@@ -98,10 +135,20 @@ impl Composite {
             .storage_buffer(4, &self.packed)
             .storage_buffer(5, lgv.map_or(&self.no_lgv, |l| &l.accumulated))
             .storage_buffer(6, &scene.materials)
-            .storage_image(7, gbuffer.emission_material.view);
+            .storage_image(7, gbuffer.emission_material.view)
+            .storage_image(8, image(sources.indirect_irradiance))
+            .storage_image(9, image(sources.caustic_irradiance));
         let push = Push {
             grid: lgv.map_or(LgvGrid::zeroed(), |l| l.grid),
-            gather: lgv.is_some() as u32,
+            sources: [
+                (lgv.is_some(), FROM_LGV),
+                (sources.indirect_irradiance.is_some(), FROM_INDIRECT_IMAGE),
+                (sources.caustic_irradiance.is_some(), FROM_CAUSTIC_IMAGE),
+            ]
+            .iter()
+            .filter(|(on, _)| *on)
+            .map(|(_, bit)| bit)
+            .sum(),
             _pad: [0; 3],
         };
         self.pipeline.dispatch(
@@ -137,7 +184,8 @@ impl Composite {
         timer.end(cmd);
     }
 
-    /// The AOVs of the last completed frame: radiance (layer ""), direct, indirect, albedo, normal, depth.
+    /// The AOVs of the last completed frame: radiance (layer ""), direct, indirect, caustics, albedo, normal,
+    /// depth.
     pub fn read(&self) -> Result<OutImage> {
         let floats: &[f32] = bytemuck::cast_slice(
             &self.readback.mapped()?
@@ -158,9 +206,10 @@ impl Composite {
                 layer("", &["R", "G", "B"], 0),
                 layer("direct", &["R", "G", "B"], 4),
                 layer("indirect", &["R", "G", "B"], 8),
-                layer("albedo", &["R", "G", "B"], 12),
-                layer("normal", &["X", "Y", "Z"], 16),
-                layer("depth", &["Z"], 19),
+                layer("caustics", &["R", "G", "B"], 12),
+                layer("albedo", &["R", "G", "B"], 16),
+                layer("normal", &["X", "Y", "Z"], 20),
+                layer("depth", &["Z"], 23),
             ],
         })
     }

@@ -91,6 +91,7 @@ impl GBuffer {
                 ],
                 push_bytes: std::mem::size_of::<Push>() as u32,
                 spec: &[],
+                additive: false,
             },
         )?;
         Ok(Self {
@@ -154,7 +155,7 @@ impl GBuffer {
             _pad: [0; 3],
         };
         unsafe {
-            begin_rendering(ctx, cmd, extent, &colors, self.depth.view);
+            begin_rendering(ctx, cmd, extent, &colors, Some(self.depth.view));
             self.pipeline.bind(
                 cmd,
                 &DescriptorWrites::new(),

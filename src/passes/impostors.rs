@@ -175,6 +175,7 @@ impl Impostors {
                 bindings: &[],
                 push_bytes: std::mem::size_of::<Push>() as u32,
                 spec: &[],
+                additive: false,
             },
         )?;
         Ok(Self {
@@ -422,7 +423,7 @@ impl Impostors {
                 cmd,
                 extent,
                 &[(target[0], [EMPTY_DISTANCE; 4]), (target[1], [0.0; 4])],
-                depth.view,
+                Some(depth.view),
             );
             self.pipeline.bind(
                 cmd,

@@ -9,3 +9,4 @@ pub mod lgv;
 pub mod pathtrace;
 pub mod photons;
 pub mod raycast;
+pub mod splat;

@@ -193,6 +193,17 @@ impl Scene {
     pub fn triangle_count(&self) -> usize {
         self.indices.len() / 3
     }
+    /// Total area of the triangles (m2).
+    pub fn surface_area(&self) -> f64 {
+        self.indices
+            .chunks_exact(3)
+            .map(|t| {
+                let [a, b, c] =
+                    [0, 1, 2].map(|k| Vec3::from(self.vertices[t[k] as usize].position));
+                0.5 * f64::from((b - a).cross(c - a).length())
+            })
+            .sum()
+    }
     /// Triangles whose material emits light.
     pub fn emissive_triangle_count(&self) -> usize {
         self.indices

@@ -71,7 +71,9 @@ fn required_features() -> Required {
             .shader_buffer_int64_atomics(true),
         v13: vk::PhysicalDeviceVulkan13Features::default()
             .synchronization2(true)
-            .dynamic_rendering(true),
+            .dynamic_rendering(true)
+            // `discard` in SPIR-V 1.6 (the splat kernel's fragment shader).
+            .shader_demote_to_helper_invocation(true),
         core: vk::PhysicalDeviceFeatures::default()
             .shader_int64(true)
             .fragment_stores_and_atomics(true)
@@ -97,6 +99,10 @@ fn missing_features(instance: &ash::Instance, physical: vk::PhysicalDevice) -> V
         (v12.shader_buffer_int64_atomics, "shaderBufferInt64Atomics"),
         (v13.synchronization2, "synchronization2"),
         (v13.dynamic_rendering, "dynamicRendering"),
+        (
+            v13.shader_demote_to_helper_invocation,
+            "shaderDemoteToHelperInvocation",
+        ),
         (core.shader_int64, "shaderInt64"),
         (core.fragment_stores_and_atomics, "fragmentStoresAndAtomics"),
         (core.geometry_shader, "geometryShader"),

@@ -225,6 +225,8 @@ pub struct GraphicsPipelineDesc<'a> {
     pub bindings: &'a [Binding],
     pub push_bytes: u32,
     pub spec: &'a [u32],
+    /// Colour outputs are added to the targets (ONE + ONE) instead of replacing them.
+    pub additive: bool,
 }
 
 pub struct GraphicsPipeline {
@@ -261,10 +263,15 @@ impl GraphicsPipeline {
                 .name(c"main")
                 .specialization_info(&spec_info),
         ];
-        let vertex_bindings = [vk::VertexInputBindingDescription::default()
-            .binding(0)
-            .stride(desc.vertex_stride)
-            .input_rate(vk::VertexInputRate::VERTEX)];
+        // Without attributes the vertex shader pulls its data itself (gl_VertexIndex): no vertex buffer.
+        let vertex_bindings: &[_] = if desc.attributes.is_empty() {
+            &[]
+        } else {
+            &[vk::VertexInputBindingDescription::default()
+                .binding(0)
+                .stride(desc.vertex_stride)
+                .input_rate(vk::VertexInputRate::VERTEX)]
+        };
         let attributes: Vec<_> = desc
             .attributes
             .iter()
@@ -277,7 +284,7 @@ impl GraphicsPipeline {
             })
             .collect();
         let vertex_input = vk::PipelineVertexInputStateCreateInfo::default()
-            .vertex_binding_descriptions(&vertex_bindings)
+            .vertex_binding_descriptions(vertex_bindings)
             .vertex_attribute_descriptions(&attributes);
         let assembly = vk::PipelineInputAssemblyStateCreateInfo::default()
             .topology(vk::PrimitiveTopology::TRIANGLE_LIST);
@@ -299,8 +306,20 @@ impl GraphicsPipeline {
             .color_formats
             .iter()
             .map(|_| {
-                vk::PipelineColorBlendAttachmentState::default()
-                    .color_write_mask(vk::ColorComponentFlags::RGBA)
+                let state = vk::PipelineColorBlendAttachmentState::default()
+                    .color_write_mask(vk::ColorComponentFlags::RGBA);
+                if desc.additive {
+                    state
+                        .blend_enable(true)
+                        .src_color_blend_factor(vk::BlendFactor::ONE)
+                        .dst_color_blend_factor(vk::BlendFactor::ONE)
+                        .color_blend_op(vk::BlendOp::ADD)
+                        .src_alpha_blend_factor(vk::BlendFactor::ONE)
+                        .dst_alpha_blend_factor(vk::BlendFactor::ONE)
+                        .alpha_blend_op(vk::BlendOp::ADD)
+                } else {
+                    state
+                }
             })
             .collect();
         let blend =
@@ -408,7 +427,7 @@ pub fn begin_rendering(
     cmd: vk::CommandBuffer,
     extent: vk::Extent2D,
     colors: &[(vk::ImageView, [f32; 4])],
-    depth: vk::ImageView,
+    depth: Option<vk::ImageView>,
 ) {
     let color_attachments: Vec<_> = colors
         .iter()
@@ -424,7 +443,7 @@ pub fn begin_rendering(
         })
         .collect();
     let depth_attachment = vk::RenderingAttachmentInfo::default()
-        .image_view(depth)
+        .image_view(depth.unwrap_or_default())
         .image_layout(vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL)
         .load_op(vk::AttachmentLoadOp::CLEAR)
         .store_op(vk::AttachmentStoreOp::DONT_CARE)
@@ -434,14 +453,16 @@ pub fn begin_rendering(
                 stencil: 0,
             },
         });
-    let rendering = vk::RenderingInfo::default()
+    let mut rendering = vk::RenderingInfo::default()
         .render_area(vk::Rect2D {
             offset: vk::Offset2D::default(),
             extent,
         })
         .layer_count(1)
-        .color_attachments(&color_attachments)
-        .depth_attachment(&depth_attachment);
+        .color_attachments(&color_attachments);
+    if depth.is_some() {
+        rendering = rendering.depth_attachment(&depth_attachment);
+    }
     unsafe { ctx.device.cmd_begin_rendering(cmd, &rendering) };
 }
 
