@@ -1,10 +1,14 @@
 #version 460
 #extension GL_GOOGLE_include_directive : require
-// Direct light: emission seen by the camera plus every punctual light, shadowed by its distance map.
+// Direct light: emission seen by the camera, every punctual light shadowed by its distance map, and the
+// emissive surfaces as virtual point lights (src/scene/emitters.rs EmitterLight) shadowed by BVH rays.
+#define BVH_NODES_BINDING 9
+#define BVH_TRIANGLES_BINDING 10
 #include "scene.glsl"
 #include "brdf.glsl"
 #include "lights.glsl"
 #include "distance_map.glsl"
+#include "bvh.glsl"
 
 layout(local_size_x = 8, local_size_y = 8) in;
 
@@ -18,10 +22,34 @@ layout(binding = 6) uniform sampler2DArray cube_maps;
 layout(binding = 7) uniform sampler2DArray ortho_maps;
 layout(binding = 8, rgba32f) uniform writeonly image2D out_direct;
 
+struct EmitterLight {
+    vec3 position;
+    float patch_radius2;
+    vec3 normal;
+    float pad;
+    vec4 intensity;
+};
+layout(std430, binding = 11) readonly buffer EmitterLights { EmitterLight emitter_lights[]; };
+
 layout(push_constant) uniform Push {
-    vec4 eye;
+    vec4 eye;            // w: ray offset off surfaces (scene radius x 1e-5)
     uint light_count;
+    uint emitter_light_count;
 } pc;
+
+// Light from emitter light e arriving at p (normal n) along unit `to_light`, shadowed by a BVH ray: the
+// Lambertian patch's intensity toward p over d^2 + patch radius^2 (exact on a disc's axis).
+vec3 emitter_incident(EmitterLight e, vec3 p, vec3 n, out vec3 to_light) {
+    vec3 d = e.position - p;
+    float dist2 = dot(d, d);
+    float dist = sqrt(dist2);
+    to_light = d / max(dist, 1e-30);
+    float facing = dot(e.normal, -to_light);
+    if (!(facing > 0.0) || dot(n, to_light) <= 0.0) return vec3(0.0);
+    float eps = pc.eye.w;
+    if (trace_any(p + n * eps, to_light, dist - 2.0 * eps)) return vec3(0.0);
+    return e.intensity.rgb * facing / (dist2 + e.patch_radius2);
+}
 
 // Light arriving from `l` at p along unit `to_light`, shadowed by the light's distance map.
 vec3 incident(Light l, vec3 p, vec3 n, out vec3 to_light) {
@@ -55,6 +83,11 @@ void main() {
     for (uint i = 0u; i < pc.light_count; ++i) {
         vec3 l;
         vec3 e = incident(lights[i], p, n, l);
+        radiance += e * brdf_cos(s, n, v, l);
+    }
+    for (uint i = 0u; i < pc.emitter_light_count; ++i) {
+        vec3 l;
+        vec3 e = emitter_incident(emitter_lights[i], p, n, l);
         radiance += e * brdf_cos(s, n, v, l);
     }
     imageStore(out_direct, pixel, vec4(radiance, 1.0));

@@ -94,7 +94,7 @@ fn render_writes_exr_png_and_timings() {
     let names: Vec<_> = image.layers.iter().map(|l| l.name.as_str()).collect();
     assert_eq!(
         names,
-        ["", "albedo", "depth", "direct", "indirect", "normal"]
+        ["", "albedo", "caustics", "depth", "direct", "indirect", "normal"]
     );
     assert_eq!(image::open(&png).unwrap().to_rgb8().dimensions(), (48, 32));
     let timings: serde_json::Value =

@@ -93,24 +93,55 @@ fn bevy_cornell_box_with_a_point_light_has_lit_floor_and_box_shadows() {
     assert_eq!(frame.image, again.image, "a second render differs");
 }
 
-#[test]
-fn direct_light_matches_mitsuba() {
-    let scene = scene::load(&gpu::shared(
-        "scenes/CornellBox-Point/CornellBox-Point.gltf",
-    ))
-    .unwrap();
-    let camera = choose_camera(&scene.cameras, &CameraOverride::default(), &scene.bounds).unwrap();
-    let frame = gpu::render(&scene, &camera, 256, 256);
+/// The direct AOV of a shared scene against Mitsuba's direct render (max depth 2) at its size: mean-luminance
+/// ratio within `ratio` of 1 and relMSE below `max_rel_mse`.
+fn direct_against_mitsuba(
+    name: &str,
+    file: &str,
+    camera: CameraOverride,
+    ratio: f64,
+    max_rel_mse: f64,
+) {
+    let scene = scene::load(&gpu::shared(&format!("scenes/{name}/{file}"))).unwrap();
+    let camera = choose_camera(&scene.cameras, &camera, &scene.bounds).unwrap();
     let reference =
-        photongi::output::read_exr(gpu::shared("reference/CornellBox-Point/direct.exr")).unwrap();
-    assert_eq!((reference.width, reference.height), (256, 256));
+        photongi::output::read_exr(gpu::shared(&format!("reference/{name}/direct.exr"))).unwrap();
+    let frame = gpu::render(&scene, &camera, reference.width, reference.height);
     let ours = frame.image.rgb("direct").unwrap();
     let metrics = photongi::metrics::compare(&ours, &reference.rgb("").unwrap()).unwrap();
-    eprintln!("CornellBox-Point direct vs Mitsuba 3: {metrics:?}");
+    eprintln!("{name} direct vs Mitsuba 3: {metrics:?}");
     assert!(
-        (metrics.luminance_ratio - 1.0).abs() < 0.03,
-        "mean luminance ratio {}",
+        (metrics.luminance_ratio - 1.0).abs() < ratio,
+        "{name}: mean luminance ratio {}",
         metrics.luminance_ratio
     );
-    assert!(metrics.rel_mse < 0.05, "relMSE {}", metrics.rel_mse);
+    assert!(
+        metrics.rel_mse < max_rel_mse,
+        "{name}: relMSE {}",
+        metrics.rel_mse
+    );
+}
+
+#[test]
+fn direct_light_matches_mitsuba() {
+    direct_against_mitsuba(
+        "CornellBox-Point",
+        "CornellBox-Point.gltf",
+        CameraOverride::default(),
+        0.03,
+        0.05,
+    );
+}
+
+/// The emissive quad's direct light from its virtual point lights: their number from the emitter's size, their
+/// shadows hard where Mitsuba's are soft (the bound on relMSE is for those penumbrae).
+#[test]
+fn emissive_direct_light_matches_mitsuba() {
+    let camera = CameraOverride {
+        eye: Some(glam::Vec3::new(-278.0, 273.0, 800.0)),
+        target: Some(glam::Vec3::new(-278.0, 273.0, -280.0)),
+        fov_deg: Some(39.3),
+        select: None,
+    };
+    direct_against_mitsuba("CornellBox-Bevy", "CornellBox.glb", camera, 0.03, 0.03);
 }

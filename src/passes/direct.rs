@@ -1,5 +1,7 @@
 //! Direct light (compute): camera-visible emission plus every punctual light through the glTF BRDF, shadowed
-//! by the light's distance map with 2x2 percentage-closer filtering.
+//! by the light's distance map with 2x2 percentage-closer filtering, and the emissive surfaces as virtual point
+//! lights (`scene::emitters::emitter_lights`) shadowed by BVH rays. (DESIGN.md gives them shadow maps too; a
+//! ray each per pixel through the BVH that is there anyway is exact and needs no 6 x res^2 texels per light.)
 
 use super::gbuffer::GBuffer;
 use super::impostors::Impostors;
@@ -14,9 +16,11 @@ use std::sync::Arc;
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct Push {
+    /// w: ray offset off surfaces.
     eye: [f32; 4],
     light_count: u32,
-    _pad: [u32; 3],
+    emitter_light_count: u32,
+    _pad: [u32; 2],
 }
 
 pub struct Direct {
@@ -38,6 +42,9 @@ impl Direct {
                 Binding::sampled(6, 1),
                 Binding::sampled(7, 1),
                 Binding::storage_image(8),
+                Binding::storage_buffer(9),
+                Binding::storage_buffer(10),
+                Binding::storage_buffer(11),
             ])
             .collect();
         let usage = vk::ImageUsageFlags::STORAGE;
@@ -93,11 +100,15 @@ impl Direct {
             .storage_buffer(5, &scene.lights)
             .sampled(6, &[(maps.cube_array, self.nearest.raw)])
             .sampled(7, &[(maps.ortho_array, self.nearest.raw)])
-            .storage_image(8, self.radiance.view);
+            .storage_image(8, self.radiance.view)
+            .storage_buffer(9, &scene.bvh_nodes)
+            .storage_buffer(10, &scene.bvh_triangles)
+            .storage_buffer(11, &scene.emitter_lights);
         let push = Push {
-            eye: eye.extend(1.0).into(),
+            eye: eye.extend(1e-5 * scene.bounds.radius().max(1e-3)).into(),
             light_count: scene.light_count,
-            _pad: [0; 3],
+            emitter_light_count: scene.emitter_light_count,
+            _pad: [0; 2],
         };
         let (w, h) = (self.radiance.desc.width, self.radiance.desc.height);
         self.pipeline.dispatch(

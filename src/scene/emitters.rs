@@ -1,4 +1,5 @@
-//! Emissive triangles as light sources: chosen in proportion to their power (area x luminance of emission).
+//! Emissive triangles as light sources: chosen in proportion to their power (area x luminance of emission), for
+//! photons ([`emitter_table`]) and for direct light ([`emitter_lights`]).
 
 use super::{Material, Vertex};
 use glam::Vec3;
@@ -50,6 +51,88 @@ pub fn emitter_table(
         last.cdf = 1.0;
     }
     (table, total as f32)
+}
+
+/// A virtual point light standing for a patch of emissive surface in the direct pass (glsl/direct.comp
+/// `EmitterLight`): intensity I(w) = `intensity` max(0, <n, w>) W/sr, from `position` just in front of the
+/// surface. `patch_radius2` is the squared radius of a disc of the patch's area: the direct pass divides by
+/// d^2 + patch_radius2 instead of d^2, which is exact on the axis of a Lambertian disc and keeps the light finite
+/// next to the emitter.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct EmitterLight {
+    pub position: [f32; 3],
+    pub patch_radius2: f32,
+    /// Unit front normal (counter-clockwise winding: emission is from the front face only).
+    pub normal: [f32; 3],
+    pub _pad: f32,
+    /// Radiance x patch area (W/sr along the normal), per channel.
+    pub intensity: [f32; 4],
+}
+
+/// Most emitter lights a scene gets: each costs a shadow ray per pixel.
+pub const MAX_EMITTER_LIGHTS: usize = 16;
+
+/// Virtual point lights on the emissive triangles for direct light: one per patch of (0.1 x `scene_radius`)^2 of
+/// emitting area, 1 to [`MAX_EMITTER_LIGHTS`]. Their triangles are chosen by power, stratified (light i takes
+/// the triangle at the cumulative power share (i + 1/2) / n), their points inside by the R2 sequence; each gets
+/// the power share n / (its triangle's share of the choice), so the lights' intensities sum to the emitters'
+/// total radiance x area. Offset `offset` along the normal, off the surface they stand for.
+pub fn emitter_lights(
+    vertices: &[Vertex],
+    triangles: &[[u32; 3]],
+    materials: &[Material],
+    scene_radius: f32,
+    offset: f32,
+) -> Vec<EmitterLight> {
+    let (table, total) = emitter_table(vertices, triangles, materials);
+    if table.is_empty() {
+        return Vec::new();
+    }
+    let corners = |t: u32| triangles[t as usize].map(|k| Vec3::from(vertices[k as usize].position));
+    let area: f32 = table
+        .iter()
+        .map(|e| {
+            let [a, b, c] = corners(e.triangle);
+            0.5 * (b - a).cross(c - a).length()
+        })
+        .sum();
+    let patch = (0.1 * scene_radius).max(1e-6);
+    let count = ((area / (patch * patch)).ceil() as usize).clamp(1, MAX_EMITTER_LIGHTS);
+    // Roberts' R2 sequence.
+    const G: f32 = 1.324_718;
+    (0..count)
+        .map(|i| {
+            let u = (i as f32 + 0.5) / count as f32;
+            let k = table.partition_point(|e| e.cdf < u).min(table.len() - 1);
+            let e = table[k];
+            let [a, b, c] = corners(e.triangle);
+            let emission = materials
+                [vertices[triangles[e.triangle as usize][0] as usize].material as usize]
+                .emissive;
+            let cross = (b - a).cross(c - a);
+            let normal = cross.normalize_or_zero();
+            let (r1, r2) = (
+                (0.5 + (i + 1) as f32 / G).fract().sqrt(),
+                (0.5 + (i + 1) as f32 / (G * G)).fract(),
+            );
+            let p = a * (1.0 - r1) + b * (r1 * (1.0 - r2)) + c * (r1 * r2) + normal * offset;
+            // This light carries 1/count of the power; its radiance is the triangle's.
+            let patch_area = total / (count as f32 * luminance(emission));
+            EmitterLight {
+                position: p.into(),
+                patch_radius2: patch_area / std::f32::consts::PI,
+                normal: normal.into(),
+                _pad: 0.0,
+                intensity: [
+                    emission[0] * patch_area,
+                    emission[1] * patch_area,
+                    emission[2] * patch_area,
+                    0.0,
+                ],
+            }
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -108,5 +191,45 @@ mod tests {
         ];
         let (table, total) = emitter_table(&vertices, &[[0, 1, 2]], &[Material::default()]);
         assert!(table.is_empty() && total == 0.0);
+    }
+
+    #[test]
+    fn emitter_lights_carry_the_emitters_radiance_times_area() {
+        // Two 1 x 1 squares facing +Z (counter-clockwise seen from +Z), one twice as bright.
+        let square = |z: f32, material: u32| {
+            [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]
+                .map(|[x, y]| vertex([x, y, z], material))
+        };
+        let bright = Material {
+            emissive: [2.0, 1.0, 0.5],
+            ..Material::default()
+        };
+        let dim = Material {
+            emissive: [1.0; 3],
+            ..Material::default()
+        };
+        let vertices: Vec<Vertex> = square(0.0, 0).into_iter().chain(square(1.0, 1)).collect();
+        let triangles = [[0, 1, 2], [0, 2, 3], [4, 5, 6], [4, 6, 7]];
+        for radius in [1.0, 100.0] {
+            let materials = [bright.clone(), dim.clone()];
+            let lights = emitter_lights(&vertices, &triangles, &materials, radius, 1e-3);
+            // Patches of (0.1 radius)^2 over 2 m2: 16 (the most) for a 1 m scene, 1 for a 100 m one.
+            assert_eq!(lights.len(), if radius == 1.0 { 16 } else { 1 });
+            for l in &lights {
+                assert_eq!(l.normal, [0.0, 0.0, 1.0]);
+                assert!(
+                    (l.position[2] - 1e-3).abs() < 1e-6 || (l.position[2] - 1.001).abs() < 1e-6
+                );
+            }
+            if radius == 1.0 {
+                // Radiance x area summed over the lights: exact in luminance, the split by power.
+                let total: f32 = lights
+                    .iter()
+                    .map(|l| luminance([l.intensity[0], l.intensity[1], l.intensity[2]]))
+                    .sum();
+                let want = luminance(bright.emissive) + luminance(dim.emissive);
+                assert!((total / want - 1.0).abs() < 1e-5, "{total} vs {want}");
+            }
+        }
     }
 }

@@ -2,7 +2,7 @@
 //! materials, lights and textures, in the std430 layouts of `glsl/common/scene.glsl`.
 
 use super::bvh::Bvh;
-use super::emitters::emitter_table;
+use super::emitters::{emitter_lights, emitter_table};
 use super::texture_arrays::TextureArrays;
 use super::{LightKind, Scene, TextureRef};
 use crate::vk::{vk, Binding, Buffer, Context, DescriptorWrites, Image, ImageDesc, Sampler};
@@ -71,6 +71,9 @@ pub struct SceneGpu {
     pub emitter_count: u32,
     /// Sum of area x luminance over the emitters: normalises the choice probabilities.
     pub emitter_total: f32,
+    /// Virtual point lights on the emitters for the direct pass (`emitters::EmitterLight`).
+    pub emitter_lights: Buffer,
+    pub emitter_light_count: u32,
     pub light_maps: Vec<LightMap>,
     pub draws: Vec<DrawRange>,
     pub textures: Vec<Image>,
@@ -298,8 +301,23 @@ impl SceneGpu {
         let bvh = Bvh::build(&scene.vertices, &triangles);
         let (emitters, emitter_total) =
             emitter_table(&scene.vertices, &triangles, &scene.materials);
+        let radius = scene.bounds.radius().max(1e-3);
+        let emitter_lights = emitter_lights(
+            &scene.vertices,
+            &triangles,
+            &scene.materials,
+            radius,
+            1e-4 * radius,
+        );
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
         Ok(Self {
+            emitter_lights: Buffer::with_data(
+                ctx,
+                "emitter lights",
+                bytemuck::cast_slice(&emitter_lights),
+                storage,
+            )?,
+            emitter_light_count: emitter_lights.len() as u32,
             vertices: Buffer::with_data(
                 ctx,
                 "vertices",
