@@ -5,7 +5,7 @@
 // irradiance: for indirect, the LGV's at the pixel's surface (src/passes/lgv.rs: cell intensity / s^2 is
 // radiance; E = max(0, <L, C(-n)>), looked up trilinearly half a cell off the surface along n, where the
 // injection put the surface's own light) or a screen-space one (the splatting baseline); for caustics a
-// screen-space one.
+// screen-space one; mirrors and glass add what the camera sees through them (specular.comp).
 #include "scene.glsl"
 #include "brdf.glsl"
 #include "lgv.glsl"
@@ -31,36 +31,22 @@ layout(std430, binding = 6) readonly buffer Materials { Material materials[]; };
 layout(binding = 7, rgba32f) uniform readonly image2D gb_emission_material;
 layout(binding = 8, rgba32f) uniform readonly image2D indirect_irradiance;
 layout(binding = 9, rgba32f) uniform readonly image2D caustic_irradiance;
+// What mirrors and glass at the pixel add (specular.comp).
+layout(binding = 10, rgba32f) uniform readonly image2D specular_radiance;
 
 // Sources of indirect light (bits of Push.sources).
 const uint FROM_LGV = 1u;
 const uint FROM_INDIRECT_IMAGE = 2u;
 const uint FROM_CAUSTIC_IMAGE = 4u;
+const uint FROM_SPECULAR_IMAGE = 8u;
 
 layout(push_constant) uniform Push {
     LgvGrid grid;
+    vec4 eye;
     uint sources;
 } pc;
 
-// Irradiance (W/m2, per channel) at p with normal n from the LGV.
-vec3 lgv_irradiance(vec3 p, vec3 n) {
-    float s = pc.grid.origin_cell.w;
-    vec3 c = clamp(lgv_cell_coords(pc.grid, p + 0.5 * s * n), vec3(0.0), vec3(pc.grid.dims.xyz) - 1.0);
-    // The grid has at least 3 cells per axis (a cell of margin on each side).
-    ivec3 c0 = clamp(ivec3(floor(c)), ivec3(0), ivec3(pc.grid.dims.xyz) - 2);
-    vec3 f = c - vec3(c0);
-    vec4 cosine = sh_clamped_cosine(-n);
-    vec3 e = vec3(0.0);
-    for (int i = 0; i < 8; ++i) {
-        ivec3 o = ivec3(i & 1, (i >> 1) & 1, i >> 2);
-        ivec3 cell = c0 + o;
-        vec3 w3 = mix(1.0 - f, f, vec3(o));
-        float w = w3.x * w3.y * w3.z;
-        uint base = 3u * lgv_index(pc.grid, cell);
-        for (int k = 0; k < 3; ++k) e[k] += w * dot(lgv_cells[base + uint(k)], cosine);
-    }
-    return max(e, vec3(0.0)) / (s * s);
-}
+#include "lgv_lookup.glsl"
 
 void main() {
     ivec2 pixel = ivec2(gl_GlobalInvocationID.xy);
@@ -77,12 +63,14 @@ void main() {
         Surface s = Surface(bm.rgb, bm.a, nr.w, m.params.z, m.params.w, m.specular_color.rgb,
                             m.emission_transmission.a);
         vec3 lambert = diffuse_albedo(s) / PI;
-        if ((pc.sources & FROM_LGV) != 0u) indirect = lambert * lgv_irradiance(pd.xyz, nr.xyz);
+        vec3 v = normalize(pc.eye.xyz - pd.xyz);
+        if ((pc.sources & FROM_LGV) != 0u) indirect = lgv_indirect(pc.grid, s, pd.xyz, nr.xyz, v);
         if ((pc.sources & FROM_INDIRECT_IMAGE) != 0u) indirect = lambert * imageLoad(indirect_irradiance, pixel).rgb;
         if ((pc.sources & FROM_CAUSTIC_IMAGE) != 0u) caustics = lambert * imageLoad(caustic_irradiance, pixel).rgb;
     }
+    vec3 specular = (pc.sources & FROM_SPECULAR_IMAGE) != 0u ? imageLoad(specular_radiance, pixel).rgb : vec3(0.0);
     Pixel o;
-    o.radiance = vec4(d + indirect + caustics, 1.0);
+    o.radiance = vec4(d + indirect + caustics + specular, 1.0);
     o.direct = vec4(d, 1.0);
     o.indirect = vec4(indirect, 1.0);
     o.caustics = vec4(caustics, 1.0);

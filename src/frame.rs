@@ -2,7 +2,9 @@
 //!
 //! shadow maps (raster) -> impostors (raster) -> photons (compute) -> LGV inject, geometry, propagate (compute)
 //! -> gbuffer (raster) -> direct (compute) -> composite (compute) -> readback (transfer); with the splatting
-//! baseline instead of the LGV: ... gbuffer (raster) -> impostors, photons -> splat (raster) -> direct ... The lights' shadow maps
+//! baseline instead of the LGV: ... gbuffer (raster) -> impostors, photons -> splat (raster) -> direct ... .
+//! With the LGV, scenes that can have caustics get the SSLGV after the G-buffer (sslgv inject, gather); scenes
+//! with mirrors or glass get the specular pass (camera rays through the impostors) before direct. The lights' shadow maps
 //! and the photon tracers' impostors (the lights' cubes again, and the scene probes') are separate sets, each at
 //! its own resolution. Without global illumination ([`FrameSettings::gi`] `None`) the impostors, photon and LGV
 //! passes are left out and the image is direct light only.
@@ -11,7 +13,9 @@ use crate::output::Image as OutImage;
 use crate::passes::composite::{Composite, IndirectSources};
 use crate::passes::lgv::{flux_bound, Lgv, LgvSettings};
 use crate::passes::photons::{PhotonSettings, PhotonTracer};
+use crate::passes::specular::Specular;
 use crate::passes::splat::{default_radius, Splat};
+use crate::passes::sslgv::{has_caustics, Sslgv, SslgvSettings};
 use crate::passes::{direct::Direct, gbuffer::GBuffer, impostors::Impostors};
 use crate::scene::gpu::SceneGpu;
 use crate::scene::{probes::scene_probes, Camera, Scene};
@@ -57,6 +61,8 @@ pub struct GiSettings {
     pub lgv: LgvSettings,
     /// Kernel radius of `splat` (m); `None`: [`default_radius`].
     pub splat_radius: Option<f32>,
+    /// Caustics with the LGV.
+    pub sslgv: SslgvSettings,
     pub probes: ProbePlan,
     /// Texels per side of each impostor cube face.
     pub impostor_resolution: u32,
@@ -69,6 +75,7 @@ impl Default for GiSettings {
             gather: Gather::Lgv,
             lgv: LgvSettings::default(),
             splat_radius: None,
+            sslgv: SslgvSettings::default(),
             probes: ProbePlan::default(),
             impostor_resolution: 128,
         }
@@ -144,6 +151,10 @@ struct Gi {
     impostors: Impostors,
     photons: PhotonTracer,
     gatherer: Gatherer,
+    /// With the LGV, when the scene can have caustics ([`has_caustics`]).
+    caustics: Option<Sslgv>,
+    /// When the scene has mirrors or glass (the same test).
+    specular: Option<Specular>,
 }
 
 /// Everything needed to render a scene repeatedly: uploaded scene data, passes and their resources.
@@ -212,9 +223,27 @@ impl Renderer {
                         )?))
                     }
                 };
+                let caustics = match gi.gather {
+                    Gather::Lgv if has_caustics(scene) => Some(Sslgv::new(
+                        ctx,
+                        scene,
+                        settings.width,
+                        settings.height,
+                        &gi.sslgv,
+                        flux_bound(scene, gi.photons.max_bounces),
+                    )?),
+                    _ => None,
+                };
+                let specular = has_caustics(scene)
+                    .then(|| {
+                        Specular::new(ctx, settings.width, settings.height, &gi.photons.tracing)
+                    })
+                    .transpose()?;
                 Some(Gi {
                     photons: PhotonTracer::new(ctx, &gpu, scene, &gi.photons)?,
                     gatherer,
+                    caustics,
+                    specular,
                     impostors,
                 })
             }
@@ -254,6 +283,7 @@ impl Renderer {
                 impostors,
                 photons,
                 gatherer: Gatherer::Lgv(lgv),
+                ..
             }) = gi.as_ref()
             {
                 trace(
@@ -283,6 +313,7 @@ impl Renderer {
                 impostors,
                 photons,
                 gatherer: Gatherer::Splat(splat),
+                ..
             }) = gi.as_ref()
             {
                 trace(&ctx, cmd, timer, scene, impostors, photons, Access::AnyRead);
@@ -315,6 +346,45 @@ impl Renderer {
                     Access::ComputeRead,
                 );
             }
+            if let Some(Gi {
+                photons,
+                caustics: Some(sslgv),
+                ..
+            }) = gi.as_ref()
+            {
+                sslgv.record(cmd, timer, gbuffer, photons, camera);
+                image_barrier(
+                    &ctx,
+                    cmd,
+                    &sslgv.irradiance,
+                    Access::ComputeWrite,
+                    Access::ComputeRead,
+                );
+                sources.caustic_irradiance = Some(&sslgv.irradiance);
+            }
+            if let Some(Gi {
+                impostors,
+                gatherer,
+                specular: Some(specular),
+                ..
+            }) = gi.as_ref()
+            {
+                let lgv = match gatherer {
+                    Gatherer::Lgv(lgv) => Some(lgv.as_ref()),
+                    Gatherer::Splat(_) => None,
+                };
+                specular.record(
+                    cmd, timer, scene, gbuffer, impostors, shadows, lgv, camera.eye,
+                );
+                image_barrier(
+                    &ctx,
+                    cmd,
+                    &specular.radiance,
+                    Access::ComputeWrite,
+                    Access::ComputeRead,
+                );
+                sources.specular_radiance = Some(&specular.radiance);
+            }
             direct.record(cmd, timer, scene, gbuffer, shadows, camera.eye);
             image_barrier(
                 &ctx,
@@ -323,7 +393,15 @@ impl Renderer {
                 Access::ComputeWrite,
                 Access::ComputeRead,
             );
-            composite.record(cmd, timer, scene, gbuffer, &direct.radiance, sources);
+            composite.record(
+                cmd,
+                timer,
+                scene,
+                gbuffer,
+                &direct.radiance,
+                sources,
+                camera.eye,
+            );
             Ok(())
         })?;
         Ok(FrameResult {

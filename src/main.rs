@@ -8,6 +8,7 @@ use photongi::passes::impostors::Impostors;
 use photongi::passes::lgv::LgvSettings;
 use photongi::passes::pathtrace::{PathTraceSettings, PathTracer};
 use photongi::passes::photons::{PhotonSettings, Tracer, TracerSettings};
+use photongi::passes::sslgv::SslgvSettings;
 use photongi::scene::gpu::SceneGpu;
 use photongi::scene::{self, CameraOverride, Scene};
 use photongi::vk::{Context, ContextOptions};
@@ -250,6 +251,13 @@ struct RenderArgs {
     /// Propagate without the geometry volume's occlusion.
     #[arg(long)]
     no_occlusion: bool,
+    /// SSLGV (caustics) gathering steps.
+    #[arg(long, default_value_t = SslgvSettings::default().iterations, value_parser = clap::value_parser!(u32).range(0..=1024))]
+    sslgv_iterations: u32,
+    /// SSLGV edge stop: neighbouring pixels farther apart than this share of the scene radius are different
+    /// surfaces.
+    #[arg(long, default_value_t = SslgvSettings::default().radius)]
+    sslgv_radius: f32,
 }
 
 /// How indirect light is gathered, or not at all.
@@ -287,6 +295,10 @@ impl RenderArgs {
                 },
                 probes: self.probes.plan(),
                 impostor_resolution: self.impostor_res,
+                sslgv: SslgvSettings {
+                    iterations: self.sslgv_iterations,
+                    radius: self.sslgv_radius,
+                },
             }),
         }
     }
@@ -382,11 +394,8 @@ impl SceneArgs {
         for w in &scene.warnings {
             eprintln!("warning: {}: {w}", scene.source);
         }
-        if scene.lights.is_empty() {
-            if scene.emissive_triangle_count() == 0 {
-                bail!("{}: the scene has no lights and no emissive surfaces; add one with --light or --sun", scene.source);
-            }
-            eprintln!("note: {}: only emissive surfaces; they are visible but do not light other surfaces yet", scene.source);
+        if scene.lights.is_empty() && scene.emissive_triangle_count() == 0 {
+            bail!("{}: the scene has no lights and no emissive surfaces; add one with --light or --sun", scene.source);
         }
         Ok(scene)
     }
@@ -469,6 +478,13 @@ fn render(args: &RenderArgs) -> Result<()> {
     let (scene, camera) = scene_and_camera(&args.scene)?;
     let ctx = context(&args.gpu)?;
     let settings = args.frame_settings();
+    if args.gather == GatherArg::Lgv {
+        if photongi::passes::sslgv::has_caustics(&scene) {
+            eprintln!("caustics: SSLGV (the scene has specular or transmissive materials)");
+        } else {
+            eprintln!("caustics: none (no specular or transmissive materials): no SSLGV pass");
+        }
+    }
     let mut renderer = Renderer::new(&ctx, &scene, &settings)?;
     let frame = renderer.render(&camera)?;
     args.image.write(&frame.image)?;

@@ -57,6 +57,24 @@ vec3 lambert_albedo(Surface s) {
 // diffuse, on both the sending and the receiving side.
 vec3 diffuse_albedo(Surface s) { return (1.0 - s.metallic) * lambert_albedo(s); }
 
+// Fresnel reflectance of a smooth surface's mirror lobe seen at cos(theta_v) nv.
+vec3 specular_reflectance(Surface s, float nv) {
+    float fd = s.specular * fresnel_dielectric(nv, s.ior);
+    return s.metallic * fresnel_schlick(s.base, nv) + (1.0 - s.metallic) * fd * s.specular_color;
+}
+
+// Directional albedo of the rough specular lobe seen at cos(theta_v) nv: F0 A + B with (A, B) Karis' analytic
+// fit of the split-sum GGX integral ("Physically Based Shading on Mobile", 2014), shadowing and masking in.
+vec3 rough_specular_albedo(Surface s, float nv) {
+    vec4 r = s.roughness * vec4(-1.0, -0.0275, -0.572, 0.022) + vec4(1.0, 0.0425, 1.04, -0.04);
+    float a004 = min(r.x * r.x, exp2(-9.28 * nv)) * r.x + r.y;
+    vec2 ab = vec2(-1.04, 1.04) * a004 + r.zw;
+    float f0_dielectric = (s.ior - 1.0) / (s.ior + 1.0);
+    f0_dielectric *= f0_dielectric * s.specular;
+    vec3 f0 = mix(f0_dielectric * s.specular_color, s.base, s.metallic);
+    return max(f0 * ab.x + ab.y, vec3(0.0));
+}
+
 // BRDF times cos(theta_l) for unit normal n, view v and light l (all pointing away from the surface).
 vec3 brdf_cos(Surface s, vec3 n, vec3 v, vec3 l) {
     float nl = dot(n, l);

@@ -78,10 +78,8 @@ BsdfSample sample_bsdf(Surface s, vec3 n, vec3 v, bool solid, float u0, float u1
         return o;
     }
     if (is_smooth(s) && u0 < p.transmit + p.reflect) {
-        float fd = s.specular * fresnel_dielectric(nv, s.ior);
-        vec3 mirror = s.metallic * fresnel_schlick(s.base, nv) + (1.0 - s.metallic) * fd * s.specular_color;
         o.dir = reflect(-v, n);
-        o.weight = mirror / max(p.reflect, 1e-7);
+        o.weight = specular_reflectance(s, nv) / max(p.reflect, 1e-7);
         o.valid = true;
         return o;
     }

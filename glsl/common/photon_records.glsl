@@ -13,7 +13,7 @@ struct PhotonRecord {
     vec3 direction;          // unit direction the photon travelled
     float segment;           // length of the segment that ended here: its origin is position - segment * direction
     vec3 flux;               // flux arriving (W), before the bounce
-    uint albedo;             // diffuse albedo at the hit (brdf.glsl diffuse_albedo), pack_albedo below
+    uint albedo;             // what the LGV re-emits as Lambertian (photons.comp), pack_albedo below
 };
 
 // Bits 0-7: scattering events before this hit (0 = straight from the light).

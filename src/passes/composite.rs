@@ -21,11 +21,13 @@ const FLOATS_PER_PIXEL: usize = 24;
 const FROM_LGV: u32 = 1;
 const FROM_INDIRECT_IMAGE: u32 = 2;
 const FROM_CAUSTIC_IMAGE: u32 = 4;
+const FROM_SPECULAR_IMAGE: u32 = 8;
 
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct Push {
     grid: LgvGrid,
+    eye: [f32; 4],
     sources: u32,
     _pad: [u32; 3],
 }
@@ -38,6 +40,8 @@ pub struct IndirectSources<'a> {
     pub indirect_irradiance: Option<&'a Image>,
     /// Screen-space irradiance of the caustics, ComputeRead.
     pub caustic_irradiance: Option<&'a Image>,
+    /// Radiance seen through mirrors and glass, ComputeRead.
+    pub specular_radiance: Option<&'a Image>,
 }
 
 pub struct Composite {
@@ -58,7 +62,7 @@ impl Composite {
         let bindings: Vec<Binding> = (0..4)
             .map(Binding::storage_image)
             .chain((4..7).map(Binding::storage_buffer))
-            .chain((7..10).map(Binding::storage_image))
+            .chain((7..11).map(Binding::storage_image))
             .collect();
         Ok(Self {
             pipeline: ComputePipeline::new(
@@ -106,8 +110,8 @@ impl Composite {
         })
     }
 
-    /// Expects the G-buffer, `direct` and the `sources` readable by compute; ends with the readback buffer
-    /// host-readable.
+    /// Expects the G-buffer, `direct` and the `sources` readable by compute; `eye` is the camera's position.
+    /// Ends with the readback buffer host-readable.
     pub fn record(
         &self,
         cmd: vk::CommandBuffer,
@@ -116,6 +120,7 @@ impl Composite {
         gbuffer: &GBuffer,
         direct: &Image,
         sources: IndirectSources,
+        eye: glam::Vec3,
     ) {
         timer.begin(cmd, "composite");
         image_barrier(
@@ -137,13 +142,16 @@ impl Composite {
             .storage_buffer(6, &scene.materials)
             .storage_image(7, gbuffer.emission_material.view)
             .storage_image(8, image(sources.indirect_irradiance))
-            .storage_image(9, image(sources.caustic_irradiance));
+            .storage_image(9, image(sources.caustic_irradiance))
+            .storage_image(10, image(sources.specular_radiance));
         let push = Push {
             grid: lgv.map_or(LgvGrid::zeroed(), |l| l.grid),
+            eye: eye.extend(1.0).into(),
             sources: [
                 (lgv.is_some(), FROM_LGV),
                 (sources.indirect_irradiance.is_some(), FROM_INDIRECT_IMAGE),
                 (sources.caustic_irradiance.is_some(), FROM_CAUSTIC_IMAGE),
+                (sources.specular_radiance.is_some(), FROM_SPECULAR_IMAGE),
             ]
             .iter()
             .filter(|(on, _)| *on)

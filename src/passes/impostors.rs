@@ -267,6 +267,11 @@ impl Impostors {
         self.cube_count
     }
 
+    /// The point sampler the maps must be read with.
+    pub fn sampler(&self) -> vk::Sampler {
+        self.nearest.raw
+    }
+
     /// Texels per side of a cube face.
     pub fn resolution(&self) -> u32 {
         self.cubes.desc.width

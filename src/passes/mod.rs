@@ -9,4 +9,6 @@ pub mod lgv;
 pub mod pathtrace;
 pub mod photons;
 pub mod raycast;
+pub mod specular;
 pub mod splat;
+pub mod sslgv;

@@ -88,7 +88,19 @@ pub fn describe(scene: &Scene) -> String {
             power.total().to_array()
         )?;
         if emitters > 0 {
-            writeln!(s, "  note: emissive surfaces are rendered with their radiance but do not light other surfaces yet")?;
+            writeln!(
+                s,
+                "  emissive surfaces light the scene through their photons and, for direct light, {} virtual point \
+                 lights",
+                crate::scene::emitters::emitter_lights(
+                    &scene.vertices,
+                    &crate::scene::gpu::triangles_by_material(scene),
+                    &scene.materials,
+                    scene.bounds.radius().max(1e-3),
+                    0.0
+                )
+                .len()
+            )?;
         }
         writeln!(s, "cameras: {}", scene.cameras.len())?;
         for c in &scene.cameras {

@@ -1,0 +1,50 @@
+// Direct light at a surface point: every punctual light shadowed by its distance map (2x2 PCF) and every
+// emitter light shadowed by a BVH ray, through the glTF BRDF. Declare before including: `lights` (Light[]),
+// `emitter_lights` (EmitterLight[], emitter_lights.glsl), the samplers `cube_maps` and `ortho_maps` of the
+// lights' shadow maps; include lights.glsl, distance_map.glsl and bvh.glsl first.
+#ifndef DIRECT_LIGHT_GLSL
+#define DIRECT_LIGHT_GLSL
+
+// Light from emitter light e arriving at p (normal n) along unit `to_light`, shadowed by a BVH ray from `eps`
+// off the surface: the Lambertian patch's intensity toward p over d^2 + patch radius^2 (exact on a disc's axis).
+vec3 emitter_incident(EmitterLight e, vec3 p, vec3 n, float eps, out vec3 to_light) {
+    vec3 d = e.position - p;
+    float dist2 = dot(d, d);
+    float dist = sqrt(dist2);
+    to_light = d / max(dist, 1e-30);
+    float facing = dot(e.normal, -to_light);
+    if (!(facing > 0.0) || dot(n, to_light) <= 0.0) return vec3(0.0);
+    if (trace_any(p + n * eps, to_light, dist - 2.0 * eps)) return vec3(0.0);
+    return e.intensity.rgb * facing / (dist2 + e.patch_radius2);
+}
+
+// Light arriving from `l` at p along unit `to_light`, shadowed by the light's distance map.
+vec3 incident(Light l, vec3 p, vec3 n, out vec3 to_light) {
+    float dist;
+    vec3 e = punctual_incident(l, p, to_light, dist);
+    if (all(equal(e, vec3(0.0)))) return e;
+    uint map = uint(l.intensity_map.w + 0.5);
+    if (light_type(l) == LIGHT_DIRECTIONAL) {
+        return e * ortho_visibility(ortho_maps, map, l.direction_range.xyz, l.cone_ortho.xyz, l.cone_ortho.w, p, n);
+    }
+    return e * cube_visibility(cube_maps, map, l.position_type.xyz, p, n);
+}
+
+// Reflected radiance toward v of the direct light at p (shading normal n facing v) on surface s; rays start `eps`
+// off the surface.
+vec3 direct_light(Surface s, vec3 p, vec3 n, vec3 v, uint light_count, uint emitter_light_count, float eps) {
+    vec3 radiance = vec3(0.0);
+    for (uint i = 0u; i < light_count; ++i) {
+        vec3 l;
+        vec3 e = incident(lights[i], p, n, l);
+        radiance += e * brdf_cos(s, n, v, l);
+    }
+    for (uint i = 0u; i < emitter_light_count; ++i) {
+        vec3 l;
+        vec3 e = emitter_incident(emitter_lights[i], p, n, eps, l);
+        radiance += e * brdf_cos(s, n, v, l);
+    }
+    return radiance;
+}
+
+#endif

@@ -1,0 +1,143 @@
+//! Mirrors and glass seen by the camera (compute, glsl/specular.comp): camera rays that meet a surface with delta
+//! lobes (smooth reflection, transmission) go on through the impostors with the frame's photon tracer and are
+//! shaded where they land (emission, direct light, the LGV's indirect light). Writes the radiance the delta lobes
+//! add; the composite adds it to the pixel.
+
+use super::gbuffer::GBuffer;
+use super::impostors::Impostors;
+use super::lgv::{Lgv, LgvGrid};
+use super::photons::TracerSettings;
+use crate::scene::gpu::SceneGpu;
+use crate::vk::{
+    image_barrier, vk, Access, Binding, Buffer, ComputePipeline, Context, DescriptorWrites,
+    GpuTimer, Image, ImageDesc, MemoryLocation,
+};
+use anyhow::Result;
+use bytemuck::Zeroable;
+use glam::Vec3;
+use std::sync::Arc;
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct Push {
+    grid: LgvGrid,
+    eye_eps: [f32; 4],
+    light_count: u32,
+    emitter_light_count: u32,
+    use_lgv: u32,
+    scene_radius: f32,
+}
+
+/// IMPOSTOR_BINDING of specular.comp.
+const IMPOSTOR_BINDING: u32 = 12;
+
+pub struct Specular {
+    ctx: Arc<Context>,
+    pipeline: ComputePipeline,
+    /// Bound in place of an LGV when there is none.
+    no_lgv: Buffer,
+    /// Radiance the delta lobes add, RGBA32F.
+    pub radiance: Image,
+}
+
+impl Specular {
+    pub fn new(
+        ctx: &Arc<Context>,
+        width: u32,
+        height: u32,
+        tracing: &TracerSettings,
+    ) -> Result<Self> {
+        let mut bindings = SceneGpu::bindings(&[7, 8]);
+        bindings.push(Binding::storage_image(11));
+        bindings.extend(Impostors::bindings(IMPOSTOR_BINDING));
+        bindings.extend([Binding::sampled(17, 1), Binding::sampled(18, 1)]);
+        bindings.extend((19..23).map(Binding::storage_image));
+        Ok(Self {
+            pipeline: ComputePipeline::new(
+                ctx,
+                "specular.comp",
+                &bindings,
+                std::mem::size_of::<Push>() as u32,
+                &tracing.spec(),
+            )?,
+            no_lgv: Buffer::new(
+                ctx,
+                "specular (no LGV)",
+                16,
+                vk::BufferUsageFlags::STORAGE_BUFFER,
+                MemoryLocation::GpuOnly,
+            )?,
+            radiance: Image::new(
+                ctx,
+                ImageDesc {
+                    name: "specular radiance".into(),
+                    format: vk::Format::R32G32B32A32_SFLOAT,
+                    width,
+                    height,
+                    layers: 1,
+                    usage: vk::ImageUsageFlags::STORAGE,
+                },
+            )?,
+            ctx: ctx.clone(),
+        })
+    }
+
+    /// Expects the G-buffer readable by compute, `impostors` and `shadows` sampled, the `lgv` readable; leaves
+    /// `radiance` ComputeWrite.
+    #[allow(clippy::too_many_arguments)]
+    pub fn record(
+        &self,
+        cmd: vk::CommandBuffer,
+        timer: &mut GpuTimer,
+        scene: &SceneGpu,
+        gbuffer: &GBuffer,
+        impostors: &Impostors,
+        shadows: &Impostors,
+        lgv: Option<&Lgv>,
+        eye: Vec3,
+    ) {
+        timer.begin(cmd, "specular");
+        image_barrier(
+            &self.ctx,
+            cmd,
+            &self.radiance,
+            Access::Undefined,
+            Access::ComputeWrite,
+        );
+        let [g0, g1, g2, g3] = gbuffer.targets();
+        let writes = impostors
+            .bind(
+                scene.bind(
+                    DescriptorWrites::new()
+                        .storage_buffer(7, lgv.map_or(&self.no_lgv, |l| &l.accumulated))
+                        .storage_buffer(8, &scene.emitter_lights),
+                ),
+                IMPOSTOR_BINDING,
+            )
+            .storage_image(11, self.radiance.view)
+            .sampled(17, &[(shadows.cube_array, shadows.sampler())])
+            .sampled(18, &[(shadows.ortho_array, shadows.sampler())])
+            .storage_image(19, g0.view)
+            .storage_image(20, g1.view)
+            .storage_image(21, g2.view)
+            .storage_image(22, g3.view);
+        let radius = scene.bounds.radius().max(1e-3);
+        let push = Push {
+            grid: lgv.map_or(LgvGrid::zeroed(), |l| l.grid),
+            eye_eps: eye.extend(1e-5 * radius).into(),
+            light_count: scene.light_count,
+            emitter_light_count: scene.emitter_light_count,
+            use_lgv: lgv.is_some() as u32,
+            scene_radius: radius * 1.01,
+        };
+        let (w, h) = (self.radiance.desc.width, self.radiance.desc.height);
+        self.pipeline.dispatch(
+            cmd,
+            &writes,
+            bytemuck::bytes_of(&push),
+            [w, h, 1],
+            [8, 8, 1],
+        );
+        timer.end(cmd);
+    }
+}
