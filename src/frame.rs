@@ -10,7 +10,7 @@
 //! passes are left out and the image is direct light only.
 
 use crate::output::Image as OutImage;
-use crate::passes::composite::{Composite, IndirectSources};
+use crate::passes::composite::{Composite, Shading};
 use crate::passes::lgv::{flux_bound, Lgv, LgvSettings};
 use crate::passes::photons::{PhotonSettings, PhotonTracer};
 use crate::passes::specular::Specular;
@@ -278,7 +278,10 @@ impl Renderer {
         ctx.submit_and_wait("frame", |cmd| {
             shadows.record(cmd, timer, scene);
             shadows.make_sampled(cmd);
-            let mut sources = IndirectSources::default();
+            let mut sources = Shading {
+                eye: camera.eye,
+                ..Shading::default()
+            };
             if let Some(Gi {
                 impostors,
                 photons,
@@ -393,15 +396,7 @@ impl Renderer {
                 Access::ComputeWrite,
                 Access::ComputeRead,
             );
-            composite.record(
-                cmd,
-                timer,
-                scene,
-                gbuffer,
-                &direct.radiance,
-                sources,
-                camera.eye,
-            );
+            composite.record(cmd, timer, scene, gbuffer, &direct.radiance, sources);
             Ok(())
         })?;
         Ok(FrameResult {

@@ -32,9 +32,11 @@ struct Push {
     _pad: [u32; 3],
 }
 
-/// Where a frame's indirect light and caustics come from; each `None` is black.
+/// What the composite shades with besides the G-buffer and direct light: the camera position, and where
+/// indirect light, caustics and what mirrors and glass show come from (each `None` is black).
 #[derive(Clone, Copy, Default)]
-pub struct IndirectSources<'a> {
+pub struct Shading<'a> {
+    pub eye: glam::Vec3,
     pub lgv: Option<&'a Lgv>,
     /// Screen-space irradiance of the indirect light (the splatting baseline), ComputeRead.
     pub indirect_irradiance: Option<&'a Image>,
@@ -110,8 +112,8 @@ impl Composite {
         })
     }
 
-    /// Expects the G-buffer, `direct` and the `sources` readable by compute; `eye` is the camera's position.
-    /// Ends with the readback buffer host-readable.
+    /// Expects the G-buffer, `direct` and the `sources` readable by compute; ends with the readback buffer
+    /// host-readable.
     pub fn record(
         &self,
         cmd: vk::CommandBuffer,
@@ -119,8 +121,7 @@ impl Composite {
         scene: &SceneGpu,
         gbuffer: &GBuffer,
         direct: &Image,
-        sources: IndirectSources,
-        eye: glam::Vec3,
+        sources: Shading,
     ) {
         timer.begin(cmd, "composite");
         image_barrier(
@@ -146,7 +147,7 @@ impl Composite {
             .storage_image(10, image(sources.specular_radiance));
         let push = Push {
             grid: lgv.map_or(LgvGrid::zeroed(), |l| l.grid),
-            eye: eye.extend(1.0).into(),
+            eye: sources.eye.extend(1.0).into(),
             sources: [
                 (lgv.is_some(), FROM_LGV),
                 (sources.indirect_irradiance.is_some(), FROM_INDIRECT_IMAGE),
