@@ -62,8 +62,8 @@ void main() {
         Material m = materials[uint(imageLoad(gb_emission_material, pixel).w + 0.5)];
         Surface s = Surface(bm.rgb, bm.a, nr.w, m.params.z, m.params.w, m.specular_color.rgb,
                             m.emission_transmission.a);
-        vec3 lambert = diffuse_albedo(s) / PI;
         vec3 v = normalize(pc.eye.xyz - pd.xyz);
+        vec3 lambert = gathered_albedo(s, max(dot(nr.xyz, v), 0.0)) / PI;
         if ((pc.sources & FROM_LGV) != 0u) indirect = lgv_indirect(pc.grid, s, pd.xyz, nr.xyz, v);
         if ((pc.sources & FROM_INDIRECT_IMAGE) != 0u) indirect = lambert * imageLoad(indirect_irradiance, pixel).rgb;
         if ((pc.sources & FROM_CAUSTIC_IMAGE) != 0u) caustics = lambert * imageLoad(caustic_irradiance, pixel).rgb;

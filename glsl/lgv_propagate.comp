@@ -4,7 +4,10 @@
 // light from its 6 neighbours. A neighbour at -d sends, through each of the 5 faces of this cell it sees (the
 // face opposite it, solid angle 0.4006696846 sr from its centre, and the 4 side faces, 0.4234313544 sr each, in
 // directions (2 d + side) / sqrt 5), the flux dw I(w_f), w_f toward the face's centre; each is re-emitted into
-// this cell as a clamped-cosine lobe about the face's normal, (Phi_f / pi) C(n_f). The 30 faces of the 6
+// this cell as a clamped-cosine lobe (Phi_f / pi) C(w_f) about w_f. (Kaplanyan re-emits about the face's
+// normal, which turns a fifth of the light sideways every step; about w_f light keeps heading outward: on the
+// Cornell boxes the indirect light's relMSE drops from 1.07 to 0.69 (Point) and 0.18 to 0.12 (Bevy), docs/GI.md.)
+// The 30 faces of the 6
 // neighbours tile the neighbour's sphere. Negative evaluations are clamped to 0 (no negative light), which alone
 // would add 12-14% per step (a fresh VPL lobe's SH is negative behind it: src/sh.rs), so each sender's face
 // fluxes are scaled to sum to the flux it holds (send_normaliser of src/sh.rs): the step conserves flux exactly.
@@ -57,12 +60,12 @@ void main() {
         vec3 normaliser = source[src + 3u].xyz;
         vec4 blocking = pc.occlusion != 0u ? face_blocking(from, d) : vec4(0.0);
         for (int face = 0; face < 5; ++face) {
-            vec3 w, normal;
+            vec3 w;
             float solid_angle;
-            propagation_face(axis, face, w, normal, solid_angle);
+            propagation_face(axis, face, w, solid_angle);
             vec4 y = sh_basis(w);
             float open = 1.0 - clamp(dot(blocking, sh_basis(-w)), 0.0, 1.0);
-            vec4 lobe = sh_clamped_cosine(normal) * (solid_angle * open / PI);
+            vec4 lobe = sh_clamped_cosine(w) * (solid_angle * open / PI);
             for (int k = 0; k < 3; ++k) sum[k] += normaliser[k] * max(dot(light[k], y), 0.0) * lobe;
         }
     }

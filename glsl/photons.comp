@@ -165,9 +165,8 @@ void main() {
         uint flags = min(hits, PHOTON_BOUNCES_MASK) | (specular_only ? PHOTON_SPECULAR_ONLY : 0u);
         bool solid;
         Surface s = material_surface(materials[h.material], h.uv, front, solid);
-        // What the LGV re-emits from here as Lambertian: the diffuse albedo and a rough specular lobe's
-        // directional albedo at the incidence angle (a smooth one's reflection is the photon's next segment only).
-        vec3 gathered = diffuse_albedo(s) + (is_smooth(s) ? vec3(0.0) : rough_specular_albedo(s, max(dot(n, v), 0.0)));
+        // What the LGV re-emits from here as Lambertian (a mirror's reflection is the photon's next segment only).
+        vec3 gathered = gathered_albedo(s, max(dot(n, v), 0.0));
         records[base + hits] = PhotonRecord(h.p, flags, n, h.material, dir, rh.t, flux, pack_albedo(gathered));
         ++hits;
         if (hits == pc.max_bounces) break;

@@ -34,12 +34,9 @@ pub fn integral(f: Vec4) -> f32 {
 /// One face a cell sends light through, from the point of view of the sending cell.
 #[derive(Clone, Copy, Debug)]
 pub struct Face {
-    /// The neighbour the face belongs to, as an offset from the sender.
-    pub neighbour: IVec3,
-    /// Unit direction from the sender's centre to the face's centre.
+    /// Unit direction from the sender's centre to the face's centre: the axis of the lobe the light is re-emitted
+    /// in (glsl/lgv_propagate.comp).
     pub direction: Vec3,
-    /// The face's outward normal, as seen from the neighbour's centre: the lobe the light is re-emitted in.
-    pub normal: Vec3,
     pub solid_angle: f32,
 }
 
@@ -52,19 +49,14 @@ pub fn propagation_faces() -> Vec<Face> {
         d[axis >> 1] = if axis & 1 == 0 { 1 } else { -1 };
         let dir = d.as_vec3();
         faces.push(Face {
-            neighbour: d,
             direction: dir,
-            normal: dir,
             solid_angle: FRONT_SOLID_ANGLE,
         });
         for face in 1..5 {
             let mut side = IVec3::ZERO;
             side[((axis >> 1) + 1 + ((face - 1) >> 1)) % 3] = if face & 1 == 0 { 1 } else { -1 };
-            let normal = side.as_vec3();
             faces.push(Face {
-                neighbour: d,
-                direction: (2.0 * dir + normal) / 5f32.sqrt(),
-                normal,
+                direction: (2.0 * dir + side.as_vec3()) / 5f32.sqrt(),
                 solid_angle: SIDE_SOLID_ANGLE,
             });
         }
@@ -189,7 +181,9 @@ mod tests {
         assert_eq!(send_normaliser(-vpl), 0.0, "no positive flux, nothing sent");
         // Every face's lobe re-emits exactly its flux.
         for f in propagation_faces() {
-            assert!((integral(clamped_cosine(f.normal)) / std::f32::consts::PI - 1.0).abs() < 1e-6);
+            assert!(
+                (integral(clamped_cosine(f.direction)) / std::f32::consts::PI - 1.0).abs() < 1e-6
+            );
         }
     }
 }

@@ -7,9 +7,10 @@ mod common;
 use common::gltf_builder::{cube, plane, GltfBuilder, Light, Material, Node};
 use common::gpu::{assert_finite, assert_no_validation_messages, context, shared};
 use glam::{Vec3, Vec4};
-use photongi::frame::{FrameSettings, Renderer};
+use photongi::frame::{FrameSettings, Gather, Renderer};
 use photongi::passes::impostors::Impostors;
 use photongi::passes::lgv::{flux_bound, Lgv, LgvSettings};
+use photongi::passes::pathtrace::{PathTraceSettings, PathTracer};
 use photongi::passes::photons::{PhotonSettings, PhotonTracer, Tracer, TracerSettings};
 use photongi::scene::gpu::SceneGpu;
 use photongi::scene::{self, Scene};
@@ -240,7 +241,7 @@ fn indirect_light_of_the_point_lit_cornell_box_against_mitsuba() {
         "CornellBox-Point.gltf",
         Default::default(),
         0.9..1.1,
-        1.2,
+        0.85,
     );
 }
 
@@ -386,4 +387,87 @@ fn full_gi_is_finite_on_glass_metal_and_thin_geometry() {
         assert!(indirect.iter().any(|p| p[1] > 0.0));
         assert_no_validation_messages(&ctx);
     }
+}
+
+/// The splatting baseline with many photons and a small kernel on a smooth scene converges to the path
+/// tracer's indirect light. (The LGV does not on this open scene: it is 2.6x too bright there, the 6-neighbour
+/// scheme's light crossing the same places several times; see docs/GI.md.)
+#[test]
+fn splat_converges_to_the_path_tracer_on_a_smooth_scene() {
+    // A 4 m grey floor and a 4 x 2 m white wall behind it, lit by a point light in front of the wall: the
+    // floor's indirect light (from the wall) varies slowly.
+    let dir = tempfile::tempdir().unwrap();
+    let h = std::f32::consts::FRAC_1_SQRT_2;
+    let builder = GltfBuilder::new()
+        .material(Material::diffuse([0.5; 3]))
+        .material(Material::diffuse([0.9; 3]))
+        .mesh(plane(4.0), Some(0))
+        .mesh(plane(4.0), Some(1))
+        .node(Node::new().mesh(0))
+        .node(
+            Node::new()
+                .mesh(1)
+                .translation([0.0, 1.0, -2.0])
+                .rotation([h, 0.0, 0.0, h])
+                .scale([1.0, 1.0, 0.5]),
+        )
+        .node(
+            Node::new()
+                .light(Light::point(10.0))
+                .translation([0.0, 1.0, -1.5]),
+        );
+    let scene = scene::load(&builder.write(dir.path(), "smooth")).unwrap();
+    let camera = scene::choose_camera(
+        &scene.cameras,
+        &scene::CameraOverride {
+            eye: Some(Vec3::new(0.0, 2.0, 3.0)),
+            target: Some(Vec3::new(0.0, 0.0, -0.5)),
+            ..Default::default()
+        },
+        &scene.bounds,
+    )
+    .unwrap();
+    let (w, h) = (48, 32);
+    let ctx = context();
+    let mut settings = FrameSettings {
+        width: w,
+        height: h,
+        shadow_resolution: 128,
+        ..FrameSettings::default()
+    };
+    let gi = settings.gi.as_mut().unwrap();
+    gi.gather = Gather::Splat;
+    gi.photons.photons = 1 << 18;
+    gi.photons.tracing = TracerSettings::with(Tracer::Exact);
+    gi.splat_radius = Some(0.1);
+    let splat = Renderer::new(&ctx, &scene, &settings)
+        .unwrap()
+        .render(&camera)
+        .unwrap()
+        .image;
+    let gpu = SceneGpu::upload(&ctx, &scene).unwrap();
+    let settings = PathTraceSettings {
+        spp: 1024,
+        max_depth: 12,
+        seed: 1,
+    };
+    let reference = PathTracer::new(&ctx, w, h)
+        .unwrap()
+        .render(&gpu, &camera, &settings, |_| {})
+        .unwrap()
+        .image;
+    assert_no_validation_messages(&ctx);
+    let m = photongi::metrics::compare(
+        &splat.rgb("indirect").unwrap(),
+        &reference.rgb("indirect").unwrap(),
+    )
+    .unwrap();
+    eprintln!("splat vs path tracer, indirect: {m:?}");
+    assert!(m.mean_luminance_reference > 0.0);
+    assert!(
+        (m.luminance_ratio - 1.0).abs() < 0.06,
+        "mean indirect luminance, splat / path tracer: {}",
+        m.luminance_ratio
+    );
+    assert!(m.rel_mse < 0.04, "relMSE {}", m.rel_mse);
 }

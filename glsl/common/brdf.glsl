@@ -75,6 +75,13 @@ vec3 rough_specular_albedo(Surface s, float nv) {
     return max(f0 * ab.x + ab.y, vec3(0.0));
 }
 
+// What photon gatherers treat as Lambertian at a surface seen (or lit) at cos(theta) nv: the diffuse albedo and,
+// unless the surface is a mirror, its rough specular lobe's directional albedo.
+vec3 gathered_albedo(Surface s, float nv) {
+    bool mirror = s.roughness * s.roughness < MIN_ALPHA;
+    return diffuse_albedo(s) + (mirror ? vec3(0.0) : rough_specular_albedo(s, nv));
+}
+
 // BRDF times cos(theta_l) for unit normal n, view v and light l (all pointing away from the surface).
 vec3 brdf_cos(Surface s, vec3 n, vec3 v, vec3 l) {
     float nl = dot(n, l);

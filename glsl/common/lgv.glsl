@@ -24,18 +24,16 @@ bool lgv_inside(LgvGrid g, ivec3 c) { return all(greaterThanEqual(c, ivec3(0))) 
 vec3 lgv_cell_coords(LgvGrid g, vec3 p) { return (p - g.origin_cell.xyz) / g.origin_cell.w - 0.5; }
 
 // Face `face` (0: the far one, 1-4: the sides) of the neighbour along `axis` (+x, -x, +y, -y, +z, -z): the unit
-// direction w from the sender's centre to the face's centre, the face's normal and its solid angle from there.
-void propagation_face(int axis, int face, out vec3 w, out vec3 normal, out float solid_angle) {
+// direction w from the sender's centre to the face's centre and its solid angle from there.
+void propagation_face(int axis, int face, out vec3 w, out float solid_angle) {
     ivec3 d = ivec3(0);
     d[axis >> 1] = (axis & 1) == 0 ? 1 : -1;
     w = vec3(d);
-    normal = w;
     solid_angle = FRONT_SOLID_ANGLE;
     if (face > 0) {
         ivec3 side = ivec3(0);
         side[((axis >> 1) + 1 + ((face - 1) >> 1)) % 3] = (face & 1) == 0 ? 1 : -1;
-        normal = vec3(side);
-        w = (2.0 * vec3(d) + normal) / sqrt(5.0);
+        w = (2.0 * vec3(d) + vec3(side)) / sqrt(5.0);
         solid_angle = SIDE_SOLID_ANGLE;
     }
 }
@@ -45,9 +43,9 @@ vec3 send_normaliser(vec4 light[3]) {
     vec3 sent = vec3(0.0);
     for (int axis = 0; axis < 6; ++axis) {
         for (int face = 0; face < 5; ++face) {
-            vec3 w, normal;
+            vec3 w;
             float solid_angle;
-            propagation_face(axis, face, w, normal, solid_angle);
+            propagation_face(axis, face, w, solid_angle);
             vec4 y = sh_basis(w);
             for (int k = 0; k < 3; ++k) sent[k] += solid_angle * max(dot(light[k], y), 0.0);
         }
