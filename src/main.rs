@@ -335,6 +335,10 @@ struct CompareArgs {
     /// Layer of REFERENCE to compare (default: the same name as --layer).
     #[arg(long)]
     reference_layer: Option<String>,
+    /// Subtract this EXR's main R,G,B from the reference first: e.g. Mitsuba's full.exr minus its direct.exr is
+    /// its indirect light, to compare with our `indirect` layer.
+    #[arg(long)]
+    reference_minus: Option<PathBuf>,
     /// Write a false-colour map of per-pixel relMSE (log10 from 1e-4 to 1, viridis).
     #[arg(long)]
     error_png: Option<PathBuf>,
@@ -566,9 +570,27 @@ fn compare(args: &CompareArgs) -> Result<()> {
     let ours = image
         .rgb(&args.layer)
         .with_context(|| args.image.display().to_string())?;
-    let theirs = reference
+    let mut theirs = reference
         .rgb(ref_layer)
         .with_context(|| args.reference.display().to_string())?;
+    if let Some(path) = &args.reference_minus {
+        let minus = photongi::output::read_exr(path)?;
+        if (minus.width, minus.height) != (reference.width, reference.height) {
+            bail!(
+                "{} is {}x{} but {} is {}x{}",
+                path.display(),
+                minus.width,
+                minus.height,
+                args.reference.display(),
+                reference.width,
+                reference.height
+            );
+        }
+        let minus = minus.rgb("").with_context(|| path.display().to_string())?;
+        for (t, m) in theirs.iter_mut().zip(minus) {
+            (0..3).for_each(|c| t[c] -= m[c]);
+        }
+    }
     let metrics = photongi::metrics::compare(&ours, &theirs)?;
     let flip = photongi::metrics::flip_ldr(&ours, &theirs, image.width, image.height)?;
     let json = serde_json::json!({
@@ -576,6 +598,7 @@ fn compare(args: &CompareArgs) -> Result<()> {
         "reference": args.reference.display().to_string(),
         "layer": args.layer,
         "reference_layer": ref_layer,
+        "reference_minus": args.reference_minus.as_ref().map(|p| p.display().to_string()),
         "width": image.width,
         "height": image.height,
         "rel_mse_eps": photongi::metrics::REL_MSE_EPS,

@@ -302,22 +302,9 @@ fn full_gi_is_finite_on_glass_metal_and_thin_geometry() {
     let dir = tempfile::tempdir().unwrap();
     let builder = GltfBuilder::new()
         .material(Material::diffuse([0.5; 3]))
-        .material(
-            Material::diffuse([0.9; 3])
-                .roughness(0.0)
-                .transmission(1.0)
-                .volume(1.0),
-        )
-        .material(
-            Material::diffuse([0.8, 0.9, 1.0])
-                .roughness(0.0)
-                .transmission(1.0),
-        )
-        .material(
-            Material::diffuse([0.9, 0.6, 0.3])
-                .metallic(1.0)
-                .roughness(0.3),
-        )
+        .material(Material::solid_glass([0.9; 3]))
+        .material(Material::thin_glass([0.8, 0.9, 1.0]))
+        .material(Material::rough_metal([0.9, 0.6, 0.3]))
         .mesh(plane(6.0), Some(0))
         .mesh(cube(), Some(1))
         .mesh(plane(1.0), Some(2))

@@ -236,39 +236,26 @@ fn same_seed_gives_the_same_records() {
 fn every_material_gives_finite_records() {
     // A solid glass cube, a thin glass pane, a rough metal cube and the floor, lit by a point light and a sun.
     let scene = floor_scene("materials", |b| {
-        b.material(
-            Material::diffuse([0.9; 3])
-                .roughness(0.0)
-                .transmission(1.0)
-                .volume(1.0),
-        )
-        .material(
-            Material::diffuse([0.8, 0.9, 1.0])
-                .roughness(0.0)
-                .transmission(1.0),
-        )
-        .material(
-            Material::diffuse([0.9, 0.6, 0.3])
-                .metallic(1.0)
-                .roughness(0.3),
-        )
-        .mesh(cube(), Some(1))
-        .mesh(plane(1.0), Some(2))
-        .mesh(cube(), Some(3))
-        .node(Node::new().mesh(1).translation([0.0, 0.5, 0.0]))
-        .node(
-            Node::new()
-                .mesh(2)
-                .translation([1.5, 0.8, 0.0])
-                .rotation(DOWN),
-        )
-        .node(Node::new().mesh(3).translation([-1.5, 0.5, 0.0]))
-        .node(
-            Node::new()
-                .light(Light::point(INTENSITY))
-                .translation([0.0, 3.0, 0.0]),
-        )
-        .node(Node::new().light(Light::directional(1.0)).rotation(SLANT))
+        b.material(Material::solid_glass([0.9; 3]))
+            .material(Material::thin_glass([0.8, 0.9, 1.0]))
+            .material(Material::rough_metal([0.9, 0.6, 0.3]))
+            .mesh(cube(), Some(1))
+            .mesh(plane(1.0), Some(2))
+            .mesh(cube(), Some(3))
+            .node(Node::new().mesh(1).translation([0.0, 0.5, 0.0]))
+            .node(
+                Node::new()
+                    .mesh(2)
+                    .translation([1.5, 0.8, 0.0])
+                    .rotation(DOWN),
+            )
+            .node(Node::new().mesh(3).translation([-1.5, 0.5, 0.0]))
+            .node(
+                Node::new()
+                    .light(Light::point(INTENSITY))
+                    .translation([0.0, 3.0, 0.0]),
+            )
+            .node(Node::new().light(Light::directional(1.0)).rotation(SLANT))
     });
     let photons = trace(
         &scene,

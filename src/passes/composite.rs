@@ -160,12 +160,12 @@ impl Composite {
             .sum(),
             _pad: [0; 3],
         };
-        self.pipeline.dispatch(
+        self.pipeline.dispatch_pixels(
             cmd,
             &writes,
             bytemuck::bytes_of(&push),
-            [self.width, self.height, 1],
-            [8, 8, 1],
+            self.width,
+            self.height,
         );
         timer.end(cmd);
 

@@ -111,13 +111,8 @@ impl Direct {
             _pad: [0; 2],
         };
         let (w, h) = (self.radiance.desc.width, self.radiance.desc.height);
-        self.pipeline.dispatch(
-            cmd,
-            &writes,
-            bytemuck::bytes_of(&push),
-            [w, h, 1],
-            [8, 8, 1],
-        );
+        self.pipeline
+            .dispatch_pixels(cmd, &writes, bytemuck::bytes_of(&push), w, h);
         timer.end(cmd);
     }
 }

@@ -131,13 +131,8 @@ impl Specular {
             scene_radius: radius * 1.01,
         };
         let (w, h) = (self.radiance.desc.width, self.radiance.desc.height);
-        self.pipeline.dispatch(
-            cmd,
-            &writes,
-            bytemuck::bytes_of(&push),
-            [w, h, 1],
-            [8, 8, 1],
-        );
+        self.pipeline
+            .dispatch_pixels(cmd, &writes, bytemuck::bytes_of(&push), w, h);
         timer.end(cmd);
     }
 }

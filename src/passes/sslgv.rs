@@ -269,13 +269,8 @@ impl Sslgv {
                 .storage_image(3, gbuffer.position_depth.view)
                 .storage_image(4, gbuffer.normal_roughness.view)
                 .storage_image(5, self.irradiance.view);
-            self.gather.dispatch(
-                cmd,
-                &writes,
-                bytemuck::bytes_of(&push),
-                [width, height, 1],
-                [8, 8, 1],
-            );
+            self.gather
+                .dispatch_pixels(cmd, &writes, bytemuck::bytes_of(&push), width, height);
         }
         timer.end(cmd);
     }

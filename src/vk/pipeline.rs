@@ -212,6 +212,20 @@ impl ComputePipeline {
     }
 }
 
+impl ComputePipeline {
+    /// [`ComputePipeline::dispatch`] over a `width` x `height` image in groups of 8 x 8.
+    pub fn dispatch_pixels(
+        &self,
+        cmd: vk::CommandBuffer,
+        writes: &DescriptorWrites,
+        push: &[u8],
+        width: u32,
+        height: u32,
+    ) {
+        self.dispatch(cmd, writes, push, [width, height, 1], [8, 8, 1]);
+    }
+}
+
 /// What a raster pipeline is made of.
 pub struct GraphicsPipelineDesc<'a> {
     pub name: &'a str,

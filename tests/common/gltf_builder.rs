@@ -155,6 +155,24 @@ pub struct Material {
 
 impl Material {
     /// A rough dielectric (metallic 0, roughness 1) of this linear base colour.
+    /// A smooth solid glass (KHR_materials_volume) of tint `rgb`.
+    pub fn solid_glass(rgb: [f32; 3]) -> Self {
+        Self::diffuse(rgb)
+            .roughness(0.0)
+            .transmission(1.0)
+            .volume(1.0)
+    }
+
+    /// A smooth thin-walled glass of tint `rgb`.
+    pub fn thin_glass(rgb: [f32; 3]) -> Self {
+        Self::diffuse(rgb).roughness(0.0).transmission(1.0)
+    }
+
+    /// A metal of colour `rgb` and roughness 0.3.
+    pub fn rough_metal(rgb: [f32; 3]) -> Self {
+        Self::diffuse(rgb).metallic(1.0).roughness(0.3)
+    }
+
     pub fn diffuse(rgb: [f32; 3]) -> Self {
         Self {
             name: "diffuse".into(),
