@@ -42,6 +42,22 @@ enum Command {
     /// tracing, segments, impostor fetches per segment and, with --compare-exact, hit accuracy on the same rays;
     /// writes a PNG of the photon hits the camera sees per tracer.
     Photons(Box<PhotonsArgs>),
+    /// Write the PNG preview of an EXR layer (the tone mapping of `render --png`), side by side for several.
+    Preview(PreviewArgs),
+}
+
+#[derive(Args)]
+struct PreviewArgs {
+    /// EXR files, each optionally with a layer: FILE.exr or FILE.exr:LAYER (default the main R,G,B). Several
+    /// of the same size go side by side, left to right.
+    #[arg(required = true)]
+    images: Vec<String>,
+    /// Output PNG.
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Exposure in stops (radiance x 2^EV before tone mapping).
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    exposure: f32,
 }
 
 /// Scene probes: the cube-map impostors besides the lights' own.
@@ -615,6 +631,44 @@ fn compare(args: &CompareArgs) -> Result<()> {
     Ok(())
 }
 
+fn preview(args: &PreviewArgs) -> Result<()> {
+    let mut strips: Vec<(Vec<[f32; 3]>, u32, u32)> = Vec::new();
+    for spec in &args.images {
+        let (path, layer) = match spec.rsplit_once(".exr:") {
+            Some((file, layer)) => (PathBuf::from(format!("{file}.exr")), layer),
+            None => (PathBuf::from(spec), ""),
+        };
+        let image = photongi::output::read_exr(&path)?;
+        let rgb = image
+            .rgb(layer)
+            .with_context(|| path.display().to_string())?;
+        if let Some(&(_, w, h)) = strips.first() {
+            if (w, h) != (image.width, image.height) {
+                bail!(
+                    "{} is {}x{}, the first image {w}x{h}",
+                    path.display(),
+                    image.width,
+                    image.height
+                );
+            }
+        }
+        strips.push((rgb, image.width, image.height));
+    }
+    let (_, w, h) = strips[0];
+    let n = strips.len() as u32;
+    let mut joined = vec![[0.0f32; 3]; (w * n * h) as usize];
+    for (i, (rgb, _, _)) in strips.iter().enumerate() {
+        for y in 0..h {
+            for x in 0..w {
+                joined[(y * w * n + i as u32 * w + x) as usize] = rgb[(y * w + x) as usize];
+            }
+        }
+    }
+    photongi::output::write_png_preview(&args.output, &joined, w * n, h, args.exposure)?;
+    println!("wrote {}", args.output.display());
+    Ok(())
+}
+
 fn info(args: &InfoArgs) -> Result<()> {
     if args.devices {
         for (i, d) in Context::list_devices()?.iter().enumerate() {
@@ -805,6 +859,7 @@ fn main() {
         Command::Compare(a) => compare(a),
         Command::Info(a) => info(a),
         Command::Photons(a) => photons(a),
+        Command::Preview(a) => preview(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

@@ -145,6 +145,18 @@ fn render_writes_exr_png_and_timings() {
         .data
         .iter()
         .all(|&v| v == 0.0));
+
+    // Previews of two layers side by side; a missing layer is named in the error.
+    let side = out.path().join("side.png");
+    let exr = exr.to_str().unwrap();
+    let direct = format!("{exr}:direct");
+    let result = photongi(&["preview", exr, &direct, "-o", side.to_str().unwrap()]);
+    assert!(result.status.success());
+    assert_eq!(image::open(&side).unwrap().to_rgb8().dimensions(), (96, 32));
+    let missing = format!("{exr}:nosuchlayer");
+    let result = photongi(&["preview", &missing, "-o", side.to_str().unwrap()]);
+    assert!(!result.status.success());
+    assert!(String::from_utf8_lossy(&result.stderr).contains("nosuchlayer"));
 }
 
 #[test]
