@@ -25,7 +25,7 @@
 
 layout(local_size_x = 8, local_size_y = 8) in;
 
-struct Accum { vec4 radiance; vec4 direct; vec4 albedo; vec4 normal_depth; };
+struct Accum { vec4 radiance; vec4 direct; vec4 albedo; vec4 normal_depth; vec4 caustics; };
 
 layout(std430, binding = 7) buffer Sums { Accum sums[]; };
 // Rays traced (closest-hit and shadow), for rays/s.
@@ -71,7 +71,10 @@ void main() {
         vec3 dir = normalize(forward + (2.0 * film.x - 1.0) * pc.forward_tan.w * pc.up_aspect.w * right
                                      + (1.0 - 2.0 * film.y) * pc.forward_tan.w * up);
         vec3 origin = eye;
-        vec3 throughput = vec3(1.0), radiance = vec3(0.0), direct = vec3(0.0);
+        vec3 throughput = vec3(1.0), radiance = vec3(0.0), direct = vec3(0.0), caustics = vec3(0.0);
+        // The path so far is a caustic one, camera side first: a non-delta event at the first vertex, delta events
+        // since (E D S+ ... once an emitter is hit after at least one of them).
+        bool caustic_chain = false;
         float prev_pdf = 0.0;  // density of the last BSDF sample (0: delta or camera)
         vec3 prev_p = eye;
         for (uint vertex = 0u; vertex + 1u <= max_segments; ++vertex) {
@@ -93,6 +96,7 @@ void main() {
                 vec3 c = throughput * le * w;
                 radiance += c;
                 if (vertex <= 1u) direct += c;
+                if (vertex >= 2u && caustic_chain) caustics += c;
             }
             bool solid;
             Surface s = material_surface(m, h.uv, front, solid);
@@ -153,6 +157,7 @@ void main() {
             BsdfSample bs = sample_bsdf(s, n, v, solid, rng_next(rng), rng_next(rng), rng_next(rng));
             if (!bs.valid) break;
             throughput *= bs.weight;
+            caustic_chain = vertex == 0u ? bs.pdf > 0.0 : caustic_chain && bs.pdf == 0.0;
             prev_pdf = bs.pdf;
             prev_p = h.p;
             // Offset to the side the new ray leaves on (through the surface for transmission).
@@ -166,6 +171,7 @@ void main() {
         }
         acc.radiance.rgb += radiance;
         acc.direct.rgb += direct;
+        acc.caustics.rgb += caustics;
     }
     sums[pixel.y * width + pixel.x] = acc;
     atomicAdd(ray_count, uint64_t(rays));

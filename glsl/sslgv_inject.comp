@@ -3,8 +3,8 @@
 #extension GL_EXT_shader_explicit_arithmetic_types_int64 : require
 #extension GL_EXT_shader_atomic_int64 : require
 // SSLGV injection: every caustic photon arrival (only delta events since the light, then a surface with a diffuse
-// albedo: L S+ D) that the camera sees goes to its pixel: the G-buffer there must be the same surface (within
-// `tolerance` of the photon, facing the same way). Its flux is added in 64-bit fixed point, per channel.
+// albedo: L S+ D) that the camera sees goes to its pixel: the G-buffer there must be the same surface (its plane
+// within `tolerance` of the photon, facing the same way). Its flux is added in 64-bit fixed point, per channel.
 #include "photon_records.glsl"
 #include "screen.glsl"
 layout(local_size_x = 64) in;
@@ -34,7 +34,8 @@ void main() {
     if (pixel.x < 0) return;
     vec4 pd = imageLoad(gb_position_depth, pixel);
     vec3 n = imageLoad(gb_normal_roughness, pixel).xyz;
-    if (!(pd.w > 0.0) || distance(pd.xyz, r.position) > pc.tolerance || dot(n, r.normal) < 0.5) return;
+    // The pixel's centre sees its surface up to half a footprint away from the photon: compare planes.
+    if (!(pd.w > 0.0) || abs(dot(pd.xyz - r.position, n)) > pc.tolerance || dot(n, r.normal) < 0.5) return;
     uint base = 3u * uint(pixel.y * size.x + pixel.x);
     for (uint k = 0u; k < 3u; ++k) atomicAdd(flux_fixed[base + k], int64_t(round(r.flux[k] * pc.scale)));
 }

@@ -306,7 +306,7 @@ fn reference_then_compare_prints_metrics_json() {
         .collect();
     assert_eq!(
         layers,
-        ["", "albedo", "depth", "direct", "indirect", "normal"]
+        ["", "albedo", "caustics", "depth", "direct", "indirect", "normal"]
     );
     let r = photongi(&[
         "compare",

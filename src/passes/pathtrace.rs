@@ -43,8 +43,9 @@ struct Push {
     _pad: [f32; 3],
 }
 
-/// Per-pixel sums: radiance, direct (paths of at most 2 segments), albedo, normal + depth (RGBA f32 each).
-const FLOATS_PER_PIXEL: usize = 16;
+/// Per-pixel sums: radiance, direct (paths of at most 2 segments), albedo, normal + depth, caustics (RGBA f32
+/// each).
+const FLOATS_PER_PIXEL: usize = 20;
 /// Path samples one submission may take, summed over its pixels (one sample per pixel per dispatch): keeps
 /// every submission short while amortising its overhead on small images.
 const SAMPLES_PER_SUBMIT: u64 = 1 << 19;
@@ -250,7 +251,9 @@ impl PathTracer {
         })
     }
 
-    /// Per-pixel means of the sums: radiance, direct, indirect (= radiance - direct), albedo, normal, depth.
+    /// Per-pixel means of the sums: radiance, direct, indirect (= radiance - direct - caustics), caustics (paths
+    /// E D S+ L: a non-delta event where the camera ray lands, delta events from there to the emitter), albedo,
+    /// normal, depth.
     fn read(&self, spp: u32) -> Result<OutImage> {
         let pixels = self.width as usize * self.height as usize;
         let sums: &[f32] =
@@ -272,8 +275,11 @@ impl PathTracer {
                 layer("", &rgb, &|p| p[0..3].to_vec()),
                 layer("direct", &rgb, &|p| p[4..7].to_vec()),
                 layer("indirect", &rgb, &|p| {
-                    (0..3).map(|i| (p[i] - p[4 + i]).max(0.0)).collect()
+                    (0..3)
+                        .map(|i| (p[i] - p[4 + i] - p[16 + i]).max(0.0))
+                        .collect()
                 }),
+                layer("caustics", &rgb, &|p| p[16..19].to_vec()),
                 layer("albedo", &rgb, &|p| p[8..11].to_vec()),
                 layer("normal", &["X", "Y", "Z"], &|p| p[12..15].to_vec()),
                 layer("depth", &["Z"], &|p| vec![p[15]]),

@@ -104,6 +104,33 @@ pub fn cube() -> Geometry {
         .uvs(uvs)
 }
 
+/// The unit sphere (radius 0.5) as `rings` x 2 `rings` quads in latitude and longitude, smooth normals, CCW seen
+/// from outside.
+pub fn sphere(rings: u32) -> Geometry {
+    let (mut positions, mut normals, mut indices) = (Vec::new(), Vec::new(), Vec::new());
+    let segments = 2 * rings;
+    for i in 0..=rings {
+        let theta = std::f32::consts::PI * i as f32 / rings as f32;
+        for j in 0..=segments {
+            let phi = 2.0 * std::f32::consts::PI * j as f32 / segments as f32;
+            let n = [
+                theta.sin() * phi.cos(),
+                theta.cos(),
+                -theta.sin() * phi.sin(),
+            ];
+            positions.push(n.map(|c| 0.5 * c));
+            normals.push(n);
+        }
+    }
+    for i in 0..rings {
+        for j in 0..segments {
+            let (a, b) = (i * (segments + 1) + j, (i + 1) * (segments + 1) + j);
+            indices.extend([a, b, b + 1, a, b + 1, a + 1]);
+        }
+    }
+    Geometry::indexed(positions, indices).normals(normals)
+}
+
 /// A reference from a material to a texture of the builder, with an optional KHR_texture_transform.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TextureRef {
