@@ -2,7 +2,8 @@
 # Renders the shared scenes that have Mitsuba references with full GI (fan photons, gathered by the LGV and by the
 # splatting baseline) at the references' sizes and prints a markdown table: error of the full image and of the
 # indirect light (ours `indirect` vs Mitsuba's full - direct), and GPU ms per pass group.
-# Usage: tools/gi-table.sh [render options...]. EXR, PNG, error maps and JSON in out/gi/.
+# Usage: tools/gi-table.sh [render options...]. EXR, PNG (NAME.png: LGV | splatting | Mitsuba), error maps and JSON
+# in out/gi/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source tools/setup-vulkan.sh
@@ -28,9 +29,9 @@ for name in CornellBox-Point CornellBox-Bevy CornellBox-GlassMirror-nvpro; do
                 --height "$h" --gather "$gather" ${camera[$name]:-} --timings-json "$base.timings.json" "$@" \
                 >"$base.log" 2>&1
         done
-        "$bin" compare "$base.exr" "$ref/full.exr" --error-png "$base.error.png" >"$base.full.json"
+        "$bin" compare "$base.exr" "$ref/full.exr" --error-png "$base.error.png" >"$base.full.json" 2>>"$base.log"
         "$bin" compare "$base.exr" "$ref/full.exr" --layer indirect --reference-layer "" \
-            --reference-minus "$ref/direct.exr" >"$base.indirect.json"
+            --reference-minus "$ref/direct.exr" >"$base.indirect.json" 2>>"$base.log"
         python3 - "$name" "$gather" "$base" <<'PY'
 import json, sys
 name, gather, base = sys.argv[1:]
@@ -44,6 +45,8 @@ print(f"| {name} | {gather} | {f['luminance_ratio']:.3f} | {f['rel_mse']:.4f} | 
       f"{i['luminance_ratio']:.3f} | {i['rel_mse']:.4f} | {ms.get('photons', 0):.0f} | {group:.0f} | {t['total_ms']:.0f} |")
 PY
     done
+    # Side by side: LGV, splatting, Mitsuba.
+    "$bin" preview "$out/$name-lgv.exr" "$out/$name-splat.exr" "$ref/full.exr" -o "$out/$name.png" >/dev/null
 done
 echo
 echo "device: $(python3 -c "import json; print(json.load(open('$out/CornellBox-Point-lgv.timings.json'))['device']['name'])")"
