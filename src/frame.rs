@@ -111,7 +111,7 @@ pub struct FrameResult {
 
 /// Bytes of GPU memory a frame needs: per pixel the G-buffer (4 x RGBA32F + depth), direct radiance, the packed
 /// AOVs and their readback copy; the distance maps with their surfaces; the scene's buffers and textures.
-fn frame_bytes(scene: &Scene, settings: &FrameSettings) -> u64 {
+pub fn frame_bytes(scene: &Scene, settings: &FrameSettings) -> u64 {
     const BYTES_PER_PIXEL: u64 = 4 * 16 + 4 + 16 + 64 + 64;
     let pixels = settings.width as u64 * settings.height as u64;
     let cube_texels = (settings.shadow_resolution as u64).pow(2);

@@ -3,6 +3,7 @@
 //! Layout follows DESIGN.md: `vk` is the thin ash layer, `scene` turns glTF into flat GPU-ready data, `passes`
 //! holds one file per GPU pass, `frame` orders them, `output` writes EXR/PNG, `metrics` compares images.
 
+pub mod bench;
 pub mod frame;
 pub mod metrics;
 pub mod output;

@@ -44,6 +44,57 @@ enum Command {
     Photons(Box<PhotonsArgs>),
     /// Write the PNG preview of an EXR layer (the tone mapping of `render --png`), side by side for several.
     Preview(PreviewArgs),
+    /// Speed against error: render every combination of the swept settings, time each pass, measure the error
+    /// against a reference and against the path tracer given the same GPU time; writes JSON and markdown.
+    Bench(Box<BenchArgs>),
+}
+
+#[derive(Args)]
+struct BenchArgs {
+    /// glTF files (default: the embedded default scene).
+    scenes: Vec<PathBuf>,
+    #[command(flatten)]
+    options: SceneOptions,
+    #[command(flatten)]
+    gpu: DeviceArgs,
+    /// Reference EXR (one scene only); default: the path tracer at --reference-spp, cached in OUT/cache.
+    #[arg(long)]
+    reference: Option<PathBuf>,
+    #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(1..))]
+    reference_spp: u32,
+    /// Image size of every run.
+    #[arg(long, default_value_t = 128, value_parser = clap::value_parser!(u32).range(1..=16384))]
+    width: u32,
+    #[arg(long, default_value_t = 128, value_parser = clap::value_parser!(u32).range(1..=16384))]
+    height: u32,
+    #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(16..=8192))]
+    shadow_res: u32,
+    /// Swept: photon counts.
+    #[arg(long, value_delimiter = ',', default_value = "16384,65536")]
+    photons: Vec<u32>,
+    /// Swept: tracers.
+    #[arg(
+        long,
+        value_enum,
+        value_delimiter = ',',
+        default_value = "fan,yao2010,exact"
+    )]
+    tracer: Vec<Tracer>,
+    /// Swept: gatherers.
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "lgv,splat")]
+    gather: Vec<Gather>,
+    /// Swept: LGV cells along the longest side.
+    #[arg(long, value_delimiter = ',', default_value = "32")]
+    lgv_res: Vec<u32>,
+    /// Swept: impostor texels per cube face side.
+    #[arg(long, value_delimiter = ',', default_value = "128")]
+    impostor_res: Vec<u32>,
+    /// Swept: scene probes placed at most.
+    #[arg(long, value_delimiter = ',', default_value = "8")]
+    probes: Vec<usize>,
+    /// Output folder: SCENE.json, SCENE.md per scene, cache/ for references.
+    #[arg(long, default_value = "out/bench")]
+    out: PathBuf,
 }
 
 #[derive(Args)]
@@ -166,6 +217,13 @@ struct PhotonsArgs {
 struct SceneArgs {
     /// glTF 2.0 file (.gltf or .glb); without it, the embedded default scene (a Cornell box with a point light).
     scene: Option<PathBuf>,
+    #[command(flatten)]
+    options: SceneOptions,
+}
+
+/// A scene's camera and extra lights.
+#[derive(Args, Clone)]
+struct SceneOptions {
     /// Use the file's camera with this name or index.
     #[arg(long)]
     camera: Option<String>,
@@ -402,9 +460,19 @@ fn load_scene(path: &Option<PathBuf>) -> Result<Scene> {
 }
 
 impl SceneArgs {
-    /// The scene with the command-line lights added.
     fn scene(&self) -> Result<Scene> {
-        let mut scene = load_scene(&self.scene)?;
+        self.options.scene(&self.scene)
+    }
+
+    fn camera_override(&self) -> CameraOverride {
+        self.options.camera_override()
+    }
+}
+
+impl SceneOptions {
+    /// The scene at `path` (the default scene for None) with the command-line lights added.
+    fn scene(&self, path: &Option<PathBuf>) -> Result<Scene> {
+        let mut scene = load_scene(path)?;
         for l in &self.light {
             scene.lights.push(scene::parse_light(l)?);
         }
@@ -629,6 +697,85 @@ fn compare(args: &CompareArgs) -> Result<()> {
         eprintln!("wrote {}", path.display());
     }
     Ok(())
+}
+
+fn bench(args: &BenchArgs) -> Result<()> {
+    use photongi::bench::{bench, markdown, output_stem, ReferenceSource, Sweep};
+    if args.reference.is_some() && args.scenes.len() > 1 {
+        bail!("--reference is one image: give one scene with it");
+    }
+    let ctx = context(&args.gpu)?;
+    let sweep = Sweep {
+        photons: args.photons.clone(),
+        tracers: args.tracer.clone(),
+        gathers: args.gather.clone(),
+        lgv_resolutions: args.lgv_res.clone(),
+        impostor_resolutions: args.impostor_res.clone(),
+        probes: args.probes.clone(),
+    };
+    let source = match &args.reference {
+        Some(path) => ReferenceSource::File(path.clone()),
+        None => ReferenceSource::PathTraced {
+            spp: args.reference_spp,
+            cache: args.out.join("cache"),
+        },
+    };
+    let base = FrameSettings {
+        width: args.width,
+        height: args.height,
+        shadow_resolution: args.shadow_res,
+        ..FrameSettings::default()
+    };
+    let scenes: Vec<Option<PathBuf>> = if args.scenes.is_empty() {
+        vec![None]
+    } else {
+        args.scenes.iter().cloned().map(Some).collect()
+    };
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    for path in &scenes {
+        let scene = args.options.scene(path)?;
+        let camera = scene::choose_camera(
+            &scene.cameras,
+            &args.options.camera_override(),
+            &scene.bounds,
+        )?;
+        // The scene's content decides the cached reference: its file's bytes (or the default scene's name).
+        let key = match path {
+            Some(p) => std::fs::read(p).with_context(|| p.display().to_string())?,
+            None => scene.source.clone().into_bytes(),
+        };
+        let bar = indicatif::ProgressBar::new(sweep.runs().len() as u64).with_style(
+            indicatif::ProgressStyle::with_template(
+                "{elapsed_precise} [{bar:40}] {pos}/{len} runs {msg}",
+            )
+            .expect("valid template")
+            .progress_chars("=> "),
+        );
+        bar.set_message(scene.source.clone());
+        let runs = bench(&ctx, &scene, &key, &camera, &base, &sweep, &source, |_| {
+            bar.inc(1)
+        })?;
+        bar.finish();
+        let stem = output_stem(&args.out, &scene.source);
+        let json = serde_json::json!({
+            "scene": scene.source,
+            "device": ctx.info,
+            "width": args.width,
+            "height": args.height,
+            "runs": runs,
+        });
+        let json_path = stem.with_extension("json");
+        std::fs::write(&json_path, serde_json::to_string_pretty(&json)?)
+            .with_context(|| format!("writing {}", json_path.display()))?;
+        let table = markdown(&scene.source, &ctx.info.name, &runs);
+        let md_path = stem.with_extension("md");
+        std::fs::write(&md_path, &table)
+            .with_context(|| format!("writing {}", md_path.display()))?;
+        println!("{table}");
+        eprintln!("wrote {} and {}", json_path.display(), md_path.display());
+    }
+    check_validation(&ctx)
 }
 
 fn preview(args: &PreviewArgs) -> Result<()> {
@@ -860,6 +1007,7 @@ fn main() {
         Command::Info(a) => info(a),
         Command::Photons(a) => photons(a),
         Command::Preview(a) => preview(a),
+        Command::Bench(a) => bench(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

@@ -1,0 +1,377 @@
+//! `photongi bench`: speed against error. For a scene, renders every combination of a sweep's settings, times
+//! each pass on the GPU (a warm-up frame first: lavapipe compiles pipelines at their first dispatch), and
+//! measures the error against a reference (the path tracer's, cached on disk by a hash of everything that
+//! decides it, or a given EXR). Each run is paired with the path tracer at equal GPU time, the naive
+//! alternative.
+
+use crate::frame::{frame_bytes, FrameSettings, Gather, GiSettings, Renderer};
+use crate::metrics::{compare, flip_ldr, Metrics};
+use crate::output::{read_exr, write_exr, Image};
+use crate::passes::lgv::LgvSettings;
+use crate::passes::pathtrace::{PathTraceSettings, PathTracer};
+use crate::passes::photons::{PhotonSettings, Tracer, TracerSettings};
+use crate::scene::gpu::SceneGpu;
+use crate::scene::{Camera, Scene};
+use crate::vk::{Context, PassTiming};
+use anyhow::{ensure, Context as _, Result};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// The settings a bench sweeps: every combination of the lists is one run.
+#[derive(Clone, Debug)]
+pub struct Sweep {
+    pub photons: Vec<u32>,
+    pub tracers: Vec<Tracer>,
+    pub gathers: Vec<Gather>,
+    pub lgv_resolutions: Vec<u32>,
+    pub impostor_resolutions: Vec<u32>,
+    pub probes: Vec<usize>,
+}
+
+/// One setting of a [`Sweep`].
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct RunSettings {
+    pub photons: u32,
+    pub tracer: &'static str,
+    pub gather: &'static str,
+    pub lgv_resolution: u32,
+    pub impostor_resolution: u32,
+    pub probes: usize,
+}
+
+/// What a run measured.
+#[derive(Clone, Debug, Serialize)]
+pub struct Run {
+    pub settings: RunSettings,
+    pub passes: Vec<PassTiming>,
+    /// Sum of the passes' GPU ms.
+    pub frame_ms: f64,
+    /// The frame's GPU memory estimate (bytes).
+    pub memory_bytes: u64,
+    /// Error of the full image, and per AOV where the reference has the layer.
+    pub error: Errors,
+    /// The path tracer given the same GPU time.
+    pub equal_time: EqualTime,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Errors {
+    pub total: Metrics,
+    pub flip: f64,
+    /// (layer, metrics) for `direct` and `indirect` when the reference has them.
+    pub layers: Vec<(String, Metrics)>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct EqualTime {
+    pub spp: u32,
+    pub ms: f64,
+    pub total: Metrics,
+    pub flip: f64,
+}
+
+/// The reference a bench measures against.
+pub enum ReferenceSource {
+    /// An EXR (its main R,G,B; `direct` and `indirect` layers are used when present).
+    File(PathBuf),
+    /// The path tracer at this many samples per pixel, cached in `cache`.
+    PathTraced { spp: u32, cache: PathBuf },
+}
+
+/// FNV-1a, 64 bit: a stable hash of the bytes that decide a cached reference.
+fn fnv1a(bytes: impl IntoIterator<Item = u8>) -> u64 {
+    bytes.into_iter().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+        (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+/// Loads the reference, path-tracing and caching it when needed (`scene_key` names the scene's content).
+fn reference(
+    ctx: &Arc<Context>,
+    gpu: &SceneGpu,
+    scene_key: &[u8],
+    camera: &Camera,
+    size: (u32, u32),
+    source: &ReferenceSource,
+) -> Result<Image> {
+    match source {
+        ReferenceSource::File(path) => read_exr(path),
+        ReferenceSource::PathTraced { spp, cache } => {
+            let key = format!(
+                "{:?} {:?} {:?} {:?} {size:?} spp {spp} depth 12 seed 0 v{}",
+                camera.eye,
+                camera.forward,
+                camera.up,
+                camera.yfov,
+                env!("CARGO_PKG_VERSION")
+            );
+            let hash = fnv1a(scene_key.iter().copied().chain(key.bytes()));
+            let path = cache.join(format!("reference-{hash:016x}.exr"));
+            if path.exists() {
+                return read_exr(&path);
+            }
+            let settings = PathTraceSettings {
+                spp: *spp,
+                max_depth: 12,
+                seed: 0,
+            };
+            let image = PathTracer::new(ctx, size.0, size.1)?
+                .render(gpu, camera, &settings, |_| {})?
+                .image;
+            std::fs::create_dir_all(cache)
+                .with_context(|| format!("creating {}", cache.display()))?;
+            write_exr(&path, &image)?;
+            Ok(image)
+        }
+    }
+}
+
+/// Errors of `image` against `reference`: the full image, and the layers both have.
+fn errors(image: &Image, reference: &Image) -> Result<Errors> {
+    let (ours, theirs) = (image.rgb("")?, reference.rgb("")?);
+    let layers = ["direct", "indirect"]
+        .iter()
+        .filter(|l| image.layer(l).is_some() && reference.layer(l).is_some())
+        .map(|l| Ok((l.to_string(), compare(&image.rgb(l)?, &reference.rgb(l)?)?)))
+        .collect::<Result<Vec<_>>>()?;
+    Ok(Errors {
+        total: compare(&ours, &theirs)?,
+        flip: flip_ldr(&ours, &theirs, image.width, image.height)?,
+        layers,
+    })
+}
+
+impl Sweep {
+    pub fn runs(&self) -> Vec<RunSettings> {
+        let mut runs = Vec::new();
+        for &photons in &self.photons {
+            for &tracer in &self.tracers {
+                for &gather in &self.gathers {
+                    for &lgv_resolution in &self.lgv_resolutions {
+                        for &impostor_resolution in &self.impostor_resolutions {
+                            for &probes in &self.probes {
+                                runs.push(RunSettings {
+                                    photons,
+                                    tracer: tracer.name(),
+                                    gather: match gather {
+                                        Gather::Lgv => "lgv",
+                                        Gather::Splat => "splat",
+                                    },
+                                    lgv_resolution,
+                                    impostor_resolution,
+                                    probes,
+                                });
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        runs
+    }
+}
+
+fn frame_settings(base: &FrameSettings, run: &RunSettings) -> Result<FrameSettings> {
+    let tracer = Tracer::ALL
+        .into_iter()
+        .find(|t| t.name() == run.tracer)
+        .context("a known tracer")?;
+    let gi = GiSettings {
+        photons: PhotonSettings {
+            photons: run.photons,
+            tracing: TracerSettings::with(tracer),
+            ..PhotonSettings::default()
+        },
+        gather: if run.gather == "lgv" {
+            Gather::Lgv
+        } else {
+            Gather::Splat
+        },
+        lgv: LgvSettings {
+            resolution: run.lgv_resolution,
+            ..LgvSettings::default()
+        },
+        impostor_resolution: run.impostor_resolution,
+        probes: crate::frame::ProbePlan {
+            extra: run.probes,
+            ..Default::default()
+        },
+        ..base.gi.clone().unwrap_or_default()
+    };
+    Ok(FrameSettings {
+        gi: Some(gi),
+        ..base.clone()
+    })
+}
+
+/// Runs the sweep on one scene from `camera`; `progress` is called after every run.
+#[allow(clippy::too_many_arguments)]
+pub fn bench(
+    ctx: &Arc<Context>,
+    scene: &Scene,
+    scene_key: &[u8],
+    camera: &Camera,
+    base: &FrameSettings,
+    sweep: &Sweep,
+    source: &ReferenceSource,
+    mut progress: impl FnMut(&Run),
+) -> Result<Vec<Run>> {
+    let gpu = SceneGpu::upload(ctx, scene)?;
+    let size = (base.width, base.height);
+    let reference = reference(ctx, &gpu, scene_key, camera, size, source)?;
+    ensure!(
+        (reference.width, reference.height) == size,
+        "the reference is {}x{}, the bench renders {}x{}",
+        reference.width,
+        reference.height,
+        size.0,
+        size.1
+    );
+    // The path tracer's cost per sample, for the equal-time runs.
+    let mut tracer = PathTracer::new(ctx, size.0, size.1)?;
+    let probe = PathTraceSettings {
+        spp: 4,
+        max_depth: 12,
+        seed: 1,
+    };
+    tracer.render(&gpu, camera, &probe, |_| {})?;
+    let timed = tracer.render(&gpu, camera, &probe, |_| {})?;
+    let ms_per_spp = timed.gpu_ms.unwrap_or(f64::NAN) / probe.spp as f64;
+    let mut runs = Vec::new();
+    for run in sweep.runs() {
+        let settings = frame_settings(base, &run)?;
+        let mut renderer = Renderer::new(ctx, scene, &settings)?;
+        renderer.render(camera)?;
+        let frame = renderer.render(camera)?;
+        let frame_ms: f64 = frame.timings.iter().filter_map(|t| t.ms).sum();
+        let spp = if ms_per_spp.is_finite() && ms_per_spp > 0.0 {
+            ((frame_ms / ms_per_spp).floor() as u32).max(1)
+        } else {
+            1
+        };
+        let equal = tracer.render(
+            &gpu,
+            camera,
+            &PathTraceSettings {
+                spp,
+                max_depth: 12,
+                seed: 2,
+            },
+            |_| {},
+        )?;
+        let pt = equal.image.rgb("")?;
+        let theirs = reference.rgb("")?;
+        let result = Run {
+            settings: run,
+            frame_ms,
+            memory_bytes: frame_bytes(scene, &settings),
+            error: errors(&frame.image, &reference)?,
+            equal_time: EqualTime {
+                spp,
+                ms: equal.gpu_ms.unwrap_or(f64::NAN),
+                total: compare(&pt, &theirs)?,
+                flip: flip_ldr(&pt, &theirs, size.0, size.1)?,
+            },
+            passes: frame.timings,
+        };
+        progress(&result);
+        runs.push(result);
+    }
+    Ok(runs)
+}
+
+/// A markdown table of `runs`: settings, frame ms, memory, errors, and the equal-time path tracer's.
+pub fn markdown(scene: &str, device: &str, runs: &[Run]) -> String {
+    let mut s = format!(
+        "### {scene}\n\ndevice: {device}\n\n| photons | tracer | gather | lgv res | impostor res | probes | frame ms | \
+         MiB | relMSE | SMAPE | FLIP | indirect relMSE | PT spp (equal time) | PT relMSE | PT FLIP |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
+    );
+    for r in runs {
+        let st = &r.settings;
+        let indirect = r
+            .error
+            .layers
+            .iter()
+            .find(|(l, _)| l == "indirect")
+            .map_or("-".to_string(), |(_, m)| format!("{:.4}", m.rel_mse));
+        s += &format!(
+            "| {} | {} | {} | {} | {} | {} | {:.1} | {:.0} | {:.4} | {:.4} | {:.3} | {indirect} | {} | {:.4} | {:.3} |\n",
+            st.photons,
+            st.tracer,
+            st.gather,
+            st.lgv_resolution,
+            st.impostor_resolution,
+            st.probes,
+            r.frame_ms,
+            r.memory_bytes as f64 / (1u64 << 20) as f64,
+            r.error.total.rel_mse,
+            r.error.total.smape,
+            r.error.flip,
+            r.equal_time.spp,
+            r.equal_time.total.rel_mse,
+            r.equal_time.flip,
+        );
+    }
+    s
+}
+
+/// Where a bench's outputs for `scene` (a path, or the default scene's name) go under `dir`: its file stem,
+/// with anything but letters, digits, '-' and '_' replaced by '-'.
+pub fn output_stem(dir: &Path, scene: &str) -> PathBuf {
+    let stem = Path::new(scene)
+        .file_stem()
+        .map_or("scene".into(), |s| s.to_string_lossy().into_owned());
+    let name: String = stem
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '-'
+            }
+        })
+        .collect();
+    dir.join(name.trim_matches('-'))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sweep_is_the_product_of_its_lists() {
+        let sweep = Sweep {
+            photons: vec![1000, 2000],
+            tracers: vec![Tracer::Fan, Tracer::Exact],
+            gathers: vec![Gather::Lgv, Gather::Splat],
+            lgv_resolutions: vec![16],
+            impostor_resolutions: vec![64, 128],
+            probes: vec![4],
+        };
+        let runs = sweep.runs();
+        assert_eq!(runs.len(), 16);
+        assert_eq!(runs[0].photons, 1000);
+        assert_eq!(runs[15].impostor_resolution, 128);
+    }
+
+    #[test]
+    fn output_names_are_plain() {
+        let dir = Path::new("out");
+        assert_eq!(
+            output_stem(dir, "CornellBox-Point (embedded)"),
+            dir.join("CornellBox-Point--embedded")
+        );
+        assert_eq!(
+            output_stem(dir, "../shared/scenes/x/zdm2.glb"),
+            dir.join("zdm2")
+        );
+    }
+
+    #[test]
+    fn reference_hash_is_stable_and_sensitive() {
+        assert_eq!(fnv1a(*b"a"), 0xaf63_dc4c_8601_ec8c);
+        assert_ne!(fnv1a(*b"spp 256"), fnv1a(*b"spp 257"));
+    }
+}
