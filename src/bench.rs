@@ -317,6 +317,101 @@ pub fn markdown(scene: &str, device: &str, runs: &[Run]) -> String {
     s
 }
 
+/// The runs on the Pareto front of frame ms against relMSE: none is both faster and more accurate, in ms order.
+pub fn pareto_front(runs: &[Run]) -> Vec<&Run> {
+    let mut sorted: Vec<&Run> = runs.iter().collect();
+    sorted.sort_by(|a, b| a.frame_ms.total_cmp(&b.frame_ms));
+    let mut front: Vec<&Run> = Vec::new();
+    for r in sorted {
+        if front
+            .last()
+            .is_none_or(|best| r.error.total.rel_mse < best.error.total.rel_mse)
+        {
+            front.push(r);
+        }
+    }
+    front
+}
+
+/// An SVG plot of relMSE against frame GPU ms (log-log): one series per tracer and gatherer, the path tracer at
+/// equal time, and the Pareto front.
+pub fn plot(path: &Path, title: &str, runs: &[Run]) -> Result<()> {
+    use plotters::prelude::*;
+    let points = runs.iter().flat_map(|r| {
+        [
+            (r.frame_ms, r.error.total.rel_mse),
+            (r.equal_time.ms, r.equal_time.total.rel_mse),
+        ]
+    });
+    let (mut lo, mut hi) = ((f64::MAX, f64::MAX), (f64::MIN_POSITIVE, f64::MIN_POSITIVE));
+    for (x, y) in points.filter(|(x, y)| x.is_finite() && y.is_finite() && *x > 0.0 && *y > 0.0) {
+        lo = (lo.0.min(x), lo.1.min(y));
+        hi = (hi.0.max(x), hi.1.max(y));
+    }
+    ensure!(
+        lo.0 <= hi.0,
+        "nothing to plot: no run has a positive time and error"
+    );
+    let (x_range, y_range) = ((lo.0 / 1.5)..(hi.0 * 1.5), (lo.1 / 1.5)..(hi.1 * 1.5));
+    let draw = || -> std::result::Result<(), Box<dyn std::error::Error>> {
+        let root = SVGBackend::new(path, (800, 560)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 18))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(x_range.log_scale(), y_range.log_scale())?;
+        chart
+            .configure_mesh()
+            .x_desc("frame GPU ms")
+            .y_desc("relMSE against the reference")
+            .draw()?;
+        let mut kinds: Vec<(&str, &str)> = runs
+            .iter()
+            .map(|r| (r.settings.tracer, r.settings.gather))
+            .collect();
+        kinds.sort();
+        kinds.dedup();
+        for (i, &(tracer, gather)) in kinds.iter().enumerate() {
+            let colour = Palette99::pick(i).to_rgba();
+            let series: Vec<(f64, f64)> = runs
+                .iter()
+                .filter(|r| (r.settings.tracer, r.settings.gather) == (tracer, gather))
+                .map(|r| (r.frame_ms, r.error.total.rel_mse))
+                .collect();
+            chart
+                .draw_series(series.iter().map(|&p| Circle::new(p, 4, colour.filled())))?
+                .label(format!("{tracer} + {gather}"))
+                .legend(move |(x, y)| Circle::new((x, y), 4, colour.filled()));
+        }
+        let pt: Vec<(f64, f64)> = runs
+            .iter()
+            .map(|r| (r.equal_time.ms, r.equal_time.total.rel_mse))
+            .collect();
+        chart
+            .draw_series(pt.iter().map(|&p| Cross::new(p, 5, BLACK)))?
+            .label("path tracer, equal time")
+            .legend(|(x, y)| Cross::new((x, y), 5, BLACK));
+        let front: Vec<(f64, f64)> = pareto_front(runs)
+            .iter()
+            .map(|r| (r.frame_ms, r.error.total.rel_mse))
+            .collect();
+        chart
+            .draw_series(LineSeries::new(front, BLACK.stroke_width(1)))?
+            .label("Pareto front")
+            .legend(|(x, y)| PathElement::new(vec![(x - 8, y), (x + 8, y)], BLACK));
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()?;
+        root.present()?;
+        Ok(())
+    };
+    draw().map_err(|e| anyhow::anyhow!("plotting {}: {e}", path.display()))
+}
+
 /// Where a bench's outputs for `scene` (a path, or the default scene's name) go under `dir`: its file stem,
 /// with anything but letters, digits, '-' and '_' replaced by '-'.
 pub fn output_stem(dir: &Path, scene: &str) -> PathBuf {
@@ -354,6 +449,58 @@ mod tests {
         assert_eq!(runs.len(), 16);
         assert_eq!(runs[0].photons, 1000);
         assert_eq!(runs[15].impostor_resolution, 128);
+    }
+
+    fn run(ms: f64, rel_mse: f64) -> Run {
+        let metrics = Metrics {
+            rel_mse,
+            smape: 0.0,
+            rmse: 0.0,
+            mean_luminance_image: 1.0,
+            mean_luminance_reference: 1.0,
+            luminance_ratio: 1.0,
+        };
+        Run {
+            settings: Sweep {
+                photons: vec![1],
+                tracers: vec![Tracer::Fan],
+                gathers: vec![Gather::Lgv],
+                lgv_resolutions: vec![1],
+                impostor_resolutions: vec![1],
+                probes: vec![1],
+            }
+            .runs()[0],
+            passes: Vec::new(),
+            frame_ms: ms,
+            memory_bytes: 0,
+            error: Errors {
+                total: metrics,
+                flip: 0.0,
+                layers: Vec::new(),
+            },
+            equal_time: EqualTime {
+                spp: 1,
+                ms,
+                total: metrics,
+                flip: 0.0,
+            },
+        }
+    }
+
+    #[test]
+    fn pareto_front_keeps_runs_no_other_beats_on_both() {
+        let runs = [
+            run(10.0, 0.5),
+            run(20.0, 0.6),
+            run(30.0, 0.2),
+            run(5.0, 0.9),
+            run(40.0, 0.2),
+        ];
+        let front: Vec<(f64, f64)> = pareto_front(&runs)
+            .iter()
+            .map(|r| (r.frame_ms, r.error.total.rel_mse))
+            .collect();
+        assert_eq!(front, [(5.0, 0.9), (10.0, 0.5), (30.0, 0.2)]);
     }
 
     #[test]

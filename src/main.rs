@@ -92,7 +92,8 @@ struct BenchArgs {
     /// Swept: scene probes placed at most.
     #[arg(long, value_delimiter = ',', default_value = "8")]
     probes: Vec<usize>,
-    /// Output folder: SCENE.json, SCENE.md per scene, cache/ for references.
+    /// Output folder: SCENE.json, SCENE.md (table), SCENE.svg (relMSE against ms, log-log, with the Pareto
+    /// front) per scene, cache/ for references.
     #[arg(long, default_value = "out/bench")]
     out: PathBuf,
 }
@@ -700,7 +701,7 @@ fn compare(args: &CompareArgs) -> Result<()> {
 }
 
 fn bench(args: &BenchArgs) -> Result<()> {
-    use photongi::bench::{bench, markdown, output_stem, ReferenceSource, Sweep};
+    use photongi::bench::{bench, markdown, output_stem, plot, ReferenceSource, Sweep};
     if args.reference.is_some() && args.scenes.len() > 1 {
         bail!("--reference is one image: give one scene with it");
     }
@@ -768,12 +769,19 @@ fn bench(args: &BenchArgs) -> Result<()> {
         let json_path = stem.with_extension("json");
         std::fs::write(&json_path, serde_json::to_string_pretty(&json)?)
             .with_context(|| format!("writing {}", json_path.display()))?;
+        let svg_path = stem.with_extension("svg");
+        plot(&svg_path, &scene.source, &runs)?;
         let table = markdown(&scene.source, &ctx.info.name, &runs);
         let md_path = stem.with_extension("md");
         std::fs::write(&md_path, &table)
             .with_context(|| format!("writing {}", md_path.display()))?;
         println!("{table}");
-        eprintln!("wrote {} and {}", json_path.display(), md_path.display());
+        eprintln!(
+            "wrote {}, {} and {}",
+            json_path.display(),
+            md_path.display(),
+            svg_path.display()
+        );
     }
     check_validation(&ctx)
 }

@@ -1,6 +1,6 @@
 //! `photongi bench` on a tiny sweep (lavapipe, validation on): it completes, writes JSON whose every number is
-//! finite with one run per combination, a markdown table, and caches its reference so that a second bench
-//! reuses it.
+//! finite with one run per combination, a markdown table and an SVG plot, and caches its reference so that a
+//! second bench reuses it.
 
 use std::path::Path;
 use std::process::Command;
@@ -82,6 +82,8 @@ fn a_tiny_sweep_writes_finite_json_and_reuses_its_reference() {
             .collect();
         assert!(passes.contains(&"photons"), "{passes:?}");
     }
+    let svg = std::fs::read_to_string(out.path().join("CornellBox-Point--embedded.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("Pareto front"));
     let table = std::fs::read_to_string(out.path().join("CornellBox-Point--embedded.md")).unwrap();
     assert_eq!(
         table.lines().filter(|l| l.starts_with("| 2048 |")).count(),
