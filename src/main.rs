@@ -9,6 +9,7 @@ use photongi::passes::lgv::LgvSettings;
 use photongi::passes::pathtrace::{PathTraceSettings, PathTracer};
 use photongi::passes::photons::{PhotonSettings, Tracer, TracerSettings};
 use photongi::passes::sslgv::SslgvSettings;
+use photongi::scene::analysis::{analyse, Quality};
 use photongi::scene::gpu::SceneGpu;
 use photongi::scene::{self, CameraOverride, Scene};
 use photongi::vk::{Context, ContextOptions};
@@ -118,12 +119,14 @@ struct ProbeArgs {
     /// A scene probe at X,Y,Z. Repeatable.
     #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
     probe: Vec<Vec3>,
-    /// Place up to N more scene probes automatically (greedy cover of the surfaces), stopping at --coverage.
-    #[arg(long, default_value_t = 8, value_name = "N", value_parser = clap::value_parser!(u32).range(0..=64))]
-    probes: u32,
-    /// Surface coverage (share of area seen from some probe) at which automatic placement stops.
-    #[arg(long, default_value_t = 0.99)]
-    coverage: f64,
+    /// Place up to N more scene probes automatically (greedy cover of the surfaces), stopping at --coverage
+    /// [default: 8, or the --quality preset's].
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(0..=64))]
+    probes: Option<u32>,
+    /// Surface coverage (share of area seen from some probe) at which automatic placement stops [default: 0.99,
+    /// or the --quality preset's].
+    #[arg(long)]
+    coverage: Option<f64>,
 }
 
 /// The impostor tracers' parameters.
@@ -285,12 +288,17 @@ struct RenderArgs {
     gpu: DeviceArgs,
     #[command(flatten)]
     image: ImageArgs,
-    /// Texels per side of each light's shadow cube-map face (directional maps get twice as many).
-    #[arg(long, default_value_t = 512, value_parser = clap::value_parser!(u32).range(16..=8192))]
-    shadow_res: u32,
-    /// Texels per side of each impostor cube face the photon tracers search (lights' and scene probes').
-    #[arg(long, default_value_t = GiSettings::default().impostor_resolution, value_parser = clap::value_parser!(u32).range(16..=4096))]
-    impostor_res: u32,
+    /// Presets of photons, grids, impostors, probes and shadow maps; the options below override them.
+    #[arg(long, value_enum, default_value = "interactive")]
+    quality: Quality,
+    /// Texels per side of each light's shadow cube-map face (directional maps get twice as many) [preset: 256,
+    /// 512, 1024].
+    #[arg(long, value_parser = clap::value_parser!(u32).range(16..=8192))]
+    shadow_res: Option<u32>,
+    /// Texels per side of each impostor cube face the photon tracers search (lights' and scene probes')
+    /// [preset: 64, 128, 256].
+    #[arg(long, value_parser = clap::value_parser!(u32).range(16..=4096))]
+    impostor_res: Option<u32>,
     /// Write per-pass GPU milliseconds as JSON.
     #[arg(long)]
     timings_json: Option<PathBuf>,
@@ -308,18 +316,18 @@ struct RenderArgs {
     tracing: TracerArgs,
     #[command(flatten)]
     probes: ProbeArgs,
-    /// Photons emitted over all lights.
-    #[arg(long, default_value_t = PhotonSettings::default().photons, value_parser = clap::value_parser!(u32).range(1..))]
-    photons: u32,
+    /// Photons emitted over all lights [preset: 16384, 65536, 262144].
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+    photons: Option<u32>,
     /// Hits per photon at most.
     #[arg(long, default_value_t = PhotonSettings::default().max_bounces, value_parser = clap::value_parser!(u32).range(1..=photongi::passes::photons::MAX_BOUNCES as i64))]
     max_bounces: u32,
     /// Photon seed.
     #[arg(long, default_value_t = 0)]
     seed: u32,
-    /// LGV cells along the scene's longest side.
-    #[arg(long, default_value_t = LgvSettings::default().resolution, value_parser = clap::value_parser!(u32).range(1..=256))]
-    lgv_res: u32,
+    /// LGV cells along the scene's longest side [preset: 16, 32, 64].
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=256))]
+    lgv_res: Option<u32>,
     /// LGV propagation steps (default: the grid's cells along its longest side).
     #[arg(long)]
     lgv_iterations: Option<u32>,
@@ -344,37 +352,39 @@ enum GatherArg {
 }
 
 impl RenderArgs {
+    /// The --quality preset with the options given on top.
     fn frame_settings(&self) -> FrameSettings {
         let gather = match self.gather {
             GatherArg::Lgv => Some(Gather::Lgv),
             GatherArg::Splat => Some(Gather::Splat),
             GatherArg::None => None,
         };
+        let preset = self.quality.settings(self.image.width, self.image.height);
+        let gi = preset.gi.clone().unwrap_or_default();
         FrameSettings {
-            width: self.image.width,
-            height: self.image.height,
-            shadow_resolution: self.shadow_res,
+            shadow_resolution: self.shadow_res.unwrap_or(preset.shadow_resolution),
             gi: gather.map(|gather| GiSettings {
                 gather,
                 splat_radius: self.splat_radius,
                 photons: PhotonSettings {
-                    photons: self.photons,
+                    photons: self.photons.unwrap_or(gi.photons.photons),
                     max_bounces: self.max_bounces,
                     seed: self.seed,
                     tracing: self.tracing.settings(self.tracer),
                 },
                 lgv: LgvSettings {
-                    resolution: self.lgv_res,
+                    resolution: self.lgv_res.unwrap_or(gi.lgv.resolution),
                     iterations: self.lgv_iterations,
                     occlusion: !self.no_occlusion,
                 },
-                probes: self.probes.plan(),
-                impostor_resolution: self.impostor_res,
+                probes: self.probes.plan(&gi.probes),
+                impostor_resolution: self.impostor_res.unwrap_or(gi.impostor_resolution),
                 sslgv: SslgvSettings {
                     iterations: self.sslgv_iterations,
                     radius: self.sslgv_radius,
                 },
             }),
+            ..preset
         }
     }
 }
@@ -567,13 +577,7 @@ fn render(args: &RenderArgs) -> Result<()> {
     let (scene, camera) = scene_and_camera(&args.scene)?;
     let ctx = context(&args.gpu)?;
     let settings = args.frame_settings();
-    if args.gather == GatherArg::Lgv {
-        if photongi::passes::sslgv::has_caustics(&scene) {
-            eprintln!("caustics: SSLGV (the scene has specular or transmissive materials)");
-        } else {
-            eprintln!("caustics: none (no specular or transmissive materials): no SSLGV pass");
-        }
-    }
+    eprint!("{}", analyse(&scene, &settings)?.describe());
     let mut renderer = Renderer::new(&ctx, &scene, &settings)?;
     let frame = renderer.render(&camera)?;
     args.image.write(&frame.image)?;
@@ -833,6 +837,13 @@ fn info(args: &InfoArgs) -> Result<()> {
     }
     let scene = load_scene(&args.scene)?;
     print!("{}", scene::describe(&scene));
+    if !scene.lights.is_empty() || scene.emissive_triangle_count() > 0 {
+        println!("with render's defaults (--quality interactive):");
+        let settings = Quality::Interactive.settings(512, 512);
+        for line in analyse(&scene, &settings)?.describe().lines() {
+            println!("  {line}");
+        }
+    }
     if let Some(max_probes) = args.probes {
         let ctx = context(&args.gpu)?;
         let gpu = SceneGpu::upload(&ctx, &scene)?;
@@ -863,11 +874,12 @@ fn info(args: &InfoArgs) -> Result<()> {
 }
 
 impl ProbeArgs {
-    fn plan(&self) -> ProbePlan {
+    /// The probe plan, `preset`'s numbers where none are given.
+    fn plan(&self, preset: &ProbePlan) -> ProbePlan {
         ProbePlan {
             given: self.probe.clone(),
-            extra: self.probes as usize,
-            coverage: self.coverage,
+            extra: self.probes.map_or(preset.extra, |n| n as usize),
+            coverage: self.coverage.unwrap_or(preset.coverage),
         }
     }
 
@@ -880,14 +892,9 @@ impl ProbeArgs {
         scene: &Scene,
         res: u32,
     ) -> Result<Impostors> {
-        let placement = scene::probes::scene_probes(
-            ctx,
-            gpu,
-            scene,
-            &self.probe,
-            self.probes as usize,
-            self.coverage,
-        )?;
+        let plan = self.plan(&ProbePlan::default());
+        let placement =
+            scene::probes::scene_probes(ctx, gpu, scene, &self.probe, plan.extra, plan.coverage)?;
         eprintln!(
             "probes: {} at lights, {} inside refracting bodies, {} given, {} placed; surface coverage {:.3} \
              ({} samples)",

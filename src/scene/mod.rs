@@ -3,6 +3,7 @@
 //! Loading validates what it reads and fails with an error that names the file and the problem; the renderer
 //! can then trust every index and every float in a `Scene`.
 
+pub mod analysis;
 pub mod bvh;
 mod camera;
 mod describe;

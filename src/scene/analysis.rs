@@ -1,0 +1,188 @@
+//! "Model only what the scene needs" (DESIGN.md): what a scene gets, decided from the scene and a quality preset,
+//! and printed by `info` and at the start of `render`. Caustic passes (SSLGV, and camera rays through mirrors
+//! and glass) only where some material has a delta lobe; the LGV over the scene's bounds with cells from its
+//! size; photons per light by power; probes until a coverage target; buffers sized to the settings (each
+//! checked against the device when created: nothing is silently truncated).
+
+use super::Scene;
+use crate::frame::{FrameSettings, GiSettings, ProbePlan};
+use crate::passes::lgv::{LgvGrid, LgvSettings};
+use crate::passes::photons::{photon_counts, PhotonRecord, PhotonSettings};
+use crate::passes::sslgv::has_caustics;
+use crate::scene::light_power::ScenePower;
+use anyhow::Result;
+use std::fmt::Write as _;
+
+/// How much a render spends.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Quality {
+    /// Seconds on a CPU device: few photons, coarse grids.
+    Draft,
+    /// The defaults.
+    Interactive,
+    /// More photons, finer grids and impostors, more probes.
+    Final,
+}
+
+impl Quality {
+    /// The frame settings of this preset at `width` x `height`.
+    pub fn settings(self, width: u32, height: u32) -> FrameSettings {
+        let (photons, impostor_resolution, lgv, probes, coverage, shadow_resolution) = match self {
+            Quality::Draft => (1 << 14, 64, 16, 4, 0.95, 256),
+            Quality::Interactive => (1 << 16, 128, 32, 8, 0.99, 512),
+            Quality::Final => (1 << 18, 256, 64, 16, 0.999, 1024),
+        };
+        FrameSettings {
+            width,
+            height,
+            shadow_resolution,
+            gi: Some(GiSettings {
+                photons: PhotonSettings {
+                    photons,
+                    ..PhotonSettings::default()
+                },
+                lgv: LgvSettings {
+                    resolution: lgv,
+                    ..LgvSettings::default()
+                },
+                probes: ProbePlan {
+                    extra: probes,
+                    coverage,
+                    ..ProbePlan::default()
+                },
+                impostor_resolution,
+                ..GiSettings::default()
+            }),
+        }
+    }
+}
+
+/// What a scene gets with given frame settings.
+#[derive(Clone, Debug)]
+pub struct Analysis {
+    /// Some material has a delta lobe: caustic photons matter, the SSLGV and the specular pass run.
+    pub caustics: bool,
+    /// The LGV's grid (None without global illumination).
+    pub lgv: Option<LgvGrid>,
+    /// Photons per source: each punctual light by name, then "emissive surfaces".
+    pub photons: Vec<(String, u32)>,
+    /// Bytes of the photon records.
+    pub record_bytes: u64,
+}
+
+/// Analyses `scene` for `settings`.
+pub fn analyse(scene: &Scene, settings: &FrameSettings) -> Result<Analysis> {
+    let (lgv, photons, record_bytes) = match &settings.gi {
+        Some(gi) => {
+            let counts = photon_counts(&ScenePower::of(scene), gi.photons.photons)?;
+            let names = scene
+                .lights
+                .iter()
+                .map(|l| l.name.clone())
+                .chain(["emissive surfaces".to_string()]);
+            let photons = names.zip(counts).filter(|(_, c)| *c > 0).collect();
+            let bytes = gi.photons.photons as u64
+                * gi.photons.max_bounces as u64
+                * std::mem::size_of::<PhotonRecord>() as u64;
+            (
+                Some(LgvGrid::over(&scene.bounds, gi.lgv.resolution)?),
+                photons,
+                bytes,
+            )
+        }
+        None => (None, Vec::new(), 0),
+    };
+    Ok(Analysis {
+        caustics: has_caustics(scene),
+        lgv,
+        photons,
+        record_bytes,
+    })
+}
+
+impl Analysis {
+    /// A few lines for people: what runs and why.
+    pub fn describe(&self) -> String {
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "caustics: {}",
+            if self.caustics {
+                "SSLGV and the specular pass (some material is a mirror or transmits)"
+            } else {
+                "none (no mirror or transmitting material): no SSLGV or specular pass"
+            }
+        );
+        if let Some(g) = &self.lgv {
+            let d = g.dims();
+            let _ = writeln!(
+                s,
+                "LGV: {}x{}x{} cells of {:.4} from {:.3?} (the scene's bounds and a cell of margin)",
+                d.x,
+                d.y,
+                d.z,
+                g.cell_size(),
+                g.origin().to_array()
+            );
+        }
+        if !self.photons.is_empty() {
+            let list: Vec<String> = self
+                .photons
+                .iter()
+                .map(|(n, c)| format!("{n}: {c}"))
+                .collect();
+            let _ = writeln!(
+                s,
+                "photons by power: {}; records {:.1} MiB",
+                list.join(", "),
+                self.record_bytes as f64 / (1u64 << 20) as f64
+            );
+        }
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::load_default;
+
+    #[test]
+    fn the_default_scene_gets_no_caustic_passes_and_its_photons_by_power() {
+        let scene = load_default().unwrap();
+        let a = analyse(&scene, &Quality::Interactive.settings(64, 64)).unwrap();
+        assert!(!a.caustics);
+        assert_eq!(a.photons.len(), 1);
+        assert_eq!(a.photons[0].1, 1 << 16);
+        assert_eq!(a.record_bytes, (1u64 << 16) * 8 * 64);
+        assert!(a.describe().contains("no SSLGV"));
+    }
+
+    #[test]
+    fn a_scene_twice_as_large_gets_a_twice_as_large_lgv() {
+        let scene = load_default().unwrap();
+        let mut large = scene.clone();
+        for v in &mut large.vertices {
+            v.position = v.position.map(|c| 2.0 * c);
+        }
+        large.bounds.min *= 2.0;
+        large.bounds.max *= 2.0;
+        let settings = Quality::Draft.settings(32, 32);
+        let (a, b) = (
+            analyse(&scene, &settings).unwrap().lgv.unwrap(),
+            analyse(&large, &settings).unwrap().lgv.unwrap(),
+        );
+        assert_eq!(a.dims(), b.dims());
+        assert!((b.cell_size() / a.cell_size() - 2.0).abs() < 1e-5);
+        assert!((b.origin() - 2.0 * a.origin()).length() < 1e-4);
+    }
+
+    #[test]
+    fn presets_scale_the_work() {
+        let [d, i, f] =
+            [Quality::Draft, Quality::Interactive, Quality::Final].map(|q| q.settings(8, 8));
+        let photons = |s: &FrameSettings| s.gi.as_ref().unwrap().photons.photons;
+        assert!(photons(&d) < photons(&i) && photons(&i) < photons(&f));
+        assert_eq!(photons(&i), PhotonSettings::default().photons);
+    }
+}
