@@ -193,8 +193,10 @@ fn frame_settings(base: &FrameSettings, run: &RunSettings) -> Result<FrameSettin
             ..LgvSettings::default()
         },
         impostor_resolution: run.impostor_resolution,
+        // Exactly `probes` scene probes: a coverage target above 1 never stops the placement early.
         probes: crate::frame::ProbePlan {
             extra: run.probes,
+            coverage: 1.01,
             ..Default::default()
         },
         ..base.gi.clone().unwrap_or_default()

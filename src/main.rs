@@ -90,7 +90,7 @@ struct BenchArgs {
     /// Swept: impostor texels per cube face side.
     #[arg(long, value_delimiter = ',', default_value = "128")]
     impostor_res: Vec<u32>,
-    /// Swept: scene probes placed at most.
+    /// Swept: scene probes placed (exactly this many, besides the lights' cubes and one per refracting body).
     #[arg(long, value_delimiter = ',', default_value = "8")]
     probes: Vec<usize>,
     /// Output folder: SCENE.json, SCENE.md (table), SCENE.svg (relMSE against ms, log-log, with the Pareto
