@@ -32,7 +32,8 @@ enum Command {
     /// Render a scene (or the embedded default Cornell box) to a linear HDR EXR with AOV layers.
     Render(Box<RenderArgs>),
     /// Render the ground truth with the GPU path tracer: same scene, camera, lights, size and AOV layers as
-    /// `render`, plus `indirect` (everything but emission and one-bounce direct light).
+    /// `render` (`indirect`: everything but emission, one-bounce direct light and caustics; `caustics`: paths
+    /// E D S+ L).
     Reference(Box<ReferenceArgs>),
     /// Compare an EXR with a reference EXR: prints JSON (relMSE, SMAPE, RMSE, mean luminances, FLIP).
     Compare(CompareArgs),
@@ -263,7 +264,7 @@ struct DeviceArgs {
 /// Where the image goes and how big it is.
 #[derive(Args, Clone)]
 struct ImageArgs {
-    /// Output EXR: radiance as R,G,B plus AOV layers (direct, albedo, normal, depth; the reference adds indirect).
+    /// Output EXR: radiance as R,G,B plus AOV layers (direct, indirect, caustics, albedo, normal, depth).
     #[arg(short, long, default_value = "out.exr")]
     output: PathBuf,
     /// Image width in pixels.
