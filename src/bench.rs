@@ -29,9 +29,11 @@ pub struct Sweep {
     pub probes: Vec<usize>,
 }
 
-/// One setting of a [`Sweep`].
+/// One setting of a [`Sweep`], at one image size.
 #[derive(Clone, Copy, Debug, Serialize)]
 pub struct RunSettings {
+    pub width: u32,
+    pub height: u32,
     pub photons: u32,
     pub tracer: &'static str,
     pub gather: &'static str,
@@ -143,7 +145,8 @@ fn errors(image: &Image, reference: &Image) -> Result<Errors> {
 }
 
 impl Sweep {
-    pub fn runs(&self) -> Vec<RunSettings> {
+    /// The runs at a `width` x `height` image.
+    pub fn runs(&self, width: u32, height: u32) -> Vec<RunSettings> {
         let mut runs = Vec::new();
         for &photons in &self.photons {
             for &tracer in &self.tracers {
@@ -152,6 +155,8 @@ impl Sweep {
                         for &impostor_resolution in &self.impostor_resolutions {
                             for &probes in &self.probes {
                                 runs.push(RunSettings {
+                                    width,
+                                    height,
                                     photons,
                                     tracer: tracer.name(),
                                     gather: match gather {
@@ -207,7 +212,7 @@ fn frame_settings(base: &FrameSettings, run: &RunSettings) -> Result<FrameSettin
     })
 }
 
-/// Runs the sweep on one scene from `camera`; `progress` is called after every run.
+/// Runs the sweep on one scene from `camera` at `base`'s image size; `progress` is called after every run.
 #[allow(clippy::too_many_arguments)]
 pub fn bench(
     ctx: &Arc<Context>,
@@ -241,7 +246,7 @@ pub fn bench(
     let timed = tracer.render(&gpu, camera, &probe, |_| {})?;
     let ms_per_spp = timed.gpu_ms.unwrap_or(f64::NAN) / probe.spp as f64;
     let mut runs = Vec::new();
-    for run in sweep.runs() {
+    for run in sweep.runs(size.0, size.1) {
         let settings = frame_settings(base, &run)?;
         let mut renderer = Renderer::new(ctx, scene, &settings)?;
         renderer.render(camera)?;
@@ -286,9 +291,9 @@ pub fn bench(
 /// A markdown table of `runs`: settings, frame ms, memory, errors, and the equal-time path tracer's.
 pub fn markdown(scene: &str, device: &str, runs: &[Run]) -> String {
     let mut s = format!(
-        "### {scene}\n\ndevice: {device}\n\n| photons | tracer | gather | lgv res | impostor res | probes | frame ms | \
-         MiB | relMSE | SMAPE | FLIP | indirect relMSE | PT spp (equal time) | PT relMSE | PT FLIP |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
+        "### {scene}\n\ndevice: {device}\n\n| size | photons | tracer | gather | lgv res | impostor res | probes | \
+         frame ms | MiB | relMSE | SMAPE | FLIP | indirect relMSE | PT spp (equal time) | PT relMSE | PT FLIP |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
     );
     for r in runs {
         let st = &r.settings;
@@ -299,7 +304,9 @@ pub fn markdown(scene: &str, device: &str, runs: &[Run]) -> String {
             .find(|(l, _)| l == "indirect")
             .map_or("-".to_string(), |(_, m)| format!("{:.4}", m.rel_mse));
         s += &format!(
-            "| {} | {} | {} | {} | {} | {} | {:.1} | {:.0} | {:.4} | {:.4} | {:.3} | {indirect} | {} | {:.4} | {:.3} |\n",
+            "| {}x{} | {} | {} | {} | {} | {} | {} | {:.1} | {:.0} | {:.4} | {:.4} | {:.3} | {indirect} | {} | {:.4} | {:.3} |\n",
+            st.width,
+            st.height,
             st.photons,
             st.tracer,
             st.gather,
@@ -447,8 +454,9 @@ mod tests {
             impostor_resolutions: vec![64, 128],
             probes: vec![4],
         };
-        let runs = sweep.runs();
+        let runs = sweep.runs(8, 4);
         assert_eq!(runs.len(), 16);
+        assert_eq!((runs[3].width, runs[3].height), (8, 4));
         assert_eq!(runs[0].photons, 1000);
         assert_eq!(runs[15].impostor_resolution, 128);
     }
@@ -471,7 +479,7 @@ mod tests {
                 impostor_resolutions: vec![1],
                 probes: vec![1],
             }
-            .runs()[0],
+            .runs(1, 1)[0],
             passes: Vec::new(),
             frame_ms: ms,
             memory_bytes: 0,

@@ -64,11 +64,9 @@ struct BenchArgs {
     reference: Option<PathBuf>,
     #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(1..))]
     reference_spp: u32,
-    /// Image size of every run.
-    #[arg(long, default_value_t = 128, value_parser = clap::value_parser!(u32).range(1..=16384))]
-    width: u32,
-    #[arg(long, default_value_t = 128, value_parser = clap::value_parser!(u32).range(1..=16384))]
-    height: u32,
+    /// Swept: image sizes, WIDTHxHEIGHT (each with its own reference).
+    #[arg(long, value_delimiter = ',', default_value = "128x128", value_parser = parse_size)]
+    sizes: Vec<(u32, u32)>,
     #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(16..=8192))]
     shadow_res: u32,
     /// Swept: photon counts.
@@ -705,6 +703,18 @@ fn compare(args: &CompareArgs) -> Result<()> {
     Ok(())
 }
 
+/// WIDTHxHEIGHT, each 1..=16384.
+fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s
+        .split_once('x')
+        .ok_or_else(|| format!("'{s}' is not WIDTHxHEIGHT"))?;
+    let parse = |v: &str| match v.trim().parse::<u32>() {
+        Ok(n) if (1..=16384).contains(&n) => Ok(n),
+        _ => Err(format!("'{v}' in '{s}' is not a size in 1..=16384")),
+    };
+    Ok((parse(w)?, parse(h)?))
+}
+
 fn bench(args: &BenchArgs) -> Result<()> {
     use photongi::bench::{bench, markdown, output_stem, plot, ReferenceSource, Sweep};
     if args.reference.is_some() && args.scenes.len() > 1 {
@@ -726,12 +736,6 @@ fn bench(args: &BenchArgs) -> Result<()> {
             cache: args.out.join("cache"),
         },
     };
-    let base = FrameSettings {
-        width: args.width,
-        height: args.height,
-        shadow_resolution: args.shadow_res,
-        ..FrameSettings::default()
-    };
     let scenes: Vec<Option<PathBuf>> = if args.scenes.is_empty() {
         vec![None]
     } else {
@@ -751,7 +755,12 @@ fn bench(args: &BenchArgs) -> Result<()> {
             Some(p) => std::fs::read(p).with_context(|| p.display().to_string())?,
             None => scene.source.clone().into_bytes(),
         };
-        let bar = indicatif::ProgressBar::new(sweep.runs().len() as u64).with_style(
+        let total: usize = args
+            .sizes
+            .iter()
+            .map(|&(w, h)| sweep.runs(w, h).len())
+            .sum();
+        let bar = indicatif::ProgressBar::new(total as u64).with_style(
             indicatif::ProgressStyle::with_template(
                 "{elapsed_precise} [{bar:40}] {pos}/{len} runs {msg}",
             )
@@ -759,16 +768,30 @@ fn bench(args: &BenchArgs) -> Result<()> {
             .progress_chars("=> "),
         );
         bar.set_message(scene.source.clone());
-        let runs = bench(&ctx, &scene, &key, &camera, &base, &sweep, &source, |_| {
-            bar.inc(1)
-        })?;
+        let mut runs = Vec::new();
+        for &(width, height) in &args.sizes {
+            let base = FrameSettings {
+                width,
+                height,
+                shadow_resolution: args.shadow_res,
+                ..FrameSettings::default()
+            };
+            runs.extend(bench(
+                &ctx,
+                &scene,
+                &key,
+                &camera,
+                &base,
+                &sweep,
+                &source,
+                |_| bar.inc(1),
+            )?);
+        }
         bar.finish();
         let stem = output_stem(&args.out, &scene.source);
         let json = serde_json::json!({
             "scene": scene.source,
             "device": ctx.info,
-            "width": args.width,
-            "height": args.height,
             "runs": runs,
         });
         let json_path = stem.with_extension("json");

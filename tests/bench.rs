@@ -9,10 +9,8 @@ fn bench(out: &Path) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_photongi"))
         .args([
             "bench",
-            "--width",
-            "24",
-            "--height",
-            "16",
+            "--sizes",
+            "24x16",
             "--shadow-res",
             "64",
             "--photons",
@@ -86,7 +84,10 @@ fn a_tiny_sweep_writes_finite_json_and_reuses_its_reference() {
     assert!(svg.starts_with("<svg") && svg.contains("Pareto front"));
     let table = std::fs::read_to_string(out.path().join("CornellBox-Point--embedded.md")).unwrap();
     assert_eq!(
-        table.lines().filter(|l| l.starts_with("| 2048 |")).count(),
+        table
+            .lines()
+            .filter(|l| l.starts_with("| 24x16 | 2048 |"))
+            .count(),
         2
     );
 
