@@ -63,6 +63,9 @@ pub struct GiSettings {
     pub splat_radius: Option<f32>,
     /// Caustics with the LGV.
     pub sslgv: SslgvSettings,
+    /// Whether the SSLGV and specular passes run; `None`: where some material has a delta lobe
+    /// ([`has_caustics`]).
+    pub caustic_passes: Option<bool>,
     pub probes: ProbePlan,
     /// Texels per side of each impostor cube face.
     pub impostor_resolution: u32,
@@ -76,6 +79,7 @@ impl Default for GiSettings {
             lgv: LgvSettings::default(),
             splat_radius: None,
             sslgv: SslgvSettings::default(),
+            caustic_passes: None,
             probes: ProbePlan::default(),
             impostor_resolution: 128,
         }
@@ -151,7 +155,7 @@ struct Gi {
     impostors: Impostors,
     photons: PhotonTracer,
     gatherer: Gatherer,
-    /// With the LGV, when the scene can have caustics ([`has_caustics`]).
+    /// With the LGV, when the scene can have caustics ([`GiSettings::caustic_passes`]).
     caustics: Option<Sslgv>,
     /// When the scene has mirrors or glass (the same test).
     specular: Option<Specular>,
@@ -200,6 +204,8 @@ impl Renderer {
                 let p = &gi.probes;
                 let probes = scene_probes(ctx, &gpu, scene, &p.given, p.extra, p.coverage)?.probes;
                 let impostors = Impostors::new(ctx, &gpu, &probes, gi.impostor_resolution)?;
+                // The analysis decides unless the settings force it.
+                let caustic_passes = gi.caustic_passes.unwrap_or_else(|| has_caustics(scene));
                 let gatherer = match gi.gather {
                     Gather::Lgv => {
                         let bound = flux_bound(scene, gi.photons.max_bounces);
@@ -224,7 +230,7 @@ impl Renderer {
                     }
                 };
                 let caustics = match gi.gather {
-                    Gather::Lgv if has_caustics(scene) => Some(Sslgv::new(
+                    Gather::Lgv if caustic_passes => Some(Sslgv::new(
                         ctx,
                         scene,
                         settings.width,
@@ -234,7 +240,7 @@ impl Renderer {
                     )?),
                     _ => None,
                 };
-                let specular = has_caustics(scene)
+                let specular = caustic_passes
                     .then(|| {
                         Specular::new(ctx, settings.width, settings.height, &gi.photons.tracing)
                     })

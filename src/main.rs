@@ -333,6 +333,10 @@ struct RenderArgs {
     /// Propagate without the geometry volume's occlusion.
     #[arg(long)]
     no_occlusion: bool,
+    /// The caustic passes (SSLGV, and camera rays through mirrors and glass): `auto` runs them where some
+    /// material is a mirror or transmits.
+    #[arg(long, value_enum, default_value = "auto")]
+    caustics: CausticsArg,
     /// SSLGV (caustics) gathering steps.
     #[arg(long, default_value_t = SslgvSettings::default().iterations, value_parser = clap::value_parser!(u32).range(0..=1024))]
     sslgv_iterations: u32,
@@ -340,6 +344,13 @@ struct RenderArgs {
     /// surfaces.
     #[arg(long, default_value_t = SslgvSettings::default().radius)]
     sslgv_radius: f32,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum CausticsArg {
+    Auto,
+    On,
+    Off,
 }
 
 /// How indirect light is gathered, or not at all.
@@ -381,6 +392,11 @@ impl RenderArgs {
                 sslgv: SslgvSettings {
                     iterations: self.sslgv_iterations,
                     radius: self.sslgv_radius,
+                },
+                caustic_passes: match self.caustics {
+                    CausticsArg::Auto => None,
+                    CausticsArg::On => Some(true),
+                    CausticsArg::Off => Some(false),
                 },
             }),
             ..preset

@@ -162,3 +162,37 @@ fn a_scene_without_delta_lobes_gets_no_sslgv_pass() {
     assert!(caustics.iter().all(|p| *p == [0.0; 3]));
     assert_no_validation_messages(&ctx);
 }
+
+/// What the analysis leaves out is not missed: forcing the caustic passes on a scene without delta lobes
+/// gives the bit-identical image, only slower.
+#[test]
+fn forcing_the_caustic_passes_on_the_default_scene_changes_nothing_but_the_passes() {
+    let scene = scene::load_default().unwrap();
+    let camera = scene::choose_camera(&scene.cameras, &Default::default(), &scene.bounds).unwrap();
+    let ctx = context();
+    let render = |forced: Option<bool>| {
+        let mut settings = FrameSettings {
+            width: 32,
+            height: 24,
+            shadow_resolution: 64,
+            ..FrameSettings::default()
+        };
+        let gi = settings.gi.as_mut().unwrap();
+        gi.caustic_passes = forced;
+        gi.photons.photons = 4096;
+        Renderer::new(&ctx, &scene, &settings)
+            .unwrap()
+            .render(&camera)
+            .unwrap()
+    };
+    let (auto, forced) = (render(None), render(Some(true)));
+    assert_eq!(auto.image, forced.image, "the same image");
+    let passes = |f: &photongi::frame::FrameResult| -> Vec<String> {
+        f.timings.iter().map(|t| t.pass.clone()).collect()
+    };
+    assert!(!passes(&auto).iter().any(|p| p.starts_with("sslgv")));
+    for pass in ["sslgv inject", "sslgv gather", "specular"] {
+        assert!(passes(&forced).iter().any(|p| p == pass), "{pass}");
+    }
+    assert_no_validation_messages(&ctx);
+}

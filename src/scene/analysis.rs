@@ -60,7 +60,7 @@ impl Quality {
 /// What a scene gets with given frame settings.
 #[derive(Clone, Debug)]
 pub struct Analysis {
-    /// Some material has a delta lobe: caustic photons matter, the SSLGV and the specular pass run.
+    /// The SSLGV and the specular pass run: some material has a delta lobe (or the settings force them).
     pub caustics: bool,
     /// The LGV's grid (None without global illumination).
     pub lgv: Option<LgvGrid>,
@@ -72,6 +72,11 @@ pub struct Analysis {
 
 /// Analyses `scene` for `settings`.
 pub fn analyse(scene: &Scene, settings: &FrameSettings) -> Result<Analysis> {
+    let caustics = settings
+        .gi
+        .as_ref()
+        .and_then(|gi| gi.caustic_passes)
+        .unwrap_or_else(|| has_caustics(scene));
     let (lgv, photons, record_bytes) = match &settings.gi {
         Some(gi) => {
             let counts = photon_counts(&ScenePower::of(scene), gi.photons.photons)?;
@@ -93,7 +98,7 @@ pub fn analyse(scene: &Scene, settings: &FrameSettings) -> Result<Analysis> {
         None => (None, Vec::new(), 0),
     };
     Ok(Analysis {
-        caustics: has_caustics(scene),
+        caustics,
         lgv,
         photons,
         record_bytes,
@@ -108,9 +113,9 @@ impl Analysis {
             s,
             "caustics: {}",
             if self.caustics {
-                "SSLGV and the specular pass (some material is a mirror or transmits)"
+                "SSLGV and the specular pass (some material is a mirror or transmits, or --caustics on)"
             } else {
-                "none (no mirror or transmitting material): no SSLGV or specular pass"
+                "none (no mirror or transmitting material, or --caustics off): no SSLGV or specular pass"
             }
         );
         if let Some(g) = &self.lgv {
