@@ -100,11 +100,6 @@ impl LgvGrid {
     pub fn origin(&self) -> Vec3 {
         Vec3::from_slice(&self.origin_cell[..3])
     }
-
-    /// The centre of cell `c`.
-    pub fn centre(&self, c: UVec3) -> Vec3 {
-        self.origin() + (c.as_vec3() + 0.5) * self.cell_size()
-    }
 }
 
 /// A bound on the diffusely reflected flux of all photon records together (W, any channel), for
@@ -278,10 +273,6 @@ impl Lgv {
             grid,
             ctx: ctx.clone(),
         })
-    }
-
-    pub fn iterations(&self) -> u32 {
-        self.iterations
     }
 
     /// Injects the records of `photons` (ComputeRead-ready), builds the geometry volume from `impostors`
