@@ -288,9 +288,7 @@ impl Lgv {
         let ctx = &self.ctx;
         timer.begin(cmd, "lgv inject");
         for b in [&self.injected_fixed, &self.blocking_fixed] {
-            buffer_barrier(ctx, cmd, b, Access::Undefined, Access::TransferDst);
-            unsafe { ctx.device.cmd_fill_buffer(cmd, b.raw, 0, vk::WHOLE_SIZE, 0) };
-            buffer_barrier(ctx, cmd, b, Access::TransferDst, Access::ComputeReadWrite);
+            b.record_zero(cmd, Access::ComputeReadWrite);
         }
         let push = InjectPush {
             grid: self.grid,

@@ -166,17 +166,7 @@ impl PathTracer {
                 for sample in done..done + count {
                     for buffer in [sums, rays] {
                         if sample == 0 {
-                            unsafe {
-                                ctx.device
-                                    .cmd_fill_buffer(cmd, buffer.raw, 0, vk::WHOLE_SIZE, 0)
-                            };
-                            buffer_barrier(
-                                &ctx,
-                                cmd,
-                                buffer,
-                                Access::TransferDst,
-                                Access::ComputeReadWrite,
-                            );
+                            buffer.record_zero(cmd, Access::ComputeReadWrite);
                         } else {
                             buffer_barrier(
                                 &ctx,

@@ -192,18 +192,7 @@ impl Sslgv {
         let screen = ScreenCamera::new(camera, width, height);
         timer.begin(cmd, "sslgv inject");
         let fixed = &self.flux_fixed;
-        buffer_barrier(ctx, cmd, fixed, Access::Undefined, Access::TransferDst);
-        unsafe {
-            ctx.device
-                .cmd_fill_buffer(cmd, fixed.raw, 0, vk::WHOLE_SIZE, 0)
-        };
-        buffer_barrier(
-            ctx,
-            cmd,
-            fixed,
-            Access::TransferDst,
-            Access::ComputeReadWrite,
-        );
+        fixed.record_zero(cmd, Access::ComputeReadWrite);
         let push = InjectPush {
             camera: screen,
             slots: photons.slots(),

@@ -119,6 +119,18 @@ impl Buffer {
         Ok(staging)
     }
 
+    /// Records zeroing the whole buffer (needs TRANSFER_DST usage; its contents before are not needed) and
+    /// makes the zeros available to `next`.
+    pub fn record_zero(&self, cmd: vk::CommandBuffer, next: Access) {
+        let ctx = &self.ctx;
+        buffer_barrier(ctx, cmd, self, Access::Undefined, Access::TransferDst);
+        unsafe {
+            ctx.device
+                .cmd_fill_buffer(cmd, self.raw, 0, vk::WHOLE_SIZE, 0)
+        };
+        buffer_barrier(ctx, cmd, self, Access::TransferDst, next);
+    }
+
     /// Copies a GPU buffer (needs TRANSFER_SRC usage), last used as `last`, to the host and waits for it.
     pub fn read_back(&self, last: Access) -> Result<Vec<u8>> {
         let ctx = &self.ctx;
