@@ -71,6 +71,14 @@ pub struct GiSettings {
     pub impostor_resolution: u32,
 }
 
+impl GiSettings {
+    /// Whether `scene` gets the SSLGV and specular passes: as [`GiSettings::caustic_passes`] says, else where
+    /// some material has a delta lobe.
+    pub fn runs_caustic_passes(&self, scene: &Scene) -> bool {
+        self.caustic_passes.unwrap_or_else(|| has_caustics(scene))
+    }
+}
+
 impl Default for GiSettings {
     fn default() -> Self {
         Self {
@@ -204,8 +212,7 @@ impl Renderer {
                 let p = &gi.probes;
                 let probes = scene_probes(ctx, &gpu, scene, &p.given, p.extra, p.coverage)?.probes;
                 let impostors = Impostors::new(ctx, &gpu, &probes, gi.impostor_resolution)?;
-                // The analysis decides unless the settings force it.
-                let caustic_passes = gi.caustic_passes.unwrap_or_else(|| has_caustics(scene));
+                let caustic_passes = gi.runs_caustic_passes(scene);
                 let gatherer = match gi.gather {
                     Gather::Lgv => {
                         let bound = flux_bound(scene, gi.photons.max_bounces);

@@ -75,8 +75,7 @@ pub fn analyse(scene: &Scene, settings: &FrameSettings) -> Result<Analysis> {
     let caustics = settings
         .gi
         .as_ref()
-        .and_then(|gi| gi.caustic_passes)
-        .unwrap_or_else(|| has_caustics(scene));
+        .map_or_else(|| has_caustics(scene), |gi| gi.runs_caustic_passes(scene));
     let (lgv, photons, record_bytes) = match &settings.gi {
         Some(gi) => {
             let counts = photon_counts(&ScenePower::of(scene), gi.photons.photons)?;
