@@ -46,6 +46,7 @@ layout(push_constant) uniform Push {
     uint seed;
     uint source_count;
     uint emitter_count;
+    uint batch_first;       // photon of the batch's first record and emitted slot
 } pc;
 
 // Kronecker steps of Roberts' R_d sequences (1 / phi_d^k, phi_d^(d+1) = phi_d + 1) in 32-bit fixed point: the
@@ -145,7 +146,7 @@ void main() {
     emit(src, photon - src.first, origin, dir, flux);
     vec3 emitted_flux = flux;
     Rng rng = rng_seed(photon, pc.seed, 0u);
-    uint base = photon * pc.max_bounces;
+    uint base = (photon - pc.batch_first) * pc.max_bounces;
     uint hits = 0u, segments = 0u;
     vec3 escape_origin = vec3(0.0), escape_dir = vec3(0.0);
     bool specular_only = true;
@@ -182,7 +183,7 @@ void main() {
         origin = h.p + (dot(bs.dir, ng) > 0.0 ? ng : -ng) * pc.epsilon;
         dir = bs.dir;
     }
-    emitted[photon] = PhotonEmitted(emitted_flux, hits, escape_origin, segments, escape_dir, impostor_fetches);
+    emitted[photon - pc.batch_first] = PhotonEmitted(emitted_flux, hits, escape_origin, segments, escape_dir, impostor_fetches);
     for (uint k = hits; k < pc.max_bounces; ++k) {
         records[base + k] = PhotonRecord(vec3(0.0), PHOTON_UNUSED, vec3(0.0), 0u, vec3(0.0), 0.0, vec3(0.0), 0u);
     }

@@ -7,9 +7,10 @@
 use crate::frame::{frame_bytes, FrameSettings, Gather, GiSettings, Renderer};
 use crate::metrics::{compare, flip_ldr, Metrics};
 use crate::output::{read_exr, write_exr, Image};
-use crate::passes::lgv::LgvSettings;
+use crate::passes::lgv::{LgvGrid, LgvSettings};
 use crate::passes::pathtrace::{PathTraceSettings, PathTracer};
 use crate::passes::photons::{PhotonSettings, Tracer, TracerSettings};
+use crate::passes::sslgv::SslgvSettings;
 use crate::scene::gpu::SceneGpu;
 use crate::scene::{Camera, Scene};
 use crate::vk::{Context, PassTiming};
@@ -18,13 +19,17 @@ use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-/// The settings a bench sweeps: every combination of the lists is one run.
+/// The settings a bench sweeps: every combination of the lists that changes the frame is one run.
 #[derive(Clone, Debug)]
 pub struct Sweep {
     pub photons: Vec<u32>,
     pub tracers: Vec<Tracer>,
     pub gathers: Vec<Gather>,
     pub lgv_resolutions: Vec<u32>,
+    /// Propagation steps; `None`: the grid's cells along its longest side.
+    pub lgv_iterations: Vec<Option<u32>>,
+    /// SSLGV gathering radius (share of the scene's radius), where the scene gets the SSLGV.
+    pub sslgv_radii: Vec<f32>,
     pub impostor_resolutions: Vec<u32>,
     pub probes: Vec<usize>,
 }
@@ -37,7 +42,14 @@ pub struct RunSettings {
     pub photons: u32,
     pub tracer: &'static str,
     pub gather: &'static str,
-    pub lgv_resolution: u32,
+    /// The LGV's resolution and propagation steps (`None`, and left out of the JSON, with splat).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lgv_resolution: Option<u32>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lgv_iterations: Option<u32>,
+    /// `None` (left out) where no SSLGV runs: splat, or a scene without mirrors or glass.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sslgv_radius: Option<f32>,
     pub impostor_resolution: u32,
     pub probes: usize,
 }
@@ -145,13 +157,37 @@ fn errors(image: &Image, reference: &Image) -> Result<Errors> {
 }
 
 impl Sweep {
-    /// The runs at a `width` x `height` image.
-    pub fn runs(&self, width: u32, height: u32) -> Vec<RunSettings> {
+    /// The runs on `scene` at a `width` x `height` image. Settings a run does not use (the LGV's with splat,
+    /// the SSLGV's where the scene gets none) are not swept there.
+    pub fn runs(&self, scene: &Scene, width: u32, height: u32) -> Result<Vec<RunSettings>> {
+        let sslgv = GiSettings::default().runs_caustic_passes(scene);
+        // (resolution, steps, radius) of the LGV runs, and of the splat runs.
+        let mut lgv = Vec::new();
+        for &resolution in &self.lgv_resolutions {
+            let grid = LgvGrid::over(&scene.bounds, resolution)?;
+            for &iterations in &self.lgv_iterations {
+                let steps = LgvSettings {
+                    resolution,
+                    iterations,
+                    ..LgvSettings::default()
+                }
+                .steps(&grid);
+                for &radius in &self.sslgv_radii {
+                    lgv.push((Some(resolution), Some(steps), sslgv.then_some(radius)));
+                }
+            }
+        }
+        lgv.dedup();
+        let splat = [(None, None, None)];
         let mut runs = Vec::new();
         for &photons in &self.photons {
             for &tracer in &self.tracers {
                 for &gather in &self.gathers {
-                    for &lgv_resolution in &self.lgv_resolutions {
+                    let (gather_name, gatherer_settings) = match gather {
+                        Gather::Lgv => ("lgv", lgv.as_slice()),
+                        Gather::Splat => ("splat", splat.as_slice()),
+                    };
+                    for &(lgv_resolution, lgv_iterations, sslgv_radius) in gatherer_settings {
                         for &impostor_resolution in &self.impostor_resolutions {
                             for &probes in &self.probes {
                                 runs.push(RunSettings {
@@ -159,11 +195,10 @@ impl Sweep {
                                     height,
                                     photons,
                                     tracer: tracer.name(),
-                                    gather: match gather {
-                                        Gather::Lgv => "lgv",
-                                        Gather::Splat => "splat",
-                                    },
+                                    gather: gather_name,
                                     lgv_resolution,
+                                    lgv_iterations,
+                                    sslgv_radius,
                                     impostor_resolution,
                                     probes,
                                 });
@@ -173,7 +208,7 @@ impl Sweep {
                 }
             }
         }
-        runs
+        Ok(runs)
     }
 }
 
@@ -194,8 +229,15 @@ fn frame_settings(base: &FrameSettings, run: &RunSettings) -> Result<FrameSettin
             Gather::Splat
         },
         lgv: LgvSettings {
-            resolution: run.lgv_resolution,
+            resolution: run
+                .lgv_resolution
+                .unwrap_or(LgvSettings::default().resolution),
+            iterations: run.lgv_iterations,
             ..LgvSettings::default()
+        },
+        sslgv: SslgvSettings {
+            radius: run.sslgv_radius.unwrap_or(SslgvSettings::default().radius),
+            ..SslgvSettings::default()
         },
         impostor_resolution: run.impostor_resolution,
         // Exactly `probes` scene probes: a coverage target above 1 never stops the placement early.
@@ -246,7 +288,7 @@ pub fn bench(
     let timed = tracer.render(&gpu, camera, &probe, |_| {})?;
     let ms_per_spp = timed.gpu_ms.unwrap_or(f64::NAN) / probe.spp as f64;
     let mut runs = Vec::new();
-    for run in sweep.runs(size.0, size.1) {
+    for run in sweep.runs(scene, size.0, size.1)? {
         let settings = frame_settings(base, &run)?;
         let mut renderer = Renderer::new(ctx, scene, &settings)?;
         renderer.render(camera)?;
@@ -272,7 +314,7 @@ pub fn bench(
         let result = Run {
             settings: run,
             frame_ms,
-            memory_bytes: frame_bytes(scene, &settings),
+            memory_bytes: frame_bytes(scene, &settings, ctx.limits.max_storage_buffer_range as u64),
             error: errors(&frame.image, &reference)?,
             equal_time: EqualTime {
                 spp,
@@ -291,9 +333,9 @@ pub fn bench(
 /// A markdown table of `runs`: settings, frame ms, memory, errors, and the equal-time path tracer's.
 pub fn markdown(scene: &str, device: &str, runs: &[Run]) -> String {
     let mut s = format!(
-        "### {scene}\n\ndevice: {device}\n\n| size | photons | tracer | gather | lgv res | impostor res | probes | \
-         frame ms | MiB | relMSE | SMAPE | FLIP | indirect relMSE | PT spp (equal time) | PT relMSE | PT FLIP |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
+        "### {scene}\n\ndevice: {device}\n\n| size | photons | tracer | gather | lgv res | lgv steps | sslgv radius | \
+         impostor res | probes | frame ms | MiB | relMSE | SMAPE | FLIP | indirect relMSE | PT spp (equal time) | \
+         PT relMSE | PT FLIP |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
     );
     for r in runs {
         let st = &r.settings;
@@ -304,13 +346,16 @@ pub fn markdown(scene: &str, device: &str, runs: &[Run]) -> String {
             .find(|(l, _)| l == "indirect")
             .map_or("-".to_string(), |(_, m)| format!("{:.4}", m.rel_mse));
         s += &format!(
-            "| {}x{} | {} | {} | {} | {} | {} | {} | {:.1} | {:.0} | {:.4} | {:.4} | {:.3} | {indirect} | {} | {:.4} | {:.3} |\n",
+            "| {}x{} | {} | {} | {} | {} | {} | {} | {} | {} | {:.1} | {:.0} | {:.4} | {:.4} | {:.3} | {indirect} | {} | \
+             {:.4} | {:.3} |\n",
             st.width,
             st.height,
             st.photons,
             st.tracer,
             st.gather,
-            st.lgv_resolution,
+            or_dash(st.lgv_resolution),
+            or_dash(st.lgv_iterations),
+            or_dash(st.sslgv_radius),
             st.impostor_resolution,
             st.probes,
             r.frame_ms,
@@ -324,6 +369,11 @@ pub fn markdown(scene: &str, device: &str, runs: &[Run]) -> String {
         );
     }
     s
+}
+
+/// A table cell: the value, or "-" where the run has none.
+fn or_dash(value: Option<impl std::fmt::Display>) -> String {
+    value.map_or("-".to_string(), |v| v.to_string())
 }
 
 /// The runs on the Pareto front of frame ms against relMSE: none is both faster and more accurate, in ms order.
@@ -444,21 +494,44 @@ pub fn output_stem(dir: &Path, scene: &str) -> PathBuf {
 mod tests {
     use super::*;
 
-    #[test]
-    fn sweep_is_the_product_of_its_lists() {
-        let sweep = Sweep {
+    fn sweep() -> Sweep {
+        Sweep {
             photons: vec![1000, 2000],
             tracers: vec![Tracer::Fan, Tracer::Exact],
             gathers: vec![Gather::Lgv, Gather::Splat],
             lgv_resolutions: vec![16],
+            lgv_iterations: vec![None, Some(4)],
+            sslgv_radii: vec![0.01, 0.02],
             impostor_resolutions: vec![64, 128],
             probes: vec![4],
-        };
-        let runs = sweep.runs(8, 4);
-        assert_eq!(runs.len(), 16);
+        }
+    }
+
+    #[test]
+    fn sweep_is_the_product_of_the_lists_a_run_uses() {
+        let mut scene = crate::scene::load_default().unwrap();
+        // The default scene has no mirror or glass: no SSLGV, so its radius is not swept. Per photon count and
+        // tracer: 2 LGV runs (steps: the grid's 18 cells, 4) + 1 splat run, at 2 impostor resolutions.
+        let runs = sweep().runs(&scene, 8, 4).unwrap();
+        assert_eq!(runs.len(), 2 * 2 * 3 * 2);
         assert_eq!((runs[3].width, runs[3].height), (8, 4));
         assert_eq!(runs[0].photons, 1000);
-        assert_eq!(runs[15].impostor_resolution, 128);
+        assert_eq!(runs[0].lgv_iterations, Some(18));
+        assert_eq!(runs[2].lgv_iterations, Some(4));
+        assert!(runs.iter().all(|r| r.sslgv_radius.is_none()));
+        let splat = runs.iter().filter(|r| r.gather == "splat");
+        assert!(splat.clone().all(|r| r.lgv_resolution.is_none()));
+        assert_eq!(splat.count(), 2 * 2 * 2);
+        assert_eq!(runs.last().unwrap().impostor_resolution, 128);
+        // With glass, the LGV runs sweep the SSLGV radius too.
+        scene.materials[0].transmission = 1.0;
+        let runs = sweep().runs(&scene, 8, 4).unwrap();
+        assert_eq!(runs.len(), 2 * 2 * 5 * 2);
+        assert_eq!(runs[2].sslgv_radius, Some(0.02));
+        assert_eq!(
+            (runs[4].lgv_iterations, runs[4].sslgv_radius),
+            (Some(4), Some(0.01))
+        );
     }
 
     fn run(ms: f64, rel_mse: f64) -> Run {
@@ -476,10 +549,13 @@ mod tests {
                 tracers: vec![Tracer::Fan],
                 gathers: vec![Gather::Lgv],
                 lgv_resolutions: vec![1],
+                lgv_iterations: vec![None],
+                sslgv_radii: vec![0.02],
                 impostor_resolutions: vec![1],
                 probes: vec![1],
             }
-            .runs(1, 1)[0],
+            .runs(&crate::scene::load_default().unwrap(), 1, 1)
+            .unwrap()[0],
             passes: Vec::new(),
             frame_ms: ms,
             memory_bytes: 0,

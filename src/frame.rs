@@ -1,9 +1,11 @@
 //! One frame: the passes in order, with every hand-over between them stated as a barrier, timed per pass.
 //!
-//! shadow maps (raster) -> impostors (raster) -> photons (compute) -> LGV inject, geometry, propagate (compute)
-//! -> gbuffer (raster) -> direct (compute) -> composite (compute) -> readback (transfer); with the splatting
-//! baseline instead of the LGV: ... gbuffer (raster) -> impostors, photons -> splat (raster) -> direct ... .
-//! With the LGV, scenes that can have caustics get the SSLGV after the G-buffer (sslgv inject, gather); scenes
+//! shadow maps (raster) -> gbuffer (raster) -> impostors (raster) -> per photon batch: photons (compute), then
+//! LGV inject (compute) or splat (raster) -> LGV geometry, propagate (compute) -> direct (compute) -> composite
+//! (compute) -> readback (transfer). Batches (as many photons as one storage buffer's records hold) let any
+//! photon count through: each batch is gathered before the next overwrites its records, and the gatherers add
+//! up (the fixed-point injections exactly, so the image does not depend on the batch size). With the LGV, scenes
+//! that can have caustics get the SSLGV (inject per batch, gather after the last); scenes
 //! with mirrors or glass get the specular pass (camera rays through the impostors) before direct. The lights' shadow maps
 //! and the photon tracers' impostors (the lights' cubes again, and the scene probes') are separate sets, each at
 //! its own resolution. Without global illumination ([`FrameSettings::gi`] `None`) the impostors, photon and LGV
@@ -123,7 +125,7 @@ pub struct FrameResult {
 
 /// Bytes of GPU memory a frame needs: per pixel the G-buffer (4 x RGBA32F + depth), direct radiance, the packed
 /// AOVs and their readback copy; the distance maps with their surfaces; the scene's buffers and textures.
-pub fn frame_bytes(scene: &Scene, settings: &FrameSettings) -> u64 {
+pub fn frame_bytes(scene: &Scene, settings: &FrameSettings, binding_bytes: u64) -> u64 {
     const BYTES_PER_PIXEL: u64 = 4 * 16 + 4 + 16 + 64 + 64;
     let pixels = settings.width as u64 * settings.height as u64;
     let cube_texels = (settings.shadow_resolution as u64).pow(2);
@@ -144,7 +146,8 @@ pub fn frame_bytes(scene: &Scene, settings: &FrameSettings) -> u64 {
             .map(|t| t.rgba8.len() as u64)
             .sum::<u64>();
     let gi_bytes = settings.gi.as_ref().map_or(0, |gi| {
-        let records = gi.photons.photons as u64 * gi.photons.max_bounces as u64 * 64;
+        let batch = gi.photons.batch_photons(binding_bytes);
+        let records = batch as u64 * gi.photons.max_bounces as u64 * 64;
         // Fixed-point injection (8 bytes), two steps and the sum (4 each) per SH coefficient.
         let cells = (gi.lgv.resolution as u64 + 2).pow(3);
         records + cells * 12 * (8 + 3 * 4)
@@ -193,7 +196,7 @@ impl Renderer {
                 bail!("{what} {v} is outside what the device supports (1..={limit})");
             }
         }
-        let needed = frame_bytes(scene, settings);
+        let needed = frame_bytes(scene, settings, ctx.limits.max_storage_buffer_range as u64);
         let available = ctx.device_local_bytes();
         if needed > available {
             bail!(
@@ -262,6 +265,8 @@ impl Renderer {
             }
             None => None,
         };
+        // Photons and their gatherers are timed once per batch (the timer adds them up).
+        let timer = GpuTimer::new(ctx, 16 + 3 * gi.as_ref().map_or(0, |g| g.photons.batches()))?;
         Ok(Self {
             shadows: Impostors::new(ctx, &gpu, &[], settings.shadow_resolution)?
                 .with_timer_scope("shadow maps"),
@@ -269,7 +274,7 @@ impl Renderer {
             gbuffer: GBuffer::new(ctx, settings.width, settings.height)?,
             direct: Direct::new(ctx, settings.width, settings.height)?,
             composite: Composite::new(ctx, settings.width, settings.height)?,
-            timer: GpuTimer::new(ctx, 16)?,
+            timer,
             scene: gpu,
             ctx: ctx.clone(),
         })
@@ -295,63 +300,44 @@ impl Renderer {
                 eye: camera.eye,
                 ..Shading::default()
             };
-            if let Some(Gi {
-                impostors,
-                photons,
-                gatherer: Gatherer::Lgv(lgv),
-                ..
-            }) = gi.as_ref()
-            {
-                trace(
-                    &ctx,
-                    cmd,
-                    timer,
-                    scene,
-                    impostors,
-                    photons,
-                    Access::ComputeRead,
-                );
-                lgv.record(cmd, timer, scene, impostors, photons);
-                buffer_barrier(
-                    &ctx,
-                    cmd,
-                    &lgv.accumulated,
-                    Access::ComputeWrite,
-                    Access::ComputeRead,
-                );
-                sources.lgv = Some(lgv);
-            }
             gbuffer.record(cmd, timer, scene, camera);
-            // The splatting baseline reads positions and normals in its fragment shader first.
             let [position, normal, base_metallic, emission_material] = gbuffer.targets();
-            let mut after_gbuffer = Access::ColorAttachmentWrite;
-            if let Some(Gi {
-                impostors,
-                photons,
-                gatherer: Gatherer::Splat(splat),
-                ..
-            }) = gi.as_ref()
-            {
-                trace(&ctx, cmd, timer, scene, impostors, photons, Access::AnyRead);
-                for target in [position, normal] {
-                    image_barrier(&ctx, cmd, target, after_gbuffer, Access::FragmentRead);
+            // The splats read positions and normals in fragment shaders, every other pass in compute shaders.
+            let splats = matches!(
+                gi,
+                Some(Gi {
+                    gatherer: Gatherer::Splat(_),
+                    ..
+                })
+            );
+            let surface_reader = match splats {
+                true => Access::FragmentRead,
+                false => Access::ComputeRead,
+            };
+            for target in [position, normal] {
+                image_barrier(
+                    &ctx,
+                    cmd,
+                    target,
+                    Access::ColorAttachmentWrite,
+                    surface_reader,
+                );
+            }
+            if let Some(gi) = gi.as_ref() {
+                gather_photons(&ctx, cmd, timer, scene, gbuffer, gi, camera);
+                match &gi.gatherer {
+                    Gatherer::Lgv(lgv) => sources.lgv = Some(lgv),
+                    Gatherer::Splat(splat) => {
+                        sources.indirect_irradiance = Some(&splat.indirect);
+                        sources.caustic_irradiance = Some(&splat.caustic);
+                    }
                 }
-                after_gbuffer = Access::FragmentRead;
-                splat.record(cmd, timer, gbuffer, photons, camera);
-                for target in [&splat.indirect, &splat.caustic] {
-                    image_barrier(
-                        &ctx,
-                        cmd,
-                        target,
-                        Access::ColorAttachmentWrite,
-                        Access::ComputeRead,
-                    );
+                if let Some(sslgv) = &gi.caustics {
+                    sources.caustic_irradiance = Some(&sslgv.irradiance);
                 }
-                sources.indirect_irradiance = Some(&splat.indirect);
-                sources.caustic_irradiance = Some(&splat.caustic);
             }
             for target in [position, normal] {
-                image_barrier(&ctx, cmd, target, after_gbuffer, Access::ComputeRead);
+                image_barrier(&ctx, cmd, target, surface_reader, Access::ComputeRead);
             }
             for target in [base_metallic, emission_material] {
                 image_barrier(
@@ -361,22 +347,6 @@ impl Renderer {
                     Access::ColorAttachmentWrite,
                     Access::ComputeRead,
                 );
-            }
-            if let Some(Gi {
-                photons,
-                caustics: Some(sslgv),
-                ..
-            }) = gi.as_ref()
-            {
-                sslgv.record(cmd, timer, gbuffer, photons, camera);
-                image_barrier(
-                    &ctx,
-                    cmd,
-                    &sslgv.irradiance,
-                    Access::ComputeWrite,
-                    Access::ComputeRead,
-                );
-                sources.caustic_irradiance = Some(&sslgv.irradiance);
             }
             if let Some(Gi {
                 impostors,
@@ -419,18 +389,74 @@ impl Renderer {
     }
 }
 
-/// Renders the impostors and traces the photons; leaves the records ready for `next`.
-fn trace(
+/// Renders the impostors, traces the photons batch by batch, each gathered before the next overwrites it, and
+/// finishes the gathering (LGV propagation, SSLGV gathering); leaves what the composite reads ComputeRead.
+/// Expects `gbuffer`'s positions and normals readable by the gatherers.
+fn gather_photons(
     ctx: &Context,
     cmd: vk::CommandBuffer,
     timer: &mut GpuTimer,
     scene: &SceneGpu,
-    impostors: &Impostors,
-    photons: &PhotonTracer,
-    next: Access,
+    gbuffer: &GBuffer,
+    gi: &Gi,
+    camera: &Camera,
 ) {
+    let Gi {
+        impostors, photons, ..
+    } = gi;
     impostors.record(cmd, timer, scene);
     impostors.make_sampled(cmd);
-    photons.record(cmd, timer, scene, impostors);
-    buffer_barrier(ctx, cmd, photons.records(), Access::ComputeWrite, next);
+    // The splats read the records in vertex shaders.
+    let reader = match gi.gatherer {
+        Gatherer::Lgv(_) => Access::ComputeRead,
+        Gatherer::Splat(_) => Access::AnyRead,
+    };
+    for batch in 0..photons.batches() {
+        if batch > 0 {
+            // The previous batch's gatherers finish reading before the records are overwritten.
+            buffer_barrier(ctx, cmd, photons.records(), reader, Access::ComputeWrite);
+        }
+        photons.record(cmd, timer, scene, impostors, batch);
+        buffer_barrier(ctx, cmd, photons.records(), Access::ComputeWrite, reader);
+        match &gi.gatherer {
+            Gatherer::Lgv(lgv) => lgv.inject(cmd, timer, photons, batch),
+            Gatherer::Splat(splat) => splat.record(cmd, timer, gbuffer, photons, camera, batch),
+        }
+        if let Some(sslgv) = &gi.caustics {
+            sslgv.inject(cmd, timer, gbuffer, photons, camera, batch);
+        }
+    }
+    match &gi.gatherer {
+        Gatherer::Lgv(lgv) => {
+            lgv.propagate(cmd, timer, scene, impostors);
+            buffer_barrier(
+                ctx,
+                cmd,
+                &lgv.accumulated,
+                Access::ComputeWrite,
+                Access::ComputeRead,
+            );
+        }
+        Gatherer::Splat(splat) => {
+            for target in [&splat.indirect, &splat.caustic] {
+                image_barrier(
+                    ctx,
+                    cmd,
+                    target,
+                    Access::ColorAttachmentWrite,
+                    Access::ComputeRead,
+                );
+            }
+        }
+    }
+    if let Some(sslgv) = &gi.caustics {
+        sslgv.gather(cmd, timer, gbuffer, camera);
+        image_barrier(
+            ctx,
+            cmd,
+            &sslgv.irradiance,
+            Access::ComputeWrite,
+            Access::ComputeRead,
+        );
+    }
 }

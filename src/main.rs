@@ -86,6 +86,12 @@ struct BenchArgs {
     /// Swept: LGV cells along the longest side.
     #[arg(long, value_delimiter = ',', default_value = "32")]
     lgv_res: Vec<u32>,
+    /// Swept: LGV propagation steps, or "auto" (the grid's cells along its longest side).
+    #[arg(long, value_delimiter = ',', default_value = "auto", value_parser = parse_steps)]
+    lgv_iterations: Vec<Option<u32>>,
+    /// Swept: SSLGV gathering radius, as a share of the scene's radius (scenes with mirrors or glass only).
+    #[arg(long, value_delimiter = ',', default_value = "0.02")]
+    sslgv_radius: Vec<f32>,
     /// Swept: impostor texels per cube face side.
     #[arg(long, value_delimiter = ',', default_value = "128")]
     impostor_res: Vec<u32>,
@@ -324,6 +330,10 @@ struct RenderArgs {
     /// Photon seed.
     #[arg(long, default_value_t = 0)]
     seed: u32,
+    /// Photons traced per batch (each batch is gathered before the next reuses its records) [default: as many
+    /// as the device's largest storage buffer holds].
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+    photon_batch: Option<u32>,
     /// LGV cells along the scene's longest side [preset: 16, 32, 64].
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=256))]
     lgv_res: Option<u32>,
@@ -381,6 +391,7 @@ impl RenderArgs {
                     max_bounces: self.max_bounces,
                     seed: self.seed,
                     tracing: self.tracing.settings(self.tracer),
+                    batch: self.photon_batch,
                 },
                 lgv: LgvSettings {
                     resolution: self.lgv_res.unwrap_or(gi.lgv.resolution),
@@ -731,6 +742,17 @@ fn parse_size(s: &str) -> Result<(u32, u32), String> {
     Ok((parse(w)?, parse(h)?))
 }
 
+/// A bench's propagation steps: a count, or "auto".
+fn parse_steps(s: &str) -> Result<Option<u32>, String> {
+    match s {
+        "auto" => Ok(None),
+        _ => s
+            .parse()
+            .map(Some)
+            .map_err(|_| format!("'{s}' is neither a step count nor 'auto'")),
+    }
+}
+
 fn bench(args: &BenchArgs) -> Result<()> {
     use photongi::bench::{bench, markdown, output_stem, plot, ReferenceSource, Sweep};
     if args.reference.is_some() && args.scenes.len() > 1 {
@@ -742,6 +764,8 @@ fn bench(args: &BenchArgs) -> Result<()> {
         tracers: args.tracer.clone(),
         gathers: args.gather.clone(),
         lgv_resolutions: args.lgv_res.clone(),
+        lgv_iterations: args.lgv_iterations.clone(),
+        sslgv_radii: args.sslgv_radius.clone(),
         impostor_resolutions: args.impostor_res.clone(),
         probes: args.probes.clone(),
     };
@@ -774,8 +798,8 @@ fn bench(args: &BenchArgs) -> Result<()> {
         let total: usize = args
             .sizes
             .iter()
-            .map(|&(w, h)| sweep.runs(w, h).len())
-            .sum();
+            .map(|&(w, h)| Ok(sweep.runs(&scene, w, h)?.len()))
+            .sum::<Result<usize>>()?;
         let bar = indicatif::ProgressBar::new(total as u64).with_style(
             indicatif::ProgressStyle::with_template(
                 "{elapsed_precise} [{bar:40}] {pos}/{len} runs {msg}",
@@ -975,6 +999,7 @@ fn photons(args: &PhotonsArgs) -> Result<()> {
             max_bounces: args.max_bounces,
             seed: args.seed,
             tracing: args.tracing.settings(tracer),
+            batch: None,
         };
         let (report, photons) = photongi::tracing::report::measure(
             &ctx,

@@ -1,5 +1,5 @@
 //! `photongi bench` on a tiny sweep (lavapipe, validation on): it completes, writes JSON whose every number is
-//! finite with one run per combination, a markdown table and an SVG plot, and caches its reference so that a
+//! finite with one run per combination of the settings each gatherer uses, a markdown table and an SVG plot, and caches its reference so that a
 //! second bench reuses it.
 
 use std::path::Path;
@@ -21,6 +21,8 @@ fn bench(out: &Path) -> std::process::Output {
             "lgv,splat",
             "--lgv-res",
             "16",
+            "--lgv-iterations",
+            "auto,4",
             "--impostor-res",
             "32",
             "--probes",
@@ -68,7 +70,13 @@ fn a_tiny_sweep_writes_finite_json_and_reuses_its_reference() {
     .unwrap();
     assert_finite(&json["runs"], "runs");
     let runs = json["runs"].as_array().unwrap();
-    assert_eq!(runs.len(), 2, "one run per gatherer");
+    // The LGV at two step counts (auto: the grid's 18 cells), splat once: it has no LGV settings.
+    assert_eq!(runs.len(), 3, "one run per setting a gatherer uses");
+    let steps: Vec<_> = runs
+        .iter()
+        .map(|r| r["settings"]["lgv_iterations"].as_u64())
+        .collect();
+    assert_eq!(steps, [Some(18), Some(4), None]);
     for run in runs {
         assert!(run["frame_ms"].as_f64().unwrap() > 0.0);
         assert!(run["equal_time"]["spp"].as_u64().unwrap() >= 1);
@@ -88,7 +96,7 @@ fn a_tiny_sweep_writes_finite_json_and_reuses_its_reference() {
             .lines()
             .filter(|l| l.starts_with("| 24x16 | 2048 |"))
             .count(),
-        2
+        3
     );
 
     let cache = out.path().join("cache");

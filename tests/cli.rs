@@ -103,12 +103,12 @@ fn render_writes_exr_png_and_timings() {
         pass_names(&timings),
         [
             "shadow maps",
+            "gbuffer",
             "impostors",
             "photons",
             "lgv inject",
             "lgv geometry",
             "lgv propagate",
-            "gbuffer",
             "direct",
             "composite",
             "readback"

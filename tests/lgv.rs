@@ -7,7 +7,7 @@ mod common;
 use common::gltf_builder::{cube, plane, GltfBuilder, Light, Material, Node};
 use common::gpu::{assert_finite, assert_no_validation_messages, context, shared};
 use glam::{Vec3, Vec4};
-use photongi::frame::{FrameSettings, Gather, Renderer};
+use photongi::frame::{FrameSettings, Gather, GiSettings, Renderer};
 use photongi::passes::impostors::Impostors;
 use photongi::passes::lgv::{flux_bound, Lgv, LgvSettings};
 use photongi::passes::pathtrace::{PathTraceSettings, PathTracer};
@@ -34,6 +34,7 @@ fn gather(
         max_bounces,
         seed: 3,
         tracing: TracerSettings::with(Tracer::Exact),
+        batch: None,
     };
     let tracer = PhotonTracer::new(&ctx, &gpu, scene, &settings).unwrap();
     let bound = flux_bound(scene, settings.max_bounces);
@@ -42,7 +43,7 @@ fn gather(
     ctx.submit_and_wait("lgv test", |cmd| {
         impostors.record(cmd, &mut timer, &gpu);
         impostors.make_sampled(cmd);
-        tracer.record(cmd, &mut timer, &gpu, &impostors);
+        tracer.record(cmd, &mut timer, &gpu, &impostors, 0);
         buffer_barrier(
             &ctx,
             cmd,
@@ -50,7 +51,8 @@ fn gather(
             Access::ComputeWrite,
             Access::ComputeRead,
         );
-        volume.record(cmd, &mut timer, &gpu, &impostors, &tracer);
+        volume.inject(cmd, &mut timer, &tracer, 0);
+        volume.propagate(cmd, &mut timer, &gpu, &impostors);
         Ok(())
     })
     .unwrap();
@@ -256,41 +258,107 @@ fn indirect_light_of_the_emissive_quad_cornell_box_against_mitsuba() {
     indirect_against_mitsuba("CornellBox-Bevy", "CornellBox.glb", camera, 0.6..1.1, 0.2);
 }
 
-#[test]
-fn two_renders_are_bit_identical() {
-    let scene = scene::load_default().unwrap();
-    let camera = scene::choose_camera(&scene.cameras, &Default::default(), &scene.bounds).unwrap();
-    let ctx = context();
-    let settings = FrameSettings {
+/// Whether every layer of `a` and `b` holds the same bits.
+fn same_bits(a: &photongi::output::Image, b: &photongi::output::Image) -> Result<(), String> {
+    for (x, y) in a.layers.iter().zip(&b.layers) {
+        if !x
+            .data
+            .iter()
+            .zip(&y.data)
+            .all(|(p, q)| p.to_bits() == q.to_bits())
+        {
+            return Err(format!("layer '{}' differs", x.name));
+        }
+    }
+    Ok(())
+}
+
+/// The default scene at 40 x 32 with 4096 photons in batches of `batch`, gathered by `gather`, the caustic
+/// passes forced on (the SSLGV's injection is batched too).
+fn small_frame(batch: Option<u32>, gather: Gather) -> FrameSettings {
+    let gi = GiSettings::default();
+    FrameSettings {
         width: 40,
         height: 32,
         shadow_resolution: 128,
-        ..FrameSettings::default()
-    };
+        gi: Some(GiSettings {
+            photons: PhotonSettings {
+                photons: 4096,
+                batch,
+                ..gi.photons
+            },
+            gather,
+            caustic_passes: Some(true),
+            ..gi
+        }),
+    }
+}
+
+#[test]
+fn renders_are_bit_identical_and_do_not_depend_on_the_photon_batch() {
+    let scene = scene::load_default().unwrap();
+    let camera = scene::choose_camera(&scene.cameras, &Default::default(), &scene.bounds).unwrap();
+    let ctx = context();
+    let settings = small_frame(None, Gather::Lgv);
     let mut renderer = Renderer::new(&ctx, &scene, &settings).unwrap();
-    let a = renderer.render(&camera).unwrap().image;
-    let b = Renderer::new(&ctx, &scene, &settings)
+    let a = renderer.render(&camera).unwrap();
+    let fresh = Renderer::new(&ctx, &scene, &settings)
         .unwrap()
         .render(&camera)
         .unwrap()
         .image;
-    let c = renderer.render(&camera).unwrap().image;
-    for (name, other) in [("a fresh renderer", &b), ("the same renderer again", &c)] {
-        for (x, y) in a.layers.iter().zip(&other.layers) {
-            assert!(
-                x.data
-                    .iter()
-                    .zip(&y.data)
-                    .all(|(p, q)| p.to_bits() == q.to_bits()),
-                "layer '{}' differs with {name}",
-                x.name
-            );
-        }
+    let again = renderer.render(&camera).unwrap().image;
+    // 4096 photons in batches of 1000: five batches, the last of 96.
+    let batched = Renderer::new(&ctx, &scene, &small_frame(Some(1000), Gather::Lgv))
+        .unwrap()
+        .render(&camera)
+        .unwrap();
+    for (name, other) in [
+        ("a fresh renderer", &fresh),
+        ("the same renderer again", &again),
+        ("photons in five batches", &batched.image),
+    ] {
+        same_bits(&a.image, other).unwrap_or_else(|e| panic!("{e} with {name}"));
     }
-    let indirect = a.rgb("indirect").unwrap();
+    // Each batch's passes are timed and added up under one name.
+    let passes =
+        |t: &[photongi::vk::PassTiming]| t.iter().map(|p| p.pass.clone()).collect::<Vec<_>>();
+    assert_eq!(passes(&a.timings), passes(&batched.timings));
+    let indirect = a.image.rgb("indirect").unwrap();
     assert!(
         indirect.iter().any(|p| p[1] > 0.0),
         "there is indirect light"
+    );
+    assert_no_validation_messages(&ctx);
+}
+
+#[test]
+fn batched_splats_add_up_to_the_unbatched_splats() {
+    let scene = scene::load_default().unwrap();
+    let camera = scene::choose_camera(&scene.cameras, &Default::default(), &scene.bounds).unwrap();
+    let ctx = context();
+    let render = |batch| {
+        Renderer::new(&ctx, &scene, &small_frame(batch, Gather::Splat))
+            .unwrap()
+            .render(&camera)
+            .unwrap()
+            .image
+            .rgb("indirect")
+            .unwrap()
+    };
+    let (whole, batched) = (render(None), render(Some(1000)));
+    let total: f64 = whole.iter().map(|p| p[1] as f64).sum();
+    assert!(total > 0.0, "the splats light the scene");
+    // Additive blending adds the splats in another order: float rounding only.
+    let worst = whole
+        .iter()
+        .zip(&batched)
+        .map(|(a, b)| (a[1] - b[1]).abs() as f64)
+        .fold(0.0, f64::max);
+    let mean = total / whole.len() as f64;
+    assert!(
+        worst < 1e-4 * mean,
+        "worst pixel differs by {worst} (mean {mean})"
     );
     assert_no_validation_messages(&ctx);
 }

@@ -34,6 +34,7 @@ fn settings(seed: u32) -> PhotonSettings {
         max_bounces: 8,
         seed,
         tracing: TracerSettings::with(Tracer::Exact),
+        batch: None,
     }
 }
 
@@ -275,9 +276,11 @@ fn too_many_photons_is_a_clear_error() {
     let ctx = context();
     let scene = scene::load_default().unwrap();
     let gpu = SceneGpu::upload(&ctx, &scene).unwrap();
+    // Batches of every photon at once: their records cannot be bound.
     let settings = PhotonSettings {
         photons: u32::MAX,
         max_bounces: 16,
+        batch: Some(u32::MAX),
         ..PhotonSettings::default()
     };
     let error = PhotonTracer::new(&ctx, &gpu, &scene, &settings)
@@ -285,5 +288,17 @@ fn too_many_photons_is_a_clear_error() {
         .expect("an error")
         .to_string();
     assert!(error.contains("too many photons for the device"), "{error}");
+    // Left to photongi, the batches fit the device, and there are as many as the photons need.
+    let settings = PhotonSettings {
+        batch: None,
+        ..settings
+    };
+    let tracer = PhotonTracer::new(&ctx, &gpu, &scene, &settings).unwrap();
+    let range = ctx.limits.max_storage_buffer_range as u64;
+    let per_batch = settings.batch_photons(range);
+    assert!(per_batch as u64 * 16 * 64 <= range);
+    assert_eq!(tracer.batches(), u32::MAX.div_ceil(per_batch));
+    assert!(tracer.batches() > 1);
+    drop(tracer);
     assert_no_validation_messages(&ctx);
 }

@@ -31,6 +31,7 @@ fn check(scene: &Scene) {
             max_bounces: 4,
             seed: 3,
             tracing: TracerSettings::with(tracer),
+            batch: None,
         };
         let photons = trace_photons(&ctx, &gpu, scene, &impostors, &settings)
             .unwrap()

@@ -145,7 +145,7 @@ impl GBuffer {
             width: self.depth.desc.width,
             height: self.depth.desc.height,
         };
-        let colors = self.targets().map(|image| (image.view, [0.0; 4]));
+        let colors = self.targets().map(|image| (image.view, Some([0.0; 4])));
         let aspect = extent.width as f32 / extent.height as f32;
         let mut push = Push {
             view_projection: (camera.projection(aspect) * camera.view()).to_cols_array_2d(),

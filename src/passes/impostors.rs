@@ -427,7 +427,10 @@ impl Impostors {
                 &self.ctx,
                 cmd,
                 extent,
-                &[(target[0], [EMPTY_DISTANCE; 4]), (target[1], [0.0; 4])],
+                &[
+                    (target[0], Some([EMPTY_DISTANCE; 4])),
+                    (target[1], Some([0.0; 4])),
+                ],
                 Some(depth.view),
             );
             self.pipeline.bind(

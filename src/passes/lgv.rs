@@ -37,6 +37,13 @@ pub struct LgvSettings {
     pub occlusion: bool,
 }
 
+impl LgvSettings {
+    /// Propagation steps on `grid`: [`LgvSettings::iterations`], else the cells along its longest side.
+    pub fn steps(&self, grid: &LgvGrid) -> u32 {
+        self.iterations.unwrap_or_else(|| grid.dims().max_element())
+    }
+}
+
 impl Default for LgvSettings {
     fn default() -> Self {
         Self {
@@ -264,9 +271,7 @@ impl Lgv {
                 buffer("lgv step B", grid_bytes / 3 * 4, readable)?,
             ],
             accumulated: buffer("lgv accumulated", grid_bytes, readable)?,
-            iterations: settings
-                .iterations
-                .unwrap_or_else(|| grid.dims().max_element()),
+            iterations: settings.steps(&grid),
             occlusion: settings.occlusion,
             light_scale,
             geometry_scale,
@@ -275,24 +280,32 @@ impl Lgv {
         })
     }
 
-    /// Injects the records of `photons` (ComputeRead-ready), builds the geometry volume from `impostors`
-    /// (ComputeSampled) and propagates; leaves `accumulated` ComputeWrite.
-    pub fn record(
+    /// Injects the records of batch `batch` of `photons` (ComputeRead-ready); the first batch starts from an
+    /// empty volume, later ones add to it. Call [`Lgv::propagate`] after the last.
+    pub fn inject(
         &self,
         cmd: vk::CommandBuffer,
         timer: &mut GpuTimer,
-        gpu: &SceneGpu,
-        impostors: &Impostors,
         photons: &PhotonTracer,
+        batch: u32,
     ) {
         let ctx = &self.ctx;
         timer.begin(cmd, "lgv inject");
-        for b in [&self.injected_fixed, &self.blocking_fixed] {
-            b.record_zero(cmd, Access::ComputeReadWrite);
+        if batch == 0 {
+            self.injected_fixed
+                .record_zero(cmd, Access::ComputeReadWrite);
+        } else {
+            buffer_barrier(
+                ctx,
+                cmd,
+                &self.injected_fixed,
+                Access::ComputeReadWrite,
+                Access::ComputeReadWrite,
+            );
         }
         let push = InjectPush {
             grid: self.grid,
-            slots: photons.slots(),
+            slots: photons.slots(batch),
             scale: self.light_scale,
             _pad: [0; 2],
         };
@@ -308,8 +321,21 @@ impl Lgv {
             push.slots,
         );
         timer.end(cmd);
+    }
 
+    /// Builds the geometry volume from `impostors` (ComputeSampled) and propagates what [`Lgv::inject`]
+    /// gathered; leaves `accumulated` ComputeWrite.
+    pub fn propagate(
+        &self,
+        cmd: vk::CommandBuffer,
+        timer: &mut GpuTimer,
+        gpu: &SceneGpu,
+        impostors: &Impostors,
+    ) {
+        let ctx = &self.ctx;
         timer.begin(cmd, "lgv geometry");
+        self.blocking_fixed
+            .record_zero(cmd, Access::ComputeReadWrite);
         if self.occlusion {
             let res = impostors.resolution();
             let stride = res.div_ceil(GEOMETRY_SAMPLES);

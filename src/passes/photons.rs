@@ -139,6 +139,10 @@ pub struct PhotonSettings {
     pub max_bounces: u32,
     pub seed: u32,
     pub tracing: TracerSettings,
+    /// Photons traced per batch: a frame gathers each batch's records before the next batch overwrites them,
+    /// so the photon count is not bound by the records one storage buffer can hold. `None`: as many as the
+    /// device's largest storage buffer binding holds.
+    pub batch: Option<u32>,
 }
 
 impl Default for PhotonSettings {
@@ -148,7 +152,24 @@ impl Default for PhotonSettings {
             max_bounces: 8,
             seed: 0,
             tracing: TracerSettings::default(),
+            batch: None,
         }
+    }
+}
+
+impl PhotonSettings {
+    /// Photons per batch: [`PhotonSettings::batch`], else as many as fit one binding of at most `binding_bytes`
+    /// (the device's storage buffer range).
+    pub fn batch_photons(&self, binding_bytes: u64) -> u32 {
+        let per_photon =
+            self.max_bounces.max(1) as u64 * std::mem::size_of::<PhotonRecord>() as u64;
+        let fits = (binding_bytes / per_photon).clamp(1, u32::MAX as u64) as u32;
+        self.photons.min(self.batch.unwrap_or(fits)).max(1)
+    }
+
+    /// Batches of [`PhotonSettings::batch_photons`] that trace every photon.
+    pub fn batches(&self, binding_bytes: u64) -> u32 {
+        self.photons.div_ceil(self.batch_photons(binding_bytes))
     }
 }
 
@@ -247,6 +268,7 @@ struct Push {
     seed: u32,
     source_count: u32,
     emitter_count: u32,
+    batch_first: u32,
 }
 
 /// IMPOSTOR_BINDING of photons.comp.
@@ -331,6 +353,8 @@ pub struct PhotonTracer {
     /// Photon ranges per light.
     sources: Buffer,
     settings: PhotonSettings,
+    /// Photons per batch: the records and emitted fluxes hold one batch.
+    batch_photons: u32,
 }
 
 impl PhotonTracer {
@@ -345,6 +369,7 @@ impl PhotonTracer {
             max_bounces,
             seed,
             tracing,
+            batch,
         } = *settings;
         tracing.validate()?;
         ensure!(photons > 0, "at least one photon is needed");
@@ -352,14 +377,17 @@ impl PhotonTracer {
             (1..=MAX_BOUNCES).contains(&max_bounces),
             "max bounces {max_bounces} is outside 1..={MAX_BOUNCES}"
         );
-        let record_bytes =
-            photons as u64 * max_bounces as u64 * std::mem::size_of::<PhotonRecord>() as u64;
+        ensure!(batch != Some(0), "a photon batch needs at least one photon");
         let range = ctx.limits.max_storage_buffer_range as u64;
+        let batch_photons = settings.batch_photons(range);
+        let record_bytes =
+            batch_photons as u64 * max_bounces as u64 * std::mem::size_of::<PhotonRecord>() as u64;
         let memory = ctx.device_local_bytes();
         if record_bytes > range.min(memory) {
             bail!(
-                "too many photons for the device: {photons} photons x {max_bounces} bounces need {:.1} MiB of \
-                 records; '{}' binds at most {:.1} MiB per storage buffer and has {:.1} MiB of GPU memory",
+                "too many photons for the device: batches of {batch_photons} photons x {max_bounces} bounces need \
+                 {:.1} MiB of records; '{}' binds at most {:.1} MiB per storage buffer and has {:.1} MiB of GPU \
+                 memory (leave the batch size to photongi)",
                 record_bytes as f64 / (1u64 << 20) as f64,
                 ctx.info.name,
                 range as f64 / (1u64 << 20) as f64,
@@ -406,7 +434,7 @@ impl PhotonTracer {
         let emitted = Buffer::new(
             ctx,
             "photons emitted",
-            photons as u64 * std::mem::size_of::<Emitted>() as u64,
+            batch_photons as u64 * std::mem::size_of::<Emitted>() as u64,
             usage,
             MemoryLocation::GpuOnly,
         )?;
@@ -426,6 +454,7 @@ impl PhotonTracer {
             seed,
             source_count: sources.len() as u32,
             emitter_count: gpu.emitter_count,
+            batch_first: 0,
         };
         Ok(Self {
             pipeline: ComputePipeline::new(
@@ -441,17 +470,20 @@ impl PhotonTracer {
             emitted,
             sources: source_buffer,
             settings: settings.clone(),
+            batch_photons,
         })
     }
 
-    /// Emits and traces every photon; expects `impostors` rendered and ComputeSampled. Overwrites all records
-    /// and emitted fluxes (earlier readers must be done); leaves both ComputeWrite.
+    /// Emits and traces the photons of batch `batch` (of [`PhotonTracer::batches`]); expects `impostors`
+    /// rendered and ComputeSampled. Overwrites the records and emitted fluxes (earlier readers must be done);
+    /// leaves both ComputeWrite.
     pub fn record(
         &self,
         cmd: vk::CommandBuffer,
         timer: &mut GpuTimer,
         gpu: &SceneGpu,
         impostors: &Impostors,
+        batch: u32,
     ) {
         timer.begin(cmd, "photons");
         let writes = impostors.bind(
@@ -463,9 +495,21 @@ impl PhotonTracer {
             ),
             IMPOSTOR_BINDING,
         );
+        if batch > 0 {
+            // Nothing reads the emitted fluxes within a frame, but each batch overwrites them.
+            buffer_barrier(
+                &self.ctx,
+                cmd,
+                &self.emitted,
+                Access::ComputeWrite,
+                Access::ComputeWrite,
+            );
+        }
         let mut push = self.push;
-        for first in (0..self.settings.photons).step_by(CHUNK as usize) {
-            if first > 0 {
+        let (batch_first, batch_count) = self.batch_range(batch);
+        push.batch_first = batch_first;
+        for first in (batch_first..batch_first + batch_count).step_by(CHUNK as usize) {
+            if first > batch_first {
                 // Chunks write disjoint slots, but the hazard tracking sees the whole bound buffers.
                 for buffer in [&self.records, &self.emitted] {
                     buffer_barrier(
@@ -478,7 +522,7 @@ impl PhotonTracer {
                 }
             }
             push.first_photon = first;
-            let count = CHUNK.min(self.settings.photons - first);
+            let count = CHUNK.min(batch_first + batch_count - first);
             self.pipeline.dispatch(
                 cmd,
                 &writes,
@@ -490,18 +534,37 @@ impl PhotonTracer {
         timer.end(cmd);
     }
 
-    /// The records buffer (slots of `PhotonRecord`, [`PhotonTracer::slots`] of them), for the gatherers.
+    /// Batches that trace every photon ([`PhotonSettings::batches`]).
+    pub fn batches(&self) -> u32 {
+        self.settings.photons.div_ceil(self.batch_photons)
+    }
+
+    /// First photon and photon count of `batch`.
+    fn batch_range(&self, batch: u32) -> (u32, u32) {
+        let first = batch * self.batch_photons;
+        (first, self.batch_photons.min(self.settings.photons - first))
+    }
+
+    /// The records buffer (slots of `PhotonRecord`: the batch's photons x max bounces), for the gatherers.
     pub fn records(&self) -> &Buffer {
         &self.records
     }
 
-    /// Record slots: photons x max bounces.
-    pub fn slots(&self) -> u32 {
-        self.settings.photons * self.settings.max_bounces
+    /// Record slots of `batch`: its photons x max bounces.
+    pub fn slots(&self, batch: u32) -> u32 {
+        self.batch_range(batch).1 * self.settings.max_bounces
     }
 
-    /// Copies back what the last submitted [`PhotonTracer::record`] wrote (waits for the copy).
+    /// Copies back what the last submitted [`PhotonTracer::record`] wrote (waits for the copy); every photon
+    /// must fit one batch.
     pub fn read(&self) -> Result<PhotonReadback> {
+        ensure!(
+            self.batches() == 1,
+            "reading back {} photons: their records take {} batches on '{}', and only the last is kept",
+            self.settings.photons,
+            self.batches(),
+            self.ctx.info.name
+        );
         let records = self.records.read_back(Access::ComputeWrite)?;
         let emitted = self.emitted.read_back(Access::ComputeWrite)?;
         let slots = self.settings.photons as usize * self.settings.max_bounces as usize;
@@ -547,11 +610,18 @@ pub fn trace_photons(
     settings: &PhotonSettings,
 ) -> Result<PhotonRun> {
     let tracer = PhotonTracer::new(ctx, gpu, scene, settings)?;
+    ensure!(
+        tracer.batches() == 1,
+        "{} photons do not fit one batch of records on '{}' ({} photons do): use fewer photons or bounces",
+        settings.photons,
+        ctx.info.name,
+        tracer.batch_photons
+    );
     let mut timer = GpuTimer::new(ctx, 2)?;
     ctx.submit_and_wait("photons", |cmd| {
         impostors.record(cmd, &mut timer, gpu);
         impostors.make_sampled(cmd);
-        tracer.record(cmd, &mut timer, gpu, impostors);
+        tracer.record(cmd, &mut timer, gpu, impostors, 0);
         Ok(())
     })?;
     Ok(PhotonRun {

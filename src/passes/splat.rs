@@ -88,8 +88,9 @@ impl Splat {
         })
     }
 
-    /// Splats the records of `photons` (readable by vertex shaders) onto the surfaces of `gbuffer` (readable
-    /// by fragment shaders) seen from `camera`; leaves both targets ColorAttachmentWrite.
+    /// Splats the records of batch `batch` of `photons` (readable by vertex shaders) onto the surfaces of
+    /// `gbuffer` (readable by fragment shaders) seen from `camera`; the first batch clears the targets, later
+    /// ones add to them. Leaves both targets ColorAttachmentWrite.
     pub fn record(
         &self,
         cmd: vk::CommandBuffer,
@@ -97,17 +98,16 @@ impl Splat {
         gbuffer: &GBuffer,
         photons: &PhotonTracer,
         camera: &Camera,
+        batch: u32,
     ) {
         timer.begin(cmd, "splat");
         let ctx = &self.ctx;
+        let before = match batch {
+            0 => Access::Undefined,
+            _ => Access::ColorAttachmentWrite,
+        };
         for image in [&self.indirect, &self.caustic] {
-            image_barrier(
-                ctx,
-                cmd,
-                image,
-                Access::Undefined,
-                Access::ColorAttachmentWrite,
-            );
+            image_barrier(ctx, cmd, image, before, Access::ColorAttachmentWrite);
         }
         let extent = vk::Extent2D {
             width: self.indirect.desc.width,
@@ -122,15 +122,13 @@ impl Splat {
             .storage_buffer(0, photons.records())
             .storage_image(1, gbuffer.position_depth.view)
             .storage_image(2, gbuffer.normal_roughness.view);
-        let colors = [
-            (self.indirect.view, [0.0; 4]),
-            (self.caustic.view, [0.0; 4]),
-        ];
+        let clear = (batch == 0).then_some([0.0; 4]);
+        let colors = [(self.indirect.view, clear), (self.caustic.view, clear)];
         unsafe {
             begin_rendering(ctx, cmd, extent, &colors, None);
             self.pipeline
                 .bind(cmd, &writes, bytemuck::bytes_of(&push), extent);
-            ctx.device.cmd_draw(cmd, 6 * photons.slots(), 1, 0, 0);
+            ctx.device.cmd_draw(cmd, 6 * photons.slots(batch), 1, 0, 0);
             ctx.device.cmd_end_rendering(cmd);
         }
         timer.end(cmd);

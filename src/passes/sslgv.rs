@@ -177,25 +177,40 @@ impl Sslgv {
         })
     }
 
-    /// Injects the caustic records of `photons` (ComputeRead-ready) seen in `gbuffer` (ComputeRead) from
-    /// `camera` and gathers them; leaves `irradiance` ComputeWrite.
-    pub fn record(
+    /// Injects the caustic records of batch `batch` of `photons` (ComputeRead-ready) seen in `gbuffer`
+    /// (ComputeRead) from `camera`; the first batch starts from an empty grid, later ones add to it. Call
+    /// [`Sslgv::gather`] after the last.
+    pub fn inject(
         &self,
         cmd: vk::CommandBuffer,
         timer: &mut GpuTimer,
         gbuffer: &GBuffer,
         photons: &PhotonTracer,
         camera: &Camera,
+        batch: u32,
     ) {
         let ctx = &self.ctx;
-        let (width, height) = (self.irradiance.desc.width, self.irradiance.desc.height);
-        let screen = ScreenCamera::new(camera, width, height);
+        let screen = ScreenCamera::new(
+            camera,
+            self.irradiance.desc.width,
+            self.irradiance.desc.height,
+        );
         timer.begin(cmd, "sslgv inject");
         let fixed = &self.flux_fixed;
-        fixed.record_zero(cmd, Access::ComputeReadWrite);
+        if batch == 0 {
+            fixed.record_zero(cmd, Access::ComputeReadWrite);
+        } else {
+            buffer_barrier(
+                ctx,
+                cmd,
+                fixed,
+                Access::ComputeReadWrite,
+                Access::ComputeReadWrite,
+            );
+        }
         let push = InjectPush {
             camera: screen,
-            slots: photons.slots(),
+            slots: photons.slots(batch),
             scale: self.scale,
             // Within a few pixels' footprint of where the camera sees the surface.
             tolerance: 1e-3 * self.scene_radius,
@@ -215,7 +230,21 @@ impl Sslgv {
             push.slots,
         );
         timer.end(cmd);
+    }
 
+    /// Gathers what [`Sslgv::inject`] put in the grid over the surfaces of `gbuffer` (ComputeRead) seen from
+    /// `camera`; leaves `irradiance` ComputeWrite.
+    pub fn gather(
+        &self,
+        cmd: vk::CommandBuffer,
+        timer: &mut GpuTimer,
+        gbuffer: &GBuffer,
+        camera: &Camera,
+    ) {
+        let ctx = &self.ctx;
+        let (width, height) = (self.irradiance.desc.width, self.irradiance.desc.height);
+        let screen = ScreenCamera::new(camera, width, height);
+        let fixed = &self.flux_fixed;
         timer.begin(cmd, "sslgv gather");
         buffer_barrier(
             ctx,

@@ -435,12 +435,13 @@ impl GraphicsPipeline {
     }
 }
 
-/// Begins dynamic rendering into `colors` (each cleared to its value) and `depth` (cleared to 1, not stored).
+/// Begins dynamic rendering into `colors` (each cleared to its value, or kept as it is with `None`) and
+/// `depth` (cleared to 1, not stored).
 pub fn begin_rendering(
     ctx: &Context,
     cmd: vk::CommandBuffer,
     extent: vk::Extent2D,
-    colors: &[(vk::ImageView, [f32; 4])],
+    colors: &[(vk::ImageView, Option<[f32; 4]>)],
     depth: Option<vk::ImageView>,
 ) {
     let color_attachments: Vec<_> = colors
@@ -449,10 +450,15 @@ pub fn begin_rendering(
             vk::RenderingAttachmentInfo::default()
                 .image_view(view)
                 .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
-                .load_op(vk::AttachmentLoadOp::CLEAR)
+                .load_op(match clear {
+                    Some(_) => vk::AttachmentLoadOp::CLEAR,
+                    None => vk::AttachmentLoadOp::LOAD,
+                })
                 .store_op(vk::AttachmentStoreOp::STORE)
                 .clear_value(vk::ClearValue {
-                    color: vk::ClearColorValue { float32: clear },
+                    color: vk::ClearColorValue {
+                        float32: clear.unwrap_or_default(),
+                    },
                 })
         })
         .collect();

@@ -87,7 +87,8 @@ impl GpuTimer {
         self.ctx.end_label(cmd);
     }
 
-    /// Times of every scope, after the submission that recorded them has completed; resets for the next one.
+    /// Times of every scope, after the submission that recorded them has completed (scopes of one name added
+    /// up); resets for the next one.
     pub fn results(&mut self) -> Result<Vec<PassTiming>> {
         let count = self.names.len() as u32 * 2;
         let mut ticks = vec![0u64; count as usize];
@@ -106,20 +107,18 @@ impl GpuTimer {
             }
         }
         let period_ns = self.ctx.limits.timestamp_period as f64;
-        let timings = self
-            .names
-            .drain(..)
-            .enumerate()
-            .map(|(i, pass)| {
-                let (start, end) = (ticks[2 * i] & mask, ticks[2 * i + 1] & mask);
-                // Masked counters may wrap once within a frame.
-                let delta = end.wrapping_sub(start) & mask;
-                PassTiming {
-                    pass,
-                    ms: (mask != 0).then_some(delta as f64 * period_ns * 1e-6),
-                }
-            })
-            .collect();
+        // Scopes of the same name (a pass run once per photon batch) are added up, in order of first use.
+        let mut timings: Vec<PassTiming> = Vec::new();
+        for (i, pass) in self.names.drain(..).enumerate() {
+            let (start, end) = (ticks[2 * i] & mask, ticks[2 * i + 1] & mask);
+            // Masked counters may wrap once within a frame.
+            let delta = end.wrapping_sub(start) & mask;
+            let ms = (mask != 0).then_some(delta as f64 * period_ns * 1e-6);
+            match timings.iter_mut().find(|t| t.pass == pass) {
+                Some(t) => t.ms = t.ms.zip(ms).map(|(a, b)| a + b),
+                None => timings.push(PassTiming { pass, ms }),
+            }
+        }
         Ok(timings)
     }
 }
