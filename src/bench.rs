@@ -4,7 +4,7 @@
 //! decides it, or a given EXR). Each run is paired with the path tracer at equal GPU time, the naive
 //! alternative.
 
-use crate::frame::{frame_bytes, FrameSettings, Gather, GiSettings, Renderer};
+use crate::frame::{frame_bytes, FrameSettings, Gather, GiSettings, ProbePlan, Renderer};
 use crate::metrics::{compare, flip_ldr, Metrics};
 use crate::output::{read_exr, write_exr, Image};
 use crate::passes::lgv::{LgvGrid, LgvSettings};
@@ -30,8 +30,13 @@ pub struct Sweep {
     pub lgv_iterations: Vec<Option<u32>>,
     /// SSLGV gathering radius (share of the scene's radius), where the scene gets the SSLGV.
     pub sslgv_radii: Vec<f32>,
+    /// Whether the caustic passes (SSLGV, specular) run: `None` as the scene analysis decides
+    /// ([`GiSettings::caustic_passes`]).
+    pub caustics: Vec<Option<bool>>,
     pub impostor_resolutions: Vec<u32>,
-    pub probes: Vec<usize>,
+    /// Scene probes: exactly this many, or `None`: placed automatically as `render` does
+    /// ([`ProbePlan::default`]: until 99% of the surface is seen, at most 8).
+    pub probes: Vec<Option<usize>>,
 }
 
 /// One setting of a [`Sweep`], at one image size.
@@ -42,6 +47,8 @@ pub struct RunSettings {
     pub photons: u32,
     pub tracer: &'static str,
     pub gather: &'static str,
+    /// The SSLGV (with the LGV) and the specular pass run.
+    pub caustic_passes: bool,
     /// The LGV's resolution and propagation steps (`None`, and left out of the JSON, with splat).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub lgv_resolution: Option<u32>,
@@ -51,7 +58,9 @@ pub struct RunSettings {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub sslgv_radius: Option<f32>,
     pub impostor_resolution: u32,
-    pub probes: usize,
+    /// Scene probes asked for (`None`, left out: automatic placement; [`Run::impostor_cubes`] says how many).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub probes: Option<usize>,
 }
 
 /// What a run measured.
@@ -59,6 +68,8 @@ pub struct RunSettings {
 pub struct Run {
     pub settings: RunSettings,
     pub passes: Vec<PassTiming>,
+    /// Impostor cubes the photons were traced against: the lights', one per refracting body, the scene probes.
+    pub impostor_cubes: u32,
     /// Sum of the passes' GPU ms.
     pub frame_ms: f64,
     /// The frame's GPU memory estimate (bytes).
@@ -73,7 +84,7 @@ pub struct Run {
 pub struct Errors {
     pub total: Metrics,
     pub flip: f64,
-    /// (layer, metrics) for `direct` and `indirect` when the reference has them.
+    /// (layer, metrics) for `direct`, `indirect` and `caustics` when the reference has them.
     pub layers: Vec<(String, Metrics)>,
 }
 
@@ -141,14 +152,20 @@ fn reference(
     }
 }
 
-/// Errors of `image` against `reference`: the full image, and the layers both have.
+/// Errors of `image` against `reference`: the full image, and the layers both have where the reference's holds
+/// some light (a scene without caustics has nothing to measure them against).
 fn errors(image: &Image, reference: &Image) -> Result<Errors> {
     let (ours, theirs) = (image.rgb("")?, reference.rgb("")?);
-    let layers = ["direct", "indirect"]
-        .iter()
-        .filter(|l| image.layer(l).is_some() && reference.layer(l).is_some())
-        .map(|l| Ok((l.to_string(), compare(&image.rgb(l)?, &reference.rgb(l)?)?)))
-        .collect::<Result<Vec<_>>>()?;
+    let mut layers = Vec::new();
+    for layer in ["direct", "indirect", "caustics"] {
+        if image.layer(layer).is_none() || reference.layer(layer).is_none() {
+            continue;
+        }
+        let m = compare(&image.rgb(layer)?, &reference.rgb(layer)?)?;
+        if m.mean_luminance_reference > 0.0 {
+            layers.push((layer.to_string(), m));
+        }
+    }
     Ok(Errors {
         total: compare(&ours, &theirs)?,
         flip: flip_ldr(&ours, &theirs, image.width, image.height)?,
@@ -158,11 +175,11 @@ fn errors(image: &Image, reference: &Image) -> Result<Errors> {
 
 impl Sweep {
     /// The runs on `scene` at a `width` x `height` image. Settings a run does not use (the LGV's with splat,
-    /// the SSLGV's where the scene gets none) are not swept there.
+    /// the SSLGV radius where no SSLGV runs) are not swept there, and a setting that changes nothing (`--caustics
+    /// on` where the analysis turns them on anyway) gives no second run.
     pub fn runs(&self, scene: &Scene, width: u32, height: u32) -> Result<Vec<RunSettings>> {
-        let sslgv = GiSettings::default().runs_caustic_passes(scene);
-        // (resolution, steps, radius) of the LGV runs, and of the splat runs.
-        let mut lgv = Vec::new();
+        // (resolution, steps) of the LGV runs.
+        let mut grids = Vec::new();
         for &resolution in &self.lgv_resolutions {
             let grid = LgvGrid::over(&scene.bounds, resolution)?;
             for &iterations in &self.lgv_iterations {
@@ -172,36 +189,54 @@ impl Sweep {
                     ..LgvSettings::default()
                 }
                 .steps(&grid);
-                for &radius in &self.sslgv_radii {
-                    lgv.push((Some(resolution), Some(steps), sslgv.then_some(radius)));
-                }
+                grids.push((resolution, steps));
             }
         }
-        lgv.dedup();
-        let splat = [(None, None, None)];
-        let mut runs = Vec::new();
+        let mut runs: Vec<RunSettings> = Vec::new();
         for &photons in &self.photons {
             for &tracer in &self.tracers {
-                for &gather in &self.gathers {
-                    let (gather_name, gatherer_settings) = match gather {
-                        Gather::Lgv => ("lgv", lgv.as_slice()),
-                        Gather::Splat => ("splat", splat.as_slice()),
-                    };
-                    for &(lgv_resolution, lgv_iterations, sslgv_radius) in gatherer_settings {
-                        for &impostor_resolution in &self.impostor_resolutions {
-                            for &probes in &self.probes {
-                                runs.push(RunSettings {
-                                    width,
-                                    height,
-                                    photons,
-                                    tracer: tracer.name(),
-                                    gather: gather_name,
-                                    lgv_resolution,
-                                    lgv_iterations,
-                                    sslgv_radius,
-                                    impostor_resolution,
-                                    probes,
-                                });
+                for &caustics in &self.caustics {
+                    let caustic_passes = GiSettings {
+                        caustic_passes: caustics,
+                        ..GiSettings::default()
+                    }
+                    .runs_caustic_passes(scene);
+                    for &gather in &self.gathers {
+                        // (LGV resolution, steps, SSLGV radius) of this gatherer.
+                        let gatherer: Vec<_> = match gather {
+                            Gather::Splat => vec![(None, None, None)],
+                            Gather::Lgv => grids
+                                .iter()
+                                .flat_map(|&(res, steps)| {
+                                    self.sslgv_radii.iter().map(move |&r| {
+                                        (Some(res), Some(steps), caustic_passes.then_some(r))
+                                    })
+                                })
+                                .collect(),
+                        };
+                        for (lgv_resolution, lgv_iterations, sslgv_radius) in gatherer {
+                            for &impostor_resolution in &self.impostor_resolutions {
+                                for &probes in &self.probes {
+                                    let run = RunSettings {
+                                        width,
+                                        height,
+                                        photons,
+                                        tracer: tracer.name(),
+                                        gather: match gather {
+                                            Gather::Lgv => "lgv",
+                                            Gather::Splat => "splat",
+                                        },
+                                        caustic_passes,
+                                        lgv_resolution,
+                                        lgv_iterations,
+                                        sslgv_radius,
+                                        impostor_resolution,
+                                        probes,
+                                    };
+                                    if !runs.iter().any(|r| r.same(&run)) {
+                                        runs.push(run);
+                                    }
+                                }
                             }
                         }
                     }
@@ -209,6 +244,13 @@ impl Sweep {
             }
         }
         Ok(runs)
+    }
+}
+
+impl RunSettings {
+    /// Whether both render the same frame.
+    fn same(&self, other: &RunSettings) -> bool {
+        format!("{self:?}") == format!("{other:?}")
     }
 }
 
@@ -239,12 +281,16 @@ fn frame_settings(base: &FrameSettings, run: &RunSettings) -> Result<FrameSettin
             radius: run.sslgv_radius.unwrap_or(SslgvSettings::default().radius),
             ..SslgvSettings::default()
         },
+        caustic_passes: Some(run.caustic_passes),
         impostor_resolution: run.impostor_resolution,
         // Exactly `probes` scene probes: a coverage target above 1 never stops the placement early.
-        probes: crate::frame::ProbePlan {
-            extra: run.probes,
-            coverage: 1.01,
-            ..Default::default()
+        probes: match run.probes {
+            Some(extra) => ProbePlan {
+                extra,
+                coverage: 1.01,
+                ..ProbePlan::default()
+            },
+            None => ProbePlan::default(),
         },
         ..base.gi.clone().unwrap_or_default()
     };
@@ -313,6 +359,7 @@ pub fn bench(
         let theirs = reference.rgb("")?;
         let result = Run {
             settings: run,
+            impostor_cubes: renderer.impostor_cubes().unwrap_or(0),
             frame_ms,
             memory_bytes: frame_bytes(scene, &settings, ctx.limits.max_storage_buffer_range as u64),
             error: errors(&frame.image, &reference)?,
@@ -333,31 +380,35 @@ pub fn bench(
 /// A markdown table of `runs`: settings, frame ms, memory, errors, and the equal-time path tracer's.
 pub fn markdown(scene: &str, device: &str, runs: &[Run]) -> String {
     let mut s = format!(
-        "### {scene}\n\ndevice: {device}\n\n| size | photons | tracer | gather | lgv res | lgv steps | sslgv radius | \
-         impostor res | probes | frame ms | MiB | relMSE | SMAPE | FLIP | indirect relMSE | PT spp (equal time) | \
-         PT relMSE | PT FLIP |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
+        "### {scene}\n\ndevice: {device}\n\n| size | photons | tracer | gather | caustic passes | lgv res | lgv steps | \
+         sslgv radius | impostor res | probes | cubes | frame ms | MiB | relMSE | SMAPE | FLIP | indirect relMSE | \
+         caustics relMSE | PT spp (equal time) | PT relMSE | PT FLIP |\n|{}\n",
+        "---|".repeat(21)
     );
     for r in runs {
         let st = &r.settings;
-        let indirect = r
-            .error
-            .layers
-            .iter()
-            .find(|(l, _)| l == "indirect")
-            .map_or("-".to_string(), |(_, m)| format!("{:.4}", m.rel_mse));
+        let [indirect, caustics] = ["indirect", "caustics"].map(|layer| {
+            r.error
+                .layers
+                .iter()
+                .find(|(l, _)| l == layer)
+                .map_or("-".to_string(), |(_, m)| format!("{:.4}", m.rel_mse))
+        });
         s += &format!(
-            "| {}x{} | {} | {} | {} | {} | {} | {} | {} | {} | {:.1} | {:.0} | {:.4} | {:.4} | {:.3} | {indirect} | {} | \
+            "| {}x{} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.1} | {:.0} | {:.4} | {:.4} | {:.3} | {indirect} | {caustics} | {} | \
              {:.4} | {:.3} |\n",
             st.width,
             st.height,
             st.photons,
             st.tracer,
             st.gather,
+            if st.caustic_passes { "yes" } else { "no" },
             or_dash(st.lgv_resolution),
             or_dash(st.lgv_iterations),
             or_dash(st.sslgv_radius),
             st.impostor_resolution,
-            st.probes,
+            st.probes.map_or("auto".to_string(), |p| p.to_string()),
+            r.impostor_cubes,
             r.frame_ms,
             r.memory_bytes as f64 / (1u64 << 20) as f64,
             r.error.total.rel_mse,
@@ -502,8 +553,9 @@ mod tests {
             lgv_resolutions: vec![16],
             lgv_iterations: vec![None, Some(4)],
             sslgv_radii: vec![0.01, 0.02],
+            caustics: vec![None],
             impostor_resolutions: vec![64, 128],
-            probes: vec![4],
+            probes: vec![Some(4)],
         }
     }
 
@@ -532,6 +584,22 @@ mod tests {
             (runs[4].lgv_iterations, runs[4].sslgv_radius),
             (Some(4), Some(0.01))
         );
+        // Forcing the caustic passes on where the analysis runs them anyway adds nothing; forcing them off
+        // adds the runs without (splat's too: it has no SSLGV, but the specular pass goes).
+        let forced = |caustics| {
+            let sweep = Sweep {
+                caustics,
+                ..sweep()
+            };
+            sweep.runs(&scene, 8, 4).unwrap()
+        };
+        assert_eq!(forced(vec![None, Some(true)]).len(), runs.len());
+        let off = forced(vec![None, Some(false)]);
+        assert_eq!(off.len(), 2 * 2 * (5 + 3) * 2);
+        assert!(off
+            .iter()
+            .filter(|r| !r.caustic_passes)
+            .all(|r| r.sslgv_radius.is_none()));
     }
 
     fn run(ms: f64, rel_mse: f64) -> Run {
@@ -551,12 +619,14 @@ mod tests {
                 lgv_resolutions: vec![1],
                 lgv_iterations: vec![None],
                 sslgv_radii: vec![0.02],
+                caustics: vec![None],
                 impostor_resolutions: vec![1],
-                probes: vec![1],
+                probes: vec![Some(1)],
             }
             .runs(&crate::scene::load_default().unwrap(), 1, 1)
             .unwrap()[0],
             passes: Vec::new(),
+            impostor_cubes: 1,
             frame_ms: ms,
             memory_bytes: 0,
             error: Errors {

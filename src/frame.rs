@@ -280,6 +280,11 @@ impl Renderer {
         })
     }
 
+    /// Impostor cubes the photons are traced against (`None` without global illumination).
+    pub fn impostor_cubes(&self) -> Option<u32> {
+        self.gi.as_ref().map(|gi| gi.impostors.cube_count())
+    }
+
     /// Renders one frame from `camera` and reads back its radiance and AOVs.
     pub fn render(&mut self, camera: &Camera) -> Result<FrameResult> {
         let ctx = self.ctx.clone();

@@ -87,17 +87,24 @@ struct BenchArgs {
     #[arg(long, value_delimiter = ',', default_value = "32")]
     lgv_res: Vec<u32>,
     /// Swept: LGV propagation steps, or "auto" (the grid's cells along its longest side).
-    #[arg(long, value_delimiter = ',', default_value = "auto", value_parser = parse_steps)]
+    #[arg(long, value_delimiter = ',', default_value = "auto", value_parser = parse_or_auto::<u32>)]
     lgv_iterations: Vec<Option<u32>>,
     /// Swept: SSLGV gathering radius, as a share of the scene's radius (scenes with mirrors or glass only).
     #[arg(long, value_delimiter = ',', default_value = "0.02")]
     sslgv_radius: Vec<f32>,
+    /// Swept: the caustic passes (SSLGV, specular): as the scene analysis decides (auto), or forced on or off.
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "auto")]
+    caustics: Vec<CausticsArg>,
     /// Swept: impostor texels per cube face side.
     #[arg(long, value_delimiter = ',', default_value = "128")]
     impostor_res: Vec<u32>,
-    /// Swept: scene probes placed (exactly this many, besides the lights' cubes and one per refracting body).
-    #[arg(long, value_delimiter = ',', default_value = "8")]
-    probes: Vec<usize>,
+    /// Swept: scene probes placed (exactly this many, besides the lights' cubes and one per refracting body), or
+    /// "auto" (as render places them: until 99% of the surface is seen, at most 8).
+    #[arg(long, value_delimiter = ',', default_value = "8", value_parser = parse_or_auto::<usize>)]
+    probes: Vec<Option<usize>>,
+    /// Where references are cached [default: OUT/cache].
+    #[arg(long)]
+    cache: Option<PathBuf>,
     /// Output folder: SCENE.json, SCENE.md (table), SCENE.svg (relMSE against ms, log-log, with the Pareto
     /// front) per scene, cache/ for references.
     #[arg(long, default_value = "out/bench")]
@@ -363,6 +370,17 @@ enum CausticsArg {
     Off,
 }
 
+impl CausticsArg {
+    /// [`GiSettings::caustic_passes`]: `None` leaves it to the scene analysis.
+    fn forced(self) -> Option<bool> {
+        match self {
+            CausticsArg::Auto => None,
+            CausticsArg::On => Some(true),
+            CausticsArg::Off => Some(false),
+        }
+    }
+}
+
 /// How indirect light is gathered, or not at all.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 enum GatherArg {
@@ -404,11 +422,7 @@ impl RenderArgs {
                     iterations: self.sslgv_iterations,
                     radius: self.sslgv_radius,
                 },
-                caustic_passes: match self.caustics {
-                    CausticsArg::Auto => None,
-                    CausticsArg::On => Some(true),
-                    CausticsArg::Off => Some(false),
-                },
+                caustic_passes: self.caustics.forced(),
             }),
             ..preset
         }
@@ -603,7 +617,8 @@ fn render(args: &RenderArgs) -> Result<()> {
     let (scene, camera) = scene_and_camera(&args.scene)?;
     let ctx = context(&args.gpu)?;
     let settings = args.frame_settings();
-    eprint!("{}", analyse(&scene, &settings)?.describe());
+    let binding = ctx.limits.max_storage_buffer_range as u64;
+    eprint!("{}", analyse(&scene, &settings, Some(binding))?.describe());
     let mut renderer = Renderer::new(&ctx, &scene, &settings)?;
     let frame = renderer.render(&camera)?;
     args.image.write(&frame.image)?;
@@ -742,14 +757,14 @@ fn parse_size(s: &str) -> Result<(u32, u32), String> {
     Ok((parse(w)?, parse(h)?))
 }
 
-/// A bench's propagation steps: a count, or "auto".
-fn parse_steps(s: &str) -> Result<Option<u32>, String> {
+/// A count, or "auto" (`None`).
+fn parse_or_auto<T: std::str::FromStr>(s: &str) -> Result<Option<T>, String> {
     match s {
         "auto" => Ok(None),
         _ => s
             .parse()
             .map(Some)
-            .map_err(|_| format!("'{s}' is neither a step count nor 'auto'")),
+            .map_err(|_| format!("'{s}' is neither a count nor 'auto'")),
     }
 }
 
@@ -766,6 +781,7 @@ fn bench(args: &BenchArgs) -> Result<()> {
         lgv_resolutions: args.lgv_res.clone(),
         lgv_iterations: args.lgv_iterations.clone(),
         sslgv_radii: args.sslgv_radius.clone(),
+        caustics: args.caustics.iter().map(|c| c.forced()).collect(),
         impostor_resolutions: args.impostor_res.clone(),
         probes: args.probes.clone(),
     };
@@ -773,7 +789,7 @@ fn bench(args: &BenchArgs) -> Result<()> {
         Some(path) => ReferenceSource::File(path.clone()),
         None => ReferenceSource::PathTraced {
             spp: args.reference_spp,
-            cache: args.out.join("cache"),
+            cache: args.cache.clone().unwrap_or_else(|| args.out.join("cache")),
         },
     };
     let scenes: Vec<Option<PathBuf>> = if args.scenes.is_empty() {
@@ -904,7 +920,7 @@ fn info(args: &InfoArgs) -> Result<()> {
     if !scene.lights.is_empty() || scene.emissive_triangle_count() > 0 {
         println!("with render's defaults (--quality interactive):");
         let settings = Quality::Interactive.settings(512, 512);
-        for line in analyse(&scene, &settings)?.describe().lines() {
+        for line in analyse(&scene, &settings, None)?.describe().lines() {
             println!("  {line}");
         }
     }

@@ -66,12 +66,19 @@ pub struct Analysis {
     pub lgv: Option<LgvGrid>,
     /// Photons per source: each punctual light by name, then "emissive surfaces".
     pub photons: Vec<(String, u32)>,
-    /// Bytes of the photon records.
+    /// Bytes of the photon records, over all batches.
     pub record_bytes: u64,
+    /// Batches the photons are traced in, on a device binding `binding_bytes` per storage buffer
+    /// ([`PhotonSettings::batches`]; `None` when not asked for a device).
+    pub batches: Option<u32>,
 }
 
-/// Analyses `scene` for `settings`.
-pub fn analyse(scene: &Scene, settings: &FrameSettings) -> Result<Analysis> {
+/// Analyses `scene` for `settings`, on a device that binds at most `binding_bytes` per storage buffer if given.
+pub fn analyse(
+    scene: &Scene,
+    settings: &FrameSettings,
+    binding_bytes: Option<u64>,
+) -> Result<Analysis> {
     let caustics = settings
         .gi
         .as_ref()
@@ -96,11 +103,17 @@ pub fn analyse(scene: &Scene, settings: &FrameSettings) -> Result<Analysis> {
         }
         None => (None, Vec::new(), 0),
     };
+    let batches = settings
+        .gi
+        .as_ref()
+        .zip(binding_bytes)
+        .map(|(gi, bytes)| gi.photons.batches(bytes));
     Ok(Analysis {
         caustics,
         lgv,
         photons,
         record_bytes,
+        batches,
     })
 }
 
@@ -135,9 +148,13 @@ impl Analysis {
                 .iter()
                 .map(|(n, c)| format!("{n}: {c}"))
                 .collect();
+            let batches = match self.batches {
+                Some(n) if n > 1 => format!(" in {n} batches"),
+                _ => String::new(),
+            };
             let _ = writeln!(
                 s,
-                "photons by power: {}; records {:.1} MiB",
+                "photons by power: {}; records {:.1} MiB{batches}",
                 list.join(", "),
                 self.record_bytes as f64 / (1u64 << 20) as f64
             );
@@ -154,12 +171,21 @@ mod tests {
     #[test]
     fn the_default_scene_gets_no_caustic_passes_and_its_photons_by_power() {
         let scene = load_default().unwrap();
-        let a = analyse(&scene, &Quality::Interactive.settings(64, 64)).unwrap();
+        let a = analyse(&scene, &Quality::Interactive.settings(64, 64), None).unwrap();
         assert!(!a.caustics);
         assert_eq!(a.photons.len(), 1);
         assert_eq!(a.photons[0].1, 1 << 16);
         assert_eq!(a.record_bytes, (1u64 << 16) * 8 * 64);
         assert!(a.describe().contains("no SSLGV"));
+        // On a device binding 8 MiB per buffer: 16384 photons of 8 records per batch.
+        let a = analyse(
+            &scene,
+            &Quality::Interactive.settings(64, 64),
+            Some(8 << 20),
+        )
+        .unwrap();
+        assert_eq!(a.batches, Some(4));
+        assert!(a.describe().contains("records 32.0 MiB in 4 batches"));
     }
 
     #[test]
@@ -173,8 +199,8 @@ mod tests {
         large.bounds.max *= 2.0;
         let settings = Quality::Draft.settings(32, 32);
         let (a, b) = (
-            analyse(&scene, &settings).unwrap().lgv.unwrap(),
-            analyse(&large, &settings).unwrap().lgv.unwrap(),
+            analyse(&scene, &settings, None).unwrap().lgv.unwrap(),
+            analyse(&large, &settings, None).unwrap().lgv.unwrap(),
         );
         assert_eq!(a.dims(), b.dims());
         assert!((b.cell_size() / a.cell_size() - 2.0).abs() < 1e-5);
