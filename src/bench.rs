@@ -34,7 +34,8 @@ pub struct Sweep {
     /// ([`GiSettings::caustic_passes`]).
     pub caustics: Vec<Option<bool>>,
     pub impostor_resolutions: Vec<u32>,
-    /// Scene probes: exactly this many, or `None`: placed automatically as `render` does
+    /// Scene probes: this many (fewer where no candidate adds coverage), or `None`: placed automatically as
+    /// `render` does
     /// ([`ProbePlan::default`]: until 99% of the surface is seen, at most 8).
     pub probes: Vec<Option<usize>>,
 }
@@ -283,7 +284,7 @@ fn frame_settings(base: &FrameSettings, run: &RunSettings) -> Result<FrameSettin
         },
         caustic_passes: Some(run.caustic_passes),
         impostor_resolution: run.impostor_resolution,
-        // Exactly `probes` scene probes: a coverage target above 1 never stops the placement early.
+        // `probes` scene probes: a coverage target above 1 stops the placement only where nothing adds coverage.
         probes: match run.probes {
             Some(extra) => ProbePlan {
                 extra,
@@ -300,7 +301,15 @@ fn frame_settings(base: &FrameSettings, run: &RunSettings) -> Result<FrameSettin
     })
 }
 
-/// Runs the sweep on one scene from `camera` at `base`'s image size; `progress` is called after every run.
+/// The median of `values` (the mean of the middle two for an even count); `None` for none.
+fn median(values: &mut [f64]) -> Option<f64> {
+    values.sort_by(f64::total_cmp);
+    let n = values.len();
+    (n > 0).then(|| 0.5 * (values[(n - 1) / 2] + values[n / 2]))
+}
+
+/// Runs the sweep on one scene from `camera` at `base`'s image size, timing each run's passes as their medians
+/// over `timed_frames` frames after a warm-up frame; `progress` is called after every run.
 #[allow(clippy::too_many_arguments)]
 pub fn bench(
     ctx: &Arc<Context>,
@@ -310,8 +319,10 @@ pub fn bench(
     base: &FrameSettings,
     sweep: &Sweep,
     source: &ReferenceSource,
+    timed_frames: u32,
     mut progress: impl FnMut(&Run),
 ) -> Result<Vec<Run>> {
+    ensure!(timed_frames > 0, "a bench times at least one frame");
     let gpu = SceneGpu::upload(ctx, scene)?;
     let size = (base.width, base.height);
     let reference = reference(ctx, &gpu, scene_key, camera, size, source)?;
@@ -338,7 +349,21 @@ pub fn bench(
         let settings = frame_settings(base, &run)?;
         let mut renderer = Renderer::new(ctx, scene, &settings)?;
         renderer.render(camera)?;
-        let frame = renderer.render(camera)?;
+        let mut frame = renderer.render(camera)?;
+        // Frames render bit-identically; their timings vary (a CPU device shares its cores): each pass's
+        // median over the timed frames.
+        let mut samples: Vec<Vec<f64>> = frame.timings.iter().map(|_| Vec::new()).collect();
+        for i in 0..timed_frames {
+            if i > 0 {
+                frame = renderer.render(camera)?;
+            }
+            for (sample, t) in samples.iter_mut().zip(&frame.timings) {
+                sample.extend(t.ms);
+            }
+        }
+        for (t, sample) in frame.timings.iter_mut().zip(&mut samples) {
+            t.ms = median(sample);
+        }
         let frame_ms: f64 = frame.timings.iter().filter_map(|t| t.ms).sum();
         let spp = if ms_per_spp.is_finite() && ms_per_spp > 0.0 {
             ((frame_ms / ms_per_spp).floor() as u32).max(1)
@@ -657,6 +682,13 @@ mod tests {
             .map(|r| (r.frame_ms, r.error.total.rel_mse))
             .collect();
         assert_eq!(front, [(5.0, 0.9), (10.0, 0.5), (30.0, 0.2)]);
+    }
+
+    #[test]
+    fn median_of_odd_and_even_counts() {
+        assert_eq!(median(&mut [3.0, 1.0, 2.0]), Some(2.0));
+        assert_eq!(median(&mut [4.0, 1.0, 3.0, 2.0]), Some(2.5));
+        assert_eq!(median(&mut []), None);
     }
 
     #[test]

@@ -98,10 +98,13 @@ struct BenchArgs {
     /// Swept: impostor texels per cube face side.
     #[arg(long, value_delimiter = ',', default_value = "128")]
     impostor_res: Vec<u32>,
-    /// Swept: scene probes placed (exactly this many, besides the lights' cubes and one per refracting body), or
-    /// "auto" (as render places them: until 99% of the surface is seen, at most 8).
+    /// Swept: scene probes placed besides the lights' cubes and one per refracting body: this many (fewer where
+    /// no candidate adds coverage), or "auto" (as render places them: until 99% of the surface is seen, at most 8).
     #[arg(long, value_delimiter = ',', default_value = "8", value_parser = parse_or_auto::<usize>)]
     probes: Vec<Option<usize>>,
+    /// Frames timed per run after a warm-up frame: each pass's median is reported.
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=100))]
+    frames: u32,
     /// Where references are cached [default: OUT/cache].
     #[arg(long)]
     cache: Option<PathBuf>,
@@ -840,6 +843,7 @@ fn bench(args: &BenchArgs) -> Result<()> {
                 &base,
                 &sweep,
                 &source,
+                args.frames,
                 |_| bar.inc(1),
             )?);
         }
