@@ -17,7 +17,8 @@ scenes=../shared/scenes
     --photons 4096,16384,65536,262144 --tracer fan,yao2010,exact --gather lgv,splat --reference-spp 1024 \
     --out out/bench "$@"
 "$bin" bench "$scenes/zdm2-Sauerbraten-Godot/zdm2.glb" --sun=-0.3,-1,-0.2:3 --photons 65536 \
-    --tracer fan,yao2010 --gather lgv --probes 2,4,8,16 --reference-spp 256 --cache out/bench/cache --out out/bench/probes "$@"
+    --tracer fan,yao2010 --gather lgv --probes 2,4,8,16 --reference-spp 256 --cache out/bench/cache \
+    --out out/bench/probes "$@"
 # Scaling with pixels (Point, 65536 photons) and with triangles (every shared scene, 65536 photons, 128x128;
 # the references only need to exist: 64 spp).
 "$bin" bench "$scenes/CornellBox-Point/CornellBox-Point.gltf" --photons 65536 --tracer fan --gather lgv,splat \
