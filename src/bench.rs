@@ -73,8 +73,10 @@ pub struct Run {
     pub impostor_cubes: u32,
     /// Sum of the passes' GPU ms.
     pub frame_ms: f64,
-    /// The frame's GPU memory estimate (bytes).
+    /// GPU memory the renderer allocated (bytes: its buffers and images, the scene's included).
     pub memory_bytes: u64,
+    /// The estimate checked against the device before anything is allocated ([`frame_bytes`]).
+    pub memory_estimate_bytes: u64,
     /// Error of the full image, and per AOV where the reference has the layer.
     pub error: Errors,
     /// The path tracer given the same GPU time.
@@ -347,8 +349,10 @@ pub fn bench(
     let mut runs = Vec::new();
     for run in sweep.runs(scene, size.0, size.1)? {
         let settings = frame_settings(base, &run)?;
+        let before = ctx.allocated_bytes();
         let mut renderer = Renderer::new(ctx, scene, &settings)?;
         renderer.render(camera)?;
+        let memory_bytes = ctx.allocated_bytes().saturating_sub(before);
         let mut frame = renderer.render(camera)?;
         // Frames render bit-identically; their timings vary (a CPU device shares its cores): each pass's
         // median over the timed frames.
@@ -386,7 +390,12 @@ pub fn bench(
             settings: run,
             impostor_cubes: renderer.impostor_cubes().unwrap_or(0),
             frame_ms,
-            memory_bytes: frame_bytes(scene, &settings, ctx.limits.max_storage_buffer_range as u64),
+            memory_bytes,
+            memory_estimate_bytes: frame_bytes(
+                scene,
+                &settings,
+                ctx.limits.max_storage_buffer_range as u64,
+            ),
             error: errors(&frame.image, &reference)?,
             equal_time: EqualTime {
                 spp,
@@ -406,9 +415,9 @@ pub fn bench(
 pub fn markdown(scene: &str, device: &str, runs: &[Run]) -> String {
     let mut s = format!(
         "### {scene}\n\ndevice: {device}\n\n| size | photons | tracer | gather | caustic passes | lgv res | lgv steps | \
-         sslgv radius | impostor res | probes | cubes | frame ms | MiB | relMSE | SMAPE | FLIP | indirect relMSE | \
+         sslgv radius | impostor res | probes | cubes | frame ms | MiB | MiB estimate | relMSE | SMAPE | FLIP | indirect relMSE | \
          caustics relMSE | PT spp (equal time) | PT relMSE | PT FLIP |\n|{}\n",
-        "---|".repeat(21)
+        "---|".repeat(22)
     );
     for r in runs {
         let st = &r.settings;
@@ -420,7 +429,7 @@ pub fn markdown(scene: &str, device: &str, runs: &[Run]) -> String {
                 .map_or("-".to_string(), |(_, m)| format!("{:.4}", m.rel_mse))
         });
         s += &format!(
-            "| {}x{} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.1} | {:.0} | {:.4} | {:.4} | {:.3} | {indirect} | {caustics} | {} | \
+            "| {}x{} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.1} | {:.0} | {:.0} | {:.4} | {:.4} | {:.3} | {indirect} | {caustics} | {} | \
              {:.4} | {:.3} |\n",
             st.width,
             st.height,
@@ -436,6 +445,7 @@ pub fn markdown(scene: &str, device: &str, runs: &[Run]) -> String {
             r.impostor_cubes,
             r.frame_ms,
             r.memory_bytes as f64 / (1u64 << 20) as f64,
+            r.memory_estimate_bytes as f64 / (1u64 << 20) as f64,
             r.error.total.rel_mse,
             r.error.total.smape,
             r.error.flip,
@@ -654,6 +664,7 @@ mod tests {
             impostor_cubes: 1,
             frame_ms: ms,
             memory_bytes: 0,
+            memory_estimate_bytes: 0,
             error: Errors {
                 total: metrics,
                 flip: 0.0,

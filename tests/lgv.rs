@@ -526,3 +526,93 @@ fn splat_converges_to_the_path_tracer_on_a_smooth_scene() {
     );
     assert!(m.rel_mse < 0.04, "relMSE {}", m.rel_mse);
 }
+
+#[test]
+fn lgv_and_splat_agree_with_the_path_tracer_in_a_closed_box() {
+    // Inside a closed 2 m grey box lit by a point light off its centre, indirect light comes from every wall
+    // and varies slowly: the smooth scene on which the two gatherers agree, with many photons (2^18), a small
+    // splat kernel (5% of the box's side) and an LGV whose light reaches every cell (the 6-neighbour steps
+    // move light one cell along one axis: 64 steps of a 34-cell grid reach nearly all of it from a wall). On
+    // the open floor and wall of `splat_converges_to_the_path_tracer_on_a_smooth_scene` they do not: there the
+    // LGV's L1 lobes light the surfaces they leave (docs/GI.md).
+    let dir = tempfile::tempdir().unwrap();
+    let builder = GltfBuilder::new()
+        .material(Material::diffuse([0.5; 3]))
+        .mesh(cube(), Some(0))
+        .node(Node::new().mesh(0).scale([2.0; 3]))
+        .node(
+            Node::new()
+                .light(Light::point(5.0))
+                .translation([0.3, 0.2, -0.3]),
+        );
+    let scene = scene::load(&builder.write(dir.path(), "closed-box")).unwrap();
+    let camera = scene::choose_camera(
+        &scene.cameras,
+        &scene::CameraOverride {
+            eye: Some(Vec3::new(0.0, 0.0, 0.95)),
+            target: Some(Vec3::new(0.0, 0.0, -1.0)),
+            ..Default::default()
+        },
+        &scene.bounds,
+    )
+    .unwrap();
+    let (w, h) = (48, 32);
+    let ctx = context();
+    let render = |gather: Gather| {
+        let mut settings = FrameSettings {
+            width: w,
+            height: h,
+            shadow_resolution: 128,
+            ..FrameSettings::default()
+        };
+        let gi = settings.gi.as_mut().unwrap();
+        gi.gather = gather;
+        gi.photons.photons = 1 << 18;
+        gi.photons.tracing = TracerSettings::with(Tracer::Exact);
+        gi.splat_radius = Some(0.1);
+        gi.lgv = LgvSettings {
+            resolution: 32,
+            iterations: Some(64),
+            occlusion: true,
+        };
+        Renderer::new(&ctx, &scene, &settings)
+            .unwrap()
+            .render(&camera)
+            .unwrap()
+            .image
+            .rgb("indirect")
+            .unwrap()
+    };
+    let (lgv, splat) = (render(Gather::Lgv), render(Gather::Splat));
+    let gpu = SceneGpu::upload(&ctx, &scene).unwrap();
+    let settings = PathTraceSettings {
+        spp: 512,
+        max_depth: 12,
+        seed: 1,
+    };
+    let reference = PathTracer::new(&ctx, w, h)
+        .unwrap()
+        .render(&gpu, &camera, &settings, |_| {})
+        .unwrap()
+        .image
+        .rgb("indirect")
+        .unwrap();
+    assert_no_validation_messages(&ctx);
+    // Measured: splat / PT 0.978 (relMSE 0.010), LGV / PT 0.988 (0.029), LGV / splat 1.010 (0.030); the LGV's
+    // share of it is the L1 propagation's blur (its energy depends on the steps: 0.87 with 34, 1.05 with 100).
+    for (name, image, against, max_rel_mse) in [
+        ("splat / path tracer", &splat, &reference, 0.02),
+        ("lgv / path tracer", &lgv, &reference, 0.05),
+        ("lgv / splat", &lgv, &splat, 0.05),
+    ] {
+        let m = photongi::metrics::compare(image, against).unwrap();
+        eprintln!("closed box, indirect, {name}: {m:?}");
+        assert!(m.mean_luminance_reference > 0.0);
+        assert!(
+            (m.luminance_ratio - 1.0).abs() < 0.05,
+            "{name}: mean indirect luminance ratio {}",
+            m.luminance_ratio
+        );
+        assert!(m.rel_mse < max_rel_mse, "{name}: relMSE {}", m.rel_mse);
+    }
+}

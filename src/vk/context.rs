@@ -354,6 +354,11 @@ impl Context {
             .unwrap_or(0)
     }
 
+    /// Bytes of GPU memory allocated now, over every live buffer and image.
+    pub fn allocated_bytes(&self) -> u64 {
+        self.allocator().generate_report().total_allocated_bytes
+    }
+
     /// Validation warnings and errors so far (always 0 without `--validate`).
     pub fn messages(&self) -> &MessageCounts {
         &self.messages
