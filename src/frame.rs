@@ -13,14 +13,15 @@
 
 use crate::output::Image as OutImage;
 use crate::passes::composite::{Composite, Shading};
-use crate::passes::lgv::{flux_bound, Lgv, LgvSettings};
+use crate::passes::lgv::{flux_bound, Lgv, LgvGrid, LgvSettings};
 use crate::passes::photons::{PhotonSettings, PhotonTracer};
 use crate::passes::specular::Specular;
 use crate::passes::splat::{default_radius, Splat};
 use crate::passes::sslgv::{has_caustics, Sslgv, SslgvSettings};
 use crate::passes::{direct::Direct, gbuffer::GBuffer, impostors::Impostors};
 use crate::scene::gpu::SceneGpu;
-use crate::scene::{probes::scene_probes, Camera, Scene};
+use crate::scene::probes::{refractor_probes, scene_probes};
+use crate::scene::{Camera, Scene};
 use crate::vk::{buffer_barrier, image_barrier, vk, Access, Context, GpuTimer, PassTiming};
 use anyhow::{bail, Result};
 use glam::Vec3;
@@ -123,21 +124,27 @@ pub struct FrameResult {
     pub timings: Vec<PassTiming>,
 }
 
-/// Bytes of GPU memory a frame needs: per pixel the G-buffer (4 x RGBA32F + depth), direct radiance, the packed
-/// AOVs and their readback copy; the distance maps with their surfaces; the scene's buffers and textures.
+/// Bytes of distance maps with their surfaces (4 + 16 per texel) and one depth buffer (4 per texel) per map kind,
+/// for `cubes` cube maps and `orthos` directional maps (twice the side) of `resolution` texels per side.
+fn maps_bytes(resolution: u32, cubes: u64, orthos: u64) -> u64 {
+    let texels = (resolution as u64).pow(2);
+    20 * (6 * texels * cubes.max(1) + 4 * texels * orthos.max(1)) + 4 * (texels + 4 * texels)
+}
+
+/// Bytes of GPU memory a frame needs, checked against the device before anything is allocated: per pixel the
+/// G-buffer (4 x RGBA32F + depth), direct radiance, the packed AOVs and their readback copy, and the gatherers'
+/// screen targets; the shadow maps and the photon tracers' impostors (at most the placement's probes); the
+/// scene's buffers and textures; one batch of photon records, and the LGV ([`LgvGrid::bytes`]).
+/// `binding_bytes`: the device's storage buffer range, which sizes the photon batches.
 pub fn frame_bytes(scene: &Scene, settings: &FrameSettings, binding_bytes: u64) -> u64 {
     const BYTES_PER_PIXEL: u64 = 4 * 16 + 4 + 16 + 64 + 64;
     let pixels = settings.width as u64 * settings.height as u64;
-    let cube_texels = (settings.shadow_resolution as u64).pow(2);
-    let (orthos, cubes) = scene
+    let orthos = scene
         .lights
         .iter()
-        .partition::<Vec<_>, _>(|l| l.kind == crate::scene::LightKind::Directional);
-    // Distance (4 bytes) and surface (16) per map texel, and one depth buffer (4) per map kind.
-    let maps = 20
-        * (6 * cube_texels * cubes.len().max(1) as u64
-            + 4 * cube_texels * orthos.len().max(1) as u64)
-        + 4 * (cube_texels + 4 * cube_texels);
+        .filter(|l| l.kind == crate::scene::LightKind::Directional)
+        .count() as u64;
+    let cubes = scene.lights.len() as u64 - orthos;
     let scene_bytes = (scene.vertices.len() * std::mem::size_of::<crate::scene::Vertex>()
         + scene.indices.len() * 4) as u64
         + scene
@@ -146,13 +153,24 @@ pub fn frame_bytes(scene: &Scene, settings: &FrameSettings, binding_bytes: u64) 
             .map(|t| t.rgba8.len() as u64)
             .sum::<u64>();
     let gi_bytes = settings.gi.as_ref().map_or(0, |gi| {
-        let batch = gi.photons.batch_photons(binding_bytes);
-        let records = batch as u64 * gi.photons.max_bounces as u64 * 64;
-        // Fixed-point injection (8 bytes), two steps and the sum (4 each) per SH coefficient.
-        let cells = (gi.lgv.resolution as u64 + 2).pow(3);
-        records + cells * 12 * (8 + 3 * 4)
+        let batch = gi.photons.batch_photons(binding_bytes) as u64;
+        // Records (64 bytes) per bounce and the emitted flux (48 bytes) per photon of a batch.
+        let photons = batch * (gi.photons.max_bounces as u64 * 64 + 48);
+        let probes = refractor_probes(scene).len() + gi.probes.given.len() + gi.probes.extra;
+        let impostors = maps_bytes(gi.impostor_resolution, cubes + probes as u64, orthos);
+        // Two RGBA32F targets (splat: indirect and caustic; SSLGV: its steps and irradiance) and the specular
+        // pass's radiance.
+        let screen = pixels * 3 * 16;
+        let lgv = match gi.gather {
+            Gather::Lgv => LgvGrid::over(&scene.bounds, gi.lgv.resolution).map_or(0, |g| g.bytes()),
+            Gather::Splat => 0,
+        };
+        photons + impostors + screen + lgv
     });
-    pixels * BYTES_PER_PIXEL + maps + scene_bytes + gi_bytes
+    pixels * BYTES_PER_PIXEL
+        + maps_bytes(settings.shadow_resolution, cubes, orthos)
+        + scene_bytes
+        + gi_bytes
 }
 
 /// The gatherer of a frame with global illumination.

@@ -39,6 +39,8 @@ scenes=../shared/scenes
 "$bin" bench "$scenes/CornellBox-Bevy/CornellBox.glb" --eye=-278,273,800 --target=-278,273,-280 --fov 39.3 \
     --photons 65536 --tracer fan --gather lgv --lgv-res 16,32,64 --lgv-iterations 4,8,16,auto \
     --reference-spp 1024 --cache out/bench/cache --out out/bench/lgv "$@"
+"$bin" bench "$scenes/zdm2-Sauerbraten-Godot/zdm2.glb" --sun=-0.3,-1,-0.2:3 --photons 65536 --tracer fan \
+    --gather lgv --lgv-res 16,32,64 --reference-spp 256 --cache out/bench/cache --out out/bench/lgv "$@"
 # SSLGV radius on the glass and mirror box (its caustics AOV against the path tracer's).
 "$bin" bench "$scenes/CornellBox-GlassMirror-nvpro/cornellBox.khr.gltf" --photons 262144 --tracer fan,exact \
     --gather lgv --sslgv-radius 0.005,0.01,0.02,0.04,0.08 --reference-spp 1024 --cache out/bench/cache \

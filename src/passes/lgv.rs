@@ -85,6 +85,14 @@ impl LgvGrid {
         })
     }
 
+    /// Bytes of an LGV's buffers on this grid ([`Lgv::new`]): per cell the fixed-point injection and the sum
+    /// (12 coefficients x 8 and x 4) and two propagation steps (the coefficients and 4 send normalisers x 4 each);
+    /// per corner the geometry volume in fixed point and in float (4 x 8 + 4 x 4).
+    pub fn bytes(&self) -> u64 {
+        let (cells, corners) = (self.cell_count() as u64, self.corner_count() as u64);
+        cells * (CELL_FLOATS * (8 + 4) + 2 * (CELL_FLOATS + 4) * 4) + corners * 4 * (8 + 4)
+    }
+
     pub fn cell_size(&self) -> f32 {
         self.origin_cell[3]
     }
