@@ -6,7 +6,9 @@ vulkan_packages="libvulkan1 mesa-vulkan-drivers vulkan-validationlayers"
 
 vulkan_missing() {
     local missing=""
-    ldconfig -p 2>/dev/null | grep -q 'libvulkan\.so\.1' || missing="$missing libvulkan1"
+    # grep reads all of ldconfig's output: with -q it could exit first, and under pipefail ldconfig's SIGPIPE
+    # would read as "missing".
+    ldconfig -p 2>/dev/null | grep 'libvulkan\.so\.1' >/dev/null || missing="$missing libvulkan1"
     compgen -G "/usr/share/vulkan/icd.d/*.json" >/dev/null || compgen -G "/etc/vulkan/icd.d/*.json" >/dev/null ||
         missing="$missing mesa-vulkan-drivers"
     [ -f /usr/share/vulkan/explicit_layer.d/VkLayer_khronos_validation.json ] || missing="$missing vulkan-validationlayers"
