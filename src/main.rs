@@ -84,7 +84,7 @@ struct BenchArgs {
     #[arg(long, value_enum, value_delimiter = ',', default_value = "lgv,splat")]
     gather: Vec<Gather>,
     /// Swept: LGV cells along the longest side.
-    #[arg(long, value_delimiter = ',', default_value = "32")]
+    #[arg(long, value_delimiter = ',', default_value = "16")]
     lgv_res: Vec<u32>,
     /// Swept: LGV propagation steps, or "auto" (the grid's cells along its longest side).
     #[arg(long, value_delimiter = ',', default_value = "auto", value_parser = parse_or_auto::<u32>)]
@@ -344,7 +344,7 @@ struct RenderArgs {
     /// as the device's largest storage buffer holds].
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
     photon_batch: Option<u32>,
-    /// LGV cells along the scene's longest side [preset: 16, 32, 64].
+    /// LGV cells along the scene's longest side [default: 16, in every preset].
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=256))]
     lgv_res: Option<u32>,
     /// LGV propagation steps (default: the grid's cells along its longest side).

@@ -1,10 +1,11 @@
 //! Caustics on lavapipe with validation on: a glass sphere under a small area light focuses a caustic onto the
-//! floor. The SSLGV (with the LGV) and the splatting baseline put it where the path tracer's caustic paths
-//! (E D S+ L, its `caustics` AOV) have it, with a comparable flux; a scene with no delta lobe gets no SSLGV pass.
+//! floor, and the shared glass-and-mirror box's sphere onto the block it stands on. The SSLGV (with the LGV) and
+//! the splatting baseline put them where the path tracer's caustic paths (E D S+ L, its `caustics` AOV) have
+//! them, with a comparable flux; a scene with no delta lobe gets no SSLGV pass.
 
 mod common;
 use common::gltf_builder::{plane, sphere, GltfBuilder, Material, Node};
-use common::gpu::{assert_finite, assert_no_validation_messages, context};
+use common::gpu::{assert_finite, assert_no_validation_messages, context, project, shared};
 use glam::Vec3;
 use photongi::frame::{FrameSettings, Gather, Renderer};
 use photongi::passes::pathtrace::{PathTraceSettings, PathTracer};
@@ -54,15 +55,15 @@ fn caustic_scene() -> (Scene, Camera) {
     (scene, camera)
 }
 
-/// The caustic luminance per pixel and, for the 2% brightest pixels (after a 2 x 2 box filter against noise),
-/// their indices.
-fn caustic(rgb: &[[f32; 3]]) -> (Vec<f32>, Vec<usize>) {
+/// The caustic luminance per pixel of an image `width` wide and, for the 2% brightest 2 x 2 blocks (a box
+/// filter against noise), their indices.
+fn caustic(rgb: &[[f32; 3]], width: u32) -> (Vec<f32>, Vec<usize>) {
     let lum: Vec<f32> = rgb
         .iter()
         .map(|p| 0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2])
         .collect();
     let grey: Vec<[f32; 3]> = lum.iter().map(|&l| [l; 3]).collect();
-    let blocks: Vec<f32> = photongi::metrics::box_downsample(&grey, SIZE.0, 2)
+    let blocks: Vec<f32> = photongi::metrics::box_downsample(&grey, width, 2)
         .iter()
         .map(|p| p[0])
         .collect();
@@ -72,18 +73,25 @@ fn caustic(rgb: &[[f32; 3]]) -> (Vec<f32>, Vec<usize>) {
     (lum, order)
 }
 
-fn render(scene: &Scene, camera: &Camera, gather: Gather) -> photongi::output::Image {
+/// `scene` at `size` from `camera`, its photons traced by `tracer` and gathered by `gather` (SSLGV with the LGV).
+fn render(
+    scene: &Scene,
+    camera: &Camera,
+    size: (u32, u32),
+    tracer: Tracer,
+    gather: Gather,
+) -> photongi::output::Image {
     let ctx = context();
     let mut settings = FrameSettings {
-        width: SIZE.0,
-        height: SIZE.1,
+        width: size.0,
+        height: size.1,
         shadow_resolution: 128,
         ..FrameSettings::default()
     };
     let gi = settings.gi.as_mut().unwrap();
     gi.gather = gather;
     gi.photons.photons = 1 << 18;
-    gi.photons.tracing = TracerSettings::with(Tracer::Exact);
+    gi.photons.tracing = TracerSettings::with(tracer);
     gi.splat_radius = Some(0.03);
     let mut renderer = Renderer::new(&ctx, scene, &settings).unwrap();
     let frame = renderer.render(camera).unwrap();
@@ -112,14 +120,14 @@ fn the_caustic_under_a_glass_sphere_lands_where_the_path_tracer_has_it() {
         .unwrap()
         .image;
     assert_no_validation_messages(&ctx);
-    let (want, want_peak) = caustic(&reference.rgb("caustics").unwrap());
+    let (want, want_peak) = caustic(&reference.rgb("caustics").unwrap(), SIZE.0);
     let total = |l: &[f32]| l.iter().map(|&v| v as f64).sum::<f64>();
     assert!(total(&want) > 0.0, "the path tracer finds the caustic");
     // Measured: SSLGV 0.95 of the path tracer's caustic flux, splatting 0.71 (its 3 cm kernel against pixels
     // 9 cm deep along this grazing view; not understood yet). Both share 13 of the 15 brightest blocks.
     for (gather, flux) in [(Gather::Lgv, 0.8..1.2), (Gather::Splat, 0.6..1.2)] {
-        let image = render(&scene, &camera, gather);
-        let (got, got_peak) = caustic(&image.rgb("caustics").unwrap());
+        let image = render(&scene, &camera, SIZE, Tracer::Exact, gather);
+        let (got, got_peak) = caustic(&image.rgb("caustics").unwrap(), SIZE.0);
         let shared = got_peak.iter().filter(|i| want_peak.contains(i)).count();
         let ratio = total(&got) / total(&want);
         eprintln!(
@@ -195,4 +203,89 @@ fn forcing_the_caustic_passes_on_the_default_scene_changes_nothing_but_the_passe
         assert!(passes(&forced).iter().any(|p| p == pass), "{pass}");
     }
     assert_no_validation_messages(&ctx);
+}
+
+#[test]
+fn the_glass_mirror_box_caustic_under_its_glass_sphere_lands_where_the_path_tracer_has_it() {
+    // The shared box's glass sphere stands on the short block under the ceiling light: its caustic lies on the
+    // block's top around its base (Mitsuba's reference has no caustic layer; the path tracer's `caustics` AOV, paths
+    // E D S+ L, is the reference here). Compared in a window of 1.5 sphere radii around the base as the camera
+    // sees it, in 2 x 2 blocks.
+    let scene = scene::load(&shared(
+        "scenes/CornellBox-GlassMirror-nvpro/cornellBox.khr.gltf",
+    ))
+    .unwrap();
+    let camera = scene::choose_camera(&scene.cameras, &Default::default(), &scene.bounds).unwrap();
+    let size = (80, 60);
+    let glass: Vec<Vec3> = scene
+        .vertices
+        .iter()
+        .filter(|v| scene.materials[v.material as usize].transmission > 0.0)
+        .map(|v| Vec3::from(v.position))
+        .collect();
+    let (low, high) = glass
+        .iter()
+        .fold((Vec3::MAX, Vec3::MIN), |(l, h), &p| (l.min(p), h.max(p)));
+    let (centre, radius) = (0.5 * (low + high), 0.5 * (high.y - low.y));
+    let base = Vec3::new(centre.x, low.y, centre.z);
+    let (bx, by, _) = project(&camera, size.0, size.1, base).expect("the base is in view");
+    let (_, ty, _) = project(&camera, size.0, size.1, base + Vec3::Y * 2.0 * radius).unwrap();
+    let window = 1.5 * (by as f32 - ty as f32).abs() / 2.0;
+    let in_window = |block: usize| {
+        let (x, y) = (
+            (block as u32 % (size.0 / 2)) * 2,
+            (block as u32 / (size.0 / 2)) * 2,
+        );
+        ((x as f32 - bx as f32).powi(2) + (y as f32 - by as f32).powi(2)).sqrt() <= window
+    };
+    let ctx = context();
+    let gpu = SceneGpu::upload(&ctx, &scene).unwrap();
+    let settings = PathTraceSettings {
+        spp: 1024,
+        max_depth: 8,
+        seed: 5,
+    };
+    let reference = PathTracer::new(&ctx, size.0, size.1)
+        .unwrap()
+        .render(&gpu, &camera, &settings, |_| {})
+        .unwrap()
+        .image;
+    assert_no_validation_messages(&ctx);
+    // Per 2 x 2 block: the caustic luminance, and the window's 5 brightest blocks.
+    let blocks = |image: &photongi::output::Image| {
+        let lum: Vec<[f32; 3]> = image
+            .rgb("caustics")
+            .unwrap()
+            .iter()
+            .map(|p| [0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2]; 3])
+            .collect();
+        let blocks: Vec<f64> = photongi::metrics::box_downsample(&lum, size.0, 2)
+            .iter()
+            .map(|p| p[0] as f64)
+            .collect();
+        let mut brightest: Vec<usize> = (0..blocks.len()).filter(|&b| in_window(b)).collect();
+        let flux = brightest.iter().map(|&b| blocks[b]).sum::<f64>();
+        brightest.sort_by(|&a, &b| blocks[b].total_cmp(&blocks[a]));
+        brightest.truncate(5);
+        (flux, brightest)
+    };
+    let (want_flux, want_peak) = blocks(&reference);
+    assert!(want_flux > 0.0, "the path tracer finds the caustic");
+    // Measured: exact photons 1.09 of the path tracer's caustic flux in the window, fan photons 0.56 (the fan
+    // loses caustic segments leaving the sphere: docs/GI.md); 3 of the 5 brightest blocks shared with either.
+    for (tracer, flux) in [(Tracer::Exact, 0.8..1.2), (Tracer::Fan, 0.4..1.2)] {
+        let image = render(&scene, &camera, size, tracer, Gather::Lgv);
+        let (got_flux, got_peak) = blocks(&image);
+        let shared = got_peak.iter().filter(|b| want_peak.contains(b)).count();
+        let ratio = got_flux / want_flux;
+        eprintln!("{tracer:?}: caustic flux ratio {ratio:.3} under the glass sphere, {shared} of the 5 brightest blocks shared ({want_peak:?}, {got_peak:?})");
+        assert!(
+            flux.contains(&ratio),
+            "{tracer:?}: caustic flux ratio {ratio}"
+        );
+        assert!(
+            shared >= 2,
+            "{tracer:?}: {shared} of the 5 brightest blocks where the path tracer's are"
+        );
+    }
 }

@@ -236,6 +236,8 @@ fn indirect_against_mitsuba(
     );
 }
 
+// Measured with the default LGV (16 cells, 18 steps): ratio 0.989, relMSE 0.32, most of it the ceiling's
+// self-illumination around the light (docs/GI.md); with 32 cells it was 0.69.
 #[test]
 fn indirect_light_of_the_point_lit_cornell_box_against_mitsuba() {
     indirect_against_mitsuba(
@@ -243,7 +245,7 @@ fn indirect_light_of_the_point_lit_cornell_box_against_mitsuba() {
         "CornellBox-Point.gltf",
         Default::default(),
         0.9..1.1,
-        0.85,
+        0.4,
     );
 }
 
@@ -255,7 +257,8 @@ fn indirect_light_of_the_emissive_quad_cornell_box_against_mitsuba() {
         fov_deg: Some(39.3),
         select: None,
     };
-    indirect_against_mitsuba("CornellBox-Bevy", "CornellBox.glb", camera, 0.6..1.1, 0.2);
+    // Measured: ratio 0.935, relMSE 0.077 (32 cells: 0.91, 0.124).
+    indirect_against_mitsuba("CornellBox-Bevy", "CornellBox.glb", camera, 0.85..1.1, 0.1);
 }
 
 /// Whether every layer of `a` and `b` holds the same bits.

@@ -47,7 +47,7 @@ impl LgvSettings {
 impl Default for LgvSettings {
     fn default() -> Self {
         Self {
-            resolution: 32,
+            resolution: 16,
             iterations: None,
             occlusion: true,
         }

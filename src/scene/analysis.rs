@@ -16,21 +16,23 @@ use std::fmt::Write as _;
 /// How much a render spends.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Quality {
-    /// Seconds on a CPU device: few photons, coarse grids.
+    /// Seconds on a CPU device: few photons, coarse impostors and shadow maps.
     Draft,
     /// The defaults.
     Interactive,
-    /// More photons, finer grids and impostors, more probes.
+    /// More photons, finer impostors and shadow maps, more probes.
     Final,
 }
 
 impl Quality {
     /// The frame settings of this preset at `width` x `height`.
     pub fn settings(self, width: u32, height: u32) -> FrameSettings {
-        let (photons, impostor_resolution, lgv, probes, coverage, shadow_resolution) = match self {
-            Quality::Draft => (1 << 14, 64, 16, 4, 0.95, 256),
-            Quality::Interactive => (1 << 16, 128, 32, 8, 0.99, 512),
-            Quality::Final => (1 << 18, 256, 64, 16, 0.999, 1024),
+        // The LGV stays at 16 cells: finer grids measured less accurate (and up to 180x dearer) on every shared
+        // scene, the L1 propagation's error growing with its steps (docs/BENCHMARKS.md).
+        let (photons, impostor_resolution, probes, coverage, shadow_resolution) = match self {
+            Quality::Draft => (1 << 14, 64, 4, 0.95, 256),
+            Quality::Interactive => (1 << 16, 128, 8, 0.99, 512),
+            Quality::Final => (1 << 18, 256, 16, 0.999, 1024),
         };
         FrameSettings {
             width,
@@ -41,10 +43,7 @@ impl Quality {
                     photons,
                     ..PhotonSettings::default()
                 },
-                lgv: LgvSettings {
-                    resolution: lgv,
-                    ..LgvSettings::default()
-                },
+                lgv: LgvSettings::default(),
                 probes: ProbePlan {
                     extra: probes,
                     coverage,
