@@ -153,9 +153,7 @@ pub fn frame_bytes(scene: &Scene, settings: &FrameSettings, binding_bytes: u64) 
             .map(|t| t.rgba8.len() as u64)
             .sum::<u64>();
     let gi_bytes = settings.gi.as_ref().map_or(0, |gi| {
-        let batch = gi.photons.batch_photons(binding_bytes) as u64;
-        // Records (64 bytes) per bounce and the emitted flux (48 bytes) per photon of a batch.
-        let photons = batch * (gi.photons.max_bounces as u64 * 64 + 48);
+        let photons = gi.photons.batch_bytes(binding_bytes);
         let probes = refractor_probes(scene).len() + gi.probes.given.len() + gi.probes.extra;
         let impostors = maps_bytes(gi.impostor_resolution, cubes + probes as u64, orthos);
         // Two RGBA32F targets (splat: indirect and caustic; SSLGV: its steps and irradiance) and the specular

@@ -299,18 +299,7 @@ impl Lgv {
     ) {
         let ctx = &self.ctx;
         timer.begin(cmd, "lgv inject");
-        if batch == 0 {
-            self.injected_fixed
-                .record_zero(cmd, Access::ComputeReadWrite);
-        } else {
-            buffer_barrier(
-                ctx,
-                cmd,
-                &self.injected_fixed,
-                Access::ComputeReadWrite,
-                Access::ComputeReadWrite,
-            );
-        }
+        self.injected_fixed.record_batch_sum(cmd, batch);
         let push = InjectPush {
             grid: self.grid,
             slots: photons.slots(batch),

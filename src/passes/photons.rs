@@ -167,6 +167,13 @@ impl PhotonSettings {
         self.photons.min(self.batch.unwrap_or(fits)).max(1)
     }
 
+    /// GPU bytes of one batch: its records and emitted fluxes.
+    pub fn batch_bytes(&self, binding_bytes: u64) -> u64 {
+        let per_photon = self.max_bounces as u64 * std::mem::size_of::<PhotonRecord>() as u64
+            + std::mem::size_of::<Emitted>() as u64;
+        self.batch_photons(binding_bytes) as u64 * per_photon
+    }
+
     /// Batches of [`PhotonSettings::batch_photons`] that trace every photon.
     pub fn batches(&self, binding_bytes: u64) -> u32 {
         self.photons.div_ceil(self.batch_photons(binding_bytes))

@@ -197,17 +197,7 @@ impl Sslgv {
         );
         timer.begin(cmd, "sslgv inject");
         let fixed = &self.flux_fixed;
-        if batch == 0 {
-            fixed.record_zero(cmd, Access::ComputeReadWrite);
-        } else {
-            buffer_barrier(
-                ctx,
-                cmd,
-                fixed,
-                Access::ComputeReadWrite,
-                Access::ComputeReadWrite,
-            );
-        }
+        fixed.record_batch_sum(cmd, batch);
         let push = InjectPush {
             camera: screen,
             slots: photons.slots(batch),

@@ -131,6 +131,21 @@ impl Buffer {
         buffer_barrier(ctx, cmd, self, Access::TransferDst, next);
     }
 
+    /// Readies a buffer that compute shaders add batch `batch` of a sum to with atomics: zeroed for the first
+    /// batch, else the previous batch's additions made visible to the next.
+    pub fn record_batch_sum(&self, cmd: vk::CommandBuffer, batch: u32) {
+        match batch {
+            0 => self.record_zero(cmd, Access::ComputeReadWrite),
+            _ => buffer_barrier(
+                &self.ctx,
+                cmd,
+                self,
+                Access::ComputeReadWrite,
+                Access::ComputeReadWrite,
+            ),
+        }
+    }
+
     /// Copies a GPU buffer (needs TRANSFER_SRC usage), last used as `last`, to the host and waits for it.
     pub fn read_back(&self, last: Access) -> Result<Vec<u8>> {
         let ctx = &self.ctx;
