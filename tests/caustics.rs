@@ -5,15 +5,23 @@
 
 mod common;
 use common::gltf_builder::{plane, sphere, GltfBuilder, Material, Node};
-use common::gpu::{assert_finite, assert_no_validation_messages, context, project, shared};
+use common::gpu::{
+    assert_finite, assert_no_validation_messages, context, path_trace, project, shared,
+};
 use glam::Vec3;
 use photongi::frame::{FrameSettings, Gather, Renderer};
-use photongi::passes::pathtrace::{PathTraceSettings, PathTracer};
+use photongi::passes::pathtrace::PathTraceSettings;
 use photongi::passes::photons::{Tracer, TracerSettings};
-use photongi::scene::gpu::SceneGpu;
 use photongi::scene::{self, Camera, Scene};
 
 const SIZE: (u32, u32) = (64, 48);
+
+/// The reference path tracer's settings for caustics (its `caustics` AOV).
+const CAUSTIC_PATHS: PathTraceSettings = PathTraceSettings {
+    spp: 1024,
+    max_depth: 8,
+    seed: 5,
+};
 
 /// A 4 m white floor, a solid glass sphere of radius 0.3 m centred 0.5 m above it (its focus is near the
 /// floor), and a 20 cm emissive square 2 m up facing down; the camera looks at the floor under the sphere from
@@ -107,19 +115,7 @@ fn render(
 #[test]
 fn the_caustic_under_a_glass_sphere_lands_where_the_path_tracer_has_it() {
     let (scene, camera) = caustic_scene();
-    let ctx = context();
-    let gpu = SceneGpu::upload(&ctx, &scene).unwrap();
-    let settings = PathTraceSettings {
-        spp: 1024,
-        max_depth: 8,
-        seed: 5,
-    };
-    let reference = PathTracer::new(&ctx, SIZE.0, SIZE.1)
-        .unwrap()
-        .render(&gpu, &camera, &settings, |_| {})
-        .unwrap()
-        .image;
-    assert_no_validation_messages(&ctx);
+    let reference = path_trace(&scene, &camera, SIZE, CAUSTIC_PATHS);
     let (want, want_peak) = caustic(&reference.rgb("caustics").unwrap(), SIZE.0);
     let total = |l: &[f32]| l.iter().map(|&v| v as f64).sum::<f64>();
     assert!(total(&want) > 0.0, "the path tracer finds the caustic");
@@ -238,19 +234,7 @@ fn the_glass_mirror_box_caustic_under_its_glass_sphere_lands_where_the_path_trac
         );
         ((x as f32 - bx as f32).powi(2) + (y as f32 - by as f32).powi(2)).sqrt() <= window
     };
-    let ctx = context();
-    let gpu = SceneGpu::upload(&ctx, &scene).unwrap();
-    let settings = PathTraceSettings {
-        spp: 1024,
-        max_depth: 8,
-        seed: 5,
-    };
-    let reference = PathTracer::new(&ctx, size.0, size.1)
-        .unwrap()
-        .render(&gpu, &camera, &settings, |_| {})
-        .unwrap()
-        .image;
-    assert_no_validation_messages(&ctx);
+    let reference = path_trace(&scene, &camera, size, CAUSTIC_PATHS);
     // Per 2 x 2 block: the caustic luminance, and the window's 5 brightest blocks.
     let blocks = |image: &photongi::output::Image| {
         let lum: Vec<[f32; 3]> = image

@@ -5,12 +5,12 @@
 
 mod common;
 use common::gltf_builder::{cube, plane, GltfBuilder, Light, Material, Node};
-use common::gpu::{assert_finite, assert_no_validation_messages, context, shared};
+use common::gpu::{assert_finite, assert_no_validation_messages, context, path_trace, shared};
 use glam::{Vec3, Vec4};
 use photongi::frame::{FrameSettings, Gather, GiSettings, Renderer};
 use photongi::passes::impostors::Impostors;
 use photongi::passes::lgv::{flux_bound, Lgv, LgvSettings};
-use photongi::passes::pathtrace::{PathTraceSettings, PathTracer};
+use photongi::passes::pathtrace::PathTraceSettings;
 use photongi::passes::photons::{PhotonSettings, PhotonTracer, Tracer, TracerSettings};
 use photongi::scene::gpu::SceneGpu;
 use photongi::scene::{self, Scene};
@@ -503,18 +503,13 @@ fn splat_converges_to_the_path_tracer_on_a_smooth_scene() {
         .render(&camera)
         .unwrap()
         .image;
-    let gpu = SceneGpu::upload(&ctx, &scene).unwrap();
+    assert_no_validation_messages(&ctx);
     let settings = PathTraceSettings {
         spp: 1024,
         max_depth: 12,
         seed: 1,
     };
-    let reference = PathTracer::new(&ctx, w, h)
-        .unwrap()
-        .render(&gpu, &camera, &settings, |_| {})
-        .unwrap()
-        .image;
-    assert_no_validation_messages(&ctx);
+    let reference = path_trace(&scene, &camera, (w, h), settings);
     let m = photongi::metrics::compare(
         &splat.rgb("indirect").unwrap(),
         &reference.rgb("indirect").unwrap(),
@@ -587,20 +582,15 @@ fn lgv_and_splat_agree_with_the_path_tracer_in_a_closed_box() {
             .unwrap()
     };
     let (lgv, splat) = (render(Gather::Lgv), render(Gather::Splat));
-    let gpu = SceneGpu::upload(&ctx, &scene).unwrap();
+    assert_no_validation_messages(&ctx);
     let settings = PathTraceSettings {
         spp: 512,
         max_depth: 12,
         seed: 1,
     };
-    let reference = PathTracer::new(&ctx, w, h)
-        .unwrap()
-        .render(&gpu, &camera, &settings, |_| {})
-        .unwrap()
-        .image
+    let reference = path_trace(&scene, &camera, (w, h), settings)
         .rgb("indirect")
         .unwrap();
-    assert_no_validation_messages(&ctx);
     // Measured: splat / PT 0.978 (relMSE 0.010), LGV / PT 0.988 (0.029), LGV / splat 1.010 (0.030); the LGV's
     // share of it is the L1 propagation's blur (its energy depends on the steps: 0.87 with 34, 1.05 with 100).
     for (name, image, against, max_rel_mse) in [

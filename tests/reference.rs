@@ -7,24 +7,9 @@ use common::gltf_builder::{plane, Geometry, GltfBuilder, Light, Material, Node};
 use common::gpu::{self, at};
 use glam::Vec3;
 use photongi::output::Image;
-use photongi::passes::pathtrace::{PathTraceSettings, PathTracer};
-use photongi::scene::gpu::SceneGpu;
+use photongi::passes::pathtrace::PathTraceSettings;
 use photongi::scene::{self, Camera, Scene};
 use std::f32::consts::PI;
-
-/// Path-traces `scene` on a validated device.
-fn trace(scene: &Scene, camera: &Camera, size: (u32, u32), settings: PathTraceSettings) -> Image {
-    let ctx = gpu::context();
-    let gpu = SceneGpu::upload(&ctx, scene).unwrap();
-    let image = PathTracer::new(&ctx, size.0, size.1)
-        .unwrap()
-        .render(&gpu, camera, &settings, |_| {})
-        .unwrap()
-        .image;
-    gpu::assert_no_validation_messages(&ctx);
-    gpu::assert_finite(&image);
-    image
-}
 
 fn load(b: GltfBuilder) -> Scene {
     let dir = tempfile::tempdir().unwrap();
@@ -77,7 +62,7 @@ fn emissive_quad_lights_a_plane_as_its_form_factor_says() {
         0.01,
         10.0,
     );
-    let image = trace(
+    let image = gpu::path_trace(
         &scene,
         &camera,
         (32, 32),
@@ -168,7 +153,7 @@ fn white_furnace_radiance_is_le_over_one_minus_rho() {
         0.01,
         10.0,
     );
-    let image = trace(
+    let image = gpu::path_trace(
         &scene,
         &camera,
         (16, 16),
@@ -202,7 +187,7 @@ fn point_light_over_a_plane_matches_the_direct_pass() {
     );
     let camera = Camera::look_at("c", Vec3::new(0.0, 2.0, 2.5), Vec3::ZERO, 0.9, 0.01, 20.0);
     let size = (32, 24);
-    let traced = trace(
+    let traced = gpu::path_trace(
         &scene,
         &camera,
         size,
@@ -302,12 +287,12 @@ fn glass_slab_transmits_and_reflects_what_fresnel_says() {
     };
     let r = 0.04f32;
     let transmitted = mean(
-        &trace(&slab(0.0, 1.0), &camera, (16, 16), settings.clone()),
+        &gpu::path_trace(&slab(0.0, 1.0), &camera, (16, 16), settings.clone()),
         "",
         (0, 0, 16, 16),
     );
     let reflected = mean(
-        &trace(&slab(1.0, 0.0), &camera, (16, 16), settings),
+        &gpu::path_trace(&slab(1.0, 0.0), &camera, (16, 16), settings),
         "",
         (0, 0, 16, 16),
     );
@@ -332,7 +317,7 @@ fn error_falls_as_one_over_sqrt_spp() {
     let scene = scene::load_default().unwrap();
     let camera = scene::choose_camera(&scene.cameras, &Default::default(), &scene.bounds).unwrap();
     let size = (24, 24);
-    let truth = trace(
+    let truth = gpu::path_trace(
         &scene,
         &camera,
         size,
@@ -345,7 +330,7 @@ fn error_falls_as_one_over_sqrt_spp() {
     .rgb("")
     .unwrap();
     let rmse = |spp, seed| {
-        let img = trace(
+        let img = gpu::path_trace(
             &scene,
             &camera,
             size,
@@ -392,7 +377,7 @@ fn agrees_with_mitsuba(
         photongi::output::read_exr(gpu::shared(&format!("reference/{name}/{which}.exr"))).unwrap();
     let size = (mitsuba.width / 4, mitsuba.height / 4);
     let max_depth = if which == "direct" { 2 } else { 12 };
-    let ours = trace(
+    let ours = gpu::path_trace(
         &scene,
         &camera,
         size,
@@ -488,11 +473,11 @@ fn same_seed_is_bit_identical_and_another_seed_is_not() {
         max_depth: 6,
         seed,
     };
-    let a = trace(&scene, &camera, (16, 16), settings(1));
-    assert_eq!(a, trace(&scene, &camera, (16, 16), settings(1)));
+    let a = gpu::path_trace(&scene, &camera, (16, 16), settings(1));
+    assert_eq!(a, gpu::path_trace(&scene, &camera, (16, 16), settings(1)));
     assert_ne!(
         a.rgb("").unwrap(),
-        trace(&scene, &camera, (16, 16), settings(2))
+        gpu::path_trace(&scene, &camera, (16, 16), settings(2))
             .rgb("")
             .unwrap()
     );
@@ -531,7 +516,7 @@ fn textured_emitter_matches_the_raster_g_buffer() {
             .node(Node::new().mesh(0)),
     );
     let camera = Camera::look_at("c", Vec3::new(0.0, 0.0, 2.0), Vec3::ZERO, 0.8, 0.01, 10.0);
-    let traced = trace(
+    let traced = gpu::path_trace(
         &scene,
         &camera,
         (32, 32),
@@ -628,7 +613,7 @@ fn a_plate_in_a_uniformly_glowing_black_box_shows_the_brdf_albedo() {
         let n_v = 0.5f32;
         let eye = Vec3::new((1.0 - n_v * n_v).sqrt(), n_v, 0.0) * 3.0;
         let camera = Camera::look_at("c", eye, Vec3::ZERO, 0.05, 0.01, 50.0);
-        let image = trace(
+        let image = gpu::path_trace(
             &scene,
             &camera,
             (8, 8),

@@ -2,10 +2,32 @@
 
 use photongi::frame::{FrameResult, FrameSettings, Renderer};
 use photongi::output::Image;
+use photongi::passes::pathtrace::{PathTraceSettings, PathTracer};
+use photongi::scene::gpu::SceneGpu;
 use photongi::scene::{Camera, Scene};
 use photongi::vk::{Context, ContextOptions};
 use std::path::PathBuf;
 use std::sync::Arc;
+
+/// The path tracer's image of `scene` from `camera` at `size`, on a validated device of its own: no validation
+/// message and no NaN or Inf allowed.
+pub fn path_trace(
+    scene: &Scene,
+    camera: &Camera,
+    size: (u32, u32),
+    settings: PathTraceSettings,
+) -> Image {
+    let ctx = context();
+    let gpu = SceneGpu::upload(&ctx, scene).unwrap();
+    let image = PathTracer::new(&ctx, size.0, size.1)
+        .unwrap()
+        .render(&gpu, camera, &settings, |_| {})
+        .unwrap()
+        .image;
+    assert_no_validation_messages(&ctx);
+    assert_finite(&image);
+    image
+}
 
 /// A device with validation and synchronization validation on.
 pub fn context() -> Arc<Context> {
