@@ -5,7 +5,9 @@
 
 mod common;
 use common::gltf_builder::{cube, plane, GltfBuilder, Light, Material, Node};
-use common::gpu::{assert_finite, assert_no_validation_messages, context, path_trace, shared};
+use common::gpu::{
+    assert_finite, assert_no_validation_messages, camera_looking, context, path_trace, shared,
+};
 use glam::{Vec3, Vec4};
 use photongi::frame::{FrameSettings, Gather, GiSettings, Renderer};
 use photongi::passes::impostors::Impostors;
@@ -407,16 +409,7 @@ fn full_gi_is_finite_on_glass_metal_and_thin_geometry() {
                 .rotation([-0.5, 0.0, 0.0, 0.866_025_4]),
         );
     let scene = scene::load(&builder.write(dir.path(), "materials")).unwrap();
-    let camera = scene::choose_camera(
-        &scene.cameras,
-        &scene::CameraOverride {
-            eye: Some(Vec3::new(0.0, 2.5, 5.0)),
-            target: Some(Vec3::new(0.0, 0.4, 0.0)),
-            ..Default::default()
-        },
-        &scene.bounds,
-    )
-    .unwrap();
+    let camera = camera_looking(&scene, Vec3::new(0.0, 2.5, 5.0), Vec3::new(0.0, 0.4, 0.0));
     for tracer in [Tracer::Fan, Tracer::Yao2010, Tracer::Exact] {
         let mut settings = FrameSettings {
             width: 48,
@@ -475,16 +468,7 @@ fn splat_converges_to_the_path_tracer_on_a_smooth_scene() {
                 .translation([0.0, 1.0, -1.5]),
         );
     let scene = scene::load(&builder.write(dir.path(), "smooth")).unwrap();
-    let camera = scene::choose_camera(
-        &scene.cameras,
-        &scene::CameraOverride {
-            eye: Some(Vec3::new(0.0, 2.0, 3.0)),
-            target: Some(Vec3::new(0.0, 0.0, -0.5)),
-            ..Default::default()
-        },
-        &scene.bounds,
-    )
-    .unwrap();
+    let camera = camera_looking(&scene, Vec3::new(0.0, 2.0, 3.0), Vec3::new(0.0, 0.0, -0.5));
     let (w, h) = (48, 32);
     let ctx = context();
     let mut settings = FrameSettings {
@@ -544,16 +528,7 @@ fn lgv_and_splat_agree_with_the_path_tracer_in_a_closed_box() {
                 .translation([0.3, 0.2, -0.3]),
         );
     let scene = scene::load(&builder.write(dir.path(), "closed-box")).unwrap();
-    let camera = scene::choose_camera(
-        &scene.cameras,
-        &scene::CameraOverride {
-            eye: Some(Vec3::new(0.0, 0.0, 0.95)),
-            target: Some(Vec3::new(0.0, 0.0, -1.0)),
-            ..Default::default()
-        },
-        &scene.bounds,
-    )
-    .unwrap();
+    let camera = camera_looking(&scene, Vec3::new(0.0, 0.0, 0.95), Vec3::new(0.0, 0.0, -1.0));
     let (w, h) = (48, 32);
     let ctx = context();
     let render = |gather: Gather| {

@@ -29,6 +29,20 @@ pub fn path_trace(
     image
 }
 
+/// The camera at `eye` looking at `target`, with the default field of view.
+pub fn camera_looking(scene: &Scene, eye: glam::Vec3, target: glam::Vec3) -> Camera {
+    photongi::scene::choose_camera(
+        &scene.cameras,
+        &photongi::scene::CameraOverride {
+            eye: Some(eye),
+            target: Some(target),
+            ..Default::default()
+        },
+        &scene.bounds,
+    )
+    .unwrap()
+}
+
 /// A device with validation and synchronization validation on.
 pub fn context() -> Arc<Context> {
     Arc::new(
