@@ -443,6 +443,26 @@ fn full_gi_is_finite_on_glass_metal_and_thin_geometry() {
 /// The splatting baseline with many photons and a small kernel on a smooth scene converges to the path
 /// tracer's indirect light. (The LGV does not on this open scene: it is 2.6x too bright there, the 6-neighbour
 /// scheme's light crossing the same places several times; see docs/GI.md.)
+/// Image size of the gatherers' agreement tests.
+const AGREEMENT_SIZE: (u32, u32) = (48, 32);
+
+/// Frames gathered by `gather` near the limit the agreement tests ask for: 2^18 exact photons, splat kernels of
+/// 0.1 m.
+fn near_the_limit(gather: Gather) -> FrameSettings {
+    let mut settings = FrameSettings {
+        width: AGREEMENT_SIZE.0,
+        height: AGREEMENT_SIZE.1,
+        shadow_resolution: 128,
+        ..FrameSettings::default()
+    };
+    let gi = settings.gi.as_mut().unwrap();
+    gi.gather = gather;
+    gi.photons.photons = 1 << 18;
+    gi.photons.tracing = TracerSettings::with(Tracer::Exact);
+    gi.splat_radius = Some(0.1);
+    settings
+}
+
 #[test]
 fn splat_converges_to_the_path_tracer_on_a_smooth_scene() {
     // A 4 m grey floor and a 4 x 2 m white wall behind it, lit by a point light in front of the wall: the
@@ -469,19 +489,9 @@ fn splat_converges_to_the_path_tracer_on_a_smooth_scene() {
         );
     let scene = scene::load(&builder.write(dir.path(), "smooth")).unwrap();
     let camera = camera_looking(&scene, Vec3::new(0.0, 2.0, 3.0), Vec3::new(0.0, 0.0, -0.5));
-    let (w, h) = (48, 32);
+    let (w, h) = AGREEMENT_SIZE;
     let ctx = context();
-    let mut settings = FrameSettings {
-        width: w,
-        height: h,
-        shadow_resolution: 128,
-        ..FrameSettings::default()
-    };
-    let gi = settings.gi.as_mut().unwrap();
-    gi.gather = Gather::Splat;
-    gi.photons.photons = 1 << 18;
-    gi.photons.tracing = TracerSettings::with(Tracer::Exact);
-    gi.splat_radius = Some(0.1);
+    let settings = near_the_limit(Gather::Splat);
     let splat = Renderer::new(&ctx, &scene, &settings)
         .unwrap()
         .render(&camera)
@@ -529,21 +539,11 @@ fn lgv_and_splat_agree_with_the_path_tracer_in_a_closed_box() {
         );
     let scene = scene::load(&builder.write(dir.path(), "closed-box")).unwrap();
     let camera = camera_looking(&scene, Vec3::new(0.0, 0.0, 0.95), Vec3::new(0.0, 0.0, -1.0));
-    let (w, h) = (48, 32);
+    let (w, h) = AGREEMENT_SIZE;
     let ctx = context();
     let render = |gather: Gather| {
-        let mut settings = FrameSettings {
-            width: w,
-            height: h,
-            shadow_resolution: 128,
-            ..FrameSettings::default()
-        };
-        let gi = settings.gi.as_mut().unwrap();
-        gi.gather = gather;
-        gi.photons.photons = 1 << 18;
-        gi.photons.tracing = TracerSettings::with(Tracer::Exact);
-        gi.splat_radius = Some(0.1);
-        gi.lgv = LgvSettings {
+        let mut settings = near_the_limit(gather);
+        settings.gi.as_mut().unwrap().lgv = LgvSettings {
             resolution: 32,
             iterations: Some(64),
             occlusion: true,
