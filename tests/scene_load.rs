@@ -11,7 +11,7 @@ use photongi::scene::{self, LightKind, Scene};
 use std::f32::consts::FRAC_PI_2;
 use std::path::{Path, PathBuf};
 
-const SCENES: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/scenes");
+const SCENES: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/scenes");
 
 fn shared(file: &str) -> PathBuf {
     Path::new(SCENES).join(file)

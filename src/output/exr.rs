@@ -239,7 +239,7 @@ mod tests {
     fn reads_mitsuba_reference() {
         let path = concat!(
             env!("CARGO_MANIFEST_DIR"),
-            "/../shared/reference/CornellBox-Point/direct.exr"
+            "/tests/data/reference/CornellBox-Point/direct.exr"
         );
         let image = read_exr(path).unwrap();
         assert_eq!((image.width, image.height), (256, 256));

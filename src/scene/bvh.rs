@@ -378,7 +378,7 @@ mod tests {
     fn glass_mirror() -> crate::scene::Scene {
         let path = concat!(
             env!("CARGO_MANIFEST_DIR"),
-            "/../shared/scenes/CornellBox-GlassMirror-nvpro/cornellBox.khr.gltf"
+            "/tests/data/scenes/CornellBox-GlassMirror-nvpro/cornellBox.khr.gltf"
         );
         crate::scene::load(std::path::Path::new(path)).expect("shared scene")
     }

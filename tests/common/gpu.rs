@@ -80,8 +80,9 @@ pub fn render(scene: &Scene, camera: &Camera, width: u32, height: u32) -> FrameR
     frame
 }
 
+/// A file of the repository's test data (tests/data: scenes and Mitsuba references, README there).
 pub fn shared(path: &str) -> PathBuf {
-    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared")).join(path)
+    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data")).join(path)
 }
 
 /// The world point at `p` projected to its pixel (x, y) and its view depth, or None when off-screen.
