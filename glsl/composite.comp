@@ -2,10 +2,9 @@
 #extension GL_GOOGLE_include_directive : require
 // Composite: the final radiance and the AOVs, packed per pixel for one readback copy.
 // radiance = emission + direct + indirect + caustics; indirect and caustics are the diffuse albedo / pi times an
-// irradiance: for indirect, the LGV's at the pixel's surface (src/passes/lgv.rs: cell intensity / s^2 is
-// radiance; E = max(0, <L, C(-n)>), looked up trilinearly half a cell off the surface along n, where the
-// injection put the surface's own light) or a screen-space one (the splatting baseline); for caustics a
-// screen-space one; mirrors and glass add what the camera sees through them (specular.comp).
+// irradiance: for indirect, the LGV's at the pixel's surface (lgv_lookup.glsl: the density LGV's, or the
+// propagated one's) or a screen-space one (the splatting baseline); for caustics a screen-space one; mirrors
+// and glass add what the camera sees through them (specular.comp).
 #include "scene.glsl"
 #include "brdf.glsl"
 #include "lgv.glsl"
@@ -44,6 +43,7 @@ layout(push_constant) uniform Push {
     LgvGrid grid;
     vec4 eye;
     uint sources;
+    uint lgv_mode;  // LGV_* (lgv_modes.glsl) when FROM_LGV
 } pc;
 
 #include "lgv_lookup.glsl"
@@ -64,7 +64,7 @@ void main() {
                             m.emission_transmission.a);
         vec3 v = normalize(pc.eye.xyz - pd.xyz);
         vec3 lambert = gathered_albedo(s, max(dot(nr.xyz, v), 0.0)) / PI;
-        if ((pc.sources & FROM_LGV) != 0u) indirect = lgv_indirect(pc.grid, s, pd.xyz, nr.xyz, v);
+        if ((pc.sources & FROM_LGV) != 0u) indirect = lgv_indirect(pc.grid, pc.lgv_mode, s, pd.xyz, nr.xyz, v);
         if ((pc.sources & FROM_INDIRECT_IMAGE) != 0u) indirect = lambert * imageLoad(indirect_irradiance, pixel).rgb;
         if ((pc.sources & FROM_CAUSTIC_IMAGE) != 0u) caustics = lambert * imageLoad(caustic_irradiance, pixel).rgb;
     }

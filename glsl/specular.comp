@@ -42,7 +42,7 @@ layout(push_constant) uniform Push {
     vec4 eye_eps;        // xyz: camera; w: ray offset off surfaces
     uint light_count;
     uint emitter_light_count;
-    uint use_lgv;
+    uint lgv_mode;  // LGV_* (lgv_modes.glsl), 0: no LGV
     float scene_radius;
 } pc;
 
@@ -89,7 +89,7 @@ vec3 radiance_along(vec3 o, vec3 d) {
             // Mostly not delta: shade here.
             vec3 shaded = front ? emission_at(rh.triangle, rh.u, rh.v) : vec3(0.0);
             shaded += direct_light(s, h.p, n, v, pc.light_count, pc.emitter_light_count, pc.eye_eps.w);
-            if (pc.use_lgv != 0u) shaded += lgv_indirect(pc.grid, s, h.p, n, v);
+            if (pc.lgv_mode != 0u) shaded += lgv_indirect(pc.grid, pc.lgv_mode, s, h.p, n, v);
             return throughput * shaded;
         }
         bool transmit = dot(transmit_weight, vec3(1.0)) > dot(reflect_weight, vec3(1.0));

@@ -208,11 +208,13 @@ impl Sweep {
                         // (LGV resolution, steps, SSLGV radius) of this gatherer.
                         let gatherer: Vec<_> = match gather {
                             Gather::Splat => vec![(None, None, None)],
-                            Gather::Lgv => grids
+                            Gather::Lgv | Gather::LgvSh | Gather::Lpv => grids
                                 .iter()
                                 .flat_map(|&(res, steps)| {
+                                    // Only the propagated LGV takes steps.
+                                    let steps = (gather == Gather::Lpv).then_some(steps);
                                     self.sslgv_radii.iter().map(move |&r| {
-                                        (Some(res), Some(steps), caustic_passes.then_some(r))
+                                        (Some(res), steps, caustic_passes.then_some(r))
                                     })
                                 })
                                 .collect(),
@@ -225,10 +227,7 @@ impl Sweep {
                                         height,
                                         photons,
                                         tracer: tracer.name(),
-                                        gather: match gather {
-                                            Gather::Lgv => "lgv",
-                                            Gather::Splat => "splat",
-                                        },
+                                        gather: gather.name(),
                                         caustic_passes,
                                         lgv_resolution,
                                         lgv_iterations,
@@ -268,11 +267,7 @@ fn frame_settings(base: &FrameSettings, run: &RunSettings) -> Result<FrameSettin
             tracing: TracerSettings::with(tracer),
             ..PhotonSettings::default()
         },
-        gather: if run.gather == "lgv" {
-            Gather::Lgv
-        } else {
-            Gather::Splat
-        },
+        gather: Gather::from_name(run.gather).context("a known gatherer")?,
         lgv: LgvSettings {
             resolution: run
                 .lgv_resolution
@@ -584,7 +579,7 @@ mod tests {
         Sweep {
             photons: vec![1000, 2000],
             tracers: vec![Tracer::Fan, Tracer::Exact],
-            gathers: vec![Gather::Lgv, Gather::Splat],
+            gathers: vec![Gather::Lpv, Gather::Splat],
             lgv_resolutions: vec![16],
             lgv_iterations: vec![None, Some(4)],
             sslgv_radii: vec![0.01, 0.02],

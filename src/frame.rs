@@ -13,7 +13,8 @@
 
 use crate::output::Image as OutImage;
 use crate::passes::composite::{Composite, Shading};
-use crate::passes::lgv::{flux_bound, Lgv, LgvGrid, LgvSettings};
+use crate::passes::lgv::{flux_bound, Lgv, LgvGrid, LgvLookup, LgvSettings};
+use crate::passes::lgv_density::{DensityLgv, Orientation};
 use crate::passes::photons::{PhotonSettings, PhotonTracer};
 use crate::passes::specular::Specular;
 use crate::passes::splat::{default_radius, Splat};
@@ -50,10 +51,44 @@ impl Default for ProbePlan {
 /// How photons become indirect light.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Gather {
-    /// The light gathering volume (3D SH grid, propagated).
+    /// The light gathering volume read as a density estimate: arrivals' flux over the surface area of each
+    /// cell, by surface orientation (src/passes/lgv_density.rs).
     Lgv,
+    /// The same density estimate with the L1 SH of the arrivals' incident directions (the poster's literal
+    /// reading).
+    LgvSh,
+    /// Kaplanyan's light propagation volume: every hit a VPL, propagated across the grid (src/passes/lgv.rs).
+    Lpv,
     /// The baseline: every arrival splatted in screen space with a kernel.
     Splat,
+}
+
+impl Gather {
+    /// The command-line name (`lgv`, `lgv-sh`, `lpv`, `splat`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Gather::Lgv => "lgv",
+            Gather::LgvSh => "lgv-sh",
+            Gather::Lpv => "lpv",
+            Gather::Splat => "splat",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Self> {
+        <Self as clap::ValueEnum>::value_variants()
+            .iter()
+            .copied()
+            .find(|g| g.name() == name)
+    }
+
+    /// The grid gatherers' orientation split, `None` for the others.
+    fn density(self) -> Option<Orientation> {
+        match self {
+            Gather::Lgv => Some(Orientation::Normal),
+            Gather::LgvSh => Some(Orientation::IncidentSh),
+            Gather::Lpv | Gather::Splat => None,
+        }
+    }
 }
 
 /// Global illumination: photons traced through the impostors, gathered by `gather`.
@@ -159,8 +194,10 @@ pub fn frame_bytes(scene: &Scene, settings: &FrameSettings, binding_bytes: u64) 
         // Two RGBA32F targets (splat: indirect and caustic; SSLGV: its steps and irradiance) and the specular
         // pass's radiance.
         let screen = pixels * 3 * 16;
+        let grid = LgvGrid::over(&scene.bounds, gi.lgv.resolution);
         let lgv = match gi.gather {
-            Gather::Lgv => LgvGrid::over(&scene.bounds, gi.lgv.resolution).map_or(0, |g| g.bytes()),
+            Gather::Lgv | Gather::LgvSh => grid.map_or(0, |g| DensityLgv::bytes(&g)),
+            Gather::Lpv => grid.map_or(0, |g| g.bytes()),
             Gather::Splat => 0,
         };
         photons + impostors + screen + lgv
@@ -173,8 +210,20 @@ pub fn frame_bytes(scene: &Scene, settings: &FrameSettings, binding_bytes: u64) 
 
 /// The gatherer of a frame with global illumination.
 enum Gatherer {
-    Lgv(Box<Lgv>),
+    Density(Box<DensityLgv>),
+    Propagated(Box<Lgv>),
     Splat(Box<Splat>),
+}
+
+impl Gatherer {
+    /// The grid the composite and specular passes look indirect light up in.
+    fn lookup(&self) -> Option<LgvLookup<'_>> {
+        match self {
+            Gatherer::Density(lgv) => Some(lgv.lookup()),
+            Gatherer::Propagated(lgv) => Some(lgv.lookup()),
+            Gatherer::Splat(_) => None,
+        }
+    }
 }
 
 /// The impostors, the photon tracer and the gatherer of a frame with global illumination.
@@ -232,10 +281,18 @@ impl Renderer {
                 let probes = scene_probes(ctx, &gpu, scene, &p.given, p.extra, p.coverage)?.probes;
                 let impostors = Impostors::new(ctx, &gpu, &probes, gi.impostor_resolution)?;
                 let caustic_passes = gi.runs_caustic_passes(scene);
-                let gatherer = match gi.gather {
-                    Gather::Lgv => {
-                        let bound = flux_bound(scene, gi.photons.max_bounces);
-                        Gatherer::Lgv(Box::new(Lgv::new(
+                let bound = flux_bound(scene, gi.photons.max_bounces);
+                let gatherer = match (gi.gather, gi.gather.density()) {
+                    (_, Some(orientation)) => Gatherer::Density(Box::new(DensityLgv::new(
+                        ctx,
+                        scene,
+                        LgvGrid::over(&scene.bounds, gi.lgv.resolution)?,
+                        orientation,
+                        bound,
+                        caustic_passes,
+                    )?)),
+                    (Gather::Lpv, _) => {
+                        Gatherer::Propagated(Box::new(Lgv::new(
                             ctx,
                             &scene.bounds,
                             &gi.lgv,
@@ -243,7 +300,7 @@ impl Renderer {
                             &impostors,
                         )?))
                     }
-                    Gather::Splat => {
+                    _ => {
                         let radius = gi
                             .splat_radius
                             .unwrap_or_else(|| default_radius(scene, gi.photons.photons));
@@ -256,7 +313,7 @@ impl Renderer {
                     }
                 };
                 let caustics = match gi.gather {
-                    Gather::Lgv if caustic_passes => Some(Sslgv::new(
+                    Gather::Lgv | Gather::LgvSh | Gather::Lpv if caustic_passes => Some(Sslgv::new(
                         ctx,
                         scene,
                         settings.width,
@@ -346,12 +403,10 @@ impl Renderer {
             }
             if let Some(gi) = gi.as_ref() {
                 gather_photons(&ctx, cmd, timer, scene, gbuffer, gi, camera);
-                match &gi.gatherer {
-                    Gatherer::Lgv(lgv) => sources.lgv = Some(lgv),
-                    Gatherer::Splat(splat) => {
-                        sources.indirect_irradiance = Some(&splat.indirect);
-                        sources.caustic_irradiance = Some(&splat.caustic);
-                    }
+                sources.lgv = gi.gatherer.lookup();
+                if let Gatherer::Splat(splat) = &gi.gatherer {
+                    sources.indirect_irradiance = Some(&splat.indirect);
+                    sources.caustic_irradiance = Some(&splat.caustic);
                 }
                 if let Some(sslgv) = &gi.caustics {
                     sources.caustic_irradiance = Some(&sslgv.irradiance);
@@ -376,12 +431,15 @@ impl Renderer {
                 ..
             }) = gi.as_ref()
             {
-                let lgv = match gatherer {
-                    Gatherer::Lgv(lgv) => Some(lgv.as_ref()),
-                    Gatherer::Splat(_) => None,
-                };
                 specular.record(
-                    cmd, timer, scene, gbuffer, impostors, shadows, lgv, camera.eye,
+                    cmd,
+                    timer,
+                    scene,
+                    gbuffer,
+                    impostors,
+                    shadows,
+                    gatherer.lookup(),
+                    camera.eye,
                 );
                 image_barrier(
                     &ctx,
@@ -429,7 +487,7 @@ fn gather_photons(
     impostors.make_sampled(cmd);
     // The splats read the records in vertex shaders.
     let reader = match gi.gatherer {
-        Gatherer::Lgv(_) => Access::ComputeRead,
+        Gatherer::Density(_) | Gatherer::Propagated(_) => Access::ComputeRead,
         Gatherer::Splat(_) => Access::AnyRead,
     };
     for batch in 0..photons.batches() {
@@ -440,7 +498,8 @@ fn gather_photons(
         photons.record(cmd, timer, scene, impostors, batch);
         buffer_barrier(ctx, cmd, photons.records(), Access::ComputeWrite, reader);
         match &gi.gatherer {
-            Gatherer::Lgv(lgv) => lgv.inject(cmd, timer, photons, batch),
+            Gatherer::Density(lgv) => lgv.inject(cmd, timer, photons, batch),
+            Gatherer::Propagated(lgv) => lgv.inject(cmd, timer, photons, batch),
             Gatherer::Splat(splat) => splat.record(cmd, timer, gbuffer, photons, camera, batch),
         }
         if let Some(sslgv) = &gi.caustics {
@@ -448,7 +507,17 @@ fn gather_photons(
         }
     }
     match &gi.gatherer {
-        Gatherer::Lgv(lgv) => {
+        Gatherer::Density(lgv) => {
+            lgv.resolve(cmd, timer);
+            buffer_barrier(
+                ctx,
+                cmd,
+                &lgv.cells,
+                Access::ComputeWrite,
+                Access::ComputeRead,
+            );
+        }
+        Gatherer::Propagated(lgv) => {
             lgv.propagate(cmd, timer, scene, impostors);
             buffer_barrier(
                 ctx,

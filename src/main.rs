@@ -317,8 +317,10 @@ struct RenderArgs {
     /// Write per-pass GPU milliseconds as JSON.
     #[arg(long)]
     timings_json: Option<PathBuf>,
-    /// Indirect light: `lgv` (photons gathered in the light gathering volume), `splat` (the baseline: photons
-    /// splatted in screen space) or `none` (direct light only).
+    /// Indirect light: `lgv` (photons' irradiance gathered in the light gathering volume, by surface
+    /// orientation), `lgv-sh` (the same with the SH of incident directions, the poster's literal reading), `lpv`
+    /// (Kaplanyan's light propagation volume: hits as VPLs, propagated), `splat` (the baseline: photons splatted
+    /// in screen space) or `none` (direct light only).
     #[arg(long, value_enum, default_value = "lgv")]
     gather: GatherArg,
     /// Kernel radius of `--gather splat` in metres (default: a disc holding about 64 photons on average).
@@ -388,6 +390,8 @@ impl CausticsArg {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 enum GatherArg {
     Lgv,
+    LgvSh,
+    Lpv,
     Splat,
     None,
 }
@@ -397,6 +401,8 @@ impl RenderArgs {
     fn frame_settings(&self) -> FrameSettings {
         let gather = match self.gather {
             GatherArg::Lgv => Some(Gather::Lgv),
+            GatherArg::LgvSh => Some(Gather::LgvSh),
+            GatherArg::Lpv => Some(Gather::Lpv),
             GatherArg::Splat => Some(Gather::Splat),
             GatherArg::None => None,
         };

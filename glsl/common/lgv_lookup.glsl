@@ -1,7 +1,10 @@
-// Irradiance from the accumulated LGV. Declare `lgv_cells` (vec4[], 3 per cell: lgv.glsl) before including.
+// Indirect light from an LGV: the propagated one (Kaplanyan's LPV, 3 vec4 per cell: lgv.glsl) or the density
+// one (LGV_DENSITY_SLOTS vec4 per cell: lgv_modes.glsl), as `mode` (LGV_*) says. Declare `lgv_cells` (vec4[])
+// before including.
 #ifndef LGV_LOOKUP_GLSL
 #define LGV_LOOKUP_GLSL
 #include "lgv.glsl"
+#include "lgv_modes.glsl"
 
 // Irradiance (W/m2, per channel) at p with normal n from the LGV `grid`: cell intensity / s^2 is radiance (see
 // src/passes/lgv.rs), E = max(0, <L, C(-n)>), looked up trilinearly half a cell off the surface along n (where
@@ -40,16 +43,58 @@ vec3 lgv_radiance(LgvGrid grid, vec3 p, vec3 n, vec3 from) {
     return max(vec3(dot(sh[0], y), dot(sh[1], y), dot(sh[2], y)), vec3(0.0)) / (s * s);
 }
 
-// Indirect light reflected toward v at p (shading normal n facing v) on surface s: the Lambertian part from the
-// irradiance, and a rough specular lobe as its directional albedo at v times the radiance arriving from the
-// mirror direction (the LGV's radiance is as blurry as L1 SH, about as wide as rough lobes; smooth ones are the
-// specular pass's).
-vec3 lgv_indirect(LgvGrid grid, Surface s, vec3 p, vec3 n, vec3 v) {
+// Propagated LGV: indirect light reflected toward v at p (shading normal n facing v) on surface s: the
+// Lambertian part from the irradiance, and a rough specular lobe as its directional albedo at v times the
+// radiance arriving from the mirror direction (the LGV's radiance is as blurry as L1 SH, about as wide as rough
+// lobes; smooth ones are the specular pass's).
+vec3 lgv_propagated_indirect(LgvGrid grid, Surface s, vec3 p, vec3 n, vec3 v) {
     vec3 reflected = diffuse_albedo(s) / PI * lgv_irradiance(grid, p, n);
     if (!(s.roughness * s.roughness < MIN_ALPHA)) {
         reflected += rough_specular_albedo(s, max(dot(n, v), 0.0)) * lgv_radiance(grid, p, n, reflect(-v, n));
     }
     return reflected;
+}
+
+// Density LGV: the irradiance (W/m2) at p with normal n, sum_c t_c F_c(n) / sum_c t_c A_c(n) over the 8 cells
+// around p (trilinear weights t_c): the flux and the area of the cells' bins that n belongs to (weights n_axis^2),
+// or for the SH reading the cells' SH of incident flux against the clamped cosine about n over their area.
+vec3 lgv_density_irradiance(LgvGrid grid, uint mode, vec3 p, vec3 n) {
+    vec3 c = clamp(lgv_cell_coords(grid, p), vec3(0.0), vec3(grid.dims.xyz) - 1.0);
+    ivec3 c0 = clamp(ivec3(floor(c)), ivec3(0), ivec3(grid.dims.xyz) - 2);
+    vec3 f = c - vec3(c0);
+    vec3 flux = vec3(0.0);
+    float area = 0.0;
+    // <Y(w), C(n)> = 1/4 + <w, n> / 2 per unit flux: the injection's normaliser.
+    vec4 cosine = sh_clamped_cosine(n);
+    for (int i = 0; i < 8; ++i) {
+        ivec3 o = ivec3(i & 1, (i >> 1) & 1, i >> 2);
+        vec3 w3 = mix(1.0 - f, f, vec3(o));
+        float t = w3.x * w3.y * w3.z;
+        uint base = LGV_DENSITY_SLOTS * lgv_index(grid, c0 + o);
+        if (mode == LGV_DENSITY_NORMAL) {
+            for (int axis = 0; axis < 3; ++axis) {
+                vec4 bin = lgv_cells[base + lgv_orientation_bin(axis, n[axis])];
+                float w = t * n[axis] * n[axis];
+                flux += w * bin.rgb;
+                area += w * bin.a;
+            }
+        } else {
+            flux += t * max(vec3(dot(lgv_cells[base], cosine), dot(lgv_cells[base + 1u], cosine),
+                                 dot(lgv_cells[base + 2u], cosine)), vec3(0.0));
+            area += t * lgv_cells[base + 3u].x;
+        }
+    }
+    // Below a thousandth of a cell face of surface nothing here was sampled reliably.
+    float s = grid.origin_cell.w;
+    return area > 1e-3 * s * s ? flux / area : vec3(0.0);
+}
+
+// Indirect light reflected toward v at p (shading normal n facing v) on surface s, from the LGV in `mode`. The
+// density LGV's irradiance is reflected as the splats' is: the diffuse albedo and rough specular lobes'
+// directional albedo (Karis' fit) over pi, treating both as Lambertian.
+vec3 lgv_indirect(LgvGrid grid, uint mode, Surface s, vec3 p, vec3 n, vec3 v) {
+    if (mode == LGV_PROPAGATED) return lgv_propagated_indirect(grid, s, p, n, v);
+    return gathered_albedo(s, max(dot(n, v), 0.0)) / PI * lgv_density_irradiance(grid, mode, p, n);
 }
 
 #endif

@@ -2,7 +2,7 @@
 //! one buffer, then copied to a host-visible buffer for readback.
 
 use super::gbuffer::GBuffer;
-use super::lgv::{Lgv, LgvGrid};
+use super::lgv::{LgvGrid, LgvLookup};
 use crate::output::{Image as OutImage, Layer};
 use crate::scene::gpu::SceneGpu;
 use crate::vk::{
@@ -29,7 +29,8 @@ struct Push {
     grid: LgvGrid,
     eye: [f32; 4],
     sources: u32,
-    _pad: [u32; 3],
+    lgv_mode: u32,
+    _pad: [u32; 2],
 }
 
 /// What the composite shades with besides the G-buffer and direct light: the camera position, and where
@@ -37,7 +38,7 @@ struct Push {
 #[derive(Clone, Copy, Default)]
 pub struct Shading<'a> {
     pub eye: glam::Vec3,
-    pub lgv: Option<&'a Lgv>,
+    pub lgv: Option<LgvLookup<'a>>,
     /// Screen-space irradiance of the indirect light (the splatting baseline), ComputeRead.
     pub indirect_irradiance: Option<&'a Image>,
     /// Screen-space irradiance of the caustics, ComputeRead.
@@ -139,7 +140,7 @@ impl Composite {
             .storage_image(2, gbuffer.base_metallic.view)
             .storage_image(3, direct.view)
             .storage_buffer(4, &self.packed)
-            .storage_buffer(5, lgv.map_or(&self.no_lgv, |l| &l.accumulated))
+            .storage_buffer(5, lgv.map_or(&self.no_lgv, |l| l.cells))
             .storage_buffer(6, &scene.materials)
             .storage_image(7, gbuffer.emission_material.view)
             .storage_image(8, image(sources.indirect_irradiance))
@@ -158,7 +159,8 @@ impl Composite {
             .filter(|(on, _)| *on)
             .map(|(_, bit)| bit)
             .sum(),
-            _pad: [0; 3],
+            lgv_mode: lgv.map_or(0, |l| l.mode as u32),
+            _pad: [0; 2],
         };
         self.pipeline.dispatch_pixels(
             cmd,

@@ -117,6 +117,27 @@ impl LgvGrid {
     }
 }
 
+/// How a grid's cells are read (LGV_* of glsl/common/lgv_lookup.glsl).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u32)]
+pub enum LgvMode {
+    /// Kaplanyan's light propagation volume: per cell the SH of the intensity leaving it ([`Lgv`]).
+    Propagated = 1,
+    /// Density estimate, six orientation bins of (flux, area) per cell ([`super::lgv_density`]).
+    DensityNormal = 2,
+    /// Density estimate, the SH of incident directions and the cell's area.
+    DensitySh = 3,
+}
+
+/// A grid the composite and specular passes look indirect light up in.
+#[derive(Clone, Copy)]
+pub struct LgvLookup<'a> {
+    pub grid: LgvGrid,
+    /// ComputeRead-ready.
+    pub cells: &'a Buffer,
+    pub mode: LgvMode,
+}
+
 /// A bound on the diffusely reflected flux of all photon records together (W, any channel), for
 /// [`Lgv::new`]: a record never carries more flux than its photon left its light with, and a photon has at most
 /// `max_bounces` records.
@@ -418,6 +439,15 @@ impl Lgv {
             );
         }
         timer.end(cmd);
+    }
+
+    /// What the composite and specular passes read.
+    pub fn lookup(&self) -> LgvLookup<'_> {
+        LgvLookup {
+            grid: self.grid,
+            cells: &self.accumulated,
+            mode: LgvMode::Propagated,
+        }
     }
 
     /// The accumulated grid after the last submitted [`Lgv::record`]: per cell, the SH of R, G and B.

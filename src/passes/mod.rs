@@ -6,6 +6,7 @@ pub mod direct;
 pub mod gbuffer;
 pub mod impostors;
 pub mod lgv;
+pub mod lgv_density;
 pub mod pathtrace;
 pub mod photons;
 pub mod raycast;

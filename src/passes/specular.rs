@@ -5,7 +5,7 @@
 
 use super::gbuffer::GBuffer;
 use super::impostors::Impostors;
-use super::lgv::{Lgv, LgvGrid};
+use super::lgv::{LgvGrid, LgvLookup};
 use super::photons::TracerSettings;
 use crate::scene::gpu::SceneGpu;
 use crate::vk::{
@@ -24,7 +24,7 @@ struct Push {
     eye_eps: [f32; 4],
     light_count: u32,
     emitter_light_count: u32,
-    use_lgv: u32,
+    lgv_mode: u32,
     scene_radius: f32,
 }
 
@@ -93,7 +93,7 @@ impl Specular {
         gbuffer: &GBuffer,
         impostors: &Impostors,
         shadows: &Impostors,
-        lgv: Option<&Lgv>,
+        lgv: Option<LgvLookup>,
         eye: Vec3,
     ) {
         timer.begin(cmd, "specular");
@@ -109,7 +109,7 @@ impl Specular {
             .bind(
                 scene.bind(
                     DescriptorWrites::new()
-                        .storage_buffer(7, lgv.map_or(&self.no_lgv, |l| &l.accumulated))
+                        .storage_buffer(7, lgv.map_or(&self.no_lgv, |l| l.cells))
                         .storage_buffer(8, &scene.emitter_lights),
                 ),
                 IMPOSTOR_BINDING,
@@ -127,7 +127,7 @@ impl Specular {
             eye_eps: eye.extend(1e-5 * radius).into(),
             light_count: scene.light_count,
             emitter_light_count: scene.emitter_light_count,
-            use_lgv: lgv.is_some() as u32,
+            lgv_mode: lgv.map_or(0, |l| l.mode as u32),
             scene_radius: radius * 1.01,
         };
         let (w, h) = (self.radiance.desc.width, self.radiance.desc.height);

@@ -1,0 +1,427 @@
+//! The light gathering volume read as a density estimate (docs/GI.md "The density LGV"): the irradiance of
+//! photon arrivals gathered in a 3D grid and divided by the surface area each cell holds, looked up at the
+//! receiver. The poster's reading of its own LGV ("gathers the irradiance of photons"; each photon stands for
+//! its share A / N of the surface): no transport across the grid, so no propagation error, no self-lighting
+//! (a surface's own reflected light never reaches it: only arrivals after a scattering event are gathered, and
+//! they are the light other surfaces sent) and an error that falls with the photon count.
+//!
+//! - **inject** (glsl/lgv_density_inject.comp): every arrival after at least one scattering event (caustic ones
+//!   go to the SSLGV when it runs) adds its flux to the 8 cells around the hit, with trilinear weights t_c(x), in
+//!   64-bit fixed point, split by its surface's orientation ([`Orientation`]).
+//! - **area** (CPU, once per scene: [`cell_areas`]): the same weights integrated over every triangle, A_c = the
+//!   integral of t_c(x) over the surfaces, split the same way.
+//! - **resolve** (glsl/lgv_density_resolve.comp): flux and area as floats, per cell and orientation bin.
+//! - **lookup** (glsl/common/lgv_lookup.glsl): E(y, n) = sum_c t_c(y) F_c(n) / sum_c t_c(y) A_c(n), a ratio of
+//!   two kernel sums: exact for any uniformly lit surface whatever the cells hold, and empty cells drop out.
+//!
+//! Orientations ([`Orientation::Normal`], the default `--gather lgv`): six bins along +-x, +-y, +-z, a surface of
+//! normal n belonging to bin (axis, sign of n_axis) with weight n_axis^2 (a partition of unity, as the ambient
+//! cube's). Opposite normals never share a bin, so the two sides of a wall in one cell do not share light, nor
+//! do a floor and the wall beside it. [`Orientation::IncidentSh`] (`--gather lgv-sh`) is the poster's literal
+//! reading: the L1 SH of the photons' incident directions over the cell's whole area.
+
+use super::photons::PhotonTracer;
+use super::raycast::dispatch_rows;
+use crate::passes::lgv::{fixed_point_scale, LgvGrid, LgvLookup, LgvMode};
+use crate::scene::Scene;
+use crate::vk::{
+    buffer_barrier, vk, Access, Buffer, ComputePipeline, Context, DescriptorWrites, GpuTimer,
+    MemoryLocation,
+};
+use anyhow::{ensure, Result};
+use glam::{IVec3, Vec3};
+use std::sync::Arc;
+
+/// How arrivals in a cell are told apart.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Orientation {
+    /// Six bins by the normal of the surface the photon landed on.
+    Normal,
+    /// The L1 SH of the incident directions, one area per cell.
+    IncidentSh,
+}
+
+impl Orientation {
+    fn mode(self) -> LgvMode {
+        match self {
+            Orientation::Normal => LgvMode::DensityNormal,
+            Orientation::IncidentSh => LgvMode::DensitySh,
+        }
+    }
+}
+
+/// Vec4 slots per cell in the resolved grid (lgv_lookup.glsl): six orientation bins of (flux RGB, area), or the SH
+/// of R, G, B and (area, 0, 0, 0).
+pub const SLOTS_PER_CELL: u64 = 6;
+/// Fixed-point sums per cell: 6 bins x 3 channels (the SH reading uses the first 12).
+const SUMS_PER_CELL: u64 = 18;
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct InjectPush {
+    grid: LgvGrid,
+    slots: u32,
+    scale: f32,
+    mode: u32,
+    /// Leave caustic arrivals (L S+ D) out: the SSLGV has them.
+    skip_caustics: u32,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct ResolvePush {
+    cells: u32,
+    mode: u32,
+    inv_scale: f32,
+    _pad: u32,
+}
+
+/// The cells around `p` and their trilinear weights (cell centres at integer cell coordinates), as
+/// lgv_cell_coords and the shaders have them; cells outside the grid are left out (the grid's margin keeps
+/// every surface inside).
+fn trilinear(grid: &LgvGrid, p: Vec3) -> impl Iterator<Item = (usize, f32)> {
+    let dims = grid.dims().as_ivec3();
+    let c = (p - grid.origin()) / grid.cell_size() - 0.5;
+    let c0 = c.floor().as_ivec3();
+    let f = c - c0.as_vec3();
+    (0..8).filter_map(move |i| {
+        let o = IVec3::new(i & 1, (i >> 1) & 1, i >> 2);
+        let cell = c0 + o;
+        if cell.cmplt(IVec3::ZERO).any() || cell.cmpge(dims).any() {
+            return None;
+        }
+        let w = Vec3::select(o.cmpeq(IVec3::ONE), f, Vec3::ONE - f);
+        let index = (cell.z * dims.y + cell.y) * dims.x + cell.x;
+        Some((index as usize, w.x * w.y * w.z))
+    })
+}
+
+/// Per cell, the integral of its trilinear weight over the scene's surfaces (m2), split by orientation: for
+/// [`Orientation::Normal`] per axis (a surface of unit normal n puts n_axis^2 of its area on the axis; a
+/// triangle has both sides, so the + and - bins of an axis hold the same area), for [`Orientation::IncidentSh`]
+/// in the first slot. Each triangle is cut into sub-triangles no larger than a quarter cell and each contributes
+/// at its centroid, with the normal interpolated there (the shading normal photons record).
+pub fn cell_areas(scene: &Scene, grid: &LgvGrid, orientation: Orientation) -> Vec<[f32; 3]> {
+    let mut areas = vec![[0f32; 3]; grid.cell_count() as usize];
+    let step = 0.25 * grid.cell_size();
+    for t in scene.indices.chunks_exact(3) {
+        let v = [0, 1, 2].map(|k| scene.vertices[t[k] as usize]);
+        let [a, b, c] = v.map(|v| Vec3::from(v.position));
+        let [na, nb, nc] = v.map(|v| Vec3::from(v.normal));
+        let longest = (b - a).length().max((c - b).length()).max((a - c).length());
+        let n = ((longest / step).ceil() as usize).clamp(1, 4096);
+        let area = 0.5 * (b - a).cross(c - a).length() / (n * n) as f32;
+        if !(area > 0.0) {
+            continue;
+        }
+        // The n^2 sub-triangles of a regular subdivision: (i, j) upright and, where it fits, inverted; their
+        // centroids in barycentric steps of 1 / (3n).
+        let mut add = |u: f32, w: f32| {
+            let p = a + (b - a) * u + (c - a) * w;
+            let normal = (na * (1.0 - u - w) + nb * u + nc * w).normalize_or_zero();
+            let share = match orientation {
+                Orientation::Normal => (normal * normal).to_array(),
+                Orientation::IncidentSh => [1.0, 0.0, 0.0],
+            };
+            for (cell, weight) in trilinear(grid, p) {
+                for (slot, s) in areas[cell].iter_mut().zip(share) {
+                    *slot += weight * area * s;
+                }
+            }
+        };
+        let inv = 1.0 / (3 * n) as f32;
+        for i in 0..n {
+            for j in 0..n - i {
+                add((3 * i + 1) as f32 * inv, (3 * j + 1) as f32 * inv);
+                if i + j + 1 < n {
+                    add((3 * i + 2) as f32 * inv, (3 * j + 2) as f32 * inv);
+                }
+            }
+        }
+    }
+    areas
+}
+
+/// The area buffer the resolve pass reads: per cell and slot, the area of that bin.
+fn area_slots(areas: &[[f32; 3]], orientation: Orientation) -> Vec<f32> {
+    areas
+        .iter()
+        .flat_map(|a| match orientation {
+            Orientation::Normal => [a[0], a[0], a[1], a[1], a[2], a[2]],
+            Orientation::IncidentSh => [a[0], 0.0, 0.0, 0.0, 0.0, 0.0],
+        })
+        .collect()
+}
+
+pub struct DensityLgv {
+    ctx: Arc<Context>,
+    pub grid: LgvGrid,
+    orientation: Orientation,
+    inject: ComputePipeline,
+    resolve: ComputePipeline,
+    flux_fixed: Buffer,
+    area: Buffer,
+    /// The result: per cell [`SLOTS_PER_CELL`] vec4 (lgv_lookup.glsl).
+    pub cells: Buffer,
+    scale: f32,
+    skip_caustics: bool,
+}
+
+impl DensityLgv {
+    /// A density LGV of `grid` over `scene`. `flux_bound` bounds the flux of all photon records together (W, any
+    /// channel: [`crate::passes::lgv::flux_bound`]); `skip_caustics` when the SSLGV gathers the caustic arrivals.
+    pub fn new(
+        ctx: &Arc<Context>,
+        scene: &Scene,
+        grid: LgvGrid,
+        orientation: Orientation,
+        flux_bound: f64,
+        skip_caustics: bool,
+    ) -> Result<Self> {
+        let cells = grid.cell_count() as u64;
+        let range = ctx.limits.max_storage_buffer_range as u64;
+        ensure!(
+            cells * SUMS_PER_CELL * 8 <= range,
+            "a density LGV of {:?} cells needs {} MiB; '{}' binds at most {} MiB per storage buffer",
+            grid.dims(),
+            (cells * SUMS_PER_CELL * 8) >> 20,
+            ctx.info.name,
+            range >> 20
+        );
+        // An arrival's weights sum to 1 over cells and bins; the SH reading's coefficients are below twice its
+        // flux (Y1 over the lobe's normaliser, at least 1/4: lgv_density_inject.comp).
+        let scale = fixed_point_scale(2.0 * flux_bound);
+        let areas = area_slots(&cell_areas(scene, &grid, orientation), orientation);
+        let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
+        let pipeline = |shader: &str, bindings: u32, push: usize| {
+            let bindings: Vec<_> = (0..bindings)
+                .map(crate::vk::Binding::storage_buffer)
+                .collect();
+            ComputePipeline::new(ctx, shader, &bindings, push as u32, &[])
+        };
+        Ok(Self {
+            inject: pipeline(
+                "lgv_density_inject.comp",
+                2,
+                std::mem::size_of::<InjectPush>(),
+            )?,
+            resolve: pipeline(
+                "lgv_density_resolve.comp",
+                3,
+                std::mem::size_of::<ResolvePush>(),
+            )?,
+            flux_fixed: Buffer::new(
+                ctx,
+                "lgv density flux (fixed point)",
+                cells * SUMS_PER_CELL * 8,
+                storage | vk::BufferUsageFlags::TRANSFER_DST,
+                MemoryLocation::GpuOnly,
+            )?,
+            area: Buffer::with_data(
+                ctx,
+                "lgv density area",
+                bytemuck::cast_slice(&areas),
+                storage,
+            )?,
+            cells: Buffer::new(
+                ctx,
+                "lgv density cells",
+                cells * SLOTS_PER_CELL * 16,
+                storage | vk::BufferUsageFlags::TRANSFER_SRC,
+                MemoryLocation::GpuOnly,
+            )?,
+            grid,
+            orientation,
+            scale,
+            skip_caustics,
+            ctx: ctx.clone(),
+        })
+    }
+
+    /// Bytes of a density LGV on `grid`: the fixed-point sums, the areas and the resolved cells.
+    pub fn bytes(grid: &LgvGrid) -> u64 {
+        grid.cell_count() as u64 * (SUMS_PER_CELL * 8 + SLOTS_PER_CELL * 4 + SLOTS_PER_CELL * 16)
+    }
+
+    /// Adds the arrivals of batch `batch` of `photons` (ComputeRead-ready); the first batch starts from an empty
+    /// grid. Call [`DensityLgv::resolve`] after the last.
+    pub fn inject(
+        &self,
+        cmd: vk::CommandBuffer,
+        timer: &mut GpuTimer,
+        photons: &PhotonTracer,
+        batch: u32,
+    ) {
+        timer.begin(cmd, "lgv inject");
+        self.flux_fixed.record_batch_sum(cmd, batch);
+        let push = InjectPush {
+            grid: self.grid,
+            slots: photons.slots(batch),
+            scale: self.scale,
+            mode: self.orientation.mode() as u32,
+            skip_caustics: self.skip_caustics as u32,
+        };
+        let writes = DescriptorWrites::new()
+            .storage_buffer(0, photons.records())
+            .storage_buffer(1, &self.flux_fixed);
+        dispatch_rows(
+            &self.ctx,
+            &self.inject,
+            cmd,
+            &writes,
+            bytemuck::bytes_of(&push),
+            push.slots,
+        );
+        timer.end(cmd);
+    }
+
+    /// Turns the injected sums into [`DensityLgv::cells`], left ComputeWrite.
+    pub fn resolve(&self, cmd: vk::CommandBuffer, timer: &mut GpuTimer) {
+        timer.begin(cmd, "lgv resolve");
+        buffer_barrier(
+            &self.ctx,
+            cmd,
+            &self.flux_fixed,
+            Access::ComputeReadWrite,
+            Access::ComputeRead,
+        );
+        let push = ResolvePush {
+            cells: self.grid.cell_count(),
+            mode: self.orientation.mode() as u32,
+            inv_scale: 1.0 / self.scale,
+            _pad: 0,
+        };
+        let writes = DescriptorWrites::new()
+            .storage_buffer(0, &self.flux_fixed)
+            .storage_buffer(1, &self.area)
+            .storage_buffer(2, &self.cells);
+        self.resolve.dispatch(
+            cmd,
+            &writes,
+            bytemuck::bytes_of(&push),
+            [push.cells, 1, 1],
+            [64, 1, 1],
+        );
+        timer.end(cmd);
+    }
+
+    /// What the composite and specular passes read.
+    pub fn lookup(&self) -> LgvLookup<'_> {
+        LgvLookup {
+            grid: self.grid,
+            cells: &self.cells,
+            mode: self.orientation.mode(),
+        }
+    }
+
+    /// The resolved cells after the last submitted frame: per cell [`SLOTS_PER_CELL`] vec4.
+    pub fn read_cells(&self) -> Result<Vec<[f32; 4]>> {
+        let bytes = self.cells.read_back(Access::ComputeRead)?;
+        Ok(bytemuck::pod_collect_to_vec(&bytes))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{Bounds, Material, Vertex};
+
+    /// A scene of `quads` (corner, edge u, edge v), each two triangles with the normal u x v.
+    fn scene_of(quads: &[(Vec3, Vec3, Vec3)]) -> Scene {
+        let mut vertices = Vec::new();
+        let mut indices = Vec::new();
+        for &(o, u, v) in quads {
+            let n = u.cross(v).normalize();
+            let base = vertices.len() as u32;
+            for p in [o, o + u, o + u + v, o + v] {
+                vertices.push(Vertex {
+                    position: p.into(),
+                    normal: n.into(),
+                    uv: [0.0; 2],
+                    material: 0,
+                });
+            }
+            indices.extend([0, 1, 2, 0, 2, 3].map(|i| base + i));
+        }
+        let points: Vec<Vec3> = vertices.iter().map(|v| Vec3::from(v.position)).collect();
+        Scene {
+            source: "test".into(),
+            vertices,
+            indices,
+            materials: vec![Material::default()],
+            textures: vec![],
+            lights: vec![],
+            cameras: vec![],
+            bounds: Bounds {
+                min: points.iter().copied().fold(Vec3::MAX, Vec3::min),
+                max: points.iter().copied().fold(Vec3::MIN, Vec3::max),
+            },
+            extensions_used: vec![],
+            warnings: vec![],
+        }
+    }
+
+    #[test]
+    fn trilinear_weights_are_a_partition_of_unity() {
+        let bounds = Bounds {
+            min: Vec3::ZERO,
+            max: Vec3::ONE,
+        };
+        let grid = LgvGrid::over(&bounds, 8).unwrap();
+        for p in [Vec3::splat(0.5), Vec3::new(0.01, 0.99, 0.3), Vec3::ZERO] {
+            let sum: f32 = trilinear(&grid, p).map(|(_, w)| w).sum();
+            assert!((sum - 1.0).abs() < 1e-5, "{p}: {sum}");
+        }
+    }
+
+    #[test]
+    fn cell_areas_add_up_to_the_surface_area_split_by_orientation() {
+        // A floor (normal +y), a wall (+x) and a tilted quad (normal (0, 0.6, 0.8)), 1 m2 each.
+        let scene = scene_of(&[
+            (Vec3::ZERO, Vec3::Z, Vec3::X),
+            (Vec3::ZERO, Vec3::Y, Vec3::Z),
+            (
+                Vec3::new(0.0, 0.2, 0.5),
+                Vec3::X,
+                Vec3::new(0.0, -0.8, 0.6),
+            ),
+        ]);
+        let grid = LgvGrid::over(&scene.bounds, 7).unwrap();
+        let sum = |o| {
+            cell_areas(&scene, &grid, o)
+                .iter()
+                .fold([0f64; 3], |s, a| [0, 1, 2].map(|k| s[k] + a[k] as f64))
+        };
+        let by_axis = sum(Orientation::Normal);
+        let expected = [1.0, 1.0 + 0.36, 0.64];
+        for k in 0..3 {
+            assert!((by_axis[k] - expected[k]).abs() < 1e-4, "{by_axis:?}");
+        }
+        let total = sum(Orientation::IncidentSh);
+        assert!((total[0] - 3.0).abs() < 1e-4 && total[1] == 0.0, "{total:?}");
+    }
+
+    #[test]
+    fn a_cell_holds_the_area_its_weights_cover() {
+        // A large floor through cell centres: an interior cell's weight integrates to one cell face (s^2),
+        // the hat being 1 at the centre plane and separable.
+        let scene = scene_of(&[(Vec3::new(-2.0, 0.0, -2.0), Vec3::Z * 4.0, Vec3::X * 4.0)]);
+        let grid = LgvGrid::over(
+            &Bounds {
+                min: Vec3::splat(-2.0),
+                max: Vec3::splat(2.0),
+            },
+            8,
+        )
+        .unwrap();
+        let s = grid.cell_size();
+        let areas = cell_areas(&scene, &grid, Orientation::Normal);
+        let dims = grid.dims();
+        // The floor lies on the plane between two cell layers (y = 0 is a cell boundary here): each holds half.
+        let index = |x: u32, y: u32, z: u32| ((z * dims.y + y) * dims.x + x) as usize;
+        let (cx, cz) = (dims.x / 2, dims.z / 2);
+        let y = ((0.0 - grid.origin().y) / s) as u32;
+        let around = areas[index(cx, y, cz)][1] + areas[index(cx, y - 1, cz)][1];
+        assert!((around - s * s).abs() < 1e-3 * s * s, "{around} vs {}", s * s);
+    }
+}
