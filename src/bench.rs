@@ -7,10 +7,11 @@
 use crate::frame::{frame_bytes, FrameSettings, Gather, GiSettings, ProbePlan, Renderer};
 use crate::metrics::{compare, flip_ldr, Metrics};
 use crate::output::{read_exr, write_exr, Image};
-use crate::passes::lgv::{LgvGrid, LgvSettings};
+use crate::passes::lgv::LgvSettings;
 use crate::passes::pathtrace::{PathTraceSettings, PathTracer};
 use crate::passes::photons::{PhotonSettings, Tracer, TracerSettings};
 use crate::passes::sslgv::SslgvSettings;
+use crate::scene::analysis::{lgv_grid, lgv_resolution};
 use crate::scene::gpu::SceneGpu;
 use crate::scene::{Camera, Scene};
 use crate::vk::{Context, PassTiming};
@@ -25,7 +26,7 @@ pub struct Sweep {
     pub photons: Vec<u32>,
     pub tracers: Vec<Tracer>,
     pub gathers: Vec<Gather>,
-    pub lgv_resolutions: Vec<u32>,
+    pub lgv_resolutions: Vec<Option<u32>>,
     /// Propagation steps; `None`: the grid's cells along its longest side.
     pub lgv_iterations: Vec<Option<u32>>,
     /// SSLGV gathering radius (share of the scene's radius), where the scene gets the SSLGV.
@@ -181,20 +182,6 @@ impl Sweep {
     /// the SSLGV radius where no SSLGV runs) are not swept there, and a setting that changes nothing (`--caustics
     /// on` where the analysis turns them on anyway) gives no second run.
     pub fn runs(&self, scene: &Scene, width: u32, height: u32) -> Result<Vec<RunSettings>> {
-        // (resolution, steps) of the LGV runs.
-        let mut grids = Vec::new();
-        for &resolution in &self.lgv_resolutions {
-            let grid = LgvGrid::over(&scene.bounds, resolution)?;
-            for &iterations in &self.lgv_iterations {
-                let steps = LgvSettings {
-                    resolution,
-                    iterations,
-                    ..LgvSettings::default()
-                }
-                .steps(&grid);
-                grids.push((resolution, steps));
-            }
-        }
         let mut runs: Vec<RunSettings> = Vec::new();
         for &photons in &self.photons {
             for &tracer in &self.tracers {
@@ -206,19 +193,45 @@ impl Sweep {
                     .runs_caustic_passes(scene);
                     for &gather in &self.gathers {
                         // (LGV resolution, steps, SSLGV radius) of this gatherer.
-                        let gatherer: Vec<_> = match gather {
-                            Gather::Splat => vec![(None, None, None)],
-                            Gather::Lgv | Gather::LgvSh | Gather::Lpv => grids
-                                .iter()
-                                .flat_map(|&(res, steps)| {
-                                    // Only the propagated LGV takes steps.
-                                    let steps = (gather == Gather::Lpv).then_some(steps);
-                                    self.sslgv_radii.iter().map(move |&r| {
-                                        (Some(res), steps, caustic_passes.then_some(r))
-                                    })
-                                })
-                                .collect(),
-                        };
+                        let mut gatherer = Vec::new();
+                        match gather {
+                            Gather::Splat => gatherer.push((None, None, None)),
+                            Gather::Lgv | Gather::LgvSh | Gather::Lpv => {
+                                for &resolution in &self.lgv_resolutions {
+                                    let gi = GiSettings {
+                                        gather,
+                                        photons: PhotonSettings {
+                                            photons,
+                                            ..PhotonSettings::default()
+                                        },
+                                        lgv: LgvSettings {
+                                            resolution,
+                                            ..LgvSettings::default()
+                                        },
+                                        ..GiSettings::default()
+                                    };
+                                    let grid = lgv_grid(scene, &gi)?;
+                                    let resolution = lgv_resolution(scene, &gi);
+                                    for &iterations in &self.lgv_iterations {
+                                        // Only the propagated LGV takes steps.
+                                        let steps = (gather == Gather::Lpv).then(|| {
+                                            LgvSettings {
+                                                iterations,
+                                                ..gi.lgv
+                                            }
+                                            .steps(&grid)
+                                        });
+                                        for &r in &self.sslgv_radii {
+                                            gatherer.push((
+                                                Some(resolution),
+                                                steps,
+                                                caustic_passes.then_some(r),
+                                            ));
+                                        }
+                                    }
+                                }
+                            }
+                        }
                         for (lgv_resolution, lgv_iterations, sslgv_radius) in gatherer {
                             for &impostor_resolution in &self.impostor_resolutions {
                                 for &probes in &self.probes {
@@ -269,9 +282,7 @@ fn frame_settings(base: &FrameSettings, run: &RunSettings) -> Result<FrameSettin
         },
         gather: Gather::from_name(run.gather).context("a known gatherer")?,
         lgv: LgvSettings {
-            resolution: run
-                .lgv_resolution
-                .unwrap_or(LgvSettings::default().resolution),
+            resolution: run.lgv_resolution,
             iterations: run.lgv_iterations,
             ..LgvSettings::default()
         },
@@ -580,7 +591,7 @@ mod tests {
             photons: vec![1000, 2000],
             tracers: vec![Tracer::Fan, Tracer::Exact],
             gathers: vec![Gather::Lpv, Gather::Splat],
-            lgv_resolutions: vec![16],
+            lgv_resolutions: vec![Some(16)],
             lgv_iterations: vec![None, Some(4)],
             sslgv_radii: vec![0.01, 0.02],
             caustics: vec![None],
@@ -646,7 +657,7 @@ mod tests {
                 photons: vec![1],
                 tracers: vec![Tracer::Fan],
                 gathers: vec![Gather::Lgv],
-                lgv_resolutions: vec![1],
+                lgv_resolutions: vec![Some(1)],
                 lgv_iterations: vec![None],
                 sslgv_radii: vec![0.02],
                 caustics: vec![None],

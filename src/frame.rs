@@ -13,7 +13,7 @@
 
 use crate::output::Image as OutImage;
 use crate::passes::composite::{Composite, Shading};
-use crate::passes::lgv::{flux_bound, Lgv, LgvGrid, LgvLookup, LgvSettings};
+use crate::passes::lgv::{flux_bound, Lgv, LgvLookup, LgvSettings};
 use crate::passes::lgv_density::{DensityLgv, Orientation};
 use crate::passes::photons::{PhotonSettings, PhotonTracer};
 use crate::passes::specular::Specular;
@@ -21,6 +21,7 @@ use crate::passes::splat::{default_radius, Splat};
 use crate::passes::sslgv::{has_caustics, Sslgv, SslgvSettings};
 use crate::passes::{direct::Direct, gbuffer::GBuffer, impostors::Impostors};
 use crate::scene::gpu::SceneGpu;
+use crate::scene::analysis::lgv_grid;
 use crate::scene::probes::{refractor_probes, scene_probes};
 use crate::scene::{Camera, Scene};
 use crate::vk::{buffer_barrier, image_barrier, vk, Access, Context, GpuTimer, PassTiming};
@@ -194,7 +195,7 @@ pub fn frame_bytes(scene: &Scene, settings: &FrameSettings, binding_bytes: u64) 
         // Two RGBA32F targets (splat: indirect and caustic; SSLGV: its steps and irradiance) and the specular
         // pass's radiance.
         let screen = pixels * 3 * 16;
-        let grid = LgvGrid::over(&scene.bounds, gi.lgv.resolution);
+        let grid = lgv_grid(scene, gi);
         let lgv = match gi.gather {
             Gather::Lgv | Gather::LgvSh => grid.map_or(0, |g| DensityLgv::bytes(&g)),
             Gather::Lpv => grid.map_or(0, |g| g.bytes()),
@@ -286,7 +287,7 @@ impl Renderer {
                     (_, Some(orientation)) => Gatherer::Density(Box::new(DensityLgv::new(
                         ctx,
                         scene,
-                        LgvGrid::over(&scene.bounds, gi.lgv.resolution)?,
+                        lgv_grid(scene, gi)?,
                         orientation,
                         bound,
                         caustic_passes,
@@ -295,6 +296,7 @@ impl Renderer {
                         Gatherer::Propagated(Box::new(Lgv::new(
                             ctx,
                             &scene.bounds,
+                            lgv_grid(scene, gi)?,
                             &gi.lgv,
                             bound,
                             &impostors,

@@ -83,9 +83,9 @@ struct BenchArgs {
     /// Swept: gatherers.
     #[arg(long, value_enum, value_delimiter = ',', default_value = "lgv,splat")]
     gather: Vec<Gather>,
-    /// Swept: LGV cells along the longest side.
-    #[arg(long, value_delimiter = ',', default_value = "16")]
-    lgv_res: Vec<u32>,
+    /// Swept: LGV cells along the longest side, or "auto" (as the scene analysis chooses them).
+    #[arg(long, value_delimiter = ',', default_value = "auto", value_parser = parse_or_auto::<u32>)]
+    lgv_res: Vec<Option<u32>>,
     /// Swept: LGV propagation steps, or "auto" (the grid's cells along its longest side).
     #[arg(long, value_delimiter = ',', default_value = "auto", value_parser = parse_or_auto::<u32>)]
     lgv_iterations: Vec<Option<u32>>,
@@ -346,7 +346,8 @@ struct RenderArgs {
     /// as the device's largest storage buffer holds].
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
     photon_batch: Option<u32>,
-    /// LGV cells along the scene's longest side [default: 16, in every preset].
+    /// LGV cells along the scene's longest side [default: the scene analysis's: for `lgv` from the photons'
+    /// density over the surface area, 16 for `lpv`].
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=256))]
     lgv_res: Option<u32>,
     /// LGV propagation steps (default: the grid's cells along its longest side).
@@ -421,7 +422,7 @@ impl RenderArgs {
                     batch: self.photon_batch,
                 },
                 lgv: LgvSettings {
-                    resolution: self.lgv_res.unwrap_or(gi.lgv.resolution),
+                    resolution: self.lgv_res.or(gi.lgv.resolution),
                     iterations: self.lgv_iterations,
                     occlusion: !self.no_occlusion,
                 },

@@ -11,7 +11,7 @@ use common::gpu::{
 use glam::{Vec3, Vec4};
 use photongi::frame::{FrameSettings, Gather, GiSettings, Renderer};
 use photongi::passes::impostors::Impostors;
-use photongi::passes::lgv::{flux_bound, Lgv, LgvSettings};
+use photongi::passes::lgv::{flux_bound, Lgv, LgvGrid, LgvSettings};
 use photongi::passes::pathtrace::PathTraceSettings;
 use photongi::passes::photons::{PhotonSettings, PhotonTracer, Tracer, TracerSettings};
 use photongi::scene::gpu::SceneGpu;
@@ -40,7 +40,8 @@ fn gather(
     };
     let tracer = PhotonTracer::new(&ctx, &gpu, scene, &settings).unwrap();
     let bound = flux_bound(scene, settings.max_bounces);
-    let volume = Lgv::new(&ctx, &scene.bounds, lgv, bound, &impostors).unwrap();
+    let grid = LgvGrid::over(&scene.bounds, lgv.resolution.unwrap()).unwrap();
+    let volume = Lgv::new(&ctx, &scene.bounds, grid, lgv, bound, &impostors).unwrap();
     let mut timer = GpuTimer::new(&ctx, 8).unwrap();
     ctx.submit_and_wait("lgv test", |cmd| {
         impostors.record(cmd, &mut timer, &gpu);
@@ -150,7 +151,7 @@ fn propagation_without_occlusion_conserves_flux_and_occlusion_blocks() {
     // Cells of 12.5 cm: light starting within 0.5 m of the centre stays inside the grid for 8 steps.
     let run = |iterations: u32, occlusion: bool| {
         let settings = LgvSettings {
-            resolution: 32,
+            resolution: Some(32),
             iterations: Some(iterations),
             occlusion,
         };
@@ -544,7 +545,7 @@ fn lgv_and_splat_agree_with_the_path_tracer_in_a_closed_box() {
     let render = |gather: Gather| {
         let mut settings = near_the_limit(gather);
         settings.gi.as_mut().unwrap().lgv = LgvSettings {
-            resolution: 32,
+            resolution: Some(32),
             iterations: Some(64),
             occlusion: true,
         };

@@ -29,8 +29,9 @@ use std::sync::Arc;
 /// What the LGV is made of.
 #[derive(Clone, Copy, Debug)]
 pub struct LgvSettings {
-    /// Cells along the scene's longest side (a cell of margin is added on every side).
-    pub resolution: u32,
+    /// Cells along the scene's longest side (a cell of margin is added on every side); `None`: the scene
+    /// analysis chooses ([`crate::scene::analysis::lgv_grid`]).
+    pub resolution: Option<u32>,
     /// Propagation steps; `None`: as many as cells along the longest side, so light crosses the scene.
     pub iterations: Option<u32>,
     /// Occlusion by the geometry volume.
@@ -47,7 +48,7 @@ impl LgvSettings {
 impl Default for LgvSettings {
     fn default() -> Self {
         Self {
-            resolution: 16,
+            resolution: None,
             iterations: None,
             occlusion: true,
         }
@@ -225,11 +226,11 @@ impl Lgv {
     pub fn new(
         ctx: &Arc<Context>,
         bounds: &Bounds,
+        grid: LgvGrid,
         settings: &LgvSettings,
         flux_bound: f64,
         impostors: &Impostors,
     ) -> Result<Self> {
-        let grid = LgvGrid::over(bounds, settings.resolution)?;
         let cells = grid.cell_count() as u64;
         let corners = grid.corner_count() as u64;
         let range = ctx.limits.max_storage_buffer_range as u64;

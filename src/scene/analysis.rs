@@ -5,7 +5,7 @@
 //! checked against the device when created: nothing is silently truncated).
 
 use super::Scene;
-use crate::frame::{FrameSettings, GiSettings, ProbePlan};
+use crate::frame::{FrameSettings, Gather, GiSettings, ProbePlan};
 use crate::passes::lgv::{LgvGrid, LgvSettings};
 use crate::passes::photons::{photon_counts, PhotonRecord, PhotonSettings};
 use crate::passes::sslgv::has_caustics;
@@ -27,8 +27,6 @@ pub enum Quality {
 impl Quality {
     /// The frame settings of this preset at `width` x `height`.
     pub fn settings(self, width: u32, height: u32) -> FrameSettings {
-        // The LGV stays at 16 cells: finer grids measured less accurate (and up to 180x dearer) on every shared
-        // scene, the L1 propagation's error growing with its steps (docs/BENCHMARKS.md).
         let (photons, impostor_resolution, probes, coverage, shadow_resolution) = match self {
             Quality::Draft => (1 << 14, 64, 4, 0.95, 256),
             Quality::Interactive => (1 << 16, 128, 8, 0.99, 512),
@@ -54,6 +52,45 @@ impl Quality {
             }),
         }
     }
+}
+
+/// Cells of the propagated LGV along the scene's longest side: finer grids measured less accurate (and up to
+/// 180x dearer) on every shared scene, the L1 propagation's error growing with its steps (docs/BENCHMARKS.md).
+const PROPAGATED_RESOLUTION: u32 = 16;
+
+/// The density LGV's cells hold about this many photons' share of the surface (N s^2 / A, at
+/// [`DENSITY_REFERENCE_PHOTONS`]) ...
+const PHOTONS_PER_CELL_FACE: f64 = 70.0;
+const DENSITY_REFERENCE_PHOTONS: f64 = 65536.0;
+/// ... and shrink as N^(-1/6) with more photons N: a kernel density estimate's bias grows as s^2 and its
+/// variance as 1 / (N s^2), so their sum is least at s ~ N^(-1/6). Measured on the Cornell boxes: 8-12 cells
+/// best at 16384 photons, 12 at 65536, 16 at 262144 (docs/GI.md).
+const DENSITY_EXPONENT: f64 = -1.0 / 6.0;
+/// The automatic density grid's cells along the longest side at most (64^3 cells: 70 MB).
+const MAX_DENSITY_RESOLUTION: u32 = 64;
+
+/// The LGV's grid over `scene` for `gi`: `--lgv-res` if given; else for the density LGV cells from the photons'
+/// density over the scene's surface area, for the propagated one [`PROPAGATED_RESOLUTION`].
+pub fn lgv_grid(scene: &Scene, gi: &GiSettings) -> Result<LgvGrid> {
+    LgvGrid::over(&scene.bounds, lgv_resolution(scene, gi))
+}
+
+/// The cells along the longest side of [`lgv_grid`].
+pub fn lgv_resolution(scene: &Scene, gi: &GiSettings) -> u32 {
+    gi.lgv.resolution.unwrap_or_else(|| match gi.gather {
+        Gather::Lpv => PROPAGATED_RESOLUTION,
+        _ => density_resolution(scene, gi.photons.photons),
+    })
+}
+
+/// Cells along the longest side of the density LGV for `photons` photons over `scene`.
+fn density_resolution(scene: &Scene, photons: u32) -> u32 {
+    let area = scene.surface_area().max(1e-12);
+    let n = photons.max(1) as f64;
+    let cell = (PHOTONS_PER_CELL_FACE * area / DENSITY_REFERENCE_PHOTONS).sqrt()
+        * (n / DENSITY_REFERENCE_PHOTONS).powf(DENSITY_EXPONENT);
+    let extent = (scene.bounds.max - scene.bounds.min).max_element() as f64;
+    ((extent / cell).round() as u32).clamp(2, MAX_DENSITY_RESOLUTION)
 }
 
 /// What a scene gets with given frame settings.
@@ -94,11 +131,7 @@ pub fn analyse(
             let bytes = gi.photons.photons as u64
                 * gi.photons.max_bounces as u64
                 * std::mem::size_of::<PhotonRecord>() as u64;
-            (
-                Some(LgvGrid::over(&scene.bounds, gi.lgv.resolution)?),
-                photons,
-                bytes,
-            )
+            (Some(lgv_grid(scene, gi)?), photons, bytes)
         }
         None => (None, Vec::new(), 0),
     };
@@ -213,5 +246,22 @@ mod tests {
         let photons = |s: &FrameSettings| s.gi.as_ref().unwrap().photons.photons;
         assert!(photons(&d) < photons(&i) && photons(&i) < photons(&f));
         assert_eq!(photons(&i), PhotonSettings::default().photons);
+    }
+
+    #[test]
+    fn the_density_grid_follows_the_photons_and_the_propagated_one_stays() {
+        let scene = load_default().unwrap();
+        let mut gi = GiSettings::default();
+        let cells = |gi: &GiSettings| lgv_grid(&scene, gi).unwrap().dims().x - 2;
+        // The default box at the interactive preset's photons: the measured best, 12 cells.
+        assert_eq!(cells(&gi), 12);
+        gi.photons.photons = 1 << 18;
+        assert_eq!(cells(&gi), 15);
+        gi.photons.photons = 1 << 14;
+        assert_eq!(cells(&gi), 10);
+        gi.gather = Gather::Lpv;
+        assert_eq!(cells(&gi), PROPAGATED_RESOLUTION);
+        gi.lgv.resolution = Some(7);
+        assert_eq!(cells(&gi), 7);
     }
 }
