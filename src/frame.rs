@@ -20,8 +20,8 @@ use crate::passes::specular::Specular;
 use crate::passes::splat::{default_radius, Splat};
 use crate::passes::sslgv::{has_caustics, Sslgv, SslgvSettings};
 use crate::passes::{direct::Direct, gbuffer::GBuffer, impostors::Impostors};
-use crate::scene::gpu::SceneGpu;
 use crate::scene::analysis::lgv_grid;
+use crate::scene::gpu::SceneGpu;
 use crate::scene::probes::{refractor_probes, scene_probes};
 use crate::scene::{Camera, Scene};
 use crate::vk::{buffer_barrier, image_barrier, vk, Access, Context, GpuTimer, PassTiming};
@@ -292,16 +292,14 @@ impl Renderer {
                         bound,
                         caustic_passes,
                     )?)),
-                    (Gather::Lpv, _) => {
-                        Gatherer::Propagated(Box::new(Lgv::new(
-                            ctx,
-                            &scene.bounds,
-                            lgv_grid(scene, gi)?,
-                            &gi.lgv,
-                            bound,
-                            &impostors,
-                        )?))
-                    }
+                    (Gather::Lpv, _) => Gatherer::Propagated(Box::new(Lgv::new(
+                        ctx,
+                        &scene.bounds,
+                        lgv_grid(scene, gi)?,
+                        &gi.lgv,
+                        bound,
+                        &impostors,
+                    )?)),
                     _ => {
                         let radius = gi
                             .splat_radius
@@ -315,14 +313,16 @@ impl Renderer {
                     }
                 };
                 let caustics = match gi.gather {
-                    Gather::Lgv | Gather::LgvSh | Gather::Lpv if caustic_passes => Some(Sslgv::new(
-                        ctx,
-                        scene,
-                        settings.width,
-                        settings.height,
-                        &gi.sslgv,
-                        flux_bound(scene, gi.photons.max_bounces),
-                    )?),
+                    Gather::Lgv | Gather::LgvSh | Gather::Lpv if caustic_passes => {
+                        Some(Sslgv::new(
+                            ctx,
+                            scene,
+                            settings.width,
+                            settings.height,
+                            &gi.sslgv,
+                            flux_bound(scene, gi.photons.max_bounces),
+                        )?)
+                    }
                     _ => None,
                 };
                 let specular = caustic_passes

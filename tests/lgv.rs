@@ -186,13 +186,14 @@ fn propagation_without_occlusion_conserves_flux_and_occlusion_blocks() {
     );
 }
 
-/// Full GI of a shared Cornell box at a quarter of the Mitsuba reference's size: the indirect AOV against
-/// Mitsuba's full minus direct (box-downsampled, so its noise is 16x lower): mean-luminance ratio within
-/// `ratio` and relMSE below `max_rel_mse`.
+/// Full GI of a test Cornell box at a quarter of the Mitsuba reference's size, gathered by `gather` (default
+/// settings otherwise): the indirect AOV against Mitsuba's full minus direct (box-downsampled, so its noise is
+/// 16x lower): mean-luminance ratio within `ratio` and relMSE below `max_rel_mse`.
 fn indirect_against_mitsuba(
     name: &str,
     file: &str,
     camera: scene::CameraOverride,
+    gather: Gather,
     ratio: std::ops::Range<f64>,
     max_rel_mse: f64,
 ) {
@@ -212,12 +213,13 @@ fn indirect_against_mitsuba(
     let reference = photongi::metrics::box_downsample(&indirect, width, 4);
     let (w, h) = (width / 4, indirect.len() as u32 / width / 4);
     let ctx = context();
-    let settings = FrameSettings {
+    let mut settings = FrameSettings {
         width: w,
         height: h,
         shadow_resolution: 256,
         ..FrameSettings::default()
     };
+    settings.gi.as_mut().unwrap().gather = gather;
     let frame = Renderer::new(&ctx, &scene, &settings)
         .unwrap()
         .render(&camera)
@@ -226,7 +228,7 @@ fn indirect_against_mitsuba(
     assert_finite(&frame.image);
     let ours = frame.image.rgb("indirect").unwrap();
     let m = photongi::metrics::compare(&ours, &reference).unwrap();
-    eprintln!("{name} indirect: {m:?}");
+    eprintln!("{name} indirect, {gather:?}: {m:?}");
     assert!(
         ratio.contains(&m.luminance_ratio),
         "{name}: indirect mean luminance ratio {} outside {ratio:?}",
@@ -239,17 +241,21 @@ fn indirect_against_mitsuba(
     );
 }
 
-// Measured with the default LGV (16 cells, 18 steps): ratio 0.989, relMSE 0.32, most of it the ceiling's
-// self-illumination around the light (docs/GI.md); with 32 cells it was 0.69.
+// Measured with the default (the density LGV, 12 cells at 65536 photons): ratio 0.974, relMSE 0.023 (the fan
+// tracer's misses are most of the 2.6% short: 0.980 with exact photons). The propagated LGV (16 cells, 18
+// steps): ratio 0.989, relMSE 0.32, most of it the ceiling's self-illumination around the light (docs/GI.md).
 #[test]
 fn indirect_light_of_the_point_lit_cornell_box_against_mitsuba() {
+    let (file, camera) = ("CornellBox-Point.gltf", scene::CameraOverride::default());
     indirect_against_mitsuba(
         "CornellBox-Point",
-        "CornellBox-Point.gltf",
-        Default::default(),
-        0.9..1.1,
-        0.4,
+        file,
+        camera.clone(),
+        Gather::Lgv,
+        0.94..1.04,
+        0.04,
     );
+    indirect_against_mitsuba("CornellBox-Point", file, camera, Gather::Lpv, 0.9..1.1, 0.4);
 }
 
 #[test]
@@ -260,8 +266,17 @@ fn indirect_light_of_the_emissive_quad_cornell_box_against_mitsuba() {
         fov_deg: Some(39.3),
         select: None,
     };
-    // Measured: ratio 0.935, relMSE 0.077 (32 cells: 0.91, 0.124).
-    indirect_against_mitsuba("CornellBox-Bevy", "CornellBox.glb", camera, 0.85..1.1, 0.1);
+    // Measured: the density LGV ratio 0.953, relMSE 0.018; the propagated one 0.935, 0.077.
+    let file = "CornellBox.glb";
+    indirect_against_mitsuba(
+        "CornellBox-Bevy",
+        file,
+        camera.clone(),
+        Gather::Lgv,
+        0.92..1.04,
+        0.03,
+    );
+    indirect_against_mitsuba("CornellBox-Bevy", file, camera, Gather::Lpv, 0.85..1.1, 0.1);
 }
 
 /// Whether every layer of `a` and `b` holds the same bits.
@@ -441,9 +456,6 @@ fn full_gi_is_finite_on_glass_metal_and_thin_geometry() {
     }
 }
 
-/// The splatting baseline with many photons and a small kernel on a smooth scene converges to the path
-/// tracer's indirect light. (The LGV does not on this open scene: it is 2.6x too bright there, the 6-neighbour
-/// scheme's light crossing the same places several times; see docs/GI.md.)
 /// Image size of the gatherers' agreement tests.
 const AGREEMENT_SIZE: (u32, u32) = (48, 32);
 
@@ -464,8 +476,11 @@ fn near_the_limit(gather: Gather) -> FrameSettings {
     settings
 }
 
+/// On an open scene (a floor and a wall) the density LGV and the splatting baseline, with many photons,
+/// converge to the path tracer's indirect light. (The propagated LGV does not: it is 2.6x too bright there, its
+/// L1 lobes lighting the surfaces they leave; docs/GI.md.)
 #[test]
-fn splat_converges_to_the_path_tracer_on_a_smooth_scene() {
+fn density_lgv_and_splat_converge_to_the_path_tracer_on_an_open_scene() {
     // A 4 m grey floor and a 4 x 2 m white wall behind it, lit by a point light in front of the wall: the
     // floor's indirect light (from the wall) varies slowly.
     let dir = tempfile::tempdir().unwrap();
@@ -492,42 +507,44 @@ fn splat_converges_to_the_path_tracer_on_a_smooth_scene() {
     let camera = camera_looking(&scene, Vec3::new(0.0, 2.0, 3.0), Vec3::new(0.0, 0.0, -0.5));
     let (w, h) = AGREEMENT_SIZE;
     let ctx = context();
-    let settings = near_the_limit(Gather::Splat);
-    let splat = Renderer::new(&ctx, &scene, &settings)
-        .unwrap()
-        .render(&camera)
-        .unwrap()
-        .image;
-    assert_no_validation_messages(&ctx);
     let settings = PathTraceSettings {
         spp: 1024,
         max_depth: 12,
         seed: 1,
     };
-    let reference = path_trace(&scene, &camera, (w, h), settings);
-    let m = photongi::metrics::compare(
-        &splat.rgb("indirect").unwrap(),
-        &reference.rgb("indirect").unwrap(),
-    )
-    .unwrap();
-    eprintln!("splat vs path tracer, indirect: {m:?}");
-    assert!(m.mean_luminance_reference > 0.0);
-    assert!(
-        (m.luminance_ratio - 1.0).abs() < 0.06,
-        "mean indirect luminance, splat / path tracer: {}",
-        m.luminance_ratio
-    );
-    assert!(m.rel_mse < 0.04, "relMSE {}", m.rel_mse);
+    let reference = path_trace(&scene, &camera, (w, h), settings)
+        .rgb("indirect")
+        .unwrap();
+    // Measured: splat / PT 0.975 (relMSE 0.021), LGV / PT 1.001 (0.013).
+    for (gather, max_ratio_error, max_rel_mse) in
+        [(Gather::Splat, 0.06, 0.04), (Gather::Lgv, 0.05, 0.03)]
+    {
+        let image = Renderer::new(&ctx, &scene, &near_the_limit(gather))
+            .unwrap()
+            .render(&camera)
+            .unwrap()
+            .image;
+        assert_no_validation_messages(&ctx);
+        let m = photongi::metrics::compare(&image.rgb("indirect").unwrap(), &reference).unwrap();
+        eprintln!("{gather:?} vs path tracer, indirect: {m:?}");
+        assert!(m.mean_luminance_reference > 0.0);
+        assert!(
+            (m.luminance_ratio - 1.0).abs() < max_ratio_error,
+            "mean indirect luminance, {gather:?} / path tracer: {}",
+            m.luminance_ratio
+        );
+        assert!(m.rel_mse < max_rel_mse, "{gather:?}: relMSE {}", m.rel_mse);
+    }
 }
 
 #[test]
 fn lgv_and_splat_agree_with_the_path_tracer_in_a_closed_box() {
     // Inside a closed 2 m grey box lit by a point light off its centre, indirect light comes from every wall
-    // and varies slowly: the smooth scene on which the two gatherers agree, with many photons (2^18), a small
-    // splat kernel (5% of the box's side) and an LGV whose light reaches every cell (the 6-neighbour steps
-    // move light one cell along one axis: 64 steps of a 34-cell grid reach nearly all of it from a wall). On
-    // the open floor and wall of `splat_converges_to_the_path_tracer_on_a_smooth_scene` they do not: there the
-    // LGV's L1 lobes light the surfaces they leave (docs/GI.md).
+    // and varies slowly: the smooth scene on which all three gatherers agree with many photons (2^18), a small
+    // splat kernel (5% of the box's side) and a propagated LGV whose light reaches every cell (the 6-neighbour
+    // steps move light one cell along one axis: 64 steps of a 34-cell grid reach nearly all of it from a wall).
+    // On the open floor and wall of `density_lgv_and_splat_converge_to_the_path_tracer_on_an_open_scene` the
+    // propagated one does not: there its L1 lobes light the surfaces they leave (docs/GI.md).
     let dir = tempfile::tempdir().unwrap();
     let builder = GltfBuilder::new()
         .material(Material::diffuse([0.5; 3]))
@@ -544,11 +561,13 @@ fn lgv_and_splat_agree_with_the_path_tracer_in_a_closed_box() {
     let ctx = context();
     let render = |gather: Gather| {
         let mut settings = near_the_limit(gather);
-        settings.gi.as_mut().unwrap().lgv = LgvSettings {
-            resolution: Some(32),
-            iterations: Some(64),
-            occlusion: true,
-        };
+        if gather == Gather::Lpv {
+            settings.gi.as_mut().unwrap().lgv = LgvSettings {
+                resolution: Some(32),
+                iterations: Some(64),
+                occlusion: true,
+            };
+        }
         Renderer::new(&ctx, &scene, &settings)
             .unwrap()
             .render(&camera)
@@ -557,7 +576,7 @@ fn lgv_and_splat_agree_with_the_path_tracer_in_a_closed_box() {
             .rgb("indirect")
             .unwrap()
     };
-    let (lgv, splat) = (render(Gather::Lgv), render(Gather::Splat));
+    let [lgv, lpv, splat] = [Gather::Lgv, Gather::Lpv, Gather::Splat].map(render);
     assert_no_validation_messages(&ctx);
     let settings = PathTraceSettings {
         spp: 512,
@@ -567,12 +586,14 @@ fn lgv_and_splat_agree_with_the_path_tracer_in_a_closed_box() {
     let reference = path_trace(&scene, &camera, (w, h), settings)
         .rgb("indirect")
         .unwrap();
-    // Measured: splat / PT 0.978 (relMSE 0.010), LGV / PT 0.988 (0.029), LGV / splat 1.010 (0.030); the LGV's
-    // share of it is the L1 propagation's blur (its energy depends on the steps: 0.87 with 34, 1.05 with 100).
+    // Measured: splat / PT 0.978 (relMSE 0.010), density LGV / PT 0.998 (0.0035), propagated LGV / PT 0.988 (0.029), propagated / splat 1.010
+    // (0.030); its share of it is the L1 propagation's blur (its energy depends on the steps: 0.87 with 34, 1.05
+    // with 100).
     for (name, image, against, max_rel_mse) in [
         ("splat / path tracer", &splat, &reference, 0.02),
-        ("lgv / path tracer", &lgv, &reference, 0.05),
-        ("lgv / splat", &lgv, &splat, 0.05),
+        ("lgv / path tracer", &lgv, &reference, 0.01),
+        ("lpv / path tracer", &lpv, &reference, 0.05),
+        ("lpv / splat", &lpv, &splat, 0.05),
     ] {
         let m = photongi::metrics::compare(image, against).unwrap();
         eprintln!("closed box, indirect, {name}: {m:?}");

@@ -380,11 +380,7 @@ mod tests {
         let scene = scene_of(&[
             (Vec3::ZERO, Vec3::Z, Vec3::X),
             (Vec3::ZERO, Vec3::Y, Vec3::Z),
-            (
-                Vec3::new(0.0, 0.2, 0.5),
-                Vec3::X,
-                Vec3::new(0.0, -0.8, 0.6),
-            ),
+            (Vec3::new(0.0, 0.2, 0.5), Vec3::X, Vec3::new(0.0, -0.8, 0.6)),
         ]);
         let grid = LgvGrid::over(&scene.bounds, 7).unwrap();
         let sum = |o| {
@@ -398,7 +394,10 @@ mod tests {
             assert!((by_axis[k] - expected[k]).abs() < 1e-4, "{by_axis:?}");
         }
         let total = sum(Orientation::IncidentSh);
-        assert!((total[0] - 3.0).abs() < 1e-4 && total[1] == 0.0, "{total:?}");
+        assert!(
+            (total[0] - 3.0).abs() < 1e-4 && total[1] == 0.0,
+            "{total:?}"
+        );
     }
 
     #[test]
@@ -422,6 +421,10 @@ mod tests {
         let (cx, cz) = (dims.x / 2, dims.z / 2);
         let y = ((0.0 - grid.origin().y) / s) as u32;
         let around = areas[index(cx, y, cz)][1] + areas[index(cx, y - 1, cz)][1];
-        assert!((around - s * s).abs() < 1e-3 * s * s, "{around} vs {}", s * s);
+        assert!(
+            (around - s * s).abs() < 1e-3 * s * s,
+            "{around} vs {}",
+            s * s
+        );
     }
 }
