@@ -10,7 +10,7 @@ cd "$(dirname "$0")/.."
 source tools/setup-vulkan.sh
 cargo build --locked --release --quiet
 bin=target/release/photongi
-scenes=../shared/scenes
+scenes=tests/data/scenes
 "$bin" bench "$scenes/CornellBox-Point/CornellBox-Point.gltf" --photons 4096,16384,65536,262144 \
     --tracer fan,yao2010,exact --gather lgv,splat --reference-spp 1024 --out out/bench "$@"
 "$bin" bench "$scenes/CornellBox-Bevy/CornellBox.glb" --eye=-278,273,800 --target=-278,273,-280 --fov 39.3 \
@@ -19,7 +19,7 @@ scenes=../shared/scenes
 "$bin" bench "$scenes/zdm2-Sauerbraten-Godot/zdm2.glb" --sun=-0.3,-1,-0.2:3 --photons 65536 \
     --tracer fan,yao2010 --gather lgv --probes 2,4,8,16 --reference-spp 256 --cache out/bench/cache \
     --out out/bench/probes "$@"
-# Scaling with pixels (Point, 65536 photons) and with triangles (every shared scene, 65536 photons, 128x128;
+# Scaling with pixels (Point, 65536 photons) and with triangles (every test scene, 65536 photons, 128x128;
 # the references only need to exist: 64 spp).
 "$bin" bench "$scenes/CornellBox-Point/CornellBox-Point.gltf" --photons 65536 --tracer fan --gather lgv,splat \
     --sizes 64x64,128x128,256x256 --reference-spp 256 --cache out/bench/cache --out out/bench/pixels "$@"
@@ -46,7 +46,7 @@ scenes=../shared/scenes
     --gather lgv --sslgv-radius 0.005,0.01,0.02,0.04,0.08 --reference-spp 1024 --cache out/bench/cache \
     --out out/bench/sslgv "$@"
 # What the scene analysis leaves out (caustic passes where nothing is a mirror or glass; probes past 99%
-# coverage) against forcing it in, on every shared scene.
+# coverage) against forcing it in, on every test scene.
 for scene in "$scenes/CornellBox-Point/CornellBox-Point.gltf" "$scenes/CornellBox-GlassMirror-nvpro/cornellBox.khr.gltf"; do
     "$bin" bench "$scene" --photons 65536 --tracer fan --gather lgv --caustics auto,on --probes auto,16 \
         --reference-spp 1024 --cache out/bench/cache --out out/bench/analysis "$@"

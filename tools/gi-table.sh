@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
-# Renders the shared scenes that have Mitsuba references with full GI (fan photons, gathered by the LGV and by the
-# splatting baseline) at the references' sizes and prints a markdown table: error of the full image and of the
-# indirect light (ours `indirect` vs Mitsuba's full - direct), and GPU ms per pass group.
-# Usage: tools/gi-table.sh [render options...]. EXR, PNG (NAME.png: LGV | splatting | Mitsuba), error maps and JSON
-# in out/gi/.
+# Renders the test scenes (tests/data/scenes) that have Mitsuba references (tests/data/reference) with full GI
+# (fan photons, gathered by the LGV and by the splatting baseline) at the references' sizes and prints a markdown
+# table: error of the full image and of the indirect light (ours `indirect` vs Mitsuba's full - direct), and GPU
+# ms per pass group. Usage: tools/gi-table.sh [render options...]. EXR, PNG (NAME.png: LGV | splatting | Mitsuba),
+# error maps and JSON in out/gi/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source tools/setup-vulkan.sh
@@ -11,7 +11,7 @@ out=out/gi
 mkdir -p "$out"
 cargo build --locked --release --quiet
 bin=target/release/photongi
-shared=../shared
+data=tests/data
 declare -A files=([CornellBox-Point]=CornellBox-Point.gltf [CornellBox-Bevy]=CornellBox.glb
     [CornellBox-GlassMirror-nvpro]=cornellBox.khr.gltf)
 declare -A size=([CornellBox-Point]="256 256" [CornellBox-Bevy]="256 256" [CornellBox-GlassMirror-nvpro]="320 240")
@@ -20,12 +20,12 @@ echo "| scene | gather | full: lum ratio | full: relMSE | full: FLIP | indirect:
 echo "|---|---|---|---|---|---|---|---|---|---|"
 for name in CornellBox-Point CornellBox-Bevy CornellBox-GlassMirror-nvpro; do
     read -r w h <<<"${size[$name]}"
-    ref="$shared/reference/$name"
+    ref="$data/reference/$name"
     for gather in lgv splat; do
         base="$out/$name-$gather"
         # Twice: lavapipe compiles each pipeline at its first dispatch; the second run is the one timed.
         for run in 1 2; do
-            "$bin" render "$shared/scenes/$name/${files[$name]}" -o "$base.exr" --png "$base.png" --width "$w" \
+            "$bin" render "$data/scenes/$name/${files[$name]}" -o "$base.exr" --png "$base.png" --width "$w" \
                 --height "$h" --gather "$gather" ${camera[$name]:-} --timings-json "$base.timings.json" "$@" \
                 >"$base.log" 2>&1
         done

@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
-# Renders photongi's reference (the GPU path tracer) of every shared scene that has a Mitsuba 3 render in
-# ../shared/reference, at the same size and camera, and prints how well they agree (mean-luminance ratio,
-# relMSE, FLIP) as a markdown table. Usage: tools/mitsuba-agreement.sh [SPP] (default 256). Outputs in out/agreement/.
+# Renders photongi's reference (the GPU path tracer) of every test scene (tests/data/scenes) that has a Mitsuba 3
+# render in tests/data/reference, at the same size and camera, and prints how well they agree (mean-luminance
+# ratio, relMSE, FLIP) as a markdown table. Usage: tools/mitsuba-agreement.sh [SPP] (default 256). Outputs in
+# out/agreement/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source tools/setup-vulkan.sh
 spp=${1:-256}
-shared=../shared
+data=tests/data
 out=out/agreement
 mkdir -p "$out"
 cargo build --locked --release --quiet
@@ -24,9 +25,9 @@ for name in CornellBox-Point CornellBox-Bevy CornellBox-GlassMirror-nvpro; do
         depth=12
         [ "$which" = direct ] && depth=2
         exr="$out/$name-$which.exr"
-        log=$("$bin" reference "$shared/scenes/$name/${files[$name]}" "${extra[@]}" --width "$w" --height "$h" \
+        log=$("$bin" reference "$data/scenes/$name/${files[$name]}" "${extra[@]}" --width "$w" --height "$h" \
             --spp "$spp" --max-depth "$depth" -o "$exr" 2>/dev/null | tail -n 1)
-        json=$("$bin" compare "$exr" "$shared/reference/$name/$which.exr")
+        json=$("$bin" compare "$exr" "$data/reference/$name/$which.exr")
         python3 - "$name" "$which" "$spp" "$log" "$json" <<'PY'
 import json, re, sys
 name, which, spp, log, j = sys.argv[1:]

@@ -1,13 +1,14 @@
 #!/usr/bin/env bash
-# Traces photons in every shared scene with fan, yao2010 and exact and prints a markdown table of GPU ms,
-# segments, impostor fetches per segment and hit accuracy on the same rays (photongi photons --compare-exact).
-# Usage: tools/tracer-table.sh [PHOTONS [photons options...]] (default 65536). JSON and PNGs in out/tracers/.
+# Traces photons in every test scene (tests/data/scenes) with fan, yao2010 and exact and prints a markdown table
+# of GPU ms, segments, impostor fetches per segment and hit accuracy on the same rays (photongi photons
+# --compare-exact). Usage: tools/tracer-table.sh [PHOTONS [photons options...]] (default 65536). JSON and PNGs in
+# out/tracers/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source tools/setup-vulkan.sh
 photons=${1:-65536}
 shift || true
-shared=../shared/scenes
+scenes=tests/data/scenes
 out=out/tracers
 mkdir -p "$out"
 cargo build --locked --release --quiet
@@ -19,7 +20,7 @@ echo "|---|---|---|---|---|---|---|---|---|---|"
 # zdm2 has no lights of its own: a sun.
 declare -A extra=([zdm2-Sauerbraten-Godot]="--sun=-0.3,-1,-0.2:3")
 for name in CornellBox-Point CornellBox-Bevy CornellBox-GlassMirror-nvpro zdm2-Sauerbraten-Godot; do
-    "$bin" photons "$shared/$name/${files[$name]}" --photons "$photons" --compare-exact \
+    "$bin" photons "$scenes/$name/${files[$name]}" --photons "$photons" --compare-exact \
         ${extra[$name]:-} --json "$out/$name.json" --png-prefix "$out/$name" "$@" >/dev/null 2>"$out/$name.log"
     python3 - "$name" "$out/$name.json" <<'PY'
 import json, sys
