@@ -710,7 +710,7 @@ mod tests {
             dir.join("CornellBox-Point--embedded")
         );
         assert_eq!(
-            output_stem(dir, "../shared/scenes/x/zdm2.glb"),
+            output_stem(dir, "tests/data/scenes/zdm2-Sauerbraten-Godot/zdm2.glb"),
             dir.join("zdm2")
         );
     }
