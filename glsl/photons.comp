@@ -1,12 +1,12 @@
 #version 460
 #extension GL_GOOGLE_include_directive : require
-// Photon emission and tracing (DESIGN.md "A frame" step 3): one invocation per photon,
-// deterministic from (photon index, seed). A photon belongs to one source (a punctual light, or all emissive
-// triangles as one), whose photon range the CPU sized by power; its start comes from a rotated Kronecker
-// sequence (Roberts' R2 for punctual lights, R5 for emissive triangles) over its index within the source.
-// It is then traced by the tracer of tracers.glsl for up to max_bounces hits, recording each hit before the
-// material scatters it (sample_bsdf) or Russian roulette ends it. With an impostor tracer, the first segment
-// of a point, spot or directional light's photon is a lookup in the light's own map instead.
+// Photon emission and tracing (docs/ARCHITECTURE.md "Photons"): one invocation per photon, deterministic from
+// (photon index, seed). A photon belongs to one source (a punctual light, or all emissive triangles as one), whose
+// photon range the CPU sized by power; its start comes from a rotated Kronecker sequence (Roberts' R2 for punctual
+// lights, R5 for emissive triangles) over its index within the source. It is then traced by the tracer of
+// tracers.glsl for up to max_bounces hits, recording each hit before the material scatters it (sample_bsdf) or
+// Russian roulette ends it. With an impostor tracer, the first segment of a point, spot or directional light's
+// photon is a lookup in the light's own map instead.
 // Photons carry importance the other way round from camera paths; with the symmetric BSDF of bsdf.glsl and no
 // shading-normal correction, the same sampling serves both.
 

@@ -1,12 +1,12 @@
 #version 460
 #extension GL_GOOGLE_include_directive : require
-// Mirrors and glass seen by the camera (DESIGN.md "A frame" 8): at a pixel whose surface has delta lobes (a
-// smooth reflection, a transmission), the camera ray goes on through the impostors with the frame's photon
+// Mirrors and glass seen by the camera (docs/ARCHITECTURE.md "Specular"): at a pixel whose surface has delta lobes
+// (a smooth reflection, a transmission), the camera ray goes on through the impostors with the frame's photon
 // tracer (the Szirmay-Kalos use of distance impostors) and is shaded where it lands on a surface without them:
-// emission, direct light (shadow maps, emitter lights) and the LGV's indirect light. The first vertex follows
-// both the reflection and the transmission, weighted as bsdf.glsl samples them; later delta vertices follow
-// the stronger of the two, up to MAX_DELTA_VERTICES. Caustics and the non-delta lobes at the pixel itself are
-// the other passes'. Output: the radiance those lobes add.
+// emission, direct light (shadow maps, emitter lights) and the LGV's indirect light. The first vertex follows both
+// the reflection and the transmission, weighted as bsdf.glsl samples them; later delta vertices follow the stronger
+// of the two, up to MAX_DELTA_VERTICES. Caustics and the non-delta lobes at the pixel itself are the other passes'.
+// Output: the radiance those lobes add.
 #define BVH_NODES_BINDING 5
 #define BVH_TRIANGLES_BINDING 6
 #define TEXTURES_SRGB_BINDING 9

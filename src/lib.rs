@@ -1,7 +1,8 @@
 //! photongi: headless, Vulkan-native global illumination of glTF 2.0 scenes, written as linear HDR EXR.
 //!
-//! Layout follows DESIGN.md: `vk` is the thin ash layer, `scene` turns glTF into flat GPU-ready data, `passes`
-//! holds one file per GPU pass, `frame` orders them, `output` writes EXR/PNG, `metrics` compares images.
+//! The architecture is in docs/ARCHITECTURE.md: `vk` is the thin ash layer, `scene` turns glTF into flat GPU-ready
+//! data, `passes` holds one file per GPU pass, `frame` orders them, `tracing` holds the photon tracers' CPU side,
+//! `output` writes EXR/PNG, `metrics` compares images, `bench` sweeps settings for speed against error.
 
 pub mod bench;
 pub mod frame;

@@ -10,7 +10,7 @@ pub const Y1: f32 = 0.488_602_5;
 pub const C0: f32 = 0.886_226_9;
 pub const C1: f32 = 1.023_326_7;
 /// Solid angle, seen from a cell's centre, of the far face of its neighbour (a unit square 1.5 cells away):
-/// 4 asin(1/10) (METHOD-NOTES.md "LPV").
+/// 4 asin(1/10) (Kaplanyan & Dachsbacher 2010).
 pub const FRONT_SOLID_ANGLE: f32 = 0.400_669_7;
 /// Solid angle of each of the neighbour's four side faces, seen from the same centre. The five faces together
 /// subtend 2 pi / 3, the shared face's solid angle: what enters the neighbour leaves through them.
@@ -65,7 +65,7 @@ pub fn propagation_faces() -> Vec<Face> {
 }
 
 /// The flux a cell of intensity SH `light` (W/sr) sends through the 30 faces with negative evaluations clamped
-/// to 0 (METHOD-NOTES' Phi_f = dw_f max(0, I(w_f))). For a fresh VPL's clamped-cosine lobe that is 13.8% more
+/// to 0 (Kaplanyan's Phi_f = dw_f max(0, I(w_f))). For a fresh VPL's clamped-cosine lobe that is 13.8% more
 /// than it holds (the lobe's SH goes negative behind it; 11.9% for a lobe between axes); [`send_normaliser`] takes that back.
 pub fn clamped_sent_flux(light: Vec4) -> f32 {
     propagation_faces()

@@ -1,4 +1,4 @@
-//! The BVH traversal on the GPU (the raycast pass over bvh.glsl) against the CPU BVH on the shared Cornell boxes,
+//! The BVH traversal on the GPU (the raycast pass over bvh.glsl) against the CPU BVH on the test Cornell boxes,
 //! with validation on: the same closest triangle at the same t, the same misses, occlusion that agrees, no NaN.
 
 mod common;

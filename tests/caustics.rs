@@ -1,5 +1,5 @@
 //! Caustics on lavapipe with validation on: a glass sphere under a small area light focuses a caustic onto the
-//! floor, and the shared glass-and-mirror box's sphere onto the block it stands on. The SSLGV (with the LGV) and
+//! floor, and the glass-and-mirror test box's sphere onto the block it stands on. The SSLGV (with the LGV) and
 //! the splatting baseline put them where the path tracer's caustic paths (E D S+ L, its `caustics` AOV) have
 //! them, with a comparable flux; a scene with no delta lobe gets no SSLGV pass.
 
@@ -203,7 +203,7 @@ fn forcing_the_caustic_passes_on_the_default_scene_changes_nothing_but_the_passe
 
 #[test]
 fn the_glass_mirror_box_caustic_under_its_glass_sphere_lands_where_the_path_tracer_has_it() {
-    // The shared box's glass sphere stands on the short block under the ceiling light: its caustic lies on the
+    // The test box's glass sphere stands on the short block under the ceiling light: its caustic lies on the
     // block's top around its base (Mitsuba's reference has no caustic layer; the path tracer's `caustics` AOV, paths
     // E D S+ L, is the reference here). Compared in a window of 1.5 sphere radii around the base as the camera
     // sees it, in 2 x 2 blocks.

@@ -1,5 +1,5 @@
 //! Scene probes on the GPU with validation on: coverage of surface samples seen from probes, and greedy probe
-//! placement on synthetic rooms and the shared scenes.
+//! placement on synthetic rooms and the test scenes.
 
 mod common;
 use common::gltf_builder::{cube, Geometry, GltfBuilder, Node};

@@ -93,7 +93,7 @@ fn bevy_cornell_box_with_a_point_light_has_lit_floor_and_box_shadows() {
     assert_eq!(frame.image, again.image, "a second render differs");
 }
 
-/// The direct AOV of a shared scene against Mitsuba's direct render (max depth 2) at its size: mean-luminance
+/// The direct AOV of a test scene against Mitsuba's direct render (max depth 2) at its size: mean-luminance
 /// ratio within `ratio` of 1 and relMSE below `max_rel_mse`.
 fn direct_against_mitsuba(
     name: &str,

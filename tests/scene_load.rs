@@ -1,4 +1,4 @@
-//! glTF loading without a GPU: the shared scenes, the embedded default, transforms, normals, materials, lights,
+//! glTF loading without a GPU: the test scenes, the embedded default, transforms, normals, materials, lights,
 //! cameras, and bad input that must fail with a message naming the file and the problem.
 
 mod common;
@@ -84,7 +84,7 @@ fn assert_front_faces_outward(s: &Scene, centre: Vec3) {
     }
 }
 
-// ---- the shared scenes -------------------------------------------------------------------------------------
+// ---- the test scenes (tests/data) --------------------------------------------------------------------------
 
 #[test]
 fn cornell_box_point() {

@@ -1,4 +1,4 @@
-// The glTF metallic-roughness BRDF, in the form the reference renders use (shared/reference/README.md):
+// The glTF metallic-roughness BRDF, in the form the reference renders use (tests/data/reference/README.md):
 // dielectric = (1 - F0) Lambert(base) (1 - transmission) + GGX with the exact dielectric Fresnel of the IOR,
 // metal = GGX with Schlick Fresnel from F0 = base colour; GGX alpha = roughness^2, separable Smith shadowing.
 #ifndef BRDF_GLSL

@@ -1,6 +1,6 @@
-// Photon hit records (DESIGN.md "Records"), written by every photon tracer and read by the gatherers; mirrored
-// by `PhotonRecord` in src/passes/photons.rs. Photon p owns slots p * max_bounces .. (p + 1) * max_bounces, its
-// hits in path order; slots after its last hit have flags PHOTON_UNUSED and are zero otherwise.
+// Photon hit records (docs/ARCHITECTURE.md "Photon records"), written by every photon tracer and read by the
+// gatherers; mirrored by `PhotonRecord` in src/passes/photons.rs. Photon p owns slots p * max_bounces .. (p + 1) *
+// max_bounces, its hits in path order; slots after its last hit have flags PHOTON_UNUSED and are zero otherwise.
 #ifndef PHOTON_RECORDS_GLSL
 #define PHOTON_RECORDS_GLSL
 

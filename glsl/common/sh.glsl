@@ -1,6 +1,6 @@
-// L1 real spherical harmonics (4 coefficients), in the order and signs of the LPV literature (METHOD-NOTES.md
-// "LPV"): Y = (Y00, Y1-1, Y10, Y11) = (0.282094792, -0.488602512 y, 0.488602512 z, -0.488602512 x). Mirrored by
-// src/sh.rs, whose unit tests check the projections.
+// L1 real spherical harmonics (4 coefficients), in the order and signs of the LPV literature (Kaplanyan &
+// Dachsbacher 2010): Y = (Y00, Y1-1, Y10, Y11) = (0.282094792, -0.488602512 y, 0.488602512 z, -0.488602512 x).
+// Mirrored by src/sh.rs, whose unit tests check the projections.
 #ifndef SH_GLSL
 #define SH_GLSL
 

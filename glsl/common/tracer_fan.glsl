@@ -1,4 +1,5 @@
-// The `fan` tracer (the poster, DESIGN.md "Tracers"). In the probe nearest the ray origin that sees it, the
+// The `fan` tracer (the poster; docs/ARCHITECTURE.md "Tracers").
+// In the probe nearest the ray origin that sees it, the
 // directions from the centre c that see the ray sweep the fan u(a) = cos a q^ + sin a w^, a in [0, Theta)
 // (q = o - c, Theta = angle(q^, r)); the ray point seen along u(a) is at s(a) = |q| sin a / sin(Theta - a)
 // (src/tracing/fan.rs has the same geometry on the CPU). The fan is cut into FAN_INTERVALS intervals; the

@@ -1,4 +1,4 @@
-// The photon tracers behind one call (DESIGN.md "Tracers"), chosen by specialization constant TRACER:
+// The photon tracers behind one call (docs/ARCHITECTURE.md "Tracers"), chosen by specialization constant TRACER:
 //   bool trace_segment(vec3 o, vec3 r, float s_min, out RayHit hit);  // first hit, unit r
 // (impostor hits need s > s_min, against self-intersection; the BVH's t > 0 is exact enough)
 // `exact` is the BVH (bvh.glsl); `fan` and `yao2010` search the impostors (impostors.glsl). Their parameters are

@@ -1,7 +1,7 @@
 //! Direct light (compute): camera-visible emission plus every punctual light through the glTF BRDF, shadowed
 //! by the light's distance map with 2x2 percentage-closer filtering, and the emissive surfaces as virtual point
-//! lights (`scene::emitters::emitter_lights`) shadowed by BVH rays. (DESIGN.md gives them shadow maps too; a
-//! ray each per pixel through the BVH that is there anyway is exact and needs no 6 x res^2 texels per light.)
+//! lights (`scene::emitters::emitter_lights`) shadowed by BVH rays, not shadow maps: a ray each per pixel through
+//! the BVH that is there anyway is exact and needs no 6 x res^2 texels per light (README, "Design decisions").
 
 use super::gbuffer::GBuffer;
 use super::impostors::Impostors;

@@ -1,7 +1,7 @@
-//! Photons (compute, glsl/photons.comp): emission from every light in proportion to its power, and tracing
-//! with the selected [`Tracer`] (glsl/common/tracers.glsl), recording every hit (DESIGN.md "A frame" step 3).
-//! One invocation per photon, deterministic from (photon index, seed); photons are dispatched in chunks so
-//! that no dispatch runs long.
+//! Photons (compute, glsl/photons.comp): emission from every light in proportion to its power, and tracing with the
+//! selected [`Tracer`] (glsl/common/tracers.glsl), recording every hit (docs/ARCHITECTURE.md "Photons"). One
+//! invocation per photon, deterministic from (photon index, seed); photons are dispatched in chunks so that no
+//! dispatch runs long.
 
 use super::impostors::Impostors;
 use crate::scene::emitters::luminance;
@@ -16,7 +16,7 @@ use anyhow::{bail, ensure, Result};
 use glam::Vec3;
 use std::sync::Arc;
 
-/// How photon segments find their hits (DESIGN.md "Tracers").
+/// How photon segments find their hits (docs/ARCHITECTURE.md "Tracers").
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Tracer {
     /// BVH ray-triangle intersection: the reference.

@@ -1,7 +1,7 @@
-//! The splatting baseline (`--gather splat`, DESIGN.md "Gatherers"): every photon arrival after a scattering
-//! event is rasterised as a screen-space quad over its kernel disc and added (additive blending) to the
-//! irradiance of the surfaces the pixels see (glsl/splat.vert, glsl/splat.frag). Its cost grows with photons
-//! x covered pixels, which is what the poster says explodes with the photon count.
+//! The splatting baseline (`--gather splat`, docs/ARCHITECTURE.md "Gatherers"): every photon arrival after a
+//! scattering event is rasterised as a screen-space quad over its kernel disc and added (additive blending) to the
+//! irradiance of the surfaces the pixels see (glsl/splat.vert, glsl/splat.frag). Its cost grows with photons x
+//! covered pixels, which is what the poster says explodes with the photon count.
 
 use super::gbuffer::GBuffer;
 use super::photons::PhotonTracer;

@@ -1,8 +1,8 @@
-//! The screen-space light gathering volume for caustics (DESIGN.md "A frame" 5): caustic photon arrivals
+//! The screen-space light gathering volume for caustics (docs/ARCHITECTURE.md "Gatherers"): caustic photon arrivals
 //! (L S+ D) the camera sees are injected into their pixels (glsl/sslgv_inject.comp, 64-bit fixed point), then
-//! spread over the surface they landed on by iterated 4-neighbour gathering that stops at depth and normal
-//! edges and passes each pixel's flux on whole (glsl/sslgv_gather.comp), and finally divided by the world area
-//! each pixel sees: caustic irradiance, which the composite turns into radiance with the diffuse albedo.
+//! spread over the surface they landed on by iterated 4-neighbour gathering that stops at depth and normal edges
+//! and passes each pixel's flux on whole (glsl/sslgv_gather.comp), and finally divided by the world area each pixel
+//! sees: caustic irradiance, which the composite turns into radiance with the diffuse albedo.
 //!
 //! The poster keeps an SH vector of the photons' directions per pixel, to project it "along the surface
 //! normal" at the end. A photon that has landed on a diffuse surface lights it by its flux over the area,

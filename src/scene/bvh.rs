@@ -380,7 +380,7 @@ mod tests {
             env!("CARGO_MANIFEST_DIR"),
             "/tests/data/scenes/CornellBox-GlassMirror-nvpro/cornellBox.khr.gltf"
         );
-        crate::scene::load(std::path::Path::new(path)).expect("shared scene")
+        crate::scene::load(std::path::Path::new(path)).expect("test scene")
     }
 
     fn scene_triangles(scene: &crate::scene::Scene) -> Vec<[u32; 3]> {

@@ -1,6 +1,6 @@
-//! The thin ash layer (DESIGN.md): instance and device with checked features, named gpu-allocator memory,
-//! sync2 barriers from an [`Access`] enum, one queue with a timeline semaphore, GPU timers, debug messages.
-//! Nothing outside this module calls ash directly except to record commands inside a pass.
+//! The thin ash layer (docs/ARCHITECTURE.md "The thin Vulkan layer"): instance and device with checked features,
+//! named gpu-allocator memory, sync2 barriers from an [`Access`] enum, one queue with a timeline semaphore, GPU
+//! timers, debug messages. Nothing outside this module calls ash directly except to record commands inside a pass.
 
 mod barrier;
 mod context;
