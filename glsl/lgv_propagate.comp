@@ -1,6 +1,6 @@
 #version 460
 #extension GL_GOOGLE_include_directive : require
-// One LGV propagation step (Kaplanyan & Dachsbacher 2010, METHOD-NOTES.md "LPV"), as a gather: every cell takes
+// One LGV propagation step (Kaplanyan & Dachsbacher 2010), as a gather: every cell takes
 // light from its 6 neighbours. A neighbour at -d sends, through each of the 5 faces of this cell it sees (the
 // face opposite it, solid angle 0.4006696846 sr from its centre, and the 4 side faces, 0.4234313544 sr each, in
 // directions (2 d + side) / sqrt 5), the flux dw I(w_f), w_f toward the face's centre; each is re-emitted into

@@ -1,4 +1,6 @@
-//! The light gathering volume (DESIGN.md "A frame" 4): a 3D grid over the scene of L1 SH per colour channel.
+//! The propagated light gathering volume (`--gather lpv`, Kaplanyan's light propagation volume; docs/GI.md): a
+//! 3D grid over the scene of L1 SH per colour channel. Also the grid ([`LgvGrid`]) and the lookup description
+//! ([`LgvLookup`]) the density LGV (src/passes/lgv_density.rs, the default) shares.
 //!
 //! - **inject** (glsl/lgv_inject.comp): every photon hit on a surface with diffuse albedo rho is a virtual point
 //!   light of intensity rho Phi / pi max(0, <n, w>) W/sr, projected to SH (rho Phi / pi) C(n) and added to the

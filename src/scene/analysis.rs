@@ -1,8 +1,9 @@
-//! "Model only what the scene needs" (DESIGN.md): what a scene gets, decided from the scene and a quality preset,
-//! and printed by `info` and at the start of `render`. Caustic passes (SSLGV, and camera rays through mirrors
-//! and glass) only where some material has a delta lobe; the LGV over the scene's bounds with cells from its
-//! size; photons per light by power; probes until a coverage target; buffers sized to the settings (each
-//! checked against the device when created: nothing is silently truncated).
+//! "Model only what the scene needs" (docs/ARCHITECTURE.md "Data flow"): what a scene gets, decided from the
+//! scene and a quality preset, and printed by `info` and at the start of `render`. Caustic passes (SSLGV, and
+//! camera rays through mirrors and glass) only where some material has a delta lobe; the LGV over the scene's
+//! bounds with cells from the photons' density over its surface ([`lgv_grid`]); photons per light by power;
+//! probes until a coverage target; buffers sized to the settings (each checked against the device when
+//! created: nothing is silently truncated).
 
 use super::Scene;
 use crate::frame::{FrameSettings, Gather, GiSettings, ProbePlan};
