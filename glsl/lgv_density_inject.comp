@@ -3,7 +3,7 @@
 #extension GL_EXT_shader_explicit_arithmetic_types_int64 : require
 #extension GL_EXT_shader_atomic_int64 : require
 // Density LGV injection (src/passes/lgv_density.rs): every photon arrival after at least one scattering event
-// adds its flux to the 8 cells around the hit with trilinear weights, split by orientation:
+// adds its flux to the cell that holds the hit, split by orientation:
 // - LGV_DENSITY_NORMAL: into the bins (axis, sign of n_axis) of the surface normal n with weights n_axis^2;
 // - LGV_DENSITY_SH: as the L1 SH of the incident direction, scaled so that the lookup with the photon's own
 //   normal gives back its flux: <Y(w), C(n)> = 1/4 + <w, n> / 2 for a unit flux.
@@ -38,18 +38,13 @@ void main() {
     if (r.flags == PHOTON_UNUSED || (r.flags & PHOTON_BOUNCES_MASK) == 0u) return;
     if (pc.skip_caustics != 0u && (r.flags & PHOTON_SPECULAR_ONLY) != 0u) return;
     if (all(equal(r.flux, vec3(0.0)))) return;
-    vec3 c = lgv_cell_coords(pc.grid, r.position);
-    ivec3 c0 = ivec3(floor(c));
-    vec3 f = c - vec3(c0);
+    // The cell that holds the hit (cell centres at integer coordinates).
+    ivec3 cell = ivec3(floor(lgv_cell_coords(pc.grid, r.position) + 0.5));
     vec3 n = r.normal;
     vec3 w_in = -r.direction;
     vec4 sh = sh_basis(w_in) / (0.25 + 0.5 * clamp(dot(w_in, n), 0.0, 1.0));
-    for (int k = 0; k < 8; ++k) {
-        ivec3 o = ivec3(k & 1, (k >> 1) & 1, k >> 2);
-        ivec3 cell = c0 + o;
-        if (!lgv_inside(pc.grid, cell)) continue;
-        vec3 w3 = mix(1.0 - f, f, vec3(o));
-        vec3 weighted = w3.x * w3.y * w3.z * r.flux;
+    if (lgv_inside(pc.grid, cell)) {
+        vec3 weighted = r.flux;
         uint base = LGV_DENSITY_SUMS * lgv_index(pc.grid, cell);
         if (pc.mode == LGV_DENSITY_NORMAL) {
             for (int axis = 0; axis < 3; ++axis) {

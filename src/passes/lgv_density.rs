@@ -6,13 +6,15 @@
 //! they are the light other surfaces sent) and an error that falls with the photon count.
 //!
 //! - **inject** (glsl/lgv_density_inject.comp): every arrival after at least one scattering event (caustic ones
-//!   go to the SSLGV when it runs) adds its flux to the 8 cells around the hit, with trilinear weights t_c(x), in
-//!   64-bit fixed point, split by its surface's orientation ([`Orientation`]).
-//! - **area** (CPU, once per scene: [`cell_areas`]): the same weights integrated over every triangle, A_c = the
-//!   integral of t_c(x) over the surfaces, split the same way.
+//!   go to the SSLGV when it runs) adds its flux to the cell that holds the hit, in 64-bit fixed point, split by
+//!   its surface's orientation ([`Orientation`]).
+//! - **area** (CPU, once per scene: [`cell_areas`]): the surface area each cell holds, split the same way.
 //! - **resolve** (glsl/lgv_density_resolve.comp): flux and area as floats, per cell and orientation bin.
-//! - **lookup** (glsl/common/lgv_lookup.glsl): E(y, n) = sum_c t_c(y) F_c(n) / sum_c t_c(y) A_c(n), a ratio of
-//!   two kernel sums: exact for any uniformly lit surface whatever the cells hold, and empty cells drop out.
+//! - **lookup** (glsl/common/lgv_lookup.glsl): E(y, n) = sum_c t_c(y) F_c(n) / sum_c t_c(y) A_c(n) over the 8
+//!   cells around the receiver y with trilinear weights t_c(y), a ratio of two kernel sums (the kernel: a cell
+//!   box convolved with a tent of one cell): exact for any uniformly lit surface whatever the cells hold, and
+//!   cells without surface drop out. Scattering each arrival to its 8 cells instead (a tent on both sides)
+//!   measured as accurate with 4/3 the cell size and costs 8x the atomics (docs/GI.md).
 //!
 //! Orientations ([`Orientation::Normal`], the default `--gather lgv`): six bins along +-x, +-y, +-z, a surface of
 //! normal n belonging to bin (axis, sign of n_axis) with weight n_axis^2 (a partition of unity, as the ambient
@@ -76,65 +78,62 @@ struct ResolvePush {
     _pad: u32,
 }
 
-/// The cells around `p` and their trilinear weights (cell centres at integer cell coordinates), as
-/// lgv_cell_coords and the shaders have them; cells outside the grid are left out (the grid's margin keeps
-/// every surface inside).
-fn trilinear(grid: &LgvGrid, p: Vec3) -> impl Iterator<Item = (usize, f32)> {
+/// The cell that holds `p` (as lgv_density_inject.comp finds it), if inside the grid (its margin keeps every
+/// surface inside).
+fn holding_cell(grid: &LgvGrid, p: Vec3) -> Option<usize> {
     let dims = grid.dims().as_ivec3();
-    let c = (p - grid.origin()) / grid.cell_size() - 0.5;
-    let c0 = c.floor().as_ivec3();
-    let f = c - c0.as_vec3();
-    (0..8).filter_map(move |i| {
-        let o = IVec3::new(i & 1, (i >> 1) & 1, i >> 2);
-        let cell = c0 + o;
-        if cell.cmplt(IVec3::ZERO).any() || cell.cmpge(dims).any() {
-            return None;
-        }
-        let w = Vec3::select(o.cmpeq(IVec3::ONE), f, Vec3::ONE - f);
-        let index = (cell.z * dims.y + cell.y) * dims.x + cell.x;
-        Some((index as usize, w.x * w.y * w.z))
-    })
+    let cell = ((p - grid.origin()) / grid.cell_size()).floor().as_ivec3();
+    (cell.cmpge(IVec3::ZERO).all() && cell.cmplt(dims).all())
+        .then(|| ((cell.z * dims.y + cell.y) * dims.x + cell.x) as usize)
 }
 
-/// Per cell, the integral of its trilinear weight over the scene's surfaces (m2), split by orientation: for
-/// [`Orientation::Normal`] per axis (a surface of unit normal n puts n_axis^2 of its area on the axis; a
-/// triangle has both sides, so the + and - bins of an axis hold the same area), for [`Orientation::IncidentSh`]
-/// in the first slot. Each triangle is cut into sub-triangles no larger than a quarter cell and each contributes
-/// at its centroid, with the normal interpolated there (the shading normal photons record).
+/// Pieces of triangles that straddle cells are split down to this share of a cell face, then go whole to the
+/// cell of their centroid (a cell's area is then off by at most about its perimeter times such a piece's size).
+const FINEST_PIECE: f32 = 1.0 / 4096.0;
+
+/// Per cell, the surface area it holds (m2), split by orientation: for [`Orientation::Normal`] per axis (a
+/// surface of unit normal n puts n_axis^2 of its area on the axis; a triangle has both sides, so the + and - bins
+/// of an axis hold the same area), for [`Orientation::IncidentSh`] in the first slot. Triangles are halved at
+/// their longest edge until a piece lies in one cell (all its corners do: the cell is convex), each piece
+/// counted with the normal interpolated at its centroid (the shading normal photons record).
 pub fn cell_areas(scene: &Scene, grid: &LgvGrid, orientation: Orientation) -> Vec<[f32; 3]> {
     let mut areas = vec![[0f32; 3]; grid.cell_count() as usize];
-    let step = 0.25 * grid.cell_size();
+    let finest = FINEST_PIECE * grid.cell_size() * grid.cell_size();
+    let mut pieces = Vec::new();
     for t in scene.indices.chunks_exact(3) {
         let v = [0, 1, 2].map(|k| scene.vertices[t[k] as usize]);
-        let [a, b, c] = v.map(|v| Vec3::from(v.position));
-        let [na, nb, nc] = v.map(|v| Vec3::from(v.normal));
-        let longest = (b - a).length().max((c - b).length()).max((a - c).length());
-        let n = ((longest / step).ceil() as usize).clamp(1, 4096);
-        let area = 0.5 * (b - a).cross(c - a).length() / (n * n) as f32;
-        if !(area > 0.0) {
-            continue;
-        }
-        // The n^2 sub-triangles of a regular subdivision: (i, j) upright and, where it fits, inverted; their
-        // centroids in barycentric steps of 1 / (3n).
-        let mut add = |u: f32, w: f32| {
-            let p = a + (b - a) * u + (c - a) * w;
-            let normal = (na * (1.0 - u - w) + nb * u + nc * w).normalize_or_zero();
+        pieces.push((v.map(|v| Vec3::from(v.position)), v.map(|v| Vec3::from(v.normal))));
+        while let Some((p, n)) = pieces.pop() {
+            let area = 0.5 * (p[1] - p[0]).cross(p[2] - p[0]).length();
+            if !(area > 0.0) {
+                continue;
+            }
+            let cells = p.map(|p| holding_cell(grid, p));
+            if area > finest && (cells[0] != cells[1] || cells[1] != cells[2]) {
+                // Halve at the longest edge (from corner i to i + 1).
+                let i = (0..3)
+                    .max_by(|&a, &b| {
+                        let len = |k: usize| (p[(k + 1) % 3] - p[k]).length_squared();
+                        len(a).total_cmp(&len(b))
+                    })
+                    .unwrap_or(0);
+                let j = (i + 1) % 3;
+                let mid = (0.5 * (p[i] + p[j]), (n[i] + n[j]).normalize_or_zero());
+                let (mut first, mut second) = ((p, n), (p, n));
+                (first.0[j], first.1[j]) = mid;
+                (second.0[i], second.1[i]) = mid;
+                pieces.extend([first, second]);
+                continue;
+            }
+            let centroid = (p[0] + p[1] + p[2]) / 3.0;
+            let normal = (n[0] + n[1] + n[2]).normalize_or_zero();
             let share = match orientation {
                 Orientation::Normal => (normal * normal).to_array(),
                 Orientation::IncidentSh => [1.0, 0.0, 0.0],
             };
-            for (cell, weight) in trilinear(grid, p) {
+            if let Some(cell) = holding_cell(grid, centroid) {
                 for (slot, s) in areas[cell].iter_mut().zip(share) {
-                    *slot += weight * area * s;
-                }
-            }
-        };
-        let inv = 1.0 / (3 * n) as f32;
-        for i in 0..n {
-            for j in 0..n - i {
-                add((3 * i + 1) as f32 * inv, (3 * j + 1) as f32 * inv);
-                if i + j + 1 < n {
-                    add((3 * i + 2) as f32 * inv, (3 * j + 2) as f32 * inv);
+                    *slot += area * s;
                 }
             }
         }
@@ -362,16 +361,18 @@ mod tests {
     }
 
     #[test]
-    fn trilinear_weights_are_a_partition_of_unity() {
+    fn the_holding_cell_is_the_one_whose_box_contains_the_point() {
         let bounds = Bounds {
             min: Vec3::ZERO,
             max: Vec3::ONE,
         };
+        // 8 cells of 0.125 and one of margin: cell (1, 1, 1) spans [0, 0.125)^3.
         let grid = LgvGrid::over(&bounds, 8).unwrap();
-        for p in [Vec3::splat(0.5), Vec3::new(0.01, 0.99, 0.3), Vec3::ZERO] {
-            let sum: f32 = trilinear(&grid, p).map(|(_, w)| w).sum();
-            assert!((sum - 1.0).abs() < 1e-5, "{p}: {sum}");
-        }
+        let d = grid.dims().x as usize;
+        let index = |x: usize, y: usize, z: usize| (z * d + y) * d + x;
+        assert_eq!(holding_cell(&grid, Vec3::splat(0.01)), Some(index(1, 1, 1)));
+        assert_eq!(holding_cell(&grid, Vec3::new(0.13, 0.0, 0.99)), Some(index(2, 1, 8)));
+        assert_eq!(holding_cell(&grid, Vec3::splat(-5.0)), None);
     }
 
     #[test]
@@ -401,10 +402,10 @@ mod tests {
     }
 
     #[test]
-    fn a_cell_holds_the_area_its_weights_cover() {
-        // A large floor through cell centres: an interior cell's weight integrates to one cell face (s^2),
-        // the hat being 1 at the centre plane and separable.
-        let scene = scene_of(&[(Vec3::new(-2.0, 0.0, -2.0), Vec3::Z * 4.0, Vec3::X * 4.0)]);
+    fn a_cell_holds_the_surface_inside_it() {
+        // A 4 m floor at y = 0.1 over a grid of 0.5 m cells: the cells it crosses hold one cell face each, the
+        // others none.
+        let scene = scene_of(&[(Vec3::new(-2.0, 0.1, -2.0), Vec3::Z * 4.0, Vec3::X * 4.0)]);
         let grid = LgvGrid::over(
             &Bounds {
                 min: Vec3::splat(-2.0),
@@ -415,16 +416,16 @@ mod tests {
         .unwrap();
         let s = grid.cell_size();
         let areas = cell_areas(&scene, &grid, Orientation::Normal);
-        let dims = grid.dims();
-        // The floor lies on the plane between two cell layers (y = 0 is a cell boundary here): each holds half.
-        let index = |x: u32, y: u32, z: u32| ((z * dims.y + y) * dims.x + x) as usize;
-        let (cx, cz) = (dims.x / 2, dims.z / 2);
-        let y = ((0.0 - grid.origin().y) / s) as u32;
-        let around = areas[index(cx, y, cz)][1] + areas[index(cx, y - 1, cz)][1];
-        assert!(
-            (around - s * s).abs() < 1e-3 * s * s,
-            "{around} vs {}",
-            s * s
-        );
+        let d = grid.dims();
+        for z in 1..d.z - 1 {
+            for x in 1..d.x - 1 {
+                for y in 0..d.y {
+                    let a = areas[((z * d.y + y) * d.x + x) as usize];
+                    let expected = if y == 5 { s * s } else { 0.0 };
+                    assert!((a[1] - expected).abs() < 1e-4 * s * s, "{x} {y} {z}: {a:?}");
+                    assert_eq!([a[0], a[2]], [0.0, 0.0]);
+                }
+            }
+        }
     }
 }

@@ -61,11 +61,11 @@ const PROPAGATED_RESOLUTION: u32 = 16;
 
 /// The density LGV's cells hold about this many photons' share of the surface (N s^2 / A, at
 /// [`DENSITY_REFERENCE_PHOTONS`]) ...
-const PHOTONS_PER_CELL_FACE: f64 = 70.0;
+const PHOTONS_PER_CELL_FACE: f64 = 125.0;
 const DENSITY_REFERENCE_PHOTONS: f64 = 65536.0;
 /// ... and shrink as N^(-1/6) with more photons N: a kernel density estimate's bias grows as s^2 and its
-/// variance as 1 / (N s^2), so their sum is least at s ~ N^(-1/6). Measured on the Cornell boxes: 8-12 cells
-/// best at 16384 photons, 12 at 65536, 16 at 262144 (docs/GI.md).
+/// variance as 1 / (N s^2), so their sum is least at s ~ N^(-1/6). Measured on the Cornell boxes: 9 cells best
+/// at 65536 photons (docs/GI.md).
 const DENSITY_EXPONENT: f64 = -1.0 / 6.0;
 /// The automatic density grid's cells along the longest side at most (64^3 cells: 70 MB).
 const MAX_DENSITY_RESOLUTION: u32 = 64;
@@ -254,12 +254,12 @@ mod tests {
         let scene = load_default().unwrap();
         let mut gi = GiSettings::default();
         let cells = |gi: &GiSettings| lgv_grid(&scene, gi).unwrap().dims().x - 2;
-        // The default box at the interactive preset's photons: the measured best, 12 cells.
-        assert_eq!(cells(&gi), 12);
+        // The default box at the interactive preset's photons: the measured best, 9 cells.
+        assert_eq!(cells(&gi), 9);
         gi.photons.photons = 1 << 18;
-        assert_eq!(cells(&gi), 15);
+        assert_eq!(cells(&gi), 12);
         gi.photons.photons = 1 << 14;
-        assert_eq!(cells(&gi), 10);
+        assert_eq!(cells(&gi), 7);
         gi.gather = Gather::Lpv;
         assert_eq!(cells(&gi), PROPAGATED_RESOLUTION);
         gi.lgv.resolution = Some(7);
