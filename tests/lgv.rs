@@ -606,3 +606,50 @@ fn lgv_and_splat_agree_with_the_path_tracer_in_a_closed_box() {
         assert!(m.rel_mse < max_rel_mse, "{name}: relMSE {}", m.rel_mse);
     }
 }
+
+/// An interior lit through an opening (tests/data/scenes/WindowRoom: a sun through a window, nothing else):
+/// the density LGV's indirect light against the path tracer's, within 10% in mean luminance.
+#[test]
+fn the_density_lgv_lights_a_room_through_its_window_as_the_path_tracer_does() {
+    let scene = scene::load(&shared("scenes/WindowRoom/WindowRoom.gltf")).unwrap();
+    let camera = scene::choose_camera(&scene.cameras, &Default::default(), &scene.bounds).unwrap();
+    let (w, h) = (64, 64);
+    let ctx = context();
+    let settings = FrameSettings {
+        width: w,
+        height: h,
+        shadow_resolution: 256,
+        ..FrameSettings::default()
+    };
+    let image = Renderer::new(&ctx, &scene, &settings)
+        .unwrap()
+        .render(&camera)
+        .unwrap()
+        .image;
+    assert_no_validation_messages(&ctx);
+    assert_finite(&image);
+    let settings = PathTraceSettings {
+        spp: 256,
+        max_depth: 12,
+        seed: 1,
+    };
+    let reference = path_trace(&scene, &camera, (w, h), settings);
+    // Measured: indirect ratio 1.061, relMSE 0.0069; full image 1.006, 0.022 (most of it the path tracer's noise).
+    for (layer, max_ratio_error, max_rel_mse) in [("indirect", 0.1, 0.02), ("", 0.05, 0.03)] {
+        let m =
+            photongi::metrics::compare(&image.rgb(layer).unwrap(), &reference.rgb(layer).unwrap())
+                .unwrap();
+        eprintln!("window room, layer '{layer}', lgv / path tracer: {m:?}");
+        assert!(m.mean_luminance_reference > 0.0);
+        assert!(
+            (m.luminance_ratio - 1.0).abs() < max_ratio_error,
+            "layer '{layer}': mean luminance ratio {}",
+            m.luminance_ratio
+        );
+        assert!(
+            m.rel_mse < max_rel_mse,
+            "layer '{layer}': relMSE {}",
+            m.rel_mse
+        );
+    }
+}

@@ -102,7 +102,10 @@ pub fn cell_areas(scene: &Scene, grid: &LgvGrid, orientation: Orientation) -> Ve
     let mut pieces = Vec::new();
     for t in scene.indices.chunks_exact(3) {
         let v = [0, 1, 2].map(|k| scene.vertices[t[k] as usize]);
-        pieces.push((v.map(|v| Vec3::from(v.position)), v.map(|v| Vec3::from(v.normal))));
+        pieces.push((
+            v.map(|v| Vec3::from(v.position)),
+            v.map(|v| Vec3::from(v.normal)),
+        ));
         while let Some((p, n)) = pieces.pop() {
             let area = 0.5 * (p[1] - p[0]).cross(p[2] - p[0]).length();
             if !(area > 0.0) {
@@ -371,7 +374,10 @@ mod tests {
         let d = grid.dims().x as usize;
         let index = |x: usize, y: usize, z: usize| (z * d + y) * d + x;
         assert_eq!(holding_cell(&grid, Vec3::splat(0.01)), Some(index(1, 1, 1)));
-        assert_eq!(holding_cell(&grid, Vec3::new(0.13, 0.0, 0.99)), Some(index(2, 1, 8)));
+        assert_eq!(
+            holding_cell(&grid, Vec3::new(0.13, 0.0, 0.99)),
+            Some(index(2, 1, 8))
+        );
         assert_eq!(holding_cell(&grid, Vec3::splat(-5.0)), None);
     }
 
