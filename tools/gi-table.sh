@@ -1,16 +1,21 @@
 #!/usr/bin/env bash
 # Renders the test scenes (tests/data/scenes) that have Mitsuba references (tests/data/reference) with full GI
-# (fan photons, gathered by the LGV and by the splatting baseline) at the references' sizes and prints a markdown
-# table: error of the full image and of the indirect light (ours `indirect` vs Mitsuba's full - direct), and GPU
-# ms per pass group. Usage: tools/gi-table.sh [render options...]. EXR, PNG (NAME.png: LGV | splatting | Mitsuba),
-# error maps and JSON in out/gi/.
+# (fan photons, gathered by each of $GATHERS, default the density LGV `lgv`, its SH reading `lgv-sh`, the
+# propagated `lpv` and the splatting baseline) at the references' sizes and prints a markdown table: error of the
+# full image and of the indirect light (ours `indirect` vs Mitsuba's full - direct), and GPU ms per pass group.
+# Usage: tools/gi-table.sh [render options...]. EXR, PNG (NAME.png: lgv | lpv | splat | Mitsuba), error maps and
+# JSON in out/gi/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source tools/setup-vulkan.sh
 out=out/gi
 mkdir -p "$out"
-cargo build --locked --release --quiet
-bin=target/release/photongi
+# PHOTONGI=path/to/photongi uses that binary (the GPU passes time the same in any build); else a release build.
+bin=${PHOTONGI:-}
+if [ -z "$bin" ]; then
+    cargo build --locked --release --quiet
+    bin=${CARGO_TARGET_DIR:-target}/release/photongi
+fi
 data=tests/data
 declare -A files=([CornellBox-Point]=CornellBox-Point.gltf [CornellBox-Bevy]=CornellBox.glb
     [CornellBox-GlassMirror-nvpro]=cornellBox.khr.gltf)
@@ -21,7 +26,7 @@ echo "|---|---|---|---|---|---|---|---|---|---|"
 for name in CornellBox-Point CornellBox-Bevy CornellBox-GlassMirror-nvpro; do
     read -r w h <<<"${size[$name]}"
     ref="$data/reference/$name"
-    for gather in lgv splat; do
+    for gather in ${GATHERS:-lgv lgv-sh lpv splat}; do
         base="$out/$name-$gather"
         # Twice: lavapipe compiles each pipeline at its first dispatch; the second run is the one timed.
         for run in 1 2; do
@@ -45,8 +50,9 @@ print(f"| {name} | {gather} | {f['luminance_ratio']:.3f} | {f['rel_mse']:.4f} | 
       f"{i['luminance_ratio']:.3f} | {i['rel_mse']:.4f} | {ms.get('photons', 0):.0f} | {group:.0f} | {t['total_ms']:.0f} |")
 PY
     done
-    # Side by side: LGV, splatting, Mitsuba.
-    "$bin" preview "$out/$name-lgv.exr" "$out/$name-splat.exr" "$ref/full.exr" -o "$out/$name.png" >/dev/null
+    # Side by side: the density LGV, the propagated one, splatting, Mitsuba.
+    "$bin" preview "$out/$name-lgv.exr" "$out/$name-lpv.exr" "$out/$name-splat.exr" "$ref/full.exr" \
+        -o "$out/$name.png" >/dev/null
 done
 echo
 echo "device: $(python3 -c "import json; print(json.load(open('$out/CornellBox-Point-lgv.timings.json'))['device']['name'])")"

@@ -11,8 +11,12 @@ shift || true
 scenes=tests/data/scenes
 out=out/tracers
 mkdir -p "$out"
-cargo build --locked --release --quiet
-bin=target/release/photongi
+# PHOTONGI=path/to/photongi uses that binary (the GPU passes time the same in any build); else a release build.
+bin=${PHOTONGI:-}
+if [ -z "$bin" ]; then
+    cargo build --locked --release --quiet
+    bin=${CARGO_TARGET_DIR:-target}/release/photongi
+fi
 declare -A files=([CornellBox-Point]=CornellBox-Point.gltf [CornellBox-Bevy]=CornellBox.glb
     [CornellBox-GlassMirror-nvpro]=cornellBox.khr.gltf [zdm2-Sauerbraten-Godot]=zdm2.glb)
 echo "| scene | tracer | cubes | trace ms | segments | fetches / segment | hit accuracy | false hits | misses | trace ms vs exact |"
