@@ -653,3 +653,68 @@ fn the_density_lgv_lights_a_room_through_its_window_as_the_path_tracer_does() {
         );
     }
 }
+
+/// Two sides of a wall in one cell do not share light: two parallel 2 m panels 0.5 m apart with a point light
+/// between them light each other's inner faces; their outer faces see nothing lit (the path tracer's indirect
+/// light there is 0). The camera looks at the outer face of one panel. The density LGV keeps the light on the
+/// inner side (its orientation bins part the faces); the propagated one lets it through (its cells hold both).
+#[test]
+fn light_between_two_panels_does_not_leak_to_their_outer_faces() {
+    let dir = tempfile::tempdir().unwrap();
+    let h = std::f32::consts::FRAC_1_SQRT_2;
+    // Panels facing +z and -z at z = -0.25 and +0.25 (planes in XY, rotated from XZ).
+    let panel = |z: f32| {
+        Node::new()
+            .mesh(0)
+            .translation([0.0, 0.0, z])
+            .rotation([h, 0.0, 0.0, h])
+            .scale([0.5, 1.0, 0.5])
+    };
+    let builder = GltfBuilder::new()
+        .material(Material::diffuse([0.8; 3]).double_sided())
+        .mesh(plane(4.0), Some(0))
+        .node(panel(-0.25))
+        .node(panel(0.25))
+        .node(
+            Node::new()
+                .light(Light::point(5.0))
+                .translation([0.0, 0.0, 0.0]),
+        );
+    let scene = scene::load(&builder.write(dir.path(), "panels")).unwrap();
+    let camera = camera_looking(&scene, Vec3::new(0.3, 0.2, 2.5), Vec3::new(0.0, 0.0, 0.25));
+    let ctx = context();
+    let indirect = |gather: Gather| {
+        let mut settings = FrameSettings {
+            width: 32,
+            height: 32,
+            shadow_resolution: 128,
+            ..FrameSettings::default()
+        };
+        settings.gi.as_mut().unwrap().gather = gather;
+        let image = Renderer::new(&ctx, &scene, &settings)
+            .unwrap()
+            .render(&camera)
+            .unwrap()
+            .image;
+        assert_no_validation_messages(&ctx);
+        let indirect = image.rgb("indirect").unwrap();
+        let direct = image.rgb("direct").unwrap();
+        let mean = |v: &[[f32; 3]]| v.iter().map(|p| p[1] as f64).sum::<f64>() / v.len() as f64;
+        (mean(&indirect), mean(&direct))
+    };
+    let (lgv, direct) = indirect(Gather::Lgv);
+    let (lpv, _) = indirect(Gather::Lpv);
+    eprintln!("outer face: indirect lgv {lgv:.3e}, lpv {lpv:.3e}, direct {direct:.3e}");
+    // The outer face gets no direct light either: the camera sees only the dark side.
+    assert!(direct < 1e-6, "direct light on the outer face: {direct}");
+    // Measured: lgv exactly 0 (the inner faces are 4 cells away: no bin of the receiver's orientation near it
+    // holds light), lpv 1.63.
+    assert_eq!(
+        lgv, 0.0,
+        "the density LGV's indirect light on the outer face"
+    );
+    assert!(
+        lpv > 0.0,
+        "the propagated LGV leaks (it is the documented failure case)"
+    );
+}
