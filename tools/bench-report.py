@@ -20,7 +20,12 @@ def ms(run, *passes):
     return sum(timings.get(p, 0.0) for p in passes)
 
 
-LGV = ("lgv inject", "lgv geometry", "lgv propagate")
+# The grid gatherers' passes: the density LGV's inject and resolve, the propagated one's inject, geometry, propagate.
+LGV = ("lgv inject", "lgv resolve", "lgv geometry", "lgv propagate")
+
+
+def gather_ms(run):
+    return ms(run, "splat") if run["settings"]["gather"] == "splat" else ms(run, *LGV)
 
 
 def layer(run, name, key="rel_mse"):
@@ -56,22 +61,38 @@ def sweep(runs):
 
 
 def by_photons(named_runs):
-    """The gatherers' cost against photons (fan)."""
+    """The gatherers' cost against photons (fan): the density LGV, the propagated one and splatting."""
     rows = []
     for name, runs in named_runs:
         fan = [r for r in runs if r["settings"]["tracer"] == "fan"]
         for photons in sorted({r["settings"]["photons"] for r in fan}):
-            pair = {r["settings"]["gather"]: r for r in fan if r["settings"]["photons"] == photons}
-            lgv, splat = pair.get("lgv"), pair.get("splat")
+            by = {r["settings"]["gather"]: r for r in fan if r["settings"]["photons"] == photons}
+            lgv, lpv, splat = by.get("lgv"), by.get("lpv"), by.get("splat")
             if not (lgv and splat):
                 continue
-            rows.append([name, photons, f"{ms(lgv, 'photons'):.0f}", f"{ms(lgv, 'lgv inject'):.0f}",
-                         f"{ms(lgv, *LGV):.0f}", f"{ms(splat, 'splat'):.0f}", f"{lgv['frame_ms']:.0f}",
-                         f"{splat['frame_ms']:.0f}", f(lgv["error"]["total"]["rel_mse"]),
-                         f(splat["error"]["total"]["rel_mse"]), f(lgv["equal_time"]["total"]["rel_mse"])])
-    return table(["scene", "photons", "photons ms", "lgv inject ms", "LGV ms (all passes)", "splat ms",
-                  "frame ms, LGV", "frame ms, splat", "LGV relMSE", "splat relMSE",
-                  "PT relMSE at the LGV's time"], rows)
+            cost = lambda r: "-" if r is None else f"{gather_ms(r):.0f}"
+            err = lambda r: "-" if r is None else f(r["error"]["total"]["rel_mse"])
+            rows.append([name, photons, f"{ms(lgv, 'photons'):.0f}", cost(lgv), cost(lpv), cost(splat),
+                         f"{lgv['frame_ms']:.0f}", err(lgv), err(lpv), err(splat),
+                         f(lgv["equal_time"]["total"]["rel_mse"])])
+    return table(["scene", "photons", "photons ms", "lgv ms", "lpv ms", "splat ms", "frame ms, lgv", "lgv relMSE",
+                  "lpv relMSE", "splat relMSE", "PT relMSE at the lgv's time"], rows)
+
+
+def gatherers(named_runs):
+    """Every gatherer against photons (fan), with the path tracer given each run's time."""
+    rows = []
+    for name, runs in named_runs:
+        for r in runs:
+            s, e, t = r["settings"], r["error"]["total"], r["equal_time"]["total"]
+            rows.append([name, s["photons"], s["gather"], s.get("lgv_resolution") or "-", f"{gather_ms(r):.0f}",
+                         f"{r['frame_ms']:.0f}", f(e["rel_mse"]), f(e["luminance_ratio"], 3),
+                         f(layer(r, "indirect")), f(layer(r, "indirect", "luminance_ratio"), 3),
+                         r["equal_time"]["spp"], f(t["rel_mse"]), f(t["luminance_ratio"], 3),
+                         f(e["rel_mse"] / t["rel_mse"], 2) if t["rel_mse"] else "-"])
+    return table(["scene", "photons", "gather", "lgv res", "gather ms", "frame ms", "relMSE", "luminance ratio",
+                  "indirect relMSE", "indirect ratio", "PT spp (equal time)", "PT relMSE", "PT luminance ratio",
+                  "relMSE / PT's"], rows)
 
 
 def probes(runs):
@@ -92,8 +113,7 @@ def pixels(runs):
     rows = []
     for r in runs:
         s = r["settings"]
-        gather = ms(r, *LGV) if s["gather"] == "lgv" else ms(r, "splat")
-        rows.append([f"{s['width']}x{s['height']}", s["gather"], f"{ms(r, 'photons'):.0f}", f"{gather:.0f}",
+        rows.append([f"{s['width']}x{s['height']}", s["gather"], f"{ms(r, 'photons'):.0f}", f"{gather_ms(r):.0f}",
                      f"{ms(r, 'gbuffer', 'direct', 'composite'):.0f}", f"{r['frame_ms']:.0f}",
                      f(r["error"]["total"]["rel_mse"])])
     return table(["size", "gather", "photons ms", "gather ms", "gbuffer + direct + composite ms", "frame ms",
@@ -116,11 +136,11 @@ def lgv(named_runs):
     for name, runs in named_runs:
         for r in runs:
             s = r["settings"]
-            rows.append([name, s["lgv_resolution"], s["lgv_iterations"], f"{ms(r, 'lgv propagate'):.0f}",
-                         f"{r['frame_ms']:.0f}", f(r["error"]["total"]["rel_mse"]),
+            rows.append([name, s["gather"], s["lgv_resolution"], s.get("lgv_iterations") or "-",
+                         f"{gather_ms(r):.0f}", f"{r['frame_ms']:.0f}", f(r["error"]["total"]["rel_mse"]),
                          f(r["error"]["total"]["luminance_ratio"], 3), f(layer(r, "indirect")),
                          f(layer(r, "indirect", "luminance_ratio"), 3)])
-    return table(["scene", "lgv res", "steps", "propagate ms", "frame ms", "relMSE", "luminance ratio",
+    return table(["scene", "gather", "lgv res", "steps", "gather ms", "frame ms", "relMSE", "luminance ratio",
                   "indirect relMSE", "indirect luminance ratio"], rows)
 
 
@@ -153,14 +173,18 @@ point, bevy = load("CornellBox-Point.json"), load("CornellBox.json")
 sections = [
     ("Cornell box with a point light", sweep(point)),
     ("Cornell box with an emissive quad", sweep(bevy)),
-    ("Gatherers against photons", by_photons([("Point", point + load("photons/CornellBox-Point.json")),
+    ("Every gatherer, and the path tracer at equal time", gatherers([
+        ("Point", load("gatherers/CornellBox-Point.json")), ("Bevy", load("gatherers/CornellBox.json")),
+        ("WindowRoom", load("gatherers/WindowRoom.json"))])),
+    ("Gatherers against photons", by_photons([("Point", load("photons/CornellBox-Point.json")),
                                               ("Bevy", bevy)])),
     ("Probes (zdm2)", probes(load("probes/zdm2.json"))),
     ("Pixels (Point)", pixels(load("pixels/CornellBox-Point.json"))),
     ("Triangles", triangles([("CornellBox-Point", 34, load("triangles/CornellBox-Point.json")),
                              ("GlassMirror (cornellBox.khr)", 16732, load("triangles/cornellBox-khr.json")),
                              ("zdm2", 58772, load("triangles/zdm2.json"))])),
-    ("LGV resolution and steps", lgv([("Point", load("lgv/CornellBox-Point.json")),
+    ("LGV resolution (and the propagated LGV's steps)", lgv([("Point", load("lgv/CornellBox-Point.json")),
+                                                            ("Point", load("lpv/CornellBox-Point.json")),
                                       ("Bevy", load("lgv/CornellBox.json")),
                                       ("zdm2", load("lgv/zdm2.json"))])),
     ("SSLGV radius (GlassMirror)", sslgv(load("sslgv/cornellBox-khr.json"))),
