@@ -18,7 +18,7 @@ fn bench(out: &Path) -> std::process::Output {
             "--tracer",
             "fan",
             "--gather",
-            "lgv,splat",
+            "lgv,lpv,splat",
             "--lgv-res",
             "16",
             "--lgv-iterations",
@@ -70,13 +70,14 @@ fn a_tiny_sweep_writes_finite_json_and_reuses_its_reference() {
     .unwrap();
     assert_finite(&json["runs"], "runs");
     let runs = json["runs"].as_array().unwrap();
-    // The LGV at two step counts (auto: the grid's 18 cells), splat once: it has no LGV settings.
-    assert_eq!(runs.len(), 3, "one run per setting a gatherer uses");
+    // The density LGV once (it takes no steps), the propagated one at two step counts (auto: the grid's 18
+    // cells), splat once: it has no LGV settings.
+    assert_eq!(runs.len(), 4, "one run per setting a gatherer uses");
     let steps: Vec<_> = runs
         .iter()
         .map(|r| r["settings"]["lgv_iterations"].as_u64())
         .collect();
-    assert_eq!(steps, [Some(18), Some(4), None]);
+    assert_eq!(steps, [None, Some(18), Some(4), None]);
     for run in runs {
         assert!(run["frame_ms"].as_f64().unwrap() > 0.0);
         assert!(run["equal_time"]["spp"].as_u64().unwrap() >= 1);
@@ -96,7 +97,7 @@ fn a_tiny_sweep_writes_finite_json_and_reuses_its_reference() {
             .lines()
             .filter(|l| l.starts_with("| 24x16 | 2048 |"))
             .count(),
-        3
+        4
     );
 
     let cache = out.path().join("cache");

@@ -107,8 +107,7 @@ fn render_writes_exr_png_and_timings() {
             "impostors",
             "photons",
             "lgv inject",
-            "lgv geometry",
-            "lgv propagate",
+            "lgv resolve",
             "direct",
             "composite",
             "readback"

@@ -10,10 +10,13 @@ use common::gpu::{
 };
 use glam::{Vec3, Vec4};
 use photongi::frame::{FrameSettings, Gather, GiSettings, Renderer};
+use photongi::metrics::Metrics;
 use photongi::passes::impostors::Impostors;
-use photongi::passes::lgv::{flux_bound, Lgv, LgvGrid, LgvSettings};
+use photongi::passes::lgv::{flux_bound, Lgv, LgvSettings};
+use photongi::passes::lgv_density::{DensityLgv, Orientation, SLOTS_PER_CELL};
 use photongi::passes::pathtrace::PathTraceSettings;
 use photongi::passes::photons::{PhotonSettings, PhotonTracer, Tracer, TracerSettings};
+use photongi::scene::analysis::lgv_grid;
 use photongi::scene::gpu::SceneGpu;
 use photongi::scene::{self, Scene};
 use photongi::sh;
@@ -40,7 +43,12 @@ fn gather(
     };
     let tracer = PhotonTracer::new(&ctx, &gpu, scene, &settings).unwrap();
     let bound = flux_bound(scene, settings.max_bounces);
-    let grid = LgvGrid::over(&scene.bounds, lgv.resolution.unwrap()).unwrap();
+    let gi = GiSettings {
+        gather: Gather::Lpv,
+        lgv: *lgv,
+        ..GiSettings::default()
+    };
+    let grid = lgv_grid(scene, &gi).unwrap();
     let volume = Lgv::new(&ctx, &scene.bounds, grid, lgv, bound, &impostors).unwrap();
     let mut timer = GpuTimer::new(&ctx, 8).unwrap();
     ctx.submit_and_wait("lgv test", |cmd| {
@@ -90,6 +98,82 @@ fn flux(cells: &[[Vec4; 3]]) -> [f64; 3] {
 
 fn relative(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs().max(1e-30)
+}
+
+/// The density LGV holds exactly the flux of the photon arrivals after a scattering event, and its bins twice
+/// the scene's surface area (each axis' + and - bins hold n_axis^2 of every triangle's area: a triangle has two
+/// sides).
+#[test]
+fn the_density_lgv_holds_the_arrivals_flux_and_twice_the_surface_area() {
+    let scene = scene::load_default().unwrap();
+    let ctx = context();
+    let gpu = SceneGpu::upload(&ctx, &scene).unwrap();
+    let impostors = Impostors::new(&ctx, &gpu, &[], 64).unwrap();
+    let settings = PhotonSettings {
+        photons: 16_384,
+        max_bounces: 8,
+        seed: 5,
+        tracing: TracerSettings::with(Tracer::Exact),
+        batch: None,
+    };
+    let tracer = PhotonTracer::new(&ctx, &gpu, &scene, &settings).unwrap();
+    let gi = GiSettings::default();
+    let grid = lgv_grid(&scene, &gi).unwrap();
+    let bound = flux_bound(&scene, settings.max_bounces);
+    let lgv = DensityLgv::new(&ctx, &scene, grid, Orientation::Normal, bound, false).unwrap();
+    let mut timer = GpuTimer::new(&ctx, 8).unwrap();
+    ctx.submit_and_wait("density lgv test", |cmd| {
+        impostors.record(cmd, &mut timer, &gpu);
+        impostors.make_sampled(cmd);
+        tracer.record(cmd, &mut timer, &gpu, &impostors, 0);
+        buffer_barrier(
+            &ctx,
+            cmd,
+            tracer.records(),
+            Access::ComputeWrite,
+            Access::ComputeRead,
+        );
+        lgv.inject(cmd, &mut timer, &tracer, 0);
+        lgv.resolve(cmd, &mut timer);
+        Ok(())
+    })
+    .unwrap();
+    let cells = lgv.read_cells().unwrap();
+    assert_no_validation_messages(&ctx);
+    assert_eq!(
+        cells.len() as u64,
+        grid.cell_count() as u64 * SLOTS_PER_CELL
+    );
+    let mut arrived = [0.0f64; 3];
+    for r in tracer.read().unwrap().records.iter() {
+        if r.is_used() && r.bounces() > 0 {
+            for (c, sum) in arrived.iter_mut().enumerate() {
+                *sum += r.flux[c] as f64;
+            }
+        }
+    }
+    let (mut gathered, mut area) = ([0.0f64; 3], 0.0f64);
+    for bin in &cells {
+        assert!(bin.iter().all(|v| v.is_finite()), "{bin:?}");
+        for c in 0..3 {
+            gathered[c] += bin[c] as f64;
+        }
+        area += bin[3] as f64;
+    }
+    for c in 0..3 {
+        assert!(arrived[c] > 0.0);
+        assert!(
+            relative(gathered[c], arrived[c]) < 1e-5,
+            "channel {c}: gathered {} W, arrived {} W",
+            gathered[c],
+            arrived[c]
+        );
+    }
+    let surface = 2.0 * scene.surface_area();
+    assert!(
+        relative(area, surface) < 1e-5,
+        "bins' area {area} m2, twice the surface {surface} m2"
+    );
 }
 
 #[test]
@@ -187,18 +271,16 @@ fn propagation_without_occlusion_conserves_flux_and_occlusion_blocks() {
 }
 
 /// Full GI of a test Cornell box at a quarter of the Mitsuba reference's size, gathered by `gather` (default
-/// settings otherwise): the indirect AOV against Mitsuba's full minus direct (box-downsampled, so its noise is
-/// 16x lower): mean-luminance ratio within `ratio` and relMSE below `max_rel_mse`.
-fn indirect_against_mitsuba(
+/// settings otherwise): its indirect AOV against Mitsuba's full minus direct, and its full image against
+/// Mitsuba's full (both box-downsampled, so their noise is 16x lower).
+fn against_mitsuba(
     name: &str,
     file: &str,
-    camera: scene::CameraOverride,
+    camera: &scene::CameraOverride,
     gather: Gather,
-    ratio: std::ops::Range<f64>,
-    max_rel_mse: f64,
-) {
+) -> (Metrics, Metrics) {
     let scene = scene::load(&shared(&format!("scenes/{name}/{file}"))).unwrap();
-    let camera = scene::choose_camera(&scene.cameras, &camera, &scene.bounds).unwrap();
+    let camera = scene::choose_camera(&scene.cameras, camera, &scene.bounds).unwrap();
     let read = |which: &str| {
         let image =
             photongi::output::read_exr(shared(&format!("reference/{name}/{which}.exr"))).unwrap();
@@ -210,7 +292,6 @@ fn indirect_against_mitsuba(
         .zip(&direct)
         .map(|(f, d)| [0, 1, 2].map(|c| f[c] - d[c]))
         .collect();
-    let reference = photongi::metrics::box_downsample(&indirect, width, 4);
     let (w, h) = (width / 4, indirect.len() as u32 / width / 4);
     let ctx = context();
     let mut settings = FrameSettings {
@@ -226,57 +307,56 @@ fn indirect_against_mitsuba(
         .unwrap();
     assert_no_validation_messages(&ctx);
     assert_finite(&frame.image);
-    let ours = frame.image.rgb("indirect").unwrap();
-    let m = photongi::metrics::compare(&ours, &reference).unwrap();
-    eprintln!("{name} indirect, {gather:?}: {m:?}");
+    let compare = |layer: &str, reference: &[[f32; 3]]| {
+        let reference = photongi::metrics::box_downsample(reference, width, 4);
+        let m = photongi::metrics::compare(&frame.image.rgb(layer).unwrap(), &reference).unwrap();
+        eprintln!("{name}, {gather:?}, layer '{layer}': {m:?}");
+        m
+    };
+    (compare("indirect", &indirect), compare("", &full))
+}
+
+/// `m`'s mean-luminance ratio lies in `ratio` and its relMSE below `max_rel_mse`.
+fn assert_within(what: &str, m: &Metrics, ratio: std::ops::Range<f64>, max_rel_mse: f64) {
     assert!(
         ratio.contains(&m.luminance_ratio),
-        "{name}: indirect mean luminance ratio {} outside {ratio:?}",
+        "{what}: mean luminance ratio {} outside {ratio:?}",
         m.luminance_ratio
     );
-    assert!(
-        m.rel_mse < max_rel_mse,
-        "{name}: indirect relMSE {}",
-        m.rel_mse
-    );
+    assert!(m.rel_mse < max_rel_mse, "{what}: relMSE {}", m.rel_mse);
 }
 
-// Measured with the default (the density LGV, 12 cells at 65536 photons): ratio 0.974, relMSE 0.023 (the fan
-// tracer's misses are most of the 2.6% short: 0.980 with exact photons). The propagated LGV (16 cells, 18
-// steps): ratio 0.989, relMSE 0.32, most of it the ceiling's self-illumination around the light (docs/GI.md).
+// Measured with the default (the density LGV, 9 cells at 65536 photons): indirect ratio 0.974, relMSE 0.023 (the
+// fan tracer's misses are most of the 2.6% short: 0.980 with exact photons); full image 0.982, relMSE 0.020. The
+// propagated LGV (16 cells, 18 steps): indirect 0.989, relMSE 0.32, most of it the ceiling's self-illumination
+// around the light (docs/GI.md).
 #[test]
-fn indirect_light_of_the_point_lit_cornell_box_against_mitsuba() {
-    let (file, camera) = ("CornellBox-Point.gltf", scene::CameraOverride::default());
-    indirect_against_mitsuba(
-        "CornellBox-Point",
-        file,
-        camera.clone(),
-        Gather::Lgv,
-        0.94..1.04,
-        0.04,
-    );
-    indirect_against_mitsuba("CornellBox-Point", file, camera, Gather::Lpv, 0.9..1.1, 0.4);
+fn the_point_lit_cornell_box_against_mitsuba() {
+    let (name, file) = ("CornellBox-Point", "CornellBox-Point.gltf");
+    let camera = scene::CameraOverride::default();
+    let (indirect, full) = against_mitsuba(name, file, &camera, Gather::Lgv);
+    assert_within("lgv indirect", &indirect, 0.94..1.04, 0.04);
+    assert_within("lgv full", &full, 0.98..1.02, 0.03);
+    let (indirect, _) = against_mitsuba(name, file, &camera, Gather::Lpv);
+    assert_within("lpv indirect", &indirect, 0.9..1.1, 0.4);
 }
 
+// Measured: the density LGV indirect ratio 0.953, relMSE 0.018; the propagated one 0.935, 0.077.
 #[test]
-fn indirect_light_of_the_emissive_quad_cornell_box_against_mitsuba() {
+fn the_emissive_quad_cornell_box_against_mitsuba() {
+    let (name, file) = ("CornellBox-Bevy", "CornellBox.glb");
     let camera = scene::CameraOverride {
         eye: Some(Vec3::new(-278.0, 273.0, 800.0)),
         target: Some(Vec3::new(-278.0, 273.0, -280.0)),
         fov_deg: Some(39.3),
         select: None,
     };
-    // Measured: the density LGV ratio 0.953, relMSE 0.018; the propagated one 0.935, 0.077.
-    let file = "CornellBox.glb";
-    indirect_against_mitsuba(
-        "CornellBox-Bevy",
-        file,
-        camera.clone(),
-        Gather::Lgv,
-        0.92..1.04,
-        0.03,
-    );
-    indirect_against_mitsuba("CornellBox-Bevy", file, camera, Gather::Lpv, 0.85..1.1, 0.1);
+    // The full image is not compared here: at a quarter of the size the emitter's edges, sampled at pixel
+    // centres against Mitsuba's box-filtered pixels, decide its mean (0.94; at the reference's size 1.004).
+    let (indirect, _) = against_mitsuba(name, file, &camera, Gather::Lgv);
+    assert_within("lgv indirect", &indirect, 0.92..1.04, 0.03);
+    let (indirect, _) = against_mitsuba(name, file, &camera, Gather::Lpv);
+    assert_within("lpv indirect", &indirect, 0.85..1.1, 0.1);
 }
 
 /// Whether every layer of `a` and `b` holds the same bits.
