@@ -1,0 +1,295 @@
+#!/usr/bin/env python3
+"""Renders a glTF scene with Mitsuba 3, with the material mapping of the references in tests/data/reference
+(their JSON lists it), so that photongi's reference can be checked against an independent renderer here.
+
+  pip install mitsuba numpy   # 3.9.1 was used; the scalar_rgb variant (the LLVM ones need a newer libLLVM)
+  tools/mitsuba-render.py SCENE.gltf -o OUT.exr [--width 160 --height 120] [--spp 512] [--max-depth 12]
+                          [--integrator path|ptracer] [--seed 0] [--eye X,Y,Z --target X,Y,Z --fov DEG]
+                          [--untinted-glass] [--json OUT.json]
+
+Mapping (glTF metallic-roughness, as DESIGN.md and the shared references):
+- metallic 1: twosided(principled(metallic=1, base, roughness)); alpha = roughness^2.
+- metallic 0, no transmission: twosided((1 - F0) diffuse(base) + GGX(alpha = max(roughness^2, 1e-4)) with the
+  exact dielectric Fresnel of the IOR); see bsdf() for how the sum is built from Mitsuba's plugins.
+- transmission: dielectric(ior), its transmittance tinted by the base colour like photongi (glTF), or plain
+  with --untinted-glass as in the shared references' conversion.
+- emission: an area emitter (emissiveFactor x KHR_materials_emissive_strength) on the side of the normals.
+- KHR_lights_punctual point lights: point emitters (intensity in W/sr).
+Only what the test scenes use is read: triangle meshes with positions, normals and indices (buffers in files
+or data URIs), node matrices or TRS, the first camera (or --eye/--target/--fov). `ptracer` is Mitsuba's particle
+tracer: where the camera sees only non-delta surfaces it renders every path, point-light caustics included (what
+Mitsuba's hybrid of path and particle tracing renders there).
+"""
+import argparse
+import base64
+import json
+import os
+import struct
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+
+def load_gltf(path):
+    with open(path) as f:
+        g = json.load(f)
+    base = os.path.dirname(path)
+    buffers = []
+    for b in g.get("buffers", []):
+        if b["uri"].startswith("data:"):
+            buffers.append(base64.b64decode(b["uri"].split(",", 1)[1]))
+            continue
+        with open(os.path.join(base, b["uri"]), "rb") as f:
+            buffers.append(f.read())
+    return g, buffers
+
+
+def accessor(g, buffers, i):
+    a = g["accessors"][i]
+    v = g["bufferViews"][a["bufferView"]]
+    n = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4}[a["type"]]
+    dt = {5126: np.float32, 5125: np.uint32, 5123: np.uint16, 5121: np.uint8}[a["componentType"]]
+    off = v.get("byteOffset", 0) + a.get("byteOffset", 0)
+    stride = v.get("byteStride", 0)
+    item = n * np.dtype(dt).itemsize
+    buf = buffers[v["buffer"]]
+    if stride and stride != item:
+        rows = [np.frombuffer(buf, dtype=dt, count=n, offset=off + k * stride) for k in range(a["count"])]
+        r = np.stack(rows)
+    else:
+        r = np.frombuffer(buf, dtype=dt, count=a["count"] * n, offset=off).reshape(-1, n)
+    return r if n > 1 else r[:, 0]
+
+
+def node_matrix(n):
+    if "matrix" in n:
+        return np.array(n["matrix"], dtype=np.float64).reshape(4, 4).T
+    t = np.array(n.get("translation", [0, 0, 0]), dtype=np.float64)
+    x, y, z, w = n.get("rotation", [0, 0, 0, 1])
+    s = np.array(n.get("scale", [1, 1, 1]), dtype=np.float64)
+    r = np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])
+    m = np.eye(4)
+    m[:3, :3] = r * s
+    m[:3, 3] = t
+    return m
+
+
+def walk(g):
+    """(node, world matrix) for every node of the default scene."""
+    scene = g["scenes"][g.get("scene", 0)] if "scenes" in g else {"nodes": list(range(len(g["nodes"])))}
+    out = []
+
+    def visit(i, parent):
+        n = g["nodes"][i]
+        m = parent @ node_matrix(n)
+        out.append((n, m))
+        for c in n.get("children", []):
+            visit(c, m)
+
+    for i in scene["nodes"]:
+        visit(i, np.eye(4))
+    return out
+
+
+def write_ply(path, p, n, f):
+    with open(path, "wb") as o:
+        o.write((
+            "ply\nformat binary_little_endian 1.0\n"
+            f"element vertex {len(p)}\nproperty float x\nproperty float y\nproperty float z\n"
+            "property float nx\nproperty float ny\nproperty float nz\n"
+            f"element face {len(f)}\nproperty list uchar int vertex_indices\nend_header\n"
+        ).encode())
+        o.write(np.hstack([p, n]).astype("<f4").tobytes())
+        faces = np.empty(len(f), dtype=[("c", "u1"), ("i", "<i4", 3)])
+        faces["c"] = 3
+        faces["i"] = f
+        o.write(faces.tobytes())
+
+
+def material_info(m):
+    pbr = m.get("pbrMetallicRoughness", {})
+    ext = m.get("extensions", {})
+    base = pbr.get("baseColorFactor", [1, 1, 1, 1])[:3]
+    info = {
+        "base": [float(c) for c in base],
+        "metallic": float(pbr.get("metallicFactor", 1.0)),
+        "roughness": float(pbr.get("roughnessFactor", 1.0)),
+        "ior": float(ext.get("KHR_materials_ior", {}).get("ior", 1.5)),
+        "transmission": float(ext.get("KHR_materials_transmission", {}).get("transmissionFactor", 0.0)),
+        "emission": [float(c) * float(ext.get("KHR_materials_emissive_strength", {}).get("emissiveStrength", 1.0))
+                     for c in m.get("emissiveFactor", [0, 0, 0])],
+    }
+    return info
+
+
+def bsdf(mi, info, tint_glass):
+    rgb = lambda c: {"type": "rgb", "value": [float(x) for x in c]}
+    alpha = info["roughness"] ** 2
+    if info["transmission"] > 0.0:
+        if not tint_glass:
+            return {"type": "dielectric", "int_ior": info["ior"], "ext_ior": 1.0}, f"dielectric(ior={info['ior']:g})"
+        return {"type": "dielectric", "int_ior": info["ior"], "ext_ior": 1.0,
+                "specular_transmittance": rgb(info["base"])}, f"dielectric(ior={info['ior']:g}, tinted by base)"
+    if info["metallic"] >= 0.5:
+        if info["metallic"] != 1.0:
+            sys.exit("only metallic 0 or 1 is mapped")
+        return {"type": "twosided", "b": {"type": "principled", "base_color": rgb(info["base"]), "metallic": 1.0,
+                                          "roughness": info["roughness"]}}, "twosided(principled(metallic=1))"
+    if info["metallic"] != 0.0:
+        sys.exit("only metallic 0 or 1 is mapped")
+    f0 = ((info["ior"] - 1) / (info["ior"] + 1)) ** 2
+    a = max(alpha, 1e-4)
+    # (1 - F0) diffuse + GGX = blendbsdf(weight F0, diffuse, GGX / F0): the blend picks the GGX lobe with
+    # probability F0 and the diffuse one otherwise, so a diffuse bounce keeps the throughput at the base colour
+    # (a 50/50 blend of both doubled would multiply it by 1.92 every other bounce: fireflies in long paths).
+    # Reflectances above 1 need a raw (unbounded) texture. (blendbsdf gives MIS the chosen lobe's density rather
+    # than the mixture's; with the weight F0 the two differ by a few percent at most here, and direct light agrees
+    # with photongi's and the shared references' to 0.2%.)
+    raw = lambda c: {"type": "bitmap", "raw": True, "filter_type": "nearest",
+                     "bitmap": mi.Bitmap(np.array(c, dtype=np.float32).reshape(1, 1, 3))}
+    return {"type": "twosided", "b": {
+        "type": "blendbsdf", "weight": f0,
+        "a": {"type": "diffuse", "reflectance": raw(info["base"])},
+        "b": {"type": "roughconductor", "distribution": "ggx", "alpha": a, "eta": info["ior"], "k": 0.0,
+              "specular_reflectance": raw([1.0 / f0] * 3)},
+    }}, f"twosided(sum((1-F0)*diffuse, ggx(alpha={a:g}, dielectric Fresnel ior={info['ior']:g})))"
+
+
+def build(mi, args, tmp):
+    g, buffers = load_gltf(args.scene)
+    materials = [material_info(m) for m in g.get("materials", [])]
+    for o in args.override:
+        # MATERIAL_INDEX:key=value, e.g. 4:roughness=0.5 (for experiments)
+        idx, kv = o.split(":", 1)
+        k, v = kv.split("=")
+        materials[int(idx)][k] = json.loads(v)
+    scene = {"type": "scene"}
+    mapping = {}
+    camera = None
+    for k, (node, m) in enumerate(walk(g)):
+        if "camera" in node and camera is None:
+            camera = (g["cameras"][node["camera"]], m)
+        light = node.get("extensions", {}).get("KHR_lights_punctual")
+        if light is not None:
+            l = g["extensions"]["KHR_lights_punctual"]["lights"][light["light"]]
+            if l["type"] != "point":
+                sys.exit("only point lights are mapped")
+            c = np.array(l.get("color", [1, 1, 1])) * l.get("intensity", 1.0)
+            scene[f"light{k}"] = {"type": "point", "position": m[:3, 3].tolist(),
+                                  "intensity": {"type": "rgb", "value": c.tolist()}}
+        if "mesh" not in node:
+            continue
+        for j, prim in enumerate(g["meshes"][node["mesh"]]["primitives"]):
+            if prim.get("mode", 4) != 4:
+                continue
+            p = accessor(g, buffers, prim["attributes"]["POSITION"]).astype(np.float64)
+            p = p @ m[:3, :3].T + m[:3, 3]
+            idx = (accessor(g, buffers, prim["indices"]).reshape(-1, 3) if "indices" in prim
+                   else np.arange(len(p)).reshape(-1, 3))
+            if "NORMAL" in prim.get("attributes", {}):
+                nrm = accessor(g, buffers, prim["attributes"]["NORMAL"]).astype(np.float64)
+                nrm = nrm @ np.linalg.inv(m[:3, :3])
+                nrm /= np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-30)
+            else:
+                # Flat: split vertices per triangle, normals from the winding.
+                p, idx = p[idx.reshape(-1)], np.arange(idx.size).reshape(-1, 3)
+                t = p.reshape(-1, 3, 3)
+                fn = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
+                fn /= np.linalg.norm(fn, axis=1, keepdims=True)
+                nrm = np.repeat(fn, 3, axis=0)
+            ply = os.path.join(tmp, f"shape{k}_{j}.ply")
+            write_ply(ply, p, nrm, idx)
+            mat_index = prim.get("material")
+            info = materials[mat_index] if mat_index is not None else material_info({})
+            b, desc = bsdf(mi, info, args.tint_glass)
+            shape = {"type": "ply", "filename": ply, "bsdf": b}
+            if max(info["emission"]) > 0.0:
+                shape["emitter"] = {"type": "area", "radiance": {"type": "rgb", "value": info["emission"]}}
+            scene[f"shape{k}_{j}"] = shape
+            name = g["materials"][mat_index].get("name", str(mat_index)) if mat_index is not None else "default"
+            mapping[name] = {**info, "mitsuba": desc}
+    if args.eye:
+        eye, target, fov = args.eye, args.target, args.fov
+        up = [0, 1, 0]
+    elif camera is not None:
+        cam, m = camera
+        eye = m[:3, 3].tolist()
+        target = (m[:3, :3] @ [0, 0, -1] + m[:3, 3]).tolist()
+        up = (m[:3, :3] @ [0, 1, 0]).tolist()
+        fov = np.degrees(cam["perspective"]["yfov"])
+    else:
+        sys.exit("no camera: give --eye, --target and --fov")
+    scene["sensor"] = {
+        "type": "perspective", "fov_axis": "y", "fov": float(fov),
+        "to_world": mi.ScalarTransform4f().look_at(origin=eye, target=target, up=up),
+        "film": {"type": "hdrfilm", "width": args.width, "height": args.height, "rfilter": {"type": "box"},
+                 "pixel_format": "rgb"},
+        "sampler": {"type": "independent", "sample_count": args.spp, "seed": args.seed},
+    }
+    return scene, mapping
+
+
+def render(mi, scene_dict, integrator, spp, seed):
+    scene_dict = dict(scene_dict)
+    scene_dict["integrator"] = integrator
+    scene = mi.load_dict(scene_dict)
+    # Several passes of fewer samples: the LLVM backend's per-pass memory stays small.
+    passes = max(1, spp // 64)
+    acc = None
+    for k in range(passes):
+        img = np.array(mi.render(scene, spp=spp // passes, seed=seed * 1000 + k))
+        acc = img if acc is None else acc + img
+    return acc / passes
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("scene")
+    ap.add_argument("-o", "--out", required=True)
+    ap.add_argument("--width", type=int, default=160)
+    ap.add_argument("--height", type=int, default=120)
+    ap.add_argument("--spp", type=int, default=512)
+    ap.add_argument("--max-depth", type=int, default=12)
+    ap.add_argument("--integrator", choices=["path", "ptracer"], default="path")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--eye", type=lambda s: [float(x) for x in s.split(",")])
+    ap.add_argument("--target", type=lambda s: [float(x) for x in s.split(",")])
+    ap.add_argument("--fov", type=float)
+    ap.add_argument("--variant", default="scalar_rgb")
+    ap.add_argument("--override", action="append", default=[],
+                    help="MATERIAL:key=json, e.g. 4:emission=[0,0,0] (experiments)")
+    ap.add_argument("--untinted-glass", dest="tint_glass", action="store_false",
+                    help="plain dielectric for transmission, as the shared references' conversion")
+    ap.add_argument("--json")
+    args = ap.parse_args()
+
+    import mitsuba as mi
+    mi.set_variant(args.variant)
+    with tempfile.TemporaryDirectory() as tmp:
+        scene, mapping = build(mi, args, tmp)
+        t = time.time()
+        integ = {"type": args.integrator, "max_depth": args.max_depth}
+        img = render(mi, scene, integ, args.spp, args.seed)
+        elapsed = time.time() - t
+    rgb = img[:, :, :3].astype(np.float32)
+    mi.util.write_bitmap(args.out, rgb)
+    lum = float(np.mean(rgb @ np.array([0.2126, 0.7152, 0.0722])))
+    report = {"scene": args.scene, "out": args.out, "width": args.width, "height": args.height, "spp": args.spp,
+              "max_depth": args.max_depth, "integrator": args.integrator, "seed": args.seed,
+              "variant": args.variant, "mitsuba": mi.__version__, "mean_luminance": lum,
+              "time_render_s": round(elapsed, 3), "materials": mapping}
+    print(json.dumps({k: report[k] for k in ("out", "integrator", "max_depth", "spp", "mean_luminance",
+                                             "time_render_s")}))
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(report, f, indent=1)
+
+
+if __name__ == "__main__":
+    main()
