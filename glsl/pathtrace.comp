@@ -22,6 +22,7 @@
 #include "bvh.glsl"
 #include "textures.glsl"
 #include "scene_hits.glsl"
+#include "reference.glsl"
 
 layout(local_size_x = 8, local_size_y = 8) in;
 
@@ -30,17 +31,6 @@ struct Accum { vec4 radiance; vec4 direct; vec4 albedo; vec4 normal_depth; vec4 
 layout(std430, binding = 7) buffer Sums { Accum sums[]; };
 // Rays traced (closest-hit and shadow), for rays/s.
 layout(std430, binding = 8) buffer RayCount { uint64_t ray_count; };
-
-layout(push_constant) uniform Push {
-    vec4 eye_epsilon;       // camera position; w: ray offset against self-intersection (scene-scaled)
-    vec4 forward_tan;       // view direction; w: tan(yfov / 2)
-    vec4 up_aspect;         // camera up; w: width / height
-    uvec4 size_sample;      // width, height, sample index, -
-    uvec4 counts;           // light count, emitter count, max path segments, seed
-    float emitter_total;    // sum over emitters of area x luminance(emission): normalises their choice
-} pc;
-
-const uint RR_START = 3u;
 
 // Probability density (solid angle, from p) of choosing the emitter point q on `triangle` by light sampling.
 float emitter_pdf(uint triangle, vec3 p, vec3 q, vec3 ng_e) {
@@ -60,16 +50,14 @@ void main() {
     if (pixel.x >= width || pixel.y >= height) return;
     vec3 eye = pc.eye_epsilon.xyz;
     float eps = pc.eye_epsilon.w;
-    vec3 forward = pc.forward_tan.xyz, up = pc.up_aspect.xyz, right = cross(forward, up);
+    vec3 forward = pc.forward_tan.xyz;
     uint max_segments = pc.counts.z;
     Accum acc = sums[pixel.y * width + pixel.x];
     uint rays = 0u;
 
     {
         Rng rng = rng_seed(pixel.y * width + pixel.x, pc.size_sample.z, pc.counts.w);
-        vec2 film = (vec2(pixel) + vec2(rng_next(rng), rng_next(rng))) / vec2(width, height);
-        vec3 dir = normalize(forward + (2.0 * film.x - 1.0) * pc.forward_tan.w * pc.up_aspect.w * right
-                                     + (1.0 - 2.0 * film.y) * pc.forward_tan.w * up);
+        vec3 dir = camera_ray((vec2(pixel) + vec2(rng_next(rng), rng_next(rng))) / vec2(width, height));
         vec3 origin = eye;
         vec3 throughput = vec3(1.0), radiance = vec3(0.0), direct = vec3(0.0), caustics = vec3(0.0);
         // The path so far is a caustic one, camera side first: a non-delta event at the first vertex, delta events
@@ -163,11 +151,7 @@ void main() {
             // Offset to the side the new ray leaves on (through the surface for transmission).
             origin = h.p + (dot(bs.dir, ng) > 0.0 ? ng : -ng) * eps;
             dir = bs.dir;
-            if (vertex + 1u >= RR_START) {
-                float q = clamp(max(throughput.r, max(throughput.g, throughput.b)), 0.05, 0.95);
-                if (rng_next(rng) >= q) break;
-                throughput /= q;
-            }
+            if (!russian_roulette(vertex, rng, throughput)) break;
         }
         acc.radiance.rgb += radiance;
         acc.direct.rgb += direct;

@@ -8,7 +8,7 @@ use crate::frame::{frame_bytes, FrameSettings, Gather, GiSettings, ProbePlan, Re
 use crate::metrics::{compare, flip_ldr, Metrics};
 use crate::output::{read_exr, write_exr, Image};
 use crate::passes::lgv::{LgvGrid, LgvSettings};
-use crate::passes::pathtrace::{PathTraceSettings, PathTracer};
+use crate::passes::pathtrace::{Integrator, PathTraceSettings, PathTracer};
 use crate::passes::photons::{PhotonSettings, Tracer, TracerSettings};
 use crate::passes::sslgv::SslgvSettings;
 use crate::scene::gpu::SceneGpu;
@@ -122,12 +122,13 @@ fn reference(
     camera: &Camera,
     size: (u32, u32),
     source: &ReferenceSource,
+    integrator: Integrator,
 ) -> Result<Image> {
     match source {
         ReferenceSource::File(path) => read_exr(path),
         ReferenceSource::PathTraced { spp, cache } => {
             let key = format!(
-                "{:?} {:?} {:?} {:?} {size:?} spp {spp} depth 12 seed 0 v{}",
+                "{:?} {:?} {:?} {:?} {size:?} spp {spp} depth 12 seed 0 {integrator:?} v{}",
                 camera.eye,
                 camera.forward,
                 camera.up,
@@ -145,6 +146,7 @@ fn reference(
                 seed: 0,
             };
             let image = PathTracer::new(ctx, size.0, size.1)?
+                .with_integrator(integrator)
                 .render(gpu, camera, &settings, |_| {})?
                 .image;
             std::fs::create_dir_all(cache)
@@ -327,7 +329,8 @@ pub fn bench(
     ensure!(timed_frames > 0, "a bench times at least one frame");
     let gpu = SceneGpu::upload(ctx, scene)?;
     let size = (base.width, base.height);
-    let reference = reference(ctx, &gpu, scene_key, camera, size, source)?;
+    let integrator = Integrator::for_scene(scene);
+    let reference = reference(ctx, &gpu, scene_key, camera, size, source, integrator)?;
     ensure!(
         (reference.width, reference.height) == size,
         "the reference is {}x{}, the bench renders {}x{}",

@@ -6,7 +6,7 @@ use glam::Vec3;
 use photongi::frame::{FrameSettings, Gather, GiSettings, ProbePlan, Renderer};
 use photongi::passes::impostors::Impostors;
 use photongi::passes::lgv::LgvSettings;
-use photongi::passes::pathtrace::{PathTraceSettings, PathTracer};
+use photongi::passes::pathtrace::{Integrator, PathTraceSettings, PathTracer};
 use photongi::passes::photons::{PhotonSettings, Tracer, TracerSettings};
 use photongi::passes::sslgv::SslgvSettings;
 use photongi::scene::analysis::{analyse, Quality};
@@ -449,6 +449,10 @@ struct ReferenceArgs {
     /// Random seed: the same seed and settings give a bit-identical image.
     #[arg(long, default_value_t = 0)]
     seed: u32,
+    /// `hybrid` adds light tracing of the paths from punctual lights through mirrors or glass (point-light
+    /// caustics) that path tracing alone cannot find. Default: hybrid where punctual lights meet such materials.
+    #[arg(long, value_enum)]
+    integrator: Option<Integrator>,
 }
 
 #[derive(Args)]
@@ -652,7 +656,12 @@ fn reference(args: &ReferenceArgs) -> Result<()> {
     let (scene, camera) = scene_and_camera(&args.scene)?;
     let ctx = context(&args.gpu)?;
     let gpu = SceneGpu::upload(&ctx, &scene)?;
-    let mut tracer = PathTracer::new(&ctx, args.image.width, args.image.height)?;
+    let integrator = args
+        .integrator
+        .unwrap_or_else(|| Integrator::for_scene(&scene));
+    println!("integrator: {integrator:?}");
+    let mut tracer =
+        PathTracer::new(&ctx, args.image.width, args.image.height)?.with_integrator(integrator);
     let settings = PathTraceSettings {
         spp: args.spp,
         max_depth: args.max_depth,

@@ -7,7 +7,7 @@ use common::gltf_builder::{plane, Geometry, GltfBuilder, Light, Material, Node};
 use common::gpu::{self, at};
 use glam::Vec3;
 use photongi::output::Image;
-use photongi::passes::pathtrace::PathTraceSettings;
+use photongi::passes::pathtrace::{Integrator, PathTraceSettings, PathTracer};
 use photongi::scene::{self, Camera, Scene};
 use std::f32::consts::PI;
 
@@ -465,6 +465,136 @@ fn agrees_with_mitsuba_on_direct_light_of_the_glass_and_mirror_box() {
 }
 
 #[test]
+fn follows_mitsuba_at_every_depth_on_the_glass_and_mirror_box() {
+    // The light trapped between the emissive block and the ceiling keeps the image growing with the path length
+    // cap: Mitsuba 3 with the documented material mapping (remade-depth-series, tools/mitsuba-render.py, 2048 spp at
+    // 160x120), halved to 80x60, at each cap. Seed-to-seed deviation of the mean-luminance ratio at these spp
+    // (4 seeds): 0.45%, 0.49%, 1.1%, so the bound is 3% (4% at depth 24). The trap crop, rows 7-9 x columns 35-44
+    // (the ceiling seen inside the gap), deviates by 1.2%, 1.2%, 2.1% and is checked within 10%: the shared
+    // path-depth-series is 12%, 35% and 66% brighter there (docs/REFERENCE.md).
+    let name = "CornellBox-GlassMirror-nvpro";
+    let scene = scene::load(&gpu::shared(&format!("scenes/{name}/cornellBox.khr.gltf"))).unwrap();
+    let camera = scene::choose_camera(&scene.cameras, &Default::default(), &scene.bounds).unwrap();
+    let luminance = |p: &[f32; 3]| 0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2];
+    let trap = |pixels: &[[f32; 3]]| {
+        let rows = 7..10;
+        rows.flat_map(|y| (35..45).map(move |x| y * 80 + x))
+            .map(|i| luminance(&pixels[i]))
+            .sum::<f32>()
+            / 30.0
+    };
+    for (depth, spp, bound) in [(6, 128, 0.03), (12, 256, 0.03), (24, 512, 0.04)] {
+        let mitsuba = photongi::output::read_exr(gpu::shared(&format!(
+            "reference/{name}/remade-depth-series/depth{depth}.exr"
+        )))
+        .unwrap();
+        let theirs = downsample(&mitsuba, 2);
+        let ours = gpu::path_trace(
+            &scene,
+            &camera,
+            (80, 60),
+            PathTraceSettings {
+                spp,
+                max_depth: depth,
+                seed: 17,
+            },
+        )
+        .rgb("")
+        .unwrap();
+        let m = photongi::metrics::compare(&ours, &theirs).unwrap();
+        let trap_ratio = trap(&ours) / trap(&theirs);
+        eprintln!(
+            "depth {depth}: mean luminance ratio {:.4}, trap ratio {trap_ratio:.4}",
+            m.luminance_ratio
+        );
+        assert!(
+            (m.luminance_ratio - 1.0).abs() < bound,
+            "depth {depth}: mean luminance ratio {}",
+            m.luminance_ratio
+        );
+        assert!(
+            (trap_ratio - 1.0).abs() < 0.1,
+            "depth {depth}: trap ratio {trap_ratio}"
+        );
+    }
+}
+
+/// The glass-sphere box of tools/make-glass-sphere-box.py (`point` or `sphere-light`), its camera looking down at
+/// 45 degrees at the floor under the sphere, so that the caustic fills the view and the sphere is out of it.
+fn glass_sphere_box(version: &str) -> (Scene, Camera) {
+    let scene = scene::load(&gpu::shared(&format!(
+        "scenes/CornellBox-GlassSphere/{version}.gltf"
+    )))
+    .unwrap();
+    let view = scene::CameraOverride {
+        eye: Some(Vec3::new(0.0, 0.45, 0.45)),
+        target: Some(Vec3::ZERO),
+        fov_deg: Some(14.0),
+        select: None,
+    };
+    let camera = scene::choose_camera(&scene.cameras, &view, &scene.bounds).unwrap();
+    (scene, camera)
+}
+
+#[test]
+fn point_light_caustics_match_a_small_sphere_light_of_the_same_power() {
+    // Under a glass sphere lit by a 2 cd point light, only the light tracer finds the caustic; the same scene lit by
+    // an 8 cm emissive sphere of the same power is path traced. Their caustics (the `caustics` layer over the view
+    // of the floor under the sphere) agree: measured 1.527 (point, hybrid, 32 passes) against 1.536 (sphere, path,
+    // 256 spp), seed-to-seed deviations 1.0% and 0.6%; the bound is 5%. Mitsuba's particle tracer adds 1.54 over its
+    // path tracer in this view (docs/REFERENCE.md).
+    let (point, camera) = glass_sphere_box("point");
+    let (sphere, _) = glass_sphere_box("sphere-light");
+    assert_eq!(Integrator::for_scene(&point), Integrator::Hybrid);
+    assert_eq!(Integrator::for_scene(&sphere), Integrator::Path);
+    let caustics = |scene: &Scene, spp| {
+        let image = gpu::path_trace(
+            scene,
+            &camera,
+            (32, 32),
+            PathTraceSettings {
+                spp,
+                max_depth: 8,
+                seed: 19,
+            },
+        );
+        mean(&image, "caustics", (0, 0, 32, 32))
+    };
+    let (lit_by_point, lit_by_sphere) = (caustics(&point, 32), caustics(&sphere, 256));
+    eprintln!("caustics: point light {lit_by_point}, sphere light {lit_by_sphere}");
+    assert!(
+        (lit_by_point / lit_by_sphere - 1.0).abs() < 0.05,
+        "caustics: point light {lit_by_point}, sphere light {lit_by_sphere}"
+    );
+}
+
+#[test]
+fn path_tracing_alone_misses_point_light_caustics() {
+    // Without the light tracer, nothing reaches the floor under the sphere through it from the point light.
+    let (point, camera) = glass_sphere_box("point");
+    let ctx = gpu::context();
+    let gpu_scene = photongi::scene::gpu::SceneGpu::upload(&ctx, &point).unwrap();
+    let image = PathTracer::new(&ctx, 16, 16)
+        .unwrap()
+        .with_integrator(Integrator::Path)
+        .render(
+            &gpu_scene,
+            &camera,
+            &PathTraceSettings {
+                spp: 16,
+                max_depth: 8,
+                seed: 23,
+            },
+            |_| {},
+        )
+        .unwrap()
+        .image;
+    gpu::assert_no_validation_messages(&ctx);
+    assert_eq!(mean(&image, "caustics", (0, 0, 16, 16)), 0.0);
+    assert!(mean(&image, "", (0, 0, 16, 16)) > 0.1);
+}
+
+#[test]
 fn same_seed_is_bit_identical_and_another_seed_is_not() {
     let scene = scene::load_default().unwrap();
     let camera = scene::choose_camera(&scene.cameras, &Default::default(), &scene.bounds).unwrap();
@@ -480,6 +610,14 @@ fn same_seed_is_bit_identical_and_another_seed_is_not() {
         gpu::path_trace(&scene, &camera, (16, 16), settings(2))
             .rgb("")
             .unwrap()
+    );
+    // The light tracer's splats are summed in fixed point: their order does not change a bit either.
+    let (point, camera) = glass_sphere_box("point");
+    let hybrid = gpu::path_trace(&point, &camera, (16, 16), settings(1));
+    assert!(mean(&hybrid, "caustics", (0, 0, 16, 16)) > 0.0);
+    assert_eq!(
+        hybrid,
+        gpu::path_trace(&point, &camera, (16, 16), settings(1))
     );
 }
 
@@ -537,7 +675,15 @@ fn textured_emitter_matches_the_raster_g_buffer() {
     }
 }
 
-/// The glTF BRDF of glsl/common/brdf.glsl times cos, on the CPU, for directional albedos.
+/// Unpolarised Fresnel reflectance of IOR 1.5 at cos(incidence) c.
+fn fresnel_dielectric(c: f32) -> f32 {
+    let g = (1.5f32 * 1.5 - 1.0 + c * c).sqrt();
+    let (a, b) = ((g - c) / (g + c), (c * (g + c) - 1.0) / (c * (g - c) + 1.0));
+    0.5 * a * a * (1.0 + b * b)
+}
+
+/// The glTF BRDF of glsl/common/brdf.glsl times cos, on the CPU, for directional albedos (rough lobes only:
+/// a smooth lobe's delta is left out).
 fn brdf_cos(base: f32, metallic: f32, roughness: f32, n_v: f32, l: Vec3) -> f32 {
     let (n, v) = (Vec3::Z, Vec3::new((1.0 - n_v * n_v).sqrt(), 0.0, n_v));
     let (nl, nv) = (n.dot(l), n.dot(v));
@@ -550,11 +696,6 @@ fn brdf_cos(base: f32, metallic: f32, roughness: f32, n_v: f32, l: Vec3) -> f32 
     let d = a2 / (PI * (nh * nh * (a2 - 1.0) + 1.0).powi(2));
     let g1 = |x: f32| 2.0 * x / (x + (a2 + (1.0 - a2) * x * x).sqrt());
     let micro = d * g1(nl) * g1(nv) / (4.0 * nl * nv);
-    let fresnel_dielectric = |c: f32| {
-        let g = (1.5f32 * 1.5 - 1.0 + c * c).sqrt();
-        let (a, b) = ((g - c) / (g + c), (c * (g + c) - 1.0) / (c * (g - c) + 1.0));
-        0.5 * a * a * (1.0 + b * b)
-    };
     let dielectric = 0.96 * base / PI + fresnel_dielectric(vh) * micro;
     let metal = (base + (1.0 - base) * (1.0 - vh).powi(5)) * micro;
     (dielectric * (1.0 - metallic) + metal * metallic) * nl
@@ -587,11 +728,14 @@ fn a_plate_in_a_uniformly_glowing_black_box_shows_the_brdf_albedo() {
     // Inside a black box glowing with Le everywhere, a plate reflects Le times its directional albedo: this checks
     // BSDF sampling and emitter sampling (and their MIS) against the BRDF's own integral, lobe by lobe.
     let le = 1.0f32;
+    // The last is the smooth white dielectric of the glass-and-mirror box's emissive block (docs/REFERENCE.md):
+    // (1 - F0) Lambert plus a delta mirror of reflectance F(theta_v).
     for (base, metallic, roughness) in [
         (1.0f32, 1.0f32, 1.0f32),
         (1.0, 1.0, 0.5),
         (1.0, 0.0, 1.0),
         (0.5, 0.0, 0.3),
+        (1.0, 0.0, 0.0),
     ] {
         let mut b = GltfBuilder::new()
             .material(
@@ -624,7 +768,12 @@ fn a_plate_in_a_uniformly_glowing_black_box_shows_the_brdf_albedo() {
             },
         );
         let got = mean(&image, "", (0, 0, 8, 8));
-        let want = le * albedo(base, metallic, roughness, n_v);
+        let mirror = if roughness == 0.0 {
+            fresnel_dielectric(n_v)
+        } else {
+            0.0
+        };
+        let want = le * (albedo(base, metallic, roughness, n_v) + mirror);
         eprintln!(
             "plate base {base} metallic {metallic} roughness {roughness}: {got} vs albedo {want}"
         );

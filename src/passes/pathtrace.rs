@@ -1,10 +1,12 @@
 //! The reference: a GPU path tracer over the BVH with the estimators' materials, lights and units
-//! (glsl/pathtrace.comp). Progressive: many short dispatches add samples to per-pixel sums, so no dispatch runs
-//! long and a progress callback can follow along. Seeded and deterministic.
+//! (glsl/pathtrace.comp), and for the paths it cannot find (from punctual lights through mirrors or glass) a
+//! light tracer (glsl/lighttrace.comp) that splats them into the same image. Progressive: many short dispatches
+//! add samples to per-pixel sums, so no dispatch runs long and a progress callback can follow along. Seeded and
+//! deterministic.
 
 use crate::output::{Image as OutImage, Layer};
 use crate::scene::gpu::SceneGpu;
-use crate::scene::Camera;
+use crate::scene::{Camera, Scene};
 use crate::vk::{
     buffer_barrier, vk, Access, Buffer, ComputePipeline, Context, DescriptorWrites, GpuTimer,
     MemoryLocation,
@@ -31,6 +33,29 @@ impl Default for PathTraceSettings {
     }
 }
 
+/// Which light paths the reference traces, and from where.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Integrator {
+    /// Path tracing alone: paths from punctual lights through mirrors or glass (point-light caustics) are missing.
+    Path,
+    /// Path tracing plus light tracing of exactly the paths it misses: those from a punctual light whose first
+    /// event is a delta one, connected to the camera at every later non-delta vertex (Mitsuba's ptracer for
+    /// them only). Each path is counted once; the light tracer adds nothing to scenes without punctual lights.
+    Hybrid,
+}
+
+impl Integrator {
+    /// The one `scene` needs: hybrid where punctual lights meet mirrors or glass, else plain path tracing.
+    pub fn for_scene(scene: &Scene) -> Self {
+        if crate::scene::analysis::delta_lights_meet_delta_materials(scene) {
+            Integrator::Hybrid
+        } else {
+            Integrator::Path
+        }
+    }
+}
+
+/// glsl/common/reference.glsl's push constants, shared by both passes.
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct Push {
@@ -39,6 +64,7 @@ struct Push {
     up_aspect: [f32; 4],
     size_sample: [u32; 4],
     counts: [u32; 4],
+    bounds: [f32; 4],
     emitter_total: f32,
     _pad: [f32; 3],
 }
@@ -46,14 +72,24 @@ struct Push {
 /// Per-pixel sums: radiance, direct (paths of at most 2 segments), albedo, normal + depth, caustics (RGBA f32
 /// each).
 const FLOATS_PER_PIXEL: usize = 20;
-/// Path samples one submission may take, summed over its pixels (one sample per pixel per dispatch): keeps
-/// every submission short while amortising its overhead on small images.
+/// The light tracer's per-pixel sums: caustic paths' RGB, then the other light-traced paths' RGB, in fixed point
+/// (u64, glsl/lighttrace.comp SPLAT_SCALE).
+const SPLATS_PER_PIXEL: usize = 6;
+const SPLAT_SCALE: f64 = 1048576.0;
+/// Light paths per pass at least (else one per pixel): most end at their first hit, so a small image needs more
+/// of them than it has pixels for its caustics to converge with its camera paths.
+const MIN_LIGHT_PATHS: u32 = 1 << 16;
+/// Paths one submission may trace, camera paths (one per pixel per pass) and light paths summed: keeps every
+/// submission short while amortising its overhead on small images.
 const SAMPLES_PER_SUBMIT: u64 = 1 << 19;
 
 pub struct PathTracer {
     ctx: Arc<Context>,
     pipeline: ComputePipeline,
+    light_pipeline: ComputePipeline,
+    integrator: Integrator,
     sums: Buffer,
+    splats: Buffer,
     readback: Buffer,
     /// One u64: rays traced, read back with the sums.
     ray_count: Buffer,
@@ -73,7 +109,9 @@ pub struct Reference {
 
 impl PathTracer {
     pub fn new(ctx: &Arc<Context>, width: u32, height: u32) -> Result<Self> {
-        let bytes = width as u64 * height as u64 * FLOATS_PER_PIXEL as u64 * 4;
+        let pixels = width as u64 * height as u64;
+        let bytes = pixels * FLOATS_PER_PIXEL as u64 * 4;
+        let splat_bytes = pixels * SPLATS_PER_PIXEL as u64 * 8;
         let bindings = SceneGpu::bindings(&[7, 8]);
         let usage = vk::BufferUsageFlags::STORAGE_BUFFER
             | vk::BufferUsageFlags::TRANSFER_SRC
@@ -86,6 +124,14 @@ impl PathTracer {
                 std::mem::size_of::<Push>() as u32,
                 &[],
             )?,
+            light_pipeline: ComputePipeline::new(
+                ctx,
+                "lighttrace.comp",
+                &bindings,
+                std::mem::size_of::<Push>() as u32,
+                &[],
+            )?,
+            integrator: Integrator::Path,
             sums: Buffer::new(
                 ctx,
                 "path tracer sums",
@@ -93,10 +139,17 @@ impl PathTracer {
                 usage,
                 MemoryLocation::GpuOnly,
             )?,
+            splats: Buffer::new(
+                ctx,
+                "light tracer splats",
+                splat_bytes,
+                usage,
+                MemoryLocation::GpuOnly,
+            )?,
             readback: Buffer::new(
                 ctx,
                 "path tracer readback",
-                bytes + 8,
+                bytes + splat_bytes + 8,
                 vk::BufferUsageFlags::TRANSFER_DST,
                 MemoryLocation::GpuToCpu,
             )?,
@@ -114,12 +167,26 @@ impl PathTracer {
         })
     }
 
-    /// Samples per pixel of one submission at this image size.
-    fn samples_per_submit(&self) -> u32 {
-        (SAMPLES_PER_SUBMIT / (self.width as u64 * self.height as u64)).clamp(1, 64) as u32
+    /// Traces with `integrator` (default: [`Integrator::Path`]; [`Integrator::for_scene`] picks the right one).
+    pub fn with_integrator(mut self, integrator: Integrator) -> Self {
+        self.integrator = integrator;
+        self
     }
 
-    /// Renders `settings.spp` samples per pixel; `progress(done)` is called after every dispatch.
+    /// Light paths per pass of the hybrid integrator.
+    fn light_paths(&self) -> u32 {
+        (self.width * self.height).max(MIN_LIGHT_PATHS)
+    }
+
+    /// Passes (samples per pixel) of one submission at this image size.
+    fn samples_per_submit(&self, light_tracing: bool) -> u32 {
+        let light_paths = if light_tracing { self.light_paths() } else { 0 };
+        let paths = self.width as u64 * self.height as u64 + light_paths as u64;
+        (SAMPLES_PER_SUBMIT / paths).clamp(1, 64) as u32
+    }
+
+    /// Renders `settings.spp` samples per pixel (with the hybrid integrator, each pass also traces max(pixels, 2^16)
+    /// light paths); `progress(done)` is called after every submission.
     pub fn render(
         &mut self,
         scene: &SceneGpu,
@@ -136,6 +203,12 @@ impl PathTracer {
                 .storage_buffer(7, &self.sums)
                 .storage_buffer(8, &self.ray_count),
         );
+        let light_writes = scene.bind(
+            DescriptorWrites::new()
+                .storage_buffer(7, &self.splats)
+                .storage_buffer(8, &self.ray_count),
+        );
+        let light_tracing = self.integrator == Integrator::Hybrid && scene.light_count > 0;
         let (w, h) = (self.width, self.height);
         let mut push = Push {
             eye_epsilon: camera
@@ -144,38 +217,48 @@ impl PathTracer {
                 .into(),
             forward_tan: camera.forward.extend((camera.yfov * 0.5).tan()).into(),
             up_aspect: camera.up.extend(w as f32 / h as f32).into(),
-            size_sample: [w, h, 0, 0],
+            size_sample: [w, h, 0, self.light_paths()],
             counts: [
                 scene.light_count,
                 scene.emitter_count,
                 settings.max_depth,
                 settings.seed,
             ],
+            bounds: scene
+                .bounds
+                .center()
+                .extend(scene.bounds.radius().max(1e-3))
+                .into(),
             emitter_total: scene.emitter_total,
             _pad: [0.0; 3],
         };
-        let per_submit = self.samples_per_submit();
+        let per_submit = self.samples_per_submit(light_tracing);
         let mut gpu_ms = Some(0.0);
         let mut done = 0;
         while done < settings.spp {
             let count = per_submit.min(settings.spp - done);
-            let (sums, rays, pipeline, timer) =
-                (&self.sums, &self.ray_count, &self.pipeline, &mut self.timer);
+            let (sums, splats, rays, timer) =
+                (&self.sums, &self.splats, &self.ray_count, &mut self.timer);
+            let (pipeline, light_pipeline) = (&self.pipeline, &self.light_pipeline);
             ctx.submit_and_wait("path tracing", |cmd| {
                 timer.begin(cmd, "pathtrace");
+                // Zeroed before the first pass, ordered after the last dispatch that added to it otherwise.
+                let ready = |buffer: &Buffer, first: bool| {
+                    if first {
+                        buffer.record_zero(cmd, Access::ComputeReadWrite);
+                    } else {
+                        buffer_barrier(
+                            &ctx,
+                            cmd,
+                            buffer,
+                            Access::ComputeReadWrite,
+                            Access::ComputeReadWrite,
+                        );
+                    }
+                };
                 for sample in done..done + count {
-                    for buffer in [sums, rays] {
-                        if sample == 0 {
-                            buffer.record_zero(cmd, Access::ComputeReadWrite);
-                        } else {
-                            buffer_barrier(
-                                &ctx,
-                                cmd,
-                                buffer,
-                                Access::ComputeReadWrite,
-                                Access::ComputeReadWrite,
-                            );
-                        }
+                    for buffer in [sums, splats, rays] {
+                        ready(buffer, sample == 0);
                     }
                     push.size_sample[2] = sample;
                     pipeline.dispatch(
@@ -185,6 +268,16 @@ impl PathTracer {
                         [w, h, 1],
                         [8, 8, 1],
                     );
+                    if light_tracing {
+                        ready(rays, false);
+                        light_pipeline.dispatch(
+                            cmd,
+                            &light_writes,
+                            bytemuck::bytes_of(&push),
+                            [push.size_sample[3], 1, 1],
+                            [64, 1, 1],
+                        );
+                    }
                 }
                 timer.end(cmd);
                 Ok(())
@@ -202,18 +295,26 @@ impl PathTracer {
                 Access::ComputeReadWrite,
                 Access::TransferSrc,
             );
-            buffer_barrier(
-                &ctx,
-                cmd,
-                &self.ray_count,
-                Access::ComputeReadWrite,
-                Access::TransferSrc,
-            );
+            for buffer in [&self.splats, &self.ray_count] {
+                buffer_barrier(
+                    &ctx,
+                    cmd,
+                    buffer,
+                    Access::ComputeReadWrite,
+                    Access::TransferSrc,
+                );
+            }
             let region = [vk::BufferCopy::default().size(self.sums.size)];
-            let count_region = [vk::BufferCopy::default().dst_offset(self.sums.size).size(8)];
+            let splat_region = [vk::BufferCopy::default()
+                .dst_offset(self.sums.size)
+                .size(self.splats.size)];
+            let counted = self.sums.size + self.splats.size;
+            let count_region = [vk::BufferCopy::default().dst_offset(counted).size(8)];
             unsafe {
                 ctx.device
                     .cmd_copy_buffer(cmd, self.sums.raw, self.readback.raw, &region);
+                ctx.device
+                    .cmd_copy_buffer(cmd, self.splats.raw, self.readback.raw, &splat_region);
                 ctx.device.cmd_copy_buffer(
                     cmd,
                     self.ray_count.raw,
@@ -231,9 +332,8 @@ impl PathTracer {
             Ok(())
         })?;
         let bytes = self.readback.mapped()?;
-        let rays = u64::from_le_bytes(
-            bytes[self.sums.size as usize..self.sums.size as usize + 8].try_into()?,
-        );
+        let counted = (self.sums.size + self.splats.size) as usize;
+        let rays = u64::from_le_bytes(bytes[counted..counted + 8].try_into()?);
         Ok(Reference {
             image: self.read(settings.spp)?,
             gpu_ms,
@@ -242,34 +342,54 @@ impl PathTracer {
     }
 
     /// Per-pixel means of the sums: radiance, direct, indirect (= radiance - direct - caustics), caustics (paths
-    /// E D S+ L: a non-delta event where the camera ray lands, delta events from there to the emitter), albedo,
-    /// normal, depth.
+    /// E D S+ L: a non-delta event where the camera ray lands, delta events from there to the emitter, whichever
+    /// side traced them), albedo, normal, depth.
     fn read(&self, spp: u32) -> Result<OutImage> {
         let pixels = self.width as usize * self.height as usize;
-        let sums: &[f32] =
-            bytemuck::cast_slice(&self.readback.mapped()?[..pixels * FLOATS_PER_PIXEL * 4]);
+        let bytes = self.readback.mapped()?;
+        let sums: &[f32] = bytemuck::cast_slice(&bytes[..pixels * FLOATS_PER_PIXEL * 4]);
+        let splat_bytes = &bytes[pixels * FLOATS_PER_PIXEL * 4..][..pixels * SPLATS_PER_PIXEL * 8];
+        let splats: &[u64] = bytemuck::cast_slice(splat_bytes);
+        let splat_scale = 1.0 / (SPLAT_SCALE * self.light_paths() as f64);
         let scale = 1.0 / spp as f32;
+        // Per pixel: the path tracer's sums, then the light tracer's caustic and other RGB.
+        let per_pixel: Vec<[f32; FLOATS_PER_PIXEL + SPLATS_PER_PIXEL]> = sums
+            .chunks_exact(FLOATS_PER_PIXEL)
+            .zip(splats.chunks_exact(SPLATS_PER_PIXEL))
+            .map(|(p, l)| {
+                let mut v = [0.0; FLOATS_PER_PIXEL + SPLATS_PER_PIXEL];
+                v[..FLOATS_PER_PIXEL].copy_from_slice(p);
+                for (o, &x) in v[FLOATS_PER_PIXEL..].iter_mut().zip(l) {
+                    *o = (x as f64 * splat_scale) as f32;
+                }
+                v
+            })
+            .collect();
         let layer = |name: &str, channels: &[&str], value: &dyn Fn(&[f32]) -> Vec<f32>| Layer {
             name: name.into(),
             channels: channels.iter().map(|c| c.to_string()).collect(),
-            data: sums
-                .chunks_exact(FLOATS_PER_PIXEL)
+            data: per_pixel
+                .iter()
                 .flat_map(|p| value(p).into_iter().map(|v| v * scale))
                 .collect(),
         };
+        let radiance = |p: &[f32], i: usize| p[i] + p[20 + i] + p[23 + i];
+        let caustics = |p: &[f32], i: usize| p[16 + i] + p[20 + i];
         let rgb = ["R", "G", "B"];
         Ok(OutImage {
             width: self.width,
             height: self.height,
             layers: vec![
-                layer("", &rgb, &|p| p[0..3].to_vec()),
+                layer("", &rgb, &|p| (0..3).map(|i| radiance(p, i)).collect()),
                 layer("direct", &rgb, &|p| p[4..7].to_vec()),
                 layer("indirect", &rgb, &|p| {
                     (0..3)
-                        .map(|i| (p[i] - p[4 + i] - p[16 + i]).max(0.0))
+                        .map(|i| (radiance(p, i) - p[4 + i] - caustics(p, i)).max(0.0))
                         .collect()
                 }),
-                layer("caustics", &rgb, &|p| p[16..19].to_vec()),
+                layer("caustics", &rgb, &|p| {
+                    (0..3).map(|i| caustics(p, i)).collect()
+                }),
                 layer("albedo", &rgb, &|p| p[8..11].to_vec()),
                 layer("normal", &["X", "Y", "Z"], &|p| p[12..15].to_vec()),
                 layer("depth", &["Z"], &|p| vec![p[15]]),

@@ -56,6 +56,12 @@ impl Quality {
     }
 }
 
+/// Whether light reaches diffuse surfaces from a punctual (delta) light through a mirror or glass: paths a path
+/// tracer cannot find, which the reference's light tracer adds (`passes::pathtrace::Integrator`).
+pub fn delta_lights_meet_delta_materials(scene: &Scene) -> bool {
+    !scene.lights.is_empty() && has_caustics(scene)
+}
+
 /// What a scene gets with given frame settings.
 #[derive(Clone, Debug)]
 pub struct Analysis {

@@ -2,7 +2,7 @@
 
 use photongi::frame::{FrameResult, FrameSettings, Renderer};
 use photongi::output::Image;
-use photongi::passes::pathtrace::{PathTraceSettings, PathTracer};
+use photongi::passes::pathtrace::{Integrator, PathTraceSettings, PathTracer};
 use photongi::scene::gpu::SceneGpu;
 use photongi::scene::{Camera, Scene};
 use photongi::vk::{Context, ContextOptions};
@@ -21,6 +21,7 @@ pub fn path_trace(
     let gpu = SceneGpu::upload(&ctx, scene).unwrap();
     let image = PathTracer::new(&ctx, size.0, size.1)
         .unwrap()
+        .with_integrator(Integrator::for_scene(scene))
         .render(&gpu, camera, &settings, |_| {})
         .unwrap()
         .image;

@@ -1,0 +1,170 @@
+#!/usr/bin/env python3
+"""Writes tests/data/scenes/CornellBox-GlassSphere/: a 2 m Cornell box (open front) with a solid glass sphere
+(IOR 1.5, radius 0.3 m, centre 0.5 m above the floor) lit from 1.4 m above its centre, in two versions of the
+same power:
+
+- point.gltf: a KHR_lights_punctual point light of 2 cd (W/sr), power 4 pi x 2 W;
+- sphere-light.gltf: instead of it, an emissive sphere of radius 8 cm, its radiance chosen so that its power,
+  pi x radiance x area of the tessellated sphere, is the point light's (a convex Lambertian emitter of area A
+  has the intensity L A / 4 on average over directions).
+
+Usage: tools/make-glass-sphere-box.py [OUT_DIR]. Plain Python (json, struct, math), CC0.
+"""
+import base64
+import json
+import math
+import os
+import struct
+import sys
+
+LIGHT = (0.0, 1.9, 0.0)
+INTENSITY = 2.0
+GLASS_CENTRE, GLASS_RADIUS = (0.0, 0.5, 0.0), 0.3
+LIGHT_RADIUS = 0.08
+
+
+def quad(a, b, c, d):
+    """Two triangles a b c, a c d (counter-clockwise seen from the side the normal points to)."""
+    return [a, b, c, d], [0, 1, 2, 0, 2, 3]
+
+
+def sphere(centre, radius, rings):
+    pos, nrm, idx = [], [], []
+    segments = 2 * rings
+    for i in range(rings + 1):
+        theta = math.pi * i / rings
+        for j in range(segments + 1):
+            phi = 2 * math.pi * j / segments
+            n = (math.sin(theta) * math.cos(phi), math.cos(theta), -math.sin(theta) * math.sin(phi))
+            nrm.append(n)
+            pos.append(tuple(c + radius * x for c, x in zip(centre, n)))
+    for i in range(rings):
+        for j in range(segments):
+            a, b = i * (segments + 1) + j, (i + 1) * (segments + 1) + j
+            if i > 0:
+                idx += [a, b, a + 1]
+            if i < rings - 1:
+                idx += [a + 1, b, b + 1]
+    return pos, nrm, idx
+
+
+def area(pos, idx):
+    total = 0.0
+    for t in range(0, len(idx), 3):
+        p0, p1, p2 = (pos[idx[t + k]] for k in range(3))
+        u = [p1[k] - p0[k] for k in range(3)]
+        v = [p2[k] - p0[k] for k in range(3)]
+        c = (u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0])
+        total += 0.5 * math.sqrt(sum(x * x for x in c))
+    return total
+
+
+class Gltf:
+    def __init__(self):
+        self.bin = bytearray()
+        self.doc = {"asset": {"version": "2.0", "generator": "photongi tools/make-glass-sphere-box.py",
+                              "copyright": "CC0 1.0"},
+                    "scene": 0, "scenes": [{"nodes": []}], "nodes": [], "meshes": [], "materials": [],
+                    "accessors": [], "bufferViews": []}
+
+    def view(self, data, target):
+        while len(self.bin) % 4:
+            self.bin.append(0)
+        self.doc["bufferViews"].append({"buffer": 0, "byteOffset": len(self.bin), "byteLength": len(data),
+                                        "target": target})
+        self.bin += data
+        return len(self.doc["bufferViews"]) - 1
+
+    def accessor(self, values, kind):
+        if kind == "SCALAR":
+            data = struct.pack(f"<{len(values)}I", *values)
+            self.doc["accessors"].append({"bufferView": self.view(data, 34963), "componentType": 5125,
+                                          "count": len(values), "type": "SCALAR"})
+        else:
+            flat = [x for v in values for x in v]
+            data = struct.pack(f"<{len(flat)}f", *flat)
+            acc = {"bufferView": self.view(data, 34962), "componentType": 5126, "count": len(values),
+                   "type": "VEC3"}
+            if kind == "POSITION":
+                acc["min"] = [min(v[k] for v in values) for k in range(3)]
+                acc["max"] = [max(v[k] for v in values) for k in range(3)]
+            self.doc["accessors"].append(acc)
+        return len(self.doc["accessors"]) - 1
+
+    def material(self, m):
+        self.doc["materials"].append(m)
+        return len(self.doc["materials"]) - 1
+
+    def mesh(self, name, pos, nrm, idx, material):
+        prim = {"attributes": {"POSITION": self.accessor(pos, "POSITION"), "NORMAL": self.accessor(nrm, "NORMAL")},
+                "indices": self.accessor(idx, "SCALAR"), "material": material}
+        self.doc["meshes"].append({"name": name, "primitives": [prim]})
+        self.node({"name": name, "mesh": len(self.doc["meshes"]) - 1})
+
+    def node(self, n):
+        self.doc["nodes"].append(n)
+        self.doc["scenes"][0]["nodes"].append(len(self.doc["nodes"]) - 1)
+
+    def write(self, path):
+        self.doc["buffers"] = [{"byteLength": len(self.bin), "uri": "data:application/octet-stream;base64,"
+                                + base64.b64encode(bytes(self.bin)).decode()}]
+        with open(path, "w") as f:
+            json.dump(self.doc, f, indent=1)
+
+
+def diffuse(name, rgb):
+    return {"name": name, "pbrMetallicRoughness": {"baseColorFactor": [*rgb, 1.0], "metallicFactor": 0.0,
+                                                   "roughnessFactor": 1.0}}
+
+
+def scene(point_light):
+    g = Gltf()
+    white = g.material(diffuse("white", (0.8, 0.8, 0.8)))
+    red = g.material(diffuse("red", (0.8, 0.1, 0.1)))
+    green = g.material(diffuse("green", (0.1, 0.8, 0.1)))
+    glass = g.material({"name": "glass", "pbrMetallicRoughness": {"baseColorFactor": [1, 1, 1, 1],
+                                                                 "metallicFactor": 0.0, "roughnessFactor": 0.0},
+                        "extensions": {"KHR_materials_transmission": {"transmissionFactor": 1.0},
+                                       "KHR_materials_ior": {"ior": 1.5},
+                                       "KHR_materials_volume": {"thicknessFactor": 2 * GLASS_RADIUS}}})
+    s = 1.0
+    walls = [  # name, corners counter-clockwise seen from inside, normal, material
+        ("floor", [(-s, 0, s), (s, 0, s), (s, 0, -s), (-s, 0, -s)], (0, 1, 0), white),
+        ("ceiling", [(-s, 2, -s), (s, 2, -s), (s, 2, s), (-s, 2, s)], (0, -1, 0), white),
+        ("back", [(-s, 0, -s), (s, 0, -s), (s, 2, -s), (-s, 2, -s)], (0, 0, 1), white),
+        ("left", [(-s, 0, s), (-s, 0, -s), (-s, 2, -s), (-s, 2, s)], (1, 0, 0), red),
+        ("right", [(s, 0, -s), (s, 0, s), (s, 2, s), (s, 2, -s)], (-1, 0, 0), green),
+    ]
+    for name, corners, n, m in walls:
+        pos, idx = quad(*corners)
+        g.mesh(name, pos, [n] * 4, idx, m)
+    g.mesh("glass sphere", *sphere(GLASS_CENTRE, GLASS_RADIUS, 32), glass)
+    extensions = ["KHR_materials_transmission", "KHR_materials_ior", "KHR_materials_volume"]
+    if point_light:
+        g.doc["extensions"] = {"KHR_lights_punctual": {"lights": [{"type": "point", "intensity": INTENSITY}]}}
+        g.node({"name": "light", "translation": list(LIGHT), "extensions": {"KHR_lights_punctual": {"light": 0}}})
+        extensions.append("KHR_lights_punctual")
+    else:
+        pos, nrm, idx = sphere(LIGHT, LIGHT_RADIUS, 16)
+        radiance = 4.0 * INTENSITY / area(pos, idx)
+        strength = math.ceil(radiance)
+        emitter = g.material({"name": "light", "pbrMetallicRoughness": {"baseColorFactor": [0, 0, 0, 1],
+                                                                       "metallicFactor": 0.0},
+                              "emissiveFactor": [radiance / strength] * 3,
+                              "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": strength}}})
+        g.mesh("sphere light", pos, nrm, idx, emitter)
+        extensions.append("KHR_materials_emissive_strength")
+    g.doc["extensionsUsed"] = extensions
+    return g
+
+
+def main():
+    out = sys.argv[1] if len(sys.argv) > 1 else os.path.join(os.path.dirname(__file__), "..", "tests", "data",
+                                                             "scenes", "CornellBox-GlassSphere")
+    os.makedirs(out, exist_ok=True)
+    scene(True).write(os.path.join(out, "point.gltf"))
+    scene(False).write(os.path.join(out, "sphere-light.gltf"))
+
+
+if __name__ == "__main__":
+    main()
