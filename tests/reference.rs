@@ -595,6 +595,62 @@ fn path_tracing_alone_misses_point_light_caustics() {
 }
 
 #[test]
+fn a_mirror_floor_doubles_the_sun_on_a_wall() {
+    // A white wall (rho 0.8, no specular lobe) stands on a perfect mirror floor, the sun (1 lux) coming down at 45
+    // degrees toward it: the wall gets the sun directly (next-event estimation) and once more from the mirror, at
+    // the same cosine (the light tracer, from its disc over the scene): radiance 0.8 / pi x 2 cos 45 = 0.3601.
+    // Measured 0.3570 at these 16 passes, 0.3600 and 0.3611 at 64 with other seeds; the bound is 3%.
+    let (s, c) = (std::f32::consts::FRAC_1_SQRT_2, (PI / 8.0).cos());
+    let scene = load(
+        GltfBuilder::new()
+            .material(Material::diffuse([1.0; 3]).metallic(1.0).roughness(0.0))
+            .material(Material::diffuse([0.8; 3]).specular(0.0))
+            .mesh(plane(20.0), Some(0))
+            .mesh(plane(4.0), Some(1))
+            .node(Node::new().mesh(0))
+            .node(
+                Node::new()
+                    .mesh(1)
+                    .translation([0.0, 2.0, -1.0])
+                    .rotation([s, 0.0, 0.0, s]),
+            )
+            // -Z turned 45 degrees about X: travelling down and toward the wall.
+            .node(Node::new().light(Light::directional(1.0)).rotation([
+                -(PI / 8.0).sin(),
+                0.0,
+                0.0,
+                c,
+            ])),
+    );
+    assert_eq!(Integrator::for_scene(&scene), Integrator::Hybrid);
+    let camera = Camera::look_at(
+        "c",
+        Vec3::new(0.0, 2.0, 3.0),
+        Vec3::new(0.0, 2.0, -1.0),
+        0.5,
+        0.01,
+        20.0,
+    );
+    let image = gpu::path_trace(
+        &scene,
+        &camera,
+        (16, 16),
+        PathTraceSettings {
+            spp: 16,
+            max_depth: 4,
+            seed: 29,
+        },
+    );
+    let want = 0.8 / PI * 2.0 * s;
+    let got = mean(&image, "", (0, 0, 16, 16));
+    eprintln!("wall under the sun and its mirror image: {got} vs {want}");
+    assert!(
+        (got - want).abs() < 0.03 * want,
+        "wall {got}, expected {want}"
+    );
+}
+
+#[test]
 fn same_seed_is_bit_identical_and_another_seed_is_not() {
     let scene = scene::load_default().unwrap();
     let camera = scene::choose_camera(&scene.cameras, &Default::default(), &scene.bounds).unwrap();
