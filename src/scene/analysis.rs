@@ -94,6 +94,12 @@ fn density_resolution(scene: &Scene, photons: u32) -> u32 {
     ((extent / cell).round() as u32).clamp(2, MAX_DENSITY_RESOLUTION)
 }
 
+/// Whether light reaches diffuse surfaces from a punctual (delta) light through a mirror or glass: paths a path
+/// tracer cannot find, which the reference's light tracer adds (`passes::pathtrace::Integrator`).
+pub fn delta_lights_meet_delta_materials(scene: &Scene) -> bool {
+    !scene.lights.is_empty() && has_caustics(scene)
+}
+
 /// What a scene gets with given frame settings.
 #[derive(Clone, Debug)]
 pub struct Analysis {
