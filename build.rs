@@ -1,6 +1,7 @@
 //! Compiles every shader under `glsl/` (`*.comp`, `*.vert`, `*.frag`) to SPIR-V in OUT_DIR with the vendored
 //! glslang, resolving `#include "..."` relative to the including file and to `glsl/common/`. Errors are
 //! reported as `file:line: message`. Writes `shaders.rs`, a table of every module, for `src/vk/shaders.rs`.
+//! Also sets `PHOTONGI_GIT_REVISION` for `--version`: the commit built from, or "unknown" without git.
 
 use glslang::include::{IncludeHandler, IncludeResult, IncludeType};
 use glslang::{
@@ -83,8 +84,62 @@ fn format_log(path: &Path, log: &str) -> String {
         .join("\n")
 }
 
+/// What `git` prints for `args` in `dir`, trimmed; None when git is missing or fails.
+fn git(dir: &Path, args: &[&str]) -> Option<String> {
+    let out = std::process::Command::new("git")
+        .current_dir(dir)
+        .args(args)
+        .output()
+        .ok()?;
+    out.status
+        .success()
+        .then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
+}
+
+/// The 12-digit commit of a git checkout, with "-dirty" when tracked files differ from it; None for a copy
+/// without `.git` (a tarball, `cargo install` from a copy: an enclosing repository's commit would be wrong).
+/// Reruns when HEAD moves: edits alone do not rerun the build script (it compiles every shader), so "-dirty"
+/// reflects the tree as of the last commit, checkout or shader change.
+fn git_revision(manifest: &Path) -> Option<String> {
+    if !manifest.join(".git").exists() {
+        return None;
+    }
+    let commit = git(manifest, &["rev-parse", "--short=12", "HEAD"])?;
+    // HEAD and the branch it names: in a worktree, both live under the main repository's .git.
+    let head_ref = git(manifest, &["symbolic-ref", "-q", "HEAD"]);
+    for name in ["HEAD", head_ref.as_deref().unwrap_or("HEAD"), "packed-refs"] {
+        if let Some(path) = git(manifest, &["rev-parse", "--git-path", name]) {
+            // A path that does not exist would make cargo rerun the build script every time.
+            let path = manifest.join(path);
+            if path.exists() {
+                println!("cargo:rerun-if-changed={}", path.display());
+            }
+        }
+    }
+    // --no-optional-locks: no index refresh, which would itself change .git.
+    let status = git(
+        manifest,
+        &[
+            "--no-optional-locks",
+            "status",
+            "--porcelain",
+            "--untracked-files=no",
+        ],
+    )?;
+    Some(if status.is_empty() {
+        commit
+    } else {
+        format!("{commit}-dirty")
+    })
+}
+
 fn main() {
-    let root = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").unwrap()).join("glsl");
+    let manifest = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").unwrap());
+    println!(
+        "cargo:rustc-env=PHOTONGI_GIT_REVISION={}",
+        git_revision(&manifest).as_deref().unwrap_or("unknown")
+    );
+    let root = manifest.join("glsl");
     let out_dir = PathBuf::from(std::env::var("OUT_DIR").unwrap());
     println!("cargo:rerun-if-changed={}", root.display());
     let compiler = Compiler::acquire().expect("glslang initialises");

@@ -1,7 +1,7 @@
 //! The photongi command line: `render` a glTF scene to EXR (+ PNG preview), `info` about a scene or devices.
 
 use anyhow::{bail, Context as _, Result};
-use clap::{Args, Parser, Subcommand};
+use clap::{Args, CommandFactory, Parser, Subcommand};
 use glam::Vec3;
 use photongi::frame::{FrameSettings, Gather, GiSettings, ProbePlan, Renderer};
 use photongi::passes::impostors::Impostors;
@@ -11,7 +11,7 @@ use photongi::passes::photons::{PhotonSettings, Tracer, TracerSettings};
 use photongi::passes::sslgv::SslgvSettings;
 use photongi::scene::analysis::{analyse, Quality};
 use photongi::scene::gpu::SceneGpu;
-use photongi::scene::{self, CameraOverride, Scene};
+use photongi::scene::{self, CameraOverride, Light, Scene, MAX_COORDINATE};
 use photongi::vk::{Context, ContextOptions};
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -19,7 +19,7 @@ use std::sync::Arc;
 #[derive(Parser)]
 #[command(
     name = "photongi",
-    version,
+    version = concat!(env!("CARGO_PKG_VERSION"), " (git ", env!("PHOTONGI_GIT_REVISION"), ")"),
     about = "Headless Vulkan global illumination of glTF 2.0 scenes, written as linear HDR EXR"
 )]
 struct Cli {
@@ -42,7 +42,7 @@ enum Command {
     Info(InfoArgs),
     /// Trace photons with each tracer (fan, yao2010, exact) and print per tracer: GPU ms of impostors and
     /// tracing, segments, impostor fetches per segment and, with --compare-exact, hit accuracy on the same rays;
-    /// writes a PNG of the photon hits the camera sees per tracer.
+    /// with --png-prefix, writes a PNG of the photon hits the camera sees per tracer.
     Photons(Box<PhotonsArgs>),
     /// Write the PNG preview of an EXR layer (the tone mapping of `render --png`), side by side for several.
     Preview(PreviewArgs),
@@ -70,7 +70,7 @@ struct BenchArgs {
     #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(16..=8192))]
     shadow_res: u32,
     /// Swept: photon counts.
-    #[arg(long, value_delimiter = ',', default_value = "16384,65536")]
+    #[arg(long, value_delimiter = ',', default_value = "16384,65536", value_parser = clap::value_parser!(u32).range(1..))]
     photons: Vec<u32>,
     /// Swept: tracers.
     #[arg(
@@ -84,23 +84,23 @@ struct BenchArgs {
     #[arg(long, value_enum, value_delimiter = ',', default_value = "lgv,splat")]
     gather: Vec<Gather>,
     /// Swept: LGV cells along the longest side.
-    #[arg(long, value_delimiter = ',', default_value = "16")]
+    #[arg(long, value_delimiter = ',', default_value = "16", value_parser = clap::value_parser!(u32).range(1..=256))]
     lgv_res: Vec<u32>,
     /// Swept: LGV propagation steps, or "auto" (the grid's cells along its longest side).
-    #[arg(long, value_delimiter = ',', default_value = "auto", value_parser = parse_or_auto::<u32>)]
+    #[arg(long, value_delimiter = ',', default_value = "auto", value_parser = count_or_auto::<u32, 1024>)]
     lgv_iterations: Vec<Option<u32>>,
     /// Swept: SSLGV gathering radius, as a share of the scene's radius (scenes with mirrors or glass only).
-    #[arg(long, value_delimiter = ',', default_value = "0.02")]
+    #[arg(long, value_delimiter = ',', default_value = "0.02", value_parser = parse_positive)]
     sslgv_radius: Vec<f32>,
     /// Swept: the caustic passes (SSLGV, specular): as the scene analysis decides (auto), or forced on or off.
     #[arg(long, value_enum, value_delimiter = ',', default_value = "auto")]
     caustics: Vec<CausticsArg>,
     /// Swept: impostor texels per cube face side.
-    #[arg(long, value_delimiter = ',', default_value = "128")]
+    #[arg(long, value_delimiter = ',', default_value = "128", value_parser = clap::value_parser!(u32).range(16..=4096))]
     impostor_res: Vec<u32>,
     /// Swept: scene probes placed besides the lights' cubes and one per refracting body: this many (fewer where
     /// no candidate adds coverage), or "auto" (as render places them: until 99% of the surface is seen, at most 8).
-    #[arg(long, value_delimiter = ',', default_value = "8", value_parser = parse_or_auto::<usize>)]
+    #[arg(long, value_delimiter = ',', default_value = "8", value_parser = count_or_auto::<usize, 64>)]
     probes: Vec<Option<usize>>,
     /// Frames timed per run after a warm-up frame: each pass's median is reported.
     #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=100))]
@@ -124,7 +124,7 @@ struct PreviewArgs {
     #[arg(short, long)]
     output: PathBuf,
     /// Exposure in stops (radiance x 2^EV before tone mapping).
-    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true, value_parser = parse_exposure)]
     exposure: f32,
 }
 
@@ -140,7 +140,7 @@ struct ProbeArgs {
     probes: Option<u32>,
     /// Surface coverage (share of area seen from some probe) at which automatic placement stops [default: 0.99,
     /// or the --quality preset's].
-    #[arg(long)]
+    #[arg(long, value_parser = parse_share)]
     coverage: Option<f64>,
 }
 
@@ -148,24 +148,24 @@ struct ProbeArgs {
 #[derive(Args, Clone)]
 struct TracerArgs {
     /// Fan: intervals per level (M).
-    #[arg(long, default_value_t = TracerSettings::default().fan_intervals)]
+    #[arg(long, default_value_t = TracerSettings::default().fan_intervals, value_parser = clap::value_parser!(u32).range(2..=64))]
     fan_intervals: u32,
     /// Fan: cascade levels at most (L).
-    #[arg(long, default_value_t = TracerSettings::default().fan_levels)]
+    #[arg(long, default_value_t = TracerSettings::default().fan_levels, value_parser = clap::value_parser!(u32).range(1..=16))]
     fan_levels: u32,
     /// Fan: stop the cascade when the best energy changes by less than this fraction.
-    #[arg(long, default_value_t = TracerSettings::default().fan_tolerance)]
+    #[arg(long, default_value_t = TracerSettings::default().fan_tolerance, value_parser = parse_non_negative)]
     fan_tolerance: f32,
     /// Fan: linear steps of the refinement search.
-    #[arg(long, default_value_t = TracerSettings::default().search_steps)]
+    #[arg(long, default_value_t = TracerSettings::default().search_steps, value_parser = steps())]
     search_steps: u32,
     /// Fan and yao2010: regula falsi iterations per refinement.
-    #[arg(long, default_value_t = TracerSettings::default().secant_steps)]
+    #[arg(long, default_value_t = TracerSettings::default().secant_steps, value_parser = steps())]
     secant_steps: u32,
     /// yao2010: linear steps per impostor for rays leaving the probe (min) and heading toward it (max).
-    #[arg(long, default_value_t = TracerSettings::default().yao_min_steps)]
+    #[arg(long, default_value_t = TracerSettings::default().yao_min_steps, value_parser = steps())]
     yao_min_steps: u32,
-    #[arg(long, default_value_t = TracerSettings::default().yao_max_steps)]
+    #[arg(long, default_value_t = TracerSettings::default().yao_max_steps, value_parser = steps())]
     yao_max_steps: u32,
 }
 
@@ -217,11 +217,12 @@ struct PhotonsArgs {
     #[arg(long)]
     compare_exact: bool,
     /// Hit tolerance of --compare-exact as a share of the scene's bounding radius.
-    #[arg(long, default_value_t = photongi::tracing::accuracy::DEFAULT_TOLERANCE)]
+    #[arg(long, default_value_t = photongi::tracing::accuracy::DEFAULT_TOLERANCE, value_parser = parse_positive)]
     tolerance: f32,
-    /// PNG of the photon hits the camera sees, one per tracer: PREFIX-TRACER.png.
-    #[arg(long, default_value = "photons")]
-    png_prefix: String,
+    /// Write PREFIX-TRACER.png per tracer: the photon hits the camera sees, flux summed per pixel (no PNG
+    /// without it).
+    #[arg(long)]
+    png_prefix: Option<String>,
     /// Size of those PNGs.
     #[arg(long, default_value_t = 512, value_parser = clap::value_parser!(u32).range(1..=16384))]
     png_size: u32,
@@ -257,11 +258,11 @@ struct SceneOptions {
     fov: Option<f32>,
     /// Add a light: point:X,Y,Z:INTENSITY[:R,G,B] (intensity in cd, read as W/sr), or
     /// spot:X,Y,Z:DX,DY,DZ:INTENSITY:INNER_DEG,OUTER_DEG[:R,G,B]. Repeatable.
-    #[arg(long, allow_hyphen_values = true)]
-    light: Vec<String>,
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_light)]
+    light: Vec<Light>,
     /// Add a directional light: DX,DY,DZ:ILLUMINANCE[:R,G,B] (direction it travels; lux read as W/m2). Repeatable.
-    #[arg(long, allow_hyphen_values = true)]
-    sun: Vec<String>,
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_sun)]
+    sun: Vec<Light>,
 }
 
 /// Which Vulkan device and whether to validate.
@@ -291,7 +292,7 @@ struct ImageArgs {
     #[arg(long, num_args = 0..=1)]
     png: Option<Option<PathBuf>>,
     /// Preview exposure in stops (radiance x 2^EV before tone mapping).
-    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true, value_parser = parse_exposure)]
     exposure: f32,
 }
 
@@ -322,7 +323,7 @@ struct RenderArgs {
     #[arg(long, value_enum, default_value = "lgv")]
     gather: GatherArg,
     /// Kernel radius of `--gather splat` in metres (default: a disc holding about 64 photons on average).
-    #[arg(long)]
+    #[arg(long, value_parser = parse_positive)]
     splat_radius: Option<f32>,
     /// Photon tracer.
     #[arg(long, value_enum, default_value = "fan")]
@@ -348,7 +349,7 @@ struct RenderArgs {
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=256))]
     lgv_res: Option<u32>,
     /// LGV propagation steps (default: the grid's cells along its longest side).
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(u32).range(0..=1024))]
     lgv_iterations: Option<u32>,
     /// Propagate without the geometry volume's occlusion.
     #[arg(long)]
@@ -362,7 +363,7 @@ struct RenderArgs {
     sslgv_iterations: u32,
     /// SSLGV edge stop: neighbouring pixels farther apart than this share of the scene radius are different
     /// surfaces.
-    #[arg(long, default_value_t = SslgvSettings::default().radius)]
+    #[arg(long, default_value_t = SslgvSettings::default().radius, value_parser = parse_positive)]
     sslgv_radius: f32,
 }
 
@@ -455,7 +456,7 @@ struct ReferenceArgs {
 struct CompareArgs {
     /// The image to judge (EXR).
     image: PathBuf,
-    /// The reference (EXR), e.g. from `photongi reference` or ../shared/reference.
+    /// The reference (EXR), e.g. from `photongi reference` or Mitsuba's.
     reference: PathBuf,
     /// Layer of IMAGE to compare ("" = the main R,G,B).
     #[arg(long, default_value = "")]
@@ -481,29 +482,84 @@ struct InfoArgs {
     devices: bool,
     /// Also measure (on the GPU) how much of the surface the light probes see, and place up to N scene probes
     /// for a 99% target.
-    #[arg(long, value_name = "N")]
-    probes: Option<usize>,
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(0..=64))]
+    probes: Option<u32>,
     #[command(flatten)]
     gpu: DeviceArgs,
 }
 
+// Value parsers: a value that cannot work is a command-line error (exit status 2), and clap's message names the
+// option and quotes the value.
+
+/// A point X,Y,Z within [`MAX_COORDINATE`].
 fn parse_vec3(s: &str) -> Result<Vec3, String> {
-    let parts: Vec<f32> = s
-        .split(',')
-        .map(|p| p.trim().parse::<f32>())
-        .collect::<Result<_, _>>()
-        .map_err(|e| format!("'{s}': {e}"))?;
-    match parts[..] {
-        [x, y, z] if parts.iter().all(|v| v.is_finite()) => Ok(Vec3::new(x, y, z)),
-        _ => Err(format!("'{s}': expected three finite numbers X,Y,Z")),
+    let parts: Option<Vec<f32>> = s.split(',').map(|p| p.trim().parse().ok()).collect();
+    match parts.as_deref() {
+        // NaN fails the comparison too.
+        Some(&[x, y, z]) if [x, y, z].iter().all(|v| v.abs() <= MAX_COORDINATE) => {
+            Ok(Vec3::new(x, y, z))
+        }
+        _ => Err(format!(
+            "expected three numbers X,Y,Z within +-{MAX_COORDINATE:e}"
+        )),
     }
 }
 
+/// A finite number that `valid` accepts, else "expected {expected}".
+fn number<T: std::str::FromStr + Into<f64> + Copy>(
+    s: &str,
+    valid: impl Fn(f64) -> bool,
+    expected: &str,
+) -> Result<T, String> {
+    s.trim()
+        .parse::<T>()
+        .ok()
+        .filter(|&v| v.into().is_finite() && valid(v.into()))
+        .ok_or_else(|| format!("expected {expected}"))
+}
+
 fn parse_fov(s: &str) -> Result<f32, String> {
-    match s.parse::<f32>() {
-        Ok(v) if v > 0.0 && v < 180.0 => Ok(v),
-        _ => Err(format!("'{s}': expected degrees in (0, 180)")),
-    }
+    number(s, |v| v > 0.0 && v < 180.0, "degrees in (0, 180)")
+}
+
+fn parse_exposure(s: &str) -> Result<f32, String> {
+    number(s, |v| v.abs() <= 100.0, "stops in [-100, 100]")
+}
+
+/// Radii and tolerances.
+fn parse_positive(s: &str) -> Result<f32, String> {
+    let max = MAX_COORDINATE as f64;
+    number(
+        s,
+        |v| v > 0.0 && v <= max,
+        &format!("a number in (0, {max:e}]"),
+    )
+}
+
+fn parse_non_negative(s: &str) -> Result<f32, String> {
+    let max = MAX_COORDINATE as f64;
+    number(
+        s,
+        |v| (0.0..=max).contains(&v),
+        &format!("a number in [0, {max:e}]"),
+    )
+}
+
+fn parse_share(s: &str) -> Result<f64, String> {
+    number(s, |v| (0.0..=1.0).contains(&v), "a share in [0, 1]")
+}
+
+fn parse_light(s: &str) -> Result<Light, String> {
+    scene::parse_light(s).map_err(|e| e.to_string())
+}
+
+fn parse_sun(s: &str) -> Result<Light, String> {
+    scene::parse_sun(s).map_err(|e| e.to_string())
+}
+
+/// The tracers' step counts.
+fn steps() -> clap::builder::RangedI64ValueParser<u32> {
+    clap::value_parser!(u32).range(1..=256)
 }
 
 fn load_scene(path: &Option<PathBuf>) -> Result<Scene> {
@@ -524,15 +580,22 @@ impl SceneArgs {
 }
 
 impl SceneOptions {
+    /// What clap cannot check of one value alone: a camera needs its eye apart from its target.
+    fn check(&self) -> Result<(), String> {
+        match (self.eye, self.target) {
+            (Some(eye), Some(target)) if (target - eye).try_normalize().is_none() => Err(format!(
+                "--eye and --target are the same point {eye}: the camera has no view direction"
+            )),
+            _ => Ok(()),
+        }
+    }
+
     /// The scene at `path` (the default scene for None) with the command-line lights added.
     fn scene(&self, path: &Option<PathBuf>) -> Result<Scene> {
         let mut scene = load_scene(path)?;
-        for l in &self.light {
-            scene.lights.push(scene::parse_light(l)?);
-        }
-        for s in &self.sun {
-            scene.lights.push(scene::parse_sun(s)?);
-        }
+        scene
+            .lights
+            .extend(self.light.iter().chain(&self.sun).cloned());
         for w in &scene.warnings {
             eprintln!("warning: {}: {w}", scene.source);
         }
@@ -760,14 +823,17 @@ fn parse_size(s: &str) -> Result<(u32, u32), String> {
     Ok((parse(w)?, parse(h)?))
 }
 
-/// A count, or "auto" (`None`).
-fn parse_or_auto<T: std::str::FromStr>(s: &str) -> Result<Option<T>, String> {
+/// A count in 0..=MAX, or "auto" (`None`).
+fn count_or_auto<T: TryFrom<u32>, const MAX: u32>(s: &str) -> Result<Option<T>, String> {
     match s {
         "auto" => Ok(None),
         _ => s
-            .parse()
+            .parse::<u32>()
+            .ok()
+            .filter(|&n| n <= MAX)
+            .and_then(|n| T::try_from(n).ok())
             .map(Some)
-            .map_err(|_| format!("'{s}' is neither a count nor 'auto'")),
+            .ok_or_else(|| format!("expected a count in 0..={MAX} or 'auto'")),
     }
 }
 
@@ -932,7 +998,8 @@ fn info(args: &InfoArgs) -> Result<()> {
         let ctx = context(&args.gpu)?;
         let gpu = SceneGpu::upload(&ctx, &scene)?;
         let lights = gpu.light_cube_centres();
-        let placement = scene::probes::place_probes(&ctx, &gpu, &scene, &lights, max_probes, 0.99)?;
+        let placement =
+            scene::probes::place_probes(&ctx, &gpu, &scene, &lights, max_probes as usize, 0.99)?;
         let samples = scene::probes::surface_samples(&scene, scene::probes::PLACEMENT_SAMPLES, 1);
         let (alone, _) = scene::probes::coverage(&ctx, &gpu, &lights, &samples)?;
         println!(
@@ -1047,12 +1114,15 @@ fn photons(args: &PhotonsArgs) -> Result<()> {
             share(|a| a.false_hits),
             share(|a| a.misses)
         );
-        let size = args.png_size;
-        let image =
-            photongi::tracing::report::photon_hit_image(&ctx, &gpu, &photons, &camera, size, size)?;
-        let path = PathBuf::from(format!("{}-{}.png", args.png_prefix, report.tracer));
-        photongi::output::write_png_preview(&path, &image, size, size, 0.0)?;
-        eprintln!("wrote {}", path.display());
+        if let Some(prefix) = &args.png_prefix {
+            let size = args.png_size;
+            let image = photongi::tracing::report::photon_hit_image(
+                &ctx, &gpu, &photons, &camera, size, size,
+            )?;
+            let path = PathBuf::from(format!("{prefix}-{}.png", report.tracer));
+            photongi::output::write_png_preview(&path, &image, size, size, 0.0)?;
+            eprintln!("wrote {}", path.display());
+        }
         reports.push(report);
     }
     println!(
@@ -1098,8 +1168,26 @@ fn photons(args: &PhotonsArgs) -> Result<()> {
     check_validation(&ctx)
 }
 
+impl Command {
+    /// The scene options of the commands that render.
+    fn scene_options(&self) -> Option<&SceneOptions> {
+        match self {
+            Command::Render(a) => Some(&a.scene.options),
+            Command::Reference(a) => Some(&a.scene.options),
+            Command::Photons(a) => Some(&a.scene.options),
+            Command::Bench(a) => Some(&a.options),
+            Command::Compare(_) | Command::Info(_) | Command::Preview(_) => None,
+        }
+    }
+}
+
 fn main() {
     let cli = Cli::parse();
+    if let Some(Err(message)) = cli.command.scene_options().map(SceneOptions::check) {
+        Cli::command()
+            .error(clap::error::ErrorKind::ArgumentConflict, message)
+            .exit();
+    }
     let result = match &cli.command {
         Command::Render(a) => render(a),
         Command::Reference(a) => reference(a),
@@ -1118,7 +1206,6 @@ fn main() {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use clap::CommandFactory;
 
     #[test]
     fn cli_definition_is_consistent() {
@@ -1129,7 +1216,7 @@ mod tests {
     fn vectors_and_fov_parse_or_explain() {
         assert_eq!(parse_vec3("1,-2, 3.5").unwrap(), Vec3::new(1.0, -2.0, 3.5));
         assert!(parse_vec3("1,2").unwrap_err().contains("X,Y,Z"));
-        assert!(parse_vec3("1,nan,2").is_err());
+        assert!(parse_vec3("1,nan,2").is_err() && parse_vec3("0,1e30,0").is_err());
         assert!(parse_fov("0").is_err() && parse_fov("180").is_err() && parse_fov("39.3").is_ok());
     }
 

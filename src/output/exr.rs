@@ -54,7 +54,16 @@ pub fn write_exr(path: impl AsRef<Path>, image: &Image) -> Result<()> {
     ExrImage::from_layer(layer)
         .write()
         .to_file(path)
+        .map_err(cause_once)
         .with_context(context)
+}
+
+/// exr's I/O error shows its cause and gives it again as its source: keep the cause alone, said once.
+fn cause_once(e: ::exr::error::Error) -> anyhow::Error {
+    match e {
+        ::exr::error::Error::Io(io) => io.into(),
+        e => e.into(),
+    }
 }
 
 /// Reads every channel of every part of an EXR file (all parts must have the same size) as f32,
@@ -64,7 +73,9 @@ pub fn write_exr(path: impl AsRef<Path>, image: &Image) -> Result<()> {
 pub fn read_exr(path: impl AsRef<Path>) -> Result<Image> {
     let path = path.as_ref();
     let context = || format!("reading {}", path.display());
-    let file = read_all_flat_layers_from_file(path).with_context(context)?;
+    let file = read_all_flat_layers_from_file(path)
+        .map_err(cause_once)
+        .with_context(context)?;
     let Some(first) = file.layer_data.first() else {
         bail!("{} has no image parts", path.display());
     };
@@ -254,5 +265,7 @@ mod tests {
     fn read_errors_name_the_file() {
         let message = format!("{:#}", read_exr("/nonexistent/missing.exr").unwrap_err());
         assert!(message.contains("/nonexistent/missing.exr"), "{message}");
+        // The cause once, not again as its own source.
+        assert_eq!(message.matches("os error").count(), 1, "{message}");
     }
 }

@@ -70,12 +70,17 @@ impl Camera {
     }
 
     /// Applies command-line overrides: a new eye and/or target keep the other end of the view line.
-    pub fn with_override(mut self, o: &CameraOverride, bounds: &Bounds) -> Self {
+    pub fn with_override(mut self, o: &CameraOverride, bounds: &Bounds) -> anyhow::Result<Self> {
         if o.eye.is_some() || o.target.is_some() {
             let eye = o.eye.unwrap_or(self.eye);
             let target = o.target.unwrap_or(
                 self.eye + self.forward * (bounds.center() - self.eye).length().max(1e-3),
             );
+            if (target - eye).try_normalize().is_none() {
+                anyhow::bail!(
+                    "the camera's eye and target are the same point {eye}: no view direction"
+                );
+            }
             let name = format!("{} (overridden)", self.name);
             self = Camera::look_at(&name, eye, target, self.yfov, self.znear, self.zfar);
         }
@@ -83,7 +88,7 @@ impl Camera {
             self.yfov = fov.to_radians();
         }
         self.fit_clip_planes(bounds);
-        self
+        Ok(self)
     }
 }
 
@@ -140,7 +145,7 @@ pub fn choose_camera(
             .cloned()
             .unwrap_or_else(|| auto_camera(bounds)),
     };
-    Ok(base.with_override(o, bounds))
+    base.with_override(o, bounds)
 }
 
 #[cfg(test)]
@@ -219,15 +224,17 @@ mod tests {
             min: Vec3::splat(-1.0),
             max: Vec3::splat(1.0),
         };
-        let cam = auto_camera(&b).with_override(
-            &CameraOverride {
-                eye: Some(Vec3::new(0.0, 0.0, 5.0)),
-                target: Some(Vec3::ZERO),
-                fov_deg: Some(30.0),
-                select: None,
-            },
-            &b,
-        );
+        let cam = auto_camera(&b)
+            .with_override(
+                &CameraOverride {
+                    eye: Some(Vec3::new(0.0, 0.0, 5.0)),
+                    target: Some(Vec3::ZERO),
+                    fov_deg: Some(30.0),
+                    select: None,
+                },
+                &b,
+            )
+            .unwrap();
         assert!((cam.forward - Vec3::new(0.0, 0.0, -1.0)).length() < 1e-6);
         assert!((cam.yfov - 30f32.to_radians()).abs() < 1e-6);
         assert!(cam.znear > 0.0 && cam.zfar > 6.0);

@@ -1,8 +1,9 @@
 //! Lights given on the command line, for scenes that have none (or to add to them):
 //! `--light point:X,Y,Z:INTENSITY[:R,G,B]`, `--light spot:X,Y,Z:DX,DY,DZ:INTENSITY:INNER_DEG,OUTER_DEG[:R,G,B]`
 //! and `--sun DX,DY,DZ:ILLUMINANCE[:R,G,B]`. Units as in glTF: cd for point and spot, lux for the sun.
+//! Errors say what is wrong with the value; the command line names the option and quotes the value.
 
-use super::{Light, LightKind};
+use super::{Light, LightKind, MAX_COORDINATE};
 use anyhow::{anyhow, bail, Result};
 use glam::Vec3;
 
@@ -12,20 +13,11 @@ const SUN_FORM: &str = "DX,DY,DZ:ILLUMINANCE[:R,G,B]";
 
 /// A point or spot light from `--light`.
 pub fn parse_light(s: &str) -> Result<Light> {
-    light(s).map_err(|e| anyhow!("--light '{s}': {e}"))
-}
-
-/// A directional light from `--sun`: the direction it travels in and its illuminance.
-pub fn parse_sun(s: &str) -> Result<Light> {
-    sun(s).map_err(|e| anyhow!("--sun '{s}': {e}"))
-}
-
-fn light(s: &str) -> Result<Light> {
     let fields: Vec<&str> = s.split(':').collect();
     match fields.as_slice() {
         ["point", position, intensity, color @ ..] if color.len() <= 1 => {
             let mut light = new_light(s, LightKind::Point, intensity, color.first())?;
-            light.position = Vec3::from(floats(position, "position")?);
+            light.position = point(position)?;
             Ok(light)
         }
         ["spot", position, direction, intensity, cones, color @ ..] if color.len() <= 1 => {
@@ -38,7 +30,7 @@ fn light(s: &str) -> Result<Light> {
                 outer_cone: outer.to_radians(),
             };
             let mut light = new_light(s, kind, intensity, color.first())?;
-            light.position = Vec3::from(floats(position, "position")?);
+            light.position = point(position)?;
             light.direction = unit_direction(direction)?;
             Ok(light)
         }
@@ -46,7 +38,8 @@ fn light(s: &str) -> Result<Light> {
     }
 }
 
-fn sun(s: &str) -> Result<Light> {
+/// A directional light from `--sun`: the direction it travels in and its illuminance.
+pub fn parse_sun(s: &str) -> Result<Light> {
     let fields: Vec<&str> = s.split(':').collect();
     match fields.as_slice() {
         [direction, illuminance, color @ ..] if color.len() <= 1 => {
@@ -76,6 +69,14 @@ fn new_light(arg: &str, kind: LightKind, intensity: &str, color: Option<&&str>) 
         intensity: color * intensity,
         range: None,
     })
+}
+
+fn point(s: &str) -> Result<Vec3> {
+    let p = Vec3::from(floats(s, "position")?);
+    if p.abs().max_element() > MAX_COORDINATE {
+        bail!("position '{s}' lies beyond +-{MAX_COORDINATE:e}");
+    }
+    Ok(p)
 }
 
 fn unit_direction(s: &str) -> Result<Vec3> {
@@ -165,12 +166,10 @@ mod tests {
             ("point:0,1,0:1:1,1,1:extra", "expected point:"),
             ("spot:0,1,0:0,0,0:1:10,20", "direction '0,0,0' is zero"),
             ("spot:0,1,0:0,-1,0:1:30,20", "INNER_DEG < OUTER_DEG"),
+            ("point:0,1e30,0:1", "beyond"),
         ] {
             let e = err(parse_light(arg));
-            assert!(
-                e.contains(&format!("--light '{arg}'")) && e.contains(reason),
-                "{arg}: {e}"
-            );
+            assert!(e.contains(reason), "{arg}: {e}");
         }
         for (arg, reason) in [
             ("0,0,0:1", "direction '0,0,0' is zero"),
@@ -178,10 +177,7 @@ mod tests {
             ("0,-1,0:inf", "not 1 finite"),
         ] {
             let e = err(parse_sun(arg));
-            assert!(
-                e.contains(&format!("--sun '{arg}'")) && e.contains(reason),
-                "{arg}: {e}"
-            );
+            assert!(e.contains(reason), "{arg}: {e}");
         }
     }
 }

@@ -22,6 +22,10 @@ pub use lights_cli::{parse_light, parse_sun};
 
 use glam::Vec3;
 
+/// The largest coordinate (m) a scene, a light or a camera may have: squares of distances stay far from f32
+/// overflow (1e30 of 3.4e38), and nothing real is this far away.
+pub const MAX_COORDINATE: f32 = 1e15;
+
 /// One vertex of the flattened scene, in world space (node transforms applied).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
