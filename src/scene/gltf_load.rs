@@ -4,8 +4,10 @@
 //! the file and the problem, and every accessor is range- and type-checked before gltf's reader touches it
 //! (the reader panics on some malformed input).
 
+use super::light_power::ScenePower;
 use super::{
     Bounds, Camera, Light, LightKind, Material, SamplerDesc, Scene, Texture, TextureRef, Vertex,
+    MAX_COORDINATE,
 };
 use anyhow::{anyhow, bail, Context, Result};
 use base64::Engine as _;
@@ -33,6 +35,10 @@ const SUPPORTED_EXTENSIONS: &[&str] = &[
     "KHR_materials_specular",
     "KHR_texture_transform",
 ];
+
+/// Largest image side (texels) read: what Vulkan devices commonly hold. A header that claims more is refused
+/// before anything is allocated.
+const MAX_IMAGE_SIDE: u32 = 16384;
 
 const VEC3_F32: &[(DataType, Dimensions)] = &[(DataType::F32, Dimensions::Vec3)];
 const TEXCOORD: &[(DataType, Dimensions)] = &[
@@ -125,7 +131,8 @@ fn convert(source: &str, bytes: &[u8], read_uri: UriReader) -> Result<Scene> {
                 Entry::Vacant(slot) => slot.insert(loader.read_mesh(&mesh)?),
             };
             for primitive in primitives.iter() {
-                emit(primitive, *world, &mut vertices, &mut indices);
+                emit(primitive, *world, &mut vertices, &mut indices)
+                    .with_context(|| label.clone())?;
             }
         }
     }
@@ -146,7 +153,7 @@ fn convert(source: &str, bytes: &[u8], read_uri: UriReader) -> Result<Scene> {
     }
     let mut extensions_used: Vec<String> = document.extensions_used().map(str::to_owned).collect();
     extensions_used.sort();
-    Ok(Scene {
+    let scene = Scene {
         source: source.into(),
         vertices,
         indices,
@@ -157,7 +164,29 @@ fn convert(source: &str, bytes: &[u8], read_uri: UriReader) -> Result<Scene> {
         bounds,
         extensions_used,
         warnings: loader.warnings,
-    })
+    };
+    // Photon emission divides this power among the photons.
+    let power = ScenePower::of(&scene).total();
+    if !power.is_finite() {
+        bail!("the lights and emissive surfaces emit {power} W, more than f32 holds");
+    }
+    Ok(scene)
+}
+
+/// Fails unless `value` is finite and `valid`; `expected` says which values are.
+fn ensure_value(name: &str, value: f32, valid: bool, expected: &str) -> Result<()> {
+    if !(value.is_finite() && valid) {
+        bail!("{name} is {value}, expected {expected}");
+    }
+    Ok(())
+}
+
+/// Fails for a point that is not finite or lies beyond [`MAX_COORDINATE`].
+fn ensure_near(what: &str, p: Vec3) -> Result<()> {
+    if !(p.is_finite() && p.abs().max_element() <= MAX_COORDINATE) {
+        bail!("{what} {p} lies beyond +-{MAX_COORDINATE:e} m");
+    }
+    Ok(())
 }
 
 /// Parses and validates; extensionsRequired is checked against what this loader reads (not gltf's own list).
@@ -183,6 +212,23 @@ fn parse(bytes: &[u8]) -> Result<gltf::Gltf> {
     }
     // gltf's own validation would refuse extensions it does not parse itself (KHR_materials_volume, ...).
     json.extensions_required.clear();
+    // gltf-json 1.4.1's validation reads a primitive's POSITION accessor before checking its index (a panic).
+    for (m, mesh) in json.meshes.iter().enumerate() {
+        for (p, primitive) in mesh.primitives.iter().enumerate() {
+            let position =
+                gltf::json::validation::Checked::Valid(gltf::json::mesh::Semantic::Positions);
+            if let Some(index) = primitive.attributes.get(&position) {
+                if index.value() >= json.accessors.len() {
+                    bail!(
+                        "invalid glTF: meshes[{m}].primitives[{p}].attributes.POSITION: index {} out of range \
+                         ({} accessors)",
+                        index.value(),
+                        json.accessors.len()
+                    );
+                }
+            }
+        }
+    }
     let document = gltf::Document::from_json(json).map_err(|e| match e {
         gltf::Error::Validation(errors) => {
             let list: Vec<String> = errors
@@ -367,6 +413,8 @@ fn convert_light(
         },
         Kind::Directional => LightKind::Directional,
     };
+    let position = world.transform_point3(Vec3::ZERO);
+    check_light(light, kind, position).with_context(|| format!("light {}", light.index()))?;
     let direction = match (world.transform_vector3(Vec3::NEG_Z).try_normalize(), kind) {
         (Some(direction), _) => direction,
         // A point light has no use for a direction; the others need a non-singular node transform.
@@ -382,11 +430,44 @@ fn convert_light(
             .or(node.name())
             .map_or_else(|| format!("light {}", light.index()), str::to_owned),
         kind,
-        position: world.transform_point3(Vec3::ZERO),
+        position,
         direction,
         intensity: Vec3::from(light.color()) * light.intensity(),
         range: light.range(),
     })
+}
+
+/// KHR_lights_punctual's ranges, except that a spot's inner cone may equal its outer one (a hard edge, as
+/// exporters write it); colours above 1 are read too.
+fn check_light(
+    light: &gltf::khr_lights_punctual::Light,
+    kind: LightKind,
+    position: Vec3,
+) -> Result<()> {
+    for c in light.color() {
+        ensure_value("color", c, c >= 0.0, ">= 0")?;
+    }
+    let intensity = light.intensity();
+    ensure_value("intensity", intensity, intensity >= 0.0, ">= 0")?;
+    if let Some(range) = light.range() {
+        ensure_value("range", range, range > 0.0, "> 0")?;
+    }
+    if let LightKind::Spot {
+        inner_cone,
+        outer_cone,
+    } = kind
+    {
+        let outer_valid = outer_cone > 0.0 && outer_cone <= std::f32::consts::FRAC_PI_2;
+        ensure_value("outerConeAngle", outer_cone, outer_valid, "in (0, pi/2]")?;
+        let inner_valid = (0.0..=outer_cone).contains(&inner_cone);
+        ensure_value(
+            "innerConeAngle",
+            inner_cone,
+            inner_valid,
+            "in [0, outerConeAngle]",
+        )?;
+    }
+    ensure_near("position", position)
 }
 
 /// A perspective camera (zfar infinite where glTF gives none), or None for an orthographic one.
@@ -408,16 +489,38 @@ fn convert_camera(
             camera.index()
         );
     };
+    let (yfov, znear) = (p.yfov(), p.znear());
+    let eye = world.transform_point3(Vec3::ZERO);
+    let check = || {
+        ensure_value(
+            "yfov",
+            yfov,
+            yfov > 0.0 && yfov < std::f32::consts::PI,
+            "in (0, pi)",
+        )?;
+        let znear_valid = znear > 0.0 && znear <= MAX_COORDINATE;
+        ensure_value(
+            "znear",
+            znear,
+            znear_valid,
+            &format!("in (0, {MAX_COORDINATE:e}]"),
+        )?;
+        if let Some(zfar) = p.zfar() {
+            ensure_value("zfar", zfar, zfar > znear, "> znear")?;
+        }
+        ensure_near("position", eye)
+    };
+    check().with_context(|| format!("camera {}", camera.index()))?;
     Ok(Some(Camera {
         name: camera
             .name()
             .or(node.name())
             .map_or_else(|| format!("camera {slot}"), str::to_owned),
-        eye: world.transform_point3(Vec3::ZERO),
+        eye,
         forward,
         up,
-        yfov: p.yfov(),
-        znear: p.znear(),
+        yfov,
+        znear,
         zfar: p.zfar().unwrap_or(f32::INFINITY),
     }))
 }
@@ -438,7 +541,7 @@ fn emit(
     world: Mat4,
     vertices: &mut Vec<Vertex>,
     indices: &mut Vec<u32>,
-) {
+) -> Result<()> {
     let linear = Mat3::from_mat4(world);
     let normal_matrix = linear.inverse().transpose();
     let mirrored = linear.determinant() < 0.0;
@@ -447,6 +550,9 @@ fn emit(
         .iter()
         .map(|&p| world.transform_point3(p))
         .collect();
+    for &p in &positions {
+        ensure_near("a vertex at", p)?;
+    }
     let triangles: Vec<[u32; 3]> = primitive
         .triangles
         .iter()
@@ -495,6 +601,7 @@ fn emit(
             indices.extend(triangles.iter().flatten().map(|&i| base + i));
         }
     }
+    Ok(())
 }
 
 /// Fails unless the accessor has one of the `allowed` layouts and every element it reads (including sparse
@@ -738,7 +845,7 @@ impl Loader<'_> {
     fn convert_material(&mut self, m: &gltf::Material, index: usize) -> Result<Material> {
         let pbr = m.pbr_metallic_roughness();
         let default = Material::default();
-        Ok(Material {
+        let material = Material {
             name: m
                 .name()
                 .map_or_else(|| format!("material {index}"), str::to_owned),
@@ -768,7 +875,42 @@ impl Loader<'_> {
                 .map_or(default.specular_color, |s| s.specular_color_factor()),
             volume: m.volume().is_some(),
             double_sided: m.double_sided(),
-        })
+        };
+        // The schema's ranges, where the shading needs them; emission and specular colour only >= 0.
+        let unit = |v: f32| (0.0..=1.0).contains(&v);
+        let non_negative = |v: f32| v >= 0.0;
+        let checks: [(&str, &[f32], &dyn Fn(f32) -> bool, &str); 8] = [
+            ("baseColorFactor", &material.base_color, &unit, "in [0, 1]"),
+            ("metallicFactor", &[material.metallic], &unit, "in [0, 1]"),
+            ("roughnessFactor", &[material.roughness], &unit, "in [0, 1]"),
+            (
+                "emissiveFactor x emissiveStrength",
+                &material.emissive,
+                &non_negative,
+                ">= 0",
+            ),
+            (
+                "transmissionFactor",
+                &[material.transmission],
+                &unit,
+                "in [0, 1]",
+            ),
+            // KHR_materials_ior's 0 (Fresnel 1 everywhere) is not supported.
+            ("ior", &[material.ior], &|v| v >= 1.0, ">= 1"),
+            ("specularFactor", &[material.specular], &unit, "in [0, 1]"),
+            (
+                "specularColorFactor",
+                &material.specular_color,
+                &non_negative,
+                ">= 0",
+            ),
+        ];
+        for (name, values, valid, expected) in checks {
+            for &v in values {
+                ensure_value(name, v, valid(v), expected)?;
+            }
+        }
+        Ok(material)
     }
 
     /// A material's texture reference with its KHR_texture_transform as `T * R * S` (the extension's order).
@@ -795,6 +937,9 @@ impl Loader<'_> {
         let m = transform.map_or(Mat3::IDENTITY, |t| {
             Mat3::from_scale_angle_translation(t.scale().into(), -t.rotation(), t.offset().into())
         });
+        if !m.is_finite() {
+            bail!("{slot}: KHR_texture_transform is not finite");
+        }
         let texture = self
             .texture_slot(&info.texture(), srgb)
             .with_context(|| slot.to_owned())?;
@@ -829,8 +974,17 @@ impl Loader<'_> {
                 (label, Cow::Owned(bytes))
             }
         };
+        let cannot_decode = |e: image::ImageError| anyhow!("{image_label}: cannot decode: {e}");
+        let (width, height) = image::ImageReader::new(std::io::Cursor::new(&bytes[..]))
+            .with_guessed_format()
+            .map_err(|e| cannot_decode(e.into()))?
+            .into_dimensions()
+            .map_err(cannot_decode)?;
+        if width == 0 || height == 0 || width.max(height) > MAX_IMAGE_SIDE {
+            bail!("{image_label}: {width}x{height} texels (photongi reads 1 to {MAX_IMAGE_SIDE} per side)");
+        }
         let rgba = image::load_from_memory(&bytes)
-            .map_err(|e| anyhow!("{image_label}: cannot decode: {e}"))?
+            .map_err(cannot_decode)?
             .into_rgba8();
         let sampler = texture.sampler();
         let wrap = |mode| match mode {

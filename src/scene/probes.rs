@@ -236,9 +236,10 @@ pub fn coverage(
 /// half a cell from the bounds. An axis shorter than a cell (a flat scene) gets one layer of cells.
 fn candidate_grid(bounds: &Bounds) -> Vec<Vec3> {
     let size = bounds.max - bounds.min;
-    let mut sorted = size.to_array();
-    sorted.sort_by(f32::total_cmp);
-    let n = GRID_CANDIDATES as f32;
+    // In f64: the product of three tiny sides must not underflow to a cell of 0 (and infinitely many cells).
+    let mut sorted = size.as_dvec3().to_array();
+    sorted.sort_by(f64::total_cmp);
+    let n = GRID_CANDIDATES as f64;
     // Cubic cells, unless the shortest axes are thinner than such a cell: then they hold a single cell each and
     // the others share the count.
     let cube = (sorted[0] * sorted[1] * sorted[2] / n).cbrt();
@@ -252,7 +253,7 @@ fn candidate_grid(bounds: &Bounds) -> Vec<Vec3> {
     };
     let cells = size
         .to_array()
-        .map(|s| ((s / cell).round() as usize).max(1));
+        .map(|s| ((s as f64 / cell).round() as usize).max(1));
     let step = size / Vec3::new(cells[0] as f32, cells[1] as f32, cells[2] as f32);
     let mut grid = Vec::with_capacity(cells.iter().product());
     for z in 0..cells[2] {
@@ -559,6 +560,12 @@ mod tests {
         let flat = candidate_grid(&bounds(Vec3::new(1.0, -1.0, 1.0)));
         assert_eq!(flat.len(), 23 * 23);
         assert!(flat.iter().all(|p| p.y == -1.0));
+        // Sides whose product underflows f32 (a mutation test's scene) still give the cube's 512 cells.
+        let tiny = candidate_grid(&Bounds {
+            min: Vec3::ZERO,
+            max: Vec3::splat(1e-20),
+        });
+        assert_eq!(tiny.len(), 512);
     }
 
     #[test]
