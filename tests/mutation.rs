@@ -6,8 +6,8 @@
 //! names the file: never a panic, never a hang. A seeded sample of the scenes that load is rendered on a
 //! validated device: a finite image or a clean error, and no validation message.
 //!
-//! PHOTONGI_MUTATION_CASES=N and PHOTONGI_MUTATION_SEED=S change the run; PHOTONGI_MUTATION_CASE=I runs case I
-//! alone and keeps its files.
+//! PHOTONGI_MUTATION_CASES=N, PHOTONGI_MUTATION_RENDERS=N and PHOTONGI_MUTATION_SEED=S change the run;
+//! PHOTONGI_MUTATION_CASE=I runs case I alone, keeps its files and prints its panic.
 
 mod common;
 
@@ -1198,7 +1198,7 @@ fn hostile_input_never_crashes_the_loader_or_the_renderer() {
     for i in (1..ready.len()).rev() {
         ready.swap(i, rng.below(i + 1));
     }
-    ready.truncate(RENDERS);
+    ready.truncate(env_u64("PHOTONGI_MUTATION_RENDERS").map_or(RENDERS, |n| n as usize));
     let started = Instant::now();
     let renders = {
         let (originals, todo, ctx) = (originals.clone(), ready.clone(), context());

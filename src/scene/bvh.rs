@@ -3,8 +3,10 @@
 //! GPU layout that `glsl/common/bvh.glsl` traverses. [`Bvh::intersect`] is the same traversal on the CPU.
 
 use super::Vertex;
+use crate::random::SplitMix64;
 use bytemuck::Zeroable;
 use glam::Vec3;
+use obvhs::aabb::Aabb;
 use std::time::Duration;
 
 /// Deepest level a leaf may sit at (the root is level 0). Traversal pushes at most one node per level, so a
@@ -48,8 +50,8 @@ impl BvhNode {
 pub struct Bvh {
     pub nodes: Vec<BvhNode>,
     /// Three vec4 per triangle, in leaf order: (v0, index as u32 bits), (v1 - v0, 0), (v2 - v0, 0), where index
-    /// is the triangle's position in the list [`Bvh::build`] was given. Triangles whose edges from v0 are (nearly)
-    /// parallel get zero edges, so that no ray hits them.
+    /// is the triangle's position in the list [`Bvh::build`] was given. Triangles without a plane (edges from v0
+    /// (nearly) parallel) are left out: no ray hits them.
     pub triangles: Vec<[f32; 4]>,
 }
 
@@ -76,22 +78,44 @@ impl RayHit {
 impl Bvh {
     pub fn build(vertices: &[Vertex], triangles: &[[u32; 3]]) -> Bvh {
         let corners = |t: &[u32; 3]| t.map(|i| Vec3::from(vertices[i as usize].position));
-        if triangles.is_empty() {
+        let kept: Vec<u32> = (0..triangles.len() as u32)
+            .filter(|&i| {
+                let [v0, v1, v2] = corners(&triangles[i as usize]);
+                has_plane(v1 - v0, v2 - v0)
+            })
+            .collect();
+        if kept.is_empty() {
             return Bvh {
                 nodes: vec![BvhNode::zeroed()],
                 triangles: Vec::new(),
             };
         }
-        let soup: Vec<obvhs::triangle::Triangle> = triangles
+        let boxes: Vec<Aabb> = kept
             .iter()
-            .map(|t| {
-                let [v0, v1, v2] = corners(t).map(|p| p.to_array().into());
-                obvhs::triangle::Triangle { v0, v1, v2 }
+            .map(|&i| {
+                let mut aabb = Aabb::empty();
+                for p in corners(&triangles[i as usize]) {
+                    aabb.extend(p.to_array().into());
+                }
+                aabb
+            })
+            .collect();
+        // PLOC merges one pair per pass where neighbouring boxes cost exactly the same (a row of equal triangles,
+        // a stack of copies): quadratic, minutes for 10^5 triangles. Boxes grown by a different tiny amount each
+        // break the ties; a larger box is still a correct one.
+        let scene = boxes.iter().fold(Aabb::empty(), |all, b| all.union(b));
+        let floor = 1e-3 * scene.diagonal().length();
+        let boxes: Vec<Aabb> = boxes
+            .iter()
+            .enumerate()
+            .map(|(i, b)| {
+                let grow = 1e-5 * SplitMix64(i as u64).next_f32() * (b.diagonal().length() + floor);
+                Aabb::new(b.min - grow, b.max + grow)
             })
             .collect();
         // The builder's own timing (its last argument) is not needed.
-        let tree = obvhs::bvh2::builder::build_bvh2_from_tris(
-            &soup,
+        let tree = obvhs::bvh2::builder::build_bvh2(
+            &boxes,
             obvhs::BvhBuildParams::medium_build(),
             &mut Duration::default(),
         );
@@ -107,9 +131,9 @@ impl Bvh {
             let (left_or_first, count) = if node.is_leaf() || level == MAX_DEPTH {
                 let first = bvh.triangles.len() / 3;
                 for p in subtree_primitives(&tree, source) {
-                    let index = p as usize;
+                    let index = kept[p as usize];
                     bvh.triangles
-                        .extend(triangle_record(corners(&triangles[index]), index as u32));
+                        .extend(triangle_record(corners(&triangles[index as usize]), index));
                 }
                 (first, bvh.triangles.len() / 3 - first)
             } else {
@@ -198,14 +222,19 @@ fn subtree_primitives(tree: &obvhs::bvh2::Bvh2, root: usize) -> Vec<u32> {
     out
 }
 
-/// The three vec4 of one triangle in [`Bvh::triangles`].
+/// Whether edges `e1` and `e2` from a corner span a plane: a hit on a triangle without one would have a
+/// meaningless t.
+fn has_plane(e1: Vec3, e2: Vec3) -> bool {
+    e1.cross(e2).length() > 1e-7 * e1.length() * e2.length()
+}
+
+/// The three vec4 of one triangle in [`Bvh::triangles`]; zero edges (never hit) for a triangle without a plane.
 fn triangle_record([v0, v1, v2]: [Vec3; 3], index: u32) -> [[f32; 4]; 3] {
     let (e1, e2) = (v1 - v0, v2 - v0);
-    // A triangle whose edges are (nearly) parallel has no plane: a hit on it would have a meaningless t.
-    let (e1, e2) = if e1.cross(e2).length() <= 1e-7 * e1.length() * e2.length() {
-        (Vec3::ZERO, Vec3::ZERO)
-    } else {
+    let (e1, e2) = if has_plane(e1, e2) {
         (e1, e2)
+    } else {
+        (Vec3::ZERO, Vec3::ZERO)
     };
     [
         v0.extend(f32::from_bits(index)).to_array(),
@@ -413,14 +442,47 @@ mod tests {
     }
 
     #[test]
-    fn every_triangle_is_in_exactly_one_leaf() {
+    fn every_triangle_with_a_plane_is_in_exactly_one_leaf() {
         let scene = glass_mirror();
-        let bvh = Bvh::build(&scene.vertices, &scene_triangles(&scene));
+        let triangles = scene_triangles(&scene);
+        let bvh = Bvh::build(&scene.vertices, &triangles);
         let (deepest, mut seen) = depth_and_leaf_triangles(&bvh);
         assert!(deepest <= MAX_DEPTH);
         assert_eq!(seen.len() * 3, bvh.triangles.len());
         seen.sort_unstable();
-        assert!(seen.iter().copied().eq(0..scene.triangle_count() as u32));
+        let with_plane = (0..triangles.len() as u32).filter(|&i| {
+            let [a, b, c] =
+                triangles[i as usize].map(|v| Vec3::from(scene.vertices[v as usize].position));
+            has_plane(b - a, c - a)
+        });
+        assert!(seen.iter().copied().eq(with_plane));
+    }
+
+    #[test]
+    fn rows_and_stacks_of_equal_triangles_build_quickly() {
+        // Exact ties in PLOC's merge costs made these quadratic: minutes for 10^5 triangles.
+        let row: Vec<[Vec3; 3]> = (0..50_000)
+            .map(|i| {
+                let x = i as f32;
+                [
+                    Vec3::new(x, 0.0, 0.0),
+                    Vec3::new(x + 0.5, 0.0, 0.0),
+                    Vec3::new(x, 0.5, 0.0),
+                ]
+            })
+            .collect();
+        let stack = vec![[Vec3::ZERO, Vec3::X, Vec3::Y]; 50_000];
+        for corners in [row, stack] {
+            let (vertices, triangles) = mesh(&corners);
+            let started = std::time::Instant::now();
+            let bvh = Bvh::build(&vertices, &triangles);
+            assert_eq!(bvh.triangles.len(), 3 * corners.len());
+            assert!(
+                started.elapsed().as_secs_f32() < 10.0,
+                "{:?}",
+                started.elapsed()
+            );
+        }
     }
 
     #[test]
@@ -447,6 +509,11 @@ mod tests {
         ];
         let (vertices, triangles) = mesh(&corners);
         let bvh = Bvh::build(&vertices, &triangles);
+        assert_eq!(
+            bvh.triangles.len(),
+            3,
+            "only the real triangle is in the tree"
+        );
         // Straight through the line of the degenerate ones, to the real triangle behind them.
         let hit = bvh
             .intersect(Vec3::new(0.0, 0.0, -1.0), Vec3::Z, f32::INFINITY)

@@ -191,6 +191,13 @@ fn ensure_near(what: &str, p: Vec3) -> Result<()> {
 
 /// Parses and validates; extensionsRequired is checked against what this loader reads (not gltf's own list).
 fn parse(bytes: &[u8]) -> Result<gltf::Gltf> {
+    // gltf 1.4.1 subtracts the 12-byte header from a GLB's length unchecked (a panic in debug builds).
+    if let Some(length) = bytes.strip_prefix(b"glTF").and_then(|b| b.get(4..8)) {
+        let length = u32::from_le_bytes(length.try_into().expect("4 bytes"));
+        if length < 12 {
+            bail!("invalid GLB: its length {length} is less than its 12-byte header");
+        }
+    }
     let gltf::Gltf { document, blob } =
         gltf::Gltf::from_slice_without_validation(bytes).map_err(|e| match e {
             gltf::Error::Binary(e) => anyhow!("invalid GLB: {e}"),
@@ -212,23 +219,7 @@ fn parse(bytes: &[u8]) -> Result<gltf::Gltf> {
     }
     // gltf's own validation would refuse extensions it does not parse itself (KHR_materials_volume, ...).
     json.extensions_required.clear();
-    // gltf-json 1.4.1's validation reads a primitive's POSITION accessor before checking its index (a panic).
-    for (m, mesh) in json.meshes.iter().enumerate() {
-        for (p, primitive) in mesh.primitives.iter().enumerate() {
-            let position =
-                gltf::json::validation::Checked::Valid(gltf::json::mesh::Semantic::Positions);
-            if let Some(index) = primitive.attributes.get(&position) {
-                if index.value() >= json.accessors.len() {
-                    bail!(
-                        "invalid glTF: meshes[{m}].primitives[{p}].attributes.POSITION: index {} out of range \
-                         ({} accessors)",
-                        index.value(),
-                        json.accessors.len()
-                    );
-                }
-            }
-        }
-    }
+    check_what_gltf_assumes(&json)?;
     let document = gltf::Document::from_json(json).map_err(|e| match e {
         gltf::Error::Validation(errors) => {
             let list: Vec<String> = errors
@@ -240,6 +231,36 @@ fn parse(bytes: &[u8]) -> Result<gltf::Gltf> {
         e => anyhow!("invalid glTF: {e}"),
     })?;
     Ok(gltf::Gltf { document, blob })
+}
+
+/// What gltf 1.4.1 takes for granted and panics on otherwise: its validation reads a primitive's POSITION
+/// accessor before checking the index, and an image's source needs a uri or a bufferView with a mimeType.
+fn check_what_gltf_assumes(json: &gltf::json::Root) -> Result<()> {
+    let position = gltf::json::validation::Checked::Valid(gltf::json::mesh::Semantic::Positions);
+    for (m, mesh) in json.meshes.iter().enumerate() {
+        for (p, primitive) in mesh.primitives.iter().enumerate() {
+            if let Some(index) = primitive.attributes.get(&position) {
+                if index.value() >= json.accessors.len() {
+                    bail!(
+                        "invalid glTF: meshes[{m}].primitives[{p}].attributes.POSITION: index {} out of \
+                         range ({} accessors)",
+                        index.value(),
+                        json.accessors.len()
+                    );
+                }
+            }
+        }
+    }
+    for (i, image) in json.images.iter().enumerate() {
+        match (&image.uri, &image.buffer_view, &image.mime_type) {
+            (Some(_), None, _) | (None, Some(_), Some(_)) => {}
+            (None, Some(_), None) => {
+                bail!("invalid glTF: images[{i}]: a bufferView without a mimeType")
+            }
+            _ => bail!("invalid glTF: images[{i}]: needs a uri or a bufferView (one of them)"),
+        }
+    }
+    Ok(())
 }
 
 /// Every buffer's bytes (at least its byteLength), with every buffer view checked to lie inside its buffer.
