@@ -641,14 +641,34 @@ fn check_validation(ctx: &Context) -> Result<()> {
 }
 
 impl ImageArgs {
+    /// The PNG preview's path, when asked for one.
+    fn png_path(&self) -> Option<PathBuf> {
+        self.png.as_ref().map(|png| {
+            png.clone()
+                .unwrap_or_else(|| self.output.with_extension("png"))
+        })
+    }
+
+    /// Fails before any rendering when a folder the images go to does not exist.
+    fn check_folders(&self) -> Result<()> {
+        for path in std::iter::once(self.output.clone()).chain(self.png_path()) {
+            let dir = path.parent().filter(|d| !d.as_os_str().is_empty());
+            if let Some(dir) = dir.filter(|d| !d.is_dir()) {
+                bail!(
+                    "{}: the folder {} does not exist",
+                    path.display(),
+                    dir.display()
+                );
+            }
+        }
+        Ok(())
+    }
+
     /// Writes the EXR and, when asked, the PNG preview of its radiance.
     fn write(&self, image: &photongi::output::Image) -> Result<()> {
         photongi::output::write_exr(&self.output, image)?;
         println!("wrote {}", self.output.display());
-        if let Some(png) = &self.png {
-            let path = png
-                .clone()
-                .unwrap_or_else(|| self.output.with_extension("png"));
+        if let Some(path) = self.png_path() {
             photongi::output::write_png_preview(
                 &path,
                 &image.rgb("")?,
@@ -680,6 +700,7 @@ fn scene_and_camera(args: &SceneArgs) -> Result<(Scene, scene::Camera)> {
 }
 
 fn render(args: &RenderArgs) -> Result<()> {
+    args.image.check_folders()?;
     let (scene, camera) = scene_and_camera(&args.scene)?;
     let ctx = context(&args.gpu)?;
     let settings = args.frame_settings();
@@ -712,6 +733,7 @@ fn render(args: &RenderArgs) -> Result<()> {
 }
 
 fn reference(args: &ReferenceArgs) -> Result<()> {
+    args.image.check_folders()?;
     let (scene, camera) = scene_and_camera(&args.scene)?;
     let ctx = context(&args.gpu)?;
     let gpu = SceneGpu::upload(&ctx, &scene)?;

@@ -262,10 +262,19 @@ mod tests {
     }
 
     #[test]
-    fn read_errors_name_the_file() {
+    fn read_and_write_errors_name_the_file_and_the_cause_once() {
         let message = format!("{:#}", read_exr("/nonexistent/missing.exr").unwrap_err());
         assert!(message.contains("/nonexistent/missing.exr"), "{message}");
         // The cause once, not again as its own source.
+        assert_eq!(message.matches("os error").count(), 1, "{message}");
+        let message = format!(
+            "{:#}",
+            write_exr("/nonexistent/out.exr", &layered_image()).unwrap_err()
+        );
+        assert!(
+            message.starts_with("writing /nonexistent/out.exr: "),
+            "{message}"
+        );
         assert_eq!(message.matches("os error").count(), 1, "{message}");
     }
 }

@@ -1,0 +1,178 @@
+//! Command-line values that cannot work are usage errors (exit status 2, like a malformed command line) whose
+//! message names the option; a missing output folder is named once, before any rendering; `photons` writes PNGs
+//! only when asked; `--version` names the git revision.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn photongi_in(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_photongi"))
+        .current_dir(dir)
+        .args(args)
+        .output()
+        .expect("run photongi")
+}
+
+fn photongi(args: &[&str]) -> Output {
+    photongi_in(Path::new(env!("CARGO_MANIFEST_DIR")), args)
+}
+
+#[test]
+fn values_that_cannot_work_are_usage_errors_naming_the_option() {
+    let cases: &[(&[&str], &str)] = &[
+        (
+            &["render", "--eye", "0,1,2", "--target", "0,1,2"],
+            "--eye and --target",
+        ),
+        (
+            &["reference", "--eye=1,1,1", "--target=1,1,1"],
+            "--eye and --target",
+        ),
+        (&["render", "--eye=0,1e30,0"], "--eye"),
+        (&["render", "--target=nan,0,0"], "--target"),
+        (&["render", "--probe=0,0,inf"], "--probe"),
+        (&["render", "--exposure", "nan"], "--exposure"),
+        (&["render", "--exposure=-inf"], "--exposure"),
+        (
+            &["preview", "a.exr", "-o", "a.png", "--exposure", "1e39"],
+            "--exposure",
+        ),
+        (&["render", "--fov", "0"], "--fov"),
+        (&["render", "--fov", "180"], "--fov"),
+        (&["render", "--fov", "NaN"], "--fov"),
+        (&["render", "--sslgv-radius=-1"], "--sslgv-radius"),
+        (&["render", "--splat-radius", "0"], "--splat-radius"),
+        (&["render", "--splat-radius", "inf"], "--splat-radius"),
+        (&["render", "--coverage", "1.5"], "--coverage"),
+        (&["render", "--fan-tolerance=-0.1"], "--fan-tolerance"),
+        (&["render", "--fan-intervals", "1"], "--fan-intervals"),
+        (&["render", "--search-steps", "0"], "--search-steps"),
+        (
+            &["render", "--lgv-iterations", "4000000000"],
+            "--lgv-iterations",
+        ),
+        (&["render", "--light", "point:0,1e30,0:1"], "--light"),
+        (&["render", "--light", "point:0,1,0:nan"], "--light"),
+        (&["render", "--sun", "0,-1,0:inf"], "--sun"),
+        (&["photons", "--tolerance", "0"], "--tolerance"),
+        (&["bench", "--sslgv-radius", "0.02,-1"], "--sslgv-radius"),
+        (&["bench", "--lgv-res", "0"], "--lgv-res"),
+        (
+            &["bench", "--lgv-iterations", "auto,5000"],
+            "--lgv-iterations",
+        ),
+        (&["bench", "--probes", "100"], "--probes"),
+        (&["info", "--probes", "100"], "--probes"),
+    ];
+    for (args, option) in cases {
+        let out = photongi(args);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(
+            stderr.starts_with("error: ")
+                && stderr.contains(option)
+                && !stderr.contains("panicked"),
+            "{args:?} does not name {option}: {stderr}"
+        );
+    }
+}
+
+#[test]
+fn a_missing_output_folder_is_named_once_before_rendering() {
+    let dir = tempfile::tempdir().unwrap();
+    let exr = dir.path().join("no/such/folder/x.exr");
+    let out = photongi(&[
+        "render",
+        "-o",
+        exr.to_str().unwrap(),
+        "--width",
+        "8",
+        "--height",
+        "8",
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    let message = stderr.lines().last().unwrap();
+    assert_eq!(
+        message,
+        format!(
+            "error: {}: the folder {} does not exist",
+            exr.display(),
+            exr.parent().unwrap().display()
+        )
+    );
+    assert!(
+        !stderr.contains("device:"),
+        "fails before opening a device: {stderr}"
+    );
+}
+
+#[test]
+fn photons_writes_pngs_only_when_asked() {
+    let cwd = tempfile::tempdir().unwrap();
+    let tiny = [
+        "photons",
+        "--tracer",
+        "exact",
+        "--photons",
+        "64",
+        "--probes",
+        "0",
+        "--impostor-res",
+        "16",
+        "--png-size",
+        "8",
+        "--validate",
+    ];
+    let out = photongi_in(cwd.path(), &tiny);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let written: Vec<_> = std::fs::read_dir(cwd.path()).unwrap().collect();
+    assert!(written.is_empty(), "photons wrote {written:?} unasked");
+
+    let prefix = cwd.path().join("hits");
+    let out = photongi_in(
+        cwd.path(),
+        &[&tiny[..], &["--png-prefix", prefix.to_str().unwrap()]].concat(),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let png = cwd.path().join("hits-exact.png");
+    assert_eq!(image::open(&png).unwrap().to_rgb8().dimensions(), (8, 8));
+}
+
+#[test]
+fn version_names_the_git_revision() {
+    let out = photongi(&["--version"]);
+    assert!(out.status.success());
+    let version = String::from_utf8_lossy(&out.stdout);
+    let revision = version
+        .trim()
+        .strip_prefix(concat!("photongi ", env!("CARGO_PKG_VERSION"), " (git "))
+        .and_then(|rest| rest.strip_suffix(')'))
+        .unwrap_or_else(|| panic!("'{version}' is not 'photongi VERSION (git REVISION)'"));
+    let manifest = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let head = Command::new("git")
+        .current_dir(manifest)
+        .args(["rev-parse", "--short=12", "HEAD"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success() && manifest.join(".git").exists());
+    match head {
+        // Built from this checkout: its commit, "-dirty" when tracked files have changes.
+        Some(head) => {
+            let commit = String::from_utf8_lossy(&head.stdout).trim().to_string();
+            assert!(
+                revision == commit || revision == format!("{commit}-dirty"),
+                "{revision} is not HEAD {commit}"
+            );
+        }
+        None => assert_eq!(revision, "unknown"),
+    }
+}
