@@ -86,39 +86,40 @@ fn raw(token: &str) -> Value {
     Value::String(format!("\u{1}{token}\u{1}"))
 }
 
-/// A float that breaks arithmetic: non-finite (in JSON and beyond f32), huge, tiny or negative.
+/// A float that breaks arithmetic: non-finite (in JSON, or beyond f32), huge, tiny or negative.
 fn bad_float(rng: &mut Rng) -> Value {
-    match rng.below(12) {
-        0 => raw("NaN"),
-        1 => raw("Infinity"),
-        2 => raw("1e999"),
-        // Finite in JSON, infinite as f32.
-        3 => json!(1e39),
-        4 => json!(-1e39),
-        5 => json!(f32::MAX),
-        6 => json!(-f32::MAX),
-        7 => json!(1e20),
-        8 => json!(1e-45),
-        9 => json!(-1.0),
-        10 => json!(0.0),
-        _ => json!(-1e20),
-    }
+    let values = [
+        raw("NaN"),
+        raw("Infinity"),
+        raw("1e999"),
+        json!(1e39),
+        json!(-1e39),
+        json!(f32::MAX),
+        json!(-f32::MAX),
+        json!(1e20),
+        json!(-1e20),
+        json!(1e-45),
+        json!(-1.0),
+        json!(0.0),
+    ];
+    rng.pick(&values).clone()
 }
 
 /// A count or index just beyond `len` items, huge, or negative.
 fn bad_count(rng: &mut Rng, len: usize) -> Value {
-    match rng.below(10) {
-        0 => json!(len),
-        1 => json!(len + 1),
-        2 => json!(u32::MAX),
-        3 => json!(1u64 << 32),
-        4 => json!(-1),
-        5 => json!(i32::MAX),
-        6 => json!(1_000_000_000),
-        7 => json!(u64::MAX),
-        8 => raw("18446744073709551616"),
-        _ => json!(0),
-    }
+    let values = [
+        json!(len),
+        json!(len + 1),
+        json!(u32::MAX),
+        json!(1u64 << 32),
+        json!(-1),
+        json!(i32::MAX),
+        json!(1_000_000_000),
+        json!(u64::MAX),
+        raw("18446744073709551616"),
+        json!(0),
+    ];
+    rng.pick(&values).clone()
 }
 
 /// Anything in place of a JSON value: another type, a bad number, or the value itself nudged.
@@ -230,21 +231,13 @@ impl Gltf {
         (n > 0).then(|| &mut self.json[key][rng.below(n)])
     }
 
-    /// Adds `node` to the nodes and to the scene that is shown; returns its index.
-    fn add_node(&mut self, node: Value) -> usize {
-        let nodes = self.array("nodes");
-        nodes.push(node);
-        let index = nodes.len() - 1;
-        let scene = self.json["scene"].as_u64().unwrap_or(0) as usize;
-        if self.len("scenes") <= scene {
-            self.array("scenes").push(json!({}));
+    /// Adds node `node` to the roots of the scene that is shown.
+    fn show(&mut self, node: usize) {
+        let scene = self.json["scene"].as_u64().unwrap_or(0);
+        if let Some(Value::Array(roots)) = self.json.pointer_mut(&format!("/scenes/{scene}/nodes"))
+        {
+            roots.push(json!(node));
         }
-        let shown = &mut self.json["scenes"][scene]["nodes"];
-        if !shown.is_array() {
-            *shown = json!([]);
-        }
-        shown.as_array_mut().unwrap().push(json!(index));
-        index
     }
 
     /// A random material, made (and given to every primitive) when the file has none.
@@ -260,8 +253,8 @@ impl Gltf {
         self.any(rng, "materials").unwrap()
     }
 
-    /// Byte offset, stride, count and component size and count of accessor `a` in the binary data.
-    fn accessor_layout(&self, a: usize) -> Option<(usize, usize, usize, usize, usize)> {
+    /// Where accessor `a`'s elements lie in the binary data.
+    fn accessor_layout(&self, a: usize) -> Option<Layout> {
         let accessor = &self.json["accessors"][a];
         let view = &self.json["bufferViews"][accessor["bufferView"].as_u64()? as usize];
         let size = match accessor["componentType"].as_u64()? {
@@ -277,19 +270,27 @@ impl Gltf {
             "MAT3" => 9,
             _ => 16,
         };
-        let start =
-            view["byteOffset"].as_u64().unwrap_or(0) + accessor["byteOffset"].as_u64().unwrap_or(0);
-        let stride = view["byteStride"]
-            .as_u64()
-            .unwrap_or((size * components) as u64);
-        Some((
-            start as usize,
-            stride as usize,
-            accessor["count"].as_u64()? as usize,
+        let offset = |v: &Value| v["byteOffset"].as_u64().unwrap_or(0) as usize;
+        Some(Layout {
+            start: offset(view).saturating_add(offset(accessor)),
+            stride: view["byteStride"]
+                .as_u64()
+                .map_or(size * components, |s| s as usize),
+            count: accessor["count"].as_u64()? as usize,
             size,
             components,
-        ))
+        })
     }
+}
+
+/// Where an accessor's elements lie: from `start`, `count` elements `stride` bytes apart, each `components`
+/// components of `size` bytes.
+struct Layout {
+    start: usize,
+    stride: usize,
+    count: usize,
+    size: usize,
+    components: usize,
 }
 
 /// A GLB container: header, JSON chunk, BIN chunk (each padded to 4 bytes).
@@ -375,377 +376,388 @@ fn pointers(value: &Value, at: String, out: &mut Vec<String>) {
     }
 }
 
-/// Mutations: [`ANY_VALUE`] and the targeted ones below it.
-const MUTATIONS: usize = 16;
-/// The mutations of any JSON value, which can break the structure the targeted ones expect: they come last.
-const ANY_VALUE: usize = 4;
+/// Any JSON value replaced by a hostile one, or removed. It can break the structure the targeted mutations
+/// expect, so a case applies it after them.
+fn any_value(g: &mut Gltf, rng: &mut Rng) -> String {
+    let mut all = Vec::new();
+    pointers(&g.json, String::new(), &mut all);
+    let pointer = rng.pick(&all).clone();
+    if rng.chance(0.2) {
+        let (parent, key) = pointer.rsplit_once('/').unwrap();
+        match g.json.pointer_mut(parent) {
+            Some(Value::Object(map)) => {
+                map.remove(&key.replace("~1", "/").replace("~0", "~"));
+            }
+            Some(Value::Array(items)) => {
+                items.remove(key.parse::<usize>().unwrap());
+            }
+            _ => unreachable!("a parent is an object or an array"),
+        }
+        return format!("remove {pointer}");
+    }
+    let target = g.json.pointer_mut(&pointer).unwrap();
+    *target = hostile_value(rng, target);
+    format!("{pointer} = {target}")
+}
 
-/// Mutation `kind` of the JSON or the binary data; returns what it did.
-fn mutate(g: &mut Gltf, rng: &mut Rng, kind: usize) -> String {
-    match kind {
-        0..ANY_VALUE => {
-            let mut all = Vec::new();
-            pointers(&g.json, String::new(), &mut all);
-            let pointer = rng.pick(&all).clone();
-            if rng.chance(0.2) {
-                let (parent, key) = pointer.rsplit_once('/').unwrap();
-                match g.json.pointer_mut(parent) {
-                    Some(Value::Object(map)) => {
-                        map.remove(&key.replace("~1", "/").replace("~0", "~"));
-                    }
-                    Some(Value::Array(items)) => {
-                        items.remove(key.parse::<usize>().unwrap());
-                    }
-                    _ => unreachable!("a parent is an object or an array"),
-                }
-                return format!("remove {pointer}");
+/// A node's children gain an ancestor or the node itself (a cycle), or another node (maybe a second parent).
+fn node_cycle(g: &mut Gltf, rng: &mut Rng) -> String {
+    let n = g.len("nodes");
+    if n == 0 {
+        return "no nodes".into();
+    }
+    let node = rng.below(n);
+    let mut parents = vec![None; n];
+    for (p, v) in g.json["nodes"].as_array().unwrap().iter().enumerate() {
+        for c in v["children"].as_array().into_iter().flatten() {
+            if let Some(c) = c.as_u64().filter(|&c| (c as usize) < n) {
+                parents[c as usize] = Some(p);
             }
-            let target = g.json.pointer_mut(&pointer).unwrap();
-            *target = hostile_value(rng, target);
-            format!("{pointer} = {target}")
         }
-        4 => {
-            // A node's children gain an ancestor or the node itself, or a node gets a second parent.
-            let n = g.len("nodes");
-            if n == 0 {
-                return "no nodes".into();
-            }
-            let node = rng.below(n);
-            let mut parents = vec![None; n];
-            for (p, v) in g.json["nodes"].as_array().unwrap().iter().enumerate() {
-                for c in v["children"].as_array().into_iter().flatten() {
-                    if let Some(c) = c.as_u64().filter(|&c| (c as usize) < n) {
-                        parents[c as usize] = Some(p);
-                    }
-                }
-            }
-            let mut ancestors = vec![node];
-            while let Some(p) =
-                parents[*ancestors.last().unwrap()].filter(|p| !ancestors.contains(p))
-            {
-                ancestors.push(p);
-            }
-            let child = if rng.chance(0.7) {
-                *rng.pick(&ancestors)
-            } else {
-                rng.below(n)
-            };
-            let children = &mut g.json["nodes"][node]["children"];
-            if !children.is_array() {
-                *children = json!([]);
-            }
-            children.as_array_mut().unwrap().push(json!(child));
-            format!("nodes[{node}].children += {child}")
+    }
+    let mut ancestors = vec![node];
+    while let Some(p) = parents[*ancestors.last().unwrap()].filter(|p| !ancestors.contains(p)) {
+        ancestors.push(p);
+    }
+    let child = if rng.chance(0.7) {
+        *rng.pick(&ancestors)
+    } else {
+        rng.below(n)
+    };
+    let children = &mut g.json["nodes"][node]["children"];
+    if !children.is_array() {
+        *children = json!([]);
+    }
+    children.as_array_mut().unwrap().push(json!(child));
+    format!("nodes[{node}].children += {child}")
+}
+
+/// A chain of nodes whose transforms multiply up to overflow (or down to nothing), the last with a mesh.
+fn node_chain(g: &mut Gltf, rng: &mut Rng) -> String {
+    let scale = *rng.pick(&[4.0, 0.25, 1e10]);
+    let depth = *rng.pick(&[2, 70, 3000]);
+    let first = g.len("nodes");
+    let mesh = g.len("meshes") > 0;
+    for i in 0..depth {
+        let mut node = json!({"scale": [scale, scale, scale]});
+        if i + 1 < depth {
+            node["children"] = json!([first + i + 1]);
+        } else if mesh {
+            node["mesh"] = json!(0);
         }
-        5 => {
-            // A chain of nodes whose transforms multiply up to overflow (or down to nothing).
-            let scale = *rng.pick(&[4.0, 0.25, 1e10]);
-            let depth = *rng.pick(&[2, 70, 3000]);
-            let mesh = (g.len("meshes") > 0).then_some(0);
-            let first = g.len("nodes");
-            for i in 0..depth {
-                let mut node = json!({"scale": [scale, scale, scale]});
-                if i + 1 < depth {
-                    node["children"] = json!([first + i + 1]);
-                } else if let Some(mesh) = mesh {
-                    node["mesh"] = json!(mesh);
-                }
-                g.array("nodes").push(node);
-            }
-            let scene = g.json["scene"].as_u64().unwrap_or(0);
-            if let Some(Value::Array(nodes)) = g.json.pointer_mut(&format!("/scenes/{scene}/nodes"))
-            {
-                nodes.push(json!(first));
-            }
-            format!("a chain of {depth} nodes scaled {scale}")
+        g.array("nodes").push(node);
+    }
+    g.show(first);
+    format!("a chain of {depth} nodes scaled {scale}")
+}
+
+/// A node's matrix, rotation, scale or translation with a bad number, or singular.
+fn node_transform(g: &mut Gltf, rng: &mut Rng) -> String {
+    let bad = bad_float(rng);
+    let Some(node) = g.any(rng, "nodes") else {
+        return "no nodes".into();
+    };
+    let (field, value) = match rng.below(5) {
+        0 => {
+            let mut m = [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1].map(|v| json!(v));
+            m[rng.below(16)] = bad;
+            ("matrix", json!(m))
         }
-        6 => {
-            let Some(node) = g.any(rng, "nodes") else {
-                return "no nodes".into();
-            };
-            let bad = bad_float(rng);
-            let what = match rng.below(5) {
-                0 => {
-                    let mut m: Vec<Value> = [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]
-                        .map(|v| json!(v))
-                        .into();
-                    m[rng.below(16)] = bad.clone();
-                    node["matrix"] = json!(m);
-                    "matrix"
-                }
-                1 => {
-                    node["matrix"] = json!(vec![0.0; 16]);
-                    "matrix (zero)"
-                }
-                2 => {
-                    node["rotation"] = json!(*rng.pick(&[[0.0; 4], [0.0, 0.0, 0.0, 1e30]]));
-                    "rotation"
-                }
-                3 => {
-                    node["scale"] = json!([bad.clone(), 1.0, 0.0]);
-                    "scale"
-                }
-                _ => {
-                    node["translation"] = json!([bad.clone(), 0.0, 0.0]);
-                    "translation"
-                }
-            };
-            format!("node {what} with {bad}")
+        1 => ("matrix", json!(vec![0.0; 16])),
+        2 => (
+            "rotation",
+            json!(*rng.pick(&[[0.0; 4], [0.0, 0.0, 0.0, 1e30]])),
+        ),
+        3 => ("scale", json!([bad, 1.0, 0.0])),
+        _ => ("translation", json!([bad, 0.0, 0.0])),
+    };
+    node[field] = value;
+    format!("node {field} = {}", node[field])
+}
+
+/// A camera with a bad number, added if the file has none.
+fn camera(g: &mut Gltf, rng: &mut Rng) -> String {
+    if g.len("cameras") == 0 {
+        g.array("cameras")
+            .push(json!({"type": "perspective", "perspective": {"yfov": 0.8, "znear": 0.01}}));
+        let node = g.len("nodes");
+        g.array("nodes")
+            .push(json!({"camera": 0, "translation": [0.0, 0.0, 5.0]}));
+        g.show(node);
+    }
+    let field = *rng.pick(&["yfov", "znear", "zfar", "aspectRatio"]);
+    let value = match rng.below(3) {
+        0 => bad_float(rng),
+        1 => json!(*rng.pick(&[0.0, -1.0, 3.2, 1e-9, 7.0])),
+        _ => hostile_value(rng, &Value::Null),
+    };
+    let camera = g.any(rng, "cameras").unwrap();
+    camera["perspective"][field] = value.clone();
+    format!("camera {field} = {value}")
+}
+
+/// A punctual light with a bad number or type, added (a spot light) if the file has none.
+fn light(g: &mut Gltf, rng: &mut Rng) -> String {
+    let lights = &g.json["extensions"]["KHR_lights_punctual"]["lights"];
+    let n = lights.as_array().map_or(0, Vec::len);
+    if n == 0 {
+        g.json["extensions"]["KHR_lights_punctual"] =
+            json!({"lights": [{"type": "spot", "intensity": 10.0, "spot": {}}]});
+        g.array("extensionsUsed").push(json!("KHR_lights_punctual"));
+        let node = g.len("nodes");
+        g.array("nodes").push(
+            json!({"extensions": {"KHR_lights_punctual": {"light": 0}}, "translation": [0.0, 2.0, 0.0]}),
+        );
+        g.show(node);
+    }
+    let bad = bad_float(rng);
+    let light = &mut g.json["extensions"]["KHR_lights_punctual"]["lights"][rng.below(n.max(1))];
+    let (field, value) = match rng.below(6) {
+        0 => ("/intensity", bad),
+        1 => ("/color", json!([bad, 1.0, 1.0])),
+        2 => ("/range", bad),
+        3 => ("/type", json!(*rng.pick(&["spot", "area", "directional"]))),
+        4 => ("/spot/innerConeAngle", bad),
+        _ => (
+            "/spot/outerConeAngle",
+            json!(*rng.pick(&[2.0, 0.0, -0.5, 1e39])),
+        ),
+    };
+    set_pointer(light, field, value.clone());
+    format!("light {field} = {value}")
+}
+
+/// A material factor (or an extension's) with a bad or out-of-range number, or of another type.
+fn material(g: &mut Gltf, rng: &mut Rng) -> String {
+    let value = match rng.below(3) {
+        0 => bad_float(rng),
+        1 => json!(*rng.pick(&[-1.0, 2.0, 0.0, 0.5, 100.0])),
+        _ => hostile_value(rng, &Value::Null),
+    };
+    // Where, and how many numbers it holds: 0 for a scalar, else an array with one of them replaced.
+    let (field, len) = *rng.pick(&[
+        ("/pbrMetallicRoughness/baseColorFactor", 4),
+        ("/pbrMetallicRoughness/metallicFactor", 0),
+        ("/pbrMetallicRoughness/roughnessFactor", 0),
+        ("/emissiveFactor", 3),
+        (
+            "/extensions/KHR_materials_emissive_strength/emissiveStrength",
+            0,
+        ),
+        ("/extensions/KHR_materials_ior/ior", 0),
+        (
+            "/extensions/KHR_materials_transmission/transmissionFactor",
+            0,
+        ),
+        ("/extensions/KHR_materials_specular/specularFactor", 0),
+        ("/extensions/KHR_materials_specular/specularColorFactor", 3),
+        ("/extensions/KHR_materials_volume/thicknessFactor", 0),
+        (
+            "/pbrMetallicRoughness/baseColorTexture/extensions/KHR_texture_transform/scale",
+            2,
+        ),
+        (
+            "/pbrMetallicRoughness/baseColorTexture/extensions/KHR_texture_transform/rotation",
+            0,
+        ),
+        ("/alphaCutoff", 0),
+    ]);
+    let value = match len {
+        0 => value,
+        _ => {
+            let mut items = vec![json!(1.0); len];
+            items[rng.below(len)] = value;
+            json!(items)
         }
-        7 => {
-            // A camera with bad numbers, added if the file has none.
-            if g.len("cameras") == 0 {
-                g.array("cameras").push(
-                    json!({"type": "perspective", "perspective": {"yfov": 0.8, "znear": 0.01}}),
-                );
-                g.add_node(json!({"camera": 0, "translation": [0.0, 0.0, 5.0]}));
-            }
-            let field = *rng.pick(&["yfov", "znear", "zfar", "aspectRatio"]);
-            let value = match rng.below(3) {
-                0 => bad_float(rng),
-                1 => json!(*rng.pick(&[0.0, -1.0, 3.2, 1e-9, 7.0])),
-                _ => hostile_value(rng, &Value::Null),
-            };
-            let camera = g.any(rng, "cameras").unwrap();
-            camera["perspective"][field] = value.clone();
-            format!("camera {field} = {value}")
-        }
-        8 => {
-            // A punctual light with bad numbers, added if the file has none.
-            let lights = g.json["extensions"]["KHR_lights_punctual"]["lights"]
-                .as_array()
-                .map_or(0, Vec::len);
-            if lights == 0 {
-                g.json["extensions"]["KHR_lights_punctual"] =
-                    json!({"lights": [{"type": "spot", "intensity": 10.0, "spot": {}}]});
-                g.array("extensionsUsed").push(json!("KHR_lights_punctual"));
-                g.add_node(json!({"extensions": {"KHR_lights_punctual": {"light": 0}}, "translation": [0.0, 2.0, 0.0]}));
-            }
-            let n = lights.max(1);
-            let light = &mut g.json["extensions"]["KHR_lights_punctual"]["lights"][rng.below(n)];
-            let value = bad_float(rng);
-            let field = match rng.below(6) {
-                0 => {
-                    light["intensity"] = value.clone();
-                    "intensity"
-                }
-                1 => {
-                    light["color"] = json!([value.clone(), 1.0, 1.0]);
-                    "color"
-                }
-                2 => {
-                    light["range"] = value.clone();
-                    "range"
-                }
-                3 => {
-                    light["type"] = json!(*rng.pick(&["spot", "area", "directional"]));
-                    "type"
-                }
-                4 => {
-                    light["spot"]["innerConeAngle"] = value.clone();
-                    "innerConeAngle"
-                }
-                _ => {
-                    light["spot"]["outerConeAngle"] = json!(*rng.pick(&[2.0, 0.0, -0.5, 1e39]));
-                    "outerConeAngle"
-                }
-            };
-            format!("light {field} = {value}")
-        }
-        9 => {
-            let value = match rng.below(3) {
-                0 => bad_float(rng),
-                1 => json!(*rng.pick(&[-1.0, 2.0, 0.0, 0.5, 100.0])),
-                _ => hostile_value(rng, &Value::Null),
-            };
-            // (where, how many numbers: 0 for a scalar, else an array with one of them replaced)
-            let (field, len) = *rng.pick(&[
-                ("/pbrMetallicRoughness/baseColorFactor", 4),
-                ("/pbrMetallicRoughness/metallicFactor", 0),
-                ("/pbrMetallicRoughness/roughnessFactor", 0),
-                ("/emissiveFactor", 3),
-                ("/extensions/KHR_materials_emissive_strength/emissiveStrength", 0),
-                ("/extensions/KHR_materials_ior/ior", 0),
-                ("/extensions/KHR_materials_transmission/transmissionFactor", 0),
-                ("/extensions/KHR_materials_specular/specularFactor", 0),
-                ("/extensions/KHR_materials_specular/specularColorFactor", 3),
-                ("/extensions/KHR_materials_volume/thicknessFactor", 0),
-                ("/pbrMetallicRoughness/baseColorTexture/extensions/KHR_texture_transform/scale", 2),
-                ("/pbrMetallicRoughness/baseColorTexture/extensions/KHR_texture_transform/rotation", 0),
-                ("/alphaCutoff", 0),
+    };
+    set_pointer(g.any_material(rng), field, value.clone());
+    format!("material {field} = {value}")
+}
+
+/// An image bomb (a PNG header claiming absurd dimensions), an empty or a truncated image, as a material's base
+/// colour texture.
+fn image(g: &mut Gltf, rng: &mut Rng) -> String {
+    let (what, bytes) = match rng.below(4) {
+        0 | 1 => {
+            let (w, h) = *rng.pick(&[
+                (100_000, 100_000),
+                (0, 0),
+                (0, 1),
+                (16_385, 1),
+                (u32::MAX, u32::MAX),
+                (65_535, 65_535),
+                (1, 1),
+                (256, 256),
             ]);
-            let value = match len {
-                0 => value,
-                _ => {
-                    let mut items = vec![json!(1.0); len];
-                    items[rng.below(len)] = value;
-                    json!(items)
-                }
-            };
-            let m = g.any_material(rng);
-            set_pointer(m, field, value.clone());
-            format!("material {field} = {value}")
+            (format!("a PNG claiming {w}x{h}"), png_bomb(w, h))
         }
-        10 => {
-            // An image bomb (or a broken image) as a material's base colour texture.
-            let (what, bytes) = match rng.below(4) {
-                0 | 1 => {
-                    let (w, h) = *rng.pick(&[
-                        (100_000, 100_000),
-                        (0, 0),
-                        (0, 1),
-                        (16_385, 1),
-                        (u32::MAX, u32::MAX),
-                        (65_535, 65_535),
-                        (1, 1),
-                        (256, 256),
-                    ]);
-                    (format!("PNG claiming {w}x{h}"), png_bomb(w, h))
-                }
-                2 => ("empty image".into(), Vec::new()),
-                _ => ("truncated PNG".into(), png_bomb(4, 4)[..20].to_vec()),
-            };
-            use base64::Engine as _;
-            let uri = format!(
-                "data:image/png;base64,{}",
-                base64::engine::general_purpose::STANDARD.encode(bytes)
-            );
-            let images = g.array("images");
-            images.push(json!({ "uri": uri }));
-            let image = images.len() - 1;
-            let textures = g.array("textures");
-            textures.push(json!({ "source": image }));
-            let texture = textures.len() - 1;
-            let m = g.any_material(rng);
-            m["pbrMetallicRoughness"]["baseColorTexture"] = json!({ "index": texture });
-            what
+        2 => ("an empty image".into(), Vec::new()),
+        _ => ("a truncated PNG".into(), png_bomb(4, 4)[..20].to_vec()),
+    };
+    use base64::Engine as _;
+    let uri = format!(
+        "data:image/png;base64,{}",
+        base64::engine::general_purpose::STANDARD.encode(bytes)
+    );
+    let image = g.len("images");
+    g.array("images").push(json!({ "uri": uri }));
+    let texture = g.len("textures");
+    g.array("textures").push(json!({ "source": image }));
+    g.any_material(rng)["pbrMetallicRoughness"]["baseColorTexture"] = json!({ "index": texture });
+    format!("base colour texture: {what}")
+}
+
+/// A buffer without its uri, with a missing or malformed one, or with a bad byteLength.
+fn buffer(g: &mut Gltf, rng: &mut Rng) -> String {
+    let uri = *rng.pick(&[
+        "missing.bin",
+        "",
+        "data:application/octet-stream;base64,@@@",
+        "data:,",
+        "https://example.com/x.bin",
+        "%ZZ%00.bin",
+    ]);
+    let length = bad_count(rng, 1 << 20);
+    let Some(buffer) = g.any(rng, "buffers") else {
+        return "no buffers".into();
+    };
+    match rng.below(3) {
+        0 => {
+            buffer.as_object_mut().unwrap().remove("uri");
+            "buffer without uri".into()
         }
-        11 => {
-            let Some(buffer) = g.any(rng, "buffers") else {
-                return "no buffers".into();
-            };
-            let uri = *rng.pick(&[
-                "missing.bin",
-                "",
-                "data:application/octet-stream;base64,@@@",
-                "data:,",
-                "https://example.com/x.bin",
-                "%ZZ%00.bin",
-            ]);
-            match rng.below(3) {
-                0 => {
-                    buffer.as_object_mut().unwrap().remove("uri");
-                    "buffer without uri".into()
-                }
-                1 => {
-                    buffer["byteLength"] = bad_count(rng, 1 << 20);
-                    format!("buffer byteLength = {}", buffer["byteLength"])
-                }
-                _ => {
-                    buffer["uri"] = json!(uri);
-                    format!("buffer uri = {uri:?}")
-                }
-            }
-        }
-        12 => {
-            let n = g.len("accessors");
-            let Some(accessor) = g.any(rng, "accessors") else {
-                return "no accessors".into();
-            };
-            let (field, value) = match rng.below(6) {
-                0 => ("count", bad_count(rng, n)),
-                1 => (
-                    "byteOffset",
-                    json!(*rng.pick(&[1, 2, 3, 1 << 30, u32::MAX as u64])),
-                ),
-                2 => (
-                    "componentType",
-                    json!(*rng.pick(&[5120, 5121, 5122, 5123, 5125, 5126, 5130, 0])),
-                ),
-                3 => (
-                    "type",
-                    json!(*rng.pick(&["SCALAR", "VEC2", "VEC3", "VEC4", "MAT4", "VEC5"])),
-                ),
-                4 => (
-                    "sparse",
-                    json!({"count": bad_count(rng, 4), "indices": {"bufferView": 0, "componentType": 5125},
-                           "values": {"bufferView": 0}}),
-                ),
-                _ => ("bufferView", Value::Null),
-            };
-            match value {
-                Value::Null => {
-                    accessor.as_object_mut().unwrap().remove(field);
-                }
-                _ => accessor[field] = value,
-            }
-            format!("accessor {field} = {}", accessor[field])
-        }
-        13 => {
-            let n = g.len("buffers");
-            let Some(view) = g.any(rng, "bufferViews") else {
-                return "no bufferViews".into();
-            };
-            let (field, value) = match rng.below(4) {
-                0 => (
-                    "byteStride",
-                    json!(*rng.pick(&[0, 1, 3, 4, 252, 255, 256, 1 << 31])),
-                ),
-                1 => ("byteLength", bad_count(rng, 1 << 20)),
-                2 => ("byteOffset", bad_count(rng, 1 << 20)),
-                _ => ("buffer", bad_count(rng, n)),
-            };
-            view[field] = value;
-            format!("bufferView {field} = {}", view[field])
-        }
-        14 => {
-            let accessors = g.len("accessors");
-            let materials = g.len("materials");
-            let Some(mesh) = g.any(rng, "meshes") else {
-                return "no meshes".into();
-            };
-            let primitives = mesh["primitives"].as_array().map_or(0, Vec::len);
-            if primitives == 0 {
-                return "no primitives".into();
-            }
-            let p = &mut mesh["primitives"][rng.below(primitives)];
-            let (field, value) = match rng.below(6) {
-                0 => ("/mode", json!(*rng.pick(&[0, 1, 2, 3, 4, 5, 6, 7, 255]))),
-                1 => ("/indices", json!(rng.below(accessors + 1))),
-                2 => ("/attributes/POSITION", json!(rng.below(accessors + 1))),
-                3 => ("/attributes/NORMAL", json!(rng.below(accessors + 1))),
-                4 => ("/attributes/TEXCOORD_0", json!(rng.below(accessors + 1))),
-                _ => ("/material", bad_count(rng, materials)),
-            };
-            set_pointer(p, field, value.clone());
-            format!("primitive {field} = {value}")
+        1 => {
+            buffer["byteLength"] = length;
+            format!("buffer byteLength = {}", buffer["byteLength"])
         }
         _ => {
-            // NaN, infinities and huge values in an accessor's elements: positions, normals, uvs, indices.
-            let n = g.len("accessors");
-            let a = rng.below(n);
-            let Some((start, stride, count, size, components)) = g.accessor_layout(a) else {
-                return "no accessor layout".into();
-            };
-            let bits = *rng.pick(&[
-                f32::NAN.to_bits(),
-                f32::INFINITY.to_bits(),
-                f32::NEG_INFINITY.to_bits(),
-                f32::MAX.to_bits(),
-                1e30f32.to_bits(),
-                u32::MAX,
-                0x8000_0000,
-                count as u32,
-            ]);
-            let element = rng.below(count);
-            let at = start + element * stride + rng.below(components) * size;
-            if let Some(slot) = g.bin.get_mut(at..at + size) {
-                slot.copy_from_slice(&bits.to_le_bytes()[..size]);
-            }
-            format!("accessor {a} element {element} = {bits:#x}")
+            buffer["uri"] = json!(uri);
+            format!("buffer uri = {uri:?}")
         }
     }
 }
+
+/// An accessor's count, offset, component type or type changed, a sparse part added, or its bufferView removed.
+fn accessor(g: &mut Gltf, rng: &mut Rng) -> String {
+    let (field, value) = match rng.below(6) {
+        0 => ("count", bad_count(rng, g.len("accessors"))),
+        1 => (
+            "byteOffset",
+            json!(*rng.pick(&[1, 2, 3, 1 << 30, u32::MAX as u64])),
+        ),
+        2 => (
+            "componentType",
+            json!(*rng.pick(&[5120, 5121, 5122, 5123, 5125, 5126, 5130, 0])),
+        ),
+        3 => (
+            "type",
+            json!(*rng.pick(&["SCALAR", "VEC2", "VEC3", "VEC4", "MAT4", "VEC5"])),
+        ),
+        4 => (
+            "sparse",
+            json!({"count": bad_count(rng, 4), "indices": {"bufferView": 0, "componentType": 5125},
+                   "values": {"bufferView": 0}}),
+        ),
+        _ => ("bufferView", Value::Null),
+    };
+    let Some(accessor) = g.any(rng, "accessors") else {
+        return "no accessors".into();
+    };
+    match value {
+        Value::Null => {
+            accessor.as_object_mut().unwrap().remove(field);
+        }
+        _ => accessor[field] = value,
+    }
+    format!("accessor {field} = {}", accessor[field])
+}
+
+/// A bufferView's stride, length, offset or buffer changed.
+fn buffer_view(g: &mut Gltf, rng: &mut Rng) -> String {
+    let (field, value) = match rng.below(4) {
+        0 => (
+            "byteStride",
+            json!(*rng.pick(&[0, 1, 3, 4, 252, 255, 256, 1 << 31])),
+        ),
+        1 => ("byteLength", bad_count(rng, 1 << 20)),
+        2 => ("byteOffset", bad_count(rng, 1 << 20)),
+        _ => ("buffer", bad_count(rng, g.len("buffers"))),
+    };
+    let Some(view) = g.any(rng, "bufferViews") else {
+        return "no bufferViews".into();
+    };
+    view[field] = value;
+    format!("bufferView {field} = {}", view[field])
+}
+
+/// A primitive's mode, indices, attributes or material pointing elsewhere.
+fn primitive(g: &mut Gltf, rng: &mut Rng) -> String {
+    let accessor = json!(rng.below(g.len("accessors") + 1));
+    let (field, value) = match rng.below(6) {
+        0 => ("/mode", json!(*rng.pick(&[0, 1, 2, 3, 4, 5, 6, 7, 255]))),
+        1 => ("/indices", accessor),
+        2 => ("/attributes/POSITION", accessor),
+        3 => ("/attributes/NORMAL", accessor),
+        4 => ("/attributes/TEXCOORD_0", accessor),
+        _ => ("/material", bad_count(rng, g.len("materials"))),
+    };
+    let Some(mesh) = g.any(rng, "meshes") else {
+        return "no meshes".into();
+    };
+    let n = mesh["primitives"].as_array().map_or(0, Vec::len);
+    if n == 0 {
+        return "no primitives".into();
+    }
+    set_pointer(&mut mesh["primitives"][rng.below(n)], field, value.clone());
+    format!("primitive {field} = {value}")
+}
+
+/// NaN, infinities and huge values in an accessor's elements: positions, normals, uvs, indices.
+fn binary_values(g: &mut Gltf, rng: &mut Rng) -> String {
+    let a = rng.below(g.len("accessors"));
+    let Some(layout) = g.accessor_layout(a) else {
+        return "no accessor layout".into();
+    };
+    let bits = *rng.pick(&[
+        f32::NAN.to_bits(),
+        f32::INFINITY.to_bits(),
+        f32::NEG_INFINITY.to_bits(),
+        f32::MAX.to_bits(),
+        1e30f32.to_bits(),
+        u32::MAX,
+        0x8000_0000,
+        layout.count as u32,
+    ]);
+    let (element, component) = (rng.below(layout.count), rng.below(layout.components));
+    // In u128: earlier mutations may have made the offsets huge.
+    let at = layout.start as u128
+        + element as u128 * layout.stride as u128
+        + (component * layout.size) as u128;
+    let slot = usize::try_from(at)
+        .ok()
+        .and_then(|at| g.bin.get_mut(at..at.checked_add(layout.size)?));
+    if let Some(slot) = slot {
+        slot.copy_from_slice(&bits.to_le_bytes()[..layout.size]);
+    }
+    format!("accessor {a} element {element} = {bits:#x}")
+}
+
+/// The mutations aimed at one part of a file; [`any_value`] is picked as often as [`ANY_VALUE`] of them.
+const TARGETED: &[fn(&mut Gltf, &mut Rng) -> String] = &[
+    node_cycle,
+    node_chain,
+    node_transform,
+    camera,
+    light,
+    material,
+    image,
+    buffer,
+    accessor,
+    buffer_view,
+    primitive,
+    binary_values,
+];
+const ANY_VALUE: usize = 4;
 
 /// Sets `value` at `pointer` (object keys only) below `target`, making objects on the way.
 fn set_pointer(target: &mut Value, pointer: &str, value: Value) {
@@ -809,11 +821,12 @@ fn case_files(originals: &[Gltf], seed: u64, case: u64) -> (Files, String) {
     let mut g = original.clone();
     let mut done = vec![original.main.clone()];
     let mut kinds: Vec<usize> = (0..*rng.pick(&[1, 1, 1, 1, 1, 1, 2, 2, 3]))
-        .map(|_| rng.below(MUTATIONS))
+        .map(|_| rng.below(TARGETED.len() + ANY_VALUE))
         .collect();
-    kinds.sort_by_key(|&k| k < ANY_VALUE);
+    kinds.sort_by_key(|&k| k >= TARGETED.len());
     for kind in kinds {
-        done.push(mutate(&mut g, &mut rng, kind));
+        let mutation = TARGETED.get(kind).copied().unwrap_or(any_value);
+        done.push(mutation(&mut g, &mut rng));
     }
     let mut files = g.files();
     if rng.chance(0.2) {
@@ -868,7 +881,7 @@ fn catching<T>(f: impl FnOnce() -> T) -> Result<T, String> {
 fn broken_promise(s: &Scene) -> Option<String> {
     let sane = |v: Vec3| v.is_finite() && v.abs().max_element() <= MAX_COORDINATE;
     let unit = |v: Vec3| v.is_finite() && (v.length() - 1.0).abs() < 1e-3;
-    if s.indices.is_empty() || s.indices.len() % 3 != 0 {
+    if s.indices.is_empty() || !s.indices.len().is_multiple_of(3) {
         return Some(format!("{} indices", s.indices.len()));
     }
     if let Some(i) = s.indices.iter().find(|&&i| i as usize >= s.vertices.len()) {

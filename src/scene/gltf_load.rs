@@ -181,6 +181,15 @@ fn ensure_value(name: &str, value: f32, valid: bool, expected: &str) -> Result<(
     Ok(())
 }
 
+/// Fails unless `value` is finite and in [min, max] (an infinite max: no upper bound).
+fn ensure_in(name: &str, value: f32, min: f32, max: f32) -> Result<()> {
+    let expected = match max.is_finite() {
+        true => format!("in [{min}, {max}]"),
+        false => format!(">= {min}"),
+    };
+    ensure_value(name, value, (min..=max).contains(&value), &expected)
+}
+
 /// Fails for a point that is not finite or lies beyond [`MAX_COORDINATE`].
 fn ensure_near(what: &str, p: Vec3) -> Result<()> {
     if !(p.is_finite() && p.abs().max_element() <= MAX_COORDINATE) {
@@ -466,10 +475,9 @@ fn check_light(
     position: Vec3,
 ) -> Result<()> {
     for c in light.color() {
-        ensure_value("color", c, c >= 0.0, ">= 0")?;
+        ensure_in("color", c, 0.0, f32::INFINITY)?;
     }
-    let intensity = light.intensity();
-    ensure_value("intensity", intensity, intensity >= 0.0, ">= 0")?;
+    ensure_in("intensity", light.intensity(), 0.0, f32::INFINITY)?;
     if let Some(range) = light.range() {
         ensure_value("range", range, range > 0.0, "> 0")?;
     }
@@ -585,7 +593,7 @@ fn emit(
         (b - a).cross(c - a)
     };
     // Zero-area triangles have no normal; any unit vector keeps the Vertex contract.
-    let unit = |n: Vec3| n.normalize_or(Vec3::Y);
+    let unit = |n: Vec3| unit_vector(n).unwrap_or(Vec3::Y);
     let vertex = |i: u32, normal: Vec3| Vertex {
         position: positions[i as usize].into(),
         normal: normal.into(),
@@ -605,7 +613,7 @@ fn emit(
         Some(normals) => {
             let mut normals: Vec<Vec3> = normals
                 .iter()
-                .map(|&n| (normal_matrix * n).normalize_or_zero())
+                .map(|&n| unit_vector(normal_matrix * n).unwrap_or(Vec3::ZERO))
                 .collect();
             // Zero normals (in the data, or from a singular transform) take the normal of the faces around them.
             let broken: Vec<bool> = normals.iter().map(|&n| n == Vec3::ZERO).collect();
@@ -623,6 +631,12 @@ fn emit(
         }
     }
     Ok(())
+}
+
+/// `n` at unit length, or None for a zero or non-finite vector. Divided by its largest component first: the
+/// squared length of a tiny (or huge) vector would underflow (or overflow) f32.
+fn unit_vector(n: Vec3) -> Option<Vec3> {
+    (n / n.abs().max_element()).try_normalize()
 }
 
 /// Fails unless the accessor has one of the `allowed` layouts and every element it reads (including sparse
@@ -898,37 +912,30 @@ impl Loader<'_> {
             double_sided: m.double_sided(),
         };
         // The schema's ranges, where the shading needs them; emission and specular colour only >= 0.
-        let unit = |v: f32| (0.0..=1.0).contains(&v);
-        let non_negative = |v: f32| v >= 0.0;
-        let checks: [(&str, &[f32], &dyn Fn(f32) -> bool, &str); 8] = [
-            ("baseColorFactor", &material.base_color, &unit, "in [0, 1]"),
-            ("metallicFactor", &[material.metallic], &unit, "in [0, 1]"),
-            ("roughnessFactor", &[material.roughness], &unit, "in [0, 1]"),
+        let checks: [(&str, &[f32], f32, f32); 8] = [
+            ("baseColorFactor", &material.base_color, 0.0, 1.0),
+            ("metallicFactor", &[material.metallic], 0.0, 1.0),
+            ("roughnessFactor", &[material.roughness], 0.0, 1.0),
             (
                 "emissiveFactor x emissiveStrength",
                 &material.emissive,
-                &non_negative,
-                ">= 0",
+                0.0,
+                f32::INFINITY,
             ),
-            (
-                "transmissionFactor",
-                &[material.transmission],
-                &unit,
-                "in [0, 1]",
-            ),
+            ("transmissionFactor", &[material.transmission], 0.0, 1.0),
             // KHR_materials_ior's 0 (Fresnel 1 everywhere) is not supported.
-            ("ior", &[material.ior], &|v| v >= 1.0, ">= 1"),
-            ("specularFactor", &[material.specular], &unit, "in [0, 1]"),
+            ("ior", &[material.ior], 1.0, f32::INFINITY),
+            ("specularFactor", &[material.specular], 0.0, 1.0),
             (
                 "specularColorFactor",
                 &material.specular_color,
-                &non_negative,
-                ">= 0",
+                0.0,
+                f32::INFINITY,
             ),
         ];
-        for (name, values, valid, expected) in checks {
+        for (name, values, min, max) in checks {
             for &v in values {
-                ensure_value(name, v, valid(v), expected)?;
+                ensure_in(name, v, min, max)?;
             }
         }
         Ok(material)
@@ -1052,6 +1059,23 @@ mod tests {
         assert_eq!(list(Mode::Triangles, &[0, 1, 2, 3]), [[0, 1, 2]]);
         assert!(list(Mode::TriangleFan, &[0]).is_empty());
         assert!(triangulator(Mode::Lines).is_none());
+    }
+
+    #[test]
+    fn unit_vectors_of_tiny_and_huge_vectors() {
+        for n in [
+            Vec3::new(-1e-22, 0.0, 0.0),
+            Vec3::new(1e30, 2e30, 0.0),
+            Vec3::Z,
+        ] {
+            let u = unit_vector(n).unwrap();
+            assert!(
+                (u.length() - 1.0).abs() < 1e-6 && u.dot(n) > 0.0,
+                "{n} -> {u}"
+            );
+        }
+        assert!(unit_vector(Vec3::ZERO).is_none() && unit_vector(Vec3::NAN).is_none());
+        assert!(unit_vector(Vec3::new(f32::INFINITY, 0.0, 0.0)).is_none());
     }
 
     #[test]
