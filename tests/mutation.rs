@@ -13,7 +13,7 @@ mod common;
 
 use common::gpu::{context, shared};
 use glam::Vec3;
-use photongi::frame::{frame_bytes, FrameSettings, GiSettings, ProbePlan, Renderer};
+use photongi::frame::{frame_bytes, FrameSettings, Gather, GiSettings, ProbePlan, Renderer};
 use photongi::passes::lgv::{flux_bound, LgvSettings};
 use photongi::passes::photons::PhotonSettings;
 use photongi::passes::splat::default_radius;
@@ -29,7 +29,7 @@ use std::time::{Duration, Instant};
 const CASES: u64 = 5000;
 const SEED: u64 = 15;
 /// Scenes that load rendered on the device, chosen by the seed.
-const RENDERS: usize = 24;
+const RENDERS: usize = 20;
 /// A case slower than this counts as a hang (debug build on 2 CPU cores; a case takes milliseconds).
 const CASE_LIMIT: Duration = Duration::from_secs(20);
 /// A render slower than this counts as a hang (lavapipe, 8x8 pixels, 512 photons).
@@ -931,7 +931,9 @@ fn broken_promise(s: &Scene) -> Option<String> {
                 inner_cone,
                 outer_cone,
             } => {
-                (0.0..outer_cone).contains(&inner_cone) && outer_cone <= std::f32::consts::FRAC_PI_2
+                (0.0..=outer_cone).contains(&inner_cone)
+                    && outer_cone > 0.0
+                    && outer_cone <= std::f32::consts::FRAC_PI_2
             }
             _ => true,
         };
@@ -961,8 +963,8 @@ fn broken_promise(s: &Scene) -> Option<String> {
     None
 }
 
-/// Frame settings of the renders: tiny and cheap, every pass still there.
-fn tiny_settings() -> FrameSettings {
+/// Frame settings of the renders: tiny and cheap, with every pass the scene gets.
+fn tiny_settings(gather: Gather) -> FrameSettings {
     FrameSettings {
         width: 8,
         height: 8,
@@ -982,6 +984,7 @@ fn tiny_settings() -> FrameSettings {
                 ..ProbePlan::default()
             },
             impostor_resolution: 16,
+            gather,
             ..GiSettings::default()
         }),
     }
@@ -1003,7 +1006,7 @@ fn prepare(mut scene: Scene) -> anyhow::Result<(Scene, Camera)> {
             range: None,
         });
     }
-    let settings = tiny_settings();
+    let settings = tiny_settings(Gather::Lgv);
     photongi::scene::analysis::analyse(&scene, &settings, Some(1 << 27))?;
     frame_bytes(&scene, &settings, 1 << 27);
     let triangles = scene::gpu::triangles_by_material(&scene);
@@ -1089,11 +1092,12 @@ fn render_case(
     ctx: &Arc<photongi::vk::Context>,
     dir: &Path,
     files: &Files,
+    gather: Gather,
 ) -> Result<Option<String>, String> {
     let (scene, camera) =
         run_case(dir, files).map_err(|_| "does not load a second time".to_string())?;
     let result = catching(|| {
-        Renderer::new(ctx, &scene, &tiny_settings()).and_then(|mut r| r.render(&camera))
+        Renderer::new(ctx, &scene, &tiny_settings(gather)).and_then(|mut r| r.render(&camera))
     });
     let m = ctx.messages();
     if m.errors() + m.warnings() > 0 {
@@ -1221,7 +1225,9 @@ fn hostile_input_never_crashes_the_loader_or_the_renderer() {
             |i| format!("rendering {}", describe(ready[i])),
             move |i| {
                 let (files, _) = case_files(&originals, seed, todo[i]);
-                render_case(&ctx, &dir_of(todo[i]), &files)
+                // Every other render gathers by splatting.
+                let gather = [Gather::Lgv, Gather::Splat][i % 2];
+                render_case(&ctx, &dir_of(todo[i]), &files, gather)
             },
         )
     };
