@@ -4,8 +4,10 @@
 //! the file and the problem, and every accessor is range- and type-checked before gltf's reader touches it
 //! (the reader panics on some malformed input).
 
+use super::light_power::ScenePower;
 use super::{
     Bounds, Camera, Light, LightKind, Material, SamplerDesc, Scene, Texture, TextureRef, Vertex,
+    MAX_COORDINATE,
 };
 use anyhow::{anyhow, bail, Context, Result};
 use base64::Engine as _;
@@ -33,6 +35,10 @@ const SUPPORTED_EXTENSIONS: &[&str] = &[
     "KHR_materials_specular",
     "KHR_texture_transform",
 ];
+
+/// Largest image side (texels) read: what Vulkan devices commonly hold. A header that claims more is refused
+/// before anything is allocated.
+const MAX_IMAGE_SIDE: u32 = 16384;
 
 const VEC3_F32: &[(DataType, Dimensions)] = &[(DataType::F32, Dimensions::Vec3)];
 const TEXCOORD: &[(DataType, Dimensions)] = &[
@@ -125,7 +131,8 @@ fn convert(source: &str, bytes: &[u8], read_uri: UriReader) -> Result<Scene> {
                 Entry::Vacant(slot) => slot.insert(loader.read_mesh(&mesh)?),
             };
             for primitive in primitives.iter() {
-                emit(primitive, *world, &mut vertices, &mut indices);
+                emit(primitive, *world, &mut vertices, &mut indices)
+                    .with_context(|| label.clone())?;
             }
         }
     }
@@ -146,7 +153,7 @@ fn convert(source: &str, bytes: &[u8], read_uri: UriReader) -> Result<Scene> {
     }
     let mut extensions_used: Vec<String> = document.extensions_used().map(str::to_owned).collect();
     extensions_used.sort();
-    Ok(Scene {
+    let scene = Scene {
         source: source.into(),
         vertices,
         indices,
@@ -157,11 +164,49 @@ fn convert(source: &str, bytes: &[u8], read_uri: UriReader) -> Result<Scene> {
         bounds,
         extensions_used,
         warnings: loader.warnings,
-    })
+    };
+    // Photon emission divides this power among the photons.
+    let power = ScenePower::of(&scene).total();
+    if !power.is_finite() {
+        bail!("the lights and emissive surfaces emit {power} W, more than f32 holds");
+    }
+    Ok(scene)
+}
+
+/// Fails unless `value` is finite and `valid`; `expected` says which values are.
+fn ensure_value(name: &str, value: f32, valid: bool, expected: &str) -> Result<()> {
+    if !(value.is_finite() && valid) {
+        bail!("{name} is {value}, expected {expected}");
+    }
+    Ok(())
+}
+
+/// Fails unless `value` is finite and in [min, max] (an infinite max: no upper bound).
+fn ensure_in(name: &str, value: f32, min: f32, max: f32) -> Result<()> {
+    let expected = match max.is_finite() {
+        true => format!("in [{min}, {max}]"),
+        false => format!(">= {min}"),
+    };
+    ensure_value(name, value, (min..=max).contains(&value), &expected)
+}
+
+/// Fails for a point that is not finite or lies beyond [`MAX_COORDINATE`].
+fn ensure_near(what: &str, p: Vec3) -> Result<()> {
+    if !(p.is_finite() && p.abs().max_element() <= MAX_COORDINATE) {
+        bail!("{what} {p} lies beyond +-{MAX_COORDINATE:e} m");
+    }
+    Ok(())
 }
 
 /// Parses and validates; extensionsRequired is checked against what this loader reads (not gltf's own list).
 fn parse(bytes: &[u8]) -> Result<gltf::Gltf> {
+    // gltf 1.4.1 subtracts the 12-byte header from a GLB's length unchecked (a panic in debug builds).
+    if let Some(length) = bytes.strip_prefix(b"glTF").and_then(|b| b.get(4..8)) {
+        let length = u32::from_le_bytes(length.try_into().expect("4 bytes"));
+        if length < 12 {
+            bail!("invalid GLB: its length {length} is less than its 12-byte header");
+        }
+    }
     let gltf::Gltf { document, blob } =
         gltf::Gltf::from_slice_without_validation(bytes).map_err(|e| match e {
             gltf::Error::Binary(e) => anyhow!("invalid GLB: {e}"),
@@ -183,6 +228,7 @@ fn parse(bytes: &[u8]) -> Result<gltf::Gltf> {
     }
     // gltf's own validation would refuse extensions it does not parse itself (KHR_materials_volume, ...).
     json.extensions_required.clear();
+    check_what_gltf_assumes(&json)?;
     let document = gltf::Document::from_json(json).map_err(|e| match e {
         gltf::Error::Validation(errors) => {
             let list: Vec<String> = errors
@@ -194,6 +240,36 @@ fn parse(bytes: &[u8]) -> Result<gltf::Gltf> {
         e => anyhow!("invalid glTF: {e}"),
     })?;
     Ok(gltf::Gltf { document, blob })
+}
+
+/// What gltf 1.4.1 takes for granted and panics on otherwise: its validation reads a primitive's POSITION
+/// accessor before checking the index, and an image's source needs a uri or a bufferView with a mimeType.
+fn check_what_gltf_assumes(json: &gltf::json::Root) -> Result<()> {
+    let position = gltf::json::validation::Checked::Valid(gltf::json::mesh::Semantic::Positions);
+    for (m, mesh) in json.meshes.iter().enumerate() {
+        for (p, primitive) in mesh.primitives.iter().enumerate() {
+            if let Some(index) = primitive.attributes.get(&position) {
+                if index.value() >= json.accessors.len() {
+                    bail!(
+                        "invalid glTF: meshes[{m}].primitives[{p}].attributes.POSITION: index {} out of \
+                         range ({} accessors)",
+                        index.value(),
+                        json.accessors.len()
+                    );
+                }
+            }
+        }
+    }
+    for (i, image) in json.images.iter().enumerate() {
+        match (&image.uri, &image.buffer_view, &image.mime_type) {
+            (Some(_), None, _) | (None, Some(_), Some(_)) => {}
+            (None, Some(_), None) => {
+                bail!("invalid glTF: images[{i}]: a bufferView without a mimeType")
+            }
+            _ => bail!("invalid glTF: images[{i}]: needs a uri or a bufferView (one of them)"),
+        }
+    }
+    Ok(())
 }
 
 /// Every buffer's bytes (at least its byteLength), with every buffer view checked to lie inside its buffer.
@@ -367,6 +443,8 @@ fn convert_light(
         },
         Kind::Directional => LightKind::Directional,
     };
+    let position = world.transform_point3(Vec3::ZERO);
+    check_light(light, kind, position).with_context(|| format!("light {}", light.index()))?;
     let direction = match (world.transform_vector3(Vec3::NEG_Z).try_normalize(), kind) {
         (Some(direction), _) => direction,
         // A point light has no use for a direction; the others need a non-singular node transform.
@@ -382,11 +460,43 @@ fn convert_light(
             .or(node.name())
             .map_or_else(|| format!("light {}", light.index()), str::to_owned),
         kind,
-        position: world.transform_point3(Vec3::ZERO),
+        position,
         direction,
         intensity: Vec3::from(light.color()) * light.intensity(),
         range: light.range(),
     })
+}
+
+/// KHR_lights_punctual's ranges, except that a spot's inner cone may equal its outer one (a hard edge, as
+/// exporters write it); colours above 1 are read too.
+fn check_light(
+    light: &gltf::khr_lights_punctual::Light,
+    kind: LightKind,
+    position: Vec3,
+) -> Result<()> {
+    for c in light.color() {
+        ensure_in("color", c, 0.0, f32::INFINITY)?;
+    }
+    ensure_in("intensity", light.intensity(), 0.0, f32::INFINITY)?;
+    if let Some(range) = light.range() {
+        ensure_value("range", range, range > 0.0, "> 0")?;
+    }
+    if let LightKind::Spot {
+        inner_cone,
+        outer_cone,
+    } = kind
+    {
+        let outer_valid = outer_cone > 0.0 && outer_cone <= std::f32::consts::FRAC_PI_2;
+        ensure_value("outerConeAngle", outer_cone, outer_valid, "in (0, pi/2]")?;
+        let inner_valid = (0.0..=outer_cone).contains(&inner_cone);
+        ensure_value(
+            "innerConeAngle",
+            inner_cone,
+            inner_valid,
+            "in [0, outerConeAngle]",
+        )?;
+    }
+    ensure_near("position", position)
 }
 
 /// A perspective camera (zfar infinite where glTF gives none), or None for an orthographic one.
@@ -408,16 +518,38 @@ fn convert_camera(
             camera.index()
         );
     };
+    let (yfov, znear) = (p.yfov(), p.znear());
+    let eye = world.transform_point3(Vec3::ZERO);
+    let check = || {
+        ensure_value(
+            "yfov",
+            yfov,
+            yfov > 0.0 && yfov < std::f32::consts::PI,
+            "in (0, pi)",
+        )?;
+        let znear_valid = znear > 0.0 && znear <= MAX_COORDINATE;
+        ensure_value(
+            "znear",
+            znear,
+            znear_valid,
+            &format!("in (0, {MAX_COORDINATE:e}]"),
+        )?;
+        if let Some(zfar) = p.zfar() {
+            ensure_value("zfar", zfar, zfar > znear, "> znear")?;
+        }
+        ensure_near("position", eye)
+    };
+    check().with_context(|| format!("camera {}", camera.index()))?;
     Ok(Some(Camera {
         name: camera
             .name()
             .or(node.name())
             .map_or_else(|| format!("camera {slot}"), str::to_owned),
-        eye: world.transform_point3(Vec3::ZERO),
+        eye,
         forward,
         up,
-        yfov: p.yfov(),
-        znear: p.znear(),
+        yfov,
+        znear,
         zfar: p.zfar().unwrap_or(f32::INFINITY),
     }))
 }
@@ -438,7 +570,7 @@ fn emit(
     world: Mat4,
     vertices: &mut Vec<Vertex>,
     indices: &mut Vec<u32>,
-) {
+) -> Result<()> {
     let linear = Mat3::from_mat4(world);
     let normal_matrix = linear.inverse().transpose();
     let mirrored = linear.determinant() < 0.0;
@@ -447,6 +579,9 @@ fn emit(
         .iter()
         .map(|&p| world.transform_point3(p))
         .collect();
+    for &p in &positions {
+        ensure_near("a vertex at", p)?;
+    }
     let triangles: Vec<[u32; 3]> = primitive
         .triangles
         .iter()
@@ -458,7 +593,7 @@ fn emit(
         (b - a).cross(c - a)
     };
     // Zero-area triangles have no normal; any unit vector keeps the Vertex contract.
-    let unit = |n: Vec3| n.normalize_or(Vec3::Y);
+    let unit = |n: Vec3| unit_vector(n).unwrap_or(Vec3::Y);
     let vertex = |i: u32, normal: Vec3| Vertex {
         position: positions[i as usize].into(),
         normal: normal.into(),
@@ -478,7 +613,7 @@ fn emit(
         Some(normals) => {
             let mut normals: Vec<Vec3> = normals
                 .iter()
-                .map(|&n| (normal_matrix * n).normalize_or_zero())
+                .map(|&n| unit_vector(normal_matrix * n).unwrap_or(Vec3::ZERO))
                 .collect();
             // Zero normals (in the data, or from a singular transform) take the normal of the faces around them.
             let broken: Vec<bool> = normals.iter().map(|&n| n == Vec3::ZERO).collect();
@@ -495,6 +630,13 @@ fn emit(
             indices.extend(triangles.iter().flatten().map(|&i| base + i));
         }
     }
+    Ok(())
+}
+
+/// `n` at unit length, or None for a zero or non-finite vector. Divided by its largest component first: the
+/// squared length of a tiny (or huge) vector would underflow (or overflow) f32.
+fn unit_vector(n: Vec3) -> Option<Vec3> {
+    (n / n.abs().max_element()).try_normalize()
 }
 
 /// Fails unless the accessor has one of the `allowed` layouts and every element it reads (including sparse
@@ -738,7 +880,7 @@ impl Loader<'_> {
     fn convert_material(&mut self, m: &gltf::Material, index: usize) -> Result<Material> {
         let pbr = m.pbr_metallic_roughness();
         let default = Material::default();
-        Ok(Material {
+        let material = Material {
             name: m
                 .name()
                 .map_or_else(|| format!("material {index}"), str::to_owned),
@@ -768,7 +910,35 @@ impl Loader<'_> {
                 .map_or(default.specular_color, |s| s.specular_color_factor()),
             volume: m.volume().is_some(),
             double_sided: m.double_sided(),
-        })
+        };
+        // The schema's ranges, where the shading needs them; emission and specular colour only >= 0.
+        let checks: [(&str, &[f32], f32, f32); 8] = [
+            ("baseColorFactor", &material.base_color, 0.0, 1.0),
+            ("metallicFactor", &[material.metallic], 0.0, 1.0),
+            ("roughnessFactor", &[material.roughness], 0.0, 1.0),
+            (
+                "emissiveFactor x emissiveStrength",
+                &material.emissive,
+                0.0,
+                f32::INFINITY,
+            ),
+            ("transmissionFactor", &[material.transmission], 0.0, 1.0),
+            // KHR_materials_ior's 0 (Fresnel 1 everywhere) is not supported.
+            ("ior", &[material.ior], 1.0, f32::INFINITY),
+            ("specularFactor", &[material.specular], 0.0, 1.0),
+            (
+                "specularColorFactor",
+                &material.specular_color,
+                0.0,
+                f32::INFINITY,
+            ),
+        ];
+        for (name, values, min, max) in checks {
+            for &v in values {
+                ensure_in(name, v, min, max)?;
+            }
+        }
+        Ok(material)
     }
 
     /// A material's texture reference with its KHR_texture_transform as `T * R * S` (the extension's order).
@@ -795,6 +965,9 @@ impl Loader<'_> {
         let m = transform.map_or(Mat3::IDENTITY, |t| {
             Mat3::from_scale_angle_translation(t.scale().into(), -t.rotation(), t.offset().into())
         });
+        if !m.is_finite() {
+            bail!("{slot}: KHR_texture_transform is not finite");
+        }
         let texture = self
             .texture_slot(&info.texture(), srgb)
             .with_context(|| slot.to_owned())?;
@@ -829,8 +1002,17 @@ impl Loader<'_> {
                 (label, Cow::Owned(bytes))
             }
         };
+        let cannot_decode = |e: image::ImageError| anyhow!("{image_label}: cannot decode: {e}");
+        let (width, height) = image::ImageReader::new(std::io::Cursor::new(&bytes[..]))
+            .with_guessed_format()
+            .map_err(|e| cannot_decode(e.into()))?
+            .into_dimensions()
+            .map_err(cannot_decode)?;
+        if width == 0 || height == 0 || width.max(height) > MAX_IMAGE_SIDE {
+            bail!("{image_label}: {width}x{height} texels (photongi reads 1 to {MAX_IMAGE_SIDE} per side)");
+        }
         let rgba = image::load_from_memory(&bytes)
-            .map_err(|e| anyhow!("{image_label}: cannot decode: {e}"))?
+            .map_err(cannot_decode)?
             .into_rgba8();
         let sampler = texture.sampler();
         let wrap = |mode| match mode {
@@ -877,6 +1059,23 @@ mod tests {
         assert_eq!(list(Mode::Triangles, &[0, 1, 2, 3]), [[0, 1, 2]]);
         assert!(list(Mode::TriangleFan, &[0]).is_empty());
         assert!(triangulator(Mode::Lines).is_none());
+    }
+
+    #[test]
+    fn unit_vectors_of_tiny_and_huge_vectors() {
+        for n in [
+            Vec3::new(-1e-22, 0.0, 0.0),
+            Vec3::new(1e30, 2e30, 0.0),
+            Vec3::Z,
+        ] {
+            let u = unit_vector(n).unwrap();
+            assert!(
+                (u.length() - 1.0).abs() < 1e-6 && u.dot(n) > 0.0,
+                "{n} -> {u}"
+            );
+        }
+        assert!(unit_vector(Vec3::ZERO).is_none() && unit_vector(Vec3::NAN).is_none());
+        assert!(unit_vector(Vec3::new(f32::INFINITY, 0.0, 0.0)).is_none());
     }
 
     #[test]
