@@ -1,6 +1,6 @@
 //! The ground truth path tracer against closed forms and against Mitsuba 3: white furnace, analytic direct
 //! light (point light and emissive quad), convergence rate, Fresnel transmission of a glass slab, agreement
-//! with ../shared/reference.
+//! with the Mitsuba renders in tests/data/reference.
 
 mod common;
 use common::gltf_builder::{plane, Geometry, GltfBuilder, Light, Material, Node};
