@@ -84,7 +84,7 @@ struct BenchArgs {
     #[arg(long, value_enum, value_delimiter = ',', default_value = "lgv,splat")]
     gather: Vec<Gather>,
     /// Swept: LGV cells along the longest side, or "auto" (as the scene analysis chooses them).
-    #[arg(long, value_delimiter = ',', default_value = "auto", value_parser = count_or_auto::<u32, 256>)]
+    #[arg(long, value_delimiter = ',', default_value = "auto", value_parser = resolution_or_auto)]
     lgv_res: Vec<Option<u32>>,
     /// Swept: LGV propagation steps, or "auto" (the grid's cells along its longest side).
     #[arg(long, value_delimiter = ',', default_value = "auto", value_parser = count_or_auto::<u32, 1024>)]
@@ -859,6 +859,14 @@ fn parse_size(s: &str) -> Result<(u32, u32), String> {
         _ => Err(format!("'{v}' in '{s}' is not a size in 1..=16384")),
     };
     Ok((parse(w)?, parse(h)?))
+}
+
+/// LGV cells along the longest side in 1..=256, or "auto" (`None`: the scene analysis chooses).
+fn resolution_or_auto(s: &str) -> Result<Option<u32>, String> {
+    match count_or_auto::<u32, 256>(s)? {
+        Some(0) => Err("expected a count in 1..=256 or 'auto'".into()),
+        r => Ok(r),
+    }
 }
 
 /// A count in 0..=MAX, or "auto" (`None`).

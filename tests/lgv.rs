@@ -13,7 +13,7 @@ use photongi::frame::{FrameSettings, Gather, GiSettings, Renderer};
 use photongi::metrics::Metrics;
 use photongi::passes::impostors::Impostors;
 use photongi::passes::lgv::{flux_bound, Lgv, LgvSettings};
-use photongi::passes::lgv_density::{DensityLgv, Orientation, SLOTS_PER_CELL};
+use photongi::passes::lgv_density::{cell_areas, DensityLgv, Orientation, SLOTS_PER_CELL};
 use photongi::passes::pathtrace::PathTraceSettings;
 use photongi::passes::photons::{PhotonSettings, PhotonTracer, Tracer, TracerSettings};
 use photongi::scene::analysis::lgv_grid;
@@ -100,11 +100,11 @@ fn relative(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs().max(1e-30)
 }
 
-/// The density LGV holds exactly the flux of the photon arrivals after a scattering event, and its bins twice
-/// the scene's surface area (each axis' + and - bins hold n_axis^2 of every triangle's area: a triangle has two
-/// sides).
+/// The density LGV holds exactly the flux of the photon arrivals after a scattering event, and its bins the
+/// area of the sides that can receive light: both sides of the box's walls (single quads), the outer sides of
+/// its blocks (closed bodies).
 #[test]
-fn the_density_lgv_holds_the_arrivals_flux_and_twice_the_surface_area() {
+fn the_density_lgv_holds_the_arrivals_flux_and_the_receiving_surface_area() {
     let scene = scene::load_default().unwrap();
     let ctx = context();
     let gpu = SceneGpu::upload(&ctx, &scene).unwrap();

@@ -25,6 +25,7 @@
 use super::photons::PhotonTracer;
 use super::raycast::dispatch_rows;
 use crate::passes::lgv::{fixed_point_scale, LgvGrid, LgvLookup, LgvMode};
+use crate::scene::bvh::Bvh;
 use crate::scene::Scene;
 use crate::vk::{
     buffer_barrier, vk, Access, Buffer, ComputePipeline, Context, DescriptorWrites, GpuTimer,
@@ -91,21 +92,74 @@ fn holding_cell(grid: &LgvGrid, p: Vec3) -> Option<usize> {
 /// cell of their centroid (a cell's area is then off by at most about its perimeter times such a piece's size).
 const FINEST_PIECE: f32 = 1.0 / 4096.0;
 
-/// Per cell, the surface area it holds (m2), split by orientation: for [`Orientation::Normal`] per axis (a
-/// surface of unit normal n puts n_axis^2 of its area on the axis; a triangle has both sides, so the + and - bins
-/// of an axis hold the same area), for [`Orientation::IncidentSh`] in the first slot. Triangles are halved at
-/// their longest edge until a piece lies in one cell (all its corners do: the cell is convex), each piece
-/// counted with the normal interpolated at its centroid (the shading normal photons record).
-pub fn cell_areas(scene: &Scene, grid: &LgvGrid, orientation: Orientation) -> Vec<[f32; 3]> {
-    let mut areas = vec![[0f32; 3]; grid.cell_count() as usize];
+/// Which sides of each triangle (front: the side its winding's normal points to, back) can receive light: not
+/// a side that faces the inside of a closed body. Rays along the side's normal from four points of the
+/// triangle that all hit other triangles from behind (their shading normals along the ray) are inside such a
+/// body: the outer face of a
+/// wall with thickness seen from the wall's inside, a block's faces from within. Without the test a thick wall's
+/// cells would hold twice the area its photons land on (measured: the glass-and-mirror box's indirect light at
+/// 0.54x the splats').
+fn receiving_sides(scene: &Scene) -> Vec<[bool; 2]> {
+    let triangles: Vec<[u32; 3]> = scene
+        .indices
+        .chunks_exact(3)
+        .map(|t| [t[0], t[1], t[2]])
+        .collect();
+    let bvh = Bvh::build(&scene.vertices, &triangles);
+    let corners = |t: &[u32; 3]| t.map(|i| Vec3::from(scene.vertices[i as usize].position));
+    // Which way a surface faces is its authored (shading) normal's: files wind closed rooms either way.
+    let shading = |t: &[u32; 3]| {
+        t.iter()
+            .map(|&i| Vec3::from(scene.vertices[i as usize].normal))
+            .sum::<Vec3>()
+    };
+    let offset = 1e-4 * scene.bounds.radius().max(1e-3);
+    let far = 4.0 * scene.bounds.radius().max(1e-3);
+    triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = corners(t);
+            let (centroid, n) = ((a + b + c) / 3.0, (b - a).cross(c - a).normalize_or_zero());
+            // From the centroid and halfway to each corner: a side is inside a body only if every ray says so
+            // (a floor under a block it carries is not).
+            let points = [
+                centroid,
+                0.5 * (centroid + a),
+                0.5 * (centroid + b),
+                0.5 * (centroid + c),
+            ];
+            [n, -n].map(|side| {
+                points.iter().any(|&p| {
+                    bvh.intersect(p + offset * side, side, far)
+                        .is_none_or(|hit| {
+                            shading(&triangles[hit.triangle as usize]).dot(side) <= 0.0
+                        })
+                })
+            })
+        })
+        .collect()
+}
+
+/// Per cell, the surface area it holds (m2), in its [`SLOTS_PER_CELL`] slots: for [`Orientation::Normal`] per
+/// orientation bin (+x, -x, +y, -y, +z, -z: a side of unit normal n puts n_axis^2 of its area in the bin of
+/// n_axis' sign), counting the sides that can receive light ([`receiving_sides`]); for
+/// [`Orientation::IncidentSh`] the triangles' area in the first slot. Triangles are halved at their longest edge
+/// until a piece lies in one cell (all its corners do: the cell is convex), each piece counted with the normal
+/// interpolated at its centroid (the shading normal photons record).
+pub fn cell_areas(scene: &Scene, grid: &LgvGrid, orientation: Orientation) -> Vec<[f32; 6]> {
+    let mut areas = vec![[0f32; 6]; grid.cell_count() as usize];
     let finest = FINEST_PIECE * grid.cell_size() * grid.cell_size();
+    let sides = match orientation {
+        Orientation::Normal => receiving_sides(scene),
+        Orientation::IncidentSh => Vec::new(),
+    };
     let mut pieces = Vec::new();
-    for t in scene.indices.chunks_exact(3) {
+    for (k, t) in scene.indices.chunks_exact(3).enumerate() {
         let v = [0, 1, 2].map(|k| scene.vertices[t[k] as usize]);
-        pieces.push((
-            v.map(|v| Vec3::from(v.position)),
-            v.map(|v| Vec3::from(v.normal)),
-        ));
+        let p = v.map(|v| Vec3::from(v.position));
+        // The winding's normal: which side is the front (files may author shading normals against it).
+        let geometric = (p[1] - p[0]).cross(p[2] - p[0]);
+        pieces.push((p, v.map(|v| Vec3::from(v.normal))));
         while let Some((p, n)) = pieces.pop() {
             let area = 0.5 * (p[1] - p[0]).cross(p[2] - p[0]).length();
             if !(area > 0.0) {
@@ -128,31 +182,32 @@ pub fn cell_areas(scene: &Scene, grid: &LgvGrid, orientation: Orientation) -> Ve
                 pieces.extend([first, second]);
                 continue;
             }
-            let centroid = (p[0] + p[1] + p[2]) / 3.0;
-            let normal = (n[0] + n[1] + n[2]).normalize_or_zero();
-            let share = match orientation {
-                Orientation::Normal => (normal * normal).to_array(),
-                Orientation::IncidentSh => [1.0, 0.0, 0.0],
+            let Some(cell) = holding_cell(grid, (p[0] + p[1] + p[2]) / 3.0) else {
+                continue;
             };
-            if let Some(cell) = holding_cell(grid, centroid) {
-                for (slot, s) in areas[cell].iter_mut().zip(share) {
-                    *slot += area * s;
+            let normal = (n[0] + n[1] + n[2]).normalize_or_zero();
+            match orientation {
+                Orientation::Normal => {
+                    for (side, sign) in sides[k].iter().zip([1.0f32, -1.0]) {
+                        if !side {
+                            continue;
+                        }
+                        // The shading normal on this side, as the photons arriving there record it.
+                        let facing = match normal.dot(sign * geometric) < 0.0 {
+                            true => -normal,
+                            false => normal,
+                        };
+                        for axis in 0..3 {
+                            let bin = 2 * axis + (facing[axis] < 0.0) as usize;
+                            areas[cell][bin] += area * facing[axis] * facing[axis];
+                        }
+                    }
                 }
+                Orientation::IncidentSh => areas[cell][0] += area,
             }
         }
     }
     areas
-}
-
-/// The area buffer the resolve pass reads: per cell and slot, the area of that bin.
-fn area_slots(areas: &[[f32; 3]], orientation: Orientation) -> Vec<f32> {
-    areas
-        .iter()
-        .flat_map(|a| match orientation {
-            Orientation::Normal => [a[0], a[0], a[1], a[1], a[2], a[2]],
-            Orientation::IncidentSh => [a[0], 0.0, 0.0, 0.0, 0.0, 0.0],
-        })
-        .collect()
 }
 
 pub struct DensityLgv {
@@ -193,7 +248,7 @@ impl DensityLgv {
         // An arrival's weights sum to 1 over cells and bins; the SH reading's coefficients are below twice its
         // flux (Y1 over the lobe's normaliser, at least 1/4: lgv_density_inject.comp).
         let scale = fixed_point_scale(2.0 * flux_bound);
-        let areas = area_slots(&cell_areas(scene, &grid, orientation), orientation);
+        let areas = cell_areas(scene, &grid, orientation);
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
         let pipeline = |shader: &str, bindings: u32, push: usize| {
             let bindings: Vec<_> = (0..bindings)
@@ -381,30 +436,56 @@ mod tests {
         assert_eq!(holding_cell(&grid, Vec3::splat(-5.0)), None);
     }
 
+    /// The bins' areas summed over the grid.
+    fn total(scene: &Scene, grid: &LgvGrid, o: Orientation) -> [f64; 6] {
+        cell_areas(scene, grid, o).iter().fold([0f64; 6], |s, a| {
+            [0, 1, 2, 3, 4, 5].map(|k| s[k] + a[k] as f64)
+        })
+    }
+
     #[test]
-    fn cell_areas_add_up_to_the_surface_area_split_by_orientation() {
-        // A floor (normal +y), a wall (+x) and a tilted quad (normal (0, 0.6, 0.8)), 1 m2 each.
+    fn open_surfaces_hold_their_area_on_both_sides_split_by_orientation() {
+        // A floor (normal +y), a wall (+x) and a tilted quad (normal (0, -0.6, -0.8)), 1 m2 each and apart, so
+        // that nothing closes around either side of any of them.
         let scene = scene_of(&[
             (Vec3::ZERO, Vec3::Z, Vec3::X),
-            (Vec3::ZERO, Vec3::Y, Vec3::Z),
-            (Vec3::new(0.0, 0.2, 0.5), Vec3::X, Vec3::new(0.0, -0.8, 0.6)),
+            (Vec3::new(3.0, 0.0, 0.0), Vec3::Y, Vec3::Z),
+            (Vec3::new(5.0, 0.2, 0.5), Vec3::X, Vec3::new(0.0, -0.8, 0.6)),
         ]);
         let grid = LgvGrid::over(&scene.bounds, 7).unwrap();
-        let sum = |o| {
-            cell_areas(&scene, &grid, o)
-                .iter()
-                .fold([0f64; 3], |s, a| [0, 1, 2].map(|k| s[k] + a[k] as f64))
-        };
-        let by_axis = sum(Orientation::Normal);
-        let expected = [1.0, 1.0 + 0.36, 0.64];
-        for k in 0..3 {
-            assert!((by_axis[k] - expected[k]).abs() < 1e-4, "{by_axis:?}");
+        let by_bin = total(&scene, &grid, Orientation::Normal);
+        let expected = [1.0, 1.0, 1.36, 1.36, 0.64, 0.64];
+        for k in 0..6 {
+            assert!((by_bin[k] - expected[k]).abs() < 1e-4, "{by_bin:?}");
         }
-        let total = sum(Orientation::IncidentSh);
+        let sh = total(&scene, &grid, Orientation::IncidentSh);
         assert!(
-            (total[0] - 3.0).abs() < 1e-4 && total[1] == 0.0,
-            "{total:?}"
+            (sh[0] - 3.0).abs() < 1e-4 && sh[1..].iter().all(|&a| a == 0.0),
+            "{sh:?}"
         );
+    }
+
+    #[test]
+    fn a_closed_body_holds_area_only_on_its_outer_sides() {
+        // The unit cube as six outward-facing quads: the inner sides face the inside of a closed body.
+        let (o, x, y, z) = (Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::Z);
+        let scene = scene_of(&[
+            (o, x, z),
+            (y, z, x),
+            (o, z, y),
+            (x, y, z),
+            (o, y, x),
+            (z, x, y),
+        ]);
+        let by_bin = total(
+            &scene,
+            &LgvGrid::over(&scene.bounds, 5).unwrap(),
+            Orientation::Normal,
+        );
+        for (k, area) in by_bin.iter().enumerate() {
+            assert!((area - 1.0).abs() < 1e-4, "bin {k}: {by_bin:?}");
+        }
+        // Each face's outer side only: one face per bin (with both sides it would be two).
     }
 
     #[test]
@@ -428,8 +509,14 @@ mod tests {
                 for y in 0..d.y {
                     let a = areas[((z * d.y + y) * d.x + x) as usize];
                     let expected = if y == 5 { s * s } else { 0.0 };
-                    assert!((a[1] - expected).abs() < 1e-4 * s * s, "{x} {y} {z}: {a:?}");
-                    assert_eq!([a[0], a[2]], [0.0, 0.0]);
+                    // Both sides of the floor: the +y and -y bins.
+                    for bin in [2, 3] {
+                        assert!(
+                            (a[bin] - expected).abs() < 1e-4 * s * s,
+                            "{x} {y} {z}: {a:?}"
+                        );
+                    }
+                    assert_eq!([a[0], a[1], a[4], a[5]], [0.0; 4]);
                 }
             }
         }
