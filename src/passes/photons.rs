@@ -313,6 +313,12 @@ impl PhotonReadback {
 /// the luminance of their power: largest-remainder rounding of `photons` x share, then every source with power
 /// gets at least one photon, taken from the source with the most.
 pub fn photon_counts(power: &ScenePower, photons: u32) -> Result<Vec<u32>> {
+    // Lights added on the command line are not checked with the file's (scene::load).
+    ensure!(
+        power.total().is_finite(),
+        "the scene's lights emit {} W, more than f32 holds",
+        power.total()
+    );
     let weights: Vec<f64> = power
         .punctual
         .iter()

@@ -445,7 +445,7 @@ fn convert_light(
     };
     let position = world.transform_point3(Vec3::ZERO);
     check_light(light, kind, position).with_context(|| format!("light {}", light.index()))?;
-    let direction = match (world.transform_vector3(Vec3::NEG_Z).try_normalize(), kind) {
+    let direction = match (unit_vector(world.transform_vector3(Vec3::NEG_Z)), kind) {
         (Some(direction), _) => direction,
         // A point light has no use for a direction; the others need a non-singular node transform.
         (None, LightKind::Point) => Vec3::NEG_Z,
@@ -509,9 +509,11 @@ fn convert_camera(
     let gltf::camera::Projection::Perspective(p) = camera.projection() else {
         return Ok(None);
     };
-    let forward = world.transform_vector3(Vec3::NEG_Z).try_normalize();
-    let up = world.transform_vector3(Vec3::Y);
-    let frame = forward.and_then(|f| Some((f, (up - f * up.dot(f)).try_normalize()?)));
+    let forward = unit_vector(world.transform_vector3(Vec3::NEG_Z));
+    let up = unit_vector(world.transform_vector3(Vec3::Y));
+    let frame = forward
+        .zip(up)
+        .and_then(|(f, up)| Some((f, unit_vector(up - f * up.dot(f))?)));
     let Some((forward, up)) = frame else {
         bail!(
             "camera {}: the node's transform is singular, so it has no view direction",

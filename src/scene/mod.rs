@@ -22,9 +22,10 @@ pub use lights_cli::{parse_light, parse_sun};
 
 use glam::Vec3;
 
-/// The largest coordinate (m) a scene, a light or a camera may have: squares of distances stay far from f32
-/// overflow (1e30 of 3.4e38), and nothing real is this far away.
-pub const MAX_COORDINATE: f32 = 1e15;
+/// The largest coordinate (m) a scene, a light or a camera may have (100 000 km). A triangle's cross product
+/// (twice its area) and its squared length, which areas, normals and emitters are computed from, then stay far
+/// from f32 overflow: (12 x 1e16)^2 = 1.4e34 of 3.4e38.
+pub const MAX_COORDINATE: f32 = 1e8;
 
 /// One vertex of the flattened scene, in world space (node transforms applied).
 #[repr(C)]
