@@ -221,7 +221,7 @@ struct PhotonsArgs {
     tolerance: f32,
     /// Write PREFIX-TRACER.png per tracer: the photon hits the camera sees, flux summed per pixel (no PNG
     /// without it).
-    #[arg(long)]
+    #[arg(long, value_name = "PREFIX")]
     png_prefix: Option<String>,
     /// Size of those PNGs.
     #[arg(long, default_value_t = 512, value_parser = clap::value_parser!(u32).range(1..=16384))]
