@@ -96,6 +96,20 @@ impl LgvGrid {
         cells * (CELL_FLOATS * (8 + 4) + 2 * (CELL_FLOATS + 4) * 4) + corners * 4 * (8 + 4)
     }
 
+    /// Fails unless one storage buffer of `bytes` for `what` on this grid fits the device's binding range.
+    pub fn ensure_bindable(&self, ctx: &Context, what: &str, bytes: u64) -> Result<()> {
+        let range = ctx.limits.max_storage_buffer_range as u64;
+        ensure!(
+            bytes <= range,
+            "{what} of {:?} cells needs {} MiB per grid; '{}' binds at most {} MiB per storage buffer",
+            self.dims(),
+            bytes >> 20,
+            ctx.info.name,
+            range >> 20
+        );
+        Ok(())
+    }
+
     pub fn cell_size(&self) -> f32 {
         self.origin_cell[3]
     }
@@ -235,15 +249,7 @@ impl Lgv {
     ) -> Result<Self> {
         let cells = grid.cell_count() as u64;
         let corners = grid.corner_count() as u64;
-        let range = ctx.limits.max_storage_buffer_range as u64;
-        ensure!(
-            cells * CELL_FLOATS * 8 <= range,
-            "an LGV of {:?} cells needs {} MiB per grid; '{}' binds at most {} MiB per storage buffer",
-            grid.dims(),
-            (cells * CELL_FLOATS * 8) >> 20,
-            ctx.info.name,
-            range >> 20
-        );
+        grid.ensure_bindable(ctx, "an LGV", cells * CELL_FLOATS * 8)?;
         // A VPL's SH coefficients are at most C1 / pi of its flux in magnitude.
         let light_scale =
             fixed_point_scale(flux_bound * crate::sh::C1 as f64 / std::f64::consts::PI);

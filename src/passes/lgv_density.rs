@@ -31,7 +31,7 @@ use crate::vk::{
     buffer_barrier, vk, Access, Buffer, ComputePipeline, Context, DescriptorWrites, GpuTimer,
     MemoryLocation,
 };
-use anyhow::{ensure, Result};
+use anyhow::Result;
 use glam::{IVec3, Vec3};
 use std::sync::Arc;
 
@@ -236,15 +236,7 @@ impl DensityLgv {
         skip_caustics: bool,
     ) -> Result<Self> {
         let cells = grid.cell_count() as u64;
-        let range = ctx.limits.max_storage_buffer_range as u64;
-        ensure!(
-            cells * SUMS_PER_CELL * 8 <= range,
-            "a density LGV of {:?} cells needs {} MiB; '{}' binds at most {} MiB per storage buffer",
-            grid.dims(),
-            (cells * SUMS_PER_CELL * 8) >> 20,
-            ctx.info.name,
-            range >> 20
-        );
+        grid.ensure_bindable(ctx, "a density LGV", cells * SUMS_PER_CELL * 8)?;
         // An arrival's weights sum to 1 over cells and bins; the SH reading's coefficients are below twice its
         // flux (Y1 over the lobe's normaliser, at least 1/4: lgv_density_inject.comp).
         let scale = fixed_point_scale(2.0 * flux_bound);
