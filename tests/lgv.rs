@@ -13,7 +13,7 @@ use photongi::frame::{FrameSettings, Gather, GiSettings, Renderer};
 use photongi::metrics::Metrics;
 use photongi::passes::impostors::Impostors;
 use photongi::passes::lgv::{flux_bound, Lgv, LgvSettings};
-use photongi::passes::lgv_density::{cell_areas, DensityLgv, Orientation, SLOTS_PER_CELL};
+use photongi::passes::lgv_density::{DensityLgv, Orientation, SLOTS_PER_CELL};
 use photongi::passes::pathtrace::PathTraceSettings;
 use photongi::passes::photons::{PhotonSettings, PhotonTracer, Tracer, TracerSettings};
 use photongi::scene::analysis::lgv_grid;
@@ -100,9 +100,9 @@ fn relative(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs().max(1e-30)
 }
 
-/// The density LGV holds exactly the flux of the photon arrivals after a scattering event, and its bins the
-/// area of the sides that can receive light: both sides of the box's walls (single quads), the outer sides of
-/// its blocks (closed bodies).
+/// The density LGV holds exactly the flux of the photon arrivals after a scattering event, and its bins twice
+/// the default box's surface area: both sides of every triangle count (the walls are single quads, and the
+/// blocks are thicker than the bodies whose inner sides are left out).
 #[test]
 fn the_density_lgv_holds_the_arrivals_flux_and_the_receiving_surface_area() {
     let scene = scene::load_default().unwrap();
@@ -172,7 +172,7 @@ fn the_density_lgv_holds_the_arrivals_flux_and_the_receiving_surface_area() {
     let surface = 2.0 * scene.surface_area();
     assert!(
         relative(area, surface) < 1e-5,
-        "bins' area {area} m2, twice the surface {surface} m2"
+        "bins' area {area} m2, both sides of the surface {surface} m2"
     );
 }
 

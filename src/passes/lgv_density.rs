@@ -92,14 +92,15 @@ fn holding_cell(grid: &LgvGrid, p: Vec3) -> Option<usize> {
 /// cell of their centroid (a cell's area is then off by at most about its perimeter times such a piece's size).
 const FINEST_PIECE: f32 = 1.0 / 4096.0;
 
-/// Which sides of each triangle (front: the side its winding's normal points to, back) can receive light: not
-/// a side that faces the inside of a closed body. Rays along the side's normal from four points of the
-/// triangle that all hit other triangles from behind (their shading normals along the ray) are inside such a
-/// body: the outer face of a
-/// wall with thickness seen from the wall's inside, a block's faces from within. Without the test a thick wall's
-/// cells would hold twice the area its photons land on (measured: the glass-and-mirror box's indirect light at
-/// 0.54x the splats').
-fn receiving_sides(scene: &Scene) -> Vec<[bool; 2]> {
+/// Which sides of each triangle (front: the side its winding's normal points to, back) count as receiving
+/// area: not a side that faces the inside of a closed body thinner than [`THIN_BODY_CELLS`] cells, whose
+/// area would share cells and bins with the body's lit outer faces. Rays along the side's normal from four
+/// points of the triangle that all hit other triangles from behind (their shading normals along the ray) within
+/// that distance are inside such a body: a wall with thickness seen from the wall's inside, a small block from
+/// within. Without the test a thick wall's cells would hold twice the area its photons land on (measured: the
+/// glass-and-mirror box's indirect light at 0.54x the splats'); a room modelled as a closed box seen from
+/// inside is farther across than that, and keeps its inner sides.
+fn receiving_sides(scene: &Scene, grid: &LgvGrid) -> Vec<[bool; 2]> {
     let triangles: Vec<[u32; 3]> = scene
         .indices
         .chunks_exact(3)
@@ -114,7 +115,7 @@ fn receiving_sides(scene: &Scene) -> Vec<[bool; 2]> {
             .sum::<Vec3>()
     };
     let offset = 1e-4 * scene.bounds.radius().max(1e-3);
-    let far = 4.0 * scene.bounds.radius().max(1e-3);
+    let far = THIN_BODY_CELLS * grid.cell_size();
     triangles
         .iter()
         .map(|t| {
@@ -140,6 +141,10 @@ fn receiving_sides(scene: &Scene) -> Vec<[bool; 2]> {
         .collect()
 }
 
+/// Bodies thinner than this many cells have their inner sides left out of the receiving area
+/// ([`receiving_sides`]): a receiver's lookup reaches a cell beyond its own.
+const THIN_BODY_CELLS: f32 = 2.0;
+
 /// Per cell, the surface area it holds (m2), in its [`SLOTS_PER_CELL`] slots: for [`Orientation::Normal`] per
 /// orientation bin (+x, -x, +y, -y, +z, -z: a side of unit normal n puts n_axis^2 of its area in the bin of
 /// n_axis' sign), counting the sides that can receive light ([`receiving_sides`]); for
@@ -150,7 +155,7 @@ pub fn cell_areas(scene: &Scene, grid: &LgvGrid, orientation: Orientation) -> Ve
     let mut areas = vec![[0f32; 6]; grid.cell_count() as usize];
     let finest = FINEST_PIECE * grid.cell_size() * grid.cell_size();
     let sides = match orientation {
-        Orientation::Normal => receiving_sides(scene),
+        Orientation::Normal => receiving_sides(scene, grid),
         Orientation::IncidentSh => Vec::new(),
     };
     let mut pieces = Vec::new();
@@ -458,7 +463,7 @@ mod tests {
     }
 
     #[test]
-    fn a_closed_body_holds_area_only_on_its_outer_sides() {
+    fn a_thin_closed_body_holds_area_only_on_its_outer_sides() {
         // The unit cube as six outward-facing quads: the inner sides face the inside of a closed body.
         let (o, x, y, z) = (Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::Z);
         let scene = scene_of(&[
@@ -469,15 +474,25 @@ mod tests {
             (o, y, x),
             (z, x, y),
         ]);
+        // One cell across: a thin body.
         let by_bin = total(
             &scene,
-            &LgvGrid::over(&scene.bounds, 5).unwrap(),
+            &LgvGrid::over(&scene.bounds, 1).unwrap(),
             Orientation::Normal,
         );
         for (k, area) in by_bin.iter().enumerate() {
             assert!((area - 1.0).abs() < 1e-4, "bin {k}: {by_bin:?}");
         }
         // Each face's outer side only: one face per bin (with both sides it would be two).
+        // Eight cells across, it is a room seen from inside: both sides count.
+        let by_bin = total(
+            &scene,
+            &LgvGrid::over(&scene.bounds, 8).unwrap(),
+            Orientation::Normal,
+        );
+        for (k, area) in by_bin.iter().enumerate() {
+            assert!((area - 2.0).abs() < 1e-4, "bin {k}: {by_bin:?}");
+        }
     }
 
     #[test]
