@@ -167,7 +167,7 @@ pub fn cell_areas(scene: &Scene, grid: &LgvGrid, orientation: Orientation) -> Ve
         pieces.push((p, v.map(|v| Vec3::from(v.normal))));
         while let Some((p, n)) = pieces.pop() {
             let area = 0.5 * (p[1] - p[0]).cross(p[2] - p[0]).length();
-            if !(area > 0.0) {
+            if area.is_nan() || area <= 0.0 {
                 continue;
             }
             let cells = p.map(|p| holding_cell(grid, p));
