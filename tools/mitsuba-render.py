@@ -7,7 +7,8 @@
                           [--integrator path|ptracer] [--seed 0] [--eye X,Y,Z --target X,Y,Z --fov DEG]
                           [--untinted-glass] [--json OUT.json]
 
-Mapping (glTF metallic-roughness, as docs/ARCHITECTURE.md "Units and conventions" and the references in tests/data/reference):
+Mapping (glTF metallic-roughness, as docs/ARCHITECTURE.md "Units and conventions" and the references in
+tests/data/reference):
 - metallic 1: twosided(principled(metallic=1, base, roughness)); alpha = roughness^2.
 - metallic 0, no transmission: twosided((1 - F0) diffuse(base) + GGX(alpha = max(roughness^2, 1e-4)) with the
   exact dielectric Fresnel of the IOR); see bsdf() for how the sum is built from Mitsuba's plugins.
