@@ -22,6 +22,43 @@ use photongi::scene::{self, Scene};
 use photongi::sh;
 use photongi::vk::{buffer_barrier, Access, GpuTimer};
 
+/// Traces `photons` of up to `max_bounces` hits exactly (seed `seed`) against `impostors` and, in the same
+/// submission, lets `gather` record its passes on the records; returns the tracer, whose records can be read.
+fn trace_and_gather(
+    ctx: &std::sync::Arc<photongi::vk::Context>,
+    gpu: &SceneGpu,
+    impostors: &Impostors,
+    scene: &Scene,
+    (photons, max_bounces, seed): (u32, u32, u32),
+    gather: impl FnOnce(photongi::vk::vk::CommandBuffer, &mut GpuTimer, &PhotonTracer),
+) -> PhotonTracer {
+    let settings = PhotonSettings {
+        photons,
+        max_bounces,
+        seed,
+        tracing: TracerSettings::with(Tracer::Exact),
+        batch: None,
+    };
+    let tracer = PhotonTracer::new(ctx, gpu, scene, &settings).unwrap();
+    let mut timer = GpuTimer::new(ctx, 8).unwrap();
+    ctx.submit_and_wait("lgv test", |cmd| {
+        impostors.record(cmd, &mut timer, gpu);
+        impostors.make_sampled(cmd);
+        tracer.record(cmd, &mut timer, gpu, impostors, 0);
+        buffer_barrier(
+            ctx,
+            cmd,
+            tracer.records(),
+            Access::ComputeWrite,
+            Access::ComputeRead,
+        );
+        gather(cmd, &mut timer, &tracer);
+        Ok(())
+    })
+    .unwrap();
+    tracer
+}
+
 /// The photons' diffusely reflected flux (W per channel) and the LGV's accumulated cells after tracing
 /// `photons` of up to `max_bounces` hits exactly and gathering them with `lgv` (impostors of the lights only,
 /// 64^2 texels).
@@ -34,15 +71,7 @@ fn gather(
     let ctx = context();
     let gpu = SceneGpu::upload(&ctx, scene).unwrap();
     let impostors = Impostors::new(&ctx, &gpu, &[], 64).unwrap();
-    let settings = PhotonSettings {
-        photons,
-        max_bounces,
-        seed: 3,
-        tracing: TracerSettings::with(Tracer::Exact),
-        batch: None,
-    };
-    let tracer = PhotonTracer::new(&ctx, &gpu, scene, &settings).unwrap();
-    let bound = flux_bound(scene, settings.max_bounces);
+    let bound = flux_bound(scene, max_bounces);
     let gi = GiSettings {
         gather: Gather::Lpv,
         lgv: *lgv,
@@ -50,23 +79,11 @@ fn gather(
     };
     let grid = lgv_grid(scene, &gi).unwrap();
     let volume = Lgv::new(&ctx, &scene.bounds, grid, lgv, bound, &impostors).unwrap();
-    let mut timer = GpuTimer::new(&ctx, 8).unwrap();
-    ctx.submit_and_wait("lgv test", |cmd| {
-        impostors.record(cmd, &mut timer, &gpu);
-        impostors.make_sampled(cmd);
-        tracer.record(cmd, &mut timer, &gpu, &impostors, 0);
-        buffer_barrier(
-            &ctx,
-            cmd,
-            tracer.records(),
-            Access::ComputeWrite,
-            Access::ComputeRead,
-        );
-        volume.inject(cmd, &mut timer, &tracer, 0);
-        volume.propagate(cmd, &mut timer, &gpu, &impostors);
-        Ok(())
-    })
-    .unwrap();
+    let run = (photons, max_bounces, 3);
+    let tracer = trace_and_gather(&ctx, &gpu, &impostors, scene, run, |cmd, timer, tracer| {
+        volume.inject(cmd, timer, tracer, 0);
+        volume.propagate(cmd, timer, &gpu, &impostors);
+    });
     let cells = volume.read_accumulated().unwrap();
     let mut reflected = [0.0f64; 3];
     for r in tracer
@@ -109,35 +126,20 @@ fn the_density_lgv_holds_the_arrivals_flux_and_the_receiving_surface_area() {
     let ctx = context();
     let gpu = SceneGpu::upload(&ctx, &scene).unwrap();
     let impostors = Impostors::new(&ctx, &gpu, &[], 64).unwrap();
-    let settings = PhotonSettings {
-        photons: 16_384,
-        max_bounces: 8,
-        seed: 5,
-        tracing: TracerSettings::with(Tracer::Exact),
-        batch: None,
-    };
-    let tracer = PhotonTracer::new(&ctx, &gpu, &scene, &settings).unwrap();
-    let gi = GiSettings::default();
-    let grid = lgv_grid(&scene, &gi).unwrap();
-    let bound = flux_bound(&scene, settings.max_bounces);
+    let grid = lgv_grid(&scene, &GiSettings::default()).unwrap();
+    let bound = flux_bound(&scene, 8);
     let lgv = DensityLgv::new(&ctx, &scene, grid, Orientation::Normal, bound, false).unwrap();
-    let mut timer = GpuTimer::new(&ctx, 8).unwrap();
-    ctx.submit_and_wait("density lgv test", |cmd| {
-        impostors.record(cmd, &mut timer, &gpu);
-        impostors.make_sampled(cmd);
-        tracer.record(cmd, &mut timer, &gpu, &impostors, 0);
-        buffer_barrier(
-            &ctx,
-            cmd,
-            tracer.records(),
-            Access::ComputeWrite,
-            Access::ComputeRead,
-        );
-        lgv.inject(cmd, &mut timer, &tracer, 0);
-        lgv.resolve(cmd, &mut timer);
-        Ok(())
-    })
-    .unwrap();
+    let tracer = trace_and_gather(
+        &ctx,
+        &gpu,
+        &impostors,
+        &scene,
+        (16_384, 8, 5),
+        |cmd, timer, tracer| {
+            lgv.inject(cmd, timer, tracer, 0);
+            lgv.resolve(cmd, timer);
+        },
+    );
     let cells = lgv.read_cells().unwrap();
     assert_no_validation_messages(&ctx);
     assert_eq!(
