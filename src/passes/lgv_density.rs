@@ -474,24 +474,17 @@ mod tests {
             (o, y, x),
             (z, x, y),
         ]);
-        // One cell across: a thin body.
-        let by_bin = total(
-            &scene,
-            &LgvGrid::over(&scene.bounds, 1).unwrap(),
-            Orientation::Normal,
-        );
-        for (k, area) in by_bin.iter().enumerate() {
-            assert!((area - 1.0).abs() < 1e-4, "bin {k}: {by_bin:?}");
-        }
-        // Each face's outer side only: one face per bin (with both sides it would be two).
-        // Eight cells across, it is a room seen from inside: both sides count.
-        let by_bin = total(
-            &scene,
-            &LgvGrid::over(&scene.bounds, 8).unwrap(),
-            Orientation::Normal,
-        );
-        for (k, area) in by_bin.iter().enumerate() {
-            assert!((area - 2.0).abs() < 1e-4, "bin {k}: {by_bin:?}");
+        // One cell across it is a thin body: each face's outer side only, one face per bin. Eight cells across it
+        // is a room seen from inside: both sides count.
+        for (cells, faces_per_bin) in [(1, 1.0), (8, 2.0)] {
+            let grid = LgvGrid::over(&scene.bounds, cells).unwrap();
+            let by_bin = total(&scene, &grid, Orientation::Normal);
+            for (k, area) in by_bin.iter().enumerate() {
+                assert!(
+                    (area - faces_per_bin).abs() < 1e-4,
+                    "{cells} cells, bin {k}: {by_bin:?}"
+                );
+            }
         }
     }
 
