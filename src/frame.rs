@@ -81,15 +81,6 @@ impl Gather {
             .copied()
             .find(|g| g.name() == name)
     }
-
-    /// The grid gatherers' orientation split, `None` for the others.
-    fn density(self) -> Option<Orientation> {
-        match self {
-            Gather::Lgv => Some(Orientation::Normal),
-            Gather::LgvSh => Some(Orientation::IncidentSh),
-            Gather::Lpv | Gather::Splat => None,
-        }
-    }
 }
 
 /// Global illumination: photons traced through the impostors, gathered by `gather`.
@@ -283,16 +274,16 @@ impl Renderer {
                 let impostors = Impostors::new(ctx, &gpu, &probes, gi.impostor_resolution)?;
                 let caustic_passes = gi.runs_caustic_passes(scene);
                 let bound = flux_bound(scene, gi.photons.max_bounces);
-                let gatherer = match (gi.gather, gi.gather.density()) {
-                    (_, Some(orientation)) => Gatherer::Density(Box::new(DensityLgv::new(
-                        ctx,
-                        scene,
-                        lgv_grid(scene, gi)?,
-                        orientation,
-                        bound,
-                        caustic_passes,
-                    )?)),
-                    (Gather::Lpv, _) => Gatherer::Propagated(Box::new(Lgv::new(
+                let density = |orientation| -> Result<Gatherer> {
+                    let grid = lgv_grid(scene, gi)?;
+                    let lgv =
+                        DensityLgv::new(ctx, scene, grid, orientation, bound, caustic_passes)?;
+                    Ok(Gatherer::Density(Box::new(lgv)))
+                };
+                let gatherer = match gi.gather {
+                    Gather::Lgv => density(Orientation::Normal)?,
+                    Gather::LgvSh => density(Orientation::IncidentSh)?,
+                    Gather::Lpv => Gatherer::Propagated(Box::new(Lgv::new(
                         ctx,
                         &scene.bounds,
                         lgv_grid(scene, gi)?,
@@ -300,7 +291,7 @@ impl Renderer {
                         bound,
                         &impostors,
                     )?)),
-                    _ => {
+                    Gather::Splat => {
                         let radius = gi
                             .splat_radius
                             .unwrap_or_else(|| default_radius(scene, gi.photons.photons));
@@ -312,19 +303,13 @@ impl Renderer {
                         )?))
                     }
                 };
-                let caustics = match gi.gather {
-                    Gather::Lgv | Gather::LgvSh | Gather::Lpv if caustic_passes => {
-                        Some(Sslgv::new(
-                            ctx,
-                            scene,
-                            settings.width,
-                            settings.height,
-                            &gi.sslgv,
-                            flux_bound(scene, gi.photons.max_bounces),
-                        )?)
-                    }
-                    _ => None,
-                };
+                // The grid gatherers take their caustics from the SSLGV; splatting has its own.
+                let caustics = (caustic_passes && gi.gather != Gather::Splat)
+                    .then(|| {
+                        let (w, h) = (settings.width, settings.height);
+                        Sslgv::new(ctx, scene, w, h, &gi.sslgv, bound)
+                    })
+                    .transpose()?;
                 let specular = caustic_passes
                     .then(|| {
                         Specular::new(ctx, settings.width, settings.height, &gi.photons.tracing)
