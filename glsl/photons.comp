@@ -123,18 +123,18 @@ void emit(Source src, uint j, out vec3 origin, out vec3 dir, out vec3 flux) {
     flux = l.intensity_map.rgb * ramp * ramp * 2.0 * PI * (1.0 - cos_outer) / n;
 }
 
-// The first segment of a photon from light src: a lookup in the light's own map for the impostor tracers.
+// The first segment of a photon from light src: for the impostor tracers a lookup in a punctual light's own map.
+// Texels at a silhouette may name a triangle the ray just misses, and an emitter has no centre for a map of its
+// own: the scene's cubes are not placed for those segments (trace_path_segment: the BVH fallback takes them).
 bool trace_first(Source src, vec3 origin, vec3 dir, out RayHit rh) {
-    if (TRACER != TRACER_EXACT && src.light != SOURCE_EMISSIVE) {
-        Light l = lights[src.light];
-        uint map = uint(l.intensity_map.w + 0.5);
-        bool found = light_type(l) == LIGHT_DIRECTIONAL
-            ? impostor_lookup_ortho(map, dir, l.cone_ortho.xyz, l.cone_ortho.w, origin, pc.epsilon, rh)
-            : impostor_lookup_from_centre(map, origin, dir, pc.epsilon, rh);
-        // Texels at a silhouette may name a triangle the ray just misses: the tracer decides those.
-        if (found) return true;
-    }
-    return trace_segment(origin, dir, pc.epsilon, rh);
+    if (TRACER == TRACER_EXACT) return trace_segment(origin, dir, pc.epsilon, rh);
+    if (src.light == SOURCE_EMISSIVE) return trace_path_segment(origin, dir, pc.epsilon, true, rh);
+    Light l = lights[src.light];
+    uint map = uint(l.intensity_map.w + 0.5);
+    bool found = light_type(l) == LIGHT_DIRECTIONAL
+        ? impostor_lookup_ortho(map, dir, l.cone_ortho.xyz, l.cone_ortho.w, origin, pc.epsilon, rh)
+        : impostor_lookup_from_centre(map, origin, dir, pc.epsilon, rh);
+    return found || trace_path_segment(origin, dir, pc.epsilon, true, rh);
 }
 
 void main() {
@@ -149,11 +149,12 @@ void main() {
     uint base = (photon - pc.batch_first) * pc.max_bounces;
     uint hits = 0u, segments = 0u;
     vec3 escape_origin = vec3(0.0), escape_dir = vec3(0.0);
-    bool specular_only = true;
+    bool specular_only = true, after_delta = false;
     while (hits < pc.max_bounces) {
         RayHit rh;
         ++segments;
-        if (!(hits == 0u ? trace_first(src, origin, dir, rh) : trace_segment(origin, dir, pc.epsilon, rh))) {
+        if (!(hits == 0u ? trace_first(src, origin, dir, rh)
+                            : trace_path_segment(origin, dir, pc.epsilon, after_delta, rh))) {
             escape_origin = origin;
             escape_dir = dir;
             break;
@@ -178,12 +179,14 @@ void main() {
         float survive = min(1.0, max(bs.weight.r, max(bs.weight.g, bs.weight.b)));
         if (!(rng_next(rng) < survive)) break;
         flux *= bs.weight / survive;
-        specular_only = specular_only && bs.pdf == 0.0;
+        after_delta = bs.pdf == 0.0;
+        specular_only = specular_only && after_delta;
         // Offset to the side the new ray leaves on (through the surface for transmission).
         origin = h.p + (dot(bs.dir, ng) > 0.0 ? ng : -ng) * pc.epsilon;
         dir = bs.dir;
     }
-    emitted[photon - pc.batch_first] = PhotonEmitted(emitted_flux, hits, escape_origin, segments, escape_dir, impostor_fetches);
+    emitted[photon - pc.batch_first] = PhotonEmitted(emitted_flux, hits, escape_origin, segments | (fallback_segments << 16),
+                                                      escape_dir, impostor_fetches);
     for (uint k = hits; k < pc.max_bounces; ++k) {
         records[base + k] = PhotonRecord(vec3(0.0), PHOTON_UNUSED, vec3(0.0), 0u, vec3(0.0), 0.0, vec3(0.0), 0u);
     }

@@ -20,9 +20,9 @@ use crate::passes::specular::Specular;
 use crate::passes::splat::{default_radius, Splat};
 use crate::passes::sslgv::{has_caustics, Sslgv, SslgvSettings};
 use crate::passes::{direct::Direct, gbuffer::GBuffer, impostors::Impostors};
-use crate::scene::analysis::lgv_grid;
+use crate::scene::analysis::{lgv_grid, refractor_cubes};
 use crate::scene::gpu::SceneGpu;
-use crate::scene::probes::{refractor_probes, scene_probes};
+use crate::scene::probes::scene_probes;
 use crate::scene::{Camera, Scene};
 use crate::vk::{buffer_barrier, image_barrier, vk, Access, Context, GpuTimer, PassTiming};
 use anyhow::{bail, Result};
@@ -181,7 +181,9 @@ pub fn frame_bytes(scene: &Scene, settings: &FrameSettings, binding_bytes: u64) 
             .sum::<u64>();
     let gi_bytes = settings.gi.as_ref().map_or(0, |gi| {
         let photons = gi.photons.batch_bytes(binding_bytes);
-        let probes = refractor_probes(scene).len() + gi.probes.given.len() + gi.probes.extra;
+        let probes = refractor_cubes(scene, &gi.photons.tracing).len()
+            + gi.probes.given.len()
+            + gi.probes.extra;
         let impostors = maps_bytes(gi.impostor_resolution, cubes + probes as u64, orthos);
         // Two RGBA32F targets (splat: indirect and caustic; SSLGV: its steps and irradiance) and the specular
         // pass's radiance.
@@ -270,7 +272,10 @@ impl Renderer {
         let gi = match &settings.gi {
             Some(gi) => {
                 let p = &gi.probes;
-                let probes = scene_probes(ctx, &gpu, scene, &p.given, p.extra, p.coverage)?.probes;
+                let refractors = refractor_cubes(scene, &gi.photons.tracing);
+                let probes =
+                    scene_probes(ctx, &gpu, scene, &refractors, &p.given, p.extra, p.coverage)?
+                        .probes;
                 let impostors = Impostors::new(ctx, &gpu, &probes, gi.impostor_resolution)?;
                 let caustic_passes = gi.runs_caustic_passes(scene);
                 let bound = flux_bound(scene, gi.photons.max_bounces);

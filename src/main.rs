@@ -167,6 +167,17 @@ struct TracerArgs {
     yao_min_steps: u32,
     #[arg(long, default_value_t = TracerSettings::default().yao_max_steps, value_parser = steps())]
     yao_max_steps: u32,
+    /// Fan and yao2010: hand the BVH the photon segments after a mirror or glass, and (fan) the rays no probe
+    /// can follow; off: the impostors alone (docs/TRACERS.md "The BVH fallback").
+    #[arg(long, value_enum, default_value_t = Switch::On)]
+    bvh_fallback: Switch,
+}
+
+/// An option that is on or off.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum Switch {
+    On,
+    Off,
 }
 
 impl TracerArgs {
@@ -180,6 +191,7 @@ impl TracerArgs {
             secant_steps: self.secant_steps,
             yao_min_steps: self.yao_min_steps,
             yao_max_steps: self.yao_max_steps,
+            bvh_fallback: self.bvh_fallback == Switch::On,
         }
     }
 }
@@ -226,8 +238,8 @@ struct PhotonsArgs {
     /// Size of those PNGs.
     #[arg(long, default_value_t = 512, value_parser = clap::value_parser!(u32).range(1..=16384))]
     png_size: u32,
-    /// Write the figures as JSON (keys per tracer: trace_ms, segments, fetches_per_segment, hit_accuracy,
-    /// false_hits, misses).
+    /// Write the figures as JSON (keys per tracer: trace_ms, segments, fallback_share, fetches_per_segment,
+    /// hit_accuracy, false_hits, misses).
     #[arg(long)]
     json: Option<PathBuf>,
 }
@@ -1088,10 +1100,19 @@ impl ProbeArgs {
         gpu: &SceneGpu,
         scene: &Scene,
         res: u32,
+        tracing: &TracerSettings,
     ) -> Result<Impostors> {
         let plan = self.plan(&ProbePlan::default());
-        let placement =
-            scene::probes::scene_probes(ctx, gpu, scene, &self.probe, plan.extra, plan.coverage)?;
+        let refractors = scene::analysis::refractor_cubes(scene, tracing);
+        let placement = scene::probes::scene_probes(
+            ctx,
+            gpu,
+            scene,
+            &refractors,
+            &self.probe,
+            plan.extra,
+            plan.coverage,
+        )?;
         eprintln!(
             "probes: {} at lights, {} inside refracting bodies, {} given, {} placed; surface coverage {:.3} \
              ({} samples)",
@@ -1110,16 +1131,21 @@ fn photons(args: &PhotonsArgs) -> Result<()> {
     let (scene, camera) = scene_and_camera(&args.scene)?;
     let ctx = context(&args.gpu)?;
     let gpu = SceneGpu::upload(&ctx, &scene)?;
-    let impostors = args
-        .probes
-        .impostors(&ctx, &gpu, &scene, args.impostor_res)?;
+    let impostors = args.probes.impostors(
+        &ctx,
+        &gpu,
+        &scene,
+        args.impostor_res,
+        &args.tracing.settings(Tracer::Fan),
+    )?;
     let tolerance = args.tolerance * scene.bounds.radius().max(1e-3);
     println!(
-        "{:<8} {:>13} {:>10} {:>10} {:>9} {:>9} {:>9} {:>9}",
+        "{:<8} {:>13} {:>10} {:>10} {:>9} {:>9} {:>9} {:>9} {:>9}",
         "tracer",
         "impostors ms",
         "trace ms",
         "segments",
+        "BVH share",
         "fetch/seg",
         "accuracy",
         "false",
@@ -1150,11 +1176,12 @@ fn photons(args: &PhotonsArgs) -> Result<()> {
                 .map_or("-".into(), |a| format!("{:.4}", f(a)))
         };
         println!(
-            "{:<8} {:>13} {:>10} {:>10} {:>9.1} {:>9} {:>9} {:>9}",
+            "{:<8} {:>13} {:>10} {:>10} {:>9.4} {:>9.1} {:>9} {:>9} {:>9}",
             report.tracer,
             ms(report.impostors_ms),
             ms(report.trace_ms),
             report.segments,
+            report.fallback_share,
             report.fetches_per_segment,
             share(|a| a.hit_accuracy),
             share(|a| a.false_hits),
@@ -1189,6 +1216,7 @@ fn photons(args: &PhotonsArgs) -> Result<()> {
                         "impostors_ms": r.impostors_ms,
                         "trace_ms": r.trace_ms,
                         "segments": r.segments,
+                        "fallback_share": r.fallback_share,
                         "fetches_per_segment": r.fetches_per_segment,
                         "hit_accuracy": a.map(|a| a.hit_accuracy),
                         "false_hits": a.map(|a| a.false_hits),

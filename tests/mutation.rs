@@ -1065,14 +1065,14 @@ fn watched<T: Send + 'static>(
     mut work: impl FnMut(usize) -> T + Send + 'static,
 ) -> Vec<T> {
     let (tx, rx) = mpsc::channel();
-    std::thread::spawn(move || {
+    let worker = std::thread::spawn(move || {
         for i in 0..jobs {
             if tx.send(work(i)).is_err() {
                 return;
             }
         }
     });
-    (0..jobs)
+    let results = (0..jobs)
         .map(|i| {
             rx.recv_timeout(limit).unwrap_or_else(|e| {
                 panic!(
@@ -1081,7 +1081,11 @@ fn watched<T: Send + 'static>(
                 )
             })
         })
-        .collect()
+        .collect();
+    // The worker owns what `work` captured (a Vulkan device): it must be dropped before the test returns, not
+    // while the process exits and the driver unloads (a SIGSEGV after "ok" otherwise).
+    worker.join().expect("the worker thread ended cleanly");
+    results
 }
 
 // ---------------------------------------------------------------------------------------------------------

@@ -21,7 +21,7 @@ const THRESHOLD: f64 = 0.98;
 fn check(scene: &Scene) {
     let ctx = context();
     let gpu = SceneGpu::upload(&ctx, scene).unwrap();
-    let placement = scene_probes(&ctx, &gpu, scene, &[], 8, 0.99).unwrap();
+    let placement = scene_probes(&ctx, &gpu, scene, &[], &[], 8, 0.99).unwrap();
     let impostors = Impostors::new(&ctx, &gpu, &placement.probes, 128).unwrap();
     let tolerance = DEFAULT_TOLERANCE * scene.bounds.radius();
     let mut fetches = Vec::new();

@@ -1,7 +1,8 @@
 //! The impostor tracers (`fan`, the poster's, and `yao2010`, the baseline) on hard rays, each against the exact
 //! BVH hit of the same ray: origins at probe centres, rays through them, grazing and axis-parallel rays, origins
 //! hidden from the nearest probe, rays into empty space, thin occluders, and the poster's Figure 1 case (the
-//! baseline's initial steps skip a thin occluder; the fan's do not).
+//! baseline's initial steps skip a thin occluder; the fan's do not). The impostors are searched alone (no BVH
+//! fallback, [`TracerSettings::bvh_fallback`]), except in the case of origins no cube sees, which the fallback is for.
 //!
 //! Accepted impostor hits lie on the triangle they cross, so where a tracer finds the right surface its hit
 //! point equals the exact one to float precision: every case asks for agreement within 1e-3 of the scene's size
@@ -50,6 +51,14 @@ const SWEEP: Allowance = Allowance {
 
 /// The impostor tracers under test.
 const TRACERS: [Tracer; 2] = [Tracer::Fan, Tracer::Yao2010];
+
+/// `tracer` at its default settings, searching the impostors alone (no BVH fallback): the method under test.
+fn impostors_alone(tracer: Tracer) -> TracerSettings {
+    TracerSettings {
+        bvh_fallback: false,
+        ..TracerSettings::with(tracer)
+    }
+}
 
 /// A scene on the GPU with its impostors rendered and readable by compute.
 struct Bench {
@@ -207,7 +216,7 @@ impl Bench {
         }
     }
 
-    /// Traces `rays` (unit directions) with every impostor tracer at its default settings and asserts that each
+    /// Traces `rays` (unit directions) with every impostor tracer ([`impostors_alone`]) and asserts that each
     /// finds the exact hit point (or misses where the exact ray misses) for every ray.
     fn assert_exact(&self, case: &str, rays: &[Ray]) {
         self.assert_agree(case, rays, |_| EXACT);
@@ -224,7 +233,7 @@ impl Bench {
         let mut report = Vec::new();
         for tracer in TRACERS {
             let allowed = allowed(tracer);
-            let hits = self.traced(&TracerSettings::with(tracer), rays);
+            let hits = self.traced(&impostors_alone(tracer), rays);
             let (mut margins, mut wrong) = (Vec::new(), Vec::new());
             for (i, ((ray, got), want)) in rays.iter().zip(&hits).zip(&exact).enumerate() {
                 let line = |what: String| format!("  ray {i} {}: {what}", describe(ray));
@@ -531,6 +540,46 @@ fn origin_hidden_from_the_nearest_probe() {
     bench.assert_sweep("origin hidden from the nearest probe", &rays);
 }
 
+/// Rays from inside a closed 80 cm box, which no cube sees: the fan hands them to the BVH, whose hits are exact;
+/// the impostors alone cannot know the box's inside.
+#[test]
+fn origins_no_probe_sees_go_to_the_bvh() {
+    let centre = Vec3::new(0.8, 0.4, -0.8);
+    let builder = room(Vec3::new(-1.0, 2.6, 1.0), |b| {
+        b.node(
+            Node::new()
+                .mesh(1)
+                .translation(centre.into())
+                .scale([0.8, 0.8, 0.8]),
+        )
+    });
+    let bench = Bench::new(builder, &[Vec3::new(0.0, 1.6, 0.0)]);
+    let origins = [centre, centre + Vec3::new(0.1, 0.05, -0.12)];
+    let rays: Vec<Ray> = origins
+        .iter()
+        .flat_map(|&o| sphere(64).into_iter().map(move |d| ray(o, d)))
+        .collect();
+    let exact = bench.exact(&rays);
+    let right = |settings: &TracerSettings| {
+        let hits = bench.traced(settings, &rays);
+        rays.iter()
+            .zip(&hits)
+            .zip(&exact)
+            .filter(|((r, got), want)| bench.verdict(r, got, want) == Verdict::Agrees)
+            .count()
+    };
+    let (with, alone) = (
+        right(&TracerSettings::with(Tracer::Fan)),
+        right(&impostors_alone(Tracer::Fan)),
+    );
+    println!(
+        "origins inside a box: the fan with the BVH fallback agrees on {with} of {} rays, alone on {alone}",
+        rays.len()
+    );
+    assert_eq!(with, rays.len(), "every ray from inside the box is exact");
+    assert!(alone < rays.len(), "no cube sees the box's inside");
+}
+
 /// In an open scene (a 4 m floor and a block under a light), rays heading up past everything, and rays just
 /// above the floor heading out past its edge, miss for every tracer: from the light, from the probe and from
 /// ordinary points.
@@ -709,12 +758,12 @@ fn figure_1_baseline_skips_a_thin_shelf_the_fan_finds() {
         "the light sees the hits"
     );
 
-    let fan = bench.traced(&TracerSettings::with(Tracer::Fan), &rays);
-    let yao = bench.traced(&TracerSettings::with(Tracer::Yao2010), &rays);
+    let fan = bench.traced(&impostors_alone(Tracer::Fan), &rays);
+    let yao = bench.traced(&impostors_alone(Tracer::Yao2010), &rays);
     let many_steps = TracerSettings {
         yao_min_steps: 40,
         yao_max_steps: 120,
-        ..TracerSettings::with(Tracer::Yao2010)
+        ..impostors_alone(Tracer::Yao2010)
     };
     let yao_fine = bench.traced(&many_steps, &rays);
     let agrees = |hits: &[RayHit]| -> Vec<bool> {

@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Traces photons in every test scene (tests/data/scenes) with fan, yao2010 and exact and prints a markdown table
 # of GPU ms, segments, impostor fetches per segment and hit accuracy on the same rays (photongi photons
-# --compare-exact). Usage: tools/tracer-table.sh [PHOTONS [photons options...]] (default 65536). JSON and PNGs in
-# out/tracers/.
+# --compare-exact), with the BVH fallback's share of the segments. Usage: tools/tracer-table.sh [PHOTONS [photons
+# options...]] (default 65536; e.g. --bvh-fallback off for the impostors alone). JSON and PNGs in out/tracers/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source tools/setup-vulkan.sh
@@ -19,8 +19,8 @@ if [ -z "$bin" ]; then
 fi
 declare -A files=([CornellBox-Point]=CornellBox-Point.gltf [CornellBox-Bevy]=CornellBox.glb
     [CornellBox-GlassMirror-nvpro]=cornellBox.khr.gltf [zdm2-Sauerbraten-Godot]=zdm2.glb)
-echo "| scene | tracer | cubes | trace ms | segments | fetches / segment | hit accuracy | false hits | misses | trace ms vs exact |"
-echo "|---|---|---|---|---|---|---|---|---|---|"
+echo "| scene | tracer | cubes | trace ms | segments | BVH share | fetches / impostor segment | hit accuracy | false hits | misses | trace ms vs exact |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|"
 # zdm2 has no lights of its own: a sun.
 declare -A extra=([zdm2-Sauerbraten-Godot]="--sun=-0.3,-1,-0.2:3")
 for name in CornellBox-Point CornellBox-Bevy CornellBox-GlassMirror-nvpro zdm2-Sauerbraten-Godot; do
@@ -34,7 +34,8 @@ t = j["tracers"]
 exact = t["exact"]["trace_ms"]
 for tracer in ("fan", "yao2010", "exact"):
     r = t[tracer]
-    print(f"| {name} | {tracer} | {j['cubes']} | {r['trace_ms']:.1f} | {r['segments']} | {r['fetches_per_segment']:.1f} | "
+    print(f"| {name} | {tracer} | {j['cubes']} | {r['trace_ms']:.1f} | {r['segments']} | {r['fallback_share']:.3f} | "
+          f"{r['fetches_per_segment']:.1f} | "
           f"{r['hit_accuracy']:.4f} | {r['false_hits']:.4f} | {r['misses']:.4f} | {r['trace_ms'] / exact:.2f} |")
 PY
 done

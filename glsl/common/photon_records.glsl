@@ -36,7 +36,8 @@ vec3 unpack_albedo(uint packed) {
 }
 
 // Per photon: the flux it left its light with (W), its number of records, the ray it escaped the scene along
-// (escape_dir 0 when it did not escape), the segments it traced and the impostor texels fetched for them.
+// (escape_dir 0 when it did not escape), the segments it traced (bits 0-15; bits 16-31: those an impostor
+// tracer handed to the BVH, tracers.glsl) and the impostor texels fetched for them.
 struct PhotonEmitted {
     vec3 flux;
     uint hits;

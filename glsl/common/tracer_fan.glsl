@@ -86,6 +86,7 @@ bool trace_fan(vec3 o, vec3 r, float s_min, out RayHit hit) {
     hit = RayHit(0.0, 0.0, 0.0, BVH_MISS);
     uint k = impostor_nearest_seeing(o, r, FAN_PROBE_TRIES, impostor_count());
     bool origin_seen = k != impostor_count();
+    if (!origin_seen && BVH_FALLBACK != 0u) return trace_fallback(o, r, hit);
     if (!origin_seen) k = impostor_nearest(o, -1.0, 0u);
     if (k == impostor_count()) return false;
     Fan f;
@@ -196,7 +197,8 @@ bool trace_fan(vec3 o, vec3 r, float s_min, out RayHit hit) {
             start_seen = false;
         }
     }
-    return false;
+    // Every seeing probe lost the ray behind a silhouette: what it hits there, no cube knows.
+    return BVH_FALLBACK != 0u && trace_fallback(o, r, hit);
 }
 
 #endif

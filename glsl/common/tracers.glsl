@@ -1,5 +1,9 @@
 // The photon tracers behind one call (docs/ARCHITECTURE.md "Tracers"), chosen by specialization constant TRACER:
 //   bool trace_segment(vec3 o, vec3 r, float s_min, out RayHit hit);  // first hit, unit r
+// With BVH_FALLBACK, the impostor tracers hand the BVH what their cubes cannot answer (docs/TRACERS.md "The BVH
+// fallback"): path segments after a delta event (trace_path_segment: focused light goes where no probe is
+// placed), photons' first segments that no light's own map decides (emitters have none) and, for the fan,
+// origins no probe sees and rays every seeing probe loses behind a silhouette.
 // (impostor hits need s > s_min, against self-intersection; the BVH's t > 0 is exact enough)
 // `exact` is the BVH (bvh.glsl); `fan` and `yao2010` search the impostors (impostors.glsl). Their parameters are
 // specialization constants too, set by src/passes/photons.rs (TracerSettings). Include after impostors.glsl,
@@ -15,6 +19,7 @@ layout(constant_id = 4) const uint SEARCH_STEPS = 8u;
 layout(constant_id = 5) const uint SECANT_STEPS = 6u;
 layout(constant_id = 6) const uint YAO_MIN_STEPS = 10u;
 layout(constant_id = 7) const uint YAO_MAX_STEPS = 30u;
+layout(constant_id = 8) const uint BVH_FALLBACK = 1u;
 
 const uint TRACER_EXACT = 0u;
 const uint TRACER_FAN = 1u;
@@ -23,6 +28,14 @@ const uint TRACER_YAO2010 = 2u;
 // Radius of the scene's bounding sphere: the length scale of the searches' guards.
 float trace_scene_radius = 1.0;
 
+// Segments of this invocation the impostor tracers handed to the BVH, for the tracers' cost figures.
+uint fallback_segments = 0u;
+
+bool trace_fallback(vec3 o, vec3 r, out RayHit hit) {
+    ++fallback_segments;
+    return trace_closest(o, r, 1e30, hit);
+}
+
 #include "tracer_fan.glsl"
 #include "tracer_yao2010.glsl"
 
@@ -30,6 +43,13 @@ bool trace_segment(vec3 o, vec3 r, float s_min, out RayHit hit) {
     if (TRACER == TRACER_FAN) return trace_fan(o, r, s_min, hit);
     if (TRACER == TRACER_YAO2010) return trace_yao2010(o, r, s_min, hit);
     return trace_closest(o, r, 1e30, hit);
+}
+
+// A segment of a photon's or a camera path; `blind`: the cubes are not placed to follow it (the path left a
+// mirror or glass last, or it is a photon's first segment that no light's own map decides).
+bool trace_path_segment(vec3 o, vec3 r, float s_min, bool blind, out RayHit hit) {
+    if (TRACER != TRACER_EXACT && BVH_FALLBACK != 0u && blind) return trace_fallback(o, r, hit);
+    return trace_segment(o, r, s_min, hit);
 }
 
 #endif

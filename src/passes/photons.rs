@@ -64,6 +64,10 @@ pub struct TracerSettings {
     /// yao2010: linear search steps per impostor, from min (rays away from the centre) to max (toward it).
     pub yao_min_steps: u32,
     pub yao_max_steps: u32,
+    /// Both: photon segments after a delta event (mirror, glass) go to the BVH, and for the fan also rays whose
+    /// origin no probe sees or that every seeing probe loses behind a silhouette (docs/TRACERS.md "The BVH
+    /// fallback"). Off: the impostors alone, as the poster traces.
+    pub bvh_fallback: bool,
 }
 
 impl Default for TracerSettings {
@@ -77,6 +81,7 @@ impl Default for TracerSettings {
             secant_steps: 6,
             yao_min_steps: 10,
             yao_max_steps: 30,
+            bvh_fallback: true,
         }
     }
 }
@@ -117,7 +122,7 @@ impl TracerSettings {
     }
 
     /// The specialization constants, ids 0.. of tracers.glsl.
-    pub fn spec(&self) -> [u32; 8] {
+    pub fn spec(&self) -> [u32; 9] {
         [
             self.tracer.spec_id(),
             self.fan_intervals,
@@ -127,6 +132,7 @@ impl TracerSettings {
             self.secant_steps,
             self.yao_min_steps,
             self.yao_max_steps,
+            self.bvh_fallback as u32,
         ]
     }
 }
@@ -250,6 +256,16 @@ struct Emitted {
     fetches: u32,
 }
 
+impl Emitted {
+    /// Segments traced, and how many of them the BVH fallback traced (packed in `segments`).
+    fn segments(&self) -> (u64, u64) {
+        (
+            (self.segments & 0xffff) as u64,
+            (self.segments >> 16) as u64,
+        )
+    }
+}
+
 /// `Source` of photons.comp: photons `first .. first + count` come from light `light`.
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
@@ -294,6 +310,8 @@ pub struct PhotonReadback {
     pub max_bounces: u32,
     /// Segments traced (hits and escapes), over all photons.
     pub segments: u64,
+    /// Of those, the ones an impostor tracer handed to the BVH ([`TracerSettings::bvh_fallback`]).
+    pub fallback_segments: u64,
     /// Impostor texels fetched for them (0 for the exact tracer).
     pub fetches: u64,
     /// The rays photons left the scene along: (origin, unit direction).
@@ -585,12 +603,15 @@ impl PhotonTracer {
         let emitted_bytes = self.settings.photons as usize * std::mem::size_of::<Emitted>();
         let emitted: Vec<Emitted> = bytemuck::pod_collect_to_vec(&emitted[..emitted_bytes]);
         let mut total = [0.0f64; 3];
-        let (mut segments, mut fetches, mut escapes) = (0u64, 0u64, Vec::new());
+        let (mut segments, mut fallback_segments, mut fetches) = (0u64, 0u64, 0u64);
+        let mut escapes = Vec::new();
         for e in emitted {
             for (t, f) in total.iter_mut().zip(e.flux) {
                 *t += f as f64;
             }
-            segments += e.segments as u64;
+            let (traced, fallback) = e.segments();
+            segments += traced;
+            fallback_segments += fallback;
             fetches += e.fetches as u64;
             if e.escape_dir != [0.0; 3] {
                 escapes.push((e.escape_origin.into(), e.escape_dir.into()));
@@ -601,6 +622,7 @@ impl PhotonTracer {
             records: bytemuck::pod_collect_to_vec(&records[..record_bytes]),
             max_bounces: self.settings.max_bounces,
             segments,
+            fallback_segments,
             fetches,
             escapes,
         })

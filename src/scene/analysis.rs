@@ -8,10 +8,12 @@
 use super::Scene;
 use crate::frame::{FrameSettings, Gather, GiSettings, ProbePlan};
 use crate::passes::lgv::{LgvGrid, LgvSettings};
-use crate::passes::photons::{photon_counts, PhotonRecord, PhotonSettings};
+use crate::passes::photons::{photon_counts, PhotonRecord, PhotonSettings, TracerSettings};
 use crate::passes::sslgv::has_caustics;
 use crate::scene::light_power::ScenePower;
+use crate::scene::probes::refractor_probes;
 use anyhow::Result;
+use glam::Vec3;
 use std::fmt::Write as _;
 
 /// How much a render spends.
@@ -98,6 +100,17 @@ fn density_resolution(scene: &Scene, photons: u32) -> u32 {
 /// tracer cannot find, which the reference's light tracer adds (`passes::pathtrace::Integrator`).
 pub fn delta_lights_meet_delta_materials(scene: &Scene) -> bool {
     !scene.lights.is_empty() && has_caustics(scene)
+}
+
+/// Cubes inside the scene's refracting bodies ([`refractor_probes`]), only where the impostors follow photons
+/// into glass: with the BVH fallback every segment after a delta event is traced exactly, and no cube would be
+/// read (docs/TRACERS.md "The BVH fallback").
+pub fn refractor_cubes(scene: &Scene, tracing: &TracerSettings) -> Vec<Vec3> {
+    if tracing.bvh_fallback {
+        Vec::new()
+    } else {
+        refractor_probes(scene)
+    }
 }
 
 /// What a scene gets with given frame settings.

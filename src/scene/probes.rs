@@ -403,21 +403,22 @@ pub struct ScenePlacement {
     pub coverage: Coverage,
 }
 
-/// Probes for the impostor tracers: one inside every refracting body ([`refractor_probes`]), the `given` ones, and
-/// up to `extra` more placed by [`place_probes`] until `target` coverage, counting what the light cubes see.
+/// Probes for the impostor tracers: the `refractors`' (where the analysis wants cubes inside refracting bodies,
+/// `scene::analysis::refractor_cubes`), the `given` ones, and up to `extra` more placed by [`place_probes`] until
+/// `target` coverage, counting what the light cubes see.
 pub fn scene_probes(
     ctx: &Arc<Context>,
     scene_gpu: &SceneGpu,
     scene: &Scene,
+    refractors: &[Vec3],
     given: &[Vec3],
     extra: usize,
     target: f64,
 ) -> Result<ScenePlacement> {
     let lights = scene_gpu.light_cube_centres();
-    let refractors = refractor_probes(scene);
     let fixed: Vec<Vec3> = lights
         .iter()
-        .chain(&refractors)
+        .chain(refractors)
         .chain(given)
         .copied()
         .collect();

@@ -20,7 +20,9 @@ pub struct TracerReport {
     pub impostors_ms: Option<f64>,
     pub trace_ms: Option<f64>,
     pub segments: u64,
-    /// Impostor texels fetched per segment (distances and surfaces); 0 for `exact`.
+    /// Share of the segments the BVH fallback traced.
+    pub fallback_share: f64,
+    /// Impostor texels fetched per segment the impostors traced (distances and surfaces); 0 for `exact`.
     pub fetches_per_segment: f64,
     /// With --compare-exact.
     pub accuracy: Option<HitAccuracy>,
@@ -54,7 +56,9 @@ pub fn measure(
         impostors_ms: ms("impostors"),
         trace_ms: ms("photons"),
         segments: photons.segments,
-        fetches_per_segment: photons.fetches as f64 / photons.segments.max(1) as f64,
+        fallback_share: photons.fallback_segments as f64 / photons.segments.max(1) as f64,
+        fetches_per_segment: photons.fetches as f64
+            / (photons.segments - photons.fallback_segments).max(1) as f64,
         accuracy,
     };
     Ok((report, photons))
