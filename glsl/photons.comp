@@ -131,10 +131,12 @@ bool trace_first(Source src, vec3 origin, vec3 dir, out RayHit rh) {
     if (src.light == SOURCE_EMISSIVE) return trace_path_segment(origin, dir, pc.epsilon, true, rh);
     Light l = lights[src.light];
     uint map = uint(l.intensity_map.w + 0.5);
+    bool empty;
     bool found = light_type(l) == LIGHT_DIRECTIONAL
-        ? impostor_lookup_ortho(map, dir, l.cone_ortho.xyz, l.cone_ortho.w, origin, pc.epsilon, rh)
-        : impostor_lookup_from_centre(map, origin, dir, pc.epsilon, rh);
-    return found || trace_path_segment(origin, dir, pc.epsilon, true, rh);
+        ? impostor_lookup_ortho(map, dir, l.cone_ortho.xyz, l.cone_ortho.w, origin, pc.epsilon, rh, empty)
+        : impostor_lookup_from_centre(map, origin, dir, pc.epsilon, rh, empty);
+    // The light's map sees nothing around the photon's direction: it leaves the scene.
+    return found || (!empty && trace_path_segment(origin, dir, pc.epsilon, true, rh));
 }
 
 void main() {

@@ -200,19 +200,37 @@ bool impostor_lookup(uint k, vec3 seen, vec3 o, vec3 r, float s_guess, float s_m
     return impostor_accept(impostor_surfaces, texels, 4u, o, r, s_guess, 4.0 * foot, foot, s_min, hit);
 }
 
+// Whether none of `texels` (of `distances`) stores a surface: a ray seen there leaves the scene.
+bool impostor_all_empty(sampler2DArray distances, ivec3 texels[4]) {
+    bool empty = true;
+    for (uint i = 0u; i < 4u && empty; ++i) {
+        ++impostor_fetches;
+        empty = texelFetch(distances, texels[i], 0).r > IMPOSTOR_EMPTY;
+    }
+    return empty;
+}
+
 // The exact first hit of a ray leaving cube k's centre: the surface stored along r, made exact by its triangle.
-bool impostor_lookup_from_centre(uint k, vec3 o, vec3 r, float s_min, out RayHit hit) {
+// `empty`: no hit, and none of the 2x2 texels around r stores a surface (the ray leaves the scene).
+bool impostor_lookup_from_centre(uint k, vec3 o, vec3 r, float s_min, out RayHit hit, out bool empty) {
     float d = impostor_distance(impostor_texel(k, r));
     hit = RayHit(0.0, 0.0, 0.0, BVH_MISS);
-    if (d > IMPOSTOR_EMPTY) return false;
+    empty = false;
+    if (d > IMPOSTOR_EMPTY) {
+        ivec3 texels[4];
+        impostor_quad(k, r, texels);
+        empty = impostor_all_empty(impostor_distances, texels);
+        return false;
+    }
     return impostor_lookup(k, r, o, r, d, s_min, hit);
 }
 
 // The exact first hit of a directional light's photon from the entry plane of its map `layer` (direction `dir`,
-// square of half size `half_size` around `centre`).
+// square of half size `half_size` around `centre`). `empty`: as for impostor_lookup_from_centre.
 bool impostor_lookup_ortho(uint layer, vec3 dir, vec3 centre, float half_size, vec3 o, float s_min,
-                           out RayHit hit) {
+                           out RayHit hit, out bool empty) {
     hit = RayHit(0.0, 0.0, 0.0, BVH_MISS);
+    empty = false;
     vec3 u, v;
     ortho_basis(dir, u, v);
     vec3 q = o - centre;
@@ -230,7 +248,12 @@ bool impostor_lookup_ortho(uint layer, vec3 dir, vec3 centre, float half_size, v
     }
     ++impostor_fetches;
     float d = texelFetch(ortho_distances, texels[0], 0).r;
-    if (d > IMPOSTOR_EMPTY) return false;
+    if (d > IMPOSTOR_EMPTY) {
+        // Off the map (the photon disc is wider than the map's square) or over empty texels: it leaves the scene.
+        empty = any(lessThan(uv, vec2(0.0))) || any(greaterThan(uv, vec2(1.0)))
+            || impostor_all_empty(ortho_distances, texels);
+        return false;
+    }
     float s = d - (dot(q, dir) + half_size);
     float foot = 2.0 * half_size / float(res);
     return impostor_accept(ortho_surfaces, texels, 4u, o, dir, s, 4.0 * foot, foot, s_min, hit);
