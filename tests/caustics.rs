@@ -310,6 +310,8 @@ fn a_point_light_caustic_under_a_glass_sphere_arrives_with_the_fan() {
     let (want, want_peak) = caustic(&reference.rgb("caustics").unwrap(), size.0);
     let total = |l: &[f32]| l.iter().map(|&v| v as f64).sum::<f64>();
     assert!(total(&want) > 0.0, "the light tracer finds the caustic");
+    // Measured: exact photons 1.003 of the reference's caustic flux, fan photons 1.017 (1.014 of exact's; 0.71
+    // without the BVH fallback); 4 of the 5 brightest blocks shared with either.
     let mut fluxes = Vec::new();
     for tracer in [Tracer::Exact, Tracer::Fan] {
         let image = render(&scene, &camera, size, tracer, Gather::Lgv);
@@ -320,8 +322,21 @@ fn a_point_light_caustic_under_a_glass_sphere_arrives_with_the_fan() {
             "{tracer:?}: caustic flux ratio {ratio:.3} to the reference's, {shared} of the {} brightest blocks shared",
             want_peak.len()
         );
+        assert!(
+            (0.85..1.15).contains(&ratio),
+            "{tracer:?}: caustic flux ratio {ratio} to the reference's"
+        );
+        assert!(
+            2 * shared >= want_peak.len(),
+            "{tracer:?}: {shared} of the {} brightest blocks where the reference's are",
+            want_peak.len()
+        );
         fluxes.push(total(&got));
     }
     let fan_share = fluxes[1] / fluxes[0];
     eprintln!("the fan carries {fan_share:.3} of the exact tracer's caustic flux");
+    assert!(
+        fan_share >= 0.9,
+        "the fan carries {fan_share:.3} of the exact tracer's caustic flux"
+    );
 }

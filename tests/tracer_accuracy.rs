@@ -2,8 +2,9 @@
 //! then re-traced exactly (BVH) on the same rays. Probes as `photongi photons` places them (lights, then up to 8
 //! scene probes for 99% coverage, `scene::probes::scene_probes`), 128^2 texels per cube face.
 //!
-//! Threshold 0.98, from measurement (tools/tracer-table.sh, docs/TRACERS.md): fan 0.986 / yao2010 0.988 on
-//! CornellBox-Point and 0.981 / 0.983 on CornellBox-Bevy. The rest are hits at sub-texel features (box edges
+//! Threshold 0.98, from measurement (tools/tracer-table.sh, docs/TRACERS.md): the impostors alone got fan 0.986 /
+//! yao2010 0.988 on CornellBox-Point and 0.981 / 0.983 on CornellBox-Bevy; with the BVH fallback (the default
+//! here) 0.989 / 0.988 and 0.992 / 0.991. The rest are hits at sub-texel features (box edges
 //! seen edge-on from every probe) and a few surfaces hidden from the probe the search runs in; none is a NaN or a
 //! hit off the scene's triangles, since every accepted hit lies on the triangle a texel names.
 
