@@ -7,7 +7,8 @@
 mod common;
 use common::gltf_builder::{plane, sphere, GltfBuilder, Material, Node};
 use common::gpu::{
-    assert_finite, assert_no_validation_messages, context, path_trace, project, shared,
+    assert_finite, assert_no_validation_messages, context, glass_sphere_box, path_trace, project,
+    shared,
 };
 use glam::Vec3;
 use photongi::frame::{FrameSettings, Gather, Renderer};
@@ -288,14 +289,7 @@ fn the_glass_mirror_box_caustic_under_its_glass_sphere_lands_where_the_path_trac
 /// flux and lies where the reference's light tracer (its `caustics` AOV) puts it.
 #[test]
 fn a_point_light_caustic_under_a_glass_sphere_arrives_with_the_fan() {
-    let scene = scene::load(&shared("scenes/CornellBox-GlassSphere/point.gltf")).unwrap();
-    let view = scene::CameraOverride {
-        eye: Some(Vec3::new(0.0, 0.45, 0.45)),
-        target: Some(Vec3::ZERO),
-        fov_deg: Some(14.0),
-        select: None,
-    };
-    let camera = scene::choose_camera(&scene.cameras, &view, &scene.bounds).unwrap();
+    let (scene, camera) = glass_sphere_box("point");
     let size = (32, 32);
     let reference = path_trace(
         &scene,

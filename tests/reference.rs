@@ -519,23 +519,6 @@ fn follows_mitsuba_at_every_depth_on_the_glass_and_mirror_box() {
     }
 }
 
-/// The glass-sphere box of tools/make-glass-sphere-box.py (`point` or `sphere-light`), its camera looking down at
-/// 45 degrees at the floor under the sphere, so that the caustic fills the view and the sphere is out of it.
-fn glass_sphere_box(version: &str) -> (Scene, Camera) {
-    let scene = scene::load(&gpu::shared(&format!(
-        "scenes/CornellBox-GlassSphere/{version}.gltf"
-    )))
-    .unwrap();
-    let view = scene::CameraOverride {
-        eye: Some(Vec3::new(0.0, 0.45, 0.45)),
-        target: Some(Vec3::ZERO),
-        fov_deg: Some(14.0),
-        select: None,
-    };
-    let camera = scene::choose_camera(&scene.cameras, &view, &scene.bounds).unwrap();
-    (scene, camera)
-}
-
 #[test]
 fn point_light_caustics_match_a_small_sphere_light_of_the_same_power() {
     // Under a glass sphere lit by a 2 cd point light, only the light tracer finds the caustic; the same scene lit by
@@ -543,8 +526,8 @@ fn point_light_caustics_match_a_small_sphere_light_of_the_same_power() {
     // of the floor under the sphere) agree: measured 1.527 (point, hybrid, 32 passes) against 1.536 (sphere, path,
     // 256 spp), seed-to-seed deviations 1.0% and 0.6%; the bound is 5%. Mitsuba's particle tracer adds 1.54 over its
     // path tracer in this view (docs/REFERENCE.md).
-    let (point, camera) = glass_sphere_box("point");
-    let (sphere, _) = glass_sphere_box("sphere-light");
+    let (point, camera) = gpu::glass_sphere_box("point");
+    let (sphere, _) = gpu::glass_sphere_box("sphere-light");
     assert_eq!(Integrator::for_scene(&point), Integrator::Hybrid);
     assert_eq!(Integrator::for_scene(&sphere), Integrator::Path);
     let caustics = |scene: &Scene, spp| {
@@ -571,7 +554,7 @@ fn point_light_caustics_match_a_small_sphere_light_of_the_same_power() {
 #[test]
 fn path_tracing_alone_misses_point_light_caustics() {
     // Without the light tracer, nothing reaches the floor under the sphere through it from the point light.
-    let (point, camera) = glass_sphere_box("point");
+    let (point, camera) = gpu::glass_sphere_box("point");
     let ctx = gpu::context();
     let gpu_scene = photongi::scene::gpu::SceneGpu::upload(&ctx, &point).unwrap();
     let image = PathTracer::new(&ctx, 16, 16)
@@ -668,7 +651,7 @@ fn same_seed_is_bit_identical_and_another_seed_is_not() {
             .unwrap()
     );
     // The light tracer's splats are summed in fixed point: their order does not change a bit either.
-    let (point, camera) = glass_sphere_box("point");
+    let (point, camera) = gpu::glass_sphere_box("point");
     let hybrid = gpu::path_trace(&point, &camera, (16, 16), settings(1));
     assert!(mean(&hybrid, "caustics", (0, 0, 16, 16)) > 0.0);
     assert_eq!(

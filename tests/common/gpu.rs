@@ -1,10 +1,11 @@
 //! The GPU side of the integration tests: a validated device, rendering a scene, reading AOVs at pixels.
 
+use glam::Vec3;
 use photongi::frame::{FrameResult, FrameSettings, Renderer};
 use photongi::output::Image;
 use photongi::passes::pathtrace::{Integrator, PathTraceSettings, PathTracer};
 use photongi::scene::gpu::SceneGpu;
-use photongi::scene::{Camera, Scene};
+use photongi::scene::{self, Camera, Scene};
 use photongi::vk::{Context, ContextOptions};
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -122,4 +123,21 @@ pub fn assert_finite(image: &Image) {
             layer.name
         );
     }
+}
+
+/// The glass-sphere box of tools/make-glass-sphere-box.py (`point` or `sphere-light`), its camera looking down at
+/// 45 degrees at the floor under the sphere, so that the caustic fills the view and the sphere is out of it.
+pub fn glass_sphere_box(version: &str) -> (Scene, Camera) {
+    let scene = scene::load(&shared(&format!(
+        "scenes/CornellBox-GlassSphere/{version}.gltf"
+    )))
+    .unwrap();
+    let view = scene::CameraOverride {
+        eye: Some(Vec3::new(0.0, 0.45, 0.45)),
+        target: Some(Vec3::ZERO),
+        fov_deg: Some(14.0),
+        select: None,
+    };
+    let camera = scene::choose_camera(&scene.cameras, &view, &scene.bounds).unwrap();
+    (scene, camera)
 }
