@@ -736,6 +736,48 @@ fn the_density_lgv_lights_a_room_through_its_window_as_the_path_tracer_does() {
     }
 }
 
+/// A game level of rooms and courtyards lit by a sun (tests/data/scenes/zdm2-Sauerbraten-Godot, from above):
+/// the default render's indirect light (fan photons, the density LGV) against the path tracer's. Measured 0.841
+/// here (0.839 and 0.842 against 512 spp with two seeds; exact photons 0.915, the fan without its BVH fallback
+/// 0.50): the goal of 15% is not met at 64x64 (0.86 at 128x128, docs/GI.md). The bound holds what was
+/// reached; renders are deterministic.
+#[test]
+fn the_default_render_lights_a_sunlit_level_as_the_path_tracer_does() {
+    let mut scene = scene::load(&shared("scenes/zdm2-Sauerbraten-Godot/zdm2.glb")).unwrap();
+    scene
+        .lights
+        .push(scene::parse_sun("-0.3,-1,-0.2:3").unwrap());
+    let camera = scene::choose_camera(&scene.cameras, &Default::default(), &scene.bounds).unwrap();
+    let (w, h) = (64, 64);
+    let ctx = context();
+    let settings = photongi::scene::analysis::Quality::Interactive.settings(w, h);
+    let image = Renderer::new(&ctx, &scene, &settings)
+        .unwrap()
+        .render(&camera)
+        .unwrap()
+        .image;
+    assert_no_validation_messages(&ctx);
+    assert_finite(&image);
+    let settings = PathTraceSettings {
+        spp: 128,
+        max_depth: 12,
+        seed: 1,
+    };
+    let reference = path_trace(&scene, &camera, (w, h), settings);
+    let m = photongi::metrics::compare(
+        &image.rgb("indirect").unwrap(),
+        &reference.rgb("indirect").unwrap(),
+    )
+    .unwrap();
+    eprintln!("zdm2, indirect, default render / path tracer: {m:?}");
+    assert!(m.mean_luminance_reference > 0.0);
+    assert!(
+        (0.82..1.15).contains(&m.luminance_ratio),
+        "indirect mean luminance ratio {}",
+        m.luminance_ratio
+    );
+}
+
 /// Two sides of a wall in one cell do not share light: two parallel 2 m panels 0.5 m apart with a point light
 /// between them light each other's inner faces; their outer faces see nothing lit (the path tracer's indirect
 /// light there is 0). The camera looks at the outer face of one panel. The density LGV keeps the light on the

@@ -2,9 +2,10 @@
 //! then re-traced exactly (BVH) on the same rays. Probes as `photongi photons` places them (lights, then up to 8
 //! scene probes for 99% coverage, `scene::probes::scene_probes`), 128^2 texels per cube face.
 //!
-//! Threshold 0.98, from measurement (tools/tracer-table.sh, docs/TRACERS.md): the impostors alone got fan 0.986 /
-//! yao2010 0.988 on CornellBox-Point and 0.981 / 0.983 on CornellBox-Bevy; with the BVH fallback (the default
-//! here) 0.989 / 0.988 and 0.992 / 0.991. The rest are hits at sub-texel features (box edges
+//! With the BVH fallback (the default here), measured on these photons: fan 0.9940 / yao2010 0.9900 on
+//! CornellBox-Point and 0.9954 / 0.9909 on CornellBox-Bevy (the impostors alone got 0.986 / 0.988 and 0.981 /
+//! 0.983 in tools/tracer-table.sh, docs/TRACERS.md). The fan is held to the 0.99 and to at least the
+//! baseline's accuracy, the baseline to 0.98. The rest are hits at sub-texel features (box edges
 //! seen edge-on from every probe) and a few surfaces hidden from the probe the search runs in; none is a NaN or a
 //! hit off the scene's triangles, since every accepted hit lies on the triangle a texel names.
 
@@ -17,7 +18,13 @@ use photongi::scene::probes::scene_probes;
 use photongi::scene::{self, Scene};
 use photongi::tracing::accuracy::{hit_accuracy, segments, DEFAULT_TOLERANCE};
 
-const THRESHOLD: f64 = 0.98;
+/// Hit accuracy at least, per tracer.
+fn threshold(tracer: Tracer) -> f64 {
+    match tracer {
+        Tracer::Fan => 0.99,
+        _ => 0.98,
+    }
+}
 
 fn check(scene: &Scene) {
     let ctx = context();
@@ -25,7 +32,7 @@ fn check(scene: &Scene) {
     let placement = scene_probes(&ctx, &gpu, scene, &[], &[], 8, 0.99).unwrap();
     let impostors = Impostors::new(&ctx, &gpu, &placement.probes, 128).unwrap();
     let tolerance = DEFAULT_TOLERANCE * scene.bounds.radius();
-    let mut fetches = Vec::new();
+    let (mut fetches, mut accuracies) = (Vec::new(), Vec::new());
     for tracer in [Tracer::Fan, Tracer::Yao2010] {
         let settings = PhotonSettings {
             photons: 10_000,
@@ -38,21 +45,29 @@ fn check(scene: &Scene) {
             .unwrap()
             .photons;
         let accuracy = hit_accuracy(&ctx, &gpu, &segments(&photons), tolerance).unwrap();
-        let per_segment = photons.fetches as f64 / photons.segments as f64;
+        // Per segment the impostors traced, not the BVH fallback.
+        let per_segment =
+            photons.fetches as f64 / (photons.segments - photons.fallback_segments) as f64;
         eprintln!(
             "{}: {}: {accuracy:?}, {per_segment:.1} fetches per segment",
             scene.source,
             tracer.name()
         );
         assert!(
-            accuracy.hit_accuracy >= THRESHOLD,
-            "{}: {} hit accuracy {:.4} below {THRESHOLD}",
+            accuracy.hit_accuracy >= threshold(tracer),
+            "{}: {} hit accuracy {:.4} below {}",
             scene.source,
             tracer.name(),
-            accuracy.hit_accuracy
+            accuracy.hit_accuracy,
+            threshold(tracer)
         );
         fetches.push(per_segment);
+        accuracies.push(accuracy.hit_accuracy);
     }
+    assert!(
+        accuracies[0] >= accuracies[1],
+        "the fan is at least as accurate as the baseline: {accuracies:?}"
+    );
     assert!(
         fetches[0] < fetches[1],
         "the fan fetches fewer texels per segment than the baseline: {fetches:?}"

@@ -82,11 +82,26 @@ bool fan_degenerate(uint k, vec3 o, vec3 r, float s_min, out RayHit hit) {
     return impostor_lookup(k, seen, o, r, s, s_min, hit);
 }
 
+// Below this cosine between the probe's view and the surface it sees at the origin, the surface is seen edge-on:
+// a texel spans a long stretch of it, and what lies just off it (a gap under a close surface) is not resolved.
+const float FAN_MIN_VIEW_COS = 0.1;
+
+// Whether cube k sees the surface at x edge-on.
+bool fan_sees_edge_on(uint k, vec3 x) {
+    vec3 d = x - impostor_centre(k);
+    float len = length(d);
+    if (len == 0.0) return false;
+    ++impostor_fetches;
+    vec3 n = texelFetch(impostor_surfaces, impostor_texel(k, d), 0).xyz;
+    return abs(dot(n, d / len)) < FAN_MIN_VIEW_COS;
+}
+
 bool trace_fan(vec3 o, vec3 r, float s_min, out RayHit hit) {
     hit = RayHit(0.0, 0.0, 0.0, BVH_MISS);
     uint k = impostor_nearest_seeing(o, r, FAN_PROBE_TRIES, impostor_count());
     bool origin_seen = k != impostor_count();
     if (!origin_seen && BVH_FALLBACK != 0u) return trace_fallback(o, r, hit);
+    if (origin_seen && BVH_FALLBACK != 0u && fan_sees_edge_on(k, o)) return trace_fallback(o, r, hit);
     if (!origin_seen) k = impostor_nearest(o, -1.0, 0u);
     if (k == impostor_count()) return false;
     Fan f;
@@ -192,6 +207,9 @@ bool trace_fan(vec3 o, vec3 r, float s_min, out RayHit hit) {
             f = f_next;
             start = fan_angle_of(f, s_free);
             start_seen = true;
+        } else if (BVH_FALLBACK != 0u) {
+            // No cube sees where the ray went: a surface there would be hidden, and a hit behind it false.
+            return trace_fallback(o, r, hit);
         } else {
             start = hi;
             start_seen = false;

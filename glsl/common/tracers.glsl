@@ -3,7 +3,7 @@
 // With BVH_FALLBACK, the impostor tracers hand the BVH what their cubes cannot answer (docs/TRACERS.md "The BVH
 // fallback"): path segments after a delta event (trace_path_segment: focused light goes where no probe is
 // placed), photons' first segments that no light's own map decides (emitters have none) and, for the fan,
-// origins no probe sees and rays every seeing probe loses behind a silhouette.
+// origins no probe sees or sees only edge-on, and rays that pass behind a silhouette where no other probe sees.
 // (impostor hits need s > s_min, against self-intersection; the BVH's t > 0 is exact enough)
 // `exact` is the BVH (bvh.glsl); `fan` and `yao2010` search the impostors (impostors.glsl). Their parameters are
 // specialization constants too, set by src/passes/photons.rs (TracerSettings). Include after impostors.glsl,

@@ -64,9 +64,10 @@ pub struct TracerSettings {
     /// yao2010: linear search steps per impostor, from min (rays away from the centre) to max (toward it).
     pub yao_min_steps: u32,
     pub yao_max_steps: u32,
-    /// Both: photon segments after a delta event (mirror, glass) go to the BVH, and for the fan also rays whose
-    /// origin no probe sees or that every seeing probe loses behind a silhouette (docs/TRACERS.md "The BVH
-    /// fallback"). Off: the impostors alone, as the poster traces.
+    /// Both: photon segments after a delta event (mirror, glass) and first segments no light map decides go to
+    /// the BVH, and for the fan also rays whose origin no probe sees (or sees only edge-on) and rays that pass
+    /// behind a silhouette where no other probe sees (docs/TRACERS.md "The BVH fallback"). Off: the impostors
+    /// alone, as the poster traces.
     pub bvh_fallback: bool,
 }
 
