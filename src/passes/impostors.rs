@@ -3,7 +3,7 @@
 //! index (RGBA32F). Probes are every point and spot light (its cube is its shadow map and the exact first-hit table of
 //! its photons), then the scene probes (`scene::probes`), cube index = light cubes + probe index.
 
-use crate::scene::gpu::{LightMap, SceneGpu};
+use crate::scene::gpu::{LightMap, SceneGpu, TriangleChunk};
 use crate::vk::{
     begin_rendering, buffer_barrier, image_barrier, vk, Access, Binding, Buffer, Context,
     DescriptorWrites, GpuTimer, GraphicsPipeline, GraphicsPipelineDesc, Image, ImageDesc,
@@ -403,12 +403,19 @@ impl Impostors {
                 image_barrier(ctx, cmd, depth, prev, Access::DepthAttachmentWrite);
                 *depth_used = true;
                 push.face = face as u32;
-                self.draw(cmd, target, depth, &push, scene);
+                // A cube face sees only the chunks in its pyramid; an orthographic map sees them all.
+                let centre = Vec3::from_slice(&push.centre_near[..3]);
+                let sees = |chunk: &TriangleChunk| {
+                    push.ortho == 1
+                        || face_may_see(face, chunk.bounds.min - centre, chunk.bounds.max - centre)
+                };
+                self.draw(cmd, target, depth, &push, scene, sees);
             }
         }
         timer.end(cmd);
     }
 
+    /// Draws the chunks of `scene` that `sees` keeps (consecutive ones as one draw).
     fn draw(
         &self,
         cmd: vk::CommandBuffer,
@@ -416,6 +423,7 @@ impl Impostors {
         depth: &Image,
         push: &Push,
         scene: &SceneGpu,
+        sees: impl Fn(&TriangleChunk) -> bool,
     ) {
         let extent = vk::Extent2D {
             width: depth.desc.width,
@@ -441,9 +449,110 @@ impl Impostors {
             );
             device.cmd_bind_vertex_buffers(cmd, 0, &[scene.vertices.raw], &[0]);
             device.cmd_bind_index_buffer(cmd, scene.indices.raw, 0, vk::IndexType::UINT32);
-            let index_count: u32 = scene.draws.iter().map(|d| d.index_count).sum();
-            device.cmd_draw_indexed(cmd, index_count, 1, 0, 0, 0);
+            let mut run: Option<(u32, u32)> = None;
+            for chunk in scene.chunks.iter().filter(|c| sees(c)) {
+                run = match run {
+                    Some((first, count)) if first + count == chunk.first_index => {
+                        Some((first, count + chunk.index_count))
+                    }
+                    Some((first, count)) => {
+                        device.cmd_draw_indexed(cmd, count, 1, first, 0, 0);
+                        Some((chunk.first_index, chunk.index_count))
+                    }
+                    None => Some((chunk.first_index, chunk.index_count)),
+                };
+            }
+            if let Some((first, count)) = run {
+                device.cmd_draw_indexed(cmd, count, 1, first, 0, 0);
+            }
             device.cmd_end_rendering(cmd);
+        }
+    }
+}
+
+/// Whether cube face `face` (+x, -x, +y, -y, +z, -z, as cube_face_of in distance_map.glsl) may see part of the box
+/// `lo`..`hi` (relative to the cube's centre): its pyramid holds the points whose coordinate along the face's axis
+/// is at least the absolute value of the other two, so a box whose farthest reach along the axis falls short of
+/// its nearest approach to the axis in either other coordinate is outside (a conservative test).
+fn face_may_see(face: usize, lo: Vec3, hi: Vec3) -> bool {
+    let axis = face / 2;
+    let reach = if face.is_multiple_of(2) {
+        hi[axis]
+    } else {
+        -lo[axis]
+    };
+    let nearest = |j: usize| {
+        if lo[j] <= 0.0 && hi[j] >= 0.0 {
+            0.0
+        } else {
+            lo[j].abs().min(hi[j].abs())
+        }
+    };
+    (0..3).filter(|&j| j != axis).all(|j| reach >= nearest(j))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_face_sees_the_boxes_in_its_pyramid_and_not_those_behind_or_beside() {
+        let unit = |c: Vec3| (c - Vec3::splat(0.1), c + Vec3::splat(0.1));
+        for face in 0..6usize {
+            let axis = face / 2;
+            let sign = if face.is_multiple_of(2) { 1.0 } else { -1.0 };
+            let mut ahead = Vec3::ZERO;
+            ahead[axis] = 2.0 * sign;
+            let (lo, hi) = unit(ahead);
+            assert!(face_may_see(face, lo, hi), "face {face} sees the box ahead");
+            let (lo, hi) = unit(-ahead);
+            assert!(
+                !face_may_see(face, lo, hi),
+                "face {face} does not see the box behind"
+            );
+            let mut beside = Vec3::ZERO;
+            beside[(axis + 1) % 3] = 2.0;
+            let (lo, hi) = unit(beside + 0.5 * ahead);
+            assert!(
+                !face_may_see(face, lo, hi),
+                "face {face} does not see a box beside it"
+            );
+            // A box around the centre is seen by every face.
+            assert!(face_may_see(face, Vec3::splat(-1.0), Vec3::splat(1.0)));
+        }
+        // Brute force: a box holding a point of the face's pyramid is never culled.
+        let mut rng = 1u64;
+        let mut next = || {
+            rng = rng
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((rng >> 33) as f32 / (1u64 << 31) as f32) * 4.0 - 2.0
+        };
+        for _ in 0..2000 {
+            let p = Vec3::new(next(), next(), next());
+            let a = p.abs();
+            let face = if a.x >= a.y && a.x >= a.z {
+                if p.x >= 0.0 {
+                    0
+                } else {
+                    1
+                }
+            } else if a.y >= a.z {
+                if p.y >= 0.0 {
+                    2
+                } else {
+                    3
+                }
+            } else if p.z >= 0.0 {
+                4
+            } else {
+                5
+            };
+            let extent = Vec3::new(next().abs(), next().abs(), next().abs()) * 0.25;
+            assert!(
+                face_may_see(face, p - extent, p + extent),
+                "{p:?} in face {face}"
+            );
         }
     }
 }

@@ -7,6 +7,7 @@ use super::texture_arrays::TextureArrays;
 use super::{LightKind, Scene, TextureRef};
 use crate::vk::{vk, Binding, Buffer, Context, DescriptorWrites, Image, ImageDesc, Sampler};
 use anyhow::Result;
+use glam::Vec3;
 use std::sync::Arc;
 
 #[repr(C)]
@@ -47,12 +48,12 @@ pub struct DrawRange {
 pub enum LightMap {
     Cube {
         index: u32,
-        centre: glam::Vec3,
+        centre: Vec3,
     },
     Ortho {
         index: u32,
-        dir: glam::Vec3,
-        centre: glam::Vec3,
+        dir: Vec3,
+        centre: Vec3,
         half_size: f32,
     },
 }
@@ -76,6 +77,8 @@ pub struct SceneGpu {
     pub emitter_light_count: u32,
     pub light_maps: Vec<LightMap>,
     pub draws: Vec<DrawRange>,
+    /// The triangles in spatially compact runs with their boxes (distance maps cull them per cube face).
+    pub chunks: Vec<TriangleChunk>,
     pub textures: Vec<Image>,
     /// One sampler per texture (glTF sampler state), parallel to `textures`.
     pub samplers: Vec<Sampler>,
@@ -124,15 +127,68 @@ fn sampler_for(ctx: &Arc<Context>, name: &str, desc: &super::SamplerDesc) -> Res
 }
 
 /// The scene's triangles grouped by material, in the order of [`SceneGpu::indices`]: one draw per material keeps
-/// texture indices dynamically uniform. BVH hits name triangles by their position in this list.
+/// texture indices dynamically uniform. Within a material they follow the Morton order of their centroids, so
+/// that runs of them are compact in space ([`SceneGpu::chunks`]). BVH hits name triangles by their position in
+/// this list.
 pub fn triangles_by_material(scene: &Scene) -> Vec<[u32; 3]> {
     let mut triangles: Vec<[u32; 3]> = scene
         .indices
         .chunks_exact(3)
         .map(|t| [t[0], t[1], t[2]])
         .collect();
-    triangles.sort_by_key(|t| scene.vertices[t[0] as usize].material);
+    let size = (scene.bounds.max - scene.bounds.min).max(Vec3::splat(1e-30));
+    triangles.sort_by_cached_key(|t| {
+        let centroid = t
+            .iter()
+            .map(|&v| Vec3::from(scene.vertices[v as usize].position))
+            .sum::<Vec3>()
+            / 3.0;
+        let unit = ((centroid - scene.bounds.min) / size).clamp(Vec3::ZERO, Vec3::ONE);
+        (scene.vertices[t[0] as usize].material, morton(unit))
+    });
     triangles
+}
+
+/// The 30-bit Morton code of a point of the unit cube (10 bits per axis, interleaved).
+fn morton(unit: Vec3) -> u32 {
+    let spread = |x: f32| {
+        let mut v = (x * 1023.0) as u32;
+        v = (v | (v << 16)) & 0x030000ff;
+        v = (v | (v << 8)) & 0x0300f00f;
+        v = (v | (v << 4)) & 0x030c30c3;
+        (v | (v << 2)) & 0x09249249
+    };
+    spread(unit.x) | (spread(unit.y) << 1) | (spread(unit.z) << 2)
+}
+
+/// Triangles of [`SceneGpu::chunks`] at most.
+const CHUNK_TRIANGLES: usize = 256;
+
+/// A run of consecutive triangles of [`SceneGpu::indices`] and the box around them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TriangleChunk {
+    pub first_index: u32,
+    pub index_count: u32,
+    pub bounds: super::Bounds,
+}
+
+/// The triangles in runs of [`CHUNK_TRIANGLES`], for draws that skip what a view cannot see.
+fn triangle_chunks(scene: &Scene, triangles: &[[u32; 3]]) -> Vec<TriangleChunk> {
+    triangles
+        .chunks(CHUNK_TRIANGLES)
+        .enumerate()
+        .map(|(i, run)| {
+            let mut bounds = super::Bounds::empty();
+            for &v in run.iter().flatten() {
+                bounds.grow(Vec3::from(scene.vertices[v as usize].position));
+            }
+            TriangleChunk {
+                first_index: (i * CHUNK_TRIANGLES * 3) as u32,
+                index_count: run.len() as u32 * 3,
+                bounds,
+            }
+        })
+        .collect()
 }
 
 impl SceneGpu {
@@ -367,6 +423,7 @@ impl SceneGpu {
                 .collect(),
             light_maps,
             draws,
+            chunks: triangle_chunks(scene, &triangles),
             textures,
             samplers,
             texture_arrays,
@@ -400,7 +457,7 @@ impl SceneGpu {
     }
 
     /// Centres of the light cubes, in cube order (point and spot lights as they come).
-    pub fn light_cube_centres(&self) -> Vec<glam::Vec3> {
+    pub fn light_cube_centres(&self) -> Vec<Vec3> {
         self.light_maps
             .iter()
             .filter_map(|m| match *m {
