@@ -689,33 +689,44 @@ fn lgv_and_splat_agree_with_the_path_tracer_in_a_closed_box() {
     }
 }
 
+/// `scene` rendered with `settings` on a validated device (no message, finite), and the path tracer's image of
+/// it at the same size with `spp` samples (depth 12, as `photongi reference`).
+fn rendered_and_path_traced(
+    scene: &Scene,
+    camera: &scene::Camera,
+    settings: &FrameSettings,
+    spp: u32,
+) -> (photongi::output::Image, photongi::output::Image) {
+    let ctx = context();
+    let image = Renderer::new(&ctx, scene, settings)
+        .unwrap()
+        .render(camera)
+        .unwrap()
+        .image;
+    assert_no_validation_messages(&ctx);
+    assert_finite(&image);
+    let trace = PathTraceSettings {
+        spp,
+        max_depth: 12,
+        seed: 1,
+    };
+    let reference = path_trace(scene, camera, (settings.width, settings.height), trace);
+    (image, reference)
+}
+
 /// An interior lit through an opening (tests/data/scenes/WindowRoom: a sun through a window, nothing else):
 /// the density LGV's indirect light against the path tracer's, within 10% in mean luminance.
 #[test]
 fn the_density_lgv_lights_a_room_through_its_window_as_the_path_tracer_does() {
     let scene = scene::load(&shared("scenes/WindowRoom/WindowRoom.gltf")).unwrap();
     let camera = scene::choose_camera(&scene.cameras, &Default::default(), &scene.bounds).unwrap();
-    let (w, h) = (64, 64);
-    let ctx = context();
     let settings = FrameSettings {
-        width: w,
-        height: h,
+        width: 64,
+        height: 64,
         shadow_resolution: 256,
         ..FrameSettings::default()
     };
-    let image = Renderer::new(&ctx, &scene, &settings)
-        .unwrap()
-        .render(&camera)
-        .unwrap()
-        .image;
-    assert_no_validation_messages(&ctx);
-    assert_finite(&image);
-    let settings = PathTraceSettings {
-        spp: 256,
-        max_depth: 12,
-        seed: 1,
-    };
-    let reference = path_trace(&scene, &camera, (w, h), settings);
+    let (image, reference) = rendered_and_path_traced(&scene, &camera, &settings, 256);
     // Measured: indirect ratio 1.061, relMSE 0.0069; full image 1.006, 0.022 (most of it the path tracer's noise).
     for (layer, max_ratio_error, max_rel_mse) in [("indirect", 0.1, 0.02), ("", 0.05, 0.03)] {
         let m =
@@ -750,22 +761,8 @@ fn the_default_render_lights_a_sunlit_level_as_the_path_tracer_does() {
         .lights
         .push(scene::parse_sun("-0.3,-1,-0.2:3").unwrap());
     let camera = scene::choose_camera(&scene.cameras, &Default::default(), &scene.bounds).unwrap();
-    let (w, h) = (64, 64);
-    let ctx = context();
-    let settings = photongi::scene::analysis::Quality::Interactive.settings(w, h);
-    let image = Renderer::new(&ctx, &scene, &settings)
-        .unwrap()
-        .render(&camera)
-        .unwrap()
-        .image;
-    assert_no_validation_messages(&ctx);
-    assert_finite(&image);
-    let settings = PathTraceSettings {
-        spp: 128,
-        max_depth: 12,
-        seed: 1,
-    };
-    let reference = path_trace(&scene, &camera, (w, h), settings);
+    let settings = photongi::scene::analysis::Quality::Interactive.settings(64, 64);
+    let (image, reference) = rendered_and_path_traced(&scene, &camera, &settings, 128);
     let m = photongi::metrics::compare(
         &image.rgb("indirect").unwrap(),
         &reference.rgb("indirect").unwrap(),

@@ -45,9 +45,7 @@ fn check(scene: &Scene) {
             .unwrap()
             .photons;
         let accuracy = hit_accuracy(&ctx, &gpu, &segments(&photons), tolerance).unwrap();
-        // Per segment the impostors traced, not the BVH fallback.
-        let per_segment =
-            photons.fetches as f64 / (photons.segments - photons.fallback_segments) as f64;
+        let per_segment = photons.fetches_per_impostor_segment();
         eprintln!(
             "{}: {}: {accuracy:?}, {per_segment:.1} fetches per segment",
             scene.source,

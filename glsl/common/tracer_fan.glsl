@@ -100,8 +100,7 @@ bool trace_fan(vec3 o, vec3 r, float s_min, out RayHit hit) {
     hit = RayHit(0.0, 0.0, 0.0, BVH_MISS);
     uint k = impostor_nearest_seeing(o, r, FAN_PROBE_TRIES, impostor_count());
     bool origin_seen = k != impostor_count();
-    if (!origin_seen && BVH_FALLBACK != 0u) return trace_fallback(o, r, hit);
-    if (origin_seen && BVH_FALLBACK != 0u && fan_sees_edge_on(k, o)) return trace_fallback(o, r, hit);
+    if (BVH_FALLBACK != 0u && (!origin_seen || fan_sees_edge_on(k, o))) return trace_fallback(o, r, hit);
     if (!origin_seen) k = impostor_nearest(o, -1.0, 0u);
     if (k == impostor_count()) return false;
     Fan f;

@@ -320,6 +320,11 @@ pub struct PhotonReadback {
 }
 
 impl PhotonReadback {
+    /// Impostor texels fetched per segment the impostors traced (not the BVH fallback's).
+    pub fn fetches_per_impostor_segment(&self) -> f64 {
+        self.fetches as f64 / (self.segments - self.fallback_segments).max(1) as f64
+    }
+
     /// Each photon's hits, in path order.
     pub fn paths(&self) -> impl Iterator<Item = &[PhotonRecord]> {
         self.records

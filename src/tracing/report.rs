@@ -57,8 +57,7 @@ pub fn measure(
         trace_ms: ms("photons"),
         segments: photons.segments,
         fallback_share: photons.fallback_segments as f64 / photons.segments.max(1) as f64,
-        fetches_per_segment: photons.fetches as f64
-            / (photons.segments - photons.fallback_segments).max(1) as f64,
+        fetches_per_segment: photons.fetches_per_impostor_segment(),
         accuracy,
     };
     Ok((report, photons))
