@@ -1,6 +1,7 @@
 #version 460
 #extension GL_GOOGLE_include_directive : require
-// Composite: the final radiance and the AOVs, packed per pixel for one readback copy.
+// Composite: the final radiance and the AOVs, packed per pixel for one readback copy; each sub-pixel sample adds
+// its share (a box filter over the pixel).
 // radiance = emission + direct + indirect + caustics; indirect and caustics are the diffuse albedo / pi times an
 // irradiance: for indirect, the LGV's at the pixel's surface (lgv_lookup.glsl: the density LGV's, or the
 // propagated one's) or a screen-space one (the splatting baseline); for caustics a screen-space one; mirrors
@@ -24,7 +25,7 @@ struct Pixel {
     vec4 albedo;
     vec4 normal_depth;
 };
-layout(std430, binding = 4) writeonly buffer Out { Pixel pixels[]; };
+layout(std430, binding = 4) buffer Out { Pixel pixels[]; };
 layout(std430, binding = 5) readonly buffer LgvCells { vec4 lgv_cells[]; };
 layout(std430, binding = 6) readonly buffer Materials { Material materials[]; };
 layout(binding = 7, rgba32f) uniform readonly image2D gb_emission_material;
@@ -44,6 +45,8 @@ layout(push_constant) uniform Push {
     vec4 eye;
     uint sources;
     uint lgv_mode;  // LGV_* (lgv_modes.glsl) when FROM_LGV
+    float weight;   // this sub-pixel sample's share of the pixel (box filter: 1 / samples)
+    uint accumulate;  // 1: add to what the previous samples left
 } pc;
 
 #include "lgv_lookup.glsl"
@@ -76,5 +79,18 @@ void main() {
     o.caustics = vec4(caustics, 1.0);
     o.albedo = hit ? vec4(bm.rgb, 1.0) : vec4(0.0);
     o.normal_depth = hit ? vec4(nr.xyz, pd.w) : vec4(0.0);
-    pixels[pixel.y * size.x + pixel.x] = o;
+    uint i = pixel.y * size.x + pixel.x;
+    Pixel sum;
+    if (pc.accumulate != 0u) {
+        sum = pixels[i];
+    } else {
+        sum = Pixel(vec4(0.0), vec4(0.0), vec4(0.0), vec4(0.0), vec4(0.0), vec4(0.0));
+    }
+    sum.radiance += pc.weight * o.radiance;
+    sum.direct += pc.weight * o.direct;
+    sum.indirect += pc.weight * o.indirect;
+    sum.caustics += pc.weight * o.caustics;
+    sum.albedo += pc.weight * o.albedo;
+    sum.normal_depth += pc.weight * o.normal_depth;
+    pixels[i] = sum;
 }

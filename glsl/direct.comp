@@ -29,6 +29,8 @@ layout(push_constant) uniform Push {
     vec4 eye;            // w: ray offset off surfaces (scene radius x 1e-5)
     uint light_count;
     uint emitter_light_count;
+    uint emitter_first;  // this sub-pixel sample's set of emitter lights
+    uint shadow_rays;    // 1: punctual lights' shadows from BVH rays, 0: from their distance maps
 } pc;
 
 #include "direct_light.glsl"
@@ -49,6 +51,7 @@ void main() {
     vec3 p = pd.xyz;
     vec3 n = nr.xyz;
     vec3 v = normalize(pc.eye.xyz - p);
-    vec3 radiance = em.rgb + direct_light(s, p, n, v, pc.light_count, pc.emitter_light_count, pc.eye.w);
+    vec3 radiance = em.rgb + direct_light(s, p, n, v, pc.light_count, pc.emitter_first, pc.emitter_light_count, pc.eye.w,
+                                           pc.shadow_rays != 0u);
     imageStore(out_direct, pixel, vec4(radiance, 1.0));
 }

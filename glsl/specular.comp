@@ -44,6 +44,8 @@ layout(push_constant) uniform Push {
     uint emitter_light_count;
     uint lgv_mode;  // LGV_* (lgv_modes.glsl), 0: no LGV
     float scene_radius;
+    uint emitter_first;  // this sub-pixel sample's set of emitter lights
+    uint shadow_rays;    // 1: punctual lights' shadows from BVH rays, 0: from their distance maps
 } pc;
 
 const uint MAX_DELTA_VERTICES = 6u;
@@ -88,7 +90,8 @@ vec3 radiance_along(vec3 o, vec3 d) {
         if (dot(reflect_weight + transmit_weight, vec3(1.0)) < 1.5) {
             // Mostly not delta: shade here.
             vec3 shaded = front ? emission_at(rh.triangle, rh.u, rh.v) : vec3(0.0);
-            shaded += direct_light(s, h.p, n, v, pc.light_count, pc.emitter_light_count, pc.eye_eps.w);
+            shaded += direct_light(s, h.p, n, v, pc.light_count, pc.emitter_first, pc.emitter_light_count, pc.eye_eps.w,
+                                   pc.shadow_rays != 0u);
             if (pc.lgv_mode != 0u) shaded += lgv_indirect(pc.grid, pc.lgv_mode, s, h.p, n, v);
             return throughput * shaded;
         }

@@ -124,15 +124,30 @@ impl Default for GiSettings {
     }
 }
 
+/// How the direct light finds what shadows a punctual light.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ShadowTest {
+    /// A BVH ray per light, pixel and sample: exact hard shadows, as the references have them.
+    Rays,
+    /// The light's distance map (a cube, or an orthographic map for a sun) with 2x2 percentage-closer filtering.
+    Maps,
+}
+
 /// Settings of a frame that decide GPU resources.
 #[derive(Clone, Debug)]
 pub struct FrameSettings {
     pub width: u32,
     pub height: u32,
-    /// Texels per side of each light's shadow cube-map face (directional maps get twice as many).
+    /// Texels per side of each light's shadow cube-map face (directional maps get twice as many), with
+    /// [`ShadowTest::Maps`].
     pub shadow_resolution: u32,
+    pub shadows: ShadowTest,
     /// `None`: direct light only.
     pub gi: Option<GiSettings>,
+    /// Sub-pixel samples of the screen passes (a square: [`sub_pixel_offsets`]), box-filtered as the references
+    /// are; photons and grids are made once and shared by all. 1 here (each pixel shaded at its centre); the
+    /// presets choose more ([`crate::scene::analysis::Quality`]).
+    pub samples_per_pixel: u32,
 }
 
 impl Default for FrameSettings {
@@ -141,9 +156,63 @@ impl Default for FrameSettings {
             width: 512,
             height: 512,
             shadow_resolution: 512,
+            shadows: ShadowTest::Rays,
             gi: Some(GiSettings::default()),
+            samples_per_pixel: 1,
         }
     }
+}
+
+impl FrameSettings {
+    /// Texels per side of the lights' shadow maps: none to speak of with shadow rays (the maps are still bound,
+    /// never read).
+    pub fn shadow_map_resolution(&self) -> u32 {
+        match self.shadows {
+            ShadowTest::Maps => self.shadow_resolution,
+            ShadowTest::Rays => 16,
+        }
+    }
+}
+
+/// Most sub-pixel samples a frame takes (16 x 16).
+pub const MAX_SAMPLES_PER_PIXEL: u32 = 256;
+
+/// Where in the pixel each of `samples` sub-pixel samples falls, as offsets from its centre in pixels (within
+/// +-0.5): multi-jittered sampling (Chiu, Shirley and Wang 1994, shuffled as Kensler 2013 does): k^2 samples,
+/// one in each cell of a k x k grid over the pixel, and at the same time each at its own one of k^2 evenly spaced
+/// columns and rows, so an edge's coverage is measured to 1 / k^2 of a pixel whatever its direction. One sample
+/// is the centre. The same pattern every frame (a fixed shuffle), so still images stay bit-identical. An error
+/// unless `samples` is a square from 1 to [`MAX_SAMPLES_PER_PIXEL`].
+pub fn sub_pixel_offsets(samples: u32) -> Result<Vec<glam::Vec2>> {
+    let k = (samples as f64).sqrt().round() as usize;
+    if samples == 0 || k * k != samples as usize || samples > MAX_SAMPLES_PER_PIXEL {
+        bail!(
+            "samples per pixel must be a square from 1 to {MAX_SAMPLES_PER_PIXEL} (1, 4, 9, 16, ...), not {samples}"
+        );
+    }
+    // Cell (i, j) (column i, row j) starts with x in sub-column j of column i and y in sub-row i of row j: the
+    // canonical arrangement, every sub-column and sub-row used once.
+    let mut x: Vec<Vec<usize>> = (0..k)
+        .map(|i| (0..k).map(|j| i * k + j).collect())
+        .collect();
+    let mut y: Vec<Vec<usize>> = (0..k)
+        .map(|j| (0..k).map(|i| j * k + i).collect())
+        .collect();
+    // Shuffling the x's among the cells of a column (and the y's among those of a row) keeps both properties.
+    let mut random = crate::random::SplitMix64(0x5eed_0fa1_15a3);
+    for column in x.iter_mut().chain(y.iter_mut()) {
+        for a in (1..k).rev() {
+            let b = (random.next_u64() % (a as u64 + 1)) as usize;
+            column.swap(a, b);
+        }
+    }
+    let n = samples as f32;
+    Ok((0..k * k)
+        .map(|c| {
+            let (i, j) = (c % k, c / k);
+            glam::Vec2::new(x[i][j] as f32 + 0.5, y[j][i] as f32 + 0.5) / n - glam::Vec2::splat(0.5)
+        })
+        .collect())
 }
 
 pub struct FrameResult {
@@ -197,7 +266,7 @@ pub fn frame_bytes(scene: &Scene, settings: &FrameSettings, binding_bytes: u64) 
         photons + impostors + screen + lgv
     });
     pixels * BYTES_PER_PIXEL
-        + maps_bytes(settings.shadow_resolution, cubes, orthos)
+        + maps_bytes(settings.shadow_map_resolution(), cubes, orthos)
         + scene_bytes
         + gi_bytes
 }
@@ -241,6 +310,9 @@ pub struct Renderer {
     direct: Direct,
     composite: Composite,
     timer: GpuTimer,
+    /// [`sub_pixel_offsets`] of the frame's samples.
+    samples: Vec<glam::Vec2>,
+    shadow_test: ShadowTest,
 }
 
 impl Renderer {
@@ -249,12 +321,13 @@ impl Renderer {
         for (what, v) in [
             ("width", settings.width),
             ("height", settings.height),
-            ("shadow resolution", settings.shadow_resolution * 2),
+            ("shadow resolution", settings.shadow_map_resolution() * 2),
         ] {
             if v == 0 || v > limit {
                 bail!("{what} {v} is outside what the device supports (1..={limit})");
             }
         }
+        let samples = sub_pixel_offsets(settings.samples_per_pixel)?;
         let needed = frame_bytes(scene, settings, ctx.limits.max_storage_buffer_range as u64);
         let available = ctx.device_local_bytes();
         if needed > available {
@@ -262,13 +335,13 @@ impl Renderer {
                 "{}x{} with {} shadow texels needs about {:.1} GiB of GPU memory; '{}' has {:.1} GiB",
                 settings.width,
                 settings.height,
-                settings.shadow_resolution,
+                settings.shadow_map_resolution(),
                 needed as f64 / (1u64 << 30) as f64,
                 ctx.info.name,
                 available as f64 / (1u64 << 30) as f64
             );
         }
-        let gpu = SceneGpu::upload(ctx, scene)?;
+        let gpu = SceneGpu::upload_for_samples(ctx, scene, settings.samples_per_pixel)?;
         let gi = match &settings.gi {
             Some(gi) => {
                 let p = &gi.probes;
@@ -317,7 +390,9 @@ impl Renderer {
                     .transpose()?;
                 let specular = caustic_passes
                     .then(|| {
-                        Specular::new(ctx, settings.width, settings.height, &gi.photons.tracing)
+                        let (w, h) = (settings.width, settings.height);
+                        let rays = settings.shadows == ShadowTest::Rays;
+                        Specular::new(ctx, w, h, &gi.photons.tracing, rays)
                     })
                     .transpose()?;
                 Some(Gi {
@@ -330,16 +405,25 @@ impl Renderer {
             }
             None => None,
         };
-        // Photons and their gatherers are timed once per batch (the timer adds them up).
-        let timer = GpuTimer::new(ctx, 16 + 3 * gi.as_ref().map_or(0, |g| g.photons.batches()))?;
+        // Photons and their gatherers are timed once per batch, the screen passes once per sample (the timer adds
+        // them up).
+        let batches = gi.as_ref().map_or(0, |g| g.photons.batches());
+        let timer = GpuTimer::new(ctx, 16 + 3 * batches + 4 * (samples.len() as u32 - 1))?;
         Ok(Self {
-            shadows: Impostors::new(ctx, &gpu, &[], settings.shadow_resolution)?
+            shadows: Impostors::new(ctx, &gpu, &[], settings.shadow_map_resolution())?
                 .with_timer_scope("shadow maps"),
             gi,
             gbuffer: GBuffer::new(ctx, settings.width, settings.height)?,
-            direct: Direct::new(ctx, settings.width, settings.height)?,
+            direct: Direct::new(
+                ctx,
+                settings.width,
+                settings.height,
+                settings.shadows == ShadowTest::Rays,
+            )?,
             composite: Composite::new(ctx, settings.width, settings.height)?,
             timer,
+            samples,
+            shadow_test: settings.shadows,
             scene: gpu,
             ctx: ctx.clone(),
         })
@@ -350,7 +434,8 @@ impl Renderer {
         self.gi.as_ref().map(|gi| gi.impostors.cube_count())
     }
 
-    /// Renders one frame from `camera` and reads back its radiance and AOVs.
+    /// Renders one frame from `camera` and reads back its radiance and AOVs: the lights' shadow maps, then per
+    /// sub-pixel sample the screen passes, the first sample's G-buffer also serving the photon gatherers.
     pub fn render(&mut self, camera: &Camera) -> Result<FrameResult> {
         let ctx = self.ctx.clone();
         let Self {
@@ -361,17 +446,23 @@ impl Renderer {
             direct,
             composite,
             timer,
+            samples,
+            shadow_test,
             ..
         } = self;
+        let sample_count = samples.len() as u32;
         ctx.submit_and_wait("frame", |cmd| {
-            shadows.record(cmd, timer, scene);
-            shadows.make_sampled(cmd);
+            match shadow_test {
+                ShadowTest::Maps => {
+                    shadows.record(cmd, timer, scene);
+                    shadows.make_sampled(cmd);
+                }
+                ShadowTest::Rays => shadows.make_sampled_unrendered(cmd),
+            }
             let mut sources = Shading {
                 eye: camera.eye,
                 ..Shading::default()
             };
-            gbuffer.record(cmd, timer, scene, camera);
-            let [position, normal, base_metallic, emission_material] = gbuffer.targets();
             // The splats read positions and normals in fragment shaders, every other pass in compute shaders.
             let splats = matches!(
                 gi,
@@ -380,77 +471,83 @@ impl Renderer {
                     ..
                 })
             );
-            let surface_reader = match splats {
-                true => Access::FragmentRead,
-                false => Access::ComputeRead,
-            };
-            for target in [position, normal] {
-                image_barrier(
-                    &ctx,
-                    cmd,
-                    target,
-                    Access::ColorAttachmentWrite,
-                    surface_reader,
-                );
-            }
-            if let Some(gi) = gi.as_ref() {
-                gather_photons(&ctx, cmd, timer, scene, gbuffer, gi, camera);
-                sources.lgv = gi.gatherer.lookup();
-                if let Gatherer::Splat(splat) = &gi.gatherer {
-                    sources.indirect_irradiance = Some(&splat.indirect);
-                    sources.caustic_irradiance = Some(&splat.caustic);
+            for (sample, &jitter) in (0..sample_count).zip(samples.iter()) {
+                gbuffer.record(cmd, timer, scene, camera, jitter, sample);
+                let [position, normal, base_metallic, emission_material] = gbuffer.targets();
+                let surface_reader = match splats && sample == 0 {
+                    true => Access::FragmentRead,
+                    false => Access::ComputeRead,
+                };
+                for target in [position, normal] {
+                    image_barrier(
+                        &ctx,
+                        cmd,
+                        target,
+                        Access::ColorAttachmentWrite,
+                        surface_reader,
+                    );
                 }
-                if let Some(sslgv) = &gi.caustics {
-                    sources.caustic_irradiance = Some(&sslgv.irradiance);
+                if let (0, Some(gi)) = (sample, gi.as_ref()) {
+                    gather_photons(&ctx, cmd, timer, scene, gbuffer, gi, camera);
+                    sources.lgv = gi.gatherer.lookup();
+                    if let Gatherer::Splat(splat) = &gi.gatherer {
+                        sources.indirect_irradiance = Some(&splat.indirect);
+                        sources.caustic_irradiance = Some(&splat.caustic);
+                    }
+                    if let Some(sslgv) = &gi.caustics {
+                        sources.caustic_irradiance = Some(&sslgv.irradiance);
+                    }
                 }
-            }
-            for target in [position, normal] {
-                image_barrier(&ctx, cmd, target, surface_reader, Access::ComputeRead);
-            }
-            for target in [base_metallic, emission_material] {
-                image_barrier(
-                    &ctx,
-                    cmd,
-                    target,
-                    Access::ColorAttachmentWrite,
-                    Access::ComputeRead,
-                );
-            }
-            if let Some(Gi {
-                impostors,
-                gatherer,
-                specular: Some(specular),
-                ..
-            }) = gi.as_ref()
-            {
-                specular.record(
-                    cmd,
-                    timer,
-                    scene,
-                    gbuffer,
+                for target in [position, normal] {
+                    image_barrier(&ctx, cmd, target, surface_reader, Access::ComputeRead);
+                }
+                for target in [base_metallic, emission_material] {
+                    image_barrier(
+                        &ctx,
+                        cmd,
+                        target,
+                        Access::ColorAttachmentWrite,
+                        Access::ComputeRead,
+                    );
+                }
+                if let Some(Gi {
                     impostors,
-                    shadows,
-                    gatherer.lookup(),
-                    camera.eye,
-                );
+                    gatherer,
+                    specular: Some(specular),
+                    ..
+                }) = gi.as_ref()
+                {
+                    specular.record(
+                        cmd,
+                        timer,
+                        scene,
+                        gbuffer,
+                        impostors,
+                        shadows,
+                        gatherer.lookup(),
+                        camera.eye,
+                        sample,
+                    );
+                    image_barrier(
+                        &ctx,
+                        cmd,
+                        &specular.radiance,
+                        Access::ComputeWrite,
+                        Access::ComputeRead,
+                    );
+                    sources.specular_radiance = Some(&specular.radiance);
+                }
+                direct.record(cmd, timer, scene, gbuffer, shadows, camera.eye, sample);
                 image_barrier(
                     &ctx,
                     cmd,
-                    &specular.radiance,
+                    &direct.radiance,
                     Access::ComputeWrite,
                     Access::ComputeRead,
                 );
-                sources.specular_radiance = Some(&specular.radiance);
+                let of = (sample, sample_count);
+                composite.record(cmd, timer, scene, gbuffer, &direct.radiance, sources, of);
             }
-            direct.record(cmd, timer, scene, gbuffer, shadows, camera.eye);
-            image_barrier(
-                &ctx,
-                cmd,
-                &direct.radiance,
-                Access::ComputeWrite,
-                Access::ComputeRead,
-            );
-            composite.record(cmd, timer, scene, gbuffer, &direct.radiance, sources);
             Ok(())
         })?;
         Ok(FrameResult {
@@ -540,5 +637,42 @@ fn gather_photons(
             Access::ComputeWrite,
             Access::ComputeRead,
         );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sub_pixel_samples_are_multi_jittered() {
+        assert_eq!(sub_pixel_offsets(1).unwrap(), vec![glam::Vec2::ZERO]);
+        for k in [2usize, 3, 4, 16] {
+            let n = k * k;
+            let samples = sub_pixel_offsets(n as u32).unwrap();
+            assert_eq!(samples.len(), n);
+            // One sample per cell of the k x k grid ...
+            let mut cells = vec![0; n];
+            // ... and per column and row of the n x n one, at its centre.
+            let (mut columns, mut rows) = (vec![0; n], vec![0; n]);
+            for s in &samples {
+                let u = *s + glam::Vec2::splat(0.5);
+                assert!(u.cmpgt(glam::Vec2::ZERO).all() && u.cmplt(glam::Vec2::ONE).all());
+                cells[(u.y * k as f32) as usize * k + (u.x * k as f32) as usize] += 1;
+                let (x, y) = (u.x * n as f32 - 0.5, u.y * n as f32 - 0.5);
+                assert!((x - x.round()).abs() < 1e-3 && (y - y.round()).abs() < 1e-3);
+                columns[x.round() as usize] += 1;
+                rows[y.round() as usize] += 1;
+            }
+            assert!(cells.iter().chain(&columns).chain(&rows).all(|&c| c == 1));
+            assert_eq!(
+                samples,
+                sub_pixel_offsets(n as u32).unwrap(),
+                "a fixed pattern"
+            );
+        }
+        for bad in [0, 2, 8, 17, 1024] {
+            assert!(sub_pixel_offsets(bad).is_err(), "{bad} samples");
+        }
     }
 }

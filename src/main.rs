@@ -3,7 +3,7 @@
 use anyhow::{bail, Context as _, Result};
 use clap::{Args, CommandFactory, Parser, Subcommand};
 use glam::Vec3;
-use photongi::frame::{FrameSettings, Gather, GiSettings, ProbePlan, Renderer};
+use photongi::frame::{FrameSettings, Gather, GiSettings, ProbePlan, Renderer, ShadowTest};
 use photongi::passes::impostors::Impostors;
 use photongi::passes::lgv::LgvSettings;
 use photongi::passes::pathtrace::{Integrator, PathTraceSettings, PathTracer};
@@ -69,6 +69,12 @@ struct BenchArgs {
     sizes: Vec<(u32, u32)>,
     #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(16..=8192))]
     shadow_res: u32,
+    /// What shadows the punctual lights, as `render --shadows`.
+    #[arg(long, value_enum, default_value = "rays")]
+    shadows: ShadowTest,
+    /// Sub-pixel samples of the screen passes (a square), as `render --aa` [default: the interactive preset's].
+    #[arg(long, value_parser = parse_samples_per_pixel)]
+    aa: Option<u32>,
     /// Swept: photon counts.
     #[arg(long, value_delimiter = ',', default_value = "16384,65536", value_parser = clap::value_parser!(u32).range(1..))]
     photons: Vec<u32>,
@@ -319,14 +325,23 @@ struct RenderArgs {
     /// Presets of photons, grids, impostors, probes and shadow maps; the options below override them.
     #[arg(long, value_enum, default_value = "interactive")]
     quality: Quality,
-    /// Texels per side of each light's shadow cube-map face (directional maps get twice as many) [preset: 256,
-    /// 512, 1024].
+    /// What shadows the punctual lights' direct light: `rays` (a BVH ray per light and sample: exact) or `maps`
+    /// (their distance maps, 2x2 PCF).
+    #[arg(long, value_enum, default_value = "rays")]
+    shadows: ShadowTest,
+    /// Texels per side of each light's shadow cube-map face (directional maps get twice as many), with
+    /// `--shadows maps` [preset: 256, 512, 1024].
     #[arg(long, value_parser = clap::value_parser!(u32).range(16..=8192))]
     shadow_res: Option<u32>,
     /// Texels per side of each impostor cube face the photon tracers search (lights' and scene probes')
     /// [preset: 64, 128, 256].
     #[arg(long, value_parser = clap::value_parser!(u32).range(16..=4096))]
     impostor_res: Option<u32>,
+    /// Sub-pixel samples of the screen passes (G-buffer, direct, specular, composite), a square (1, 4, 9, 16,
+    /// ...) of stratified jittered samples box-filtered as the references are; photons and grids are shared by
+    /// all [preset: 1, 4, 16].
+    #[arg(long, value_parser = parse_samples_per_pixel)]
+    aa: Option<u32>,
     /// Write per-pass GPU milliseconds as JSON.
     #[arg(long)]
     timings_json: Option<PathBuf>,
@@ -424,6 +439,8 @@ impl RenderArgs {
         let gi = preset.gi.clone().unwrap_or_default();
         FrameSettings {
             shadow_resolution: self.shadow_res.unwrap_or(preset.shadow_resolution),
+            shadows: self.shadows,
+            samples_per_pixel: self.aa.unwrap_or(preset.samples_per_pixel),
             gi: gather.map(|gather| GiSettings {
                 gather,
                 splat_radius: self.splat_radius,
@@ -550,6 +567,15 @@ fn parse_exposure(s: &str) -> Result<f32, String> {
 }
 
 /// Radii and tolerances.
+fn parse_samples_per_pixel(s: &str) -> Result<u32, String> {
+    let n: u32 = s
+        .parse()
+        .map_err(|_| format!("'{s}' is not a whole number"))?;
+    photongi::frame::sub_pixel_offsets(n)
+        .map(|_| n)
+        .map_err(|e| e.to_string())
+}
+
 fn parse_positive(s: &str) -> Result<f32, String> {
     let max = MAX_COORDINATE as f64;
     number(
@@ -839,6 +865,7 @@ fn compare(args: &CompareArgs) -> Result<()> {
     }
     let metrics = photongi::metrics::compare(&ours, &theirs)?;
     let flip = photongi::metrics::flip_ldr(&ours, &theirs, image.width, image.height)?;
+    let edges = photongi::metrics::edge_split(&ours, &theirs, image.width);
     let json = serde_json::json!({
         "image": args.image.display().to_string(),
         "reference": args.reference.display().to_string(),
@@ -849,6 +876,7 @@ fn compare(args: &CompareArgs) -> Result<()> {
         "height": image.height,
         "rel_mse_eps": photongi::metrics::REL_MSE_EPS,
         "metrics": metrics,
+        "edges": edges,
         "flip_mean": flip,
         "flip_variant": photongi::metrics::FLIP_VARIANT,
     });
@@ -957,6 +985,12 @@ fn bench(args: &BenchArgs) -> Result<()> {
                 width,
                 height,
                 shadow_resolution: args.shadow_res,
+                shadows: args.shadows,
+                samples_per_pixel: args.aa.unwrap_or(
+                    Quality::Interactive
+                        .settings(width, height)
+                        .samples_per_pixel,
+                ),
                 ..FrameSettings::default()
             };
             runs.extend(bench(

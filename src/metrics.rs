@@ -146,6 +146,64 @@ pub fn region_mean(rgb: &[[f32; 3]], width: u32, x0: u32, y0: u32, x1: u32, y1: 
 }
 
 /// Squared error relative to the squared reference, the per-sample term of relMSE.
+/// A reference pixel is on an edge (a silhouette, a crease, a shadow boundary) where its luminance and a
+/// 4-neighbour's differ by more than this share of the brighter one.
+pub const EDGE_CONTRAST: f64 = 0.2;
+
+/// relMSE split between the reference's edge pixels ([`EDGE_CONTRAST`], luminance above [`REL_MSE_EPS`]'s
+/// square root so that noise in the dark does not count) and the rest.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct EdgeSplit {
+    /// Share of the pixels on edges.
+    pub edge_share: f64,
+    /// Mean relMSE (as [`rel_mse`]) over the edge pixels, and over the others.
+    pub edge_rel_mse: f64,
+    pub interior_rel_mse: f64,
+    /// Share of the image's summed relMSE that sits on the edge pixels.
+    pub edge_error_share: f64,
+}
+
+/// [`EdgeSplit`] of `img` against `reference`, both `width` pixels wide.
+pub fn edge_split(img: &[[f32; 3]], reference: &[[f32; 3]], width: u32) -> EdgeSplit {
+    assert_same_size(img, reference);
+    let (w, n) = (width as usize, reference.len());
+    let luminance: Vec<f64> = reference
+        .iter()
+        .map(|&p| crate::output::luminance(p))
+        .collect();
+    let floor = REL_MSE_EPS.sqrt();
+    let is_edge = |i: usize| {
+        let (x, y) = (i % w, i / w);
+        let neighbours = [
+            (x > 0).then(|| i - 1),
+            (x + 1 < w).then(|| i + 1),
+            (y > 0).then(|| i - w),
+            (i + w < n).then(|| i + w),
+        ];
+        neighbours.into_iter().flatten().any(|j| {
+            let (a, b) = (luminance[i], luminance[j]);
+            a.max(b) > floor && (a - b).abs() > EDGE_CONTRAST * a.max(b)
+        })
+    };
+    let (mut sums, mut counts) = ([0.0f64; 2], [0usize; 2]);
+    for (i, (p, q)) in img.iter().zip(reference).enumerate() {
+        let e: f64 = (0..3)
+            .map(|c| rel_se(p[c] as f64, q[c] as f64, REL_MSE_EPS))
+            .sum::<f64>()
+            / 3.0;
+        let k = is_edge(i) as usize;
+        sums[k] += e;
+        counts[k] += 1;
+    }
+    let mean = |k: usize| sums[k] / counts[k].max(1) as f64;
+    EdgeSplit {
+        edge_share: counts[1] as f64 / n.max(1) as f64,
+        edge_rel_mse: mean(1),
+        interior_rel_mse: mean(0),
+        edge_error_share: sums[1] / (sums[0] + sums[1]).max(f64::MIN_POSITIVE),
+    }
+}
+
 fn rel_se(x: f64, y: f64, eps: f64) -> f64 {
     (x - y).powi(2) / (y * y + eps)
 }
@@ -219,6 +277,25 @@ pub fn box_downsample(rgb: &[[f32; 3]], width: u32, factor: u32) -> Vec<[f32; 3]
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn edge_split_finds_a_step_and_weighs_its_error() {
+        // 8 x 4: left half 1, right half 0.1; the image is right except one edge pixel.
+        let reference: Vec<[f32; 3]> = (0..32)
+            .map(|i| [if i % 8 < 4 { 1.0 } else { 0.1 }; 3])
+            .collect();
+        let mut img = reference.clone();
+        img[3] = [0.5; 3];
+        let split = edge_split(&img, &reference, 8);
+        // Columns 3 and 4 of each row are on the step.
+        assert!((split.edge_share - 0.25).abs() < 1e-12, "{split:?}");
+        assert_eq!(split.interior_rel_mse, 0.0);
+        assert!(
+            (split.edge_rel_mse - 0.25 / 1.01 / 8.0).abs() < 1e-12,
+            "{split:?}"
+        );
+        assert_eq!(split.edge_error_share, 1.0);
+    }
 
     #[test]
     fn flip_is_zero_for_equal_images_and_grows_with_the_difference() {

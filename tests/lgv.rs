@@ -394,6 +394,7 @@ fn small_frame(batch: Option<u32>, gather: Gather) -> FrameSettings {
             caustic_passes: Some(true),
             ..gi
         }),
+        ..FrameSettings::default()
     }
 }
 

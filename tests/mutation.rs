@@ -987,6 +987,8 @@ fn tiny_settings(gather: Gather) -> FrameSettings {
             gather,
             ..GiSettings::default()
         }),
+        samples_per_pixel: 4,
+        ..FrameSettings::default()
     }
 }
 
@@ -1018,6 +1020,7 @@ fn prepare(mut scene: Scene) -> anyhow::Result<(Scene, Camera)> {
         &scene.materials,
         radius,
         1e-4 * radius,
+        4,
     );
     scene::probes::refractor_probes(&scene);
     scene::probes::surface_samples(&scene, scene::probes::PLACEMENT_SAMPLES, 1);

@@ -4,6 +4,7 @@
 mod common;
 use common::gpu::{self, at, luminance};
 use glam::Vec3;
+use photongi::frame::{FrameSettings, ShadowTest};
 use photongi::scene::{self, choose_camera, CameraOverride};
 
 #[test]
@@ -93,55 +94,97 @@ fn bevy_cornell_box_with_a_point_light_has_lit_floor_and_box_shadows() {
     assert_eq!(frame.image, again.image, "a second render differs");
 }
 
-/// The direct AOV of a test scene against Mitsuba's direct render (max depth 2) at its size: mean-luminance
-/// ratio within `ratio` of 1 and relMSE below `max_rel_mse`.
+/// The direct AOV of a test scene against Mitsuba's direct render (max depth 2) at its size, with `samples`
+/// sub-pixel samples and `shadows`: mean-luminance ratio within `ratio` of 1 and relMSE below `max_rel_mse`;
+/// returns the relMSE.
 fn direct_against_mitsuba(
     name: &str,
     file: &str,
     camera: CameraOverride,
+    (samples, shadows): (u32, ShadowTest),
     ratio: f64,
     max_rel_mse: f64,
-) {
+) -> f64 {
     let scene = scene::load(&gpu::shared(&format!("scenes/{name}/{file}"))).unwrap();
     let camera = choose_camera(&scene.cameras, &camera, &scene.bounds).unwrap();
     let reference =
         photongi::output::read_exr(gpu::shared(&format!("reference/{name}/direct.exr"))).unwrap();
-    let frame = gpu::render(&scene, &camera, reference.width, reference.height);
+    let settings = FrameSettings {
+        width: reference.width,
+        height: reference.height,
+        samples_per_pixel: samples,
+        shadows,
+        // Direct light alone: its error is the pixel filter's and the shadows'.
+        gi: None,
+        ..FrameSettings::default()
+    };
+    let frame = gpu::render_with(&scene, &camera, &settings);
     let ours = frame.image.rgb("direct").unwrap();
-    let metrics = photongi::metrics::compare(&ours, &reference.rgb("").unwrap()).unwrap();
-    eprintln!("{name} direct vs Mitsuba 3: {metrics:?}");
-    assert!(
-        (metrics.luminance_ratio - 1.0).abs() < ratio,
-        "{name}: mean luminance ratio {}",
-        metrics.luminance_ratio
+    let mut rel_mse = f64::NAN;
+    gpu::assert_image_metrics(
+        &format!("{name}-direct-{samples}spp-{shadows:?}"),
+        &ours,
+        &reference.rgb("").unwrap(),
+        reference.width,
+        |m| {
+            rel_mse = m.rel_mse;
+            if (m.luminance_ratio - 1.0).abs() >= ratio {
+                Err(format!("mean luminance ratio {}", m.luminance_ratio))
+            } else if m.rel_mse >= max_rel_mse {
+                Err(format!("relMSE {} (at most {max_rel_mse})", m.rel_mse))
+            } else {
+                Ok(())
+            }
+        },
     );
-    assert!(
-        metrics.rel_mse < max_rel_mse,
-        "{name}: relMSE {}",
-        metrics.rel_mse
-    );
+    rel_mse
 }
 
+/// Each pixel shaded at its centre misses the box filter's coverage on every edge; 4 multi-jittered samples
+/// (the interactive preset) measured 0.0010 against 0.0076 with one, the goal of issue "pixels filtered like the
+/// reference" being 0.002. With shadow maps (512^2, 2x2 PCF) instead of shadow rays the shadows' boundaries are
+/// off by up to a texel: 0.0018.
 #[test]
-fn direct_light_matches_mitsuba() {
-    direct_against_mitsuba(
-        "CornellBox-Point",
-        "CornellBox-Point.gltf",
-        CameraOverride::default(),
-        0.03,
-        0.05,
-    );
+fn direct_light_matches_mitsuba_and_sub_pixel_samples_filter_its_edges() {
+    let point = |how, max_rel_mse| {
+        direct_against_mitsuba(
+            "CornellBox-Point",
+            "CornellBox-Point.gltf",
+            CameraOverride::default(),
+            how,
+            0.03,
+            max_rel_mse,
+        )
+    };
+    let one = point((1, ShadowTest::Rays), 0.01);
+    let four = point((4, ShadowTest::Rays), 0.0013);
+    assert!(four < 0.2 * one, "4 samples {four} vs 1 sample {one}");
+    let maps = point((4, ShadowTest::Maps), 0.0022);
+    assert!(four < 0.7 * maps, "shadow rays {four} vs shadow maps {maps}");
 }
 
 /// The emissive quad's direct light from its virtual point lights: their number from the emitter's size, their
-/// shadows hard where Mitsuba's are soft (the bound on relMSE is for those penumbrae).
+/// shadows hard where Mitsuba's are soft; each sub-pixel sample sees its own set of them, so 4 samples soften
+/// the penumbrae (measured relMSE 0.0036, against 0.0164 with one sample).
 #[test]
 fn emissive_direct_light_matches_mitsuba() {
-    let camera = CameraOverride {
+    let camera = || CameraOverride {
         eye: Some(glam::Vec3::new(-278.0, 273.0, 800.0)),
         target: Some(glam::Vec3::new(-278.0, 273.0, -280.0)),
         fov_deg: Some(39.3),
         select: None,
     };
-    direct_against_mitsuba("CornellBox-Bevy", "CornellBox.glb", camera, 0.03, 0.03);
+    let bevy = |samples, max_rel_mse| {
+        direct_against_mitsuba(
+            "CornellBox-Bevy",
+            "CornellBox.glb",
+            camera(),
+            samples,
+            0.03,
+            max_rel_mse,
+        )
+    };
+    let one = bevy((1, ShadowTest::Rays), 0.03);
+    let four = bevy((4, ShadowTest::Rays), 0.005);
+    assert!(four < 0.4 * one, "4 samples {four} vs 1 sample {one}");
 }

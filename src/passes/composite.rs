@@ -30,7 +30,8 @@ struct Push {
     eye: [f32; 4],
     sources: u32,
     lgv_mode: u32,
-    _pad: [u32; 2],
+    weight: f32,
+    accumulate: u32,
 }
 
 /// What the composite shades with besides the G-buffer and direct light: the camera position, and where
@@ -113,8 +114,10 @@ impl Composite {
         })
     }
 
-    /// Expects the G-buffer, `direct` and the `sources` readable by compute; ends with the readback buffer
-    /// host-readable.
+    /// Adds sub-pixel sample `sample` of `samples` (each weighing 1 / `samples`: a box filter); after the last,
+    /// copies the pixels for readback. Expects the G-buffer, `direct` and the `sources` readable by compute; ends
+    /// with the readback buffer host-readable after the last sample.
+    #[allow(clippy::too_many_arguments)]
     pub fn record(
         &self,
         cmd: vk::CommandBuffer,
@@ -123,15 +126,27 @@ impl Composite {
         gbuffer: &GBuffer,
         direct: &Image,
         sources: Shading,
+        (sample, samples): (u32, u32),
     ) {
         timer.begin(cmd, "composite");
-        image_barrier(
-            &self.ctx,
-            cmd,
-            &self.no_image,
-            Access::Undefined,
-            Access::ComputeRead,
-        );
+        if sample > 0 {
+            // The previous sample's sums are read and added to.
+            buffer_barrier(
+                &self.ctx,
+                cmd,
+                &self.packed,
+                Access::ComputeWrite,
+                Access::ComputeReadWrite,
+            );
+        } else {
+            image_barrier(
+                &self.ctx,
+                cmd,
+                &self.no_image,
+                Access::Undefined,
+                Access::ComputeRead,
+            );
+        }
         let lgv = sources.lgv;
         let image = |i: Option<&Image>| i.unwrap_or(&self.no_image).view;
         let writes = DescriptorWrites::new()
@@ -160,7 +175,8 @@ impl Composite {
             .map(|(_, bit)| bit)
             .sum(),
             lgv_mode: lgv.map_or(0, |l| l.mode as u32),
-            _pad: [0; 2],
+            weight: 1.0 / samples as f32,
+            accumulate: (sample > 0) as u32,
         };
         self.pipeline.dispatch_pixels(
             cmd,
@@ -170,6 +186,9 @@ impl Composite {
             self.height,
         );
         timer.end(cmd);
+        if sample + 1 < samples {
+            return;
+        }
 
         timer.begin(cmd, "readback");
         let ctx = &self.ctx;

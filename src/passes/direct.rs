@@ -5,6 +5,7 @@
 
 use super::gbuffer::GBuffer;
 use super::impostors::Impostors;
+use super::previous_reader;
 use crate::scene::gpu::SceneGpu;
 use crate::vk::{
     image_barrier, vk, Access, Binding, ComputePipeline, Context, DescriptorWrites, GpuTimer,
@@ -20,11 +21,14 @@ struct Push {
     eye: [f32; 4],
     light_count: u32,
     emitter_light_count: u32,
-    _pad: [u32; 2],
+    emitter_first: u32,
+    shadow_rays: u32,
 }
 
 pub struct Direct {
     pipeline: ComputePipeline,
+    /// Punctual lights' shadows from BVH rays, not their shadow maps.
+    shadow_rays: bool,
     ctx: Arc<Context>,
     /// Point sampling only: distance maps must never be filtered.
     nearest: Sampler,
@@ -33,7 +37,7 @@ pub struct Direct {
 }
 
 impl Direct {
-    pub fn new(ctx: &Arc<Context>, width: u32, height: u32) -> Result<Self> {
+    pub fn new(ctx: &Arc<Context>, width: u32, height: u32, shadow_rays: bool) -> Result<Self> {
         let bindings: Vec<Binding> = (0..4)
             .map(Binding::storage_image)
             .chain([
@@ -56,6 +60,7 @@ impl Direct {
                 std::mem::size_of::<Push>() as u32,
                 &[],
             )?,
+            shadow_rays,
             ctx: ctx.clone(),
             nearest: Sampler::nearest_clamped(ctx, "distance maps (nearest)")?,
             radiance: Image::new(
@@ -73,6 +78,9 @@ impl Direct {
     }
 
     /// Expects the G-buffer readable by compute and the distance maps sampled; leaves `radiance` ComputeWrite.
+    /// `sample`: the sub-pixel sample (its emitter lights; from the second on, the previous sample's radiance
+    /// was read by the composite).
+    #[allow(clippy::too_many_arguments)]
     pub fn record(
         &self,
         cmd: vk::CommandBuffer,
@@ -81,13 +89,14 @@ impl Direct {
         gbuffer: &GBuffer,
         maps: &Impostors,
         eye: glam::Vec3,
+        sample: u32,
     ) {
         timer.begin(cmd, "direct");
         image_barrier(
             &self.ctx,
             cmd,
             &self.radiance,
-            Access::Undefined,
+            previous_reader(sample),
             Access::ComputeWrite,
         );
         let [g0, g1, g2, g3] = gbuffer.targets();
@@ -108,7 +117,8 @@ impl Direct {
             eye: eye.extend(1e-5 * scene.bounds.radius().max(1e-3)).into(),
             light_count: scene.light_count,
             emitter_light_count: scene.emitter_light_count,
-            _pad: [0; 2],
+            emitter_first: scene.emitter_light_set(sample),
+            shadow_rays: self.shadow_rays as u32,
         };
         let (w, h) = (self.radiance.desc.width, self.radiance.desc.height);
         self.pipeline

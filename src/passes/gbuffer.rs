@@ -1,6 +1,7 @@
 //! G-buffer raster from the camera: world position + view depth, shading normal + roughness, base colour +
 //! metallic, emission + material index, each RGBA32F (read by later compute passes as storage images).
 
+use super::previous_reader;
 use crate::scene::gpu::SceneGpu;
 use crate::scene::Camera;
 use crate::vk::{
@@ -8,6 +9,7 @@ use crate::vk::{
     GraphicsPipeline, GraphicsPipelineDesc, Image, ImageDesc, Sampler,
 };
 use anyhow::Result;
+use glam::{Mat4, Vec2};
 use std::sync::Arc;
 
 #[repr(C)]
@@ -115,13 +117,17 @@ impl GBuffer {
         ]
     }
 
-    /// Rasterises the scene, one draw per material. Leaves the four targets in ColorAttachmentWrite.
+    /// Rasterises the scene, one draw per material, with the image shifted by `jitter` pixels (each pixel sampled
+    /// at its centre - `jitter`: sub-pixel sample `sample` of the frame; from the second on, the previous sample's targets were read by
+    /// compute passes). Leaves the four targets in ColorAttachmentWrite.
     pub fn record(
         &self,
         cmd: vk::CommandBuffer,
         timer: &mut GpuTimer,
         scene: &SceneGpu,
         camera: &Camera,
+        jitter: Vec2,
+        sample: u32,
     ) {
         timer.begin(cmd, "gbuffer");
         let ctx = &self.ctx;
@@ -130,15 +136,19 @@ impl GBuffer {
                 ctx,
                 cmd,
                 image,
-                Access::Undefined,
+                previous_reader(sample),
                 Access::ColorAttachmentWrite,
             );
         }
+        let depth_before = match sample {
+            0 => Access::Undefined,
+            _ => Access::DepthAttachmentWrite,
+        };
         image_barrier(
             ctx,
             cmd,
             &self.depth,
-            Access::Undefined,
+            depth_before,
             Access::DepthAttachmentWrite,
         );
         let extent = vk::Extent2D {
@@ -147,8 +157,11 @@ impl GBuffer {
         };
         let colors = self.targets().map(|image| (image.view, Some([0.0; 4])));
         let aspect = extent.width as f32 / extent.height as f32;
+        // A shift of the clip-space image plane: x_ndc += 2 jitter.x / width (pixels are 2 / width wide in NDC).
+        let size = Vec2::new(extent.width as f32, extent.height as f32);
+        let shift = Mat4::from_translation((2.0 * jitter / size).extend(0.0));
         let mut push = Push {
-            view_projection: (camera.projection(aspect) * camera.view()).to_cols_array_2d(),
+            view_projection: (shift * camera.projection(aspect) * camera.view()).to_cols_array_2d(),
             eye: camera.eye.extend(1.0).into(),
             forward: camera.forward.extend(0.0).into(),
             material: 0,

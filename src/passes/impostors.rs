@@ -313,6 +313,19 @@ impl Impostors {
         }
     }
 
+    /// Readies the maps for binding without rendering them, for shaders that never read them.
+    pub fn make_sampled_unrendered(&self, cmd: vk::CommandBuffer) {
+        for image in self.images() {
+            image_barrier(
+                &self.ctx,
+                cmd,
+                image,
+                Access::Undefined,
+                Access::ComputeSampled,
+            );
+        }
+    }
+
     /// All map images: distances and surfaces, cubes and directional.
     pub fn images(&self) -> [&Image; 4] {
         [

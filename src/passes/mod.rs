@@ -13,3 +13,14 @@ pub mod raycast;
 pub mod specular;
 pub mod splat;
 pub mod sslgv;
+
+use crate::vk::Access;
+
+/// How a screen target that every sub-pixel sample rewrites was last used before `sample` writes it: nothing
+/// before the first sample, the composite's compute reads after each.
+pub fn previous_reader(sample: u32) -> Access {
+    match sample {
+        0 => Access::Undefined,
+        _ => Access::ComputeRead,
+    }
+}

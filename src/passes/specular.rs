@@ -7,6 +7,7 @@ use super::gbuffer::GBuffer;
 use super::impostors::Impostors;
 use super::lgv::{LgvGrid, LgvLookup};
 use super::photons::TracerSettings;
+use super::previous_reader;
 use crate::scene::gpu::SceneGpu;
 use crate::vk::{
     image_barrier, vk, Access, Binding, Buffer, ComputePipeline, Context, DescriptorWrites,
@@ -26,6 +27,8 @@ struct Push {
     emitter_light_count: u32,
     lgv_mode: u32,
     scene_radius: f32,
+    emitter_first: u32,
+    shadow_rays: u32,
 }
 
 /// IMPOSTOR_BINDING of specular.comp.
@@ -38,6 +41,8 @@ pub struct Specular {
     no_lgv: Buffer,
     /// Radiance the delta lobes add, RGBA32F.
     pub radiance: Image,
+    /// Punctual lights' shadows from BVH rays, not their shadow maps.
+    shadow_rays: bool,
 }
 
 impl Specular {
@@ -46,6 +51,7 @@ impl Specular {
         width: u32,
         height: u32,
         tracing: &TracerSettings,
+        shadow_rays: bool,
     ) -> Result<Self> {
         let mut bindings = SceneGpu::bindings(&[7, 8]);
         bindings.push(Binding::storage_image(11));
@@ -53,6 +59,7 @@ impl Specular {
         bindings.extend([Binding::sampled(17, 1), Binding::sampled(18, 1)]);
         bindings.extend((19..23).map(Binding::storage_image));
         Ok(Self {
+            shadow_rays,
             pipeline: ComputePipeline::new(
                 ctx,
                 "specular.comp",
@@ -83,7 +90,8 @@ impl Specular {
     }
 
     /// Expects the G-buffer readable by compute, `impostors` and `shadows` sampled, the `lgv` readable; leaves
-    /// `radiance` ComputeWrite.
+    /// `radiance` ComputeWrite. `sample`: the sub-pixel sample (its emitter lights; from the second on, the
+    /// previous sample's radiance was read by the composite).
     #[allow(clippy::too_many_arguments)]
     pub fn record(
         &self,
@@ -95,13 +103,14 @@ impl Specular {
         shadows: &Impostors,
         lgv: Option<LgvLookup>,
         eye: Vec3,
+        sample: u32,
     ) {
         timer.begin(cmd, "specular");
         image_barrier(
             &self.ctx,
             cmd,
             &self.radiance,
-            Access::Undefined,
+            previous_reader(sample),
             Access::ComputeWrite,
         );
         let [g0, g1, g2, g3] = gbuffer.targets();
@@ -129,6 +138,8 @@ impl Specular {
             emitter_light_count: scene.emitter_light_count,
             lgv_mode: lgv.map_or(0, |l| l.mode as u32),
             scene_radius: radius * 1.01,
+            emitter_first: scene.emitter_light_set(sample),
+            shadow_rays: self.shadow_rays as u32,
         };
         let (w, h) = (self.radiance.desc.width, self.radiance.desc.height);
         self.pipeline

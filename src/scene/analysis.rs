@@ -6,7 +6,7 @@
 //! created: nothing is silently truncated).
 
 use super::Scene;
-use crate::frame::{FrameSettings, Gather, GiSettings, ProbePlan};
+use crate::frame::{FrameSettings, Gather, GiSettings, ProbePlan, ShadowTest};
 use crate::passes::lgv::{LgvGrid, LgvSettings};
 use crate::passes::photons::{photon_counts, PhotonRecord, PhotonSettings, TracerSettings};
 use crate::passes::sslgv::has_caustics;
@@ -21,7 +21,7 @@ use std::fmt::Write as _;
 pub enum Quality {
     /// Seconds on a CPU device: few photons, coarse impostors and shadow maps.
     Draft,
-    /// The defaults.
+    /// `render`'s default.
     Interactive,
     /// More photons, finer impostors and shadow maps, more probes.
     Final,
@@ -30,15 +30,18 @@ pub enum Quality {
 impl Quality {
     /// The frame settings of this preset at `width` x `height`.
     pub fn settings(self, width: u32, height: u32) -> FrameSettings {
-        let (photons, impostor_resolution, probes, coverage, shadow_resolution) = match self {
-            Quality::Draft => (1 << 14, 64, 4, 0.95, 256),
-            Quality::Interactive => (1 << 16, 128, 8, 0.99, 512),
-            Quality::Final => (1 << 18, 256, 16, 0.999, 1024),
-        };
+        let (photons, impostor_resolution, probes, coverage, shadow_resolution, samples) =
+            match self {
+                Quality::Draft => (1 << 14, 64, 4, 0.95, 256, 1),
+                Quality::Interactive => (1 << 16, 128, 8, 0.99, 512, 4),
+                Quality::Final => (1 << 18, 256, 16, 0.999, 1024, 16),
+            };
         FrameSettings {
             width,
             height,
             shadow_resolution,
+            shadows: ShadowTest::Rays,
+            samples_per_pixel: samples,
             gi: Some(GiSettings {
                 photons: PhotonSettings {
                     photons,

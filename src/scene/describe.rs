@@ -97,7 +97,8 @@ pub fn describe(scene: &Scene) -> String {
                     &crate::scene::gpu::triangles_by_material(scene),
                     &scene.materials,
                     scene.bounds.radius().max(1e-3),
-                    0.0
+                    0.0,
+                    1
                 )
                 .len()
             )?;

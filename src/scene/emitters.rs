@@ -73,17 +73,22 @@ pub struct EmitterLight {
 /// Most emitter lights a scene gets: each costs a shadow ray per pixel.
 pub const MAX_EMITTER_LIGHTS: usize = 16;
 
-/// Virtual point lights on the emissive triangles for direct light: one per patch of (0.1 x `scene_radius`)^2 of
-/// emitting area, 1 to [`MAX_EMITTER_LIGHTS`]. Their triangles are chosen by power, stratified (light i takes
-/// the triangle at the cumulative power share (i + 1/2) / n), their points inside by the R2 sequence; each gets
-/// the power share n / (its triangle's share of the choice), so the lights' intensities sum to the emitters'
-/// total radiance x area. Offset `offset` along the normal, off the surface they stand for.
+/// Virtual point lights on the emissive triangles for direct light, in `sets` sets (one per sub-pixel sample of
+/// a frame, so the samples of a pixel see different points of each emitter): each set has one light per patch
+/// of (0.1 x `scene_radius`)^2 of emitting area, 1 to [`MAX_EMITTER_LIGHTS`], and carries all of the emitters'
+/// power. The `sets x count` lights' triangles are chosen by power, stratified (light j takes the triangle at
+/// the cumulative power share (j + 1/2) / (sets x count)), their points inside by the R2 sequence; set s holds
+/// lights s, s + sets, s + 2 sets, ..., so each set is stratified too and all sets together are `sets` times
+/// finer. Each light gets the power share 1 / count, so a set's intensities sum to the emitters' total radiance
+/// x area. Offset `offset` along the normal, off the surface they stand for. Returned set after set: set s is
+/// `[s * count, (s + 1) * count)`.
 pub fn emitter_lights(
     vertices: &[Vertex],
     triangles: &[[u32; 3]],
     materials: &[Material],
     scene_radius: f32,
     offset: f32,
+    sets: usize,
 ) -> Vec<EmitterLight> {
     let (table, total) = emitter_table(vertices, triangles, materials);
     if table.is_empty() {
@@ -99,13 +104,17 @@ pub fn emitter_lights(
         .sum();
     let patch = (0.1 * scene_radius).max(1e-6);
     let count = ((area / (patch * patch)).ceil() as usize).clamp(1, MAX_EMITTER_LIGHTS);
+    let sets = sets.max(1);
+    let all = sets * count;
     // Roberts' R2 sequence.
     const G: f32 = 1.324_718;
-    (0..count)
-        .map(|i| {
-            let u = (i as f32 + 0.5) / count as f32;
-            let k = table.partition_point(|e| e.cdf < u).min(table.len() - 1);
-            let e = table[k];
+    (0..all)
+        .map(|k| {
+            // The k-th light of the returned order is light j of the stratified sequence.
+            let (set, i) = (k / count, k % count);
+            let j = i * sets + set;
+            let u = (j as f32 + 0.5) / all as f32;
+            let e = table[table.partition_point(|e| e.cdf < u).min(table.len() - 1)];
             let [a, b, c] = corners(e.triangle);
             let emission = materials
                 [vertices[triangles[e.triangle as usize][0] as usize].material as usize]
@@ -113,8 +122,8 @@ pub fn emitter_lights(
             let cross = (b - a).cross(c - a);
             let normal = cross.normalize_or_zero();
             let (r1, r2) = (
-                (0.5 + (i + 1) as f32 / G).fract().sqrt(),
-                (0.5 + (i + 1) as f32 / (G * G)).fract(),
+                (0.5 + (j + 1) as f32 / G).fract().sqrt(),
+                (0.5 + (j + 1) as f32 / (G * G)).fract(),
             );
             let p = a * (1.0 - r1) + b * (r1 * (1.0 - r2)) + c * (r1 * r2) + normal * offset;
             // This light carries 1/count of the power; its radiance is the triangle's.
@@ -210,11 +219,12 @@ mod tests {
         };
         let vertices: Vec<Vertex> = square(0.0, 0).into_iter().chain(square(1.0, 1)).collect();
         let triangles = [[0, 1, 2], [0, 2, 3], [4, 5, 6], [4, 6, 7]];
-        for radius in [1.0, 100.0] {
+        for (radius, sets) in [(1.0, 1), (100.0, 1), (1.0, 4)] {
             let materials = [bright.clone(), dim.clone()];
-            let lights = emitter_lights(&vertices, &triangles, &materials, radius, 1e-3);
-            // Patches of (0.1 radius)^2 over 2 m2: 16 (the most) for a 1 m scene, 1 for a 100 m one.
-            assert_eq!(lights.len(), if radius == 1.0 { 16 } else { 1 });
+            let lights = emitter_lights(&vertices, &triangles, &materials, radius, 1e-3, sets);
+            // Patches of (0.1 radius)^2 over 2 m2: 16 (the most) for a 1 m scene, 1 for a 100 m one; per set.
+            let count = if radius == 1.0 { 16 } else { 1 };
+            assert_eq!(lights.len(), count * sets);
             for l in &lights {
                 assert_eq!(l.normal, [0.0, 0.0, 1.0]);
                 assert!(
@@ -222,13 +232,21 @@ mod tests {
                 );
             }
             if radius == 1.0 {
-                // Radiance x area summed over the lights: exact in luminance, the split by power.
-                let total: f32 = lights
-                    .iter()
-                    .map(|l| luminance([l.intensity[0], l.intensity[1], l.intensity[2]]))
-                    .sum();
-                let want = luminance(bright.emissive) + luminance(dim.emissive);
-                assert!((total / want - 1.0).abs() < 1e-5, "{total} vs {want}");
+                // Radiance x area summed over each set's lights: exact in luminance, the split by power.
+                for set in lights.chunks(count) {
+                    let total: f32 = set
+                        .iter()
+                        .map(|l| luminance([l.intensity[0], l.intensity[1], l.intensity[2]]))
+                        .sum();
+                    let want = luminance(bright.emissive) + luminance(dim.emissive);
+                    assert!((total / want - 1.0).abs() < 1e-5, "{total} vs {want}");
+                }
+            }
+            // Every light of every set at its own point.
+            for (a, la) in lights.iter().enumerate() {
+                for lb in &lights[a + 1..] {
+                    assert_ne!(la.position, lb.position);
+                }
             }
         }
     }

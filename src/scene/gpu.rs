@@ -72,9 +72,11 @@ pub struct SceneGpu {
     pub emitter_count: u32,
     /// Sum of area x luminance over the emitters: normalises the choice probabilities.
     pub emitter_total: f32,
-    /// Virtual point lights on the emitters for the direct pass (`emitters::EmitterLight`).
+    /// Virtual point lights on the emitters for the direct pass (`emitters::EmitterLight`), in
+    /// `emitter_light_sets` sets of `emitter_light_count` lights, one set per sub-pixel sample.
     pub emitter_lights: Buffer,
     pub emitter_light_count: u32,
+    pub emitter_light_sets: u32,
     pub light_maps: Vec<LightMap>,
     pub draws: Vec<DrawRange>,
     /// The triangles in spatially compact runs with their boxes (distance maps cull them per cube face).
@@ -192,7 +194,18 @@ fn triangle_chunks(scene: &Scene, triangles: &[[u32; 3]]) -> Vec<TriangleChunk> 
 }
 
 impl SceneGpu {
+    /// The scene's buffers, textures and BVH, with one set of emitter lights.
     pub fn upload(ctx: &Arc<Context>, scene: &Scene) -> Result<Self> {
+        Self::upload_for_samples(ctx, scene, 1)
+    }
+
+    /// The first of the emitter lights that sub-pixel sample `sample` uses (the sets cycle).
+    pub fn emitter_light_set(&self, sample: u32) -> u32 {
+        (sample % self.emitter_light_sets) * self.emitter_light_count
+    }
+
+    /// The same with a set of emitter lights for each of `samples` sub-pixel samples.
+    pub fn upload_for_samples(ctx: &Arc<Context>, scene: &Scene, samples: u32) -> Result<Self> {
         let triangles = triangles_by_material(scene);
         let material_of = |t: &[u32; 3]| scene.vertices[t[0] as usize].material;
         let mut draws: Vec<DrawRange> = Vec::new();
@@ -364,7 +377,9 @@ impl SceneGpu {
             &scene.materials,
             radius,
             1e-4 * radius,
+            samples as usize,
         );
+        let sets = samples.max(1);
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
         Ok(Self {
             emitter_lights: Buffer::with_data(
@@ -373,7 +388,8 @@ impl SceneGpu {
                 bytemuck::cast_slice(&emitter_lights),
                 storage,
             )?,
-            emitter_light_count: emitter_lights.len() as u32,
+            emitter_light_count: emitter_lights.len() as u32 / sets,
+            emitter_light_sets: sets,
             vertices: Buffer::with_data(
                 ctx,
                 "vertices",

@@ -68,18 +68,65 @@ pub fn assert_no_validation_messages(ctx: &Context) {
 
 /// Renders one frame of `scene` from `camera` on a fresh validated device, asserting a clean validation log.
 pub fn render(scene: &Scene, camera: &Camera, width: u32, height: u32) -> FrameResult {
-    let ctx = context();
     let settings = FrameSettings {
         width,
         height,
         ..FrameSettings::default()
     };
-    let frame = Renderer::new(&ctx, scene, &settings)
+    render_with(scene, camera, &settings)
+}
+
+/// [`render`] with `settings`.
+pub fn render_with(scene: &Scene, camera: &Camera, settings: &FrameSettings) -> FrameResult {
+    let ctx = context();
+    let frame = Renderer::new(&ctx, scene, settings)
         .expect("renderer")
         .render(camera)
         .expect("frame");
     assert_no_validation_messages(&ctx);
     frame
+}
+
+/// Asserts `check` of the metrics of `ours` against `reference` (both `width` x `height`); when it fails,
+/// writes the actual and expected images (EXR and PNG preview) and the per-pixel error map
+/// (`metrics::error_image`) to target/test-failures/`name`-{actual,expected,difference}.* first, so the failure
+/// can be seen.
+pub fn assert_image_metrics(
+    name: &str,
+    ours: &[[f32; 3]],
+    reference: &[[f32; 3]],
+    width: u32,
+    check: impl FnOnce(&photongi::metrics::Metrics) -> Result<(), String>,
+) {
+    let metrics = photongi::metrics::compare(ours, reference).unwrap();
+    eprintln!("{name}: {metrics:?}");
+    let Err(why) = check(&metrics) else {
+        return;
+    };
+    let height = ours.len() as u32 / width;
+    let dir = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/target/test-failures"));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = |what: &str, ext: &str| dir.join(format!("{name}-{what}.{ext}"));
+    for (what, rgb) in [("actual", ours), ("expected", reference)] {
+        let image = Image {
+            width,
+            height,
+            layers: vec![photongi::output::Layer::new(
+                "",
+                &["R", "G", "B"],
+                rgb.as_flattened().to_vec(),
+            )],
+        };
+        photongi::output::write_exr(file(what, "exr"), &image).unwrap();
+        photongi::output::write_png_preview(file(what, "png"), rgb, width, height, 0.0).unwrap();
+    }
+    let difference = photongi::metrics::error_image(ours, reference);
+    photongi::output::write_png_rgb8(file("difference", "png"), &difference, width, height)
+        .unwrap();
+    panic!(
+        "{name}: {why} ({metrics:?}); images in {}",
+        dir.join(format!("{name}-*")).display()
+    );
 }
 
 /// A file of the repository's test data (tests/data: scenes and Mitsuba references, README there).
