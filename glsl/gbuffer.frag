@@ -2,6 +2,7 @@
 #extension GL_GOOGLE_include_directive : require
 // Writes the G-buffer of the camera; every draw is one material, with its textures bound.
 #include "scene.glsl"
+#include "brdf.glsl"
 
 
 layout(location = 0) in vec3 world_position;
@@ -24,7 +25,24 @@ layout(push_constant) uniform Push {
     vec4 eye;
     vec4 forward;
     uint material;
+    // Variance per axis (in pixels^2) of the pixel filter's share this sample stands for: widens GGX lobes by the
+    // normal's variation over it (0: no specular antialiasing).
+    float normal_variance;
 } pc;
+
+// Geometric specular antialiasing (Tokuyoshi and Kaplanyan 2019, "Improved geometric specular antialiasing"):
+// GGX alpha^2 plus twice the variance of the normal over the filter footprint (its screen derivatives times the
+// filter's variance per axis), the addition at most KAPPA; GGX stays normalised, so the reflected energy is kept and only spread. Delta mirrors
+// stay mirrors: the specular pass follows them.
+const float SPECULAR_AA_KAPPA = 0.18;
+
+float filtered_roughness(float roughness, vec3 n) {
+    if (pc.normal_variance <= 0.0 || roughness * roughness < MIN_ALPHA) return roughness;
+    vec3 du = dFdx(n), dv = dFdy(n);
+    float widening = min(2.0 * pc.normal_variance * (dot(du, du) + dot(dv, dv)), SPECULAR_AA_KAPPA);
+    float alpha2 = roughness * roughness * roughness * roughness;
+    return sqrt(sqrt(clamp(alpha2 + widening, 0.0, 1.0)));
+}
 
 void main() {
     Material m = materials[pc.material];
@@ -38,7 +56,7 @@ void main() {
     if (dot(n, to_eye) < 0.0) n = -n;
 
     out_position_depth = vec4(world_position, dot(-to_eye, pc.forward.xyz));
-    out_normal_roughness = vec4(n, clamp(m.params.y * mr.g, 0.0, 1.0));
+    out_normal_roughness = vec4(n, filtered_roughness(clamp(m.params.y * mr.g, 0.0, 1.0), n));
     out_base_metallic = vec4(base.rgb, clamp(m.params.x * mr.b, 0.0, 1.0));
     // glTF front faces are counter-clockwise. Vulkan decides facing in framebuffer coordinates (y down) and the
     // camera projection flips clip-space y, so the flips cancel and CCW front faces are gl_FrontFacing under

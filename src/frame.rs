@@ -148,6 +148,9 @@ pub struct FrameSettings {
     /// are; photons and grids are made once and shared by all. 1 here (each pixel shaded at its centre); the
     /// presets choose more ([`crate::scene::analysis::Quality`]).
     pub samples_per_pixel: u32,
+    /// Geometric specular antialiasing: GGX lobes widened by the normal's variation within each sample's
+    /// footprint (glsl/gbuffer.frag).
+    pub specular_aa: bool,
 }
 
 impl Default for FrameSettings {
@@ -159,6 +162,7 @@ impl Default for FrameSettings {
             shadows: ShadowTest::Rays,
             gi: Some(GiSettings::default()),
             samples_per_pixel: 1,
+            specular_aa: true,
         }
     }
 }
@@ -413,7 +417,12 @@ impl Renderer {
             shadows: Impostors::new(ctx, &gpu, &[], settings.shadow_map_resolution())?
                 .with_timer_scope("shadow maps"),
             gi,
-            gbuffer: GBuffer::new(ctx, settings.width, settings.height)?,
+            gbuffer: GBuffer::new(
+                ctx,
+                settings.width,
+                settings.height,
+                (settings.samples_per_pixel, settings.specular_aa),
+            )?,
             direct: Direct::new(
                 ctx,
                 settings.width,

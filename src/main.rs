@@ -342,6 +342,10 @@ struct RenderArgs {
     /// all [preset: 1, 4, 16].
     #[arg(long, value_parser = parse_samples_per_pixel)]
     aa: Option<u32>,
+    /// Shade highlights with the lobes as they are: no geometric specular antialiasing (by default GGX lobes
+    /// are widened by how much the normal varies within each sample's share of the pixel).
+    #[arg(long)]
+    no_specular_aa: bool,
     /// Write per-pass GPU milliseconds as JSON.
     #[arg(long)]
     timings_json: Option<PathBuf>,
@@ -441,6 +445,7 @@ impl RenderArgs {
             shadow_resolution: self.shadow_res.unwrap_or(preset.shadow_resolution),
             shadows: self.shadows,
             samples_per_pixel: self.aa.unwrap_or(preset.samples_per_pixel),
+            specular_aa: !self.no_specular_aa,
             gi: gather.map(|gather| GiSettings {
                 gather,
                 splat_radius: self.splat_radius,

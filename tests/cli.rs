@@ -102,7 +102,7 @@ fn render_writes_exr_png_and_timings() {
     assert_eq!(
         pass_names(&timings),
         [
-            "shadow maps",
+            // Shadow rays (the default) need no shadow maps.
             "gbuffer",
             "impostors",
             "photons",
@@ -115,7 +115,7 @@ fn render_writes_exr_png_and_timings() {
     );
     assert!(timings["total_ms"].as_f64().unwrap() > 0.0);
 
-    // Direct light only: no impostors, photons or LGV passes, and no indirect light.
+    // Direct light only: no impostors, photons or LGV passes, and no indirect light; shadow maps asked for.
     let result = photongi(&[
         "render",
         "-o",
@@ -126,6 +126,8 @@ fn render_writes_exr_png_and_timings() {
         "32",
         "--gather",
         "none",
+        "--shadows",
+        "maps",
         "--validate",
         "--timings-json",
         json.to_str().unwrap(),

@@ -2,9 +2,11 @@
 //! bit-identical when rendered again.
 
 mod common;
+use common::gltf_builder::{sphere, GltfBuilder, Light, Material, Node};
 use common::gpu::{self, at, luminance};
 use glam::Vec3;
 use photongi::frame::{FrameSettings, ShadowTest};
+use photongi::passes::pathtrace::PathTraceSettings;
 use photongi::scene::{self, choose_camera, CameraOverride};
 
 #[test]
@@ -160,7 +162,10 @@ fn direct_light_matches_mitsuba_and_sub_pixel_samples_filter_its_edges() {
     let four = point((4, ShadowTest::Rays), 0.0013);
     assert!(four < 0.2 * one, "4 samples {four} vs 1 sample {one}");
     let maps = point((4, ShadowTest::Maps), 0.0022);
-    assert!(four < 0.7 * maps, "shadow rays {four} vs shadow maps {maps}");
+    assert!(
+        four < 0.7 * maps,
+        "shadow rays {four} vs shadow maps {maps}"
+    );
 }
 
 /// The emissive quad's direct light from its virtual point lights: their number from the emitter's size, their
@@ -187,4 +192,97 @@ fn emissive_direct_light_matches_mitsuba() {
     let one = bevy((1, ShadowTest::Rays), 0.03);
     let four = bevy((4, ShadowTest::Rays), 0.005);
     assert!(four < 0.4 * one, "4 samples {four} vs 1 sample {one}");
+}
+
+/// A polished metal sphere (roughness 0.15) 12 pixels across under a point light: its highlight is narrower
+/// than a pixel, so pixel samples either miss it or show the lobe's peak where the path tracer averages it over
+/// the pixel. The interactive preset (4 samples, geometric specular antialiasing) against the path tracer at 2048
+/// spp: no pixel above 10x the path tracer's and the image's total (all of it the highlight) within 5%; measured
+/// 8.4x and 1.002, and without the antialiasing a total of 0.43 (the highlight mostly missed).
+#[test]
+fn a_highlight_narrower_than_a_pixel_keeps_its_energy_without_hot_pixels() {
+    let dir = tempfile::tempdir().unwrap();
+    let builder = GltfBuilder::new()
+        .material(
+            Material::diffuse([0.95, 0.9, 0.8])
+                .metallic(1.0)
+                .roughness(0.15),
+        )
+        .mesh(sphere(64), Some(0))
+        .node(Node::new().mesh(0))
+        .node(
+            Node::new()
+                .light(Light::point(50.0))
+                .translation([2.0, 3.0, 4.0]),
+        );
+    let scene = scene::load(&builder.write(dir.path(), "metal-sphere")).unwrap();
+    let over = CameraOverride {
+        eye: Some(Vec3::new(0.0, 0.0, 8.0)),
+        target: Some(Vec3::ZERO),
+        fov_deg: Some(40.0),
+        select: None,
+    };
+    let camera = choose_camera(&scene.cameras, &over, &scene.bounds).unwrap();
+    let size = (64, 64);
+    let reference = gpu::path_trace(
+        &scene,
+        &camera,
+        size,
+        // The highlight is small: 2048 spp keep the path tracer's own noise in its total near 1%.
+        PathTraceSettings {
+            spp: 2048,
+            max_depth: 2,
+            seed: 3,
+        },
+    );
+    let reference: Vec<f32> = reference
+        .rgb("")
+        .unwrap()
+        .iter()
+        .map(|p| luminance(p))
+        .collect();
+    let peak = reference.iter().copied().fold(0.0, f32::max);
+    let render = |specular_aa| {
+        let settings = FrameSettings {
+            width: size.0,
+            height: size.1,
+            gi: None,
+            samples_per_pixel: 4,
+            specular_aa,
+            ..FrameSettings::default()
+        };
+        let frame = gpu::render_with(&scene, &camera, &settings);
+        gpu::assert_finite(&frame.image);
+        let ours: Vec<f32> = frame
+            .image
+            .rgb("")
+            .unwrap()
+            .iter()
+            .map(|p| luminance(p))
+            .collect();
+        // The brightest pixel relative to the path tracer's there (pixels the reference leaves dark count
+        // against a thousandth of its peak), and the totals' ratio.
+        let hottest = ours
+            .iter()
+            .zip(&reference)
+            .map(|(&o, &r)| o / r.max(1e-3 * peak))
+            .fold(0.0, f32::max);
+        let total = ours.iter().sum::<f32>() / reference.iter().sum::<f32>();
+        eprintln!(
+            "specular AA {specular_aa}: hottest pixel {hottest}x the path tracer's, total {total}"
+        );
+        (hottest, total)
+    };
+    let (hottest, total) = render(true);
+    assert!(hottest <= 10.0, "a pixel {hottest}x the path tracer's");
+    assert!(
+        (total - 1.0).abs() <= 0.05,
+        "highlight total {total}x the path tracer's"
+    );
+    // Without the widening, 4 samples a pixel catch the highlight only where one falls on it.
+    let (_, unfiltered) = render(false);
+    assert!(
+        (unfiltered - 1.0).abs() > 4.0 * (total - 1.0).abs(),
+        "highlight total without specular antialiasing {unfiltered}x, with it {total}x"
+    );
 }

@@ -15,7 +15,8 @@ tests/data/reference):
 - transmission: dielectric(ior), its transmittance tinted by the base colour like photongi (glTF), or plain
   with --untinted-glass as in the shared references' conversion.
 - emission: an area emitter (emissiveFactor x KHR_materials_emissive_strength) on the side of the normals.
-- KHR_lights_punctual point lights: point emitters (intensity in W/sr).
+- KHR_lights_punctual lights: point and spot emitters (intensity in W/sr; spot cones in degrees, see build()),
+  directional ones (irradiance in W/m2).
 Only what the test scenes use is read: triangle meshes with positions, normals and indices (buffers in files
 or data URIs), node matrices or TRS, the first camera (or --eye/--target/--fov). `ptracer` is Mitsuba's particle
 tracer: where the camera sees only non-delta surfaces it renders every path, point-light caustics included (what
@@ -179,11 +180,27 @@ def build(mi, args, tmp):
         light = node.get("extensions", {}).get("KHR_lights_punctual")
         if light is not None:
             l = g["extensions"]["KHR_lights_punctual"]["lights"][light["light"]]
-            if l["type"] != "point":
-                sys.exit("only point lights are mapped")
             c = np.array(l.get("color", [1, 1, 1])) * l.get("intensity", 1.0)
-            scene[f"light{k}"] = {"type": "point", "position": m[:3, 3].tolist(),
-                                  "intensity": {"type": "rgb", "value": c.tolist()}}
+            rgb = {"type": "rgb", "value": c.tolist()}
+            position, direction = m[:3, 3], m[:3, :3] @ np.array([0.0, 0.0, -1.0])
+            direction /= np.linalg.norm(direction)
+            if l["type"] == "point":
+                scene[f"light{k}"] = {"type": "point", "position": position.tolist(), "intensity": rgb}
+            elif l["type"] == "spot":
+                # Mitsuba's falloff is linear in angle from beam_width to cutoff_angle, glTF's quadratic in the
+                # cosine: they agree where the inner cone is close to the outer one (the test scenes').
+                cone = l.get("spot", {})
+                up = [0.0, 0.0, 1.0] if abs(direction[1]) > 0.9 else [0.0, 1.0, 0.0]
+                scene[f"light{k}"] = {
+                    "type": "spot", "intensity": rgb,
+                    "cutoff_angle": float(np.degrees(cone.get("outerConeAngle", np.pi / 4))),
+                    "beam_width": float(np.degrees(cone.get("innerConeAngle", 0.0))),
+                    "to_world": mi.ScalarTransform4f().look_at(origin=position.tolist(),
+                                                               target=(position + direction).tolist(), up=up)}
+            elif l["type"] == "directional":
+                scene[f"light{k}"] = {"type": "directional", "direction": direction.tolist(), "irradiance": rgb}
+            else:
+                sys.exit(f"light type {l['type']} is not mapped")
         if "mesh" not in node:
             continue
         for j, prim in enumerate(g["meshes"][node["mesh"]]["primitives"]):

@@ -19,12 +19,20 @@ struct Push {
     eye: [f32; 4],
     forward: [f32; 4],
     material: u32,
-    _pad: [u32; 3],
+    normal_variance: f32,
+    _pad: [u32; 2],
 }
+
+/// Variance per axis of the box filter over a pixel, in pixels^2: the footprint geometric specular antialiasing
+/// widens lobes over (Tokuyoshi and Kaplanyan's 0.25 is a Gaussian's of 0.5 pixel); each of n sub-pixel samples
+/// stands for 1/n of the pixel's area.
+const PIXEL_FILTER_VARIANCE: f32 = 1.0 / 12.0;
 
 pub struct GBuffer {
     ctx: Arc<Context>,
     pipeline: GraphicsPipeline,
+    /// The filter variance each sample's lobes are widened over (0: no specular antialiasing).
+    normal_variance: f32,
     pub position_depth: Image,
     pub normal_roughness: Image,
     pub base_metallic: Image,
@@ -35,7 +43,13 @@ pub struct GBuffer {
 }
 
 impl GBuffer {
-    pub fn new(ctx: &Arc<Context>, width: u32, height: u32) -> Result<Self> {
+    /// Targets of `width` x `height`; with `specular_aa`, lobes widened over 1 / `samples` of the pixel each.
+    pub fn new(
+        ctx: &Arc<Context>,
+        width: u32,
+        height: u32,
+        (samples, specular_aa): (u32, bool),
+    ) -> Result<Self> {
         let target = |name: &str, format| {
             let usage = if format == vk::Format::D32_SFLOAT {
                 vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT
@@ -99,6 +113,10 @@ impl GBuffer {
         Ok(Self {
             ctx: ctx.clone(),
             pipeline,
+            normal_variance: match specular_aa {
+                true => PIXEL_FILTER_VARIANCE / samples.max(1) as f32,
+                false => 0.0,
+            },
             position_depth: target("gbuffer position+depth", rgba)?,
             normal_roughness: target("gbuffer normal+roughness", rgba)?,
             base_metallic: target("gbuffer base colour+metallic", rgba)?,
@@ -165,7 +183,8 @@ impl GBuffer {
             eye: camera.eye.extend(1.0).into(),
             forward: camera.forward.extend(0.0).into(),
             material: 0,
-            _pad: [0; 3],
+            normal_variance: self.normal_variance,
+            _pad: [0; 2],
         };
         unsafe {
             begin_rendering(ctx, cmd, extent, &colors, Some(self.depth.view));

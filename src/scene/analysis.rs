@@ -42,6 +42,7 @@ impl Quality {
             shadow_resolution,
             shadows: ShadowTest::Rays,
             samples_per_pixel: samples,
+            specular_aa: true,
             gi: Some(GiSettings {
                 photons: PhotonSettings {
                     photons,

@@ -181,7 +181,6 @@ pub struct Material {
 }
 
 impl Material {
-    /// A rough dielectric (metallic 0, roughness 1) of this linear base colour.
     /// A smooth solid glass (KHR_materials_volume) of tint `rgb`.
     pub fn solid_glass(rgb: [f32; 3]) -> Self {
         Self::diffuse(rgb)
@@ -200,6 +199,7 @@ impl Material {
         Self::diffuse(rgb).metallic(1.0).roughness(0.3)
     }
 
+    /// A rough dielectric (metallic 0, roughness 1) of this linear base colour.
     pub fn diffuse(rgb: [f32; 3]) -> Self {
         Self {
             name: "diffuse".into(),
