@@ -96,18 +96,19 @@ fn bevy_cornell_box_with_a_point_light_has_lit_floor_and_box_shadows() {
     assert_eq!(frame.image, again.image, "a second render differs");
 }
 
-/// The direct AOV of a test scene against Mitsuba's direct render (max depth 2) at its size, with `samples`
+/// The direct AOV of a test scene (tests/data/scenes/`scene_file`) against Mitsuba's direct render (max depth 2,
+/// tests/data/reference/`name`/direct.exr) at its size, with `samples`
 /// sub-pixel samples and `shadows`: mean-luminance ratio within `ratio` of 1 and relMSE below `max_rel_mse`;
 /// returns the relMSE.
 fn direct_against_mitsuba(
     name: &str,
-    file: &str,
+    scene_file: &str,
     camera: CameraOverride,
     (samples, shadows): (u32, ShadowTest),
     ratio: f64,
     max_rel_mse: f64,
 ) -> f64 {
-    let scene = scene::load(&gpu::shared(&format!("scenes/{name}/{file}"))).unwrap();
+    let scene = scene::load(&gpu::shared(&format!("scenes/{scene_file}"))).unwrap();
     let camera = choose_camera(&scene.cameras, &camera, &scene.bounds).unwrap();
     let reference =
         photongi::output::read_exr(gpu::shared(&format!("reference/{name}/direct.exr"))).unwrap();
@@ -151,7 +152,7 @@ fn direct_light_matches_mitsuba_and_sub_pixel_samples_filter_its_edges() {
     let point = |how, max_rel_mse| {
         direct_against_mitsuba(
             "CornellBox-Point",
-            "CornellBox-Point.gltf",
+            "CornellBox-Point/CornellBox-Point.gltf",
             CameraOverride::default(),
             how,
             0.03,
@@ -168,6 +169,24 @@ fn direct_light_matches_mitsuba_and_sub_pixel_samples_filter_its_edges() {
     );
 }
 
+/// A spot light's beam edge and a sun's shadows through a window, against Mitsuba: 4 samples with shadow rays
+/// measured 0.00086 (the spot-lit box) and 0.00056 (the window room), one sample 0.0053 and 0.0015; the sun's
+/// shadow map (1024^2 over the scene) 0.0045 at 4 samples.
+#[test]
+fn spot_and_sun_direct_light_match_mitsuba() {
+    for (name, file, one_bound, four_bound) in [
+        ("CornellBox-Spot", "CornellBox-Point/CornellBox-Spot.gltf", 0.008, 0.0012),
+        ("WindowRoom", "WindowRoom/WindowRoom.gltf", 0.0025, 0.0008),
+    ] {
+        let direct = |samples, bound| {
+            let how = (samples, ShadowTest::Rays);
+            direct_against_mitsuba(name, file, CameraOverride::default(), how, 0.02, bound)
+        };
+        let (one, four) = (direct(1, one_bound), direct(4, four_bound));
+        assert!(four < 0.6 * one, "{name}: 4 samples {four} vs 1 sample {one}");
+    }
+}
+
 /// The emissive quad's direct light from its virtual point lights: their number from the emitter's size, their
 /// shadows hard where Mitsuba's are soft; each sub-pixel sample sees its own set of them, so 4 samples soften
 /// the penumbrae (measured relMSE 0.0036, against 0.0164 with one sample).
@@ -182,7 +201,7 @@ fn emissive_direct_light_matches_mitsuba() {
     let bevy = |samples, max_rel_mse| {
         direct_against_mitsuba(
             "CornellBox-Bevy",
-            "CornellBox.glb",
+            "CornellBox-Bevy/CornellBox.glb",
             camera(),
             samples,
             0.03,
