@@ -1,7 +1,7 @@
 #version 460
 #extension GL_GOOGLE_include_directive : require
 // Composite: the final radiance and the AOVs, packed per pixel for one readback copy; each sub-pixel sample adds
-// its share (a box filter over the pixel).
+// its share (a box filter over the pixel), the later samples only where the first found an edge (needs_samples).
 // radiance = emission + direct + indirect + caustics; indirect and caustics are the diffuse albedo / pi times an
 // irradiance: for indirect, the LGV's at the pixel's surface (lgv_lookup.glsl: the density LGV's, or the
 // propagated one's) or a screen-space one (the splatting baseline); for caustics a screen-space one; mirrors
@@ -33,6 +33,8 @@ layout(binding = 8, rgba32f) uniform readonly image2D indirect_irradiance;
 layout(binding = 9, rgba32f) uniform readonly image2D caustic_irradiance;
 // What mirrors and glass at the pixel add (specular.comp).
 layout(binding = 10, rgba32f) uniform readonly image2D specular_radiance;
+// 1 for the pixels that take the frame's later sub-pixel samples: written with the first sample, read after.
+layout(std430, binding = 11) buffer RefinedPixels { uint refined[]; };
 
 // Sources of indirect light (bits of Push.sources).
 const uint FROM_LGV = 1u;
@@ -45,9 +47,46 @@ layout(push_constant) uniform Push {
     vec4 eye;
     uint sources;
     uint lgv_mode;  // LGV_* (lgv_modes.glsl) when FROM_LGV
-    float weight;   // this sub-pixel sample's share of the pixel (box filter: 1 / samples)
-    uint accumulate;  // 1: add to what the previous samples left
+    uint sample_index;  // this sub-pixel sample, of
+    uint samples;       // the frame's (box filter: each weighs 1 / samples where a pixel takes them all)
 } pc;
+
+// A pixel takes the later sub-pixel samples where its first sample's 3x3 neighbourhood is not one smooth
+// surface: a silhouette or crease (another material, a normal turned by more than REFINE_NORMAL_COS, a neighbour
+// off the tangent plane by REFINE_PLANE of the view depth), or a step in what direct light and mirrors show
+// (shadow and beam edges, highlights, texture detail: luminance differing by REFINE_CONTRAST), or light from
+// emitters (direct.comp marks it: their virtual point lights differ from sample to sample). Elsewhere the first
+// sample stands for the whole pixel: the box filter of a smooth neighbourhood is its value.
+const float REFINE_CONTRAST = 0.05;
+const float REFINE_NORMAL_COS = 0.95;
+const float REFINE_PLANE = 0.01;
+
+float shown_luminance(ivec2 q) {
+    vec3 c = imageLoad(direct, q).rgb;
+    if ((pc.sources & FROM_SPECULAR_IMAGE) != 0u) c += imageLoad(specular_radiance, q).rgb;
+    return dot(c, vec3(0.2126, 0.7152, 0.0722));
+}
+
+bool needs_samples(ivec2 pixel, ivec2 size, vec4 pd, vec3 n, float material) {
+    // Where emitter lights shine, each sample's set of them is its own estimate of the emitters' light.
+    if (imageLoad(direct, pixel).w > 0.5) return true;
+    float lum = shown_luminance(pixel);
+    for (int dy = -1; dy <= 1; ++dy) {
+        for (int dx = -1; dx <= 1; ++dx) {
+            ivec2 q = clamp(pixel + ivec2(dx, dy), ivec2(0), size - 1);
+            if (q == pixel) continue;
+            vec4 qd = imageLoad(gb_position_depth, q);
+            if ((qd.w > 0.0) != (pd.w > 0.0)) return true;
+            float ql = shown_luminance(q);
+            if (abs(ql - lum) > REFINE_CONTRAST * max(ql, lum)) return true;
+            if (pd.w <= 0.0) continue;
+            if (imageLoad(gb_emission_material, q).w != material) return true;
+            if (dot(imageLoad(gb_normal_roughness, q).xyz, n) < REFINE_NORMAL_COS) return true;
+            if (abs(dot(qd.xyz - pd.xyz, n)) > REFINE_PLANE * pd.w) return true;
+        }
+    }
+    return false;
+}
 
 #include "lgv_lookup.glsl"
 
@@ -55,6 +94,8 @@ void main() {
     ivec2 pixel = ivec2(gl_GlobalInvocationID.xy);
     ivec2 size = imageSize(direct);
     if (any(greaterThanEqual(pixel, size))) return;
+    uint i = pixel.y * size.x + pixel.x;
+    if (pc.sample_index > 0u && refined[i] == 0u) return;
     vec4 pd = imageLoad(gb_position_depth, pixel);
     bool hit = pd.w > 0.0;
     vec3 d = imageLoad(direct, pixel).rgb;
@@ -79,18 +120,20 @@ void main() {
     o.caustics = vec4(caustics, 1.0);
     o.albedo = hit ? vec4(bm.rgb, 1.0) : vec4(0.0);
     o.normal_depth = hit ? vec4(nr.xyz, pd.w) : vec4(0.0);
-    uint i = pixel.y * size.x + pixel.x;
-    Pixel sum;
-    if (pc.accumulate != 0u) {
+    float weight = 1.0 / float(pc.samples);
+    Pixel sum = Pixel(vec4(0.0), vec4(0.0), vec4(0.0), vec4(0.0), vec4(0.0), vec4(0.0));
+    if (pc.sample_index > 0u) {
         sum = pixels[i];
-    } else {
-        sum = Pixel(vec4(0.0), vec4(0.0), vec4(0.0), vec4(0.0), vec4(0.0), vec4(0.0));
+    } else if (pc.samples > 1u) {
+        bool refine = needs_samples(pixel, size, pd, nr.xyz, imageLoad(gb_emission_material, pixel).w);
+        refined[i] = refine ? 1u : 0u;
+        if (!refine) weight = 1.0;
     }
-    sum.radiance += pc.weight * o.radiance;
-    sum.direct += pc.weight * o.direct;
-    sum.indirect += pc.weight * o.indirect;
-    sum.caustics += pc.weight * o.caustics;
-    sum.albedo += pc.weight * o.albedo;
-    sum.normal_depth += pc.weight * o.normal_depth;
+    sum.radiance += weight * o.radiance;
+    sum.direct += weight * o.direct;
+    sum.indirect += weight * o.indirect;
+    sum.caustics += weight * o.caustics;
+    sum.albedo += weight * o.albedo;
+    sum.normal_depth += weight * o.normal_depth;
     pixels[i] = sum;
 }

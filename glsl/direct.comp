@@ -25,11 +25,15 @@ layout(binding = 8, rgba32f) uniform writeonly image2D out_direct;
 
 layout(std430, binding = 11) readonly buffer EmitterLights { EmitterLight emitter_lights[]; };
 
+// 1 for the pixels that take the frame's later sub-pixel samples (composite.comp).
+layout(std430, binding = 12) readonly buffer RefinedPixels { uint refined[]; };
+
 layout(push_constant) uniform Push {
     vec4 eye;            // w: ray offset off surfaces (scene radius x 1e-5)
     uint light_count;
     uint emitter_light_count;
     uint emitter_first;  // this sub-pixel sample's set of emitter lights
+    uint refined_only;   // 1: only the pixels composite.comp refines (samples after the first)
     uint shadow_rays;    // 1: punctual lights' shadows from BVH rays, 0: from their distance maps
 } pc;
 
@@ -38,6 +42,7 @@ layout(push_constant) uniform Push {
 void main() {
     ivec2 pixel = ivec2(gl_GlobalInvocationID.xy);
     if (any(greaterThanEqual(pixel, imageSize(out_direct)))) return;
+    if (pc.refined_only != 0u && refined[pixel.y * imageSize(out_direct).x + pixel.x] == 0u) return;
     vec4 pd = imageLoad(gb_position_depth, pixel);
     vec4 em = imageLoad(gb_emission_material, pixel);
     if (pd.w <= 0.0) {
@@ -51,7 +56,10 @@ void main() {
     vec3 p = pd.xyz;
     vec3 n = nr.xyz;
     vec3 v = normalize(pc.eye.xyz - p);
+    bool by_emitters;
     vec3 radiance = em.rgb + direct_light(s, p, n, v, pc.light_count, pc.emitter_first, pc.emitter_light_count, pc.eye.w,
-                                           pc.shadow_rays != 0u);
-    imageStore(out_direct, pixel, vec4(radiance, 1.0));
+                                           pc.shadow_rays != 0u, by_emitters);
+    // w: 1 where emitter lights shine (composite.comp gives the pixel every sample, each with its own set of them),
+    // else 0.
+    imageStore(out_direct, pixel, vec4(radiance, by_emitters ? 1.0 : 0.0));
 }

@@ -37,6 +37,9 @@ layout(binding = 22, rgba32f) uniform readonly image2D gb_emission_material;
 #include "direct_light.glsl"
 #include "lgv_lookup.glsl"
 
+// 1 for the pixels that take the frame's later sub-pixel samples (composite.comp).
+layout(std430, binding = 23) readonly buffer RefinedPixels { uint refined[]; };
+
 layout(push_constant) uniform Push {
     LgvGrid grid;
     vec4 eye_eps;        // xyz: camera; w: ray offset off surfaces
@@ -45,6 +48,7 @@ layout(push_constant) uniform Push {
     uint lgv_mode;  // LGV_* (lgv_modes.glsl), 0: no LGV
     float scene_radius;
     uint emitter_first;  // this sub-pixel sample's set of emitter lights
+    uint refined_only;   // 1: only the pixels composite.comp refines (samples after the first)
     uint shadow_rays;    // 1: punctual lights' shadows from BVH rays, 0: from their distance maps
 } pc;
 
@@ -90,8 +94,9 @@ vec3 radiance_along(vec3 o, vec3 d) {
         if (dot(reflect_weight + transmit_weight, vec3(1.0)) < 1.5) {
             // Mostly not delta: shade here.
             vec3 shaded = front ? emission_at(rh.triangle, rh.u, rh.v) : vec3(0.0);
+            bool by_emitters;
             shaded += direct_light(s, h.p, n, v, pc.light_count, pc.emitter_first, pc.emitter_light_count, pc.eye_eps.w,
-                                   pc.shadow_rays != 0u);
+                                   pc.shadow_rays != 0u, by_emitters);
             if (pc.lgv_mode != 0u) shaded += lgv_indirect(pc.grid, pc.lgv_mode, s, h.p, n, v);
             return throughput * shaded;
         }
@@ -106,6 +111,7 @@ vec3 radiance_along(vec3 o, vec3 d) {
 void main() {
     ivec2 pixel = ivec2(gl_GlobalInvocationID.xy);
     if (any(greaterThanEqual(pixel, imageSize(out_specular)))) return;
+    if (pc.refined_only != 0u && refined[pixel.y * imageSize(out_specular).x + pixel.x] == 0u) return;
     trace_scene_radius = pc.scene_radius;
     vec4 pd = imageLoad(gb_position_depth, pixel);
     vec3 radiance = vec3(0.0);

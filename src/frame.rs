@@ -19,6 +19,7 @@ use crate::passes::photons::{PhotonSettings, PhotonTracer};
 use crate::passes::specular::Specular;
 use crate::passes::splat::{default_radius, Splat};
 use crate::passes::sslgv::{has_caustics, Sslgv, SslgvSettings};
+use crate::passes::SubPixelSample;
 use crate::passes::{direct::Direct, gbuffer::GBuffer, impostors::Impostors};
 use crate::scene::analysis::{lgv_grid, refractor_cubes};
 use crate::scene::gpu::SceneGpu;
@@ -481,6 +482,11 @@ impl Renderer {
                 })
             );
             for (sample, &jitter) in (0..sample_count).zip(samples.iter()) {
+                let of = SubPixelSample {
+                    index: sample,
+                    count: sample_count,
+                    refined: &composite.refined,
+                };
                 gbuffer.record(cmd, timer, scene, camera, jitter, sample);
                 let [position, normal, base_metallic, emission_material] = gbuffer.targets();
                 let surface_reader = match splats && sample == 0 {
@@ -535,7 +541,7 @@ impl Renderer {
                         shadows,
                         gatherer.lookup(),
                         camera.eye,
-                        sample,
+                        of,
                     );
                     image_barrier(
                         &ctx,
@@ -546,7 +552,7 @@ impl Renderer {
                     );
                     sources.specular_radiance = Some(&specular.radiance);
                 }
-                direct.record(cmd, timer, scene, gbuffer, shadows, camera.eye, sample);
+                direct.record(cmd, timer, scene, gbuffer, shadows, camera.eye, of);
                 image_barrier(
                     &ctx,
                     cmd,
@@ -554,7 +560,6 @@ impl Renderer {
                     Access::ComputeWrite,
                     Access::ComputeRead,
                 );
-                let of = (sample, sample_count);
                 composite.record(cmd, timer, scene, gbuffer, &direct.radiance, sources, of);
             }
             Ok(())

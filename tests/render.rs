@@ -175,7 +175,12 @@ fn direct_light_matches_mitsuba_and_sub_pixel_samples_filter_its_edges() {
 #[test]
 fn spot_and_sun_direct_light_match_mitsuba() {
     for (name, file, one_bound, four_bound) in [
-        ("CornellBox-Spot", "CornellBox-Point/CornellBox-Spot.gltf", 0.008, 0.0012),
+        (
+            "CornellBox-Spot",
+            "CornellBox-Point/CornellBox-Spot.gltf",
+            0.008,
+            0.0012,
+        ),
         ("WindowRoom", "WindowRoom/WindowRoom.gltf", 0.0025, 0.0008),
     ] {
         let direct = |samples, bound| {
@@ -183,13 +188,16 @@ fn spot_and_sun_direct_light_match_mitsuba() {
             direct_against_mitsuba(name, file, CameraOverride::default(), how, 0.02, bound)
         };
         let (one, four) = (direct(1, one_bound), direct(4, four_bound));
-        assert!(four < 0.6 * one, "{name}: 4 samples {four} vs 1 sample {one}");
+        assert!(
+            four < 0.6 * one,
+            "{name}: 4 samples {four} vs 1 sample {one}"
+        );
     }
 }
 
 /// The emissive quad's direct light from its virtual point lights: their number from the emitter's size, their
 /// shadows hard where Mitsuba's are soft; each sub-pixel sample sees its own set of them, so 4 samples soften
-/// the penumbrae (measured relMSE 0.0036, against 0.0164 with one sample).
+/// the penumbrae (measured relMSE 0.0026, against 0.0164 with one sample).
 #[test]
 fn emissive_direct_light_matches_mitsuba() {
     let camera = || CameraOverride {

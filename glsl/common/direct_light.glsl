@@ -7,14 +7,17 @@
 
 // Light from emitter light e arriving at p (normal n) along unit `to_light`, shadowed by a BVH ray from `eps`
 // off the surface: the Lambertian patch's intensity toward p over d^2 + patch radius^2 (exact on a disc's axis).
-vec3 emitter_incident(EmitterLight e, vec3 p, vec3 n, float eps, out vec3 to_light) {
+// `blocked`: the light faces p but the ray found an occluder.
+vec3 emitter_incident(EmitterLight e, vec3 p, vec3 n, float eps, out vec3 to_light, out bool blocked) {
     vec3 d = e.position - p;
     float dist2 = dot(d, d);
     float dist = sqrt(dist2);
     to_light = d / max(dist, 1e-30);
+    blocked = false;
     float facing = dot(e.normal, -to_light);
     if (!(facing > 0.0) || dot(n, to_light) <= 0.0) return vec3(0.0);
-    if (trace_any(p + n * eps, to_light, dist - 2.0 * eps)) return vec3(0.0);
+    blocked = trace_any(p + n * eps, to_light, dist - 2.0 * eps);
+    if (blocked) return vec3(0.0);
     return e.intensity.rgb * facing / (dist2 + e.patch_radius2);
 }
 
@@ -35,17 +38,22 @@ vec3 incident(Light l, vec3 p, vec3 n, float eps, bool shadow_rays, out vec3 to_
 // Reflected radiance toward v of the direct light at p (shading normal n facing v) on surface s, with the emitter
 // lights [emitter_first, emitter_first + emitter_light_count) (one sub-pixel sample's set); rays start `eps` off
 // the surface. Punctual lights' shadows from BVH rays when `shadow_rays`, else from their distance maps.
+// `by_emitters`: some emitter light faces p (the sub-pixel samples' other sets of emitter lights would give
+// another estimate of its light).
 vec3 direct_light(Surface s, vec3 p, vec3 n, vec3 v, uint light_count, uint emitter_first, uint emitter_light_count,
-                  float eps, bool shadow_rays) {
+                  float eps, bool shadow_rays, out bool by_emitters) {
     vec3 radiance = vec3(0.0);
     for (uint i = 0u; i < light_count; ++i) {
         vec3 l;
         vec3 e = incident(lights[i], p, n, eps, shadow_rays, l);
         radiance += e * brdf_cos(s, n, v, l);
     }
+    by_emitters = false;
     for (uint i = 0u; i < emitter_light_count; ++i) {
         vec3 l;
-        vec3 e = emitter_incident(emitter_lights[emitter_first + i], p, n, eps, l);
+        bool blocked;
+        vec3 e = emitter_incident(emitter_lights[emitter_first + i], p, n, eps, l, blocked);
+        by_emitters = by_emitters || blocked || any(greaterThan(e, vec3(0.0)));
         radiance += e * brdf_cos(s, n, v, l);
     }
     return radiance;

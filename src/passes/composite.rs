@@ -3,6 +3,7 @@
 
 use super::gbuffer::GBuffer;
 use super::lgv::{LgvGrid, LgvLookup};
+use super::SubPixelSample;
 use crate::output::{Image as OutImage, Layer};
 use crate::scene::gpu::SceneGpu;
 use crate::vk::{
@@ -30,8 +31,8 @@ struct Push {
     eye: [f32; 4],
     sources: u32,
     lgv_mode: u32,
-    weight: f32,
-    accumulate: u32,
+    sample_index: u32,
+    samples: u32,
 }
 
 /// What the composite shades with besides the G-buffer and direct light: the camera position, and where
@@ -55,6 +56,8 @@ pub struct Composite {
     no_image: Image,
     ctx: Arc<Context>,
     packed: Buffer,
+    /// The pixels that take the samples after the first, one u32 each (composite.comp `needs_samples`).
+    pub refined: Buffer,
     readback: Buffer,
     width: u32,
     height: u32,
@@ -67,6 +70,7 @@ impl Composite {
             .map(Binding::storage_image)
             .chain((4..7).map(Binding::storage_buffer))
             .chain((7..11).map(Binding::storage_image))
+            .chain([Binding::storage_buffer(11)])
             .collect();
         Ok(Self {
             pipeline: ComputePipeline::new(
@@ -102,6 +106,13 @@ impl Composite {
                 vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_SRC,
                 MemoryLocation::GpuOnly,
             )?,
+            refined: Buffer::new(
+                ctx,
+                "composite (refined pixels)",
+                (width as u64) * (height as u64) * 4,
+                vk::BufferUsageFlags::STORAGE_BUFFER,
+                MemoryLocation::GpuOnly,
+            )?,
             readback: Buffer::new(
                 ctx,
                 "composite readback",
@@ -114,9 +125,11 @@ impl Composite {
         })
     }
 
-    /// Adds sub-pixel sample `sample` of `samples` (each weighing 1 / `samples`: a box filter); after the last,
-    /// copies the pixels for readback. Expects the G-buffer, `direct` and the `sources` readable by compute; ends
-    /// with the readback buffer host-readable after the last sample.
+    /// Adds sub-pixel sample `sample` (each weighing 1 / its count: a box filter); with the first, decides which
+    /// pixels take the others ([`Composite::refined`]: the rest keep the first for the whole pixel); after the
+    /// last, copies the pixels for readback. Expects the G-buffer, `direct` and the `sources` readable by
+    /// compute; leaves `refined` readable by the next sample's passes, and the readback buffer host-readable after
+    /// the last sample.
     #[allow(clippy::too_many_arguments)]
     pub fn record(
         &self,
@@ -126,10 +139,10 @@ impl Composite {
         gbuffer: &GBuffer,
         direct: &Image,
         sources: Shading,
-        (sample, samples): (u32, u32),
+        sample: SubPixelSample,
     ) {
         timer.begin(cmd, "composite");
-        if sample > 0 {
+        if sample.index > 0 {
             // The previous sample's sums are read and added to.
             buffer_barrier(
                 &self.ctx,
@@ -160,7 +173,8 @@ impl Composite {
             .storage_image(7, gbuffer.emission_material.view)
             .storage_image(8, image(sources.indirect_irradiance))
             .storage_image(9, image(sources.caustic_irradiance))
-            .storage_image(10, image(sources.specular_radiance));
+            .storage_image(10, image(sources.specular_radiance))
+            .storage_buffer(11, &self.refined);
         let push = Push {
             grid: lgv.map_or(LgvGrid::zeroed(), |l| l.grid),
             eye: sources.eye.extend(1.0).into(),
@@ -175,8 +189,8 @@ impl Composite {
             .map(|(_, bit)| bit)
             .sum(),
             lgv_mode: lgv.map_or(0, |l| l.mode as u32),
-            weight: 1.0 / samples as f32,
-            accumulate: (sample > 0) as u32,
+            sample_index: sample.index,
+            samples: sample.count,
         };
         self.pipeline.dispatch_pixels(
             cmd,
@@ -186,7 +200,14 @@ impl Composite {
             self.height,
         );
         timer.end(cmd);
-        if sample + 1 < samples {
+        buffer_barrier(
+            &self.ctx,
+            cmd,
+            &self.refined,
+            Access::ComputeReadWrite,
+            Access::ComputeReadWrite,
+        );
+        if sample.index + 1 < sample.count {
             return;
         }
 

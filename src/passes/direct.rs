@@ -5,7 +5,7 @@
 
 use super::gbuffer::GBuffer;
 use super::impostors::Impostors;
-use super::previous_reader;
+use super::{previous_reader, SubPixelSample};
 use crate::scene::gpu::SceneGpu;
 use crate::vk::{
     image_barrier, vk, Access, Binding, ComputePipeline, Context, DescriptorWrites, GpuTimer,
@@ -22,6 +22,7 @@ struct Push {
     light_count: u32,
     emitter_light_count: u32,
     emitter_first: u32,
+    refined_only: u32,
     shadow_rays: u32,
 }
 
@@ -49,6 +50,7 @@ impl Direct {
                 Binding::storage_buffer(9),
                 Binding::storage_buffer(10),
                 Binding::storage_buffer(11),
+                Binding::storage_buffer(12),
             ])
             .collect();
         let usage = vk::ImageUsageFlags::STORAGE;
@@ -78,8 +80,8 @@ impl Direct {
     }
 
     /// Expects the G-buffer readable by compute and the distance maps sampled; leaves `radiance` ComputeWrite.
-    /// `sample`: the sub-pixel sample (its emitter lights; from the second on, the previous sample's radiance
-    /// was read by the composite).
+    /// `sample`: the sub-pixel sample (its emitter lights; from the second on only the refined pixels, and the
+    /// previous sample's radiance was read by the composite).
     #[allow(clippy::too_many_arguments)]
     pub fn record(
         &self,
@@ -89,14 +91,14 @@ impl Direct {
         gbuffer: &GBuffer,
         maps: &Impostors,
         eye: glam::Vec3,
-        sample: u32,
+        sample: SubPixelSample,
     ) {
         timer.begin(cmd, "direct");
         image_barrier(
             &self.ctx,
             cmd,
             &self.radiance,
-            previous_reader(sample),
+            previous_reader(sample.index),
             Access::ComputeWrite,
         );
         let [g0, g1, g2, g3] = gbuffer.targets();
@@ -112,12 +114,14 @@ impl Direct {
             .storage_image(8, self.radiance.view)
             .storage_buffer(9, &scene.bvh_nodes)
             .storage_buffer(10, &scene.bvh_triangles)
-            .storage_buffer(11, &scene.emitter_lights);
+            .storage_buffer(11, &scene.emitter_lights)
+            .storage_buffer(12, sample.refined);
         let push = Push {
             eye: eye.extend(1e-5 * scene.bounds.radius().max(1e-3)).into(),
             light_count: scene.light_count,
             emitter_light_count: scene.emitter_light_count,
-            emitter_first: scene.emitter_light_set(sample),
+            emitter_first: scene.emitter_light_set(sample.index),
+            refined_only: (sample.index > 0) as u32,
             shadow_rays: self.shadow_rays as u32,
         };
         let (w, h) = (self.radiance.desc.width, self.radiance.desc.height);

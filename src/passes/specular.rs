@@ -7,7 +7,7 @@ use super::gbuffer::GBuffer;
 use super::impostors::Impostors;
 use super::lgv::{LgvGrid, LgvLookup};
 use super::photons::TracerSettings;
-use super::previous_reader;
+use super::{previous_reader, SubPixelSample};
 use crate::scene::gpu::SceneGpu;
 use crate::vk::{
     image_barrier, vk, Access, Binding, Buffer, ComputePipeline, Context, DescriptorWrites,
@@ -28,6 +28,7 @@ struct Push {
     lgv_mode: u32,
     scene_radius: f32,
     emitter_first: u32,
+    refined_only: u32,
     shadow_rays: u32,
 }
 
@@ -58,6 +59,7 @@ impl Specular {
         bindings.extend(Impostors::bindings(IMPOSTOR_BINDING));
         bindings.extend([Binding::sampled(17, 1), Binding::sampled(18, 1)]);
         bindings.extend((19..23).map(Binding::storage_image));
+        bindings.push(Binding::storage_buffer(23));
         Ok(Self {
             shadow_rays,
             pipeline: ComputePipeline::new(
@@ -90,8 +92,8 @@ impl Specular {
     }
 
     /// Expects the G-buffer readable by compute, `impostors` and `shadows` sampled, the `lgv` readable; leaves
-    /// `radiance` ComputeWrite. `sample`: the sub-pixel sample (its emitter lights; from the second on, the
-    /// previous sample's radiance was read by the composite).
+    /// `radiance` ComputeWrite. `sample`: the sub-pixel sample (its emitter lights; from the second on only
+    /// the refined pixels, and the previous sample's radiance was read by the composite).
     #[allow(clippy::too_many_arguments)]
     pub fn record(
         &self,
@@ -103,14 +105,14 @@ impl Specular {
         shadows: &Impostors,
         lgv: Option<LgvLookup>,
         eye: Vec3,
-        sample: u32,
+        sample: SubPixelSample,
     ) {
         timer.begin(cmd, "specular");
         image_barrier(
             &self.ctx,
             cmd,
             &self.radiance,
-            previous_reader(sample),
+            previous_reader(sample.index),
             Access::ComputeWrite,
         );
         let [g0, g1, g2, g3] = gbuffer.targets();
@@ -129,7 +131,8 @@ impl Specular {
             .storage_image(19, g0.view)
             .storage_image(20, g1.view)
             .storage_image(21, g2.view)
-            .storage_image(22, g3.view);
+            .storage_image(22, g3.view)
+            .storage_buffer(23, sample.refined);
         let radius = scene.bounds.radius().max(1e-3);
         let push = Push {
             grid: lgv.map_or(LgvGrid::zeroed(), |l| l.grid),
@@ -138,7 +141,8 @@ impl Specular {
             emitter_light_count: scene.emitter_light_count,
             lgv_mode: lgv.map_or(0, |l| l.mode as u32),
             scene_radius: radius * 1.01,
-            emitter_first: scene.emitter_light_set(sample),
+            emitter_first: scene.emitter_light_set(sample.index),
+            refined_only: (sample.index > 0) as u32,
             shadow_rays: self.shadow_rays as u32,
         };
         let (w, h) = (self.radiance.desc.width, self.radiance.desc.height);

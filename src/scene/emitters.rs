@@ -76,12 +76,12 @@ pub const MAX_EMITTER_LIGHTS: usize = 16;
 /// Virtual point lights on the emissive triangles for direct light, in `sets` sets (one per sub-pixel sample of
 /// a frame, so the samples of a pixel see different points of each emitter): each set has one light per patch
 /// of (0.1 x `scene_radius`)^2 of emitting area, 1 to [`MAX_EMITTER_LIGHTS`], and carries all of the emitters'
-/// power. The `sets x count` lights' triangles are chosen by power, stratified (light j takes the triangle at
-/// the cumulative power share (j + 1/2) / (sets x count)), their points inside by the R2 sequence; set s holds
-/// lights s, s + sets, s + 2 sets, ..., so each set is stratified too and all sets together are `sets` times
-/// finer. Each light gets the power share 1 / count, so a set's intensities sum to the emitters' total radiance
-/// x area. Offset `offset` along the normal, off the surface they stand for. Returned set after set: set s is
-/// `[s * count, (s + 1) * count)`.
+/// power. Light i of set s takes the triangle at the cumulative power share (i + (s + 1/2) / sets) / count
+/// (stratified within a set, and the sets interleaved), its point inside by the R2 sequence's point
+/// s x count + i (so each set is a run of R2 points, well spread on its own, and all sets together are the first
+/// sets x count). Each light gets the power share 1 / count, so a set's intensities sum to the emitters' total
+/// radiance x area. Offset `offset` along the normal, off the surface they stand for. Returned set after set:
+/// set s is `[s * count, (s + 1) * count)`.
 pub fn emitter_lights(
     vertices: &[Vertex],
     triangles: &[[u32; 3]],
@@ -109,11 +109,9 @@ pub fn emitter_lights(
     // Roberts' R2 sequence.
     const G: f32 = 1.324_718;
     (0..all)
-        .map(|k| {
-            // The k-th light of the returned order is light j of the stratified sequence.
-            let (set, i) = (k / count, k % count);
-            let j = i * sets + set;
-            let u = (j as f32 + 0.5) / all as f32;
+        .map(|j| {
+            let (set, i) = (j / count, j % count);
+            let u = (i as f32 + (set as f32 + 0.5) / sets as f32) / count as f32;
             let e = table[table.partition_point(|e| e.cdf < u).min(table.len() - 1)];
             let [a, b, c] = corners(e.triangle);
             let emission = materials
