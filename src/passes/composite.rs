@@ -142,6 +142,14 @@ impl Composite {
         sample: SubPixelSample,
     ) {
         timer.begin(cmd, "composite");
+        // This sample's direct and specular passes read `refined` before the composite rewrites it.
+        buffer_barrier(
+            &self.ctx,
+            cmd,
+            &self.refined,
+            Access::ComputeReadWrite,
+            Access::ComputeReadWrite,
+        );
         if sample.index > 0 {
             // The previous sample's sums are read and added to.
             buffer_barrier(

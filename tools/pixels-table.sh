@@ -1,0 +1,80 @@
+#!/usr/bin/env bash
+# The tables of docs/PIXELS.md: the direct light of every scene with a Mitsuba direct render (tests/data/reference)
+# at 1, 4 and 16 sub-pixel samples, with shadow rays and shadow maps; then the cost of the sub-pixel samples in
+# the default render (global illumination, interactive preset) at 128^2 and 512^2.
+#   tools/pixels-table.sh            # markdown on stdout, EXRs and JSON in out/pixels/
+#   PHOTONGI=target/debug/photongi tools/pixels-table.sh   # skip the release build
+set -euo pipefail
+cd "$(dirname "$0")/.."
+source tools/setup-vulkan.sh >/dev/null
+if [[ -z "${PHOTONGI:-}" ]]; then
+    cargo build --release --quiet
+    PHOTONGI=target/release/photongi
+fi
+OUT=out/pixels
+mkdir -p "$OUT"
+BEVY_CAMERA="--eye=-278,273,800 --target=-278,273,-280 --fov 39.3"
+
+# ms of pass $2 in timings JSON $1 ("total" for the frame).
+ms() {
+    python3 -c "
+import json, sys
+t = json.load(open(sys.argv[1]))
+print(round(t['total_ms'] if sys.argv[2] == 'total' else sum(p['ms'] for p in t['passes'] if p['pass'] == sys.argv[2]), 1))
+" "$1" "$2"
+}
+
+echo "device: $($PHOTONGI info --devices 2>/dev/null | head -1)"
+echo
+echo "| scene | samples | shadows | relMSE | lum ratio | edge pixels | edge relMSE | interior relMSE | direct ms | frame ms |"
+echo "|---|---|---|---|---|---|---|---|---|---|"
+while read -r name scene camera; do
+    [[ "$camera" == "-" ]] && camera="" || camera="$BEVY_CAMERA"
+    for shadows in rays maps; do
+        [[ "$name" == CornellBox-Bevy && "$shadows" == maps ]] && continue  # no punctual light
+        for aa in 1 4 16; do
+            stem="$OUT/$name-$aa-$shadows"
+            # shellcheck disable=SC2086
+            $PHOTONGI render "tests/data/scenes/$scene" $camera --width 256 --height 256 --gather none \
+                --aa "$aa" --shadows "$shadows" -o "$stem.exr" --timings-json "$stem.timings.json" >/dev/null 2>&1
+            $PHOTONGI compare "$stem.exr" "tests/data/reference/$name/direct.exr" --layer direct \
+                --reference-layer "" >"$stem.compare.json"
+            python3 -c "
+import json, sys
+d = json.load(open(sys.argv[1])); m, e = d['metrics'], d['edges']
+print(f\"{m['rel_mse']:.5f} | {m['luminance_ratio']:.4f} | {100 * e['edge_share']:.1f}% | {e['edge_rel_mse']:.5f} | {e['interior_rel_mse']:.6f}\")
+" "$stem.compare.json" | {
+                read -r errors
+                echo "| $name | $aa | $shadows | $errors | $(ms "$stem.timings.json" direct) | $(ms "$stem.timings.json" total) |"
+            }
+        done
+    done
+done <<'EOF'
+CornellBox-Point CornellBox-Point/CornellBox-Point.gltf -
+CornellBox-Spot CornellBox-Point/CornellBox-Spot.gltf -
+WindowRoom WindowRoom/WindowRoom.gltf -
+CornellBox-Bevy CornellBox-Bevy/CornellBox.glb bevy
+EOF
+
+echo
+echo "| scene | size | frame ms, 1 sample | frame ms, 4 samples | ratio | gbuffer ms (1 / 4) | direct ms (1 / 4) | composite ms (1 / 4) |"
+echo "|---|---|---|---|---|---|---|---|"
+while read -r name args; do
+    for size in 128 512; do
+        for aa in 1 4; do
+            # shellcheck disable=SC2086
+            $PHOTONGI render $args --width $size --height $size --aa $aa -o "$OUT/cost.exr" \
+                --timings-json "$OUT/cost-$aa.json" >/dev/null 2>&1
+        done
+        a="$OUT/cost-1.json"
+        b="$OUT/cost-4.json"
+        ratio=$(python3 -c "print(round($(ms "$b" total) / $(ms "$a" total), 2))")
+        echo "| $name | ${size}x$size | $(ms "$a" total) | $(ms "$b" total) | $ratio | $(ms "$a" gbuffer) / $(ms "$b" gbuffer) | $(ms "$a" direct) / $(ms "$b" direct) | $(ms "$a" composite) / $(ms "$b" composite) |"
+    done
+done <<EOF
+default
+CornellBox-Bevy tests/data/scenes/CornellBox-Bevy/CornellBox.glb $BEVY_CAMERA
+WindowRoom tests/data/scenes/WindowRoom/WindowRoom.gltf
+GlassMirror tests/data/scenes/CornellBox-GlassMirror-nvpro/cornellBox.khr.gltf
+zdm2 tests/data/scenes/zdm2-Sauerbraten-Godot/zdm2.glb --sun=-0.3,-1,-0.2:3
+EOF
