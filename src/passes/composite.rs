@@ -142,14 +142,18 @@ impl Composite {
         sample: SubPixelSample,
     ) {
         timer.begin(cmd, "composite");
-        // This sample's direct and specular passes read `refined` before the composite rewrites it.
-        buffer_barrier(
-            &self.ctx,
-            cmd,
-            &self.refined,
-            Access::ComputeReadWrite,
-            Access::ComputeReadWrite,
-        );
+        // Each sample's direct and specular passes read `refined`, which the composite rewrites: ordered before
+        // and after.
+        let order_refined = || {
+            buffer_barrier(
+                &self.ctx,
+                cmd,
+                &self.refined,
+                Access::ComputeReadWrite,
+                Access::ComputeReadWrite,
+            )
+        };
+        order_refined();
         if sample.index > 0 {
             // The previous sample's sums are read and added to.
             buffer_barrier(
@@ -208,13 +212,7 @@ impl Composite {
             self.height,
         );
         timer.end(cmd);
-        buffer_barrier(
-            &self.ctx,
-            cmd,
-            &self.refined,
-            Access::ComputeReadWrite,
-            Access::ComputeReadWrite,
-        );
+        order_refined();
         if sample.index + 1 < sample.count {
             return;
         }
