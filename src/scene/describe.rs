@@ -91,7 +91,7 @@ pub fn describe(scene: &Scene) -> String {
             writeln!(
                 s,
                 "  emissive surfaces light the scene through their photons and, for direct light, {} virtual point \
-                 lights",
+                 lights (a set of them per sub-pixel sample)",
                 crate::scene::emitters::emitter_lights(
                     &scene.vertices,
                     &crate::scene::gpu::triangles_by_material(scene),
