@@ -51,7 +51,7 @@ layout(push_constant) uniform Push {
     uint samples;       // the frame's (box filter: each weighs 1 / samples where a pixel takes them all)
 } pc;
 
-// A pixel takes the later sub-pixel samples where its first sample's 3x3 neighbourhood is not one smooth
+// A pixel takes the later sub-pixel samples where its first sample and its 4 neighbours' are not one smooth
 // surface: a silhouette or crease (another material, a normal turned by more than REFINE_NORMAL_COS, a neighbour
 // off the tangent plane by REFINE_PLANE of the view depth), or a step in what direct light and mirrors show
 // (shadow and beam edges, highlights, texture detail: luminance differing by REFINE_CONTRAST), or light from
@@ -71,19 +71,18 @@ bool needs_samples(ivec2 pixel, ivec2 size, vec4 pd, vec3 n, float material) {
     // Where emitter lights shine, each sample's set of them is its own estimate of the emitters' light.
     if (imageLoad(direct, pixel).w > 0.5) return true;
     float lum = shown_luminance(pixel);
-    for (int dy = -1; dy <= 1; ++dy) {
-        for (int dx = -1; dx <= 1; ++dx) {
-            ivec2 q = clamp(pixel + ivec2(dx, dy), ivec2(0), size - 1);
-            if (q == pixel) continue;
-            vec4 qd = imageLoad(gb_position_depth, q);
-            if ((qd.w > 0.0) != (pd.w > 0.0)) return true;
-            float ql = shown_luminance(q);
-            if (abs(ql - lum) > REFINE_CONTRAST * max(ql, lum)) return true;
-            if (pd.w <= 0.0) continue;
-            if (imageLoad(gb_emission_material, q).w != material) return true;
-            if (dot(imageLoad(gb_normal_roughness, q).xyz, n) < REFINE_NORMAL_COS) return true;
-            if (abs(dot(qd.xyz - pd.xyz, n)) > REFINE_PLANE * pd.w) return true;
-        }
+    const ivec2 neighbours[4] = ivec2[4](ivec2(-1, 0), ivec2(1, 0), ivec2(0, -1), ivec2(0, 1));
+    for (int k = 0; k < 4; ++k) {
+        ivec2 q = clamp(pixel + neighbours[k], ivec2(0), size - 1);
+        if (q == pixel) continue;
+        vec4 qd = imageLoad(gb_position_depth, q);
+        if ((qd.w > 0.0) != (pd.w > 0.0)) return true;
+        float ql = shown_luminance(q);
+        if (abs(ql - lum) > REFINE_CONTRAST * max(ql, lum)) return true;
+        if (pd.w <= 0.0) continue;
+        if (imageLoad(gb_emission_material, q).w != material) return true;
+        if (dot(imageLoad(gb_normal_roughness, q).xyz, n) < REFINE_NORMAL_COS) return true;
+        if (abs(dot(qd.xyz - pd.xyz, n)) > REFINE_PLANE * pd.w) return true;
     }
     return false;
 }
