@@ -67,9 +67,10 @@ float shown_luminance(ivec2 q) {
     return dot(c, vec3(0.2126, 0.7152, 0.0722));
 }
 
-bool needs_samples(ivec2 pixel, ivec2 size, vec4 pd, vec3 n, float material) {
+// `pd`, `n`, `material`: the pixel's G-buffer; `direct_w`: its direct image's w (1 where emitter lights shine).
+bool needs_samples(ivec2 pixel, ivec2 size, vec4 pd, vec3 n, float material, float direct_w) {
     // Where emitter lights shine, each sample's set of them is its own estimate of the emitters' light.
-    if (imageLoad(direct, pixel).w > 0.5) return true;
+    if (direct_w > 0.5) return true;
     float lum = shown_luminance(pixel);
     const ivec2 neighbours[4] = ivec2[4](ivec2(-1, 0), ivec2(1, 0), ivec2(0, -1), ivec2(0, 1));
     for (int k = 0; k < 4; ++k) {
@@ -97,12 +98,14 @@ void main() {
     if (pc.sample_index > 0u && refined[i] == 0u) return;
     vec4 pd = imageLoad(gb_position_depth, pixel);
     bool hit = pd.w > 0.0;
-    vec3 d = imageLoad(direct, pixel).rgb;
+    vec4 direct_here = imageLoad(direct, pixel);
+    vec3 d = direct_here.rgb;
     vec4 nr = imageLoad(gb_normal_roughness, pixel);
     vec4 bm = imageLoad(gb_base_metallic, pixel);
+    float material = imageLoad(gb_emission_material, pixel).w;
     vec3 indirect = vec3(0.0), caustics = vec3(0.0);
     if (hit && pc.sources != 0u) {
-        Material m = materials[uint(imageLoad(gb_emission_material, pixel).w + 0.5)];
+        Material m = materials[uint(material + 0.5)];
         Surface s = Surface(bm.rgb, bm.a, nr.w, m.params.z, m.params.w, m.specular_color.rgb,
                             m.emission_transmission.a);
         vec3 v = normalize(pc.eye.xyz - pd.xyz);
@@ -124,7 +127,7 @@ void main() {
     if (pc.sample_index > 0u) {
         sum = pixels[i];
     } else if (pc.samples > 1u) {
-        bool refine = needs_samples(pixel, size, pd, nr.xyz, imageLoad(gb_emission_material, pixel).w);
+        bool refine = needs_samples(pixel, size, pd, nr.xyz, material, direct_here.w);
         refined[i] = refine ? 1u : 0u;
         if (!refine) weight = 1.0;
     }

@@ -32,8 +32,8 @@ layout(push_constant) uniform Push {
 
 // Geometric specular antialiasing (Tokuyoshi and Kaplanyan 2019, "Improved geometric specular antialiasing"):
 // GGX alpha^2 plus twice the variance of the normal over the filter footprint (its screen derivatives times the
-// filter's variance per axis), the addition at most KAPPA; GGX stays normalised, so the reflected energy is kept and only spread. Delta mirrors
-// stay mirrors: the specular pass follows them.
+// filter's variance per axis), the addition at most KAPPA; GGX stays normalised, so the reflected energy is kept
+// and only spread. Delta mirrors stay mirrors: the specular pass follows them.
 const float SPECULAR_AA_KAPPA = 0.18;
 
 float filtered_roughness(float roughness, vec3 n) {

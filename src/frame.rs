@@ -481,7 +481,8 @@ impl Renderer {
                     ..
                 })
             );
-            for (sample, &jitter) in (0..sample_count).zip(samples.iter()) {
+            for (sample, &jitter) in samples.iter().enumerate() {
+                let sample = sample as u32;
                 let of = SubPixelSample {
                     index: sample,
                     count: sample_count,

@@ -338,8 +338,8 @@ struct RenderArgs {
     #[arg(long, value_parser = clap::value_parser!(u32).range(16..=4096))]
     impostor_res: Option<u32>,
     /// Sub-pixel samples of the screen passes (G-buffer, direct, specular, composite), a square (1, 4, 9, 16,
-    /// ...) of stratified jittered samples box-filtered as the references are; photons and grids are shared by
-    /// all [preset: 1, 4, 16].
+    /// ...) of multi-jittered samples box-filtered as the references are, the later ones only where the first
+    /// finds an edge; photons and grids are shared by all [preset: 1, 4, 16].
     #[arg(long, value_parser = parse_samples_per_pixel)]
     aa: Option<u32>,
     /// Shade highlights with the lobes as they are: no geometric specular antialiasing (by default GGX lobes
@@ -991,11 +991,7 @@ fn bench(args: &BenchArgs) -> Result<()> {
                 height,
                 shadow_resolution: args.shadow_res,
                 shadows: args.shadows,
-                samples_per_pixel: args.aa.unwrap_or(
-                    Quality::Interactive
-                        .settings(width, height)
-                        .samples_per_pixel,
-                ),
+                samples_per_pixel: args.aa.unwrap_or(Quality::Interactive.samples_per_pixel()),
                 ..FrameSettings::default()
             };
             runs.extend(bench(

@@ -169,7 +169,7 @@ pub fn edge_split(img: &[[f32; 3]], reference: &[[f32; 3]], width: u32) -> EdgeS
     let (w, n) = (width as usize, reference.len());
     let luminance: Vec<f64> = reference
         .iter()
-        .map(|&p| crate::output::luminance(p))
+        .map(|&p| crate::scene::emitters::luminance(p) as f64)
         .collect();
     let floor = REL_MSE_EPS.sqrt();
     let is_edge = |i: usize| {

@@ -143,26 +143,45 @@ fn direct_against_mitsuba(
     rel_mse
 }
 
+/// [`direct_against_mitsuba`] with shadow rays at 1 and at 4 sub-pixel samples (relMSE below `bounds.0` and
+/// `bounds.1`), the 4 samples' relMSE less than `gain` times the 1 sample's; returns the 4 samples'.
+fn samples_filter_the_edges(
+    name: &str,
+    scene_file: &str,
+    camera: impl Fn() -> CameraOverride,
+    ratio: f64,
+    bounds: (f64, f64),
+    gain: f64,
+) -> f64 {
+    let direct = |samples, bound| {
+        let how = (samples, ShadowTest::Rays);
+        direct_against_mitsuba(name, scene_file, camera(), how, ratio, bound)
+    };
+    let (one, four) = (direct(1, bounds.0), direct(4, bounds.1));
+    assert!(
+        four < gain * one,
+        "{name}: 4 samples {four} vs 1 sample {one}"
+    );
+    four
+}
+
 /// Each pixel shaded at its centre misses the box filter's coverage on every edge; 4 multi-jittered samples
 /// (the interactive preset) measured 0.0010 against 0.0076 with one, the goal of issue "pixels filtered like the
 /// reference" being 0.002. With shadow maps (512^2, 2x2 PCF) instead of shadow rays the shadows' boundaries are
 /// off by up to a texel: 0.0018.
 #[test]
 fn direct_light_matches_mitsuba_and_sub_pixel_samples_filter_its_edges() {
-    let point = |how, max_rel_mse| {
-        direct_against_mitsuba(
-            "CornellBox-Point",
-            "CornellBox-Point/CornellBox-Point.gltf",
-            CameraOverride::default(),
-            how,
-            0.03,
-            max_rel_mse,
-        )
-    };
-    let one = point((1, ShadowTest::Rays), 0.01);
-    let four = point((4, ShadowTest::Rays), 0.0013);
-    assert!(four < 0.2 * one, "4 samples {four} vs 1 sample {one}");
-    let maps = point((4, ShadowTest::Maps), 0.0022);
+    let (name, file) = ("CornellBox-Point", "CornellBox-Point/CornellBox-Point.gltf");
+    let four = samples_filter_the_edges(
+        name,
+        file,
+        CameraOverride::default,
+        0.03,
+        (0.01, 0.0013),
+        0.2,
+    );
+    let how = (4, ShadowTest::Maps);
+    let maps = direct_against_mitsuba(name, file, CameraOverride::default(), how, 0.03, 0.0022);
     assert!(
         four < 0.7 * maps,
         "shadow rays {four} vs shadow maps {maps}"
@@ -174,24 +193,15 @@ fn direct_light_matches_mitsuba_and_sub_pixel_samples_filter_its_edges() {
 /// shadow map (1024^2 over the scene) 0.0045 at 4 samples.
 #[test]
 fn spot_and_sun_direct_light_match_mitsuba() {
-    for (name, file, one_bound, four_bound) in [
+    for (name, file, bounds) in [
         (
             "CornellBox-Spot",
             "CornellBox-Point/CornellBox-Spot.gltf",
-            0.008,
-            0.0012,
+            (0.008, 0.0012),
         ),
-        ("WindowRoom", "WindowRoom/WindowRoom.gltf", 0.0025, 0.0008),
+        ("WindowRoom", "WindowRoom/WindowRoom.gltf", (0.0025, 0.0008)),
     ] {
-        let direct = |samples, bound| {
-            let how = (samples, ShadowTest::Rays);
-            direct_against_mitsuba(name, file, CameraOverride::default(), how, 0.02, bound)
-        };
-        let (one, four) = (direct(1, one_bound), direct(4, four_bound));
-        assert!(
-            four < 0.6 * one,
-            "{name}: 4 samples {four} vs 1 sample {one}"
-        );
+        samples_filter_the_edges(name, file, CameraOverride::default, 0.02, bounds, 0.6);
     }
 }
 
@@ -206,26 +216,15 @@ fn emissive_direct_light_matches_mitsuba() {
         fov_deg: Some(39.3),
         select: None,
     };
-    let bevy = |samples, max_rel_mse| {
-        direct_against_mitsuba(
-            "CornellBox-Bevy",
-            "CornellBox-Bevy/CornellBox.glb",
-            camera(),
-            samples,
-            0.03,
-            max_rel_mse,
-        )
-    };
-    let one = bevy((1, ShadowTest::Rays), 0.03);
-    let four = bevy((4, ShadowTest::Rays), 0.005);
-    assert!(four < 0.4 * one, "4 samples {four} vs 1 sample {one}");
+    let (name, file) = ("CornellBox-Bevy", "CornellBox-Bevy/CornellBox.glb");
+    samples_filter_the_edges(name, file, camera, 0.03, (0.03, 0.005), 0.4);
 }
 
 /// A polished metal sphere (roughness 0.15) 12 pixels across under a point light: its highlight is narrower
 /// than a pixel, so pixel samples either miss it or show the lobe's peak where the path tracer averages it over
 /// the pixel. The interactive preset (4 samples, geometric specular antialiasing) against the path tracer at 2048
 /// spp: no pixel above 10x the path tracer's and the image's total (all of it the highlight) within 5%; measured
-/// 8.4x and 1.002, and without the antialiasing a total of 0.43 (the highlight mostly missed).
+/// 8.4x and 0.984, and without the antialiasing a total of 0.42 (the highlight mostly missed).
 #[test]
 fn a_highlight_narrower_than_a_pixel_keeps_its_energy_without_hot_pixels() {
     let dir = tempfile::tempdir().unwrap();

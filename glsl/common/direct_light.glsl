@@ -7,17 +7,15 @@
 
 // Light from emitter light e arriving at p (normal n) along unit `to_light`, shadowed by a BVH ray from `eps`
 // off the surface: the Lambertian patch's intensity toward p over d^2 + patch radius^2 (exact on a disc's axis).
-// `blocked`: the light faces p but the ray found an occluder.
-vec3 emitter_incident(EmitterLight e, vec3 p, vec3 n, float eps, out vec3 to_light, out bool blocked) {
+// `faces`: the light and the surface at p face each other (whether or not an occluder is between them).
+vec3 emitter_incident(EmitterLight e, vec3 p, vec3 n, float eps, out vec3 to_light, out bool faces) {
     vec3 d = e.position - p;
     float dist2 = dot(d, d);
     float dist = sqrt(dist2);
     to_light = d / max(dist, 1e-30);
-    blocked = false;
     float facing = dot(e.normal, -to_light);
-    if (!(facing > 0.0) || dot(n, to_light) <= 0.0) return vec3(0.0);
-    blocked = trace_any(p + n * eps, to_light, dist - 2.0 * eps);
-    if (blocked) return vec3(0.0);
+    faces = facing > 0.0 && dot(n, to_light) > 0.0;
+    if (!faces || trace_any(p + n * eps, to_light, dist - 2.0 * eps)) return vec3(0.0);
     return e.intensity.rgb * facing / (dist2 + e.patch_radius2);
 }
 
@@ -51,9 +49,9 @@ vec3 direct_light(Surface s, vec3 p, vec3 n, vec3 v, uint light_count, uint emit
     by_emitters = false;
     for (uint i = 0u; i < emitter_light_count; ++i) {
         vec3 l;
-        bool blocked;
-        vec3 e = emitter_incident(emitter_lights[emitter_first + i], p, n, eps, l, blocked);
-        by_emitters = by_emitters || blocked || any(greaterThan(e, vec3(0.0)));
+        bool faces;
+        vec3 e = emitter_incident(emitter_lights[emitter_first + i], p, n, eps, l, faces);
+        by_emitters = by_emitters || faces;
         radiance += e * brdf_cos(s, n, v, l);
     }
     return radiance;

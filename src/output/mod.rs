@@ -151,14 +151,14 @@ fn describe_layer(name: &str) -> String {
     }
 }
 
-/// Rec.709 luminance Y = 0.2126 R + 0.7152 G + 0.0722 B of a pixel.
-pub fn luminance([r, g, b]: [f32; 3]) -> f64 {
-    0.2126 * r as f64 + 0.7152 * g as f64 + 0.0722 * b as f64
-}
-
-/// Mean [`luminance`] over the pixels (NaN when there are none).
+/// Mean Rec.709 luminance Y = 0.2126 R + 0.7152 G + 0.0722 B over the pixels (NaN when there are
+/// none).
 pub fn mean_luminance(rgb: &[[f32; 3]]) -> f64 {
-    rgb.iter().map(|&p| luminance(p)).sum::<f64>() / rgb.len() as f64
+    let sum: f64 = rgb
+        .iter()
+        .map(|&[r, g, b]| 0.2126 * r as f64 + 0.7152 * g as f64 + 0.0722 * b as f64)
+        .sum();
+    sum / rgb.len() as f64
 }
 
 #[cfg(test)]

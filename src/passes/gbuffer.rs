@@ -136,8 +136,8 @@ impl GBuffer {
     }
 
     /// Rasterises the scene, one draw per material, with the image shifted by `jitter` pixels (each pixel sampled
-    /// at its centre - `jitter`: sub-pixel sample `sample` of the frame; from the second on, the previous sample's targets were read by
-    /// compute passes). Leaves the four targets in ColorAttachmentWrite.
+    /// at its centre - `jitter`): sub-pixel sample `sample` of the frame (from the second on, the previous
+    /// sample's targets were read by compute passes). Leaves the four targets in ColorAttachmentWrite.
     pub fn record(
         &self,
         cmd: vk::CommandBuffer,

@@ -28,20 +28,28 @@ pub enum Quality {
 }
 
 impl Quality {
+    /// Sub-pixel samples of this preset's frames.
+    pub fn samples_per_pixel(self) -> u32 {
+        match self {
+            Quality::Draft => 1,
+            Quality::Interactive => 4,
+            Quality::Final => 16,
+        }
+    }
+
     /// The frame settings of this preset at `width` x `height`.
     pub fn settings(self, width: u32, height: u32) -> FrameSettings {
-        let (photons, impostor_resolution, probes, coverage, shadow_resolution, samples) =
-            match self {
-                Quality::Draft => (1 << 14, 64, 4, 0.95, 256, 1),
-                Quality::Interactive => (1 << 16, 128, 8, 0.99, 512, 4),
-                Quality::Final => (1 << 18, 256, 16, 0.999, 1024, 16),
-            };
+        let (photons, impostor_resolution, probes, coverage, shadow_resolution) = match self {
+            Quality::Draft => (1 << 14, 64, 4, 0.95, 256),
+            Quality::Interactive => (1 << 16, 128, 8, 0.99, 512),
+            Quality::Final => (1 << 18, 256, 16, 0.999, 1024),
+        };
         FrameSettings {
             width,
             height,
             shadow_resolution,
             shadows: ShadowTest::Rays,
-            samples_per_pixel: samples,
+            samples_per_pixel: self.samples_per_pixel(),
             specular_aa: true,
             gi: Some(GiSettings {
                 photons: PhotonSettings {
