@@ -54,31 +54,37 @@ layout(push_constant) uniform Push {
 // A pixel takes the later sub-pixel samples where its first sample and its 4 neighbours' are not one smooth
 // surface: a silhouette or crease (another material, a normal turned by more than REFINE_NORMAL_COS, a neighbour
 // off the tangent plane by REFINE_PLANE of the view depth), or a step in what direct light and mirrors show
-// (shadow and beam edges, highlights, texture detail: luminance differing by REFINE_CONTRAST), or light from
-// emitters (direct.comp marks it: their virtual point lights differ from sample to sample). Elsewhere the first
+// (shadow and beam edges, highlights, texture detail: luminance differing by REFINE_CONTRAST), or an emitter's
+// penumbra (direct.comp marks it: each sample's emitter lights see another share of the emitter). Elsewhere the first
 // sample stands for the whole pixel: the box filter of a smooth neighbourhood is its value.
 const float REFINE_CONTRAST = 0.05;
 const float REFINE_NORMAL_COS = 0.95;
 const float REFINE_PLANE = 0.01;
 
-float shown_luminance(ivec2 q) {
-    vec3 c = imageLoad(direct, q).rgb;
+// The direct light and what mirrors show at q; w: 1 in a penumbra of emitters (direct.comp).
+vec4 shown(ivec2 q) {
+    vec4 d = imageLoad(direct, q);
+    vec3 c = d.rgb;
     if ((pc.sources & FROM_SPECULAR_IMAGE) != 0u) c += imageLoad(specular_radiance, q).rgb;
-    return dot(c, vec3(0.2126, 0.7152, 0.0722));
+    return vec4(c, d.w);
 }
 
-// `pd`, `n`, `material`: the pixel's G-buffer; `direct_w`: its direct image's w (1 where emitter lights shine).
-bool needs_samples(ivec2 pixel, ivec2 size, vec4 pd, vec3 n, float material, float direct_w) {
-    // Where emitter lights shine, each sample's set of them is its own estimate of the emitters' light.
-    if (direct_w > 0.5) return true;
-    float lum = shown_luminance(pixel);
+// `pd`, `n`, `material`: the pixel's G-buffer.
+bool needs_samples(ivec2 pixel, ivec2 size, vec4 pd, vec3 n, float material) {
+    vec4 here = shown(pixel);
+    // In an emitter's penumbra each sample's set of emitter lights sees another share of it; a neighbour's
+    // penumbra too, since one set of lights can miss a small blocked share.
+    if (here.w > 0.5) return true;
+    float lum = luminance(here.rgb);
     const ivec2 neighbours[4] = ivec2[4](ivec2(-1, 0), ivec2(1, 0), ivec2(0, -1), ivec2(0, 1));
     for (int k = 0; k < 4; ++k) {
         ivec2 q = clamp(pixel + neighbours[k], ivec2(0), size - 1);
         if (q == pixel) continue;
         vec4 qd = imageLoad(gb_position_depth, q);
         if ((qd.w > 0.0) != (pd.w > 0.0)) return true;
-        float ql = shown_luminance(q);
+        vec4 there = shown(q);
+        if (there.w > 0.5) return true;
+        float ql = luminance(there.rgb);
         if (abs(ql - lum) > REFINE_CONTRAST * max(ql, lum)) return true;
         if (pd.w <= 0.0) continue;
         if (imageLoad(gb_emission_material, q).w != material) return true;
@@ -98,8 +104,7 @@ void main() {
     if (pc.sample_index > 0u && refined[i] == 0u) return;
     vec4 pd = imageLoad(gb_position_depth, pixel);
     bool hit = pd.w > 0.0;
-    vec4 direct_here = imageLoad(direct, pixel);
-    vec3 d = direct_here.rgb;
+    vec3 d = imageLoad(direct, pixel).rgb;
     vec4 nr = imageLoad(gb_normal_roughness, pixel);
     vec4 bm = imageLoad(gb_base_metallic, pixel);
     float material = imageLoad(gb_emission_material, pixel).w;
@@ -127,7 +132,7 @@ void main() {
     if (pc.sample_index > 0u) {
         sum = pixels[i];
     } else if (pc.samples > 1u) {
-        bool refine = needs_samples(pixel, size, pd, nr.xyz, material, direct_here.w);
+        bool refine = needs_samples(pixel, size, pd, nr.xyz, material);
         refined[i] = refine ? 1u : 0u;
         if (!refine) weight = 1.0;
     }

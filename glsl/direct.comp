@@ -1,7 +1,8 @@
 #version 460
 #extension GL_GOOGLE_include_directive : require
-// Direct light: emission seen by the camera, every punctual light shadowed by its distance map, and the
-// emissive surfaces as virtual point lights (src/scene/emitters.rs EmitterLight) shadowed by BVH rays.
+// Direct light: emission seen by the camera, every punctual light shadowed by a BVH ray or its distance map, and
+// the emissive surfaces (direct_light.glsl: their triangles' exact irradiance, shadowed by the share of their
+// virtual point lights that BVH rays find unblocked).
 #define BVH_NODES_BINDING 9
 #define BVH_TRIANGLES_BINDING 10
 #include "scene.glsl"
@@ -24,16 +25,16 @@ layout(binding = 7) uniform sampler2DArray ortho_maps;
 layout(binding = 8, rgba32f) uniform writeonly image2D out_direct;
 
 layout(std430, binding = 11) readonly buffer EmitterLights { EmitterLight emitter_lights[]; };
+layout(std430, binding = 13) readonly buffer EmitterTriangles { EmitterTriangle emitter_triangles[]; };
 
 // 1 for the pixels that take the frame's later sub-pixel samples (composite.comp).
 layout(std430, binding = 12) readonly buffer RefinedPixels { uint refined[]; };
 
 layout(push_constant) uniform Push {
     vec4 eye;            // w: ray offset off surfaces (scene radius x 1e-5)
+    uvec4 emitters;      // direct_light's `emitters` (src/scene/gpu.rs emitter_sampling)
     uint light_count;
-    uint emitter_light_count;
-    uint emitter_first;  // this sub-pixel sample's set of emitter lights
-    uint refined_only;   // 1: only the pixels composite.comp refines (samples after the first)
+    uint sample_index;   // this sub-pixel sample (from the second on, only the pixels composite.comp refines)
     uint shadow_rays;    // 1: punctual lights' shadows from BVH rays, 0: from their distance maps
 } pc;
 
@@ -42,7 +43,7 @@ layout(push_constant) uniform Push {
 void main() {
     ivec2 pixel = ivec2(gl_GlobalInvocationID.xy);
     if (any(greaterThanEqual(pixel, imageSize(out_direct)))) return;
-    if (pc.refined_only != 0u && refined[pixel.y * imageSize(out_direct).x + pixel.x] == 0u) return;
+    if (pc.sample_index > 0u && refined[pixel.y * imageSize(out_direct).x + pixel.x] == 0u) return;
     vec4 pd = imageLoad(gb_position_depth, pixel);
     vec4 em = imageLoad(gb_emission_material, pixel);
     if (pd.w <= 0.0) {
@@ -57,9 +58,10 @@ void main() {
     vec3 n = nr.xyz;
     vec3 v = normalize(pc.eye.xyz - p);
     bool by_emitters;
-    vec3 radiance = em.rgb + direct_light(s, p, n, v, pc.light_count, pc.emitter_first, pc.emitter_light_count, pc.eye.w,
-                                           pc.shadow_rays != 0u, by_emitters);
-    // w: 1 where emitter lights shine (composite.comp gives the pixel every sample, each with its own set of them),
-    // else 0.
+    Rng rng = rng_seed(uint(pixel.x), uint(pixel.y), pc.sample_index);
+    vec3 radiance = em.rgb + direct_light(s, p, n, v, pc.light_count, pc.emitters, pc.eye.w,
+                                           pc.shadow_rays != 0u, rng, by_emitters);
+    // w: 1 where another set of emitter lights would give another value (composite.comp gives the pixel every
+    // sample, each with its own set of them), else 0.
     imageStore(out_direct, pixel, vec4(radiance, by_emitters ? 1.0 : 0.0));
 }

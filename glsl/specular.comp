@@ -26,6 +26,7 @@ layout(local_size_x = 8, local_size_y = 8) in;
 
 layout(std430, binding = 7) readonly buffer LgvCells { vec4 lgv_cells[]; };
 layout(std430, binding = 8) readonly buffer EmitterLights { EmitterLight emitter_lights[]; };
+layout(std430, binding = 24) readonly buffer EmitterTriangles { EmitterTriangle emitter_triangles[]; };
 layout(binding = 11, rgba32f) uniform writeonly image2D out_specular;
 layout(binding = 17) uniform sampler2DArray cube_maps;
 layout(binding = 18) uniform sampler2DArray ortho_maps;
@@ -43,12 +44,11 @@ layout(std430, binding = 23) readonly buffer RefinedPixels { uint refined[]; };
 layout(push_constant) uniform Push {
     LgvGrid grid;
     vec4 eye_eps;        // xyz: camera; w: ray offset off surfaces
+    uvec4 emitters;      // direct_light's `emitters` (src/scene/gpu.rs emitter_sampling)
     uint light_count;
-    uint emitter_light_count;
     uint lgv_mode;  // LGV_* (lgv_modes.glsl), 0: no LGV
     float scene_radius;
-    uint emitter_first;  // this sub-pixel sample's set of emitter lights
-    uint refined_only;   // 1: only the pixels composite.comp refines (samples after the first)
+    uint sample_index;   // this sub-pixel sample (from the second on, only the pixels composite.comp refines)
     uint shadow_rays;    // 1: punctual lights' shadows from BVH rays, 0: from their distance maps
 } pc;
 
@@ -77,7 +77,7 @@ vec3 delta_direction(bool transmit, Surface s, vec3 n, vec3 v, bool solid) {
 }
 
 // Radiance arriving at o along unit d, after at most MAX_DELTA_VERTICES delta vertices on the stronger lobe.
-vec3 radiance_along(vec3 o, vec3 d) {
+vec3 radiance_along(vec3 o, vec3 d, inout Rng rng) {
     vec3 throughput = vec3(1.0);
     for (uint k = 0u; k < MAX_DELTA_VERTICES; ++k) {
         RayHit rh;
@@ -95,8 +95,8 @@ vec3 radiance_along(vec3 o, vec3 d) {
             // Mostly not delta: shade here.
             vec3 shaded = front ? emission_at(rh.triangle, rh.u, rh.v) : vec3(0.0);
             bool by_emitters;
-            shaded += direct_light(s, h.p, n, v, pc.light_count, pc.emitter_first, pc.emitter_light_count, pc.eye_eps.w,
-                                   pc.shadow_rays != 0u, by_emitters);
+            shaded += direct_light(s, h.p, n, v, pc.light_count, pc.emitters, pc.eye_eps.w, pc.shadow_rays != 0u,
+                                   rng, by_emitters);
             if (pc.lgv_mode != 0u) shaded += lgv_indirect(pc.grid, pc.lgv_mode, s, h.p, n, v);
             return throughput * shaded;
         }
@@ -111,10 +111,11 @@ vec3 radiance_along(vec3 o, vec3 d) {
 void main() {
     ivec2 pixel = ivec2(gl_GlobalInvocationID.xy);
     if (any(greaterThanEqual(pixel, imageSize(out_specular)))) return;
-    if (pc.refined_only != 0u && refined[pixel.y * imageSize(out_specular).x + pixel.x] == 0u) return;
+    if (pc.sample_index > 0u && refined[pixel.y * imageSize(out_specular).x + pixel.x] == 0u) return;
     trace_scene_radius = pc.scene_radius;
     vec4 pd = imageLoad(gb_position_depth, pixel);
     vec3 radiance = vec3(0.0);
+    Rng rng = rng_seed(uint(pixel.x), uint(pixel.y), pc.sample_index);
     if (pd.w > 0.0) {
         vec4 nr = imageLoad(gb_normal_roughness, pixel);
         vec4 bm = imageLoad(gb_base_metallic, pixel);
@@ -132,7 +133,7 @@ void main() {
                 if (max(max(w.r, w.g), w.b) <= 0.0) continue;
                 vec3 d = delta_direction(lobe == 1, s, n, v, solid);
                 vec3 o = pd.xyz + (dot(d, n) > 0.0 ? n : -n) * pc.eye_eps.w;
-                radiance += w * radiance_along(o, d);
+                radiance += w * radiance_along(o, d, rng);
             }
         }
     }

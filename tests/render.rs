@@ -2,7 +2,7 @@
 //! bit-identical when rendered again.
 
 mod common;
-use common::gltf_builder::{sphere, GltfBuilder, Light, Material, Node};
+use common::gltf_builder::{plane, sphere, GltfBuilder, Light, Material, Node};
 use common::gpu::{self, at, luminance};
 use glam::Vec3;
 use photongi::frame::{FrameSettings, ShadowTest};
@@ -205,9 +205,9 @@ fn spot_and_sun_direct_light_match_mitsuba() {
     }
 }
 
-/// The emissive quad's direct light from its virtual point lights: their number from the emitter's size, their
-/// shadows hard where Mitsuba's are soft; each sub-pixel sample sees its own set of them, so 4 samples soften
-/// the penumbrae (measured relMSE 0.0026, against 0.0164 with one sample).
+/// The emissive quad's direct light: exact where the quad is wholly seen or hidden, its penumbrae from 6 shadow
+/// rays a sample to random points of the quad; 4 sub-pixel samples take 4 times the rays there (measured relMSE
+/// 0.0015, against 0.0096 with one sample; the virtual point lights alone, before: 0.0026 and 0.0164).
 #[test]
 fn emissive_direct_light_matches_mitsuba() {
     let camera = || CameraOverride {
@@ -217,7 +217,86 @@ fn emissive_direct_light_matches_mitsuba() {
         select: None,
     };
     let (name, file) = ("CornellBox-Bevy", "CornellBox-Bevy/CornellBox.glb");
-    samples_filter_the_edges(name, file, camera, 0.03, (0.03, 0.005), 0.4);
+    samples_filter_the_edges(name, file, camera, 0.02, (0.013, 0.0021), 0.25);
+}
+
+/// A diffuse sphere under a square emitter, nothing else: every point sees the emitter unblocked, its points on
+/// the sides only the part above their horizon. The direct pass's Lambert formula (the emitter clipped to each
+/// point's horizon) against the path tracer at 2048 spp, 16 samples a pixel for the silhouette, in 4x4 blocks:
+/// measured relMSE 0.00007 and mean 0.9985 (the emitter's 16 virtual point lights alone: 0.0029 and 0.90).
+#[test]
+fn an_unblocked_emitter_lights_a_sphere_as_the_path_tracer_does() {
+    let dir = tempfile::tempdir().unwrap();
+    let builder = GltfBuilder::new()
+        .material(Material::diffuse([0.8, 0.8, 0.8]).specular(0.0))
+        .material(Material::diffuse([0.0; 3]).emissive([1.0; 3], 4.0))
+        .mesh(sphere(48), Some(0))
+        .mesh(plane(2.5), Some(1))
+        .node(Node::new().mesh(0))
+        // Facing down, over the sphere and out of the camera's view.
+        .node(
+            Node::new()
+                .mesh(1)
+                .translation([0.0, 1.2, 0.0])
+                .rotation([1.0, 0.0, 0.0, 0.0]),
+        );
+    let scene = scene::load(&builder.write(dir.path(), "sphere-under-emitter")).unwrap();
+    let over = CameraOverride {
+        eye: Some(Vec3::new(0.0, 0.0, 2.5)),
+        target: Some(Vec3::ZERO),
+        fov_deg: Some(30.0),
+        select: None,
+    };
+    let camera = choose_camera(&scene.cameras, &over, &scene.bounds).unwrap();
+    let size = (64, 64);
+    let settings = PathTraceSettings {
+        spp: 2048,
+        max_depth: 2,
+        seed: 5,
+    };
+    let reference = gpu::path_trace(&scene, &camera, size, settings);
+    let frame = gpu::render_with(
+        &scene,
+        &camera,
+        &FrameSettings {
+            width: size.0,
+            height: size.1,
+            gi: None,
+            samples_per_pixel: 16,
+            ..FrameSettings::default()
+        },
+    );
+    gpu::assert_finite(&frame.image);
+    // Means over 4x4 blocks: the path tracer's noise (relMSE 0.0012 per pixel) down to where the formula's errors
+    // would show.
+    let blocks = |rgb: Vec<[f32; 3]>| {
+        let (w, b) = (size.0 as usize, 4);
+        let mut out = vec![[0.0f32; 3]; rgb.len() / (b * b)];
+        for (i, p) in rgb.iter().enumerate() {
+            let (x, y) = (i % w, i / w);
+            let o = &mut out[(y / b) * (w / b) + x / b];
+            for c in 0..3 {
+                o[c] += p[c] / (b * b) as f32;
+            }
+        }
+        out
+    };
+    gpu::assert_image_metrics(
+        "sphere-under-emitter-direct",
+        &blocks(frame.image.rgb("direct").unwrap()),
+        &blocks(reference.rgb("").unwrap()),
+        size.0 / 4,
+        |m| {
+            if m.rel_mse > 3e-4 || (m.luminance_ratio - 1.0).abs() > 0.01 {
+                Err(format!(
+                    "relMSE {}, mean ratio {}",
+                    m.rel_mse, m.luminance_ratio
+                ))
+            } else {
+                Ok(())
+            }
+        },
+    );
 }
 
 /// A polished metal sphere (roughness 0.15) 12 pixels across under a point light: its highlight is narrower

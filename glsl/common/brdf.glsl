@@ -8,6 +8,9 @@ const float PI = 3.14159265358979;
 // Below this alpha a lobe is a perfect mirror: a delta that punctual lights cannot hit.
 const float MIN_ALPHA = 1e-3;
 
+// Rec.709 luminance (src/scene/emitters.rs `luminance`).
+float luminance(vec3 c) { return dot(c, vec3(0.2126, 0.7152, 0.0722)); }
+
 // Unpolarised Fresnel reflectance of a dielectric interface with relative IOR `eta`, for cos(incident) c.
 float fresnel_dielectric(float c, float eta) {
     c = clamp(c, 0.0, 1.0);

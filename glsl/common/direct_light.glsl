@@ -1,22 +1,54 @@
 // Direct light at a surface point: every punctual light shadowed by its distance map (2x2 PCF) or a BVH ray, and
-// every emitter light shadowed by a BVH ray, through the glTF BRDF. Declare before including: `lights` (Light[]),
-// `emitter_lights` (EmitterLight[], emitter_lights.glsl), the samplers `cube_maps` and `ortho_maps` of the
-// lights' shadow maps; include lights.glsl, distance_map.glsl and bvh.glsl first.
+// the emissive surfaces (below), through the glTF BRDF. Declare before including: `lights` (Light[]),
+// `emitter_lights` (EmitterLight[]) and `emitter_triangles` (EmitterTriangle[], emitter_lights.glsl), the samplers
+// `cube_maps` and `ortho_maps` of the lights' shadow maps; include lights.glsl, distance_map.glsl and bvh.glsl first.
 #ifndef DIRECT_LIGHT_GLSL
 #define DIRECT_LIGHT_GLSL
+#include "random.glsl"
 
-// Light from emitter light e arriving at p (normal n) along unit `to_light`, shadowed by a BVH ray from `eps`
-// off the surface: the Lambertian patch's intensity toward p over d^2 + patch radius^2 (exact on a disc's axis).
-// `faces`: the light and the surface at p face each other (whether or not an occluder is between them).
-vec3 emitter_incident(EmitterLight e, vec3 p, vec3 n, float eps, out vec3 to_light, out bool faces) {
+// Light from emitter light e arriving at p (normal n) along unit `to_light`, `dist` away, unshadowed: the Lambertian
+// patch's intensity toward p over d^2 + patch radius^2 (exact on a disc's axis); zero unless the light and the
+// surface at p face each other.
+vec3 emitter_incident(EmitterLight e, vec3 p, vec3 n, out vec3 to_light, out float dist) {
     vec3 d = e.position - p;
     float dist2 = dot(d, d);
-    float dist = sqrt(dist2);
+    dist = sqrt(dist2);
     to_light = d / max(dist, 1e-30);
     float facing = dot(e.normal, -to_light);
-    faces = facing > 0.0 && dot(n, to_light) > 0.0;
-    if (!faces || trace_any(p + n * eps, to_light, dist - 2.0 * eps)) return vec3(0.0);
+    if (facing <= 0.0 || dot(n, to_light) <= 0.0) return vec3(0.0);
     return e.intensity.rgb * facing / (dist2 + e.patch_radius2);
+}
+
+// A point on the emissive triangles [0, count), the triangle chosen by its share of power and the point uniform on
+// it, for u uniform in [0, 1)^3. `normal`: the triangle's front normal. Its probability density per area is the
+// triangle's power share over its area: proportional to the emitted luminance.
+vec3 emitter_point(uint count, vec3 u, out vec3 normal) {
+    uint i = 0u;
+    while (i + 1u < count && emitter_triangles[i].a.w < u.x) ++i;
+    EmitterTriangle t = emitter_triangles[i];
+    normal = normalize(cross(t.b.xyz - t.a.xyz, t.c.xyz - t.a.xyz));
+    float r = sqrt(u.y);
+    return t.a.xyz * (1.0 - r) + t.b.xyz * (r * (1.0 - u.z)) + t.c.xyz * (r * u.z);
+}
+
+// Unshadowed irradiance at p (normal n) from the emissive triangles [0, emitter_triangle_count), and `brightest`,
+// a point that p sees of the triangle giving the most.
+vec3 emitter_irradiance(vec3 p, vec3 n, uint emitter_triangle_count, out vec3 brightest) {
+    vec3 irradiance = vec3(0.0);
+    float most = 0.0;
+    brightest = p;
+    for (uint i = 0u; i < emitter_triangle_count; ++i) {
+        EmitterTriangle t = emitter_triangles[i];
+        vec3 centre;
+        vec3 e = t.radiance.rgb * triangle_irradiance(t.a.xyz, t.b.xyz, t.c.xyz, p, n, centre);
+        irradiance += e;
+        float y = luminance(e);
+        if (y > most) {
+            most = y;
+            brightest = centre;
+        }
+    }
+    return irradiance;
 }
 
 // Light arriving from `l` at p (normal n) along unit `to_light`, shadowed by a BVH ray from `eps` off the surface
@@ -33,13 +65,18 @@ vec3 incident(Light l, vec3 p, vec3 n, float eps, bool shadow_rays, out vec3 to_
     return e * cube_visibility(cube_maps, map, l.position_type.xyz, p, n);
 }
 
-// Reflected radiance toward v of the direct light at p (shading normal n facing v) on surface s, with the emitter
-// lights [emitter_first, emitter_first + emitter_light_count) (one sub-pixel sample's set); rays start `eps` off
-// the surface. Punctual lights' shadows from BVH rays when `shadow_rays`, else from their distance maps.
-// `by_emitters`: some emitter light faces p (the sub-pixel samples' other sets of emitter lights would give
-// another estimate of its light).
-vec3 direct_light(Surface s, vec3 p, vec3 n, vec3 v, uint light_count, uint emitter_first, uint emitter_light_count,
-                  float eps, bool shadow_rays, out bool by_emitters) {
+// Reflected radiance toward v of the direct light at p (shading normal n facing v) on surface s; rays start `eps`
+// off the surface. Punctual lights' shadows from BVH rays when `shadow_rays`, else from their distance maps.
+// Emissive surfaces, `emitters` = (first, count, specular count, triangles): with their triangles (w > 0), the
+// ratio estimator of Heitz, Hill and McGuire (2018, "Combining analytic direct illumination and stochastic
+// shadows"): the unshadowed light, exact for the diffuse part (Lambert's formula over the triangles) and the
+// specular part summed over the emitter lights [0, z) (no rays: the same for every sample), times the share of the
+// light from y points on the triangles (drawn from `rng`) that shadow rays find unblocked. Where none or all are
+// blocked that share is exact; only penumbrae are noisy. Without triangles (too many), the emitter lights
+// [x, x + y) (this sub-pixel sample's set), shadowed by a ray each. `by_emitters`: another sample would give p
+// another value (composite.comp refines the pixel).
+vec3 direct_light(Surface s, vec3 p, vec3 n, vec3 v, uint light_count, uvec4 emitters, float eps, bool shadow_rays,
+                  inout Rng rng, out bool by_emitters) {
     vec3 radiance = vec3(0.0);
     for (uint i = 0u; i < light_count; ++i) {
         vec3 l;
@@ -47,14 +84,55 @@ vec3 direct_light(Surface s, vec3 p, vec3 n, vec3 v, uint light_count, uint emit
         radiance += e * brdf_cos(s, n, v, l);
     }
     by_emitters = false;
-    for (uint i = 0u; i < emitter_light_count; ++i) {
-        vec3 l;
-        bool faces;
-        vec3 e = emitter_incident(emitter_lights[emitter_first + i], p, n, eps, l, faces);
-        by_emitters = by_emitters || faces;
-        radiance += e * brdf_cos(s, n, v, l);
+    if (emitters.w == 0u) {
+        for (uint i = emitters.x; i < emitters.x + emitters.y; ++i) {
+            vec3 l;
+            float dist;
+            vec3 e = emitter_incident(emitter_lights[i], p, n, l, dist);
+            if (all(equal(e, vec3(0.0)))) continue;
+            by_emitters = true;
+            if (!trace_any(p + n * eps, l, dist - 2.0 * eps)) radiance += e * brdf_cos(s, n, v, l);
+        }
+        return radiance;
     }
-    return radiance;
+    vec3 diffuse = diffuse_albedo(s) / PI;
+    vec3 specular = vec3(0.0);
+    for (uint i = 0u; i < emitters.z; ++i) {
+        vec3 l;
+        float dist;
+        vec3 e = emitter_incident(emitter_lights[i], p, n, l, dist);
+        if (all(equal(e, vec3(0.0)))) continue;
+        specular += max(e * (brdf_cos(s, n, v, l) - diffuse * dot(n, l)), vec3(0.0));
+    }
+    specular *= float(emitters.y) / float(max(emitters.z, 1u));
+    vec3 brightest;
+    vec3 unshadowed = diffuse * emitter_irradiance(p, n, emitters.w, brightest) + specular;
+    if (all(equal(unshadowed, vec3(0.0)))) return radiance;
+    // The points' light relative to their density (which is proportional to the emitted luminance).
+    float all_light = 0.0, unblocked = 0.0;
+    for (uint k = 0u; k < emitters.y; ++k) {
+        vec3 u = vec3((float(k) + rng_next(rng)) / float(emitters.y), rng_next(rng), rng_next(rng));
+        vec3 normal;
+        vec3 d = emitter_point(emitters.w, u, normal) - p;
+        float dist2 = max(dot(d, d), 1e-4 * eps * eps);
+        float dist = sqrt(dist2);
+        vec3 l = d / dist;
+        float w = max(dot(normal, -l), 0.0) * luminance(brdf_cos(s, n, v, l)) / dist2;
+        if (w <= 0.0) continue;
+        all_light += w;
+        if (!trace_any(p + n * eps, l, dist - 4.0 * eps)) unblocked += w;
+    }
+    float visible;
+    if (all_light > 0.0) {
+        visible = unblocked / all_light;
+    } else {
+        // No point faces p, though an emitter does (near its horizon): one ray to the one that gives the most.
+        vec3 d = brightest - p;
+        float dist = length(d);
+        visible = dist > 4.0 * eps && !trace_any(p + n * eps, d / dist, dist - 4.0 * eps) ? 1.0 : 0.0;
+    }
+    by_emitters = visible > 0.0 && visible < 1.0;
+    return radiance + unshadowed * visible;
 }
 
 #endif

@@ -19,8 +19,6 @@ layout(std430, binding = 4) readonly buffer Emitters { Emitter emitters[]; };
 vec3 vertex_position(uint i) { return vec3(vertices[i].px, vertices[i].py, vertices[i].pz); }
 vec2 vertex_uv(uint i) { return vec2(vertices[i].u, vertices[i].v); }
 
-float luminance(vec3 c) { return dot(c, vec3(0.2126, 0.7152, 0.0722)); }
-
 // The emitter whose cumulative share first reaches u, of `count` emitters.
 uint pick_emitter(float u, uint count) {
     uint lo = 0u, hi = count - 1u;

@@ -1,7 +1,9 @@
 //! Direct light (compute): camera-visible emission plus every punctual light through the glTF BRDF, shadowed
-//! by the light's distance map with 2x2 percentage-closer filtering, and the emissive surfaces as virtual point
-//! lights (`scene::emitters::emitter_lights`) shadowed by BVH rays, not shadow maps: a ray each per pixel through
-//! the BVH that is there anyway is exact and needs no 6 x res^2 texels per light (README, "Design decisions").
+//! by a BVH ray or the light's distance map with 2x2 percentage-closer filtering, and the emissive surfaces: their
+//! triangles' exact unshadowed irradiance (`scene::emitters::emitter_triangles`) times the share of their virtual
+//! point lights (`scene::emitters::emitter_lights`) that BVH rays find unblocked, not shadow maps: a ray each per
+//! pixel through the BVH that is there anyway is exact and needs no 6 x res^2 texels per light (README, "Design
+//! decisions").
 
 use super::gbuffer::GBuffer;
 use super::impostors::Impostors;
@@ -19,10 +21,10 @@ use std::sync::Arc;
 struct Push {
     /// w: ray offset off surfaces.
     eye: [f32; 4],
+    /// `SceneGpu::emitter_sampling`.
+    emitters: [u32; 4],
     light_count: u32,
-    emitter_light_count: u32,
-    emitter_first: u32,
-    refined_only: u32,
+    sample_index: u32,
     shadow_rays: u32,
 }
 
@@ -51,6 +53,7 @@ impl Direct {
                 Binding::storage_buffer(10),
                 Binding::storage_buffer(11),
                 Binding::storage_buffer(12),
+                Binding::storage_buffer(13),
             ])
             .collect();
         let usage = vk::ImageUsageFlags::STORAGE;
@@ -115,13 +118,13 @@ impl Direct {
             .storage_buffer(9, &scene.bvh_nodes)
             .storage_buffer(10, &scene.bvh_triangles)
             .storage_buffer(11, &scene.emitter_lights)
-            .storage_buffer(12, sample.refined);
+            .storage_buffer(12, sample.refined)
+            .storage_buffer(13, &scene.emitter_triangles);
         let push = Push {
             eye: eye.extend(1e-5 * scene.bounds.radius().max(1e-3)).into(),
+            emitters: scene.emitter_sampling(sample.index),
             light_count: scene.light_count,
-            emitter_light_count: scene.emitter_light_count,
-            emitter_first: scene.emitter_light_set(sample.index),
-            refined_only: (sample.index > 0) as u32,
+            sample_index: sample.index,
             shadow_rays: self.shadow_rays as u32,
         };
         let (w, h) = (self.radiance.desc.width, self.radiance.desc.height);

@@ -23,12 +23,12 @@ use std::sync::Arc;
 struct Push {
     grid: LgvGrid,
     eye_eps: [f32; 4],
+    /// `SceneGpu::emitter_sampling`.
+    emitters: [u32; 4],
     light_count: u32,
-    emitter_light_count: u32,
     lgv_mode: u32,
     scene_radius: f32,
-    emitter_first: u32,
-    refined_only: u32,
+    sample_index: u32,
     shadow_rays: u32,
 }
 
@@ -59,7 +59,7 @@ impl Specular {
         bindings.extend(Impostors::bindings(IMPOSTOR_BINDING));
         bindings.extend([Binding::sampled(17, 1), Binding::sampled(18, 1)]);
         bindings.extend((19..23).map(Binding::storage_image));
-        bindings.push(Binding::storage_buffer(23));
+        bindings.extend([Binding::storage_buffer(23), Binding::storage_buffer(24)]);
         Ok(Self {
             shadow_rays,
             pipeline: ComputePipeline::new(
@@ -132,17 +132,17 @@ impl Specular {
             .storage_image(20, g1.view)
             .storage_image(21, g2.view)
             .storage_image(22, g3.view)
-            .storage_buffer(23, sample.refined);
+            .storage_buffer(23, sample.refined)
+            .storage_buffer(24, &scene.emitter_triangles);
         let radius = scene.bounds.radius().max(1e-3);
         let push = Push {
             grid: lgv.map_or(LgvGrid::zeroed(), |l| l.grid),
             eye_eps: eye.extend(1e-5 * radius).into(),
+            emitters: scene.emitter_sampling(sample.index),
             light_count: scene.light_count,
-            emitter_light_count: scene.emitter_light_count,
             lgv_mode: lgv.map_or(0, |l| l.mode as u32),
             scene_radius: radius * 1.01,
-            emitter_first: scene.emitter_light_set(sample.index),
-            refined_only: (sample.index > 0) as u32,
+            sample_index: sample.index,
             shadow_rays: self.shadow_rays as u32,
         };
         let (w, h) = (self.radiance.desc.width, self.radiance.desc.height);

@@ -88,20 +88,37 @@ pub fn describe(scene: &Scene) -> String {
             power.total().to_array()
         )?;
         if emitters > 0 {
-            writeln!(
-                s,
-                "  emissive surfaces light the scene through their photons and, for direct light, {} virtual point \
-                 lights (a set of them per sub-pixel sample)",
-                crate::scene::emitters::emitter_lights(
-                    &scene.vertices,
-                    &crate::scene::gpu::triangles_by_material(scene),
-                    &scene.materials,
-                    scene.bounds.radius().max(1e-3),
-                    0.0,
-                    1
-                )
-                .len()
-            )?;
+            let triangles = crate::scene::gpu::triangles_by_material(scene);
+            let radius = scene.bounds.radius().max(1e-3);
+            let lights = crate::scene::emitters::emitter_lights(
+                &scene.vertices,
+                &triangles,
+                &scene.materials,
+                radius,
+                0.0,
+                1,
+            )
+            .len();
+            let exact = !crate::scene::emitters::emitter_triangles(
+                &scene.vertices,
+                &triangles,
+                &scene.materials,
+            )
+            .is_empty();
+            if exact {
+                writeln!(
+                    s,
+                    "  emissive surfaces light the scene through their photons and, for direct light, their \
+                     triangles' exact irradiance, shadowed by {lights} rays a pixel per sub-pixel sample"
+                )?;
+            } else {
+                writeln!(
+                    s,
+                    "  emissive surfaces light the scene through their photons and, for direct light, {lights} \
+                     virtual point lights (a set of them per sub-pixel sample; over {} emissive triangles)",
+                    crate::scene::emitters::MAX_EMITTER_TRIANGLES
+                )?;
+            }
         }
         writeln!(s, "cameras: {}", scene.cameras.len())?;
         for c in &scene.cameras {

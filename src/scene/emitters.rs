@@ -1,5 +1,6 @@
 //! Emissive triangles as light sources: chosen in proportion to their power (area x luminance of emission), for
-//! photons ([`emitter_table`]) and for direct light ([`emitter_lights`]).
+//! photons ([`emitter_table`]) and for direct light: the triangles themselves for its unshadowed irradiance
+//! ([`emitter_triangles`]) and virtual point lights on them for its shadows ([`emitter_lights`]).
 
 use super::{Material, Vertex};
 use glam::Vec3;
@@ -68,6 +69,50 @@ pub struct EmitterLight {
     pub _pad: f32,
     /// Radiance x patch area (W/sr along the normal), per channel.
     pub intensity: [f32; 4],
+}
+
+/// An emissive triangle for the direct pass's exact unshadowed irradiance (Lambert's formula) and its shadow
+/// rays (glsl/common/emitter_lights.glsl `EmitterTriangle`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct EmitterTriangle {
+    /// Counter-clockwise seen from the emitting side; `corners[0][3]`: the cumulative share of power up to and
+    /// including this triangle (as [`Emitter::cdf`]).
+    pub corners: [[f32; 4]; 3],
+    /// Emitted radiance, per channel.
+    pub radiance: [f32; 4],
+}
+
+/// Most emissive triangles whose irradiance the direct pass sums at every pixel; a scene with more (a tessellated
+/// sphere light) is lit by its virtual point lights alone.
+pub const MAX_EMITTER_TRIANGLES: usize = 64;
+
+/// The emissive triangles of a triangle list, or none when there are more than [`MAX_EMITTER_TRIANGLES`].
+pub fn emitter_triangles(
+    vertices: &[Vertex],
+    triangles: &[[u32; 3]],
+    materials: &[Material],
+) -> Vec<EmitterTriangle> {
+    let (table, _) = emitter_table(vertices, triangles, materials);
+    if table.len() > MAX_EMITTER_TRIANGLES {
+        return Vec::new();
+    }
+    table
+        .iter()
+        .map(|e| {
+            let t = triangles[e.triangle as usize];
+            let [r, g, b] = materials[vertices[t[0] as usize].material as usize].emissive;
+            let mut corners = t.map(|k| {
+                let [x, y, z] = vertices[k as usize].position;
+                [x, y, z, 0.0]
+            });
+            corners[0][3] = e.cdf;
+            EmitterTriangle {
+                corners,
+                radiance: [r, g, b, 0.0],
+            }
+        })
+        .collect()
 }
 
 /// Most emitter lights a scene gets: each costs a shadow ray per pixel.
@@ -198,6 +243,38 @@ mod tests {
         ];
         let (table, total) = emitter_table(&vertices, &[[0, 1, 2]], &[Material::default()]);
         assert!(table.is_empty() && total == 0.0);
+    }
+
+    #[test]
+    fn emitter_triangles_are_the_emissive_ones_up_to_the_limit() {
+        let bright = Material {
+            emissive: [2.0, 1.0, 0.5],
+            ..Material::default()
+        };
+        let materials = [Material::default(), bright];
+        let strip = |n: usize| -> (Vec<Vertex>, Vec<[u32; 3]>) {
+            let vertices = (0..n + 2)
+                .map(|i| vertex([i as f32, (i % 2) as f32, 0.0], (i >= 1) as u32))
+                .collect();
+            let triangles = (0..n as u32).map(|i| [i, i + 1, i + 2]).collect();
+            (vertices, triangles)
+        };
+        // The first triangle's material is the dark one (its first vertex's); the rest emit.
+        let (vertices, triangles) = strip(5);
+        let lit = emitter_triangles(&vertices, &triangles, &materials);
+        assert_eq!(lit.len(), 4);
+        assert_eq!(lit[0].corners[0][..3], [1.0, 1.0, 0.0]);
+        // Four of the same power: cumulative shares 1/4, 1/2, 3/4, 1.
+        let shares: Vec<f32> = lit.iter().map(|t| t.corners[0][3]).collect();
+        assert_eq!(shares, [0.25, 0.5, 0.75, 1.0]);
+        assert_eq!(lit[0].radiance, [2.0, 1.0, 0.5, 0.0]);
+        let (vertices, triangles) = strip(MAX_EMITTER_TRIANGLES + 1);
+        assert_eq!(
+            emitter_triangles(&vertices, &triangles, &materials).len(),
+            MAX_EMITTER_TRIANGLES
+        );
+        let (vertices, triangles) = strip(MAX_EMITTER_TRIANGLES + 2);
+        assert!(emitter_triangles(&vertices, &triangles, &materials).is_empty());
     }
 
     #[test]

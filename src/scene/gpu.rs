@@ -2,7 +2,7 @@
 //! materials, lights and textures, in the std430 layouts of `glsl/common/scene.glsl`.
 
 use super::bvh::Bvh;
-use super::emitters::{emitter_lights, emitter_table};
+use super::emitters::{emitter_lights, emitter_table, emitter_triangles};
 use super::texture_arrays::TextureArrays;
 use super::{LightKind, Scene, TextureRef};
 use crate::vk::{vk, Binding, Buffer, Context, DescriptorWrites, Image, ImageDesc, Sampler};
@@ -77,6 +77,10 @@ pub struct SceneGpu {
     pub emitter_lights: Buffer,
     pub emitter_light_count: u32,
     pub emitter_light_sets: u32,
+    /// The emissive triangles for the direct pass's exact unshadowed irradiance (`emitters::EmitterTriangle`);
+    /// none where there are too many, and the emitter lights alone light the scene.
+    pub emitter_triangles: Buffer,
+    pub emitter_triangle_count: u32,
     pub light_maps: Vec<LightMap>,
     pub draws: Vec<DrawRange>,
     /// The triangles in spatially compact runs with their boxes (distance maps cull them per cube face).
@@ -193,15 +197,26 @@ fn triangle_chunks(scene: &Scene, triangles: &[[u32; 3]]) -> Vec<TriangleChunk> 
         .collect()
 }
 
+/// Most sets of emitter lights whose (ray-less) specular light every pixel sums.
+pub const SPECULAR_EMITTER_SETS: u32 = 4;
+
 impl SceneGpu {
     /// The scene's buffers, textures and BVH, with one set of emitter lights.
     pub fn upload(ctx: &Arc<Context>, scene: &Scene) -> Result<Self> {
         Self::upload_for_samples(ctx, scene, 1)
     }
 
-    /// The first of the emitter lights that sub-pixel sample `sample` uses (the sets cycle).
-    pub fn emitter_light_set(&self, sample: u32) -> u32 {
-        (sample % self.emitter_light_sets) * self.emitter_light_count
+    /// What the direct light of sub-pixel sample `sample` takes of the emitters (glsl/common/direct_light.glsl
+    /// `direct_light`'s `emitters`): the first of its set of emitter lights (the sets cycle), the lights per set,
+    /// the lights of the unshadowed specular estimate (the first [`SPECULAR_EMITTER_SETS`] sets, the same for every
+    /// sample) and the emissive triangles.
+    pub fn emitter_sampling(&self, sample: u32) -> [u32; 4] {
+        [
+            (sample % self.emitter_light_sets) * self.emitter_light_count,
+            self.emitter_light_count,
+            self.emitter_light_sets.min(SPECULAR_EMITTER_SETS) * self.emitter_light_count,
+            self.emitter_triangle_count,
+        ]
     }
 
     /// The same with a set of emitter lights for each of `samples` sub-pixel samples.
@@ -379,9 +394,17 @@ impl SceneGpu {
             1e-4 * radius,
             samples as usize,
         );
+        let emitter_triangles = emitter_triangles(&scene.vertices, &triangles, &scene.materials);
         let sets = samples.max(1);
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
         Ok(Self {
+            emitter_triangles: Buffer::with_data(
+                ctx,
+                "emitter triangles",
+                bytemuck::cast_slice(&emitter_triangles),
+                storage,
+            )?,
+            emitter_triangle_count: emitter_triangles.len() as u32,
             emitter_lights: Buffer::with_data(
                 ctx,
                 "emitter lights",
