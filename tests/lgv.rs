@@ -690,6 +690,43 @@ fn lgv_and_splat_agree_with_the_path_tracer_in_a_closed_box() {
     }
 }
 
+/// The gatherers reflect what they gather through the surface's diffuse albedo and its rough specular lobe's
+/// directional albedo. With KHR_materials_specular's factor 0 a dielectric has no specular lobe at all, at
+/// grazing angles too (its Fresnel term, F90 included, is scaled by the factor): inside a closed box of such
+/// walls (roughness 0.5, where the lobe's grazing share is large) seen edge-on, the density LGV's indirect light
+/// against the path tracer's. Measured 0.994 (relMSE 0.0050); 1.105 (0.032) when the lobe's F90 ignored the
+/// factor.
+#[test]
+fn a_surface_without_a_specular_lobe_reflects_gathered_light_as_lambert() {
+    let dir = tempfile::tempdir().unwrap();
+    let builder = GltfBuilder::new()
+        .material(Material::diffuse([0.5; 3]).roughness(0.5).specular(0.0))
+        .mesh(cube(), Some(0))
+        .node(Node::new().mesh(0).scale([2.0; 3]))
+        .node(
+            Node::new()
+                .light(Light::point(5.0))
+                .translation([0.3, 0.2, -0.3]),
+        );
+    let scene = scene::load(&builder.write(dir.path(), "closed-box-no-specular")).unwrap();
+    // Near a corner, looking along the walls: most of the image is seen at grazing angles.
+    let camera = camera_looking(&scene, Vec3::new(0.9, 0.9, 0.9), Vec3::new(0.6, 0.6, -1.0));
+    let (image, reference) =
+        rendered_and_path_traced(&scene, &camera, &near_the_limit(Gather::Lgv), 256);
+    let m = photongi::metrics::compare(
+        &image.rgb("indirect").unwrap(),
+        &reference.rgb("indirect").unwrap(),
+    )
+    .unwrap();
+    eprintln!("closed box without specular lobes, indirect, lgv / path tracer: {m:?}");
+    assert!(
+        (m.luminance_ratio - 1.0).abs() < 0.05,
+        "mean indirect luminance ratio {}",
+        m.luminance_ratio
+    );
+    assert!(m.rel_mse < 0.02, "relMSE {}", m.rel_mse);
+}
+
 /// `scene` rendered with `settings` on a validated device (no message, finite), and the path tracer's image of
 /// it at the same size with `spp` samples (depth 12, as `photongi reference`).
 fn rendered_and_path_traced(

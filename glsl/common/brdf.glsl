@@ -66,8 +66,10 @@ vec3 specular_reflectance(Surface s, float nv) {
     return s.metallic * fresnel_schlick(s.base, nv) + (1.0 - s.metallic) * fd * s.specular_color;
 }
 
-// Directional albedo of the rough specular lobe seen at cos(theta_v) nv: F0 A + B with (A, B) Karis' analytic
-// fit of the split-sum GGX integral ("Physically Based Shading on Mobile", 2014), shadowing and masking in.
+// Directional albedo of the rough specular lobe seen at cos(theta_v) nv: F0 A + F90 B with (A, B) Karis' analytic
+// fit of the split-sum GGX integral ("Physically Based Shading on Mobile", 2014), shadowing and masking in. F90 is
+// 1 for metals and the specular factor and colour for dielectrics (KHR_materials_specular scales the whole
+// Fresnel term, as brdf_cos does).
 vec3 rough_specular_albedo(Surface s, float nv) {
     vec4 r = s.roughness * vec4(-1.0, -0.0275, -0.572, 0.022) + vec4(1.0, 0.0425, 1.04, -0.04);
     float a004 = min(r.x * r.x, exp2(-9.28 * nv)) * r.x + r.y;
@@ -75,7 +77,8 @@ vec3 rough_specular_albedo(Surface s, float nv) {
     float f0_dielectric = (s.ior - 1.0) / (s.ior + 1.0);
     f0_dielectric *= f0_dielectric * s.specular;
     vec3 f0 = mix(f0_dielectric * s.specular_color, s.base, s.metallic);
-    return max(f0 * ab.x + ab.y, vec3(0.0));
+    vec3 f90 = mix(s.specular * s.specular_color, vec3(1.0), s.metallic);
+    return max(f0 * ab.x + f90 * ab.y, vec3(0.0));
 }
 
 // What photon gatherers treat as Lambertian at a surface seen (or lit) at cos(theta) nv: the diffuse albedo and,
