@@ -133,7 +133,8 @@ void main() {
         sum = pixels[i];
     } else if (pc.samples > 1u) {
         bool refine = needs_samples(pixel, size, pd, nr.xyz, material);
-        refined[i] = refine ? 1u : 0u;
+        // The bits of depth 1.0 where refined: the later samples' G-buffer starts from them as its depth buffer.
+        refined[i] = refine ? floatBitsToUint(1.0) : 0u;
         if (!refine) weight = 1.0;
     }
     sum.radiance += weight * o.radiance;

@@ -4,6 +4,9 @@
 #include "scene.glsl"
 #include "brdf.glsl"
 
+// Depth-test before shading: later sub-pixel samples skip the pixels whose depth says they are not refined.
+layout(early_fragment_tests) in;
+
 
 layout(location = 0) in vec3 world_position;
 layout(location = 1) in vec3 world_normal;

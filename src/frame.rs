@@ -488,7 +488,7 @@ impl Renderer {
                     count: sample_count,
                     refined: &composite.refined,
                 };
-                gbuffer.record(cmd, timer, scene, camera, jitter, sample);
+                gbuffer.record(cmd, timer, scene, camera, jitter, of);
                 let [position, normal, base_metallic, emission_material] = gbuffer.targets();
                 let surface_reader = match splats && sample == 0 {
                     true => Access::FragmentRead,

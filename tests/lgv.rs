@@ -620,6 +620,21 @@ fn density_lgv_and_splat_converge_to_the_path_tracer_on_an_open_scene() {
     }
 }
 
+/// A closed 2 m box of `material`, seen from inside, lit by a point light off its centre.
+fn closed_box(material: Material) -> Scene {
+    let dir = tempfile::tempdir().unwrap();
+    let builder = GltfBuilder::new()
+        .material(material)
+        .mesh(cube(), Some(0))
+        .node(Node::new().mesh(0).scale([2.0; 3]))
+        .node(
+            Node::new()
+                .light(Light::point(5.0))
+                .translation([0.3, 0.2, -0.3]),
+        );
+    scene::load(&builder.write(dir.path(), "closed-box")).unwrap()
+}
+
 #[test]
 fn lgv_and_splat_agree_with_the_path_tracer_in_a_closed_box() {
     // Inside a closed 2 m grey box lit by a point light off its centre, indirect light comes from every wall
@@ -628,17 +643,7 @@ fn lgv_and_splat_agree_with_the_path_tracer_in_a_closed_box() {
     // steps move light one cell along one axis: 64 steps of a 34-cell grid reach nearly all of it from a wall).
     // On the open floor and wall of `density_lgv_and_splat_converge_to_the_path_tracer_on_an_open_scene` the
     // propagated one does not: there its L1 lobes light the surfaces they leave (docs/GI.md).
-    let dir = tempfile::tempdir().unwrap();
-    let builder = GltfBuilder::new()
-        .material(Material::diffuse([0.5; 3]))
-        .mesh(cube(), Some(0))
-        .node(Node::new().mesh(0).scale([2.0; 3]))
-        .node(
-            Node::new()
-                .light(Light::point(5.0))
-                .translation([0.3, 0.2, -0.3]),
-        );
-    let scene = scene::load(&builder.write(dir.path(), "closed-box")).unwrap();
+    let scene = closed_box(Material::diffuse([0.5; 3]));
     let camera = camera_looking(&scene, Vec3::new(0.0, 0.0, 0.95), Vec3::new(0.0, 0.0, -1.0));
     let (w, h) = AGREEMENT_SIZE;
     let ctx = context();
@@ -698,17 +703,7 @@ fn lgv_and_splat_agree_with_the_path_tracer_in_a_closed_box() {
 /// factor.
 #[test]
 fn a_surface_without_a_specular_lobe_reflects_gathered_light_as_lambert() {
-    let dir = tempfile::tempdir().unwrap();
-    let builder = GltfBuilder::new()
-        .material(Material::diffuse([0.5; 3]).roughness(0.5).specular(0.0))
-        .mesh(cube(), Some(0))
-        .node(Node::new().mesh(0).scale([2.0; 3]))
-        .node(
-            Node::new()
-                .light(Light::point(5.0))
-                .translation([0.3, 0.2, -0.3]),
-        );
-    let scene = scene::load(&builder.write(dir.path(), "closed-box-no-specular")).unwrap();
+    let scene = closed_box(Material::diffuse([0.5; 3]).roughness(0.5).specular(0.0));
     // Near a corner, looking along the walls: most of the image is seen at grazing angles.
     let camera = camera_looking(&scene, Vec3::new(0.9, 0.9, 0.9), Vec3::new(0.6, 0.6, -1.0));
     let (image, reference) =

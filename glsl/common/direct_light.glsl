@@ -84,6 +84,7 @@ vec3 direct_light(Surface s, vec3 p, vec3 n, vec3 v, uint light_count, uvec4 emi
         radiance += e * brdf_cos(s, n, v, l);
     }
     by_emitters = false;
+    if (emitters.y == 0u) return radiance;
     if (emitters.w == 0u) {
         for (uint i = emitters.x; i < emitters.x + emitters.y; ++i) {
             vec3 l;

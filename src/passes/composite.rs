@@ -110,7 +110,8 @@ impl Composite {
                 ctx,
                 "composite (refined pixels)",
                 (width as u64) * (height as u64) * 4,
-                vk::BufferUsageFlags::STORAGE_BUFFER,
+                // Copied into the G-buffer's depth for the later samples.
+                vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_SRC,
                 MemoryLocation::GpuOnly,
             )?,
             readback: Buffer::new(
@@ -142,18 +143,11 @@ impl Composite {
         sample: SubPixelSample,
     ) {
         timer.begin(cmd, "composite");
-        // Each sample's direct and specular passes read `refined`, which the composite rewrites: ordered before
-        // and after.
-        let order_refined = || {
-            buffer_barrier(
-                &self.ctx,
-                cmd,
-                &self.refined,
-                Access::ComputeReadWrite,
-                Access::ComputeReadWrite,
-            )
-        };
-        order_refined();
+        // Each sample's direct and specular passes read `refined` and the G-buffer copies it into its depth; the
+        // composite rewrites it: ordered before and after.
+        let order_refined =
+            |before, after| buffer_barrier(&self.ctx, cmd, &self.refined, before, after);
+        order_refined(Access::AnyRead, Access::ComputeReadWrite);
         if sample.index > 0 {
             // The previous sample's sums are read and added to.
             buffer_barrier(
@@ -212,7 +206,7 @@ impl Composite {
             self.height,
         );
         timer.end(cmd);
-        order_refined();
+        order_refined(Access::ComputeReadWrite, Access::AnyRead);
         if sample.index + 1 < sample.count {
             return;
         }

@@ -1,7 +1,7 @@
 //! G-buffer raster from the camera: world position + view depth, shading normal + roughness, base colour +
 //! metallic, emission + material index, each RGBA32F (read by later compute passes as storage images).
 
-use super::previous_reader;
+use super::{previous_reader, SubPixelSample};
 use crate::scene::gpu::SceneGpu;
 use crate::scene::Camera;
 use crate::vk::{
@@ -52,7 +52,8 @@ impl GBuffer {
     ) -> Result<Self> {
         let target = |name: &str, format| {
             let usage = if format == vk::Format::D32_SFLOAT {
-                vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT
+                // Later sub-pixel samples start from a depth copied from the refined pixels' mask.
+                vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT | vk::ImageUsageFlags::TRANSFER_DST
             } else {
                 vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::STORAGE
             };
@@ -136,8 +137,9 @@ impl GBuffer {
     }
 
     /// Rasterises the scene, one draw per material, with the image shifted by `jitter` pixels (each pixel sampled
-    /// at its centre - `jitter`): sub-pixel sample `sample` of the frame (from the second on, the previous
-    /// sample's targets were read by compute passes). Leaves the four targets in ColorAttachmentWrite.
+    /// at its centre - `jitter`): sub-pixel sample `sample` of the frame (from the second on only the pixels the
+    /// first sample's composite refines, and the previous sample's targets were read by compute passes; expects
+    /// `sample.refined` readable by transfers). Leaves the four targets in ColorAttachmentWrite.
     pub fn record(
         &self,
         cmd: vk::CommandBuffer,
@@ -145,7 +147,7 @@ impl GBuffer {
         scene: &SceneGpu,
         camera: &Camera,
         jitter: Vec2,
-        sample: u32,
+        sample: SubPixelSample,
     ) {
         timer.begin(cmd, "gbuffer");
         let ctx = &self.ctx;
@@ -154,21 +156,43 @@ impl GBuffer {
                 ctx,
                 cmd,
                 image,
-                previous_reader(sample),
+                previous_reader(sample.index),
                 Access::ColorAttachmentWrite,
             );
         }
-        let depth_before = match sample {
-            0 => Access::Undefined,
-            _ => Access::DepthAttachmentWrite,
+        // From the second sample on the depth starts as `sample.refined` (composite.comp writes the bits of 1.0
+        // where a pixel is refined, 0 elsewhere): every fragment of the other pixels fails the depth test before
+        // it is shaded, and their targets keep what the passes after them do not read.
+        let depth_clear = match sample.index {
+            0 => {
+                image_barrier(
+                    ctx,
+                    cmd,
+                    &self.depth,
+                    Access::Undefined,
+                    Access::DepthAttachmentWrite,
+                );
+                Some(1.0)
+            }
+            _ => {
+                image_barrier(
+                    ctx,
+                    cmd,
+                    &self.depth,
+                    Access::DepthAttachmentWrite,
+                    Access::TransferDst,
+                );
+                self.depth.record_copy_from(cmd, sample.refined);
+                image_barrier(
+                    ctx,
+                    cmd,
+                    &self.depth,
+                    Access::TransferDst,
+                    Access::DepthAttachmentWrite,
+                );
+                None
+            }
         };
-        image_barrier(
-            ctx,
-            cmd,
-            &self.depth,
-            depth_before,
-            Access::DepthAttachmentWrite,
-        );
         let extent = vk::Extent2D {
             width: self.depth.desc.width,
             height: self.depth.desc.height,
@@ -187,7 +211,13 @@ impl GBuffer {
             _pad: [0; 2],
         };
         unsafe {
-            begin_rendering(ctx, cmd, extent, &colors, Some(self.depth.view));
+            begin_rendering(
+                ctx,
+                cmd,
+                extent,
+                &colors,
+                Some((self.depth.view, depth_clear)),
+            );
             self.pipeline.bind(
                 cmd,
                 &DescriptorWrites::new(),

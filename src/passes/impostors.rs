@@ -452,7 +452,7 @@ impl Impostors {
                     (target[0], Some([EMPTY_DISTANCE; 4])),
                     (target[1], Some([0.0; 4])),
                 ],
-                Some(depth.view),
+                Some((depth.view, Some(1.0))),
             );
             self.pipeline.bind(
                 cmd,

@@ -348,29 +348,34 @@ impl Image {
         let staging = Buffer::staging(ctx, &self.desc.name, texels)?;
         ctx.submit_and_wait(&format!("upload {}", self.desc.name), |cmd| {
             image_barrier(ctx, cmd, self, Access::Undefined, Access::TransferDst);
-            let region = [vk::BufferImageCopy::default()
-                .image_subresource(
-                    vk::ImageSubresourceLayers::default()
-                        .aspect_mask(self.aspect())
-                        .layer_count(1),
-                )
-                .image_extent(vk::Extent3D {
-                    width: self.desc.width,
-                    height: self.desc.height,
-                    depth: 1,
-                })];
-            unsafe {
-                ctx.device.cmd_copy_buffer_to_image(
-                    cmd,
-                    staging.raw,
-                    self.raw,
-                    vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                    &region,
-                )
-            };
+            self.record_copy_from(cmd, &staging);
             image_barrier(ctx, cmd, self, Access::TransferDst, Access::AnySampled);
             Ok(())
         })
+    }
+
+    /// Records a copy of tightly packed texels from `buffer` into layer 0 (in TransferDst).
+    pub fn record_copy_from(&self, cmd: vk::CommandBuffer, buffer: &Buffer) {
+        let region = [vk::BufferImageCopy::default()
+            .image_subresource(
+                vk::ImageSubresourceLayers::default()
+                    .aspect_mask(self.aspect())
+                    .layer_count(1),
+            )
+            .image_extent(vk::Extent3D {
+                width: self.desc.width,
+                height: self.desc.height,
+                depth: 1,
+            })];
+        unsafe {
+            self.ctx.device.cmd_copy_buffer_to_image(
+                cmd,
+                buffer.raw,
+                self.raw,
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                &region,
+            )
+        };
     }
 }
 

@@ -436,13 +436,13 @@ impl GraphicsPipeline {
 }
 
 /// Begins dynamic rendering into `colors` (each cleared to its value, or kept as it is with `None`) and
-/// `depth` (cleared to 1, not stored).
+/// `depth` (cleared to its value, or kept with `None`; not stored).
 pub fn begin_rendering(
     ctx: &Context,
     cmd: vk::CommandBuffer,
     extent: vk::Extent2D,
     colors: &[(vk::ImageView, Option<[f32; 4]>)],
-    depth: Option<vk::ImageView>,
+    depth: Option<(vk::ImageView, Option<f32>)>,
 ) {
     let color_attachments: Vec<_> = colors
         .iter()
@@ -462,14 +462,18 @@ pub fn begin_rendering(
                 })
         })
         .collect();
+    let depth_clear = depth.and_then(|(_, clear)| clear);
     let depth_attachment = vk::RenderingAttachmentInfo::default()
-        .image_view(depth.unwrap_or_default())
+        .image_view(depth.map(|(view, _)| view).unwrap_or_default())
         .image_layout(vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL)
-        .load_op(vk::AttachmentLoadOp::CLEAR)
+        .load_op(match depth_clear {
+            Some(_) => vk::AttachmentLoadOp::CLEAR,
+            None => vk::AttachmentLoadOp::LOAD,
+        })
         .store_op(vk::AttachmentStoreOp::DONT_CARE)
         .clear_value(vk::ClearValue {
             depth_stencil: vk::ClearDepthStencilValue {
-                depth: 1.0,
+                depth: depth_clear.unwrap_or(1.0),
                 stencil: 0,
             },
         });
