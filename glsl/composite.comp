@@ -33,8 +33,11 @@ layout(binding = 8, rgba32f) uniform readonly image2D indirect_irradiance;
 layout(binding = 9, rgba32f) uniform readonly image2D caustic_irradiance;
 // What mirrors and glass at the pixel add (specular.comp).
 layout(binding = 10, rgba32f) uniform readonly image2D specular_radiance;
-// 1 for the pixels that take the frame's later sub-pixel samples: written with the first sample, read after.
-layout(std430, binding = 11) buffer RefinedPixels { uint refined[]; };
+// The pixels that take the frame's later sub-pixel samples, written with the first: depth 1.0's bits for each
+// (the later samples' G-buffer starts from it as its depth buffer), 0 elsewhere; and their list.
+layout(std430, binding = 11) writeonly buffer RefinedPixels { uint refined[]; };
+#define REFINED_LIST_BINDING 12
+#include "refined_pixels.glsl"
 
 // Sources of indirect light (bits of Push.sources).
 const uint FROM_LGV = 1u;
@@ -97,11 +100,10 @@ bool needs_samples(ivec2 pixel, ivec2 size, vec4 pd, vec3 n, float material) {
 #include "lgv_lookup.glsl"
 
 void main() {
-    ivec2 pixel = ivec2(gl_GlobalInvocationID.xy);
     ivec2 size = imageSize(direct);
-    if (any(greaterThanEqual(pixel, size))) return;
+    ivec2 pixel;
+    if (!screen_pixel(pc.sample_index, size, pixel)) return;
     uint i = pixel.y * size.x + pixel.x;
-    if (pc.sample_index > 0u && refined[i] == 0u) return;
     vec4 pd = imageLoad(gb_position_depth, pixel);
     bool hit = pd.w > 0.0;
     vec3 d = imageLoad(direct, pixel).rgb;
@@ -133,8 +135,13 @@ void main() {
         sum = pixels[i];
     } else if (pc.samples > 1u) {
         bool refine = needs_samples(pixel, size, pd, nr.xyz, material);
-        // The bits of depth 1.0 where refined: the later samples' G-buffer starts from them as its depth buffer.
         refined[i] = refine ? floatBitsToUint(1.0) : 0u;
+        if (refine) {
+            uint k = atomicAdd(refined_dispatch.w, 1u);
+            refined_pixels[k] = i;
+            // A workgroup of 64 for every 64 listed pixels.
+            if (k % 64u == 0u) atomicAdd(refined_dispatch.x, 1u);
+        }
         if (!refine) weight = 1.0;
     }
     sum.radiance += weight * o.radiance;

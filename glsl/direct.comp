@@ -27,8 +27,8 @@ layout(binding = 8, rgba32f) uniform writeonly image2D out_direct;
 layout(std430, binding = 11) readonly buffer EmitterLights { EmitterLight emitter_lights[]; };
 layout(std430, binding = 13) readonly buffer EmitterTriangles { EmitterTriangle emitter_triangles[]; };
 
-// 1 for the pixels that take the frame's later sub-pixel samples (composite.comp).
-layout(std430, binding = 12) readonly buffer RefinedPixels { uint refined[]; };
+#define REFINED_LIST_BINDING 12
+#include "refined_pixels.glsl"
 
 layout(push_constant) uniform Push {
     vec4 eye;            // w: ray offset off surfaces (scene radius x 1e-5)
@@ -41,9 +41,8 @@ layout(push_constant) uniform Push {
 #include "direct_light.glsl"
 
 void main() {
-    ivec2 pixel = ivec2(gl_GlobalInvocationID.xy);
-    if (any(greaterThanEqual(pixel, imageSize(out_direct)))) return;
-    if (pc.sample_index > 0u && refined[pixel.y * imageSize(out_direct).x + pixel.x] == 0u) return;
+    ivec2 pixel;
+    if (!screen_pixel(pc.sample_index, imageSize(out_direct), pixel)) return;
     vec4 pd = imageLoad(gb_position_depth, pixel);
     vec4 em = imageLoad(gb_emission_material, pixel);
     if (pd.w <= 0.0) {

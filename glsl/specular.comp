@@ -38,8 +38,8 @@ layout(binding = 22, rgba32f) uniform readonly image2D gb_emission_material;
 #include "direct_light.glsl"
 #include "lgv_lookup.glsl"
 
-// 1 for the pixels that take the frame's later sub-pixel samples (composite.comp).
-layout(std430, binding = 23) readonly buffer RefinedPixels { uint refined[]; };
+#define REFINED_LIST_BINDING 23
+#include "refined_pixels.glsl"
 
 layout(push_constant) uniform Push {
     LgvGrid grid;
@@ -109,9 +109,8 @@ vec3 radiance_along(vec3 o, vec3 d, inout Rng rng) {
 }
 
 void main() {
-    ivec2 pixel = ivec2(gl_GlobalInvocationID.xy);
-    if (any(greaterThanEqual(pixel, imageSize(out_specular)))) return;
-    if (pc.sample_index > 0u && refined[pixel.y * imageSize(out_specular).x + pixel.x] == 0u) return;
+    ivec2 pixel;
+    if (!screen_pixel(pc.sample_index, imageSize(out_specular), pixel)) return;
     trace_scene_radius = pc.scene_radius;
     vec4 pd = imageLoad(gb_position_depth, pixel);
     vec3 radiance = vec3(0.0);

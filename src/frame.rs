@@ -487,6 +487,7 @@ impl Renderer {
                     index: sample,
                     count: sample_count,
                     refined: &composite.refined,
+                    refined_list: &composite.refined_list,
                 };
                 gbuffer.record(cmd, timer, scene, camera, jitter, of);
                 let [position, normal, base_metallic, emission_material] = gbuffer.targets();

@@ -58,6 +58,8 @@ pub struct Composite {
     packed: Buffer,
     /// The pixels that take the samples after the first, one u32 each (composite.comp `needs_samples`).
     pub refined: Buffer,
+    /// The same as a list with its indirect dispatch (glsl/common/refined_pixels.glsl).
+    pub refined_list: Buffer,
     readback: Buffer,
     width: u32,
     height: u32,
@@ -70,7 +72,7 @@ impl Composite {
             .map(Binding::storage_image)
             .chain((4..7).map(Binding::storage_buffer))
             .chain((7..11).map(Binding::storage_image))
-            .chain([Binding::storage_buffer(11)])
+            .chain([Binding::storage_buffer(11), Binding::storage_buffer(12)])
             .collect();
         Ok(Self {
             pipeline: ComputePipeline::new(
@@ -114,6 +116,15 @@ impl Composite {
                 vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_SRC,
                 MemoryLocation::GpuOnly,
             )?,
+            refined_list: Buffer::new(
+                ctx,
+                "composite (refined pixel list)",
+                16 + (width as u64) * (height as u64) * 4,
+                vk::BufferUsageFlags::STORAGE_BUFFER
+                    | vk::BufferUsageFlags::INDIRECT_BUFFER
+                    | vk::BufferUsageFlags::TRANSFER_DST,
+                MemoryLocation::GpuOnly,
+            )?,
             readback: Buffer::new(
                 ctx,
                 "composite readback",
@@ -143,11 +154,34 @@ impl Composite {
         sample: SubPixelSample,
     ) {
         timer.begin(cmd, "composite");
-        // Each sample's direct and specular passes read `refined` and the G-buffer copies it into its depth; the
-        // composite rewrites it: ordered before and after.
-        let order_refined =
-            |before, after| buffer_barrier(&self.ctx, cmd, &self.refined, before, after);
-        order_refined(Access::AnyRead, Access::ComputeReadWrite);
+        // The G-buffer copies `refined` into its depth, the later samples' passes are dispatched over
+        // `refined_list` and read it; the first sample's composite rewrites both: ordered before and after.
+        let order = |buffer, before, after| buffer_barrier(&self.ctx, cmd, buffer, before, after);
+        order(&self.refined, Access::AnyRead, Access::ComputeReadWrite);
+        if sample.index == 0 {
+            // The list starts empty: no workgroups (y and z 1), no pixels.
+            order(&self.refined_list, Access::AnyRead, Access::TransferDst);
+            let empty: [u32; 4] = [0, 1, 1, 0];
+            unsafe {
+                self.ctx.device.cmd_update_buffer(
+                    cmd,
+                    self.refined_list.raw,
+                    0,
+                    bytemuck::cast_slice(&empty),
+                )
+            };
+            order(
+                &self.refined_list,
+                Access::TransferDst,
+                Access::ComputeReadWrite,
+            );
+        } else {
+            order(
+                &self.refined_list,
+                Access::AnyRead,
+                Access::ComputeReadWrite,
+            );
+        }
         if sample.index > 0 {
             // The previous sample's sums are read and added to.
             buffer_barrier(
@@ -180,7 +214,8 @@ impl Composite {
             .storage_image(8, image(sources.indirect_irradiance))
             .storage_image(9, image(sources.caustic_irradiance))
             .storage_image(10, image(sources.specular_radiance))
-            .storage_buffer(11, &self.refined);
+            .storage_buffer(11, &self.refined)
+            .storage_buffer(12, &self.refined_list);
         let push = Push {
             grid: lgv.map_or(LgvGrid::zeroed(), |l| l.grid),
             eye: sources.eye.extend(1.0).into(),
@@ -198,15 +233,21 @@ impl Composite {
             sample_index: sample.index,
             samples: sample.count,
         };
-        self.pipeline.dispatch_pixels(
+        let size = (self.width, self.height);
+        sample.dispatch(
+            &self.pipeline,
             cmd,
             &writes,
             bytemuck::bytes_of(&push),
-            self.width,
-            self.height,
+            size,
         );
         timer.end(cmd);
-        order_refined(Access::ComputeReadWrite, Access::AnyRead);
+        order(&self.refined, Access::ComputeReadWrite, Access::AnyRead);
+        order(
+            &self.refined_list,
+            Access::ComputeReadWrite,
+            Access::AnyRead,
+        );
         if sample.index + 1 < sample.count {
             return;
         }

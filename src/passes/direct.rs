@@ -118,7 +118,7 @@ impl Direct {
             .storage_buffer(9, &scene.bvh_nodes)
             .storage_buffer(10, &scene.bvh_triangles)
             .storage_buffer(11, &scene.emitter_lights)
-            .storage_buffer(12, sample.refined)
+            .storage_buffer(12, sample.refined_list)
             .storage_buffer(13, &scene.emitter_triangles);
         let push = Push {
             eye: eye.extend(1e-5 * scene.bounds.radius().max(1e-3)).into(),
@@ -127,9 +127,14 @@ impl Direct {
             sample_index: sample.index,
             shadow_rays: self.shadow_rays as u32,
         };
-        let (w, h) = (self.radiance.desc.width, self.radiance.desc.height);
-        self.pipeline
-            .dispatch_pixels(cmd, &writes, bytemuck::bytes_of(&push), w, h);
+        let size = (self.radiance.desc.width, self.radiance.desc.height);
+        sample.dispatch(
+            &self.pipeline,
+            cmd,
+            &writes,
+            bytemuck::bytes_of(&push),
+            size,
+        );
         timer.end(cmd);
     }
 }

@@ -14,15 +14,36 @@ pub mod specular;
 pub mod splat;
 pub mod sslgv;
 
-use crate::vk::{Access, Buffer};
+use crate::vk::{vk, Access, Buffer, ComputePipeline, DescriptorWrites};
 
 /// The sub-pixel sample a screen pass records: its index, the frame's sample count, and the pixels that take the
-/// samples after the first (one u32 per pixel, written by the composite with the first sample).
+/// samples after the first, written by the composite with the first sample: as a mask (one u32 per pixel, the
+/// G-buffer's depth) and as a list (glsl/common/refined_pixels.glsl) over which the later samples' compute passes
+/// are dispatched.
 #[derive(Clone, Copy)]
 pub struct SubPixelSample<'a> {
     pub index: u32,
     pub count: u32,
     pub refined: &'a Buffer,
+    pub refined_list: &'a Buffer,
+}
+
+impl SubPixelSample<'_> {
+    /// Dispatches a screen pass (local size 8 x 8) of this sample: over a `width` x `height` image at the first,
+    /// over the list of refined pixels after it.
+    pub fn dispatch(
+        &self,
+        pipeline: &ComputePipeline,
+        cmd: vk::CommandBuffer,
+        writes: &DescriptorWrites,
+        push: &[u8],
+        (width, height): (u32, u32),
+    ) {
+        match self.index {
+            0 => pipeline.dispatch_pixels(cmd, writes, push, width, height),
+            _ => pipeline.dispatch_indirect(cmd, writes, push, self.refined_list),
+        }
+    }
 }
 
 /// How a screen target that every sub-pixel sample rewrites was last used before `sample` writes it: nothing

@@ -132,7 +132,7 @@ impl Specular {
             .storage_image(20, g1.view)
             .storage_image(21, g2.view)
             .storage_image(22, g3.view)
-            .storage_buffer(23, sample.refined)
+            .storage_buffer(23, sample.refined_list)
             .storage_buffer(24, &scene.emitter_triangles);
         let radius = scene.bounds.radius().max(1e-3);
         let push = Push {
@@ -145,9 +145,14 @@ impl Specular {
             sample_index: sample.index,
             shadow_rays: self.shadow_rays as u32,
         };
-        let (w, h) = (self.radiance.desc.width, self.radiance.desc.height);
-        self.pipeline
-            .dispatch_pixels(cmd, &writes, bytemuck::bytes_of(&push), w, h);
+        let size = (self.radiance.desc.width, self.radiance.desc.height);
+        sample.dispatch(
+            &self.pipeline,
+            cmd,
+            &writes,
+            bytemuck::bytes_of(&push),
+            size,
+        );
         timer.end(cmd);
     }
 }

@@ -188,6 +188,19 @@ impl ComputePipeline {
         extent: [u32; 3],
         group: [u32; 3],
     ) {
+        self.bind(cmd, writes, push);
+        unsafe {
+            self.parts.ctx.device.cmd_dispatch(
+                cmd,
+                extent[0].div_ceil(group[0]),
+                extent[1].div_ceil(group[1]),
+                extent[2].div_ceil(group[2]),
+            );
+        }
+    }
+
+    /// Binds the pipeline and pushes `writes` and `push` constants.
+    fn bind(&self, cmd: vk::CommandBuffer, writes: &DescriptorWrites, push: &[u8]) {
         let ctx = &self.parts.ctx;
         unsafe {
             ctx.device
@@ -202,12 +215,6 @@ impl ComputePipeline {
                     push,
                 );
             }
-            ctx.device.cmd_dispatch(
-                cmd,
-                extent[0].div_ceil(group[0]),
-                extent[1].div_ceil(group[1]),
-                extent[2].div_ceil(group[2]),
-            );
         }
     }
 }
@@ -223,6 +230,23 @@ impl ComputePipeline {
         height: u32,
     ) {
         self.dispatch(cmd, writes, push, [width, height, 1], [8, 8, 1]);
+    }
+
+    /// [`ComputePipeline::dispatch`] with the workgroup counts read from the first 3 u32 of `args` on the device.
+    pub fn dispatch_indirect(
+        &self,
+        cmd: vk::CommandBuffer,
+        writes: &DescriptorWrites,
+        push: &[u8],
+        args: &Buffer,
+    ) {
+        self.bind(cmd, writes, push);
+        unsafe {
+            self.parts
+                .ctx
+                .device
+                .cmd_dispatch_indirect(cmd, args.raw, 0)
+        };
     }
 }
 

@@ -1,0 +1,27 @@
+// The pixel a screen pass's invocation shades (local size 8 x 8): at the first sub-pixel sample its own; from the
+// second on, the k-th pixel of the list of refined pixels the first sample's composite wrote (the pass is then
+// dispatched indirectly over that list: refined_dispatch.xyz its workgroups, .w the pixels in it). Define
+// REFINED_LIST_BINDING before including.
+#ifndef REFINED_PIXELS_GLSL
+#define REFINED_PIXELS_GLSL
+
+layout(std430, binding = REFINED_LIST_BINDING) buffer RefinedList {
+    uvec4 refined_dispatch;
+    uint refined_pixels[];
+};
+
+// False where the invocation has no pixel (outside the image, past the list's end).
+bool screen_pixel(uint sample_index, ivec2 size, out ivec2 pixel) {
+    if (sample_index == 0u) {
+        pixel = ivec2(gl_GlobalInvocationID.xy);
+        return all(lessThan(pixel, size));
+    }
+    uint k = gl_WorkGroupID.x * 64u + gl_LocalInvocationIndex;
+    pixel = ivec2(0);
+    if (k >= refined_dispatch.w) return false;
+    uint i = refined_pixels[k];
+    pixel = ivec2(int(i % uint(size.x)), int(i / uint(size.x)));
+    return true;
+}
+
+#endif
