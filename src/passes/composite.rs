@@ -234,13 +234,7 @@ impl Composite {
             samples: sample.count,
         };
         let size = (self.width, self.height);
-        sample.dispatch(
-            &self.pipeline,
-            cmd,
-            &writes,
-            bytemuck::bytes_of(&push),
-            size,
-        );
+        sample.dispatch(&self.pipeline, cmd, &writes, &push, size);
         timer.end(cmd);
         order(&self.refined, Access::ComputeReadWrite, Access::AnyRead);
         order(

@@ -128,13 +128,7 @@ impl Direct {
             shadow_rays: self.shadow_rays as u32,
         };
         let size = (self.radiance.desc.width, self.radiance.desc.height);
-        sample.dispatch(
-            &self.pipeline,
-            cmd,
-            &writes,
-            bytemuck::bytes_of(&push),
-            size,
-        );
+        sample.dispatch(&self.pipeline, cmd, &writes, &push, size);
         timer.end(cmd);
     }
 }

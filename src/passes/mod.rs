@@ -31,14 +31,15 @@ pub struct SubPixelSample<'a> {
 impl SubPixelSample<'_> {
     /// Dispatches a screen pass (local size 8 x 8) of this sample: over a `width` x `height` image at the first,
     /// over the list of refined pixels after it.
-    pub fn dispatch(
+    pub fn dispatch<P: bytemuck::Pod>(
         &self,
         pipeline: &ComputePipeline,
         cmd: vk::CommandBuffer,
         writes: &DescriptorWrites,
-        push: &[u8],
+        push: &P,
         (width, height): (u32, u32),
     ) {
+        let push = bytemuck::bytes_of(push);
         match self.index {
             0 => pipeline.dispatch_pixels(cmd, writes, push, width, height),
             _ => pipeline.dispatch_indirect(cmd, writes, push, self.refined_list),
