@@ -1,8 +1,8 @@
 //! Emission is seen with its radiance (emissiveFactor x KHR_materials_emissive_strength) from the front face
-//! (counter-clockwise winding) only.
+//! (counter-clockwise winding) only; KHR_materials_unlit surfaces emit their base colour.
 
 mod common;
-use common::gltf_builder::{Geometry, GltfBuilder, Material, Node};
+use common::gltf_builder::{Geometry, GltfBuilder, Light, Material, Node};
 use common::gpu::{self, at};
 use glam::Vec3;
 use photongi::scene::{self, Camera};
@@ -53,5 +53,53 @@ fn emission_shows_on_the_front_face_only() {
     assert!(
         at(&back.image, "depth", 16, 16)[0] > 2.9,
         "the back face is still seen"
+    );
+}
+
+/// KHR_materials_unlit: the surface shows its base colour whatever the light (a point light in front of it here),
+/// and it is an emitter of that radiance (which lights the scene like any emissive surface).
+#[test]
+fn an_unlit_material_shows_its_base_colour_and_emits_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let quad = Geometry::indexed(
+        vec![
+            [-1.0, -1.0, 0.0],
+            [1.0, -1.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [-1.0, 1.0, 0.0],
+        ],
+        vec![0, 1, 2, 0, 2, 3],
+    );
+    let path = GltfBuilder::new()
+        .material(Material::diffuse([0.25, 0.5, 0.75]))
+        .mesh(quad, Some(0))
+        .node(Node::new().mesh(0))
+        .node(
+            Node::new()
+                .light(Light::point(10.0))
+                .translation([0.0, 0.0, 1.0]),
+        )
+        .require_extension("KHR_materials_unlit")
+        .edit_json(|j| {
+            j["materials"][0]["extensions"] = serde_json::json!({"KHR_materials_unlit": {}})
+        })
+        .write(dir.path(), "unlit");
+    let scene = scene::load(&path).unwrap();
+    let m = &scene.materials[0];
+    assert_eq!(m.emissive, [0.25, 0.5, 0.75], "emits its base colour");
+    assert_eq!(m.base_color[..3], [0.0; 3], "reflects nothing");
+    let camera = Camera::look_at(
+        "front",
+        Vec3::new(0.0, 0.0, 3.0),
+        Vec3::ZERO,
+        0.8,
+        0.01,
+        10.0,
+    );
+    let frame = gpu::render(&scene, &camera, 32, 32);
+    assert_eq!(
+        at(&frame.image, "", 16, 16),
+        vec![0.25, 0.5, 0.75],
+        "the base colour, unlit by the point light"
     );
 }

@@ -33,6 +33,7 @@ const SUPPORTED_EXTENSIONS: &[&str] = &[
     "KHR_materials_volume",
     "KHR_materials_emissive_strength",
     "KHR_materials_specular",
+    "KHR_materials_unlit",
     "KHR_texture_transform",
 ];
 
@@ -179,6 +180,22 @@ fn ensure_value(name: &str, value: f32, valid: bool, expected: &str) -> Result<(
         bail!("{name} is {value}, expected {expected}");
     }
     Ok(())
+}
+
+/// KHR_materials_unlit: the surface shows its base colour (factor x texture) whatever the light, so in a renderer
+/// of light it emits that radiance and reflects and transmits nothing. Emitting, it also lights the scene, as an
+/// emissive surface of that colour would.
+fn unlit(material: Material) -> Material {
+    let [r, g, b, a] = material.base_color;
+    Material {
+        emissive: [r, g, b],
+        emissive_texture: material.base_color_texture,
+        base_color: [0.0, 0.0, 0.0, a],
+        metallic: 0.0,
+        specular: 0.0,
+        transmission: 0.0,
+        ..material
+    }
 }
 
 /// Fails unless `value` is finite and in [min, max] (an infinite max: no upper bound).
@@ -882,7 +899,7 @@ impl Loader<'_> {
     fn convert_material(&mut self, m: &gltf::Material, index: usize) -> Result<Material> {
         let pbr = m.pbr_metallic_roughness();
         let default = Material::default();
-        let material = Material {
+        let mut material = Material {
             name: m
                 .name()
                 .map_or_else(|| format!("material {index}"), str::to_owned),
@@ -939,6 +956,9 @@ impl Loader<'_> {
             for &v in values {
                 ensure_in(name, v, min, max)?;
             }
+        }
+        if m.unlit() {
+            material = unlit(material);
         }
         Ok(material)
     }
