@@ -1,8 +1,8 @@
 #version 460
 #extension GL_GOOGLE_include_directive : require
 // Direct light: emission seen by the camera, every punctual light shadowed by a BVH ray or its distance map, and
-// the emissive surfaces (direct_light.glsl: their triangles' exact irradiance, shadowed by the share of their
-// virtual point lights that BVH rays find unblocked).
+// the emissive surfaces (direct_light.glsl: their triangles' exact irradiance times the share of it that shadow
+// rays to random points of them find unblocked).
 #define BVH_NODES_BINDING 9
 #define BVH_TRIANGLES_BINDING 10
 #include "scene.glsl"
@@ -56,11 +56,11 @@ void main() {
     vec3 p = pd.xyz;
     vec3 n = nr.xyz;
     vec3 v = normalize(pc.eye.xyz - p);
-    bool by_emitters;
+    bool varies;
     Rng rng = rng_seed(uint(pixel.x), uint(pixel.y), pc.sample_index);
     vec3 radiance = em.rgb + direct_light(s, p, n, v, pc.light_count, pc.emitters, pc.eye.w,
-                                           pc.shadow_rays != 0u, rng, by_emitters);
-    // w: 1 where another set of emitter lights would give another value (composite.comp gives the pixel every
-    // sample, each with its own set of them), else 0.
-    imageStore(out_direct, pixel, vec4(radiance, by_emitters ? 1.0 : 0.0));
+                                           pc.shadow_rays != 0u, rng, varies);
+    // w: 1 where another sample's shadow rays to the emitters would give another value (an emitter's penumbra:
+    // composite.comp gives the pixel every sample), else 0.
+    imageStore(out_direct, pixel, vec4(radiance, varies ? 1.0 : 0.0));
 }

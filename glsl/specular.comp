@@ -94,9 +94,9 @@ vec3 radiance_along(vec3 o, vec3 d, inout Rng rng) {
         if (dot(reflect_weight + transmit_weight, vec3(1.0)) < 1.5) {
             // Mostly not delta: shade here.
             vec3 shaded = front ? emission_at(rh.triangle, rh.u, rh.v) : vec3(0.0);
-            bool by_emitters;
+            bool varies;
             shaded += direct_light(s, h.p, n, v, pc.light_count, pc.emitters, pc.eye_eps.w, pc.shadow_rays != 0u,
-                                   rng, by_emitters);
+                                   rng, varies);
             if (pc.lgv_mode != 0u) shaded += lgv_indirect(pc.grid, pc.lgv_mode, s, h.p, n, v);
             return throughput * shaded;
         }

@@ -7,10 +7,9 @@ use common::gpu::{self, at};
 use glam::Vec3;
 use photongi::scene::{self, Camera};
 
-/// A quad in the plane z = 0 facing +Z when `indices` run counter-clockwise seen from +Z.
-fn quad_scene(indices: Vec<u32>) -> scene::Scene {
-    let dir = tempfile::tempdir().unwrap();
-    let quad = Geometry::indexed(
+/// A 2 x 2 quad in the plane z = 0 facing +Z when `indices` run counter-clockwise seen from +Z.
+fn quad(indices: Vec<u32>) -> Geometry {
+    Geometry::indexed(
         vec![
             [-1.0, -1.0, 0.0],
             [1.0, -1.0, 0.0],
@@ -18,10 +17,27 @@ fn quad_scene(indices: Vec<u32>) -> scene::Scene {
             [-1.0, 1.0, 0.0],
         ],
         indices,
-    );
+    )
+}
+
+/// The camera 3 m in front of the quad, looking at its centre.
+fn front_camera() -> Camera {
+    Camera::look_at(
+        "front",
+        Vec3::new(0.0, 0.0, 3.0),
+        Vec3::ZERO,
+        0.8,
+        0.01,
+        10.0,
+    )
+}
+
+/// An emissive quad ([`quad`]).
+fn quad_scene(indices: Vec<u32>) -> scene::Scene {
+    let dir = tempfile::tempdir().unwrap();
     let path = GltfBuilder::new()
         .material(Material::diffuse([0.5; 3]).emissive([0.5, 1.0, 0.25], 4.0))
-        .mesh(quad, Some(0))
+        .mesh(quad(indices), Some(0))
         .node(Node::new().mesh(0))
         .write(dir.path(), "quad");
     scene::load(&path).unwrap()
@@ -29,14 +45,7 @@ fn quad_scene(indices: Vec<u32>) -> scene::Scene {
 
 #[test]
 fn emission_shows_on_the_front_face_only() {
-    let camera = Camera::look_at(
-        "front",
-        Vec3::new(0.0, 0.0, 3.0),
-        Vec3::ZERO,
-        0.8,
-        0.01,
-        10.0,
-    );
+    let camera = front_camera();
     let front = gpu::render(&quad_scene(vec![0, 1, 2, 0, 2, 3]), &camera, 32, 32);
     assert_eq!(
         at(&front.image, "", 16, 16),
@@ -61,18 +70,9 @@ fn emission_shows_on_the_front_face_only() {
 #[test]
 fn an_unlit_material_shows_its_base_colour_and_emits_it() {
     let dir = tempfile::tempdir().unwrap();
-    let quad = Geometry::indexed(
-        vec![
-            [-1.0, -1.0, 0.0],
-            [1.0, -1.0, 0.0],
-            [1.0, 1.0, 0.0],
-            [-1.0, 1.0, 0.0],
-        ],
-        vec![0, 1, 2, 0, 2, 3],
-    );
     let path = GltfBuilder::new()
         .material(Material::diffuse([0.25, 0.5, 0.75]))
-        .mesh(quad, Some(0))
+        .mesh(quad(vec![0, 1, 2, 0, 2, 3]), Some(0))
         .node(Node::new().mesh(0))
         .node(
             Node::new()
@@ -88,14 +88,7 @@ fn an_unlit_material_shows_its_base_colour_and_emits_it() {
     let m = &scene.materials[0];
     assert_eq!(m.emissive, [0.25, 0.5, 0.75], "emits its base colour");
     assert_eq!(m.base_color[..3], [0.0; 3], "reflects nothing");
-    let camera = Camera::look_at(
-        "front",
-        Vec3::new(0.0, 0.0, 3.0),
-        Vec3::ZERO,
-        0.8,
-        0.01,
-        10.0,
-    );
+    let camera = front_camera();
     let frame = gpu::render(&scene, &camera, 32, 32);
     assert_eq!(
         at(&frame.image, "", 16, 16),

@@ -73,17 +73,17 @@ vec3 incident(Light l, vec3 p, vec3 n, float eps, bool shadow_rays, out vec3 to_
 // specular part summed over the emitter lights [0, z) (no rays: the same for every sample), times the share of the
 // light from y points on the triangles (drawn from `rng`) that shadow rays find unblocked. Where none or all are
 // blocked that share is exact; only penumbrae are noisy. Without triangles (too many), the emitter lights
-// [x, x + y) (this sub-pixel sample's set), shadowed by a ray each. `by_emitters`: another sample would give p
-// another value (composite.comp refines the pixel).
+// [x, x + y) (this sub-pixel sample's set), shadowed by a ray each. `varies`: another sample's emitter rays would
+// give p another value (composite.comp refines the pixel).
 vec3 direct_light(Surface s, vec3 p, vec3 n, vec3 v, uint light_count, uvec4 emitters, float eps, bool shadow_rays,
-                  inout Rng rng, out bool by_emitters) {
+                  inout Rng rng, out bool varies) {
     vec3 radiance = vec3(0.0);
     for (uint i = 0u; i < light_count; ++i) {
         vec3 l;
         vec3 e = incident(lights[i], p, n, eps, shadow_rays, l);
         radiance += e * brdf_cos(s, n, v, l);
     }
-    by_emitters = false;
+    varies = false;
     if (emitters.y == 0u) return radiance;
     if (emitters.w == 0u) {
         for (uint i = emitters.x; i < emitters.x + emitters.y; ++i) {
@@ -91,7 +91,7 @@ vec3 direct_light(Surface s, vec3 p, vec3 n, vec3 v, uint light_count, uvec4 emi
             float dist;
             vec3 e = emitter_incident(emitter_lights[i], p, n, l, dist);
             if (all(equal(e, vec3(0.0)))) continue;
-            by_emitters = true;
+            varies = true;
             if (!trace_any(p + n * eps, l, dist - 2.0 * eps)) radiance += e * brdf_cos(s, n, v, l);
         }
         return radiance;
@@ -132,7 +132,7 @@ vec3 direct_light(Surface s, vec3 p, vec3 n, vec3 v, uint light_count, uvec4 emi
         float dist = length(d);
         visible = dist > 4.0 * eps && !trace_any(p + n * eps, d / dist, dist - 4.0 * eps) ? 1.0 : 0.0;
     }
-    by_emitters = visible > 0.0 && visible < 1.0;
+    varies = visible > 0.0 && visible < 1.0;
     return radiance + unshadowed * visible;
 }
 

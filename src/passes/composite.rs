@@ -155,7 +155,8 @@ impl Composite {
     ) {
         timer.begin(cmd, "composite");
         // The G-buffer copies `refined` into its depth, the later samples' passes are dispatched over
-        // `refined_list` and read it; the first sample's composite rewrites both: ordered before and after.
+        // `refined_list` and read it; the first sample's composite rewrites both, and every sample's binds them
+        // writable: ordered before and after each.
         let order = |buffer, before, after| buffer_barrier(&self.ctx, cmd, buffer, before, after);
         order(&self.refined, Access::AnyRead, Access::ComputeReadWrite);
         if sample.index == 0 {

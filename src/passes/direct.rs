@@ -1,9 +1,9 @@
 //! Direct light (compute): camera-visible emission plus every punctual light through the glTF BRDF, shadowed
 //! by a BVH ray or the light's distance map with 2x2 percentage-closer filtering, and the emissive surfaces: their
-//! triangles' exact unshadowed irradiance (`scene::emitters::emitter_triangles`) times the share of their virtual
-//! point lights (`scene::emitters::emitter_lights`) that BVH rays find unblocked, not shadow maps: a ray each per
-//! pixel through the BVH that is there anyway is exact and needs no 6 x res^2 texels per light (README, "Design
-//! decisions").
+//! triangles' exact unshadowed irradiance (`scene::emitters::emitter_triangles`) times the share of it that BVH
+//! shadow rays to random points of them find unblocked (virtual point lights, `scene::emitters::emitter_lights`,
+//! for their specular part, or for all of it past 64 triangles), not shadow maps: rays through the BVH that is
+//! there anyway are exact and need no 6 x res^2 texels per light (README, "Design decisions").
 
 use super::gbuffer::GBuffer;
 use super::impostors::Impostors;
