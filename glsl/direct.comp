@@ -2,7 +2,8 @@
 #extension GL_GOOGLE_include_directive : require
 // Direct light: emission seen by the camera, every punctual light shadowed by a BVH ray or its distance map, and
 // the emissive surfaces (direct_light.glsl: their triangles' exact irradiance times the share of it that shadow
-// rays to random points of them find unblocked).
+// rays to random points of them find unblocked), the environment's (direct_light.glsl), and where nothing is hit the
+// environment as background.
 #define BVH_NODES_BINDING 9
 #define BVH_TRIANGLES_BINDING 10
 #include "scene.glsl"
@@ -32,6 +33,11 @@ layout(std430, binding = 13) readonly buffer EmitterTriangles { EmitterTriangle 
 
 layout(push_constant) uniform Push {
     vec4 eye;            // w: ray offset off surfaces (scene radius x 1e-5)
+    // The camera's view direction, and its right and up vectors scaled to the image plane at distance 1; w of the
+    // first two: this sample's shift in pixels (each pixel sampled at its centre minus it, as the G-buffer).
+    vec4 forward_jitter_x;
+    vec4 right_jitter_y;
+    vec4 up;
     uvec4 emitters;      // direct_light's `emitters` (src/scene/gpu.rs emitter_sampling)
     uint light_count;
     uint sample_index;   // this sub-pixel sample (from the second on, only the pixels composite.comp refines)
@@ -46,7 +52,14 @@ void main() {
     vec4 pd = imageLoad(gb_position_depth, pixel);
     vec4 em = imageLoad(gb_emission_material, pixel);
     if (pd.w <= 0.0) {
-        imageStore(out_direct, pixel, vec4(0.0));
+        // Nothing there: the environment, where the camera sees it.
+        vec3 background = vec3(0.0);
+        if (env_background()) {
+            vec2 film = (vec2(pixel) + 0.5 - vec2(pc.forward_jitter_x.w, pc.right_jitter_y.w)) / vec2(imageSize(out_direct));
+            vec3 d = pc.forward_jitter_x.xyz + (2.0 * film.x - 1.0) * pc.right_jitter_y.xyz + (1.0 - 2.0 * film.y) * pc.up.xyz;
+            background = env_radiance_smooth(normalize(d));
+        }
+        imageStore(out_direct, pixel, vec4(background, 0.0));
         return;
     }
     vec4 nr = imageLoad(gb_normal_roughness, pixel);

@@ -3,8 +3,10 @@
 #extension GL_EXT_shader_explicit_arithmetic_types_int64 : require
 #extension GL_EXT_shader_atomic_int64 : require
 // Ground truth: a unidirectional path tracer over the BVH with the same materials, lights and units as the
-// estimators. Next-event estimation for punctual lights (every light, shadow rays) and for emissive
-// triangles (one, chosen by power, MIS with BSDF sampling, power heuristic); Russian roulette after
+// estimators. Next-event estimation for punctual lights (every light, shadow rays), for emissive
+// triangles (one, chosen by power, MIS with BSDF sampling, power heuristic) and for the environment (one direction
+// by its texels' weights, MIS the same way; where the camera or delta lobes alone see it, its bilinear radiance,
+// as Mitsuba's envmap shows it, elsewhere the piecewise-constant radiance it is sampled by); Russian roulette after
 // RR_START bounces. Each invocation owns one pixel and adds one jittered sample (box filter) to its sums: a
 // dispatch is one sample per pixel, so that no invocation runs long (lavapipe loses the results of
 // invocations that trace thousands of rays).
@@ -23,6 +25,7 @@
 #include "textures.glsl"
 #include "scene_hits.glsl"
 #include "reference.glsl"
+#include "environment.glsl"
 
 layout(local_size_x = 8, local_size_y = 8) in;
 
@@ -68,7 +71,21 @@ void main() {
         for (uint vertex = 0u; vertex + 1u <= max_segments; ++vertex) {
             RayHit rh;
             ++rays;
-            if (!trace_closest(origin, dir, 1e30, rh)) break;
+            if (!trace_closest(origin, dir, 1e30, rh)) {
+                // Into the environment, weighed against sampling it at the previous vertex.
+                vec3 le = vec3(0.0);
+                if (prev_pdf > 0.0) {
+                    float pl = env_pdf(dir);
+                    le = env_radiance(dir) * (prev_pdf * prev_pdf / (prev_pdf * prev_pdf + pl * pl));
+                } else if (vertex > 0u || env_background()) {
+                    le = env_radiance_smooth(dir);
+                }
+                vec3 c = throughput * le;
+                radiance += c;
+                if (vertex <= 1u) direct += c;
+                if (vertex >= 2u && caustic_chain) caustics += c;
+                break;
+            }
             Hit h = surface(rh);
             Material m = materials[h.material];
             vec3 v = -dir;
@@ -138,6 +155,22 @@ void main() {
                              * (pl / (pl * pl + pb * pb));
                     radiance += c;
                     if (vertex == 0u) direct += c;
+                }
+            }
+
+            // Next-event estimation: one direction of the environment.
+            if (env_present()) {
+                float pl;
+                vec3 l = env_sample(rng_next(rng), rng_next(rng), rng_next(rng), pl);
+                vec3 f = brdf_cos(s, n, v, l);
+                if (pl > 0.0 && dot(ng, l) > 0.0 && any(greaterThan(f, vec3(0.0)))) {
+                    ++rays;
+                    if (!trace_any(lit_origin, l, 1e30)) {
+                        float pb = bsdf_pdf(s, n, v, l);
+                        vec3 c = throughput * f * env_radiance(l) * (pl / (pl * pl + pb * pb));
+                        radiance += c;
+                        if (vertex == 0u) direct += c;
+                    }
                 }
             }
 

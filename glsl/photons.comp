@@ -24,13 +24,16 @@
 #include "impostors.glsl"
 #include "tracers.glsl"
 #include "photon_records.glsl"
+#include "environment.glsl"
 
 layout(local_size_x = 64) in;
 
-// Photons first .. first + count come from light `light` (SOURCE_EMISSIVE: the emissive triangles).
+// Photons first .. first + count come from light `light` (SOURCE_EMISSIVE: the emissive triangles,
+// SOURCE_ENVIRONMENT: the environment map).
 struct Source { uint first; uint count; uint light; uint pad; };
 
 const uint SOURCE_EMISSIVE = 0xffffffffu;
+const uint SOURCE_ENVIRONMENT = 0xfffffffeu;
 
 layout(std430, binding = 7) readonly buffer Sources { Source sources[]; };
 layout(std430, binding = 8) writeonly buffer Records { PhotonRecord records[]; };
@@ -92,6 +95,20 @@ void emit(Source src, uint j, out vec3 origin, out vec3 dir, out vec3 flux) {
         flux = radiance * PI * pc.emitter_total / (luminance(m.emission_transmission.rgb) * n);
         return;
     }
+    if (src.light == SOURCE_ENVIRONMENT) {
+        // A direction by the map's weights, then uniform on the disc that covers the scene across it, one
+        // footprint radius out that way: L / (pdf x 1 / disc area) / count.
+        float pdf;
+        vec3 towards = env_sample(kronecker(j, 0u, R5[0]), kronecker(j, 1u, R5[1]), kronecker(j, 2u, R5[2]), pdf);
+        vec3 t, b;
+        basis(towards, t, b);
+        float radius = pc.centre_footprint.w;
+        float r = radius * sqrt(kronecker(j, 3u, R5[3])), phi = 2.0 * PI * kronecker(j, 4u, R5[4]);
+        origin = pc.centre_footprint.xyz + towards * radius + r * (cos(phi) * t + sin(phi) * b);
+        dir = -towards;
+        flux = pdf > 0.0 ? env_radiance(towards) * PI * radius * radius / (pdf * n) : vec3(0.0);
+        return;
+    }
     float u1 = kronecker(j, 0u, R2[0]), u2 = kronecker(j, 1u, R2[1]);
     Light l = lights[src.light];
     uint type = light_type(l);
@@ -128,7 +145,9 @@ void emit(Source src, uint j, out vec3 origin, out vec3 dir, out vec3 flux) {
 // own: the scene's cubes are not placed for those segments (trace_path_segment: the BVH fallback takes them).
 bool trace_first(Source src, vec3 origin, vec3 dir, out RayHit rh) {
     if (TRACER == TRACER_EXACT) return trace_segment(origin, dir, pc.epsilon, rh);
-    if (src.light == SOURCE_EMISSIVE) return trace_path_segment(origin, dir, pc.epsilon, true, rh);
+    if (src.light == SOURCE_EMISSIVE || src.light == SOURCE_ENVIRONMENT) {
+        return trace_path_segment(origin, dir, pc.epsilon, true, rh);
+    }
     Light l = lights[src.light];
     uint map = uint(l.intensity_map.w + 0.5);
     bool empty;

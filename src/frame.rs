@@ -554,7 +554,7 @@ impl Renderer {
                     );
                     sources.specular_radiance = Some(&specular.radiance);
                 }
-                direct.record(cmd, timer, scene, gbuffer, shadows, camera.eye, of);
+                direct.record(cmd, timer, scene, gbuffer, shadows, camera, jitter, of);
                 image_barrier(
                     &ctx,
                     cmd,

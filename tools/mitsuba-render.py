@@ -6,6 +6,9 @@
   tools/mitsuba-render.py SCENE.gltf -o OUT.exr [--width 160 --height 120] [--spp 512] [--max-depth 12]
                           [--integrator path|ptracer] [--seed 0] [--eye X,Y,Z --target X,Y,Z --fov DEG]
                           [--untinted-glass] [--json OUT.json]
+                          [--env MAP.exr [--env-intensity S] [--env-rotate DEG] [--env-negative fold|clamp|keep]]
+                          [--sky R,G,B]  (one of --env and --sky at most)
+                          [--exr-compression piz|zip]
 
 Mapping (glTF metallic-roughness, as docs/ARCHITECTURE.md "Units and conventions" and the references in
 tests/data/reference):
@@ -17,21 +20,110 @@ tests/data/reference):
 - emission: an area emitter (emissiveFactor x KHR_materials_emissive_strength) on the side of the normals.
 - KHR_lights_punctual lights: point and spot emitters (intensity in W/sr; spot cones in degrees, see build()),
   directional ones (irradiance in W/m2).
-Only what the test scenes use is read: triangle meshes with positions, normals and indices (buffers in files
-or data URIs), node matrices or TRS, the first camera (or --eye/--target/--fov). `ptracer` is Mitsuba's particle
-tracer: where the camera sees only non-delta surfaces it renders every path, point-light caustics included (what
-Mitsuba's hybrid of path and particle tracing renders there).
+- --env MAP: Mitsuba's `envmap` (equirectangular EXR/HDR, linear radiance) scaled by --env-intensity, with
+  to_world = rotate(+Y, --env-rotate degrees) (identity by default, photongi's convention): a world direction d
+  (towards the sky) reads u = atan2(d.x, -d.z) / (2 pi) (wrapped to [0, 1)), v = acos(d.y) / pi, so the map's
+  centre is seen looking along +Z, u = 0.25 along +X, u = 0.75 along -X, its top row is +Y; a camera looking
+  along +Z sees the map's left half on the left of the image (checked with test maps, see
+  tests/data/reference/EnvSpheres/README.md). Mitsuba interpolates the texels bilinearly (periodic in u) and
+  importance-samples the map; column j is centred at u = (j + 0.5) / W, but row i at v = i / (H - 1): the first
+  and last rows lie on the poles (a shift of up to half a texel in v from a texel-centred lookup; it changes the
+  integral of the shipped maps by 0.01 to 0.16%). A positive --env-rotate turns the map about +Y
+  counter-clockwise seen from above (+Z towards +X): what was seen along +Z is then seen along +X at 90 degrees.
+  Texel channels below 0 (ringing of lossy encodings around bright texels: -12% of sky.exr's power) are
+  folded into their neighbours before Mitsuba reads the map, as photongi does when it loads one
+  (fold_negatives(): the map's integral stays, no texel is negative); --env-negative clamp sets them to 0 (adds
+  their power), keep leaves them (Mitsuba then adds negative samples). The JSON says how many texels had one.
+- --sky R,G,B: a `constant` emitter of that radiance from every direction (not with --env: Mitsuba takes one).
+  A scene with an env or sky needs no other light.
+The EXR is float32 RGB, PIZ-compressed by Mitsuba's writer, or ZIP with --exr-compression zip (written by
+write_exr_zip() here; the Rust `exr` crate reads both). Only what the test scenes use is read: triangle meshes
+with positions, normals and indices (buffers in files or data URIs), node matrices or TRS, the first camera (or
+--eye/--target/--fov). `ptracer` is Mitsuba's particle tracer: where the camera sees only non-delta surfaces it
+renders every path, point-light caustics included (what Mitsuba's hybrid of path and particle tracing renders
+there).
 """
 import argparse
 import base64
+import hashlib
 import json
 import os
 import struct
 import sys
 import tempfile
 import time
+import zlib
 
 import numpy as np
+
+
+def write_exr_zip(path, rgb):
+    """A scanline OpenEXR file, float32 B, G, R channels (EXR order: alphabetical), ZIP compression (zlib, 16
+    lines per block, with EXR's byte split and delta predictor)."""
+    h, w, _ = rgb.shape
+
+    def attr(name, kind, value):
+        return name.encode() + b"\0" + kind.encode() + b"\0" + struct.pack("<i", len(value)) + value
+
+    chlist = b"".join(c.encode() + b"\0" + struct.pack("<i4x2i", 2, 1, 1) for c in "BGR") + b"\0"
+    box = struct.pack("<4i", 0, 0, w - 1, h - 1)
+    header = (struct.pack("<2i", 20000630, 2)
+              + attr("channels", "chlist", chlist)
+              + attr("compression", "compression", bytes([3]))
+              + attr("dataWindow", "box2i", box)
+              + attr("displayWindow", "box2i", box)
+              + attr("lineOrder", "lineOrder", bytes([0]))
+              + attr("pixelAspectRatio", "float", struct.pack("<f", 1.0))
+              + attr("screenWindowCenter", "v2f", struct.pack("<2f", 0.0, 0.0))
+              + attr("screenWindowWidth", "float", struct.pack("<f", 1.0))
+              + b"\0")
+    data = np.ascontiguousarray(rgb, dtype="<f4")
+    chunks = []
+    for y0 in range(0, h, 16):
+        block = data[y0:y0 + 16]
+        # Per line: all of B, then G, then R.
+        raw = np.ascontiguousarray(block[:, :, ::-1].transpose(0, 2, 1)).tobytes()
+        b = np.frombuffer(raw, dtype=np.uint8)
+        split = np.concatenate([b[0::2], b[1::2]])
+        pred = split.astype(np.int16)
+        pred[1:] = (split[1:].astype(np.int16) - split[:-1].astype(np.int16) + 128 + 256) % 256
+        packed = zlib.compress(pred.astype(np.uint8).tobytes(), 9)
+        if len(packed) >= len(raw):
+            packed = raw
+        chunks.append(struct.pack("<2i", y0, len(packed)) + packed)
+    offset = len(header) + 8 * len(chunks)
+    table = b""
+    for c in chunks:
+        table += struct.pack("<Q", offset)
+        offset += len(c)
+    with open(path, "wb") as f:
+        f.write(header + table + b"".join(chunks))
+
+
+def fold_negatives(texels):
+    """photongi's treatment of negative texel channels (src/scene/environment.rs fold_negatives), in the same
+    order: each negative channel of a texel (row-major order) is set to 0 and its deficit (times sin theta of its
+    row) taken from the positive values of that channel among its 8 neighbours (wrapping in longitude, clamped at
+    the poles) in proportion to their power, so that the map's integral stays; what they cannot cover is dropped."""
+    t = np.array(texels, dtype=np.float32)
+    h, w, _ = t.shape
+    row_sin = np.sin(np.pi * (np.arange(h) + 0.5) / h).astype(np.float32)
+    for y, x in np.argwhere(np.any(t < 0.0, axis=2)):
+        if t[y, x].min() >= 0.0:
+            continue
+        nbrs = sorted({(r, (x + dx) % w) for r in range(max(y - 1, 0), min(y + 2, h)) for dx in (w - 1, 0, 1)}
+                      - {(y, x)})
+        for c in range(3):
+            deficit = -t[y, x, c] * row_sin[y]
+            if deficit <= 0.0:
+                continue
+            t[y, x, c] = 0.0
+            available = np.float32(sum(max(t[r, q, c], 0.0) * row_sin[r] for r, q in nbrs))
+            keep = max(1.0 - deficit / available, 0.0) if available > 0.0 else 0.0
+            for r, q in nbrs:
+                if t[r, q, c] > 0.0:
+                    t[r, q, c] *= keep
+    return t
 
 
 def load_gltf(path):
@@ -250,6 +342,21 @@ def build(mi, args, tmp):
                  "pixel_format": "rgb"},
         "sampler": {"type": "independent", "sample_count": args.spp, "seed": args.seed},
     }
+    if args.env:
+        filename = os.path.abspath(args.env)
+        texels = np.array(mi.Bitmap(filename), dtype=np.float32)[:, :, :3]
+        negative = int(np.count_nonzero(np.any(texels < 0.0, axis=2)))
+        args.env_negative_texels = negative
+        if negative and args.env_negative != "keep":
+            # Lossy (DWA) encoding leaves negative ringing around bright texels: Mitsuba's envmap would add it
+            # with its sign (and warn of every negative sample).
+            texels = fold_negatives(texels) if args.env_negative == "fold" else np.maximum(texels, 0.0)
+            filename = os.path.join(tmp, f"env-{args.env_negative}.exr")
+            mi.util.write_bitmap(filename, texels, write_async=False)
+        scene["env"] = {"type": "envmap", "filename": filename, "scale": float(args.env_intensity),
+                        "to_world": mi.ScalarTransform4f().rotate([0, 1, 0], float(args.env_rotate))}
+    if args.sky:
+        scene["sky"] = {"type": "constant", "radiance": {"type": "rgb", "value": [float(c) for c in args.sky]}}
     return scene, mapping
 
 
@@ -284,8 +391,22 @@ def main():
                     help="MATERIAL:key=json, e.g. 4:emission=[0,0,0] (experiments)")
     ap.add_argument("--untinted-glass", dest="tint_glass", action="store_false",
                     help="plain dielectric for transmission, as the shared references' conversion")
+    ap.add_argument("--env", help="equirectangular environment map (EXR/HDR, linear radiance)")
+    ap.add_argument("--env-intensity", type=float, default=1.0, help="scale of --env (envmap `scale`)")
+    ap.add_argument("--env-rotate", type=float, default=0.0, help="rotation of --env about +Y, degrees")
+    ap.add_argument("--env-negative", choices=["fold", "clamp", "keep"], default="fold",
+                    help="negative texel channels of --env: fold into their neighbours as photongi does (default), "
+                         "clamp to 0, or keep as stored")
+    ap.add_argument("--sky", type=lambda s: [float(x) for x in s.split(",")],
+                    help="R,G,B: a constant emitter (uniform sky) of that radiance")
+    ap.add_argument("--exr-compression", choices=["piz", "zip"], default="piz",
+                    help="piz: Mitsuba's writer; zip: written by this script (zlib)")
     ap.add_argument("--json")
     args = ap.parse_args()
+    if args.sky is not None and len(args.sky) != 3:
+        sys.exit("--sky takes R,G,B")
+    if args.sky is not None and args.env:
+        sys.exit("give --env or --sky, not both (a Mitsuba scene takes one environment emitter)")
 
     import mitsuba as mi
     mi.set_variant(args.variant)
@@ -296,12 +417,30 @@ def main():
         img = render(mi, scene, integ, args.spp, args.seed)
         elapsed = time.time() - t
     rgb = img[:, :, :3].astype(np.float32)
-    mi.util.write_bitmap(args.out, rgb)
+    if args.exr_compression == "zip":
+        if not args.out.lower().endswith(".exr"):
+            sys.exit("--exr-compression zip writes EXR only")
+        write_exr_zip(args.out, rgb)
+    else:
+        mi.util.write_bitmap(args.out, rgb, write_async=False)
     lum = float(np.mean(rgb @ np.array([0.2126, 0.7152, 0.0722])))
     report = {"scene": args.scene, "out": args.out, "width": args.width, "height": args.height, "spp": args.spp,
               "max_depth": args.max_depth, "integrator": args.integrator, "seed": args.seed,
               "variant": args.variant, "mitsuba": mi.__version__, "mean_luminance": lum,
               "time_render_s": round(elapsed, 3), "materials": mapping}
+    if args.env:
+        with open(args.env, "rb") as f:
+            digest = hashlib.sha256(f.read()).hexdigest()
+        report["env"] = {"file": args.env, "sha256": digest, "intensity": args.env_intensity,
+                         "rotate_y_deg": args.env_rotate, "negative": args.env_negative,
+                         "texels_with_negative_channels": args.env_negative_texels,
+                         "mitsuba": "envmap(scale=intensity, to_world=rotate([0,1,0], rotate_y_deg))",
+                         "mapping": "at rotate 0: u = atan2(d.x, -d.z)/(2 pi), v = acos(d.y)/pi; bilinear, "
+                                    "column j centred at u = (j + 0.5)/W, row i at v = i/(H - 1)"}
+    if args.sky:
+        report["sky"] = {"radiance": args.sky, "mitsuba": "constant(radiance)"}
+    if args.env or args.sky:
+        report["exr_compression"] = args.exr_compression
     print(json.dumps({k: report[k] for k in ("out", "integrator", "max_depth", "spp", "mean_luminance",
                                              "time_render_s")}))
     if args.json:

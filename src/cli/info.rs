@@ -1,6 +1,6 @@
 //! `info`: what a scene contains (and, with --probes, how much of it the probes see), or the Vulkan devices.
 
-use super::{check_validation, context, load_scene, DeviceArgs};
+use super::{check_validation, context, load_scene, DeviceArgs, EnvironmentArgs};
 use anyhow::Result;
 use clap::Args;
 use photongi::scene;
@@ -21,6 +21,8 @@ pub(crate) struct InfoArgs {
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(0..=64))]
     probes: Option<u32>,
     #[command(flatten)]
+    environment: EnvironmentArgs,
+    #[command(flatten)]
     gpu: DeviceArgs,
 }
 
@@ -31,9 +33,13 @@ pub(crate) fn info(args: &InfoArgs) -> Result<()> {
         }
         return Ok(());
     }
-    let scene = load_scene(&args.scene)?;
+    let mut scene = load_scene(&args.scene)?;
+    scene.environment = args.environment.environment()?;
     print!("{}", scene::describe(&scene));
-    if !scene.lights.is_empty() || scene.emissive_triangle_count() > 0 {
+    if !scene.lights.is_empty()
+        || scene.emissive_triangle_count() > 0
+        || scene.environment.is_some()
+    {
         println!("with render's defaults (--quality interactive):");
         let settings = Quality::Interactive.settings(512, 512);
         for line in analyse(&scene, &settings, None)?.describe().lines() {

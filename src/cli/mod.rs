@@ -15,6 +15,7 @@ use glam::Vec3;
 use photongi::frame::ProbePlan;
 use photongi::passes::impostors::Impostors;
 use photongi::passes::photons::{Tracer, TracerSettings};
+use photongi::scene::environment::Environment;
 use photongi::scene::gpu::SceneGpu;
 use photongi::scene::{self, CameraOverride, Light, Scene, MAX_COORDINATE};
 use photongi::vk::{Context, ContextOptions};
@@ -120,6 +121,51 @@ pub(crate) struct SceneOptions {
     /// Add a directional light: DX,DY,DZ:ILLUMINANCE[:R,G,B] (direction it travels; lux read as W/m2). Repeatable.
     #[arg(long, allow_hyphen_values = true, value_parser = parse_sun)]
     sun: Vec<Light>,
+    #[command(flatten)]
+    environment: EnvironmentArgs,
+}
+
+/// Light from infinitely far away: an equirectangular map or a uniform sky.
+#[derive(Args, Clone)]
+pub(crate) struct EnvironmentArgs {
+    /// Environment map: equirectangular linear radiance, OpenEXR (.exr) or Radiance (.hdr), oriented as Mitsuba 3's
+    /// envmap (the image centre seen looking along +Z, the top row straight up; docs/ENVIRONMENT.md).
+    #[arg(long, value_name = "FILE", conflicts_with = "sky")]
+    env: Option<PathBuf>,
+    /// Scale of the environment map's radiance.
+    #[arg(long, value_name = "S", default_value_t = 1.0, value_parser = parse_non_negative, requires = "env")]
+    env_intensity: f32,
+    /// Turn the environment map about +Y by DEG degrees (right-handed: 90 brings what was seen along +Z to +X).
+    #[arg(long, value_name = "DEG", default_value_t = 0.0, allow_hyphen_values = true, value_parser = parse_degrees,
+          requires = "env")]
+    env_rotate: f32,
+    /// A uniform sky of radiance R,G,B (W/(m2 sr)) all around.
+    #[arg(long, value_name = "R,G,B", value_parser = parse_radiance)]
+    sky: Option<Vec3>,
+    /// Whether the camera sees the environment where it sees no surface (mirrors and glass show it either way).
+    #[arg(long, value_enum, default_value_t = Switch::On)]
+    env_background: Switch,
+}
+
+impl EnvironmentArgs {
+    pub(crate) fn environment(&self) -> Result<Option<Environment>> {
+        let environment = match (&self.env, self.sky) {
+            (Some(path), _) => Some(Environment::load(
+                path,
+                self.env_intensity,
+                self.env_rotate,
+            )?),
+            (None, Some(radiance)) => Some(Environment::uniform(radiance)),
+            (None, None) => None,
+        };
+        Ok(environment.map(|mut e| {
+            e.background = self.env_background == Switch::On;
+            for w in &e.warnings {
+                eprintln!("warning: {}: {w}", e.source);
+            }
+            e
+        }))
+    }
 }
 
 /// Which Vulkan device and whether to validate.
@@ -219,6 +265,21 @@ fn parse_non_negative(s: &str) -> Result<f32, String> {
     )
 }
 
+fn parse_degrees(s: &str) -> Result<f32, String> {
+    number(s, |v| v.abs() <= 360.0, "degrees in [-360, 360]")
+}
+
+/// R,G,B of non-negative radiance.
+fn parse_radiance(s: &str) -> Result<Vec3, String> {
+    let parts: Option<Vec<f32>> = s.split(',').map(|p| p.trim().parse().ok()).collect();
+    match parts.as_deref() {
+        Some(&[r, g, b]) if [r, g, b].iter().all(|v| (0.0..=1e30).contains(v)) => {
+            Ok(Vec3::new(r, g, b))
+        }
+        _ => Err("expected three non-negative numbers R,G,B".into()),
+    }
+}
+
 fn parse_share(s: &str) -> Result<f64, String> {
     number(s, |v| (0.0..=1.0).contains(&v), "a share in [0, 1]")
 }
@@ -270,11 +331,18 @@ impl SceneOptions {
         scene
             .lights
             .extend(self.light.iter().chain(&self.sun).cloned());
+        scene.environment = self.environment.environment()?;
         for w in &scene.warnings {
             eprintln!("warning: {}: {w}", scene.source);
         }
-        if scene.lights.is_empty() && scene.emissive_triangle_count() == 0 {
-            bail!("{}: the scene has no lights and no emissive surfaces; add one with --light or --sun", scene.source);
+        if scene.lights.is_empty()
+            && scene.emissive_triangle_count() == 0
+            && scene.environment.is_none()
+        {
+            bail!(
+                "{}: the scene has no lights and no emissive surfaces; add one with --light, --sun, --env or --sky",
+                scene.source
+            );
         }
         Ok(scene)
     }

@@ -8,7 +8,8 @@
 use super::gbuffer::GBuffer;
 use super::impostors::Impostors;
 use super::{previous_reader, SubPixelSample};
-use crate::scene::gpu::SceneGpu;
+use crate::scene::gpu::{SceneGpu, ENVIRONMENT_BINDING};
+use crate::scene::Camera;
 use crate::vk::{
     image_barrier, vk, Access, Binding, ComputePipeline, Context, DescriptorWrites, GpuTimer,
     Image, ImageDesc, Sampler,
@@ -21,6 +22,11 @@ use std::sync::Arc;
 struct Push {
     /// w: ray offset off surfaces.
     eye: [f32; 4],
+    /// The camera's rays for the background: forward, right and up scaled to the image plane at distance 1; w of
+    /// the first two: the sample's shift in pixels.
+    forward_jitter_x: [f32; 4],
+    right_jitter_y: [f32; 4],
+    up: [f32; 4],
     /// `SceneGpu::emitter_sampling`.
     emitters: [u32; 4],
     light_count: u32,
@@ -54,6 +60,7 @@ impl Direct {
                 Binding::storage_buffer(11),
                 Binding::storage_buffer(12),
                 Binding::storage_buffer(13),
+                Binding::storage_buffer(ENVIRONMENT_BINDING),
             ])
             .collect();
         let usage = vk::ImageUsageFlags::STORAGE;
@@ -84,7 +91,7 @@ impl Direct {
 
     /// Expects the G-buffer readable by compute and the distance maps sampled; leaves `radiance` ComputeWrite.
     /// `sample`: the sub-pixel sample (its emitter lights; from the second on only the refined pixels, and the
-    /// previous sample's radiance was read by the composite).
+    /// previous sample's radiance was read by the composite), whose G-buffer was shifted by `jitter` pixels.
     #[allow(clippy::too_many_arguments)]
     pub fn record(
         &self,
@@ -93,7 +100,8 @@ impl Direct {
         scene: &SceneGpu,
         gbuffer: &GBuffer,
         maps: &Impostors,
-        eye: glam::Vec3,
+        camera: &Camera,
+        jitter: glam::Vec2,
         sample: SubPixelSample,
     ) {
         timer.begin(cmd, "direct");
@@ -119,16 +127,25 @@ impl Direct {
             .storage_buffer(10, &scene.bvh_triangles)
             .storage_buffer(11, &scene.emitter_lights)
             .storage_buffer(12, sample.refined_list)
-            .storage_buffer(13, &scene.emitter_triangles);
+            .storage_buffer(13, &scene.emitter_triangles)
+            .storage_buffer(ENVIRONMENT_BINDING, &scene.environment);
+        let (width, height) = (self.radiance.desc.width, self.radiance.desc.height);
+        let tan = (0.5 * camera.yfov).tan();
+        let right = camera.forward.cross(camera.up) * tan * width as f32 / height as f32;
         let push = Push {
-            eye: eye.extend(1e-5 * scene.bounds.radius().max(1e-3)).into(),
+            eye: camera
+                .eye
+                .extend(1e-5 * scene.bounds.radius().max(1e-3))
+                .into(),
+            forward_jitter_x: camera.forward.extend(jitter.x).into(),
+            right_jitter_y: right.extend(jitter.y).into(),
+            up: (camera.up * tan).extend(0.0).into(),
             emitters: scene.emitter_sampling(sample.index),
             light_count: scene.light_count,
             sample_index: sample.index,
             shadow_rays: self.shadow_rays as u32,
         };
-        let size = (self.radiance.desc.width, self.radiance.desc.height);
-        sample.dispatch(&self.pipeline, cmd, &writes, &push, size);
+        sample.dispatch(&self.pipeline, cmd, &writes, &push, (width, height));
         timer.end(cmd);
     }
 }

@@ -159,9 +159,7 @@ pub struct LgvLookup<'a> {
 /// [`Lgv::new`]: a record never carries more flux than its photon left its light with, and a photon has at most
 /// `max_bounces` records.
 pub fn flux_bound(scene: &Scene, max_bounces: u32) -> f64 {
-    let power = ScenePower::of(scene);
-    let total = power.punctual.iter().sum::<Vec3>() + power.emissive;
-    total.max_element() as f64 * max_bounces as f64
+    ScenePower::of(scene).total().max_element() as f64 * max_bounces as f64
 }
 
 /// The scale of 64-bit fixed-point sums whose magnitude stays below `bound`: the power of two that puts `bound`

@@ -405,6 +405,7 @@ mod tests {
             materials: vec![Material::default()],
             textures: vec![],
             lights: vec![],
+            environment: None,
             cameras: vec![],
             bounds: Bounds {
                 min: points.iter().copied().fold(Vec3::MAX, Vec3::min),

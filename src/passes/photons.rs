@@ -277,8 +277,9 @@ struct Source {
     _pad: u32,
 }
 
-/// `Source::light` of the emissive triangles, taken together as one source.
+/// `Source::light` of the emissive triangles, taken together as one source, and of the environment.
 const SOURCE_EMISSIVE: u32 = u32::MAX;
+const SOURCE_ENVIRONMENT: u32 = u32::MAX - 1;
 
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
@@ -333,7 +334,7 @@ impl PhotonReadback {
     }
 }
 
-/// Photons per source (the punctual lights in order, then the emissive triangles as one), in proportion to
+/// Photons per source (the punctual lights in order, the emissive triangles as one, the environment), in proportion to
 /// the luminance of their power: largest-remainder rounding of `photons` x share, then every source with power
 /// gets at least one photon, taken from the source with the most.
 pub fn photon_counts(power: &ScenePower, photons: u32) -> Result<Vec<u32>> {
@@ -346,7 +347,7 @@ pub fn photon_counts(power: &ScenePower, photons: u32) -> Result<Vec<u32>> {
     let weights: Vec<f64> = power
         .punctual
         .iter()
-        .chain([&power.emissive])
+        .chain([&power.emissive, &power.environment])
         .map(|p| luminance((*p).into()).max(0.0) as f64)
         .collect();
     let total: f64 = weights.iter().sum();
@@ -439,10 +440,10 @@ impl PhotonTracer {
             .enumerate()
             .filter(|(_, &count)| count > 0)
             .map(|(i, &count)| {
-                let light = if i < scene.lights.len() {
-                    i as u32
-                } else {
-                    SOURCE_EMISSIVE
+                let light = match i.checked_sub(scene.lights.len()) {
+                    None => i as u32,
+                    Some(0) => SOURCE_EMISSIVE,
+                    Some(_) => SOURCE_ENVIRONMENT,
                 };
                 first += count;
                 Source {
@@ -679,6 +680,7 @@ mod tests {
         ScenePower {
             punctual: punctual.iter().map(|&p| Vec3::splat(p)).collect(),
             emissive: Vec3::splat(emissive),
+            environment: Vec3::ZERO,
         }
     }
 
@@ -687,18 +689,18 @@ mod tests {
         // Shares 10 x (0.5, 0.25, 0.25): 5, 2.5, 2.5 -> the tie goes to the first.
         assert_eq!(
             photon_counts(&power(&[2.0, 1.0], 1.0), 10).unwrap(),
-            vec![5, 3, 2]
+            vec![5, 3, 2, 0]
         );
         assert_eq!(
             photon_counts(&power(&[1.0, 0.0], 3.0), 8).unwrap(),
-            vec![2, 0, 6]
+            vec![2, 0, 6, 0]
         );
     }
 
     #[test]
     fn every_light_with_power_gets_a_photon() {
         let counts = photon_counts(&power(&[1000.0, 0.001, 0.001], 0.0), 10).unwrap();
-        assert_eq!(counts, vec![8, 1, 1, 0]);
+        assert_eq!(counts, vec![8, 1, 1, 0, 0]);
         assert!(photon_counts(&power(&[1.0, 1.0, 1.0], 0.0), 2).is_err());
         assert!(photon_counts(&power(&[0.0], 0.0), 10).is_err());
     }

@@ -132,7 +132,7 @@ pub struct Analysis {
     pub caustics: bool,
     /// The LGV's grid (None without global illumination).
     pub lgv: Option<LgvGrid>,
-    /// Photons per source: each punctual light by name, then "emissive surfaces".
+    /// Photons per source: each punctual light by name, then "emissive surfaces", then "environment".
     pub photons: Vec<(String, u32)>,
     /// Bytes of the photon records, over all batches.
     pub record_bytes: u64,
@@ -158,7 +158,7 @@ pub fn analyse(
                 .lights
                 .iter()
                 .map(|l| l.name.clone())
-                .chain(["emissive surfaces".to_string()]);
+                .chain(["emissive surfaces".to_string(), "environment".to_string()]);
             let photons = names.zip(counts).filter(|(_, c)| *c > 0).collect();
             let bytes = gi.photons.photons as u64
                 * gi.photons.max_bounces as u64

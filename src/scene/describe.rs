@@ -82,9 +82,23 @@ pub fn describe(scene: &Scene) -> String {
             "emissive triangles: {emitters} (power {:?} W)",
             power.emissive.to_array()
         )?;
+        if let Some(env) = &scene.environment {
+            writeln!(
+                s,
+                "environment: {} ({}x{}, turned {:.1} deg about +Y{}), power {:?} W, {:.1}% of it in the brightest 1% \
+                 of texels",
+                env.source,
+                env.width,
+                env.height,
+                env.rotation.to_degrees(),
+                if env.background { "" } else { ", no background" },
+                power.environment.to_array(),
+                100.0 * env.brightest_share(0.01)
+            )?;
+        }
         writeln!(
             s,
-            "total light power: {:?} W (directional lights through the disc covering the scene)",
+            "total light power: {:?} W (directional lights and the environment through the disc covering the scene)",
             power.total().to_array()
         )?;
         if emitters > 0 {

@@ -161,6 +161,7 @@ fn convert(source: &str, bytes: &[u8], read_uri: UriReader) -> Result<Scene> {
         materials: loader.materials,
         textures: loader.textures,
         lights,
+        environment: None,
         cameras,
         bounds,
         extensions_used,

@@ -30,6 +30,9 @@ struct GpuLight {
     cone_ortho: [f32; 4],
 }
 
+/// Where glsl/common/environment.glsl reads the environment, in every pass that does.
+pub const ENVIRONMENT_BINDING: u32 = 30;
+
 /// Light type codes of scene.glsl.
 const LIGHT_POINT: f32 = 0.0;
 const LIGHT_SPOT: f32 = 1.0;
@@ -81,6 +84,9 @@ pub struct SceneGpu {
     /// none where there are too many, and the emitter lights alone light the scene.
     pub emitter_triangles: Buffer,
     pub emitter_triangle_count: u32,
+    /// The environment map with its sampling tables (`environment::Environment::gpu_data`; a header saying
+    /// there is none without one), at [`ENVIRONMENT_BINDING`].
+    pub environment: Buffer,
     pub light_maps: Vec<LightMap>,
     pub draws: Vec<DrawRange>,
     /// The triangles in spatially compact runs with their boxes (distance maps cull them per cube face).
@@ -405,6 +411,15 @@ impl SceneGpu {
                 storage,
             )?,
             emitter_triangle_count: emitter_triangles.len() as u32,
+            environment: Buffer::with_data(
+                ctx,
+                "environment",
+                bytemuck::cast_slice(&scene.environment.as_ref().map_or_else(
+                    super::environment::Environment::absent_gpu_data,
+                    super::environment::Environment::gpu_data,
+                )),
+                storage,
+            )?,
             emitter_lights: Buffer::with_data(
                 ctx,
                 "emitter lights",
@@ -471,7 +486,8 @@ impl SceneGpu {
     }
 
     /// `writes` plus the scene as compute shaders read it: scene_hits.glsl's buffers at bindings 0-4, the BVH
-    /// at 5-6 and the texture arrays at 9-10 (the pass's own resources take 7-8 and 11 on).
+    /// at 5-6, the texture arrays at 9-10 and the environment at [`ENVIRONMENT_BINDING`] (the pass's own
+    /// resources take 7-8 and 11 on).
     pub fn bind(&self, writes: DescriptorWrites) -> DescriptorWrites {
         let t = &self.texture_arrays;
         writes
@@ -484,12 +500,14 @@ impl SceneGpu {
             .storage_buffer(6, &self.bvh_triangles)
             .sampled(9, &[(t.srgb_view, t.sampler.raw)])
             .sampled(10, &[(t.linear_view, t.sampler.raw)])
+            .storage_buffer(ENVIRONMENT_BINDING, &self.environment)
     }
 
     /// The bindings of [`SceneGpu::bind`] with the pass's own storage buffers `own`.
     pub fn bindings(own: &[u32]) -> Vec<Binding> {
         (0..7)
             .chain(own.iter().copied())
+            .chain([ENVIRONMENT_BINDING])
             .map(Binding::storage_buffer)
             .chain([Binding::sampled(9, 1), Binding::sampled(10, 1)])
             .collect()

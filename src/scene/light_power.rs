@@ -33,10 +33,12 @@ pub fn emitter_power(radiance: [f32; 3], area: f32) -> Vec3 {
     Vec3::from(radiance) * PI * area
 }
 
-/// Every light's power, punctual lights first (in scene order), then the emissive triangles summed.
+/// Every light's power, punctual lights first (in scene order), then the emissive triangles summed, then the
+/// environment's (through the disc covering the scene, as a directional light's).
 pub struct ScenePower {
     pub punctual: Vec<Vec3>,
     pub emissive: Vec3,
+    pub environment: Vec3,
 }
 
 impl ScenePower {
@@ -59,11 +61,19 @@ impl ScenePower {
                 )
             })
             .sum();
-        Self { punctual, emissive }
+        let environment = scene
+            .environment
+            .as_ref()
+            .map_or(Vec3::ZERO, |e| e.power(footprint));
+        Self {
+            punctual,
+            emissive,
+            environment,
+        }
     }
 
     pub fn total(&self) -> Vec3 {
-        self.punctual.iter().copied().sum::<Vec3>() + self.emissive
+        self.punctual.iter().copied().sum::<Vec3>() + self.emissive + self.environment
     }
 
     /// Luminance of the total, the scalar a photon budget is split by.

@@ -8,6 +8,7 @@ pub mod bvh;
 mod camera;
 mod describe;
 pub mod emitters;
+pub mod environment;
 mod gltf_load;
 pub mod gpu;
 pub mod light_power;
@@ -188,6 +189,8 @@ pub struct Scene {
     pub materials: Vec<Material>,
     pub textures: Vec<Texture>,
     pub lights: Vec<Light>,
+    /// Light from infinitely far away (`--env`, `--sky`): none from a glTF file.
+    pub environment: Option<environment::Environment>,
     pub cameras: Vec<Camera>,
     pub bounds: Bounds,
     pub extensions_used: Vec<String>,

@@ -459,6 +459,7 @@ mod tests {
             materials: vec![Material::default()],
             textures: Vec::new(),
             lights: Vec::new(),
+            environment: None,
             cameras: Vec::new(),
             bounds,
             extensions_used: Vec::new(),
