@@ -11,6 +11,7 @@ layout(early_fragment_tests) in;
 layout(location = 0) in vec3 world_position;
 layout(location = 1) in vec3 world_normal;
 layout(location = 2) in vec2 tex_uv;
+layout(location = 3) in vec3 vertex_color;
 
 layout(location = 0) out vec4 out_position_depth;   // xyz world position, w view depth (0 = nothing hit)
 layout(location = 1) out vec4 out_normal_roughness; // shading normal facing the viewer, roughness
@@ -49,7 +50,7 @@ float filtered_roughness(float roughness, vec3 n) {
 
 void main() {
     Material m = materials[pc.material];
-    vec4 base = m.base_color * texture(base_color_texture, transform_uv(m, 0u, tex_uv));
+    vec4 base = m.base_color * texture(base_color_texture, transform_uv(m, 0u, tex_uv)) * vec4(vertex_color, 1.0);
     vec4 mr = texture(metallic_roughness_texture, transform_uv(m, 1u, tex_uv));
     vec3 emission = m.emission_transmission.rgb * texture(emissive_texture, transform_uv(m, 2u, tex_uv)).rgb;
 

@@ -1,12 +1,14 @@
 #version 460
-// Camera G-buffer: world position, shading normal and uv per fragment.
+// Camera G-buffer: world position, shading normal, uv and vertex colour (COLOR_0) per fragment.
 layout(location = 0) in vec3 position;
 layout(location = 1) in vec3 normal;
 layout(location = 2) in vec2 uv;
+layout(location = 3) in vec3 color;
 
 layout(location = 0) out vec3 world_position;
 layout(location = 1) out vec3 world_normal;
 layout(location = 2) out vec2 tex_uv;
+layout(location = 3) out vec3 vertex_color;
 
 layout(push_constant) uniform Push {
     mat4 view_projection;
@@ -19,5 +21,6 @@ void main() {
     world_position = position;
     world_normal = normal;
     tex_uv = uv;
+    vertex_color = color;
     gl_Position = pc.view_projection * vec4(position, 1.0);
 }

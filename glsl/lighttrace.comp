@@ -102,7 +102,7 @@ void main() {
             vec3 wi = -dir;
             bool front = dot(h.ng, wi) > 0.0;
             bool solid;
-            Surface s = material_surface(materials[h.material], h.uv, front, solid);
+            Surface s = material_surface(h, front, solid);
             vec3 ng, n;
             facing_normals(h, wi, ng, n);
             // Connect to the camera (path segments: `vertex` from the light, one to the eye). At the first vertex

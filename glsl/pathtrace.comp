@@ -87,7 +87,6 @@ void main() {
                 break;
             }
             Hit h = surface(rh);
-            Material m = materials[h.material];
             vec3 v = -dir;
             bool front = dot(h.ng, v) > 0.0;
             // Emission (front face only), weighed against emitter sampling at the previous vertex.
@@ -104,7 +103,7 @@ void main() {
                 if (vertex >= 2u && caustic_chain) caustics += c;
             }
             bool solid;
-            Surface s = material_surface(m, h.uv, front, solid);
+            Surface s = material_surface(h, front, solid);
             if (vertex == 0u) {
                 acc.albedo.rgb += s.base;
                 acc.normal_depth += vec4(front ? h.ns : -h.ns, dot(h.p - eye, forward));

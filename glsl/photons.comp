@@ -187,7 +187,7 @@ void main() {
         facing_normals(h, v, ng, n);
         uint flags = min(hits, PHOTON_BOUNCES_MASK) | (specular_only ? PHOTON_SPECULAR_ONLY : 0u);
         bool solid;
-        Surface s = material_surface(materials[h.material], h.uv, front, solid);
+        Surface s = material_surface(h, front, solid);
         // What the LGV re-emits from here as Lambertian (a mirror's reflection is the photon's next segment only).
         vec3 gathered = gathered_albedo(s, max(dot(n, v), 0.0));
         records[base + hits] = PhotonRecord(h.p, flags, n, h.material, dir, rh.t, flux, pack_albedo(gathered));

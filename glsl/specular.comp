@@ -88,7 +88,7 @@ vec3 radiance_along(vec3 o, vec3 d, inout Rng rng) {
         vec3 ng, n;
         facing_normals(h, v, ng, n);
         bool solid;
-        Surface s = material_surface(materials[h.material], h.uv, front, solid);
+        Surface s = material_surface(h, front, solid);
         vec3 reflect_weight, transmit_weight;
         delta_lobes(s, n, v, reflect_weight, transmit_weight);
         if (dot(reflect_weight + transmit_weight, vec3(1.0)) < 1.5) {

@@ -22,21 +22,25 @@ fn camera(scene: &Scene, eye: Vec3, target: Vec3, fov_deg: f32) -> Camera {
     choose_camera(&scene.cameras, &over, &scene.bounds).unwrap()
 }
 
-/// A scene of one diffuse sphere (albedo `albedo`, no specular lobe) at the origin.
-fn lone_sphere(dir: &std::path::Path, albedo: f32) -> Scene {
+/// A scene of one sphere of `material` at the origin.
+fn lone_sphere(dir: &std::path::Path, material: Material) -> Scene {
     let builder = GltfBuilder::new()
-        .material(Material::diffuse([albedo; 3]).specular(0.0))
+        .material(material)
         .mesh(sphere(48), Some(0))
         .node(Node::new().mesh(0));
     scene::load(&builder.write(dir, "sphere")).unwrap()
 }
 
+/// A diffuse material of albedo `albedo` without a specular lobe.
+fn lambert(albedo: f32) -> Material {
+    Material::diffuse([albedo; 3]).specular(0.0)
+}
+
 /// The map's convention is Mitsuba's envmap: looking along +Z the camera sees the map's centre (u = 0.5), along +X
 /// u = 0.25, straight up the top row; `--env-rotate 90` brings what was seen along +Z to +X. A map whose red is u
 /// and green is v, seen by the camera's centre pixel, in `render`'s background and in the path tracer's.
-#[test]
-fn the_map_is_oriented_as_mitsubas_envmap_and_turns_about_y() {
-    let dir = tempfile::tempdir().unwrap();
+/// A 256 x 128 map whose red is u and green v (at the texel centres), written to `dir`.
+fn uv_map(dir: &std::path::Path) -> std::path::PathBuf {
     let (w, h) = (256u32, 128u32);
     let texels: Vec<f32> = (0..w * h)
         .flat_map(|i| {
@@ -48,15 +52,22 @@ fn the_map_is_oriented_as_mitsubas_envmap_and_turns_about_y() {
             ]
         })
         .collect();
-    let map = dir.path().join("uv.exr");
+    let map = dir.join("uv.exr");
     let image = Image {
         width: w,
         height: h,
         layers: vec![Layer::new("", &["R", "G", "B"], texels)],
     };
     photongi::output::write_exr(&map, &image).unwrap();
+    map
+}
+
+#[test]
+fn the_map_is_oriented_as_mitsubas_envmap_and_turns_about_y() {
+    let dir = tempfile::tempdir().unwrap();
+    let map = uv_map(dir.path());
     // A small sphere far below the camera gives the scene its bounds; the views below never see it.
-    let mut scene = lone_sphere(dir.path(), 0.5);
+    let mut scene = lone_sphere(dir.path(), lambert(0.5));
     let origin = Vec3::new(0.0, 50.0, 0.0);
     // (turn, view direction, u (None: straight up, where u is any), v)
     for (rotate, looking, u, v) in [
@@ -101,6 +112,62 @@ fn the_map_is_oriented_as_mitsubas_envmap_and_turns_about_y() {
             );
         }
     }
+    // `--env-background off`: the camera sees black where it sees no surface.
+    if let Some(env) = scene.environment.as_mut() {
+        env.background = false;
+    }
+    let cam = camera(&scene, origin, origin + Vec3::Z, 10.0);
+    let frame = gpu::render_with(
+        &scene,
+        &cam,
+        &FrameSettings {
+            width: 16,
+            height: 16,
+            gi: None,
+            ..FrameSettings::default()
+        },
+    );
+    assert_eq!(at(&frame.image, "", 8, 8), vec![0.0; 3], "no background");
+}
+
+/// A mirror ball (metal, roughness 0) shows the map: `render`'s specular pass against the path tracer over the
+/// pixels the ball covers whole, under the map whose red is u and green v (smooth: a pixel's footprint, which
+/// the path tracer averages and `render` samples, changes little), turned by 30 degrees.
+#[test]
+fn a_mirror_ball_reflects_the_map_as_the_path_tracer_does() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut scene = lone_sphere(
+        dir.path(),
+        Material::diffuse([0.9; 3]).metallic(1.0).roughness(0.0),
+    );
+    scene.environment = Some(Environment::load(&uv_map(dir.path()), 1.0, 30.0).unwrap());
+    let cam = camera(&scene, Vec3::new(0.0, 0.5, 3.0), Vec3::ZERO, 30.0);
+    let size = (48, 48);
+    let frame = gpu::render(&scene, &cam, size.0, size.1);
+    gpu::assert_finite(&frame.image);
+    let settings = PathTraceSettings {
+        spp: 64,
+        max_depth: 4,
+        seed: 2,
+    };
+    let traced = gpu::path_trace(&scene, &cam, size, settings);
+    let (mut ours, mut theirs) = (Vec::new(), Vec::new());
+    for y in 0..size.1 {
+        for x in 0..size.0 {
+            if (at(&frame.image, "albedo", x, y)[0] - 0.9).abs() < 1e-4 {
+                let rgb = |image: &Image| <[f32; 3]>::try_from(at(image, "", x, y)).unwrap();
+                ours.push(rgb(&frame.image));
+                theirs.push(rgb(&traced));
+            }
+        }
+    }
+    let m = photongi::metrics::compare(&ours, &theirs).unwrap();
+    eprintln!("mirror ball, {} pixels: {m:?}", ours.len());
+    assert!(
+        // Measured: mean 1.0015, relMSE 0.0085, most of it the few pixels that see the map's seam at u = 0.
+        ours.len() > 300 && (m.luminance_ratio - 1.0).abs() < 0.01 && m.rel_mse < 0.015,
+        "{m:?}"
+    );
 }
 
 /// The white furnace: a diffuse sphere of albedo rho under a uniform sky L has radiance rho L everywhere (a convex
@@ -109,7 +176,7 @@ fn the_map_is_oriented_as_mitsubas_envmap_and_turns_about_y() {
 #[test]
 fn a_diffuse_sphere_under_a_uniform_sky_has_radiance_albedo_times_sky() {
     let dir = tempfile::tempdir().unwrap();
-    let mut scene = lone_sphere(dir.path(), 0.8);
+    let mut scene = lone_sphere(dir.path(), lambert(0.8));
     scene.environment = Some(Environment::uniform(Vec3::new(1.0, 0.5, 0.25)));
     let cam = camera(&scene, Vec3::new(0.0, 0.3, 3.0), Vec3::ZERO, 30.0);
     let size = (48, 48);

@@ -391,3 +391,76 @@ fn a_highlight_narrower_than_a_pixel_keeps_its_energy_without_hot_pixels() {
         "highlight total without specular antialiasing {unfiltered}x, with it {total}x"
     );
 }
+
+/// COLOR_0 multiplies the base colour wherever a surface is shaded: a floor whose vertices are orange
+/// (1, 0.25, 0) beside a white wall, under a point light. The G-buffer's albedo and the path tracer's are the base
+/// colour times it; the floor's direct light keeps its channels' ratios; the light the floor throws on the wall
+/// (photons, gathered by the LGV) has no blue, as in the path tracer.
+#[test]
+fn vertex_colours_multiply_the_base_colour_in_every_pass() {
+    let dir = tempfile::tempdir().unwrap();
+    let orange = [1.0, 0.25, 0.0];
+    let builder = GltfBuilder::new()
+        .material(Material::diffuse([0.8; 3]).specular(0.0))
+        .mesh(plane(2.0).colors(vec![orange; 4]), Some(0))
+        .mesh(plane(2.0), Some(0))
+        .node(Node::new().mesh(0))
+        // The wall at x = -1, facing +X.
+        .node(Node::new().mesh(1).translation([-1.0, 1.0, 0.0]).rotation([
+            0.0,
+            0.0,
+            -std::f32::consts::FRAC_1_SQRT_2,
+            std::f32::consts::FRAC_1_SQRT_2,
+        ]))
+        .node(
+            Node::new()
+                .light(Light::point(2.0))
+                .translation([0.0, 1.5, 0.0]),
+        );
+    let scene = scene::load(&builder.write(dir.path(), "vertex-colours")).unwrap();
+    assert!(scene.vertices.iter().any(|v| v.color == orange));
+    let over = CameraOverride {
+        eye: Some(Vec3::new(1.8, 1.2, 0.0)),
+        target: Some(Vec3::new(-0.5, 0.5, 0.0)),
+        fov_deg: Some(60.0),
+        select: None,
+    };
+    let camera = choose_camera(&scene.cameras, &over, &scene.bounds).unwrap();
+    let (w, h) = (48, 48);
+    let frame = gpu::render(&scene, &camera, w, h);
+    gpu::assert_finite(&frame.image);
+    let traced = gpu::path_trace(
+        &scene,
+        &camera,
+        (w, h),
+        PathTraceSettings {
+            spp: 256,
+            max_depth: 3,
+            seed: 4,
+        },
+    );
+    let floor = gpu::project(&camera, w, h, Vec3::new(0.2, 0.0, 0.3)).expect("floor on screen");
+    let wall = gpu::project(&camera, w, h, Vec3::new(-1.0, 0.8, 0.2)).expect("wall on screen");
+    for (what, image) in [("render", &frame.image), ("path tracer", &traced)] {
+        let albedo = at(image, "albedo", floor.0, floor.1);
+        assert!(
+            (albedo[0] - 0.8).abs() < 1e-3 && (albedo[1] - 0.2).abs() < 1e-3 && albedo[2] == 0.0,
+            "{what}: floor albedo {albedo:?}"
+        );
+        let lit = at(image, "direct", floor.0, floor.1);
+        assert!(
+            lit[0] > 0.0 && (lit[1] / lit[0] - 0.25).abs() < 1e-3 && lit[2] == 0.0,
+            "{what}: floor direct {lit:?}"
+        );
+    }
+    // The wall is white: its indirect light is the floor's colour (and the wall's own bounces of it).
+    let ours = at(&frame.image, "indirect", wall.0, wall.1);
+    let theirs = at(&traced, "indirect", wall.0, wall.1);
+    eprintln!("wall indirect: render {ours:?}, path tracer {theirs:?}");
+    for (what, rgb) in [("render", &ours), ("path tracer", &theirs)] {
+        assert!(
+            rgb[0] > 0.0 && rgb[2] == 0.0 && (rgb[1] / rgb[0] - 0.25).abs() < 0.05,
+            "{what}: wall indirect {rgb:?}"
+        );
+    }
+}

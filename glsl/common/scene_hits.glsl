@@ -6,7 +6,7 @@
 #include "scene.glsl"
 #include "brdf.glsl"
 
-struct Vertex { float px, py, pz, nx, ny, nz, u, v; uint material; };
+struct Vertex { float px, py, pz, nx, ny, nz, u, v; uint material; float r, g, b; };
 // An emissive triangle and the cumulative share of emitted power (area x luminance) up to and including it.
 struct Emitter { uint triangle; float cdf; };
 
@@ -18,6 +18,7 @@ layout(std430, binding = 4) readonly buffer Emitters { Emitter emitters[]; };
 
 vec3 vertex_position(uint i) { return vec3(vertices[i].px, vertices[i].py, vertices[i].pz); }
 vec2 vertex_uv(uint i) { return vec2(vertices[i].u, vertices[i].v); }
+vec3 vertex_color(uint i) { return vec3(vertices[i].r, vertices[i].g, vertices[i].b); }
 
 // The emitter whose cumulative share first reaches u, of `count` emitters.
 uint pick_emitter(float u, uint count) {
@@ -42,6 +43,7 @@ struct Hit {
     vec3 ng;      // geometric normal of the CCW front face
     vec3 ns;      // interpolated shading normal
     vec2 uv;
+    vec3 color;   // interpolated vertex colour (COLOR_0), multiplying the base colour
     uint material;
 };
 
@@ -58,6 +60,7 @@ Hit surface(RayHit h) {
     vec3 ns = w * n0 + h.u * n1 + h.v * n2;
     o.ns = dot(ns, ns) > 0.0 ? normalize(ns) : o.ng;
     o.uv = w * vertex_uv(i0) + h.u * vertex_uv(i1) + h.v * vertex_uv(i2);
+    o.color = w * vertex_color(i0) + h.u * vertex_color(i1) + h.v * vertex_color(i2);
     o.material = vertices[i0].material;
     return o;
 }
@@ -71,11 +74,13 @@ void facing_normals(Hit h, vec3 v, out vec3 ng, out vec3 n) {
     if (dot(n, v) <= 0.0) n = ng;
 }
 
-// The BSDF of material m at uv (textures applied), seen from the front face or not; `solid` is whether it
-// refracts into a KHR_materials_volume body. Leaving a solid, the relative IOR inverts (Fresnel, refraction,
-// total internal reflection).
-Surface material_surface(Material m, vec2 uv, bool front, out bool solid) {
-    vec3 base = m.base_color.rgb * material_texture(m, 0u, uv).rgb;
+// The BSDF of the hit's material at its uv (textures and vertex colour applied), seen from the front face or not;
+// `solid` is whether it refracts into a KHR_materials_volume body. Leaving a solid, the relative IOR inverts
+// (Fresnel, refraction, total internal reflection).
+Surface material_surface(Hit h, bool front, out bool solid) {
+    Material m = materials[h.material];
+    vec2 uv = h.uv;
+    vec3 base = m.base_color.rgb * material_texture(m, 0u, uv).rgb * h.color;
     vec4 mr = material_texture(m, 1u, uv);
     solid = m.specular_color.a > 0.5;
     float ior = solid && !front ? 1.0 / m.params.z : m.params.z;

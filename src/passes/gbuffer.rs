@@ -97,6 +97,7 @@ impl GBuffer {
                     (0, vk::Format::R32G32B32_SFLOAT, 0),
                     (1, vk::Format::R32G32B32_SFLOAT, 12),
                     (2, vk::Format::R32G32_SFLOAT, 24),
+                    (3, vk::Format::R32G32B32_SFLOAT, 36),
                 ],
                 color_formats: &[rgba; 4],
                 depth_format: Some(vk::Format::D32_SFLOAT),

@@ -393,6 +393,7 @@ mod tests {
                     normal: n.into(),
                     uv: [0.0; 2],
                     material: 0,
+                    color: [1.0; 3],
                 });
             }
             indices.extend([0, 1, 2, 0, 2, 3].map(|i| base + i));

@@ -296,6 +296,7 @@ mod tests {
             normal: [0.0, 0.0, 1.0],
             uv: [0.0; 2],
             material: 0,
+            color: [1.0; 3],
         }
     }
 

@@ -197,6 +197,7 @@ mod tests {
             normal: [0.0, 0.0, 1.0],
             uv: [0.0; 2],
             material,
+            color: [1.0; 3],
         }
     }
 

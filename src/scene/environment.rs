@@ -32,7 +32,7 @@ pub const IRRADIANCE_HEIGHT: u32 = 32;
 /// Prefiltered levels: level k for roughness (k + 1) / PREFILTER_LEVELS.
 pub const PREFILTER_LEVELS: u32 = 4;
 /// A texel is bright where its luminance exceeds this many times the map's (solid-angle-weighted) mean.
-pub const BRIGHT_FACTOR: f32 = 30.0;
+pub const BRIGHT_FACTOR: f32 = 10.0;
 /// At most this share of the texels (by count, the brightest) goes to the bright list.
 pub const BRIGHT_MAX_SHARE: f32 = 0.01;
 /// Wider maps are halved on loading until they fit, so that the GPU buffer stays small.
@@ -1220,7 +1220,8 @@ mod tests {
                 t.bright.len(),
                 t.p_bright
             );
-            assert_eq!(t.bright.is_empty(), name == "apartment.exr");
+            // Each has a light source above 10x its mean: softboxes, a sun, windows.
+            assert!(!t.bright.is_empty() && t.bright.len() <= lum.len() / 100);
             if name == "sky.exr" {
                 assert!(share > 0.5);
                 // Row 0 is up: the sun is above the horizon.

@@ -47,6 +47,14 @@ const TEXCOORD: &[(DataType, Dimensions)] = &[
     (DataType::U8, Dimensions::Vec2),
     (DataType::U16, Dimensions::Vec2),
 ];
+const COLOR: &[(DataType, Dimensions)] = &[
+    (DataType::F32, Dimensions::Vec3),
+    (DataType::F32, Dimensions::Vec4),
+    (DataType::U8, Dimensions::Vec3),
+    (DataType::U8, Dimensions::Vec4),
+    (DataType::U16, Dimensions::Vec3),
+    (DataType::U16, Dimensions::Vec4),
+];
 const INDEX: &[(DataType, Dimensions)] = &[
     (DataType::U8, Dimensions::Scalar),
     (DataType::U16, Dimensions::Scalar),
@@ -579,6 +587,8 @@ struct LocalPrimitive {
     positions: Vec<Vec3>,
     normals: Option<Vec<Vec3>>,
     uvs: Vec<Vec2>,
+    /// COLOR_0 (white without one).
+    colors: Vec<Vec3>,
     triangles: Vec<[u32; 3]>,
     material: u32,
 }
@@ -619,6 +629,7 @@ fn emit(
         normal: normal.into(),
         uv: primitive.uvs[i as usize].into(),
         material: primitive.material,
+        color: primitive.colors[i as usize].into(),
     };
     match &primitive.normals {
         None => {
@@ -820,6 +831,7 @@ impl Loader<'_> {
                 primitive.get(&Semantic::TexCoords(0)),
                 TEXCOORD,
             ),
+            ("COLOR_0", primitive.get(&Semantic::Colors(0)), COLOR),
             ("indices", primitive.indices(), INDEX),
         ];
         for (name, accessor, allowed) in &accessors {
@@ -840,6 +852,10 @@ impl Loader<'_> {
         let uvs: Option<Vec<Vec2>> = reader
             .read_tex_coords(0)
             .map(|t| t.into_f32().map(Vec2::from).collect());
+        // Linear RGB (its alpha is coverage, which photongi does not read).
+        let colors: Option<Vec<Vec3>> = reader
+            .read_colors(0)
+            .map(|c| c.into_rgb_f32().map(Vec3::from).collect());
         let sequence: Vec<u32> = match reader.read_indices() {
             Some(indices) => indices.into_u32().collect(),
             None => (0..positions.len() as u32).collect(),
@@ -849,6 +865,7 @@ impl Loader<'_> {
         for (name, len) in [
             ("NORMAL", normals.as_ref().map(Vec::len)),
             ("TEXCOORD_0", uvs.as_ref().map(Vec::len)),
+            ("COLOR_0", colors.as_ref().map(Vec::len)),
         ] {
             if let Some(len) = len.filter(|&len| len != positions.len()) {
                 bail!(
@@ -863,16 +880,25 @@ impl Loader<'_> {
         if let Some(uvs) = &uvs {
             ensure_finite("TEXCOORD_0", uvs, Vec2::is_finite)?;
         }
+        if let Some(colors) = &colors {
+            ensure_finite("COLOR_0", colors, Vec3::is_finite)?;
+        }
         if let Some(&bad) = sequence.iter().find(|&&i| i as usize >= positions.len()) {
             bail!("index {bad} >= vertex count {}", positions.len());
         }
         let triangles = triangulate(&sequence);
         let uvs = uvs.unwrap_or_else(|| vec![Vec2::ZERO; positions.len()]);
+        // glTF's colours lie in [0, 1]; float data outside is clamped.
+        let colors = colors.map_or_else(
+            || vec![Vec3::ONE; positions.len()],
+            |c| c.iter().map(|c| c.clamp(Vec3::ZERO, Vec3::ONE)).collect(),
+        );
         let material = self.material_slot(primitive.material())?;
         Ok(LocalPrimitive {
             positions,
             normals,
             uvs,
+            colors,
             triangles,
             material,
         })

@@ -38,6 +38,8 @@ pub struct Vertex {
     pub uv: [f32; 2],
     /// Index into [`Scene::materials`].
     pub material: u32,
+    /// Linear RGB multiplying the material's base colour (glTF COLOR_0; white without it).
+    pub color: [f32; 3],
 }
 
 /// How a texture is sampled: glTF wrap modes (`gltf::texture::WrappingMode` as u32: 0 clamp, 1 mirrored, 2 repeat)

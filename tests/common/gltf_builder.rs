@@ -23,6 +23,8 @@ pub struct Geometry {
     pub positions: Vec<[f32; 3]>,
     pub normals: Option<Vec<[f32; 3]>>,
     pub uvs: Option<Vec<[f32; 2]>>,
+    /// COLOR_0, linear RGB.
+    pub colors: Option<Vec<[f32; 3]>>,
     pub indices: Option<Vec<u32>>,
     pub mode: u32,
 }
@@ -33,6 +35,7 @@ impl Geometry {
             positions,
             normals: None,
             uvs: None,
+            colors: None,
             indices: Some(indices),
             mode: 4,
         }
@@ -42,6 +45,7 @@ impl Geometry {
             positions,
             normals: None,
             uvs: None,
+            colors: None,
             indices: None,
             mode: 4,
         }
@@ -56,6 +60,10 @@ impl Geometry {
     }
     pub fn uvs(mut self, uvs: Vec<[f32; 2]>) -> Self {
         self.uvs = Some(uvs);
+        self
+    }
+    pub fn colors(mut self, colors: Vec<[f32; 3]>) -> Self {
+        self.colors = Some(colors);
         self
     }
     pub fn mode(mut self, mode: u32) -> Self {
@@ -704,6 +712,9 @@ impl Geometry {
         }
         if let Some(uvs) = &self.uvs {
             attributes.insert("TEXCOORD_0".into(), bin.floats(uvs, false).into());
+        }
+        if let Some(colors) = &self.colors {
+            attributes.insert("COLOR_0".into(), bin.floats(colors, false).into());
         }
         let indices = self.indices.as_ref().map(|indices| {
             let bytes: Vec<u8> = indices.iter().flat_map(|i| i.to_le_bytes()).collect();
