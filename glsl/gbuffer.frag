@@ -12,6 +12,7 @@ layout(location = 0) in vec3 world_position;
 layout(location = 1) in vec3 world_normal;
 layout(location = 2) in vec2 tex_uv;
 layout(location = 3) in vec3 vertex_color;
+layout(location = 4) in vec4 vertex_tangent;
 
 layout(location = 0) out vec4 out_position_depth;   // xyz world position, w view depth (0 = nothing hit)
 layout(location = 1) out vec4 out_normal_roughness; // shading normal facing the viewer, roughness
@@ -23,6 +24,8 @@ layout(std430, binding = 0) readonly buffer Materials { Material materials[]; };
 layout(binding = 1) uniform sampler2D base_color_texture;
 layout(binding = 2) uniform sampler2D metallic_roughness_texture;
 layout(binding = 3) uniform sampler2D emissive_texture;
+// Its normal map (only read where the material has one).
+layout(binding = 4) uniform sampler2D normal_texture;
 
 layout(push_constant) uniform Push {
     mat4 view_projection;
@@ -56,6 +59,10 @@ void main() {
 
     vec3 to_eye = pc.eye.xyz - world_position;
     vec3 n = normalize(world_normal);
+    if (m.normal_texture.x >= 0) {
+        vec3 texel = texture(normal_texture, transform_uv(m, 3u, tex_uv)).rgb;
+        n = normal_mapped(n, vertex_tangent, texel, intBitsToFloat(m.normal_texture.z));
+    }
     // Surfaces reflect on both sides (as the reference assumes): shade with the normal facing the viewer.
     if (dot(n, to_eye) < 0.0) n = -n;
 

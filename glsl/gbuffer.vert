@@ -1,14 +1,16 @@
 #version 460
-// Camera G-buffer: world position, shading normal, uv and vertex colour (COLOR_0) per fragment.
+// Camera G-buffer: world position, shading normal, uv, vertex colour (COLOR_0) and tangent per fragment.
 layout(location = 0) in vec3 position;
 layout(location = 1) in vec3 normal;
 layout(location = 2) in vec2 uv;
 layout(location = 3) in vec3 color;
+layout(location = 4) in vec4 tangent;
 
 layout(location = 0) out vec3 world_position;
 layout(location = 1) out vec3 world_normal;
 layout(location = 2) out vec2 tex_uv;
 layout(location = 3) out vec3 vertex_color;
+layout(location = 4) out vec4 vertex_tangent;
 
 layout(push_constant) uniform Push {
     mat4 view_projection;
@@ -22,5 +24,6 @@ void main() {
     world_normal = normal;
     tex_uv = uv;
     vertex_color = color;
+    vertex_tangent = tangent;
     gl_Position = pc.view_projection * vec4(position, 1.0);
 }

@@ -2,7 +2,7 @@
 //! bit-identical when rendered again.
 
 mod common;
-use common::gltf_builder::{plane, sphere, GltfBuilder, Light, Material, Node};
+use common::gltf_builder::{plane, sphere, GltfBuilder, Light, Material, Node, Texture};
 use common::gpu::{self, at, luminance};
 use glam::Vec3;
 use photongi::frame::{FrameSettings, ShadowTest};
@@ -461,6 +461,82 @@ fn vertex_colours_multiply_the_base_colour_in_every_pass() {
         assert!(
             rgb[0] > 0.0 && rgb[2] == 0.0 && (rgb[1] / rgb[0] - 0.25).abs() < 0.05,
             "{what}: wall indirect {rgb:?}"
+        );
+    }
+}
+
+/// A normal map turns the shading normal wherever a surface is shaded: a floor (uvs along +x and +z) whose normal
+/// map tilts every normal by 30 degrees toward +u, with tangents from MikkTSpace (no TANGENT in the file), lit by a
+/// sun straight above. The G-buffer's normal is the tilted one, and `render`'s direct light and the path tracer's
+/// are rho / pi x E cos 30.
+#[test]
+fn a_normal_map_tilts_the_shading_normal_in_the_raster_and_ray_passes() {
+    let dir = tempfile::tempdir().unwrap();
+    let tilt = 30f32.to_radians();
+    let texel = [0.5 * (tilt.sin() + 1.0), 0.5, 0.5 * (tilt.cos() + 1.0)]
+        .map(|c| (c * 255.0).round() as u8);
+    let rgba: Vec<u8> = (0..4)
+        .flat_map(|_| [texel[0], texel[1], texel[2], 255])
+        .collect();
+    let builder = GltfBuilder::new()
+        .texture(Texture::rgba(2, 2, &rgba))
+        .material(Material::diffuse([0.8; 3]).specular(0.0))
+        .mesh(plane(2.0), Some(0))
+        .node(Node::new().mesh(0))
+        .node(Node::new().light(Light::directional(1.0)).rotation([
+            -std::f32::consts::FRAC_1_SQRT_2,
+            0.0,
+            0.0,
+            std::f32::consts::FRAC_1_SQRT_2,
+        ]))
+        .edit_json(|j| {
+            j["materials"][0]["normalTexture"] = serde_json::json!({"index": 0, "scale": 1.0})
+        });
+    let scene = scene::load(&builder.write(dir.path(), "normal-map")).unwrap();
+    assert!(
+        (scene.lights[0].direction - Vec3::NEG_Y).length() < 1e-5,
+        "the sun shines straight down"
+    );
+    let over = CameraOverride {
+        eye: Some(Vec3::new(0.0, 2.0, 0.5)),
+        target: Some(Vec3::ZERO),
+        fov_deg: Some(40.0),
+        select: None,
+    };
+    let camera = choose_camera(&scene.cameras, &over, &scene.bounds).unwrap();
+    let (w, h) = (16, 16);
+    let settings = FrameSettings {
+        width: w,
+        height: h,
+        gi: None,
+        ..FrameSettings::default()
+    };
+    let frame = gpu::render_with(&scene, &camera, &settings);
+    let traced = gpu::path_trace(
+        &scene,
+        &camera,
+        (w, h),
+        PathTraceSettings {
+            spp: 16,
+            max_depth: 2,
+            seed: 1,
+        },
+    );
+    // The quantised texel's normal in the frame tangent = +x (along +u), bitangent = -z (up the image: toward
+    // decreasing v, as glTF's tangents have it), normal = +y.
+    let m = Vec3::from(texel.map(|c| c as f32 / 255.0 * 2.0 - 1.0));
+    let tilted = Vec3::new(m.x, m.z, -m.y).normalize();
+    let expected = 0.8 / std::f32::consts::PI * tilted.y;
+    let normal = Vec3::from_slice(&at(&frame.image, "normal", 8, 8));
+    assert!(
+        normal.distance(tilted) < 1e-3,
+        "G-buffer normal {normal} vs {tilted}"
+    );
+    for (what, image) in [("render", &frame.image), ("path tracer", &traced)] {
+        let lit = at(image, "direct", 8, 8)[0];
+        assert!(
+            (lit / expected - 1.0).abs() < 0.01,
+            "{what}: {lit} vs {expected}"
         );
     }
 }

@@ -848,3 +848,124 @@ fn perspective_cameras_in_node_order_and_orthographic_ones_skipped() {
         s.warnings
     );
 }
+
+/// `single(triangle())` whose node carries EXT_mesh_gpu_instancing with these per-instance attributes (each a
+/// list of f32 vectors, put in a buffer of their own as a data URI).
+fn instanced(attributes: &[(&'static str, Vec<Vec<f32>>)]) -> GltfBuilder {
+    let attributes: Vec<(&'static str, Vec<Vec<f32>>)> = attributes.to_vec();
+    single(triangle())
+        .node(Node::new().mesh(0).translation([0.0, 0.0, 10.0]))
+        .edit_json(move |j| {
+            let mut ext = serde_json::Map::new();
+            for (name, values) in &attributes {
+                let bytes: Vec<u8> = values.iter().flatten().flat_map(|v| v.to_le_bytes()).collect();
+                let uri = format!(
+                    "data:application/octet-stream;base64,{}",
+                    base64::Engine::encode(&base64::engine::general_purpose::STANDARD, &bytes)
+                );
+                let buffer = j["buffers"].as_array().unwrap().len();
+                j["buffers"].as_array_mut().unwrap().push(serde_json::json!({"uri": uri, "byteLength": bytes.len()}));
+                let view = j["bufferViews"].as_array().unwrap().len();
+                j["bufferViews"]
+                    .as_array_mut()
+                    .unwrap()
+                    .push(serde_json::json!({"buffer": buffer, "byteLength": bytes.len()}));
+                let accessor = j["accessors"].as_array().unwrap().len();
+                let kind = format!("VEC{}", values[0].len());
+                j["accessors"].as_array_mut().unwrap().push(
+                    serde_json::json!({"bufferView": view, "componentType": 5126, "count": values.len(), "type": kind}),
+                );
+                ext.insert((*name).into(), accessor.into());
+            }
+            j["nodes"][1]["extensions"] = serde_json::json!({"EXT_mesh_gpu_instancing": {"attributes": ext}});
+            j["extensionsUsed"] = serde_json::json!(["EXT_mesh_gpu_instancing"]);
+        })
+}
+
+/// EXT_mesh_gpu_instancing: each instance's TRS is applied before its node's transform, and every instance becomes
+/// triangles of its own; the first node is not instanced.
+#[test]
+fn gpu_instancing_places_every_instance_under_its_node() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = instanced(&[
+        (
+            "TRANSLATION",
+            vec![
+                vec![0.0, 0.0, 0.0],
+                vec![5.0, 0.0, 0.0],
+                vec![0.0, 5.0, 0.0],
+            ],
+        ),
+        ("SCALE", vec![vec![1.0; 3], vec![2.0; 3], vec![1.0; 3]]),
+        // A quarter turn about +Z for the third: its x edge goes to +y.
+        (
+            "ROTATION",
+            vec![
+                vec![0.0, 0.0, 0.0, 1.0],
+                vec![0.0, 0.0, 0.0, 1.0],
+                vec![
+                    0.0,
+                    0.0,
+                    std::f32::consts::FRAC_1_SQRT_2,
+                    std::f32::consts::FRAC_1_SQRT_2,
+                ],
+            ],
+        ),
+    ])
+    .write(dir.path(), "instanced");
+    let s = load(&path);
+    assert_eq!(s.triangle_count(), 4, "the plain node and three instances");
+    let corners: Vec<[Vec3; 3]> = s
+        .indices
+        .chunks_exact(3)
+        .map(|t| [0, 1, 2].map(|k| position(&s, t[k])))
+        .collect();
+    let expect = [
+        [Vec3::ZERO, Vec3::X, Vec3::Y],
+        [
+            Vec3::Z * 10.0,
+            Vec3::new(1.0, 0.0, 10.0),
+            Vec3::new(0.0, 1.0, 10.0),
+        ],
+        [
+            Vec3::new(5.0, 0.0, 10.0),
+            Vec3::new(7.0, 0.0, 10.0),
+            Vec3::new(5.0, 2.0, 10.0),
+        ],
+        [
+            Vec3::new(0.0, 5.0, 10.0),
+            Vec3::new(0.0, 6.0, 10.0),
+            Vec3::new(-1.0, 5.0, 10.0),
+        ],
+    ];
+    for (got, want) in corners.iter().zip(&expect) {
+        for k in 0..3 {
+            assert!(got[k].distance(want[k]) < 1e-5, "{got:?} vs {want:?}");
+        }
+    }
+    assert!(
+        !s.warnings
+            .iter()
+            .any(|w| w.contains("EXT_mesh_gpu_instancing")),
+        "{:?}",
+        s.warnings
+    );
+}
+
+#[test]
+fn malformed_gpu_instancing_is_an_error_naming_the_node() {
+    let dir = tempfile::tempdir().unwrap();
+    let uneven = instanced(&[
+        ("TRANSLATION", vec![vec![0.0; 3], vec![1.0; 3]]),
+        ("SCALE", vec![vec![1.0; 3]]),
+    ])
+    .write(dir.path(), "uneven");
+    assert_fails(
+        &uneven,
+        &["node 1", "EXT_mesh_gpu_instancing", "different counts"],
+    );
+    let flat = instanced(&[("TRANSLATION", vec![vec![0.0, 0.0]])]).write(dir.path(), "flat");
+    assert_fails(&flat, &["EXT_mesh_gpu_instancing", "TRANSLATION"]);
+    let nan = instanced(&[("SCALE", vec![vec![1.0, f32::NAN, 1.0]])]).write(dir.path(), "nan");
+    assert_fails(&nan, &["EXT_mesh_gpu_instancing", "SCALE"]);
+}

@@ -10,7 +10,8 @@ struct Material {
     ivec4 textures;               // xyz: base colour, metallic-roughness, emissive layer in the texture arrays
                                   // (-1 = none); w: sampler, 5 bits per slot: wrap s, wrap t (2 bits each: 0 clamp,
                                   // 1 mirrored repeat, 2 repeat), nearest
-    vec4 uv_transform[6];         // per texture slot: (m00, m10, m01, m11), (m02, m12, -, -)
+    ivec4 normal_texture;         // the normal map (slot 3): layer (-1 = none), sampler bits as above, scale (bits)
+    vec4 uv_transform[8];         // per texture slot: (m00, m10, m01, m11), (m02, m12, -, -)
 };
 
 const uint LIGHT_POINT = 0u;
@@ -27,6 +28,18 @@ struct Light {
 uint light_type(Light l) { return uint(l.position_type.w + 0.5); }
 
 // uv' = M (u, v, 1) for texture slot `slot` of a material (KHR_texture_transform).
+// The shading normal n turned by a tangent-space normal map texel (rgb in [0, 1]) of `scale`, with the vertex
+// tangent t (xyz, w the bitangent's sign): n' = normalize(T x + B y + n z), T made orthogonal to n (glTF 2.0).
+vec3 normal_mapped(vec3 n, vec4 t, vec3 texel, float scale) {
+    vec3 m = (2.0 * texel - 1.0) * vec3(scale, scale, 1.0);
+    vec3 tangent = t.xyz - n * dot(n, t.xyz);
+    if (dot(tangent, tangent) < 1e-12) return n;
+    tangent = normalize(tangent);
+    vec3 bitangent = cross(n, tangent) * (t.w < 0.0 ? -1.0 : 1.0);
+    vec3 mapped = tangent * m.x + bitangent * m.y + n * m.z;
+    return dot(mapped, mapped) > 0.0 ? normalize(mapped) : n;
+}
+
 vec2 transform_uv(Material m, uint slot, vec2 uv) {
     vec4 a = m.uv_transform[slot * 2u];
     vec4 b = m.uv_transform[slot * 2u + 1u];

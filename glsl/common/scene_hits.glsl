@@ -6,7 +6,7 @@
 #include "scene.glsl"
 #include "brdf.glsl"
 
-struct Vertex { float px, py, pz, nx, ny, nz, u, v; uint material; float r, g, b; };
+struct Vertex { float px, py, pz, nx, ny, nz, u, v; uint material; float r, g, b; float tx, ty, tz, tw; };
 // An emissive triangle and the cumulative share of emitted power (area x luminance) up to and including it.
 struct Emitter { uint triangle; float cdf; };
 
@@ -19,6 +19,7 @@ layout(std430, binding = 4) readonly buffer Emitters { Emitter emitters[]; };
 vec3 vertex_position(uint i) { return vec3(vertices[i].px, vertices[i].py, vertices[i].pz); }
 vec2 vertex_uv(uint i) { return vec2(vertices[i].u, vertices[i].v); }
 vec3 vertex_color(uint i) { return vec3(vertices[i].r, vertices[i].g, vertices[i].b); }
+vec4 vertex_tangent(uint i) { return vec4(vertices[i].tx, vertices[i].ty, vertices[i].tz, vertices[i].tw); }
 
 // The emitter whose cumulative share first reaches u, of `count` emitters.
 uint pick_emitter(float u, uint count) {
@@ -41,7 +42,7 @@ vec3 emission_at(uint t, float b1, float b2) {
 struct Hit {
     vec3 p;
     vec3 ng;      // geometric normal of the CCW front face
-    vec3 ns;      // interpolated shading normal
+    vec3 ns;      // interpolated shading normal, turned by the material's normal map
     vec2 uv;
     vec3 color;   // interpolated vertex colour (COLOR_0), multiplying the base colour
     uint material;
@@ -60,6 +61,9 @@ Hit surface(RayHit h) {
     vec3 ns = w * n0 + h.u * n1 + h.v * n2;
     o.ns = dot(ns, ns) > 0.0 ? normalize(ns) : o.ng;
     o.uv = w * vertex_uv(i0) + h.u * vertex_uv(i1) + h.v * vertex_uv(i2);
+    vec4 t0 = vertex_tangent(i0);
+    vec4 t = vec4(w * t0.xyz + h.u * vertex_tangent(i1).xyz + h.v * vertex_tangent(i2).xyz, t0.w);
+    o.ns = material_normal(materials[vertices[i0].material], o.uv, o.ns, t);
     o.color = w * vertex_color(i0) + h.u * vertex_color(i1) + h.v * vertex_color(i2);
     o.material = vertices[i0].material;
     return o;

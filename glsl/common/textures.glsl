@@ -1,5 +1,5 @@
 // Material textures for compute passes: layers of two 2D arrays (src/scene/texture_arrays.rs), sRGB for base
-// colour and emissive, linear for metallic-roughness. Define TEXTURES_SRGB_BINDING and TEXTURES_LINEAR_BINDING
+// colour and emissive, linear for metallic-roughness and normal maps. Define TEXTURES_SRGB_BINDING and TEXTURES_LINEAR_BINDING
 // before including. Wrapping and nearest/bilinear filtering follow each texture's glTF sampler (no mipmaps).
 #ifndef TEXTURES_GLSL
 #define TEXTURES_GLSL
@@ -39,6 +39,16 @@ vec4 material_texture(Material m, uint slot, vec2 uv) {
     bool nearest = (bits & 16u) != 0u;
     return slot == 1u ? filtered_texel(textures_linear, layer, t, bits & 3u, (bits >> 2u) & 3u, nearest)
                       : filtered_texel(textures_srgb, layer, t, bits & 3u, (bits >> 2u) & 3u, nearest);
+}
+
+// The shading normal n turned by material m's normal map at uv with tangent t (unchanged without one).
+vec3 material_normal(Material m, vec2 uv, vec3 n, vec4 t) {
+    int layer = m.normal_texture.x;
+    if (layer < 0) return n;
+    uint bits = uint(m.normal_texture.y);
+    vec3 texel = filtered_texel(textures_linear, layer, transform_uv(m, 3u, uv), bits & 3u, (bits >> 2u) & 3u,
+                                (bits & 16u) != 0u).rgb;
+    return normal_mapped(n, t, texel, intBitsToFloat(m.normal_texture.z));
 }
 
 #endif

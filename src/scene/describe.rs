@@ -39,6 +39,9 @@ pub fn describe(scene: &Scene) -> String {
             {
                 traits.push("textured".into());
             }
+            if m.normal_texture.is_some() {
+                traits.push(format!("normal map (scale {})", m.normal_scale));
+            }
             writeln!(
                 s,
                 "  {i}: '{}' base {:?} metallic {} roughness {}{}{}",

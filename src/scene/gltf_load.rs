@@ -11,7 +11,7 @@ use super::{
 };
 use anyhow::{anyhow, bail, Context, Result};
 use base64::Engine as _;
-use glam::{Mat3, Mat4, Vec2, Vec3};
+use glam::{Mat3, Mat4, Quat, Vec2, Vec3, Vec4};
 use gltf::accessor::{DataType, Dimensions};
 use gltf::mesh::{Mode, Semantic};
 use std::borrow::Cow;
@@ -33,6 +33,7 @@ const SUPPORTED_EXTENSIONS: &[&str] = &[
     "KHR_materials_volume",
     "KHR_materials_emissive_strength",
     "KHR_materials_specular",
+    "EXT_mesh_gpu_instancing",
     "KHR_materials_unlit",
     "KHR_texture_transform",
 ];
@@ -60,6 +61,9 @@ const INDEX: &[(DataType, Dimensions)] = &[
     (DataType::U16, Dimensions::Scalar),
     (DataType::U32, Dimensions::Scalar),
 ];
+
+/// The most triangles a scene may have once meshes are instanced (u32 indices, GPU memory).
+const MAX_TRIANGLES: usize = 1 << 24;
 
 /// Reads what a relative (still percent-encoded) URI names: a file beside the glTF, or an embedded asset.
 type UriReader<'a> = &'a dyn Fn(&str) -> Result<Vec<u8>>;
@@ -139,9 +143,16 @@ fn convert(source: &str, bytes: &[u8], read_uri: UriReader) -> Result<Scene> {
                 Entry::Occupied(read) => read.into_mut(),
                 Entry::Vacant(slot) => slot.insert(loader.read_mesh(&mesh)?),
             };
-            for primitive in primitives.iter() {
-                emit(primitive, *world, &mut vertices, &mut indices)
-                    .with_context(|| label.clone())?;
+            let instances = instance_transforms(&document, node, &loader.buffers)
+                .with_context(|| format!("{label}: EXT_mesh_gpu_instancing"))?;
+            for instance in &instances {
+                for primitive in primitives.iter() {
+                    if indices.len() / 3 + primitive.triangles.len() > MAX_TRIANGLES {
+                        bail!("{label}: the scene has more than {MAX_TRIANGLES} triangles");
+                    }
+                    emit(primitive, *world * *instance, &mut vertices, &mut indices)
+                        .with_context(|| label.clone())?;
+                }
             }
         }
     }
@@ -589,6 +600,8 @@ struct LocalPrimitive {
     uvs: Vec<Vec2>,
     /// COLOR_0 (white without one).
     colors: Vec<Vec3>,
+    /// Per vertex, where the material has a normal map: TANGENT, or MikkTSpace's.
+    tangents: Option<Vec<Vec4>>,
     triangles: Vec<[u32; 3]>,
     material: u32,
 }
@@ -624,12 +637,23 @@ fn emit(
     };
     // Zero-area triangles have no normal; any unit vector keeps the Vertex contract.
     let unit = |n: Vec3| unit_vector(n).unwrap_or(Vec3::Y);
+    // A tangent turns as a direction; mirroring reverses the bitangent's sense relative to normal x tangent.
+    let tangent = |i: u32| match &primitive.tangents {
+        Some(t) => {
+            let t = t[i as usize];
+            let along = unit_vector(world.transform_vector3(t.truncate())).unwrap_or(Vec3::X);
+            let sign = if (t.w < 0.0) != mirrored { -1.0 } else { 1.0 };
+            along.extend(sign)
+        }
+        None => Vec4::new(1.0, 0.0, 0.0, 1.0),
+    };
     let vertex = |i: u32, normal: Vec3| Vertex {
         position: positions[i as usize].into(),
         normal: normal.into(),
         uv: primitive.uvs[i as usize].into(),
         material: primitive.material,
         color: primitive.colors[i as usize].into(),
+        tangent: tangent(i).into(),
     };
     match &primitive.normals {
         None => {
@@ -662,6 +686,148 @@ fn emit(
         }
     }
     Ok(())
+}
+
+/// The node's EXT_mesh_gpu_instancing transforms (each applied before the node's own: world = node x instance),
+/// or the identity alone without the extension. Every instance is flattened into world-space triangles.
+fn instance_transforms(
+    document: &gltf::Document,
+    node: &gltf::Node,
+    buffers: &[Vec<u8>],
+) -> Result<Vec<Mat4>> {
+    let Some(extension) = node.extension_value("EXT_mesh_gpu_instancing") else {
+        return Ok(vec![Mat4::IDENTITY]);
+    };
+    let attributes = extension
+        .get("attributes")
+        .and_then(|a| a.as_object())
+        .context("no attributes")?;
+    let read = |name: &str, allowed: &[(DataType, Dimensions)]| -> Result<Option<Vec<Vec<f32>>>> {
+        let Some(index) = attributes.get(name) else {
+            return Ok(None);
+        };
+        let accessor = index
+            .as_u64()
+            .and_then(|i| document.accessors().nth(i as usize))
+            .with_context(|| format!("{name}: {index} is not an accessor"))?;
+        check_accessor(&accessor, allowed)
+            .with_context(|| format!("{name} (accessor {})", accessor.index()))?;
+        let get = |b: gltf::Buffer| buffers.get(b.index()).map(Vec::as_slice);
+        let values: Vec<Vec<f32>> = match accessor.dimensions() {
+            Dimensions::Vec3 => gltf::accessor::Iter::<[f32; 3]>::new(accessor, get)
+                .context(name.to_string())?
+                .map(|v| v.to_vec())
+                .collect(),
+            _ => gltf::accessor::Iter::<[f32; 4]>::new(accessor, get)
+                .context(name.to_string())?
+                .map(|v| v.to_vec())
+                .collect(),
+        };
+        if let Some(bad) = values.iter().find(|v| !v.iter().all(|x| x.is_finite())) {
+            bail!("{name} holds {bad:?}");
+        }
+        Ok(Some(values))
+    };
+    let translations = read("TRANSLATION", VEC3_F32)?;
+    let rotations = read("ROTATION", &[(DataType::F32, Dimensions::Vec4)])?;
+    let scales = read("SCALE", VEC3_F32)?;
+    let counts: Vec<usize> = [&translations, &rotations, &scales]
+        .iter()
+        .filter_map(|v| v.as_ref().map(Vec::len))
+        .collect();
+    let Some(&count) = counts.first() else {
+        bail!("none of TRANSLATION, ROTATION, SCALE");
+    };
+    if counts.iter().any(|&c| c != count) {
+        bail!("its attributes have different counts {counts:?}");
+    }
+    Ok((0..count)
+        .map(|i| {
+            let t = translations
+                .as_ref()
+                .map_or(Vec3::ZERO, |t| Vec3::from_slice(&t[i]));
+            let r = rotations.as_ref().map_or(Quat::IDENTITY, |r| {
+                let q = Vec4::from_slice(&r[i]);
+                Quat::from_vec4(q.try_normalize().unwrap_or(Vec4::W))
+            });
+            let s = scales
+                .as_ref()
+                .map_or(Vec3::ONE, |s| Vec3::from_slice(&s[i]));
+            Mat4::from_scale_rotation_translation(s, r, t)
+        })
+        .collect())
+}
+
+/// MikkTSpace tangents (the mikktspace crate) of a primitive's triangles, averaged per vertex where its faces
+/// share it. Without normals each face's own is used, as `emit` does. The bitangent's sign follows glTF (below).
+fn mikktspace_tangents(
+    positions: &[Vec3],
+    normals: Option<&[Vec3]>,
+    uvs: &[Vec2],
+    triangles: &[[u32; 3]],
+) -> Vec<Vec4> {
+    struct Faces<'a> {
+        positions: &'a [Vec3],
+        normals: Option<&'a [Vec3]>,
+        uvs: &'a [Vec2],
+        triangles: &'a [[u32; 3]],
+        sums: Vec<Vec4>,
+    }
+    impl Faces<'_> {
+        fn index(&self, face: usize, vert: usize) -> usize {
+            self.triangles[face][vert] as usize
+        }
+    }
+    impl mikktspace::Geometry for Faces<'_> {
+        fn num_faces(&self) -> usize {
+            self.triangles.len()
+        }
+        fn num_vertices_of_face(&self, _face: usize) -> usize {
+            3
+        }
+        fn position(&self, face: usize, vert: usize) -> [f32; 3] {
+            self.positions[self.index(face, vert)].into()
+        }
+        fn normal(&self, face: usize, vert: usize) -> [f32; 3] {
+            let n = match self.normals {
+                Some(normals) => normals[self.index(face, vert)],
+                None => {
+                    let [a, b, c] = self.triangles[face].map(|i| self.positions[i as usize]);
+                    (b - a).cross(c - a)
+                }
+            };
+            unit_vector(n).unwrap_or(Vec3::Y).into()
+        }
+        // glTF's v runs down the image, and its bitangent (w x normal x tangent) points up it, toward decreasing v:
+        // the TANGENTs of the Khronos samples all do (AnisotropyRotationTest, AnisotropyStrengthTest: every
+        // triangle). MikkTSpace's points toward increasing v, so it is given v flipped.
+        fn tex_coord(&self, face: usize, vert: usize) -> [f32; 2] {
+            let uv = self.uvs[self.index(face, vert)];
+            [uv.x, 1.0 - uv.y]
+        }
+        fn set_tangent_encoded(&mut self, tangent: [f32; 4], face: usize, vert: usize) {
+            let i = self.index(face, vert);
+            let t = Vec4::from(tangent);
+            self.sums[i] = (self.sums[i].truncate() + t.truncate()).extend(t.w);
+        }
+    }
+    let mut faces = Faces {
+        positions,
+        normals,
+        uvs,
+        triangles,
+        sums: vec![Vec4::ZERO; positions.len()],
+    };
+    // Degenerate uvs leave tangents at zero: they get +x below.
+    mikktspace::generate_tangents(&mut faces);
+    faces
+        .sums
+        .iter()
+        .map(|s| {
+            let along = unit_vector(s.truncate()).unwrap_or(Vec3::X);
+            along.extend(if s.w < 0.0 { -1.0 } else { 1.0 })
+        })
+        .collect()
 }
 
 /// `n` at unit length, or None for a zero or non-finite vector. Divided by its largest component first: the
@@ -832,6 +998,11 @@ impl Loader<'_> {
                 TEXCOORD,
             ),
             ("COLOR_0", primitive.get(&Semantic::Colors(0)), COLOR),
+            (
+                "TANGENT",
+                primitive.get(&Semantic::Tangents),
+                &[(DataType::F32, Dimensions::Vec4)],
+            ),
             ("indices", primitive.indices(), INDEX),
         ];
         for (name, accessor, allowed) in &accessors {
@@ -856,6 +1027,8 @@ impl Loader<'_> {
         let colors: Option<Vec<Vec3>> = reader
             .read_colors(0)
             .map(|c| c.into_rgb_f32().map(Vec3::from).collect());
+        let tangents: Option<Vec<Vec4>> =
+            reader.read_tangents().map(|t| t.map(Vec4::from).collect());
         let sequence: Vec<u32> = match reader.read_indices() {
             Some(indices) => indices.into_u32().collect(),
             None => (0..positions.len() as u32).collect(),
@@ -866,6 +1039,7 @@ impl Loader<'_> {
             ("NORMAL", normals.as_ref().map(Vec::len)),
             ("TEXCOORD_0", uvs.as_ref().map(Vec::len)),
             ("COLOR_0", colors.as_ref().map(Vec::len)),
+            ("TANGENT", tangents.as_ref().map(Vec::len)),
         ] {
             if let Some(len) = len.filter(|&len| len != positions.len()) {
                 bail!(
@@ -883,6 +1057,9 @@ impl Loader<'_> {
         if let Some(colors) = &colors {
             ensure_finite("COLOR_0", colors, Vec3::is_finite)?;
         }
+        if let Some(tangents) = &tangents {
+            ensure_finite("TANGENT", tangents, Vec4::is_finite)?;
+        }
         if let Some(&bad) = sequence.iter().find(|&&i| i as usize >= positions.len()) {
             bail!("index {bad} >= vertex count {}", positions.len());
         }
@@ -894,11 +1071,18 @@ impl Loader<'_> {
             |c| c.iter().map(|c| c.clamp(Vec3::ZERO, Vec3::ONE)).collect(),
         );
         let material = self.material_slot(primitive.material())?;
+        // Tangents only matter under a normal map; without TANGENT they are MikkTSpace's, as glTF asks.
+        let tangents = self.materials[material as usize].normal_texture.map(|_| {
+            tangents.unwrap_or_else(|| {
+                mikktspace_tangents(&positions, normals.as_deref(), &uvs, &triangles)
+            })
+        });
         Ok(LocalPrimitive {
             positions,
             normals,
             uvs,
             colors,
+            tangents,
             triangles,
             material,
         })
@@ -946,6 +1130,11 @@ impl Loader<'_> {
             emissive: (Vec3::from(m.emissive_factor()) * m.emissive_strength().unwrap_or(1.0))
                 .into(),
             emissive_texture: self.texture_ref(m.emissive_texture(), true, "emissiveTexture")?,
+            normal_texture: match m.normal_texture() {
+                Some(normal) => Some(self.normal_texture_ref(&normal)?),
+                None => None,
+            },
+            normal_scale: m.normal_texture().map_or(1.0, |n| n.scale()),
             transmission: m.transmission().map_or(0.0, |t| t.transmission_factor()),
             ior: m.ior().unwrap_or(default.ior),
             specular: m
@@ -1028,6 +1217,30 @@ impl Loader<'_> {
                 m.z_axis.truncate().into(),
             ],
         }))
+    }
+
+    /// A material's normal map (linear; gltf 1.4 does not read a KHR_texture_transform on it: warned).
+    fn normal_texture_ref(&mut self, normal: &gltf::material::NormalTexture) -> Result<TextureRef> {
+        if normal.tex_coord() != 0 {
+            self.warnings.push(format!(
+                "normalTexture reads TEXCOORD_{}: TEXCOORD_0 used instead",
+                normal.tex_coord()
+            ));
+        }
+        if normal.extension_value("KHR_texture_transform").is_some() {
+            self.warnings
+                .push("normalTexture's KHR_texture_transform is not read: untransformed".into());
+        }
+        if !normal.scale().is_finite() {
+            bail!("normalTexture: scale {} is not finite", normal.scale());
+        }
+        let texture = self
+            .texture_slot(&normal.texture(), false)
+            .context("normalTexture")?;
+        Ok(TextureRef {
+            texture,
+            transform: [[1.0, 0.0], [0.0, 1.0], [0.0, 0.0]],
+        })
     }
 
     /// The scene texture for a glTF texture in a colour space, decoded on first use.

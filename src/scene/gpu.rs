@@ -18,7 +18,9 @@ struct GpuMaterial {
     params: [f32; 4],
     specular_color: [f32; 4],
     textures: [i32; 4],
-    uv_transform: [[f32; 4]; 6],
+    /// The normal map: layer (-1: none), sampler bits (as a slot's in `textures.w`), scale (f32 bits), 0.
+    normal_texture: [i32; 4],
+    uv_transform: [[f32; 4]; 8],
 }
 
 #[repr(C)]
@@ -94,8 +96,8 @@ pub struct SceneGpu {
     pub textures: Vec<Image>,
     /// One sampler per texture (glTF sampler state), parallel to `textures`.
     pub samplers: Vec<Sampler>,
-    /// Per material: texture of its base colour, metallic-roughness and emissive slots.
-    pub material_textures: Vec<[Option<u32>; 3]>,
+    /// Per material: texture of its base colour, metallic-roughness, emissive and normal slots.
+    pub material_textures: Vec<[Option<u32>; 4]>,
     /// The same textures as array layers, for compute passes (`GpuMaterial::textures` holds the layers).
     pub texture_arrays: TextureArrays,
     pub bounds: super::Bounds,
@@ -251,8 +253,9 @@ impl SceneGpu {
                     texture_slot(&m.base_color_texture),
                     texture_slot(&m.metallic_roughness_texture),
                     texture_slot(&m.emissive_texture),
+                    texture_slot(&m.normal_texture),
                 ];
-                let mut uv_transform = [[0.0; 4]; 6];
+                let mut uv_transform = [[0.0; 4]; 8];
                 for (i, (_, t)) in slots.iter().enumerate() {
                     uv_transform[2 * i] = t[0];
                     uv_transform[2 * i + 1] = t[1];
@@ -269,6 +272,7 @@ impl SceneGpu {
                     &m.base_color_texture,
                     &m.metallic_roughness_texture,
                     &m.emissive_texture,
+                    &m.normal_texture,
                 ]
                 .iter()
                 .enumerate()
@@ -295,7 +299,13 @@ impl SceneGpu {
                         layer(&slots[0]),
                         layer(&slots[1]),
                         layer(&slots[2]),
-                        wraps as i32,
+                        (wraps & 0x7fff) as i32,
+                    ],
+                    normal_texture: [
+                        layer(&slots[3]),
+                        (wraps >> 15) as i32,
+                        m.normal_scale.to_bits() as i32,
+                        0,
                     ],
                     uv_transform,
                 }
@@ -471,6 +481,7 @@ impl SceneGpu {
                         &m.base_color_texture,
                         &m.metallic_roughness_texture,
                         &m.emissive_texture,
+                        &m.normal_texture,
                     ]
                     .map(|t| t.map(|t| t.texture))
                 })

@@ -40,6 +40,9 @@ pub struct Vertex {
     pub material: u32,
     /// Linear RGB multiplying the material's base colour (glTF COLOR_0; white without it).
     pub color: [f32; 3],
+    /// Unit tangent (xyz, along +u of the normal map) and bitangent sign (w: bitangent = w x normal x tangent), for
+    /// normal maps: glTF TANGENT, else MikkTSpace's; (1, 0, 0, 1) where the material has no normal map.
+    pub tangent: [f32; 4],
 }
 
 /// How a texture is sampled: glTF wrap modes (`gltf::texture::WrappingMode` as u32: 0 clamp, 1 mirrored, 2 repeat)
@@ -84,6 +87,9 @@ pub struct Material {
     /// Emitted radiance: emissiveFactor x KHR_materials_emissive_strength (W/(m2 sr) at efficacy 1).
     pub emissive: [f32; 3],
     pub emissive_texture: Option<TextureRef>,
+    /// Tangent-space normal map (linear) and its scale (the x and y of its normals).
+    pub normal_texture: Option<TextureRef>,
+    pub normal_scale: f32,
     /// KHR_materials_transmission factor (0 = opaque).
     pub transmission: f32,
     /// KHR_materials_ior (1.5 by default).
@@ -108,6 +114,8 @@ impl Default for Material {
             metallic_roughness_texture: None,
             emissive: [0.0; 3],
             emissive_texture: None,
+            normal_texture: None,
+            normal_scale: 1.0,
             transmission: 0.0,
             ior: 1.5,
             specular: 1.0,

@@ -450,6 +450,7 @@ mod tests {
                     uv: [0.0; 2],
                     material: 0,
                     color: [1.0; 3],
+                    tangent: [1.0, 0.0, 0.0, 1.0],
                 }
             })
             .collect();
