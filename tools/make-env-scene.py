@@ -12,21 +12,16 @@ brown box for contact shadows, with one camera. Metres, +Y up:
 
 The spheres are UV spheres of 64 x 32 segments with smooth (analytic) normals and fans at the poles (no
 degenerate triangles); the box and the ground have flat normals. The references render the same triangles.
-Usage: tools/make-env-scene.py [OUT_DIR]. Plain Python (json, struct, math), CC0 1.0.
+Usage: tools/make-env-scene.py [OUT_DIR]. Plain Python (tools/gltf_writer.py), CC0 1.0.
 """
-import json
 import math
 import os
-import struct
 import sys
+
+from gltf_writer import Gltf, quad
 
 SEGMENTS, RINGS = 64, 32
 EYE, TARGET, YFOV, ASPECT = (0.0, 1.2, 3.2), (0.0, 0.4, 0.0), 40.0, 4.0 / 3.0
-
-
-def quad(a, b, c, d):
-    """Two triangles a b c, a c d (counter-clockwise seen from the side the normal points to)."""
-    return [a, b, c, d], [0, 1, 2, 0, 2, 3]
 
 
 def sphere(centre, radius, rings, segments):
@@ -79,64 +74,6 @@ def check_winding(pos, nrm, idx):
         assert sum(a * b for a, b in zip(c, n)) > 0.0, "triangle wound against its normals"
 
 
-class Gltf:
-    def __init__(self):
-        self.bin = bytearray()
-        self.doc = {"asset": {"version": "2.0", "generator": "photongi tools/make-env-scene.py",
-                              "copyright": "CC0 1.0"},
-                    "scene": 0, "scenes": [{"nodes": []}], "nodes": [], "meshes": [], "materials": [],
-                    "accessors": [], "bufferViews": []}
-
-    def view(self, data, target):
-        while len(self.bin) % 4:
-            self.bin.append(0)
-        self.doc["bufferViews"].append({"buffer": 0, "byteOffset": len(self.bin), "byteLength": len(data),
-                                        "target": target})
-        self.bin += data
-        return len(self.doc["bufferViews"]) - 1
-
-    def accessor(self, values, kind):
-        if kind == "SCALAR":
-            data = struct.pack(f"<{len(values)}I", *values)
-            self.doc["accessors"].append({"bufferView": self.view(data, 34963), "componentType": 5125,
-                                          "count": len(values), "type": "SCALAR"})
-        else:
-            flat = [x for v in values for x in v]
-            data = struct.pack(f"<{len(flat)}f", *flat)
-            acc = {"bufferView": self.view(data, 34962), "componentType": 5126, "count": len(values),
-                   "type": "VEC3"}
-            if kind == "POSITION":
-                # The bounds of the stored (float32) values.
-                f32 = [struct.unpack("<f", struct.pack("<f", x))[0] for x in flat]
-                acc["min"] = [min(f32[k::3]) for k in range(3)]
-                acc["max"] = [max(f32[k::3]) for k in range(3)]
-            self.doc["accessors"].append(acc)
-        return len(self.doc["accessors"]) - 1
-
-    def material(self, m):
-        self.doc["materials"].append(m)
-        return len(self.doc["materials"]) - 1
-
-    def mesh(self, name, pos, nrm, idx, material):
-        check_winding(pos, nrm, idx)
-        prim = {"attributes": {"POSITION": self.accessor(pos, "POSITION"), "NORMAL": self.accessor(nrm, "NORMAL")},
-                "indices": self.accessor(idx, "SCALAR"), "material": material}
-        self.doc["meshes"].append({"name": name, "primitives": [prim]})
-        self.node({"name": name, "mesh": len(self.doc["meshes"]) - 1})
-
-    def node(self, n):
-        self.doc["nodes"].append(n)
-        self.doc["scenes"][0]["nodes"].append(len(self.doc["nodes"]) - 1)
-
-    def write(self, out, name):
-        self.doc["buffers"] = [{"byteLength": len(self.bin), "uri": name + ".bin"}]
-        with open(os.path.join(out, name + ".bin"), "wb") as f:
-            f.write(bytes(self.bin))
-        with open(os.path.join(out, name + ".gltf"), "w") as f:
-            json.dump(self.doc, f, indent=1)
-            f.write("\n")
-
-
 def pbr(name, rgb, metallic, roughness):
     return {"name": name, "pbrMetallicRoughness": {"baseColorFactor": [*rgb, 1.0], "metallicFactor": metallic,
                                                    "roughnessFactor": roughness}}
@@ -158,17 +95,20 @@ def look_at_quaternion(eye, target):
 
 
 def scene():
-    g = Gltf()
+    g = Gltf("tools/make-env-scene.py")
     ground = g.material(pbr("ground", (0.5, 0.5, 0.5), 0.0, 1.0))
     white = g.material(pbr("diffuse sphere", (0.8, 0.8, 0.8), 0.0, 1.0))
     metal = g.material(pbr("metal sphere", (0.9, 0.9, 0.9), 1.0, 0.35))
     brown = g.material(pbr("box", (0.6, 0.3, 0.2), 0.0, 1.0))
     s = 2.0
     pos, idx = quad((-s, 0, s), (s, 0, s), (s, 0, -s), (-s, 0, -s))
-    g.mesh("ground", pos, [(0, 1, 0)] * 4, idx, ground)
-    g.mesh("diffuse sphere", *sphere((-0.7, 0.5, 0.0), 0.5, RINGS, SEGMENTS), white)
-    g.mesh("metal sphere", *sphere((0.7, 0.5, 0.0), 0.5, RINGS, SEGMENTS), metal)
-    g.mesh("box", *box((0.0, 0.3, -0.9), (0.4, 0.6, 0.4)), brown)
+    meshes = [("ground", (pos, [(0, 1, 0)] * 4, idx), ground),
+              ("diffuse sphere", sphere((-0.7, 0.5, 0.0), 0.5, RINGS, SEGMENTS), white),
+              ("metal sphere", sphere((0.7, 0.5, 0.0), 0.5, RINGS, SEGMENTS), metal),
+              ("box", box((0.0, 0.3, -0.9), (0.4, 0.6, 0.4)), brown)]
+    for name, (pos, nrm, idx), material in meshes:
+        check_winding(pos, nrm, idx)
+        g.mesh(name, pos, nrm, idx, material)
     g.doc["cameras"] = [{"name": "main", "type": "perspective",
                          "perspective": {"yfov": math.radians(YFOV), "aspectRatio": ASPECT, "znear": 0.05}}]
     g.node({"name": "camera", "camera": 0, "translation": list(EYE), "rotation": list(look_at_quaternion(EYE, TARGET))})
@@ -179,7 +119,7 @@ def main():
     out = sys.argv[1] if len(sys.argv) > 1 else os.path.join(os.path.dirname(__file__), "..", "tests", "data",
                                                              "scenes", "EnvSpheres")
     os.makedirs(out, exist_ok=True)
-    scene().write(out, "EnvSpheres")
+    scene().write_with_bin(out, "EnvSpheres")
 
 
 if __name__ == "__main__":

@@ -8,24 +8,18 @@ same power:
   pi x radiance x area of the tessellated sphere, is the point light's (a convex Lambertian emitter of area A
   has the intensity L A / 4 on average over directions).
 
-Usage: tools/make-glass-sphere-box.py [OUT_DIR]. Plain Python (json, struct, math), CC0.
+Usage: tools/make-glass-sphere-box.py [OUT_DIR]. Plain Python (tools/gltf_writer.py), CC0.
 """
-import base64
-import json
 import math
 import os
-import struct
 import sys
+
+from gltf_writer import Gltf, quad
 
 LIGHT = (0.0, 1.9, 0.0)
 INTENSITY = 2.0
 GLASS_CENTRE, GLASS_RADIUS = (0.0, 0.5, 0.0), 0.3
 LIGHT_RADIUS = 0.08
-
-
-def quad(a, b, c, d):
-    """Two triangles a b c, a c d (counter-clockwise seen from the side the normal points to)."""
-    return [a, b, c, d], [0, 1, 2, 0, 2, 3]
 
 
 def sphere(centre, radius, rings):
@@ -59,66 +53,13 @@ def area(pos, idx):
     return total
 
 
-class Gltf:
-    def __init__(self):
-        self.bin = bytearray()
-        self.doc = {"asset": {"version": "2.0", "generator": "photongi tools/make-glass-sphere-box.py",
-                              "copyright": "CC0 1.0"},
-                    "scene": 0, "scenes": [{"nodes": []}], "nodes": [], "meshes": [], "materials": [],
-                    "accessors": [], "bufferViews": []}
-
-    def view(self, data, target):
-        while len(self.bin) % 4:
-            self.bin.append(0)
-        self.doc["bufferViews"].append({"buffer": 0, "byteOffset": len(self.bin), "byteLength": len(data),
-                                        "target": target})
-        self.bin += data
-        return len(self.doc["bufferViews"]) - 1
-
-    def accessor(self, values, kind):
-        if kind == "SCALAR":
-            data = struct.pack(f"<{len(values)}I", *values)
-            self.doc["accessors"].append({"bufferView": self.view(data, 34963), "componentType": 5125,
-                                          "count": len(values), "type": "SCALAR"})
-        else:
-            flat = [x for v in values for x in v]
-            data = struct.pack(f"<{len(flat)}f", *flat)
-            acc = {"bufferView": self.view(data, 34962), "componentType": 5126, "count": len(values),
-                   "type": "VEC3"}
-            if kind == "POSITION":
-                acc["min"] = [min(v[k] for v in values) for k in range(3)]
-                acc["max"] = [max(v[k] for v in values) for k in range(3)]
-            self.doc["accessors"].append(acc)
-        return len(self.doc["accessors"]) - 1
-
-    def material(self, m):
-        self.doc["materials"].append(m)
-        return len(self.doc["materials"]) - 1
-
-    def mesh(self, name, pos, nrm, idx, material):
-        prim = {"attributes": {"POSITION": self.accessor(pos, "POSITION"), "NORMAL": self.accessor(nrm, "NORMAL")},
-                "indices": self.accessor(idx, "SCALAR"), "material": material}
-        self.doc["meshes"].append({"name": name, "primitives": [prim]})
-        self.node({"name": name, "mesh": len(self.doc["meshes"]) - 1})
-
-    def node(self, n):
-        self.doc["nodes"].append(n)
-        self.doc["scenes"][0]["nodes"].append(len(self.doc["nodes"]) - 1)
-
-    def write(self, path):
-        self.doc["buffers"] = [{"byteLength": len(self.bin), "uri": "data:application/octet-stream;base64,"
-                                + base64.b64encode(bytes(self.bin)).decode()}]
-        with open(path, "w") as f:
-            json.dump(self.doc, f, indent=1)
-
-
 def diffuse(name, rgb):
     return {"name": name, "pbrMetallicRoughness": {"baseColorFactor": [*rgb, 1.0], "metallicFactor": 0.0,
                                                    "roughnessFactor": 1.0}}
 
 
 def scene(point_light):
-    g = Gltf()
+    g = Gltf("tools/make-glass-sphere-box.py")
     white = g.material(diffuse("white", (0.8, 0.8, 0.8)))
     red = g.material(diffuse("red", (0.8, 0.1, 0.1)))
     green = g.material(diffuse("green", (0.1, 0.8, 0.1)))
@@ -162,8 +103,8 @@ def main():
     out = sys.argv[1] if len(sys.argv) > 1 else os.path.join(os.path.dirname(__file__), "..", "tests", "data",
                                                              "scenes", "CornellBox-GlassSphere")
     os.makedirs(out, exist_ok=True)
-    scene(True).write(os.path.join(out, "point.gltf"))
-    scene(False).write(os.path.join(out, "sphere-light.gltf"))
+    scene(True).write_embedded(os.path.join(out, "point.gltf"))
+    scene(False).write_embedded(os.path.join(out, "sphere-light.gltf"))
 
 
 if __name__ == "__main__":

@@ -7,6 +7,8 @@
 #ifndef ENVIRONMENT_GLSL
 #define ENVIRONMENT_GLSL
 
+#include "brdf.glsl"
+
 #define ENVIRONMENT_BINDING 30
 layout(std430, binding = ENVIRONMENT_BINDING) readonly buffer Environment {
     uvec4 env_size;      // width, height, bright texel count, 1 when there is an environment
@@ -17,7 +19,6 @@ layout(std430, binding = ENVIRONMENT_BINDING) readonly buffer Environment {
     vec4 env_data[];
 };
 
-const float ENV_PI = 3.14159265358979;
 // The irradiance and prefiltered maps' size and the prefiltered maps' roughness steps (level k: (k + 1) / 4).
 const uint ENV_MAP_WIDTH = 64u;
 const uint ENV_MAP_HEIGHT = 32u;
@@ -37,12 +38,12 @@ vec3 env_to_world(vec3 d) {
 }
 
 vec2 env_uv(vec3 local) {
-    float u = atan(local.x, -local.z) / (2.0 * ENV_PI);
-    return vec2(u < 0.0 ? u + 1.0 : u, acos(clamp(local.y, -1.0, 1.0)) / ENV_PI);
+    float u = atan(local.x, -local.z) / (2.0 * PI);
+    return vec2(u < 0.0 ? u + 1.0 : u, acos(clamp(local.y, -1.0, 1.0)) / PI);
 }
 
 vec3 env_local_direction(vec2 uv) {
-    float phi = 2.0 * ENV_PI * uv.x, theta = ENV_PI * uv.y;
+    float phi = 2.0 * PI * uv.x, theta = PI * uv.y;
     float s = sin(theta);
     return vec3(s * sin(phi), cos(theta), -s * cos(phi));
 }
@@ -79,25 +80,23 @@ vec3 env_radiance_smooth(vec3 d) {
     return env_bilinear(0u, env_size.xy, env_uv(env_to_local(d)));
 }
 
-float env_luminance(vec3 c) { return dot(c, vec3(0.2126, 0.7152, 0.0722)); }
-
 // Solid-angle density of choosing local direction `local` in texel t when texels are chosen with probability
 // `texel_probability` and uniformly in (u, v) within.
 float env_texel_pdf(float texel_probability, vec3 local) {
     // The same guard at the poles as src/scene/environment.rs.
     float sin_theta = max(length(local.xz), 1e-6);
     float texels = float(env_size.x * env_size.y);
-    return texel_probability * texels / (2.0 * ENV_PI * ENV_PI * sin_theta);
+    return texel_probability * texels / (2.0 * PI * PI * sin_theta);
 }
 
 // A texel's sampling weight: luminance x sin(theta) at its row's centre.
 float env_weight(uvec2 t) {
-    float theta = ENV_PI * (float(t.y) + 0.5) / float(env_size.y);
-    return env_luminance(env_data[t.y * env_size.x + t.x].rgb) * sin(theta);
+    float theta = PI * (float(t.y) + 0.5) / float(env_size.y);
+    return luminance(env_data[t.y * env_size.x + t.x].rgb) * sin(theta);
 }
 
 bool env_is_bright(uvec2 t) {
-    return env_size.z > 0u && env_luminance(env_data[t.y * env_size.x + t.x].rgb) >= env_weights.w;
+    return env_size.z > 0u && luminance(env_data[t.y * env_size.x + t.x].rgb) >= env_weights.w;
 }
 
 // Density of world direction d under the whole map's sampling (texels by weight): for MIS.
