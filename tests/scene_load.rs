@@ -969,3 +969,28 @@ fn malformed_gpu_instancing_is_an_error_naming_the_node() {
     let nan = instanced(&[("SCALE", vec![vec![1.0, f32::NAN, 1.0]])]).write(dir.path(), "nan");
     assert_fails(&nan, &["EXT_mesh_gpu_instancing", "SCALE"]);
 }
+
+/// An extension the loader does not read, used but not required: the scene loads, with one warning naming it
+/// (`render` prints it, `info` lists it), and the ones it reads give none.
+#[test]
+fn an_unread_extension_is_warned_about_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = single(triangle())
+        .edit_json(|j| {
+            j["extensionsUsed"] = serde_json::json!([
+                "KHR_materials_clearcoat",
+                "KHR_materials_clearcoat",
+                "KHR_lights_punctual"
+            ])
+        })
+        .write(dir.path(), "clearcoat");
+    let s = load(&path);
+    let warned: Vec<&String> = s
+        .warnings
+        .iter()
+        .filter(|w| w.contains("extension"))
+        .collect();
+    assert_eq!(warned.len(), 1, "{:?}", s.warnings);
+    assert!(warned[0].contains("KHR_materials_clearcoat"), "{warned:?}");
+    assert!(scene::describe(&s).contains("warning: extension KHR_materials_clearcoat"));
+}

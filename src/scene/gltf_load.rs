@@ -16,7 +16,7 @@ use gltf::accessor::{DataType, Dimensions};
 use gltf::mesh::{Mode, Semantic};
 use std::borrow::Cow;
 use std::collections::hash_map::Entry;
-use std::collections::{HashMap, HashSet};
+use std::collections::{BTreeSet, HashMap, HashSet};
 use std::path::Path;
 
 /// The name [`load_default`] gives as [`Scene::source`].
@@ -103,12 +103,19 @@ fn load_bytes(source: &str, bytes: &[u8], read_uri: UriReader) -> Result<Scene> 
 fn convert(source: &str, bytes: &[u8], read_uri: UriReader) -> Result<Scene> {
     let gltf::Gltf { document, blob } = parse(bytes)?;
     let buffers = resolve_buffers(&document, blob, read_uri)?;
+    // Sorted, each once (a file may list one twice).
+    let extensions_used: Vec<String> = document
+        .extensions_used()
+        .map(str::to_owned)
+        .collect::<BTreeSet<_>>()
+        .into_iter()
+        .collect();
     let mut loader = Loader {
         read_uri,
         buffers,
-        warnings: document
-            .extensions_used()
-            .filter(|e| !SUPPORTED_EXTENSIONS.contains(e))
+        warnings: extensions_used
+            .iter()
+            .filter(|e| !SUPPORTED_EXTENSIONS.contains(&e.as_str()))
             .map(|e| format!("extension {e} is not supported: ignored"))
             .collect(),
         materials: Vec::new(),
@@ -171,8 +178,6 @@ fn convert(source: &str, bytes: &[u8], read_uri: UriReader) -> Result<Scene> {
         camera.znear = znear;
         camera.zfar = camera.zfar.max(2.0 * znear);
     }
-    let mut extensions_used: Vec<String> = document.extensions_used().map(str::to_owned).collect();
-    extensions_used.sort();
     let scene = Scene {
         source: source.into(),
         vertices,
