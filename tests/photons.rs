@@ -10,6 +10,7 @@ use photongi::passes::impostors::Impostors;
 use photongi::passes::photons::{
     trace_photons, PhotonReadback, PhotonSettings, PhotonTracer, Tracer, TracerSettings,
 };
+use photongi::scene::environment::Environment;
 use photongi::scene::gpu::SceneGpu;
 use photongi::scene::light_power::ScenePower;
 use photongi::scene::{self, Scene};
@@ -73,6 +74,13 @@ fn emissive_quad() -> Scene {
     })
 }
 
+/// The floor under an environment (and no other light).
+fn under_environment(environment: Environment) -> Scene {
+    let mut scene = floor_scene("environment", |b| b);
+    scene.environment = Some(environment);
+    scene
+}
+
 /// A point light between the floor and a 4 m mirror facing down at y = 2.
 fn mirror_scene() -> Scene {
     floor_scene("mirror", |b| {
@@ -131,6 +139,16 @@ fn emitted_flux_equals_light_power() {
         ),
         ("emissive quad", emissive_quad()),
         ("default", scene::load_default().unwrap()),
+        (
+            "uniform sky",
+            under_environment(Environment::uniform(Vec3::new(1.0, 0.5, 0.25))),
+        ),
+        (
+            "sky map",
+            under_environment(
+                Environment::load(&common::gpu::shared("env/sky.exr"), 1.0, 0.0).unwrap(),
+            ),
+        ),
     ];
     for (name, scene) in cases {
         let want = ScenePower::of(&scene).total();
