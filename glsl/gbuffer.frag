@@ -13,6 +13,7 @@ layout(location = 1) in vec3 world_normal;
 layout(location = 2) in vec2 tex_uv;
 layout(location = 3) in vec3 vertex_color;
 layout(location = 4) in vec4 vertex_tangent;
+layout(location = 5) in vec2 tex_uv1;
 
 layout(location = 0) out vec4 out_position_depth;   // xyz world position, w view depth (0 = nothing hit)
 layout(location = 1) out vec4 out_normal_roughness; // shading normal facing the viewer, roughness
@@ -51,16 +52,19 @@ float filtered_roughness(float roughness, vec3 n) {
     return sqrt(sqrt(clamp(alpha2 + widening, 0.0, 1.0)));
 }
 
+// Where texture slot `slot` of m is sampled: its uv set, transformed.
+vec2 slot_coords(Material m, uint slot) { return transform_uv(m, slot, slot_uv(m, slot, tex_uv, tex_uv1)); }
+
 void main() {
     Material m = materials[pc.material];
-    vec4 base = m.base_color * texture(base_color_texture, transform_uv(m, 0u, tex_uv)) * vec4(vertex_color, 1.0);
-    vec4 mr = texture(metallic_roughness_texture, transform_uv(m, 1u, tex_uv));
-    vec3 emission = m.emission_transmission.rgb * texture(emissive_texture, transform_uv(m, 2u, tex_uv)).rgb;
+    vec4 base = m.base_color * texture(base_color_texture, slot_coords(m, 0u)) * vec4(vertex_color, 1.0);
+    vec4 mr = texture(metallic_roughness_texture, slot_coords(m, 1u));
+    vec3 emission = m.emission_transmission.rgb * texture(emissive_texture, slot_coords(m, 2u)).rgb;
 
     vec3 to_eye = pc.eye.xyz - world_position;
     vec3 n = normalize(world_normal);
     if (m.normal_texture.x >= 0) {
-        vec3 texel = texture(normal_texture, transform_uv(m, 3u, tex_uv)).rgb;
+        vec3 texel = texture(normal_texture, slot_coords(m, 3u)).rgb;
         n = normal_mapped(n, vertex_tangent, texel, intBitsToFloat(m.normal_texture.z));
     }
     // Surfaces reflect on both sides (as the reference assumes): shade with the normal facing the viewer.

@@ -2,7 +2,9 @@
 //! bit-identical when rendered again.
 
 mod common;
-use common::gltf_builder::{plane, sphere, GltfBuilder, Light, Material, Node, Texture};
+use common::gltf_builder::{
+    plane, sphere, GltfBuilder, Light, Material, Node, Texture, TextureRef,
+};
 use common::gpu::{self, at, luminance};
 use glam::Vec3;
 use photongi::frame::{FrameSettings, ShadowTest};
@@ -537,6 +539,77 @@ fn a_normal_map_tilts_the_shading_normal_in_the_raster_and_ray_passes() {
         assert!(
             (lit / expected - 1.0).abs() < 0.01,
             "{what}: {lit} vs {expected}"
+        );
+    }
+}
+
+/// TEXCOORD_1 where a texture asks for it: a floor whose TEXCOORD_0 is all zeros and TEXCOORD_1 runs over the
+/// texture, base colour from a texture of a red and a green texel read through TEXCOORD_1: the G-buffer's and the
+/// path tracer's albedo are red on the floor's -x half and green on its +x half.
+#[test]
+fn a_texture_on_texcoord_1_is_read_through_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let builder = GltfBuilder::new()
+        .texture(Texture::rgba(2, 1, &[255, 0, 0, 255, 0, 255, 0, 255]).nearest())
+        .material(
+            Material::diffuse([1.0; 3])
+                .specular(0.0)
+                .base_color_texture(TextureRef::new(0).tex_coord(1)),
+        )
+        .mesh(
+            plane(2.0).uvs(vec![[0.0, 0.0]; 4]).uvs1(vec![
+                [0.0, 1.0],
+                [1.0, 1.0],
+                [1.0, 0.0],
+                [0.0, 0.0],
+            ]),
+            Some(0),
+        )
+        .node(Node::new().mesh(0))
+        .node(
+            Node::new()
+                .light(Light::point(1.0))
+                .translation([0.0, 1.0, 0.0]),
+        );
+    let scene = scene::load(&builder.write(dir.path(), "texcoord-1")).unwrap();
+    assert!(scene.warnings.is_empty(), "{:?}", scene.warnings);
+    let over = CameraOverride {
+        eye: Some(Vec3::new(0.0, 2.0, 0.01)),
+        target: Some(Vec3::ZERO),
+        fov_deg: Some(40.0),
+        select: None,
+    };
+    let camera = choose_camera(&scene.cameras, &over, &scene.bounds).unwrap();
+    let (w, h) = (16, 16);
+    let settings = FrameSettings {
+        width: w,
+        height: h,
+        gi: None,
+        ..FrameSettings::default()
+    };
+    let frame = gpu::render_with(&scene, &camera, &settings);
+    let traced = gpu::path_trace(
+        &scene,
+        &camera,
+        (w, h),
+        PathTraceSettings {
+            spp: 4,
+            max_depth: 2,
+            seed: 1,
+        },
+    );
+    let left = gpu::project(&camera, w, h, Vec3::new(-0.4, 0.0, 0.0)).expect("on screen");
+    let right = gpu::project(&camera, w, h, Vec3::new(0.4, 0.0, 0.0)).expect("on screen");
+    for (what, image) in [("render", &frame.image), ("path tracer", &traced)] {
+        assert_eq!(
+            at(image, "albedo", left.0, left.1),
+            vec![1.0, 0.0, 0.0],
+            "{what}: -x half"
+        );
+        assert_eq!(
+            at(image, "albedo", right.0, right.1),
+            vec![0.0, 1.0, 0.0],
+            "{what}: +x half"
         );
     }
 }

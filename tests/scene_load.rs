@@ -720,13 +720,9 @@ fn textures_per_colour_space_with_sampler_and_texture_transform() {
         base.transform
     );
     assert_eq!(emissive.transform, [[1.0, 0.0], [0.0, 1.0], [0.0, 0.0]]);
-    assert!(
-        s.warnings
-            .iter()
-            .any(|w| w.contains("metallicRoughnessTexture reads TEXCOORD_1")),
-        "{:?}",
-        s.warnings
-    );
+    // TEXCOORD_1 is read where a texture asks for it (it was TEXCOORD_0, with a warning).
+    assert_eq!((base.tex_coord, mr.tex_coord), (0, 1));
+    assert!(s.warnings.is_empty(), "{:?}", s.warnings);
     assert_eq!(s.extensions_used, ["KHR_texture_transform"]);
 }
 

@@ -10,7 +10,8 @@ struct Material {
     ivec4 textures;               // xyz: base colour, metallic-roughness, emissive layer in the texture arrays
                                   // (-1 = none); w: sampler, 5 bits per slot: wrap s, wrap t (2 bits each: 0 clamp,
                                   // 1 mirrored repeat, 2 repeat), nearest
-    ivec4 normal_texture;         // the normal map (slot 3): layer (-1 = none), sampler bits as above, scale (bits)
+    ivec4 normal_texture;         // the normal map (slot 3): layer (-1 = none), sampler bits as above, scale (bits);
+                                  // w: the slots (bit k for slot k) that read TEXCOORD_1
     vec4 uv_transform[8];         // per texture slot: (m00, m10, m01, m11), (m02, m12, -, -)
 };
 
@@ -38,6 +39,11 @@ vec3 normal_mapped(vec3 n, vec4 t, vec3 texel, float scale) {
     vec3 bitangent = cross(n, tangent) * (t.w < 0.0 ? -1.0 : 1.0);
     vec3 mapped = tangent * m.x + bitangent * m.y + n * m.z;
     return dot(mapped, mapped) > 0.0 ? normalize(mapped) : n;
+}
+
+// The texture coordinates slot `slot` of m reads, of the two sets.
+vec2 slot_uv(Material m, uint slot, vec2 uv0, vec2 uv1) {
+    return ((uint(m.normal_texture.w) >> slot) & 1u) != 0u ? uv1 : uv0;
 }
 
 vec2 transform_uv(Material m, uint slot, vec2 uv) {

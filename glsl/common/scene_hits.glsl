@@ -6,7 +6,7 @@
 #include "scene.glsl"
 #include "brdf.glsl"
 
-struct Vertex { float px, py, pz, nx, ny, nz, u, v; uint material; float r, g, b; float tx, ty, tz, tw; };
+struct Vertex { float px, py, pz, nx, ny, nz, u, v; uint material; float r, g, b; float tx, ty, tz, tw; float u1, v1; };
 // An emissive triangle and the cumulative share of emitted power (area x luminance) up to and including it.
 struct Emitter { uint triangle; float cdf; };
 
@@ -18,6 +18,7 @@ layout(std430, binding = 4) readonly buffer Emitters { Emitter emitters[]; };
 
 vec3 vertex_position(uint i) { return vec3(vertices[i].px, vertices[i].py, vertices[i].pz); }
 vec2 vertex_uv(uint i) { return vec2(vertices[i].u, vertices[i].v); }
+vec2 vertex_uv1(uint i) { return vec2(vertices[i].u1, vertices[i].v1); }
 vec3 vertex_color(uint i) { return vec3(vertices[i].r, vertices[i].g, vertices[i].b); }
 vec4 vertex_tangent(uint i) { return vec4(vertices[i].tx, vertices[i].ty, vertices[i].tz, vertices[i].tw); }
 
@@ -35,8 +36,10 @@ uint pick_emitter(float u, uint count) {
 vec3 emission_at(uint t, float b1, float b2) {
     uint i0 = indices[3u * t], i1 = indices[3u * t + 1u], i2 = indices[3u * t + 2u];
     Material m = materials[vertices[i0].material];
-    vec2 uv = (1.0 - b1 - b2) * vertex_uv(i0) + b1 * vertex_uv(i1) + b2 * vertex_uv(i2);
-    return m.emission_transmission.rgb * material_texture(m, 2u, uv).rgb;
+    float b0 = 1.0 - b1 - b2;
+    vec2 uv0 = b0 * vertex_uv(i0) + b1 * vertex_uv(i1) + b2 * vertex_uv(i2);
+    vec2 uv1 = b0 * vertex_uv1(i0) + b1 * vertex_uv1(i1) + b2 * vertex_uv1(i2);
+    return m.emission_transmission.rgb * material_texture(m, 2u, uv0, uv1).rgb;
 }
 
 struct Hit {
@@ -44,6 +47,7 @@ struct Hit {
     vec3 ng;      // geometric normal of the CCW front face
     vec3 ns;      // interpolated shading normal, turned by the material's normal map
     vec2 uv;
+    vec2 uv1;     // TEXCOORD_1
     vec3 color;   // interpolated vertex colour (COLOR_0), multiplying the base colour
     uint material;
 };
@@ -61,9 +65,10 @@ Hit surface(RayHit h) {
     vec3 ns = w * n0 + h.u * n1 + h.v * n2;
     o.ns = dot(ns, ns) > 0.0 ? normalize(ns) : o.ng;
     o.uv = w * vertex_uv(i0) + h.u * vertex_uv(i1) + h.v * vertex_uv(i2);
+    o.uv1 = w * vertex_uv1(i0) + h.u * vertex_uv1(i1) + h.v * vertex_uv1(i2);
     vec4 t0 = vertex_tangent(i0);
     vec4 t = vec4(w * t0.xyz + h.u * vertex_tangent(i1).xyz + h.v * vertex_tangent(i2).xyz, t0.w);
-    o.ns = material_normal(materials[vertices[i0].material], o.uv, o.ns, t);
+    o.ns = material_normal(materials[vertices[i0].material], o.uv, o.uv1, o.ns, t);
     o.color = w * vertex_color(i0) + h.u * vertex_color(i1) + h.v * vertex_color(i2);
     o.material = vertices[i0].material;
     return o;
@@ -83,9 +88,8 @@ void facing_normals(Hit h, vec3 v, out vec3 ng, out vec3 n) {
 // (Fresnel, refraction, total internal reflection).
 Surface material_surface(Hit h, bool front, out bool solid) {
     Material m = materials[h.material];
-    vec2 uv = h.uv;
-    vec3 base = m.base_color.rgb * material_texture(m, 0u, uv).rgb * h.color;
-    vec4 mr = material_texture(m, 1u, uv);
+    vec3 base = m.base_color.rgb * material_texture(m, 0u, h.uv, h.uv1).rgb * h.color;
+    vec4 mr = material_texture(m, 1u, h.uv, h.uv1);
     solid = m.specular_color.a > 0.5;
     float ior = solid && !front ? 1.0 / m.params.z : m.params.z;
     return Surface(base, clamp(m.params.x * mr.b, 0.0, 1.0), clamp(m.params.y * mr.g, 0.0, 1.0), ior, m.params.w,

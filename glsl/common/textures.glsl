@@ -31,23 +31,23 @@ vec4 filtered_texel(sampler2DArray array, int layer, vec2 t, uint wrap_s, uint w
 }
 
 // Texture slot 0 (base colour), 1 (metallic-roughness) or 2 (emissive) of material m at uv; white without one.
-vec4 material_texture(Material m, uint slot, vec2 uv) {
+vec4 material_texture(Material m, uint slot, vec2 uv0, vec2 uv1) {
     int layer = m.textures[slot];
     if (layer < 0) return vec4(1.0);
     uint bits = uint(m.textures.w) >> (5u * slot);
-    vec2 t = transform_uv(m, slot, uv);
+    vec2 t = transform_uv(m, slot, slot_uv(m, slot, uv0, uv1));
     bool nearest = (bits & 16u) != 0u;
     return slot == 1u ? filtered_texel(textures_linear, layer, t, bits & 3u, (bits >> 2u) & 3u, nearest)
                       : filtered_texel(textures_srgb, layer, t, bits & 3u, (bits >> 2u) & 3u, nearest);
 }
 
-// The shading normal n turned by material m's normal map at uv with tangent t (unchanged without one).
-vec3 material_normal(Material m, vec2 uv, vec3 n, vec4 t) {
+// The shading normal n turned by material m's normal map at (uv0, uv1) with tangent t (unchanged without one).
+vec3 material_normal(Material m, vec2 uv0, vec2 uv1, vec3 n, vec4 t) {
     int layer = m.normal_texture.x;
     if (layer < 0) return n;
     uint bits = uint(m.normal_texture.y);
-    vec3 texel = filtered_texel(textures_linear, layer, transform_uv(m, 3u, uv), bits & 3u, (bits >> 2u) & 3u,
-                                (bits & 16u) != 0u).rgb;
+    vec2 uv = transform_uv(m, 3u, slot_uv(m, 3u, uv0, uv1));
+    vec3 texel = filtered_texel(textures_linear, layer, uv, bits & 3u, (bits >> 2u) & 3u, (bits & 16u) != 0u).rgb;
     return normal_mapped(n, t, texel, intBitsToFloat(m.normal_texture.z));
 }
 

@@ -99,6 +99,7 @@ impl GBuffer {
                     (2, vk::Format::R32G32_SFLOAT, 24),
                     (3, vk::Format::R32G32B32_SFLOAT, 36),
                     (4, vk::Format::R32G32B32A32_SFLOAT, 48),
+                    (5, vk::Format::R32G32_SFLOAT, 64),
                 ],
                 color_formats: &[rgba; 4],
                 depth_format: Some(vk::Format::D32_SFLOAT),

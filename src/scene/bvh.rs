@@ -298,6 +298,7 @@ mod tests {
             material: 0,
             color: [1.0; 3],
             tangent: [1.0, 0.0, 0.0, 1.0],
+            uv1: [0.0; 2],
         }
     }
 

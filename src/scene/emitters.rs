@@ -199,6 +199,7 @@ mod tests {
             material,
             color: [1.0; 3],
             tangent: [1.0, 0.0, 0.0, 1.0],
+            uv1: [0.0; 2],
         }
     }
 

@@ -603,6 +603,8 @@ struct LocalPrimitive {
     positions: Vec<Vec3>,
     normals: Option<Vec<Vec3>>,
     uvs: Vec<Vec2>,
+    /// TEXCOORD_1 (zero without it).
+    uvs1: Vec<Vec2>,
     /// COLOR_0 (white without one).
     colors: Vec<Vec3>,
     /// Per vertex, where the material has a normal map: TANGENT, or MikkTSpace's.
@@ -659,6 +661,7 @@ fn emit(
         material: primitive.material,
         color: primitive.colors[i as usize].into(),
         tangent: tangent(i).into(),
+        uv1: primitive.uvs1[i as usize].into(),
     };
     match &primitive.normals {
         None => {
@@ -1002,6 +1005,11 @@ impl Loader<'_> {
                 primitive.get(&Semantic::TexCoords(0)),
                 TEXCOORD,
             ),
+            (
+                "TEXCOORD_1",
+                primitive.get(&Semantic::TexCoords(1)),
+                TEXCOORD,
+            ),
             ("COLOR_0", primitive.get(&Semantic::Colors(0)), COLOR),
             (
                 "TANGENT",
@@ -1028,6 +1036,9 @@ impl Loader<'_> {
         let uvs: Option<Vec<Vec2>> = reader
             .read_tex_coords(0)
             .map(|t| t.into_f32().map(Vec2::from).collect());
+        let uvs1: Option<Vec<Vec2>> = reader
+            .read_tex_coords(1)
+            .map(|t| t.into_f32().map(Vec2::from).collect());
         // Linear RGB (its alpha is coverage, which photongi does not read).
         let colors: Option<Vec<Vec3>> = reader
             .read_colors(0)
@@ -1043,6 +1054,7 @@ impl Loader<'_> {
         for (name, len) in [
             ("NORMAL", normals.as_ref().map(Vec::len)),
             ("TEXCOORD_0", uvs.as_ref().map(Vec::len)),
+            ("TEXCOORD_1", uvs1.as_ref().map(Vec::len)),
             ("COLOR_0", colors.as_ref().map(Vec::len)),
             ("TANGENT", tangents.as_ref().map(Vec::len)),
         ] {
@@ -1059,6 +1071,9 @@ impl Loader<'_> {
         if let Some(uvs) = &uvs {
             ensure_finite("TEXCOORD_0", uvs, Vec2::is_finite)?;
         }
+        if let Some(uvs) = &uvs1 {
+            ensure_finite("TEXCOORD_1", uvs, Vec2::is_finite)?;
+        }
         if let Some(colors) = &colors {
             ensure_finite("COLOR_0", colors, Vec3::is_finite)?;
         }
@@ -1070,6 +1085,7 @@ impl Loader<'_> {
         }
         let triangles = triangulate(&sequence);
         let uvs = uvs.unwrap_or_else(|| vec![Vec2::ZERO; positions.len()]);
+        let uvs1 = uvs1.unwrap_or_else(|| vec![Vec2::ZERO; positions.len()]);
         // glTF's colours lie in [0, 1]; float data outside is clamped.
         let colors = colors.map_or_else(
             || vec![Vec3::ONE; positions.len()],
@@ -1086,6 +1102,7 @@ impl Loader<'_> {
             positions,
             normals,
             uvs,
+            uvs1,
             colors,
             tangents,
             triangles,
@@ -1199,11 +1216,7 @@ impl Loader<'_> {
             .as_ref()
             .and_then(|t| t.tex_coord())
             .unwrap_or(info.tex_coord());
-        if set != 0 {
-            self.warnings.push(format!(
-                "{slot} reads TEXCOORD_{set}: TEXCOORD_0 used instead"
-            ));
-        }
+        let tex_coord = self.tex_coord(set, slot);
         // The extension's rotation matrix [[cos, sin], [-sin, cos]] is glam's 2D rotation by -rotation.
         let m = transform.map_or(Mat3::IDENTITY, |t| {
             Mat3::from_scale_angle_translation(t.scale().into(), -t.rotation(), t.offset().into())
@@ -1216,6 +1229,7 @@ impl Loader<'_> {
             .with_context(|| slot.to_owned())?;
         Ok(Some(TextureRef {
             texture,
+            tex_coord,
             transform: [
                 m.x_axis.truncate().into(),
                 m.y_axis.truncate().into(),
@@ -1226,12 +1240,7 @@ impl Loader<'_> {
 
     /// A material's normal map (linear; gltf 1.4 does not read a KHR_texture_transform on it: warned).
     fn normal_texture_ref(&mut self, normal: &gltf::material::NormalTexture) -> Result<TextureRef> {
-        if normal.tex_coord() != 0 {
-            self.warnings.push(format!(
-                "normalTexture reads TEXCOORD_{}: TEXCOORD_0 used instead",
-                normal.tex_coord()
-            ));
-        }
+        let tex_coord = self.tex_coord(normal.tex_coord(), "normalTexture");
         if normal.extension_value("KHR_texture_transform").is_some() {
             self.warnings
                 .push("normalTexture's KHR_texture_transform is not read: untransformed".into());
@@ -1244,8 +1253,21 @@ impl Loader<'_> {
             .context("normalTexture")?;
         Ok(TextureRef {
             texture,
+            tex_coord,
             transform: [[1.0, 0.0], [0.0, 1.0], [0.0, 0.0]],
         })
+    }
+
+    /// The texture coordinate set a texture slot reads: 0 or 1 (the sets read); a later one is warned about and
+    /// TEXCOORD_0 read instead.
+    fn tex_coord(&mut self, set: u32, slot: &str) -> u32 {
+        if set > 1 {
+            self.warnings.push(format!(
+                "{slot} reads TEXCOORD_{set}: TEXCOORD_0 used instead (TEXCOORD_0 and TEXCOORD_1 are read)"
+            ));
+            return 0;
+        }
+        set
     }
 
     /// The scene texture for a glTF texture in a colour space, decoded on first use.

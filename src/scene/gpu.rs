@@ -18,7 +18,8 @@ struct GpuMaterial {
     params: [f32; 4],
     specular_color: [f32; 4],
     textures: [i32; 4],
-    /// The normal map: layer (-1: none), sampler bits (as a slot's in `textures.w`), scale (f32 bits), 0.
+    /// The normal map: layer (-1: none), sampler bits (as a slot's in `textures.w`), scale (f32 bits); w: the slots
+    /// (bit k for slot k: base colour, metallic-roughness, emissive, normal) that read TEXCOORD_1.
     normal_texture: [i32; 4],
     uv_transform: [[f32; 4]; 8],
 }
@@ -305,7 +306,16 @@ impl SceneGpu {
                         layer(&slots[3]),
                         (wraps >> 15) as i32,
                         m.normal_scale.to_bits() as i32,
-                        0,
+                        [
+                            &m.base_color_texture,
+                            &m.metallic_roughness_texture,
+                            &m.emissive_texture,
+                            &m.normal_texture,
+                        ]
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, t)| t.is_some_and(|t| t.tex_coord == 1))
+                        .fold(0, |sets, (k, _)| sets | 1 << k),
                     ],
                     uv_transform,
                 }

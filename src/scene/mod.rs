@@ -43,6 +43,8 @@ pub struct Vertex {
     /// Unit tangent (xyz, along +u of the normal map) and bitangent sign (w: bitangent = w x normal x tangent), for
     /// normal maps: glTF TANGENT, else MikkTSpace's; (1, 0, 0, 1) where the material has no normal map.
     pub tangent: [f32; 4],
+    /// TEXCOORD_1 (zero without it), for the textures that ask for it.
+    pub uv1: [f32; 2],
 }
 
 /// How a texture is sampled: glTF wrap modes (`gltf::texture::WrappingMode` as u32: 0 clamp, 1 mirrored, 2 repeat)
@@ -70,6 +72,8 @@ pub struct Texture {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TextureRef {
     pub texture: u32,
+    /// The texture coordinates it reads: TEXCOORD_0 or TEXCOORD_1.
+    pub tex_coord: u32,
     pub transform: [[f32; 2]; 3],
 }
 

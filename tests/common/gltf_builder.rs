@@ -23,6 +23,8 @@ pub struct Geometry {
     pub positions: Vec<[f32; 3]>,
     pub normals: Option<Vec<[f32; 3]>>,
     pub uvs: Option<Vec<[f32; 2]>>,
+    /// TEXCOORD_1.
+    pub uvs1: Option<Vec<[f32; 2]>>,
     /// COLOR_0, linear RGB.
     pub colors: Option<Vec<[f32; 3]>>,
     pub indices: Option<Vec<u32>>,
@@ -35,6 +37,7 @@ impl Geometry {
             positions,
             normals: None,
             uvs: None,
+            uvs1: None,
             colors: None,
             indices: Some(indices),
             mode: 4,
@@ -45,6 +48,7 @@ impl Geometry {
             positions,
             normals: None,
             uvs: None,
+            uvs1: None,
             colors: None,
             indices: None,
             mode: 4,
@@ -60,6 +64,10 @@ impl Geometry {
     }
     pub fn uvs(mut self, uvs: Vec<[f32; 2]>) -> Self {
         self.uvs = Some(uvs);
+        self
+    }
+    pub fn uvs1(mut self, uvs: Vec<[f32; 2]>) -> Self {
+        self.uvs1 = Some(uvs);
         self
     }
     pub fn colors(mut self, colors: Vec<[f32; 3]>) -> Self {
@@ -712,6 +720,9 @@ impl Geometry {
         }
         if let Some(uvs) = &self.uvs {
             attributes.insert("TEXCOORD_0".into(), bin.floats(uvs, false).into());
+        }
+        if let Some(uvs) = &self.uvs1 {
+            attributes.insert("TEXCOORD_1".into(), bin.floats(uvs, false).into());
         }
         if let Some(colors) = &self.colors {
             attributes.insert("COLOR_0".into(), bin.floats(colors, false).into());
