@@ -8,7 +8,9 @@
                           [--untinted-glass] [--json OUT.json]
                           [--env MAP.exr [--env-intensity S] [--env-rotate DEG] [--env-negative fold|clamp|keep]]
                           [--sky R,G,B]  (one of --env and --sky at most)
-                          [--exr-compression piz|zip]
+                          [--exr-compression piz|zip] [--sun DX,DY,DZ:ILLUMINANCE[:R,G,B]]...
+                          [--normalmap-plugin gltf|mitsuba] [--no-normalmap]
+                          [--normalmap-flip-green] [--normalmap-flip-red] [--normalmap-horizon shading|geometric]
 
 Mapping (glTF metallic-roughness, as docs/ARCHITECTURE.md "Units and conventions" and the references in
 tests/data/reference):
@@ -36,10 +38,24 @@ tests/data/reference):
   their power), keep leaves them (Mitsuba then adds negative samples). The JSON says how many texels had one.
 - --sky R,G,B: a `constant` emitter of that radiance from every direction (not with --env: Mitsuba takes one).
   A scene with an env or sky needs no other light.
+- --sun DX,DY,DZ:ILLUMINANCE[:R,G,B]: a `directional` emitter travelling along D, irradiance ILLUMINANCE x RGB
+  (photongi's --sun). Repeatable.
+- Textures (textured_bsdf(); materials without textures keep the mapping above): baseColorTexture (sRGB decoded
+  here, times baseColorFactor), metallicRoughnessTexture (B metallic, G roughness, linear, times the factors) and
+  normalTexture (with its scale) as Mitsuba `bitmap` textures of float texels (bilinear, or nearest for glTF's
+  magFilter NEAREST; no mipmaps; the sampler's wrap mode), read from the one TEXCOORD set they name (the PLY's u, v as glTF has them:
+  Mitsuba's bitmap puts uv (0, 0) at the image's top-left, as glTF does). Texels below alpha = roughness^2 = 1e-3
+  are mirrors (delta lobes), as in photongi. The normal map goes through `gltf_normalmap` (a Python BSDF adapter
+  defined here: Mitsuba's `normalmap` frame without the shadow-terminator factor Mitsuba 3.9 multiplies in), or
+  Mitsuba's own with --normalmap-plugin mitsuba. Its frame is glTF's: tangent along dp/du, bitangent n x tangent,
+  toward decreasing v for glTF's (left-handed) uv layout; gltf_normalmap negates y where the uvs are mirrored
+  (right-handed), as MikkTSpace's bitangent sign does (Mitsuba's normalmap does not). occlusionTexture is not read (a path tracer needs none); emissiveTexture,
+  KHR_texture_transform and different wrap modes in s and t are refused. The conventions were checked on test
+  quads (tests/data/reference/NormalTangentTest/README.md).
 The EXR is float32 RGB, PIZ-compressed by Mitsuba's writer, or ZIP with --exr-compression zip (written by
 write_exr_zip() here; the Rust `exr` crate reads both). Only what the test scenes use is read: triangle meshes
-with positions, normals and indices (buffers in files or data URIs), node matrices or TRS, the first camera (or
---eye/--target/--fov). `ptracer` is Mitsuba's particle tracer: where the camera sees only non-delta surfaces it
+with positions, normals, texture coordinates and indices (.gltf with buffers in files or data URIs, or .glb),
+node matrices or TRS, the first camera (or --eye/--target/--fov). `ptracer` is Mitsuba's particle tracer: where the camera sees only non-delta surfaces it
 renders every path, point-light caustics included (what Mitsuba's hybrid of path and particle tracing renders
 there).
 """
@@ -52,6 +68,7 @@ import struct
 import sys
 import tempfile
 import time
+import urllib.parse
 import zlib
 
 import numpy as np
@@ -127,16 +144,39 @@ def fold_negatives(texels):
 
 
 def load_gltf(path):
-    with open(path) as f:
-        g = json.load(f)
+    """The glTF JSON and its buffers, from a .gltf (buffers in files or data URIs) or a .glb (JSON chunk, then the
+    BIN chunk as the buffer without a uri)."""
+    with open(path, "rb") as f:
+        data = f.read()
     base = os.path.dirname(path)
+    binary = None
+    if data[:4] == b"glTF":
+        _, length = struct.unpack("<II", data[4:12])
+        g, off = None, 12
+        while off + 8 <= min(length, len(data)):
+            size, kind = struct.unpack("<II", data[off:off + 8])
+            chunk = data[off + 8:off + 8 + size]
+            if kind == 0x4E4F534A and g is None:
+                g = json.loads(chunk)
+            elif kind == 0x004E4942 and binary is None:
+                binary = chunk
+            off += 8 + size
+        if g is None:
+            sys.exit(f"{path}: GLB without a JSON chunk")
+    else:
+        g = json.loads(data)
     buffers = []
     for b in g.get("buffers", []):
-        if b["uri"].startswith("data:"):
+        if "uri" not in b:
+            if binary is None:
+                sys.exit(f"{path}: a buffer without uri and no GLB BIN chunk")
+            buffers.append(binary)
+        elif b["uri"].startswith("data:"):
             buffers.append(base64.b64decode(b["uri"].split(",", 1)[1]))
-            continue
-        with open(os.path.join(base, b["uri"]), "rb") as f:
-            buffers.append(f.read())
+        else:
+            with open(os.path.join(base, urllib.parse.unquote(b["uri"])), "rb") as f:
+                buffers.append(f.read())
+    g["_base"] = base
     return g, buffers
 
 
@@ -154,6 +194,8 @@ def accessor(g, buffers, i):
         r = np.stack(rows)
     else:
         r = np.frombuffer(buf, dtype=dt, count=a["count"] * n, offset=off).reshape(-1, n)
+    if a.get("normalized") and dt in (np.uint8, np.uint16):
+        r = r.astype(np.float64) / np.iinfo(dt).max
     return r if n > 1 else r[:, 0]
 
 
@@ -191,15 +233,19 @@ def walk(g):
     return out
 
 
-def write_ply(path, p, n, f):
+def write_ply(path, p, n, f, uv=None):
+    """A binary PLY of the triangles f over positions p and normals n, with the texture coordinates uv (u, v
+    properties, as glTF's TEXCOORD_0: Mitsuba's PLY reader keeps them as they are, see the README of
+    tests/data/reference/NormalTangentTest) when given."""
     with open(path, "wb") as o:
         o.write((
             "ply\nformat binary_little_endian 1.0\n"
             f"element vertex {len(p)}\nproperty float x\nproperty float y\nproperty float z\n"
             "property float nx\nproperty float ny\nproperty float nz\n"
-            f"element face {len(f)}\nproperty list uchar int vertex_indices\nend_header\n"
+            + ("property float u\nproperty float v\n" if uv is not None else "")
+            + f"element face {len(f)}\nproperty list uchar int vertex_indices\nend_header\n"
         ).encode())
-        o.write(np.hstack([p, n]).astype("<f4").tobytes())
+        o.write(np.hstack([p, n] + ([uv] if uv is not None else [])).astype("<f4").tobytes())
         faces = np.empty(len(f), dtype=[("c", "u1"), ("i", "<i4", 3)])
         faces["c"] = 3
         faces["i"] = f
@@ -219,7 +265,94 @@ def material_info(m):
         "emission": [float(c) * float(ext.get("KHR_materials_emissive_strength", {}).get("emissiveStrength", 1.0))
                      for c in m.get("emissiveFactor", [0, 0, 0])],
     }
+    for key, t in (("base_texture", pbr.get("baseColorTexture")), ("mr_texture", pbr.get("metallicRoughnessTexture")),
+                   ("normal_texture", m.get("normalTexture"))):
+        if t is None:
+            continue
+        if "KHR_texture_transform" in t.get("extensions", {}):
+            sys.exit("KHR_texture_transform is not mapped")
+        info[key] = {"index": int(t["index"]), "texCoord": int(t.get("texCoord", 0))}
+        if key == "normal_texture":
+            info[key]["scale"] = float(t.get("scale", 1.0))
+    if "emissiveTexture" in m:
+        sys.exit("emissiveTexture is not mapped")
     return info
+
+
+# Below this GGX alpha a lobe is a perfect mirror (a delta, which punctual lights cannot hit), as in photongi
+# (glsl/common/brdf.glsl MIN_ALPHA). Used for textured materials only (see textured_bsdf()).
+MIN_ALPHA = 1e-3
+
+
+def srgb_to_linear(c):
+    c = np.asarray(c, dtype=np.float64)
+    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+
+
+class Textures:
+    """The glTF's textures as float texel arrays (rows top to bottom as stored in the image, the values as encoded,
+    0..1) with their samplers, decoded once each."""
+
+    def __init__(self, g, buffers):
+        self.g, self.buffers, self.cache = g, buffers, {}
+
+    def image_bytes(self, i):
+        im = self.g["images"][i]
+        if "bufferView" in im:
+            v = self.g["bufferViews"][im["bufferView"]]
+            off = v.get("byteOffset", 0)
+            return self.buffers[v["buffer"]][off:off + v["byteLength"]]
+        uri = im["uri"]
+        if uri.startswith("data:"):
+            return base64.b64decode(uri.split(",", 1)[1])
+        with open(os.path.join(self.g["_base"], urllib.parse.unquote(uri)), "rb") as f:
+            return f.read()
+
+    def get(self, index):
+        """(H x W x 3 float32 texels, sampler {"wrap": glTF wrap mode, "nearest": bool}, source description)."""
+        if index not in self.cache:
+            from PIL import Image
+            import io
+            t = self.g["textures"][index]
+            if "source" not in t:
+                sys.exit(f"texture {index} has no source (only PNG/JPEG sources are mapped)")
+            data = self.image_bytes(t["source"])
+            img = Image.open(io.BytesIO(data))
+            texels = np.asarray(img.convert("RGB"), dtype=np.float32) / 255.0
+            smp = self.g["samplers"][t["sampler"]] if "sampler" in t else {}
+            wrap_s, wrap_t = smp.get("wrapS", 10497), smp.get("wrapT", 10497)
+            if wrap_s != wrap_t:
+                sys.exit(f"texture {index}: wrapS != wrapT is not mapped (Mitsuba's bitmap has one wrap mode)")
+            sampler = {"wrap": {10497: "repeat", 33648: "mirror", 33071: "clamp"}[wrap_s],
+                       "nearest": smp.get("magFilter") == 9728}
+            desc = {"texture": index, "image": t["source"], "size": [img.width, img.height], "mode": img.mode,
+                    "sha256": hashlib.sha256(data).hexdigest(), "wrap": sampler["wrap"],
+                    "filter": "nearest" if sampler["nearest"] else "bilinear (no mipmaps)"}
+            self.cache[index] = (texels, sampler, desc)
+        return self.cache[index]
+
+
+def fitted_conductor_table():
+    """(F0 grid, n, k): for each F0, the complex IOR n + ik (Gulbrandsen's parametrisation by reflectivity F0 and
+    edge tint g, g searched) whose exact conductor Fresnel is closest to Schlick's F0 + (1 - F0)(1 - c)^5 (max
+    error over cos c in [0.1, 1]): how a Mitsuba `conductor` (a delta) stands for a mirror-smooth glTF metal. The
+    error is below 0.035 everywhere (0.02 for c >= 0.2)."""
+    f0 = np.linspace(0.0, 0.9999, 2001)[:, None]
+    g = np.linspace(0.0, 1.0, 201)[None, :]
+    n = g * (1 - f0) / (1 + f0) + (1 - g) * (1 + np.sqrt(f0)) / (1 - np.sqrt(f0))
+    k = np.sqrt(np.maximum((f0 * (n + 1) ** 2 - (n - 1) ** 2) / (1 - f0), 0.0))
+    c = np.linspace(0.1, 1.0, 46)
+    err = np.zeros(n.shape)
+    for ci in c:
+        eta = n + 1j * k
+        t = np.sqrt(eta * eta - (1 - ci * ci))
+        rs = (ci - t) / (ci + t)
+        rp = (eta * eta * ci - t) / (eta * eta * ci + t)
+        fres = 0.5 * (np.abs(rs) ** 2 + np.abs(rp) ** 2)
+        err = np.maximum(err, np.abs(fres - (f0 + (1 - f0) * (1 - ci) ** 5)))
+    best = np.argmin(err, axis=1)
+    rows = np.arange(len(f0))
+    return f0[:, 0], n[rows, best], k[rows, best]
 
 
 def bsdf(mi, info, tint_glass):
@@ -255,9 +388,231 @@ def bsdf(mi, info, tint_glass):
     }}, f"twosided(sum((1-F0)*diffuse, ggx(alpha={a:g}, dielectric Fresnel ior={info['ior']:g})))"
 
 
+def register_gltf_normalmap(mi, horizon="geometric"):
+    """Registers `gltf_normalmap`: glTF's normal mapping as a Mitsuba BSDF adapter (Python). It perturbs the shading
+    frame as Mitsuba's `normalmap` does (the texel, 2 x - 1 normalised, in the shading frame s = dp/du made
+    orthogonal to n, t = n x s, n), with the texel's y negated where the uv frame is mirrored (right-handed about the
+    normal), so that the bitangent points toward decreasing v everywhere as glTF's MikkTSpace frame does, and
+    without the factor Mitsuba 3.9's `normalmap` puts on every value: a GGX Smith G1 of wo against the unperturbed
+    normal, with alpha^2 = min(tan^2(theta_d) / 8, 1), theta_d the angle between the two normals (a
+    shadow-terminator softening, after Chiang et al. 2019 "Taming the shadow terminator"; measured in the README of
+    tests/data/reference/NormalTangentTest). glTF has no such term, nor has photongi.
+    Where a direction lies above the mapped normal but below the surface (glTF leaves it open), horizon "geometric"
+    (the default, --normalmap-horizon) does what photongi's path tracer does (glsl/pathtrace.comp): BSDF samples go
+    on wherever the nested BSDF sends them, through the surface when below it, and eval/pdf (light sampling) need
+    wi and wo on the same side of the geometric normal. "shading" is Mitsuba's normalmap's test: wi and wo on the
+    same side of both the unperturbed and the mapped shading frame, else the sample is dropped (black where a mapped
+    mirror reflects the camera ray below the surface: the rims of NormalTangentTest's mirror bumps)."""
+    import drjit as dr
+    geometric = horizon == "geometric"
+
+    class GltfNormalMap(mi.BSDF):
+        def __init__(self, props):
+            mi.BSDF.__init__(self, props)
+            self.nested = props["bsdf"]
+            self.normalmap = props["normalmap"]
+            self.m_components = [self.nested.flags(i) for i in range(self.nested.component_count())]
+            self.m_flags = self.nested.flags()
+
+        def perturbed(self, si, active):
+            n = mi.Vector3f(self.normalmap.eval(si, active)) * 2.0 - 1.0
+            # glTF's bitangent points toward decreasing v. Mitsuba's t = n x s does where the uv frame is
+            # left-handed about the normal (glTF's layout: u right, v down); where it is mirrored, flip the texel's
+            # y (what MikkTSpace's bitangent sign does).
+            mirrored = dr.dot(dr.cross(si.dp_du, si.dp_dv), si.sh_frame.n) > 0.0
+            n = dr.normalize(mi.Vector3f(n.x, dr.select(mirrored, -n.y, n.y), n.z))
+            s = dr.normalize(mi.Vector3f(1.0, 0.0, 0.0) - n * n.x)
+            local = mi.Frame3f(s, dr.cross(n, s), n)
+            psi = mi.SurfaceInteraction3f(si)
+            psi.sh_frame = mi.Frame3f(si.to_world(local.s), si.to_world(local.t), si.to_world(local.n))
+            psi.wi = local.to_local(si.wi)
+            return local, psi
+
+        def sample(self, ctx, si, sample1, sample2, active=True):
+            local, psi = self.perturbed(si, active)
+            bs, weight = self.nested.sample(ctx, psi, sample1, sample2, active)
+            wo = local.to_world(bs.wo)
+            ok = active & (geometric | (mi.Frame3f.cos_theta(bs.wo) * mi.Frame3f.cos_theta(wo) > 0.0))
+            bs.wo = wo
+            return bs, dr.select(ok, weight, 0.0)
+
+        def visible(self, si, wo, pwo, active):
+            if geometric:
+                return active & (dr.dot(si.n, si.to_world(wo)) * dr.dot(si.n, si.to_world(si.wi)) > 0.0)
+            return active & (mi.Frame3f.cos_theta(wo) * mi.Frame3f.cos_theta(pwo) > 0.0)
+
+        def eval(self, ctx, si, wo, active=True):
+            local, psi = self.perturbed(si, active)
+            pwo = local.to_local(wo)
+            ok = self.visible(si, wo, pwo, active)
+            return dr.select(ok, self.nested.eval(ctx, psi, pwo, ok), 0.0)
+
+        def pdf(self, ctx, si, wo, active=True):
+            local, psi = self.perturbed(si, active)
+            pwo = local.to_local(wo)
+            ok = self.visible(si, wo, pwo, active)
+            return dr.select(ok, self.nested.pdf(ctx, psi, pwo, ok), 0.0)
+
+        def eval_pdf(self, ctx, si, wo, active=True):
+            local, psi = self.perturbed(si, active)
+            pwo = local.to_local(wo)
+            ok = self.visible(si, wo, pwo, active)
+            value, pdf = self.nested.eval_pdf(ctx, psi, pwo, ok)
+            return dr.select(ok, value, 0.0), dr.select(ok, pdf, 0.0)
+
+        def traverse(self, callback):
+            pass
+
+        def to_string(self):
+            return "GltfNormalMap[]"
+
+    mi.register_bsdf("gltf_normalmap", lambda props: GltfNormalMap(props))
+
+
+def textured_bsdf(mi, info, textures, args):
+    """The mapping of a material with textures (base colour, metallic-roughness, normal map), texel by texel as
+    bsdf() maps constant ones, with mirror lobes as photongi has them:
+    - base = baseColorFactor x the texture (sRGB decoded here to linear, exactly); metallic = metallicFactor x B,
+      roughness = roughnessFactor x G of the metallic-roughness texture (linear); alpha = roughness^2.
+    - dielectric: blendbsdf(weight F0, diffuse(base), specular / F0) as in bsdf(), the specular lobe
+      roughconductor(alpha texture, eta = ior, k = 0) where alpha >= MIN_ALPHA and a smooth conductor (a delta
+      with the same exact dielectric Fresnel) where alpha < MIN_ALPHA, blended by a mask texture of the texels below.
+    - metal: principled(metallic = 1, base_color, roughness) where alpha >= MIN_ALPHA, and below it a smooth
+      `conductor` whose eta, k textures are fitted per texel and channel to Schlick's Fresnel of F0 = base
+      (fitted_conductor_table(): within 0.02 of it for cos >= 0.2), blended by the same mask.
+    - metallic between 0 and 1: blendbsdf(weight metallic texture, dielectric, metal) (photongi mixes the two
+      BRDFs linearly by metallic).
+    - normal map: normalmap(twosided(...)), the texture ((2 texel - 1) (scale, scale, 1) + 1) / 2 raw, its green
+      (and red) channel flipped with --normalmap-flip-green (--normalmap-flip-red): Mitsuba's normalmap reads the
+      texel in its shading frame (s = dp/du made orthogonal to the normal, t = n x s, n), which is glTF's
+      (tangent toward increasing u, bitangent toward decreasing v) for uvs laid as glTF's are (v down the image,
+      the uv frame left-handed about the front normal): checked with tilted texels in the README of
+      tests/data/reference/NormalTangentTest. Mitsuba's s is per triangle (its dp/du), photongi's tangent
+      MikkTSpace's per vertex, interpolated.
+    Textures are Mitsuba `bitmap`s of float texels (raw: no colour conversion by Mitsuba), bilinear (or nearest,
+    glTF magFilter NEAREST), no mipmaps, with the sampler's wrap mode. The texture's top row is uv v = 0 (glTF's
+    convention; Mitsuba's bitmap reads row floor(v H) from the top, checked in that README)."""
+    rgb = lambda c: {"type": "rgb", "value": [float(x) for x in c]}
+    desc = {}
+
+    def bitmap(arr, sampler):
+        arr = np.ascontiguousarray(arr, dtype=np.float32)
+        if arr.ndim == 2:
+            arr = arr[:, :, None]
+        return {"type": "bitmap", "raw": True, "bitmap": mi.Bitmap(arr),
+                "filter_type": "nearest" if sampler["nearest"] else "bilinear", "wrap_mode": sampler["wrap"]}
+
+    def const1(x):
+        return float(x)
+
+    base_const = np.array(info["base"], dtype=np.float64)
+    if "base_texture" in info:
+        texels, smp, d = textures.get(info["base_texture"]["index"])
+        base_arr = (srgb_to_linear(texels) * base_const).astype(np.float32)
+        base_smp = smp
+        desc["base_texture"] = d
+    else:
+        base_arr, base_smp = None, None
+    if "mr_texture" in info:
+        texels, mr_smp, d = textures.get(info["mr_texture"]["index"])
+        metal_arr = np.clip(texels[:, :, 2] * info["metallic"], 0.0, 1.0)
+        rough_arr = np.clip(texels[:, :, 1] * info["roughness"], 0.0, 1.0)
+        desc["mr_texture"] = d
+    else:
+        metal_arr = rough_arr = mr_smp = None
+
+    def base_tex():
+        return bitmap(base_arr, base_smp) if base_arr is not None else rgb(base_const)
+
+    def base_values():
+        return base_arr.reshape(-1, 3) if base_arr is not None else base_const[None, :]
+
+    metallic_values = metal_arr.ravel() if metal_arr is not None else np.array([info["metallic"]])
+    rough_values = rough_arr if rough_arr is not None else np.array([[info["roughness"]]])
+    alpha_values = rough_values ** 2
+    mirror_values = (alpha_values < MIN_ALPHA).astype(np.float32)
+    some_mirror, all_mirror = bool(mirror_values.max() > 0.0), bool(mirror_values.min() > 0.0)
+    mirror_tex = (bitmap(mirror_values, mr_smp) if rough_arr is not None else const1(mirror_values.ravel()[0]))
+
+    def blend(weight, a, b, some_b, all_b):
+        if not some_b:
+            return a
+        if all_b:
+            return b
+        return {"type": "blendbsdf", "weight": weight, "a": a, "b": b}
+
+    def raw(c):
+        return {"type": "bitmap", "raw": True, "filter_type": "nearest",
+                "bitmap": mi.Bitmap(np.array(c, dtype=np.float32).reshape(1, 1, 3))}
+
+    parts = []
+    dielectric = metal = None
+    if metallic_values.min() < 1.0:
+        f0 = ((info["ior"] - 1) / (info["ior"] + 1)) ** 2
+        alpha_tex = (bitmap(np.maximum(alpha_values, MIN_ALPHA), mr_smp) if rough_arr is not None
+                     else const1(max(alpha_values.ravel()[0], MIN_ALPHA)))
+        rough_spec = {"type": "roughconductor", "distribution": "ggx", "alpha": alpha_tex, "eta": info["ior"],
+                      "k": 0.0, "specular_reflectance": raw([1.0 / f0] * 3)}
+        smooth_spec = {"type": "conductor", "eta": info["ior"], "k": 0.0, "specular_reflectance": raw([1.0 / f0] * 3)}
+        dielectric = {"type": "blendbsdf", "weight": f0, "a": {"type": "diffuse", "reflectance": base_tex()},
+                      "b": blend(mirror_tex, rough_spec, smooth_spec, some_mirror, all_mirror)}
+        parts.append(f"dielectric: blendbsdf(F0={f0:g}, diffuse(base), ggx(alpha texture, exact Fresnel ior="
+                     f"{info['ior']:g})/F0" + (", smooth where alpha < 1e-3" if some_mirror else "") + ")")
+    if metallic_values.max() > 0.0:
+        rough_tex = bitmap(rough_arr, mr_smp) if rough_arr is not None else const1(rough_values.ravel()[0])
+        rough_metal = {"type": "principled", "base_color": base_tex(), "metallic": 1.0, "roughness": rough_tex}
+        smooth_metal = None
+        if some_mirror:
+            grid, tn, tk = fitted_conductor_table()
+            if base_arr is not None:
+                f0 = np.clip(base_arr, 0.0, 0.9999)
+                eta_tex = bitmap(np.interp(f0, grid, tn), base_smp)
+                k_tex = bitmap(np.interp(f0, grid, tk), base_smp)
+            else:
+                f0 = np.clip(base_const, 0.0, 0.9999)
+                eta_tex, k_tex = rgb(np.interp(f0, grid, tn)), rgb(np.interp(f0, grid, tk))
+            smooth_metal = {"type": "conductor", "eta": eta_tex, "k": k_tex}
+        metal = blend(mirror_tex, rough_metal, smooth_metal, some_mirror, all_mirror)
+        parts.append("metal: principled(metallic=1, base, roughness)"
+                     + (", smooth conductor (n, k fitted to Schlick of F0 = base) where alpha < 1e-3"
+                        if some_mirror else ""))
+    metallic_tex = bitmap(metal_arr, mr_smp) if metal_arr is not None else const1(info["metallic"])
+    if dielectric is None:
+        b = metal
+    elif metal is None:
+        b = dielectric
+    else:
+        b = {"type": "blendbsdf", "weight": metallic_tex, "a": dielectric, "b": metal}
+        parts.insert(0, "blendbsdf(weight metallic)")
+    b = {"type": "twosided", "b": b}
+    text = "twosided(" + "; ".join(parts) + ")"
+    if "normal_texture" in info:
+        texels, smp, d = textures.get(info["normal_texture"]["index"])
+        scale = info["normal_texture"]["scale"]
+        m = (2.0 * texels.astype(np.float64) - 1.0) * np.array([scale, scale, 1.0])
+        if args.normalmap_flip_red:
+            m[:, :, 0] *= -1.0
+        if args.normalmap_flip_green:
+            m[:, :, 1] *= -1.0
+        plugin = "gltf_normalmap" if args.normalmap_plugin == "gltf" else "normalmap"
+        b = {"type": plugin, "normalmap": bitmap((m + 1.0) / 2.0, smp), "bsdf": b}
+        text = (f"{plugin}(scale={scale:g}" + (", red flipped" if args.normalmap_flip_red else "")
+                + (", green flipped" if args.normalmap_flip_green else "") + ", " + text + ")")
+        desc["normal_texture"] = {**d, "scale": scale, "flip_red": args.normalmap_flip_red,
+                                  "flip_green": args.normalmap_flip_green, "plugin": plugin,
+                                  "horizon": args.normalmap_horizon if plugin == "gltf_normalmap" else "shading"}
+    if some_mirror:
+        desc["mirror_texels"] = float(mirror_values.mean())
+    return b, text, desc
+
+
 def build(mi, args, tmp):
     g, buffers = load_gltf(args.scene)
     materials = [material_info(m) for m in g.get("materials", [])]
+    textures = Textures(g, buffers)
+    if args.no_normalmap:
+        for info in materials:
+            info.pop("normal_texture", None)
     for o in args.override:
         # MATERIAL_INDEX:key=value, e.g. 4:roughness=0.5 (for experiments)
         idx, kv = o.split(":", 1)
@@ -302,28 +657,43 @@ def build(mi, args, tmp):
             p = p @ m[:3, :3].T + m[:3, 3]
             idx = (accessor(g, buffers, prim["indices"]).reshape(-1, 3) if "indices" in prim
                    else np.arange(len(p)).reshape(-1, 3))
+            mat_index = prim.get("material")
+            info = materials[mat_index] if mat_index is not None else material_info({})
+            textured = [info[t] for t in ("base_texture", "mr_texture", "normal_texture") if t in info]
+            uv = None
+            if textured:
+                sets = {t["texCoord"] for t in textured}
+                if len(sets) != 1:
+                    sys.exit("textures on different TEXCOORD sets are not mapped")
+                name = f"TEXCOORD_{sets.pop()}"
+                if name not in prim["attributes"]:
+                    sys.exit(f"a textured material on a primitive without {name}")
+                uv = accessor(g, buffers, prim["attributes"][name]).astype(np.float64)
             if "NORMAL" in prim.get("attributes", {}):
                 nrm = accessor(g, buffers, prim["attributes"]["NORMAL"]).astype(np.float64)
                 nrm = nrm @ np.linalg.inv(m[:3, :3])
                 nrm /= np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-30)
             else:
                 # Flat: split vertices per triangle, normals from the winding.
-                p, idx = p[idx.reshape(-1)], np.arange(idx.size).reshape(-1, 3)
+                p, flat = p[idx.reshape(-1)], idx.reshape(-1)
+                idx = np.arange(idx.size).reshape(-1, 3)
+                uv = uv[flat] if uv is not None else None
                 t = p.reshape(-1, 3, 3)
                 fn = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
                 fn /= np.linalg.norm(fn, axis=1, keepdims=True)
                 nrm = np.repeat(fn, 3, axis=0)
             ply = os.path.join(tmp, f"shape{k}_{j}.ply")
-            write_ply(ply, p, nrm, idx)
-            mat_index = prim.get("material")
-            info = materials[mat_index] if mat_index is not None else material_info({})
-            b, desc = bsdf(mi, info, args.tint_glass)
+            write_ply(ply, p, nrm, idx, uv)
+            if textured:
+                b, desc, tex_desc = textured_bsdf(mi, info, textures, args)
+            else:
+                (b, desc), tex_desc = bsdf(mi, info, args.tint_glass), {}
             shape = {"type": "ply", "filename": ply, "bsdf": b}
             if max(info["emission"]) > 0.0:
                 shape["emitter"] = {"type": "area", "radiance": {"type": "rgb", "value": info["emission"]}}
             scene[f"shape{k}_{j}"] = shape
             name = g["materials"][mat_index].get("name", str(mat_index)) if mat_index is not None else "default"
-            mapping[name] = {**info, "mitsuba": desc}
+            mapping[name] = {**info, **tex_desc, "mitsuba": desc}
     if args.eye:
         eye, target, fov = args.eye, args.target, args.fov
         up = [0, 1, 0]
@@ -357,6 +727,13 @@ def build(mi, args, tmp):
                         "to_world": mi.ScalarTransform4f().rotate([0, 1, 0], float(args.env_rotate))}
     if args.sky:
         scene["sky"] = {"type": "constant", "radiance": {"type": "rgb", "value": [float(c) for c in args.sky]}}
+    for k, sun in enumerate(args.sun):
+        # As photongi's --sun: DX,DY,DZ:ILLUMINANCE[:R,G,B], the direction the light travels, lux read as W/m2.
+        parts = sun.split(":")
+        d = np.array([float(x) for x in parts[0].split(",")])
+        c = np.array([float(x) for x in parts[2].split(",")]) if len(parts) > 2 else np.ones(3)
+        scene[f"sun{k}"] = {"type": "directional", "direction": (d / np.linalg.norm(d)).tolist(),
+                            "irradiance": {"type": "rgb", "value": (c * float(parts[1])).tolist()}}
     return scene, mapping
 
 
@@ -373,10 +750,133 @@ def render(mi, scene_dict, integrator, spp, seed):
     return acc / passes
 
 
+def self_test(mi):
+    """The texture conventions, checked on quads (a 2 x 2 m square, local x right, y up, normal +z, glTF uv
+    u = (x + 1) / 2, v = (1 - y) / 2: uv (0, 0) at its top-left corner, v down, as glTF lays images) built as glTF
+    files and mapped by build() like any scene:
+    1. uv origin: a 2 x 2 base colour texture (red, green / blue, white, top row first, nearest) under a uniform sky,
+       seen along -z: each image quadrant must show its texel's colour (Mitsuba's bitmap puts uv (0, 0) at the
+       image's top-left, as glTF).
+    2. the normal map's frame: one texel tilted 30 degrees toward +T (the tangent, increasing u) or +B (the
+       bitangent, decreasing v: up the image), on a quad turned by a generic rotation (so that a frame taken in
+       world space instead of the shading frame would show), the BSDF replaced by a white Lambertian, a sun of
+       irradiance pi 45 degrees off the normal toward +T, +B, -T or -B, seen along the normal: the radiance is
+       max(0, n . L) with n = normalize(x T + y B + z N), for gltf_normalmap; Mitsuba's normalmap gives that times
+       its shadow-terminator factor, G1 of L against N with alpha^2 = tan^2(tilt) / 8 (0.9899 here). Two more cases
+       on mirrored uvs (u = 1 - u): there the bitangent must still point up the image for gltf_normalmap (as
+       MikkTSpace's sign makes it), while Mitsuba's normalmap (bitangent n x tangent) has it down.
+    Prints one line per case and exits non-zero if one is off by more than 1e-3 (about a minute)."""
+    from PIL import Image
+    import io
+
+    def png(texels):
+        b = io.BytesIO()
+        Image.fromarray(np.asarray(texels, dtype=np.uint8)).save(b, format="PNG")
+        return "data:image/png;base64," + base64.b64encode(b.getvalue()).decode()
+
+    def quad(path, rotation, base=None, normal=None, mirrored=False):
+        p = np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]], np.float32)
+        n = np.array([[0, 0, 1]] * 4, np.float32)
+        uv = np.stack([(p[:, 0] + 1) / 2, (1 - p[:, 1]) / 2], 1).astype(np.float32)
+        if mirrored:
+            uv[:, 0] = 1 - uv[:, 0]
+        blob = p.tobytes() + n.tobytes() + uv.tobytes() + np.array([0, 1, 2, 0, 2, 3], np.uint16).tobytes()
+        mat = {"pbrMetallicRoughness": {"metallicFactor": 0.0, "roughnessFactor": 1.0}}
+        images = []
+        if base is not None:
+            images.append({"uri": png(base)})
+            mat["pbrMetallicRoughness"]["baseColorTexture"] = {"index": len(images) - 1}
+        if normal is not None:
+            images.append({"uri": png(normal)})
+            mat["normalTexture"] = {"index": len(images) - 1}
+        g = {"asset": {"version": "2.0"}, "scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0, "rotation": rotation}],
+             "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "NORMAL": 1, "TEXCOORD_0": 2}, "indices": 3,
+                                         "material": 0}]}],
+             "materials": [mat],
+             "accessors": [{"bufferView": k, "componentType": c, "count": m, "type": t} for k, (c, m, t) in
+                           enumerate([(5126, 4, "VEC3"), (5126, 4, "VEC3"), (5126, 4, "VEC2"), (5123, 6, "SCALAR")])],
+             "bufferViews": [{"buffer": 0, "byteOffset": o, "byteLength": l}
+                             for o, l in ((0, 48), (48, 48), (96, 32), (128, 12))],
+             "buffers": [{"byteLength": len(blob),
+                          "uri": "data:application/octet-stream;base64," + base64.b64encode(blob).decode()}],
+             "images": images, "textures": [{"source": k, "sampler": 0} for k in range(len(images))],
+             "samplers": [{"magFilter": 9728, "minFilter": 9728}]}
+        with open(path, "w") as f:
+            json.dump(g, f)
+
+    def options(path, eye, **kw):
+        a = argparse.Namespace(scene=path, override=[], tint_glass=True, no_normalmap=False,
+                               normalmap_flip_green=False, normalmap_flip_red=False, normalmap_plugin="gltf",
+                               normalmap_horizon="geometric", eye=list(eye), target=[0.0, 0.0, 0.0], fov=10.0,
+                               width=8, height=8, spp=4, seed=0, env=None, sky=None, sun=[])
+        for k, v in kw.items():
+            setattr(a, k, v)
+        return a
+
+    failed = 0
+    with tempfile.TemporaryDirectory() as tmp:
+        path = os.path.join(tmp, "quad.gltf")
+        quad(path, [0, 0, 0, 1], base=[[[255, 0, 0], [0, 255, 0]], [[0, 0, 255], [255, 255, 255]]])
+        scene, _ = build(mi, options(path, [0, 0, 4], sky=[1.0, 1.0, 1.0]), tmp)
+        img = render(mi, scene, {"type": "path", "max_depth": 2}, 16, 0)[:, :, :3]
+        for name, (rows, cols), colour in (("top-left", (slice(0, 4), slice(0, 4)), [1, 0, 0]),
+                                           ("top-right", (slice(0, 4), slice(4, 8)), [0, 1, 0]),
+                                           ("bottom-left", (slice(4, 8), slice(0, 4)), [0, 0, 1]),
+                                           ("bottom-right", (slice(4, 8), slice(4, 8)), [1, 1, 1])):
+            c = img[rows, cols].reshape(-1, 3).mean(0)
+            ok = int(np.argmax(c)) == int(np.argmax(colour)) and (min(colour) == 0) == (c.min() < 0.2 * c.max())
+            failed += not ok
+            print(f"uv origin: image {name}: ({', '.join(f'{x:.3f}' for x in c)}) (texel {colour}) "
+                  f"{'ok' if ok else 'WRONG'}")
+        q = np.array([0.3, -0.5, 0.2, 0.8]) / np.linalg.norm([0.3, -0.5, 0.2, 0.8])
+        r = node_matrix({"rotation": q.tolist()})[:3, :3]
+        t, b, n = r[:, 0], r[:, 1], r[:, 2]
+        tilt = np.radians(30.0)
+        cases = [(tname, d, False, ll) for tname, d in (("+T", [np.sin(tilt), 0, np.cos(tilt)]),
+                                                       ("+B", [0, np.sin(tilt), np.cos(tilt)]))
+                 for ll in ("+T", "+B", "-T", "-B")]
+        # Mirrored uvs (u = 1 - x...: the tangent, toward increasing u, is -x; the bitangent still +y, up).
+        cases += [("+B", [0, np.sin(tilt), np.cos(tilt)], True, ll) for ll in ("+B", "-B")]
+        for tname, d, mirrored, lname in cases:
+            texel = np.round((np.array(d) + 1) / 2 * 255)
+            m = 2 * texel / 255 - 1
+            m /= np.linalg.norm(m)
+            tt = -t if mirrored else t
+            nm = m[0] * tt + m[1] * b + m[2] * n
+            # Mitsuba's normalmap: bitangent n x tangent, down the image where the uvs are mirrored.
+            nm_mitsuba = m[0] * tt + m[1] * np.cross(n, tt) + m[2] * n
+            quad(path, q.tolist(), normal=[[texel.astype(np.uint8)]], mirrored=mirrored)
+            towards = {"+T": tt, "+B": b, "-T": -tt, "-B": -b}[lname]
+            light = (n + towards) / np.linalg.norm(n + towards)
+            expect = max(0.0, float(nm @ light))
+            expect_mitsuba = max(0.0, float(nm_mitsuba @ light))
+            got = {}
+            for plugin in ("gltf", "mitsuba"):
+                scene, _ = build(mi, options(path, 4 * n, normalmap_plugin=plugin), tmp)
+                shape = next(k for k in scene if k.startswith("shape"))
+                scene[shape]["bsdf"]["bsdf"] = {"type": "twosided", "b": {
+                    "type": "diffuse", "reflectance": {"type": "rgb", "value": [1.0, 1.0, 1.0]}}}
+                scene["sun"] = {"type": "directional", "direction": (-light).tolist(),
+                                "irradiance": {"type": "rgb", "value": [np.pi] * 3}}
+                got[plugin] = float(np.mean(render(mi, scene, {"type": "direct"}, 4, 0)[2:6, 2:6, :3]))
+            cos_n = float(n @ light)
+            a2 = min((m[0] ** 2 + m[1] ** 2) / m[2] ** 2 / 8.0, 1.0)  # tan^2 of the texel's own tilt / 8
+            g1 = 2.0 / (1.0 + np.sqrt(1.0 + a2 * (1.0 - cos_n ** 2) / cos_n ** 2))
+            ok = abs(got["gltf"] - expect) < 1e-3 and abs(got["mitsuba"] - expect_mitsuba * g1) < 1e-3
+            failed += not ok
+            print(f"normal map{' (mirrored uvs)' if mirrored else ''}: texel toward {tname} "
+                  f"{texel.astype(int).tolist()}, sun toward {lname}: max(0, n.L) {expect:.4f}, gltf_normalmap "
+                  f"{got['gltf']:.4f}, Mitsuba normalmap {got['mitsuba']:.4f} (its n.L {expect_mitsuba:.4f} x "
+                  f"G1 {g1:.5f} = {expect_mitsuba * g1:.4f}) {'ok' if ok else 'WRONG'}")
+    sys.exit(1 if failed else 0)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("scene")
-    ap.add_argument("-o", "--out", required=True)
+    ap.add_argument("scene", nargs="?")
+    ap.add_argument("-o", "--out")
+    ap.add_argument("--self-test", action="store_true",
+                    help="check the texture and normal-map conventions on test quads (see self_test()) and exit")
     ap.add_argument("--width", type=int, default=160)
     ap.add_argument("--height", type=int, default=120)
     ap.add_argument("--spp", type=int, default=512)
@@ -399,10 +899,32 @@ def main():
                          "clamp to 0, or keep as stored")
     ap.add_argument("--sky", type=lambda s: [float(x) for x in s.split(",")],
                     help="R,G,B: a constant emitter (uniform sky) of that radiance")
+    ap.add_argument("--sun", action="append", default=[],
+                    help="DX,DY,DZ:ILLUMINANCE[:R,G,B]: a directional light travelling along D (as photongi's --sun)")
     ap.add_argument("--exr-compression", choices=["piz", "zip"], default="piz",
                     help="piz: Mitsuba's writer; zip: written by this script (zlib)")
+    ap.add_argument("--normalmap-flip-green", action="store_true",
+                    help="negate the normal maps' green (bitangent) component (convention experiments)")
+    ap.add_argument("--normalmap-flip-red", action="store_true",
+                    help="negate the normal maps' red (tangent) component (convention experiments)")
+    ap.add_argument("--normalmap-plugin", choices=["gltf", "mitsuba"], default="gltf",
+                    help="gltf: this script's gltf_normalmap (glTF's normal mapping); mitsuba: Mitsuba's normalmap "
+                         "(the same frame, times its shadow-terminator factor)")
+    ap.add_argument("--normalmap-horizon", choices=["geometric", "shading"], default="geometric",
+                    help="gltf_normalmap's visibility test: geometric (photongi's path tracer's: BSDF samples go on "
+                         "below the surface, through it; light only from above the geometric surface) or shading "
+                         "(Mitsuba's normalmap's: wi, wo above both the unperturbed and the mapped normal)")
+    ap.add_argument("--no-normalmap", action="store_true",
+                    help="ignore normalTexture (for contrast)")
     ap.add_argument("--json")
     args = ap.parse_args()
+    if args.self_test:
+        import mitsuba as mi
+        mi.set_variant(args.variant)
+        register_gltf_normalmap(mi)
+        self_test(mi)
+    if args.scene is None or args.out is None:
+        ap.error("SCENE and -o are required (except with --self-test)")
     if args.sky is not None and len(args.sky) != 3:
         sys.exit("--sky takes R,G,B")
     if args.sky is not None and args.env:
@@ -410,6 +932,7 @@ def main():
 
     import mitsuba as mi
     mi.set_variant(args.variant)
+    register_gltf_normalmap(mi, args.normalmap_horizon)
     with tempfile.TemporaryDirectory() as tmp:
         scene, mapping = build(mi, args, tmp)
         t = time.time()
@@ -427,7 +950,7 @@ def main():
     report = {"scene": args.scene, "out": args.out, "width": args.width, "height": args.height, "spp": args.spp,
               "max_depth": args.max_depth, "integrator": args.integrator, "seed": args.seed,
               "variant": args.variant, "mitsuba": mi.__version__, "mean_luminance": lum,
-              "time_render_s": round(elapsed, 3), "materials": mapping}
+              "time_render_s": round(elapsed, 3), "materials": mapping, "argv": sys.argv[1:]}
     if args.env:
         with open(args.env, "rb") as f:
             digest = hashlib.sha256(f.read()).hexdigest()
@@ -439,6 +962,10 @@ def main():
                                     "column j centred at u = (j + 0.5)/W, row i at v = i/(H - 1)"}
     if args.sky:
         report["sky"] = {"radiance": args.sky, "mitsuba": "constant(radiance)"}
+    if args.sun:
+        report["sun"] = {"lights": args.sun, "mitsuba": "directional(direction=D normalised, irradiance=ILLUMINANCE x RGB)"}
+    if args.eye:
+        report["camera"] = {"eye": args.eye, "target": args.target, "up": [0, 1, 0], "fov_y_deg": args.fov}
     if args.env or args.sky:
         report["exr_compression"] = args.exr_compression
     print(json.dumps({k: report[k] for k in ("out", "integrator", "max_depth", "spp", "mean_luminance",
