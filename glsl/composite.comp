@@ -52,6 +52,7 @@ layout(push_constant) uniform Push {
     uint lgv_mode;  // LGV_* (lgv_modes.glsl) when FROM_LGV
     uint sample_index;  // this sub-pixel sample, of
     uint samples;       // the frame's (box filter: each weighs 1 / samples where a pixel takes them all)
+    uint refine_all;    // 1: every pixel takes every sample (the scene has BLEND materials: stochastic coverage)
 } pc;
 
 // A pixel takes the later sub-pixel samples where its first sample and its 4 neighbours' are not one smooth
@@ -134,7 +135,7 @@ void main() {
     if (pc.sample_index > 0u) {
         sum = pixels[i];
     } else if (pc.samples > 1u) {
-        bool refine = needs_samples(pixel, size, pd, nr.xyz, material);
+        bool refine = pc.refine_all != 0u || needs_samples(pixel, size, pd, nr.xyz, material);
         refined[i] = refine ? floatBitsToUint(1.0) : 0u;
         if (refine) {
             uint k = atomicAdd(refined_dispatch.w, 1u);

@@ -6,6 +6,9 @@
 // environment as background.
 #define BVH_NODES_BINDING 9
 #define BVH_TRIANGLES_BINDING 10
+#define BVH_ALPHA_BINDING 31
+#define TEXTURES_SRGB_BINDING 14
+#define TEXTURES_LINEAR_BINDING 15
 #include "scene.glsl"
 #include "brdf.glsl"
 #include "lights.glsl"

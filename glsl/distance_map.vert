@@ -7,8 +7,17 @@
 
 layout(location = 0) in vec3 position;
 layout(location = 1) in vec3 normal;
+// For MASK and BLEND materials' alpha: both uv sets, the material, COLOR_0.
+layout(location = 2) in vec2 uv;
+layout(location = 3) in uint material;
+layout(location = 4) in vec4 color;
+layout(location = 5) in vec2 uv1;
 layout(location = 0) out vec3 from_centre;
 layout(location = 1) out vec3 surface_normal;
+layout(location = 2) out vec2 tex_uv;
+layout(location = 3) flat out uint surface_material;
+layout(location = 4) out float vertex_alpha;
+layout(location = 5) out vec2 tex_uv1;
 
 layout(push_constant) uniform Push {
     vec4 centre_near;   // xyz: cube centre or ortho map centre; w: near plane (cube)
@@ -22,6 +31,10 @@ void main() {
     vec3 d = position - pc.centre_near.xyz;
     from_centre = d;
     surface_normal = normal;
+    tex_uv = uv;
+    surface_material = material;
+    vertex_alpha = color.a;
+    tex_uv1 = uv1;
     if (pc.ortho == 0u) {
         vec3 f = cube_face_coords(pc.face, d);
         float n = pc.centre_near.w, fa = pc.far_plane;

@@ -4,14 +4,14 @@
 #include "scene.glsl"
 #include "brdf.glsl"
 
-// Depth-test before shading: later sub-pixel samples skip the pixels whose depth says they are not refined.
-layout(early_fragment_tests) in;
-
+// The pipeline of MASK and BLEND materials: discards where the surface is not there (without this, the
+// driver tests depth before shading, so later sub-pixel samples skip the pixels that are not refined).
+layout(constant_id = 0) const bool ALPHA_TESTED = false;
 
 layout(location = 0) in vec3 world_position;
 layout(location = 1) in vec3 world_normal;
 layout(location = 2) in vec2 tex_uv;
-layout(location = 3) in vec3 vertex_color;
+layout(location = 3) in vec4 vertex_color;
 layout(location = 4) in vec4 vertex_tangent;
 layout(location = 5) in vec2 tex_uv1;
 
@@ -36,7 +36,19 @@ layout(push_constant) uniform Push {
     // Variance per axis (in pixels^2) of the pixel filter's share this sample stands for: widens GGX lobes by the
     // normal's variation over it (0: no specular antialiasing).
     float normal_variance;
+    // BLEND coverage: this sub-pixel sample of the frame's. Sample k keeps a fragment where alpha exceeds
+    // (k + r) / samples, r fixed per pixel: a pixel's samples cover the fraction alpha within 1 / samples.
+    uint sample_index;
+    uint samples;
 } pc;
+
+// A number in [0, 1) per pixel, the same for every frame.
+float pixel_number(uvec2 p) {
+    uint h = (p.x * 0x8da6b343u) ^ (p.y * 0xd8163841u);
+    h = (h ^ (h >> 16u)) * 0x45d9f3bu;
+    h ^= h >> 16u;
+    return float(h >> 8u) / 16777216.0;
+}
 
 // Geometric specular antialiasing (Tokuyoshi and Kaplanyan 2019, "Improved geometric specular antialiasing"):
 // GGX alpha^2 plus twice the variance of the normal over the filter footprint (its screen derivatives times the
@@ -57,14 +69,21 @@ vec2 slot_coords(Material m, uint slot) { return transform_uv(m, slot, slot_uv(m
 
 void main() {
     Material m = materials[pc.material];
-    vec4 base = m.base_color * texture(base_color_texture, slot_coords(m, 0u)) * vec4(vertex_color, 1.0);
-    vec4 mr = texture(metallic_roughness_texture, slot_coords(m, 1u));
-    vec3 emission = m.emission_transmission.rgb * texture(emissive_texture, slot_coords(m, 2u)).rgb;
+    // Textures are mipmapped and sampled by this fragment's footprint; each of n sub-pixel samples stands for
+    // 1 / n of the pixel, so its footprint is 1 / sqrt(n) as wide (the n together filter the pixel's area).
+    float lod_bias = -0.5 * log2(float(max(pc.samples, 1u)));
+    vec4 base = m.base_color * texture(base_color_texture, slot_coords(m, 0u), lod_bias) * vertex_color;
+    if (ALPHA_TESTED) {
+        float u = (float(pc.sample_index) + pixel_number(uvec2(gl_FragCoord.xy))) / float(max(pc.samples, 1u));
+        if (!alpha_covers(m, base.a, u)) discard;
+    }
+    vec4 mr = texture(metallic_roughness_texture, slot_coords(m, 1u), lod_bias);
+    vec3 emission = m.emission_transmission.rgb * texture(emissive_texture, slot_coords(m, 2u), lod_bias).rgb;
 
     vec3 to_eye = pc.eye.xyz - world_position;
     vec3 n = normalize(world_normal);
     if (m.normal_texture.x >= 0) {
-        vec3 texel = texture(normal_texture, slot_coords(m, 3u)).rgb;
+        vec3 texel = texture(normal_texture, slot_coords(m, 3u), lod_bias).rgb;
         n = normal_mapped(n, vertex_tangent, texel, intBitsToFloat(m.normal_texture.z));
     }
     // Surfaces reflect on both sides (as the reference assumes): shade with the normal facing the viewer.

@@ -3,14 +3,14 @@
 layout(location = 0) in vec3 position;
 layout(location = 1) in vec3 normal;
 layout(location = 2) in vec2 uv;
-layout(location = 3) in vec3 color;
+layout(location = 3) in vec4 color;
 layout(location = 4) in vec4 tangent;
 layout(location = 5) in vec2 uv1;
 
 layout(location = 0) out vec3 world_position;
 layout(location = 1) out vec3 world_normal;
 layout(location = 2) out vec2 tex_uv;
-layout(location = 3) out vec3 vertex_color;
+layout(location = 3) out vec4 vertex_color;
 layout(location = 4) out vec4 vertex_tangent;
 layout(location = 5) out vec2 tex_uv1;
 

@@ -12,6 +12,7 @@
 
 #define BVH_NODES_BINDING 5
 #define BVH_TRIANGLES_BINDING 6
+#define BVH_ALPHA_BINDING 31
 #define TEXTURES_SRGB_BINDING 9
 #define TEXTURES_LINEAR_BINDING 10
 #include "scene.glsl"

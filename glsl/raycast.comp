@@ -3,6 +3,8 @@
 // A batch of rays against the scene BVH: the closest hit of each, or (any_hit) whether anything is hit.
 #define BVH_NODES_BINDING 0
 #define BVH_TRIANGLES_BINDING 1
+// Geometry alone: probe placement and the tracers' accuracy need where surfaces are, whatever their alpha.
+#define BVH_OPAQUE
 #include "bvh.glsl"
 
 layout(local_size_x = 64) in;

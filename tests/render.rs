@@ -420,7 +420,7 @@ fn vertex_colours_multiply_the_base_colour_in_every_pass() {
                 .translation([0.0, 1.5, 0.0]),
         );
     let scene = scene::load(&builder.write(dir.path(), "vertex-colours")).unwrap();
-    assert!(scene.vertices.iter().any(|v| v.color == orange));
+    assert!(scene.vertices.iter().any(|v| v.color[..3] == orange));
     let over = CameraOverride {
         eye: Some(Vec3::new(1.8, 1.2, 0.0)),
         target: Some(Vec3::new(-0.5, 0.5, 0.0)),
@@ -612,4 +612,139 @@ fn a_texture_on_texcoord_1_is_read_through_it() {
             "{what}: +x half"
         );
     }
+}
+
+/// Each texture is its own layer of the ray passes' texture arrays: two floors side by side, one with a red and one
+/// with a green 1 x 1 base-colour texture, have those albedos in the path tracer as in the G-buffer.
+#[test]
+fn every_texture_of_a_scene_reaches_the_ray_passes() {
+    let dir = tempfile::tempdir().unwrap();
+    let textured = |t| {
+        Material::diffuse([1.0; 3])
+            .specular(0.0)
+            .base_color_texture(TextureRef::new(t))
+    };
+    let builder = GltfBuilder::new()
+        .texture(Texture::rgba(1, 1, &[255, 0, 0, 255]))
+        .texture(Texture::rgba(1, 1, &[0, 255, 0, 255]))
+        .material(textured(0))
+        .material(textured(1))
+        .mesh(plane(1.0), Some(0))
+        .mesh(plane(1.0), Some(1))
+        .node(Node::new().mesh(0).translation([-0.5, 0.0, 0.0]))
+        .node(Node::new().mesh(1).translation([0.5, 0.0, 0.0]))
+        .node(
+            Node::new()
+                .light(Light::point(1.0))
+                .translation([0.0, 1.0, 0.0]),
+        );
+    let scene = scene::load(&builder.write(dir.path(), "two-textures")).unwrap();
+    let over = CameraOverride {
+        eye: Some(Vec3::new(0.0, 2.0, 0.01)),
+        target: Some(Vec3::ZERO),
+        fov_deg: Some(40.0),
+        select: None,
+    };
+    let camera = choose_camera(&scene.cameras, &over, &scene.bounds).unwrap();
+    let (w, h) = (16, 16);
+    let settings = FrameSettings {
+        width: w,
+        height: h,
+        gi: None,
+        ..FrameSettings::default()
+    };
+    let frame = gpu::render_with(&scene, &camera, &settings);
+    let traced = gpu::path_trace(
+        &scene,
+        &camera,
+        (w, h),
+        PathTraceSettings {
+            spp: 4,
+            max_depth: 2,
+            seed: 1,
+        },
+    );
+    for (x, rgb) in [(-0.5, [1.0, 0.0, 0.0]), (0.5, [0.0, 1.0, 0.0])] {
+        let (px, py, _) = gpu::project(&camera, w, h, Vec3::new(x, 0.0, 0.0)).expect("on screen");
+        for (what, image) in [("render", &frame.image), ("path tracer", &traced)] {
+            assert_eq!(
+                at(image, "albedo", px, py),
+                rgb.to_vec(),
+                "{what}: floor at x = {x}"
+            );
+        }
+    }
+}
+
+/// Textures are mipmapped for the camera: a floor with a checkerboard of 1-texel black and white squares (256 x 256
+/// over 2 m), seen from far enough that a pixel covers about 8 x 8 texels. Every pixel's albedo in the G-buffer
+/// is near the checkerboard's average (linear 0.5, for the path tracer too: its albedo averages the pixel's area);
+/// sampled at full resolution they would be black or white.
+#[test]
+fn a_minified_texture_is_filtered_by_its_mip_levels() {
+    let dir = tempfile::tempdir().unwrap();
+    let n = 256;
+    let rgba: Vec<u8> = (0..n * n)
+        .flat_map(|i| {
+            let c = if (i % n + i / n) % 2 == 0 { 255 } else { 0 };
+            [c, c, c, 255]
+        })
+        .collect();
+    let builder = GltfBuilder::new()
+        .texture(Texture::rgba(n, n, &rgba))
+        .material(
+            Material::diffuse([1.0; 3])
+                .specular(0.0)
+                .base_color_texture(TextureRef::new(0)),
+        )
+        .mesh(plane(2.0), Some(0))
+        .node(Node::new().mesh(0))
+        .node(
+            Node::new()
+                .light(Light::point(1.0))
+                .translation([0.0, 1.0, 0.0]),
+        );
+    let scene = scene::load(&builder.write(dir.path(), "checkerboard")).unwrap();
+    let over = CameraOverride {
+        eye: Some(Vec3::new(0.0, 2.0, 0.01)),
+        target: Some(Vec3::ZERO),
+        fov_deg: Some(60.0),
+        select: None,
+    };
+    let camera = choose_camera(&scene.cameras, &over, &scene.bounds).unwrap();
+    let (w, h) = (24, 24);
+    let settings = FrameSettings {
+        width: w,
+        height: h,
+        gi: None,
+        ..FrameSettings::default()
+    };
+    let frame = gpu::render_with(&scene, &camera, &settings);
+    let traced = gpu::path_trace(
+        &scene,
+        &camera,
+        (w, h),
+        PathTraceSettings {
+            spp: 64,
+            max_depth: 1,
+            seed: 1,
+        },
+    );
+    let mut worst = (0.0f32, 0.0f32);
+    for y in 6..18 {
+        for x in 6..18 {
+            let ours = at(&frame.image, "albedo", x, y)[0];
+            let theirs = at(&traced, "albedo", x, y)[0];
+            worst = (
+                worst.0.max((ours - 0.5).abs()),
+                worst.1.max((theirs - 0.5).abs()),
+            );
+        }
+    }
+    eprintln!(
+        "largest distance from 0.5 of a pixel's albedo: render {}, path tracer {}",
+        worst.0, worst.1
+    );
+    assert!(worst.0 < 0.1, "render: {}", worst.0);
+    assert!(worst.1 < 0.1, "path tracer: {}", worst.1);
 }

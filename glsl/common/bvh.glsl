@@ -6,11 +6,18 @@
 //
 // dir need not be unit length (t is in units of dir). hit.triangle indexes the triangle list the BVH was built
 // from (SceneGpu.indices[3 t .. 3 t + 3]); the hit point is v0 + u (v1 - v0) + v (v2 - v0).
+//
+// Alpha (glTF MASK and BLEND): define BVH_ALPHA_BINDING (the alpha triangles of src/scene/alpha.rs) and the
+// texture bindings of textures.glsl, and rays pass straight through where such a surface is not there; or define
+// BVH_OPAQUE for a pass that traces the geometry alone.
 #ifndef BVH_GLSL
 #define BVH_GLSL
 
 #if !defined(BVH_NODES_BINDING) || !defined(BVH_TRIANGLES_BINDING)
 #error "define BVH_NODES_BINDING and BVH_TRIANGLES_BINDING before including bvh.glsl"
+#endif
+#if !defined(BVH_ALPHA_BINDING) && !defined(BVH_OPAQUE)
+#error "define BVH_ALPHA_BINDING (or BVH_OPAQUE) before including bvh.glsl"
 #endif
 
 // Inner node: count 0, children left_or_first and left_or_first + 1. Leaf: triangles left_or_first ..
@@ -23,7 +30,8 @@ struct BvhNode {
 };
 
 layout(std430, binding = BVH_NODES_BINDING) readonly buffer BvhNodes { BvhNode bvh_nodes[]; };
-// Three per triangle: (v0, triangle index as uint bits), (v1 - v0, 0), (v2 - v0, 0).
+// Three per triangle: (v0, triangle index as uint bits), (v1 - v0, its alpha triangle + 1 as uint bits, 0 where
+// it is opaque), (v2 - v0, 0).
 layout(std430, binding = BVH_TRIANGLES_BINDING) readonly buffer BvhTriangles { vec4 bvh_triangles[]; };
 
 struct RayHit {
@@ -77,6 +85,48 @@ bool bvh_hit_triangle(uint i, vec3 origin, vec3 dir, float t_max, out RayHit hit
     return hit.u >= 0.0 && hit.v >= 0.0 && hit.u + hit.v <= 1.0 && hit.t > 0.0 && hit.t < t_max;
 }
 
+#ifdef BVH_ALPHA_BINDING
+#include "textures.glsl"
+
+// What the alpha test needs of a MASK or BLEND triangle: its base-colour texture coordinates (the set the
+// material names, KHR_texture_transform applied: affine, so per vertex), alpha factor x COLOR_0 alpha per vertex.
+struct AlphaTriangle {
+    vec4 uv01;          // texture coordinates of vertices 0 and 1
+    vec4 uv2_texture;   // of vertex 2; z: texture layer (int bits, -1: none), w: sampler bits (textures.w's)
+    vec4 alpha_cutoff;  // xyz: alpha at the vertices; w: MASK's cutoff, or -1 for BLEND
+};
+layout(std430, binding = BVH_ALPHA_BINDING) readonly buffer AlphaTriangles { AlphaTriangle alpha_triangles[]; };
+
+// A uniform number in [0, 1) from the ray and the triangle: a BLEND surface is there for a fraction alpha of the
+// rays that reach a point, the same answer for a shadow ray and a closest-hit ray along one line.
+float bvh_coverage_sample(vec3 origin, vec3 dir, uint triangle) {
+    uvec3 o = floatBitsToUint(origin), d = floatBitsToUint(dir);
+    uint h = triangle * 0x9e3779b9u;
+    for (int k = 0; k < 3; ++k) {
+        h = (h ^ o[k]) * 0x85ebca6bu;
+        h ^= h >> 13u;
+        h = (h ^ d[k]) * 0xc2b2ae35u;
+        h ^= h >> 16u;
+    }
+    return float(h >> 8u) / 16777216.0;
+}
+
+// Whether alpha triangle `a`'s surface is there at barycentrics (h.u, h.v).
+bool bvh_alpha_covers(uint a, RayHit h, vec3 origin, vec3 dir) {
+    AlphaTriangle t = alpha_triangles[a];
+    float w = 1.0 - h.u - h.v;
+    float alpha = dot(vec3(w, h.u, h.v), t.alpha_cutoff.xyz);
+    int layer = floatBitsToInt(t.uv2_texture.z);
+    if (layer >= 0) {
+        vec2 uv = w * t.uv01.xy + h.u * t.uv01.zw + h.v * t.uv2_texture.xy;
+        uint bits = floatBitsToUint(t.uv2_texture.w);
+        alpha *= filtered_texel(textures_srgb, layer, uv, bits & 3u, (bits >> 2u) & 3u, (bits & 16u) != 0u).a;
+    }
+    float cutoff = t.alpha_cutoff.w;
+    return cutoff >= 0.0 ? alpha >= cutoff : bvh_coverage_sample(origin, dir, h.triangle) < alpha;
+}
+#endif
+
 // Depth-first, near child first. any_hit stops at the first hit found.
 bool bvh_trace(vec3 origin, vec3 dir, float t_max, bool any_hit, out RayHit hit) {
     hit = RayHit(0.0, 0.0, 0.0, BVH_MISS);
@@ -91,6 +141,10 @@ bool bvh_trace(vec3 origin, vec3 dir, float t_max, bool any_hit, out RayHit hit)
             for (uint i = node.left_or_first; i < node.left_or_first + node.count; ++i) {
                 RayHit h;
                 if (bvh_hit_triangle(i, origin, dir, t_best, h)) {
+#ifdef BVH_ALPHA_BINDING
+                    uint a = floatBitsToUint(bvh_triangles[3u * i + 1u].w);
+                    if (a != 0u && !bvh_alpha_covers(a - 1u, h, origin, dir)) continue;
+#endif
                     hit = h;
                     t_best = h.t;
                     if (any_hit) return true;

@@ -13,7 +13,20 @@ struct Material {
     ivec4 normal_texture;         // the normal map (slot 3): layer (-1 = none), sampler bits as above, scale (bits);
                                   // w: the slots (bit k for slot k) that read TEXCOORD_1
     vec4 uv_transform[8];         // per texture slot: (m00, m10, m01, m11), (m02, m12, -, -)
+    vec4 alpha;                   // x: ALPHA_* mode, y: MASK's cutoff
 };
+
+// glTF alphaMode (src/scene/mod.rs AlphaMode): the base colour's alpha is ignored, cuts the surface at the cutoff,
+// or is the probability that the surface is there (light passes straight through where it is not).
+const uint ALPHA_OPAQUE = 0u;
+const uint ALPHA_MASK = 1u;
+const uint ALPHA_BLEND = 2u;
+
+// Whether m's surface, of coverage `alpha` there, is there for a sample whose uniform number is u.
+bool alpha_covers(Material m, float alpha, float u) {
+    uint mode = uint(m.alpha.x + 0.5);
+    return mode == ALPHA_OPAQUE || (mode == ALPHA_MASK ? alpha >= m.alpha.y : u < alpha);
+}
 
 const uint LIGHT_POINT = 0u;
 const uint LIGHT_SPOT = 1u;

@@ -6,7 +6,7 @@
 #include "scene.glsl"
 #include "brdf.glsl"
 
-struct Vertex { float px, py, pz, nx, ny, nz, u, v; uint material; float r, g, b; float tx, ty, tz, tw; float u1, v1; };
+struct Vertex { float px, py, pz, nx, ny, nz, u, v; uint material; float r, g, b, a; float tx, ty, tz, tw; float u1, v1; };
 // An emissive triangle and the cumulative share of emitted power (area x luminance) up to and including it.
 struct Emitter { uint triangle; float cdf; };
 

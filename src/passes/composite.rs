@@ -33,6 +33,8 @@ struct Push {
     lgv_mode: u32,
     sample_index: u32,
     samples: u32,
+    /// 1: every pixel takes every sample (BLEND coverage differs from sample to sample).
+    refine_all: u32,
 }
 
 /// What the composite shades with besides the G-buffer and direct light: the camera position, and where
@@ -233,6 +235,7 @@ impl Composite {
             lgv_mode: lgv.map_or(0, |l| l.mode as u32),
             sample_index: sample.index,
             samples: sample.count,
+            refine_all: u32::from(scene.has_blend),
         };
         let size = (self.width, self.height);
         sample.dispatch(&self.pipeline, cmd, &writes, &push, size);

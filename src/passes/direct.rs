@@ -8,7 +8,7 @@
 use super::gbuffer::GBuffer;
 use super::impostors::Impostors;
 use super::{previous_reader, SubPixelSample};
-use crate::scene::gpu::{SceneGpu, ENVIRONMENT_BINDING};
+use crate::scene::gpu::{SceneGpu, ALPHA_TRIANGLES_BINDING, ENVIRONMENT_BINDING};
 use crate::scene::Camera;
 use crate::vk::{
     image_barrier, vk, Access, Binding, ComputePipeline, Context, DescriptorWrites, GpuTimer,
@@ -60,7 +60,10 @@ impl Direct {
                 Binding::storage_buffer(11),
                 Binding::storage_buffer(12),
                 Binding::storage_buffer(13),
+                Binding::sampled(14, 1),
+                Binding::sampled(15, 1),
                 Binding::storage_buffer(ENVIRONMENT_BINDING),
+                Binding::storage_buffer(ALPHA_TRIANGLES_BINDING),
             ])
             .collect();
         let usage = vk::ImageUsageFlags::STORAGE;
@@ -128,7 +131,22 @@ impl Direct {
             .storage_buffer(11, &scene.emitter_lights)
             .storage_buffer(12, sample.refined_list)
             .storage_buffer(13, &scene.emitter_triangles)
-            .storage_buffer(ENVIRONMENT_BINDING, &scene.environment);
+            .sampled(
+                14,
+                &[(
+                    scene.texture_arrays.srgb_view,
+                    scene.texture_arrays.sampler.raw,
+                )],
+            )
+            .sampled(
+                15,
+                &[(
+                    scene.texture_arrays.linear_view,
+                    scene.texture_arrays.sampler.raw,
+                )],
+            )
+            .storage_buffer(ENVIRONMENT_BINDING, &scene.environment)
+            .storage_buffer(ALPHA_TRIANGLES_BINDING, &scene.alpha_triangles);
         let (width, height) = (self.radiance.desc.width, self.radiance.desc.height);
         let tan = (0.5 * camera.yfov).tan();
         let right = camera.forward.cross(camera.up) * tan * width as f32 / height as f32;

@@ -20,7 +20,8 @@ struct Push {
     forward: [f32; 4],
     material: u32,
     normal_variance: f32,
-    _pad: [u32; 2],
+    sample_index: u32,
+    samples: u32,
 }
 
 /// Variance per axis of the box filter over a pixel, in pixels^2: the footprint geometric specular antialiasing
@@ -31,6 +32,9 @@ const PIXEL_FILTER_VARIANCE: f32 = 1.0 / 12.0;
 pub struct GBuffer {
     ctx: Arc<Context>,
     pipeline: GraphicsPipeline,
+    /// The same for MASK and BLEND materials: it discards where their surface is not there, so the driver can no
+    /// longer test depth before shading; the opaque pipeline keeps that.
+    alpha_pipeline: GraphicsPipeline,
     /// The filter variance each sample's lobes are widened over (0: no specular antialiasing).
     normal_variance: f32,
     pub position_depth: Image,
@@ -86,38 +90,41 @@ impl GBuffer {
             placeholder,
             Sampler::nearest_clamped(ctx, "placeholder sampler")?,
         );
-        let pipeline = GraphicsPipeline::new(
-            ctx,
-            &GraphicsPipelineDesc {
-                name: "gbuffer",
-                vertex_shader: "gbuffer.vert",
-                fragment_shader: "gbuffer.frag",
-                vertex_stride: std::mem::size_of::<crate::scene::Vertex>() as u32,
-                attributes: &[
-                    (0, vk::Format::R32G32B32_SFLOAT, 0),
-                    (1, vk::Format::R32G32B32_SFLOAT, 12),
-                    (2, vk::Format::R32G32_SFLOAT, 24),
-                    (3, vk::Format::R32G32B32_SFLOAT, 36),
-                    (4, vk::Format::R32G32B32A32_SFLOAT, 48),
-                    (5, vk::Format::R32G32_SFLOAT, 64),
-                ],
-                color_formats: &[rgba; 4],
-                depth_format: Some(vk::Format::D32_SFLOAT),
-                bindings: &[
-                    Binding::storage_buffer(0),
-                    Binding::sampled(1, 1),
-                    Binding::sampled(2, 1),
-                    Binding::sampled(3, 1),
-                    Binding::sampled(4, 1),
-                ],
-                push_bytes: std::mem::size_of::<Push>() as u32,
-                spec: &[],
-                additive: false,
-            },
-        )?;
+        let pipeline = |name, alpha_tested: bool| {
+            GraphicsPipeline::new(
+                ctx,
+                &GraphicsPipelineDesc {
+                    name,
+                    vertex_shader: "gbuffer.vert",
+                    fragment_shader: "gbuffer.frag",
+                    vertex_stride: std::mem::size_of::<crate::scene::Vertex>() as u32,
+                    attributes: &[
+                        (0, vk::Format::R32G32B32_SFLOAT, 0),
+                        (1, vk::Format::R32G32B32_SFLOAT, 12),
+                        (2, vk::Format::R32G32_SFLOAT, 24),
+                        (3, vk::Format::R32G32B32A32_SFLOAT, 36),
+                        (4, vk::Format::R32G32B32A32_SFLOAT, 52),
+                        (5, vk::Format::R32G32_SFLOAT, 68),
+                    ],
+                    color_formats: &[rgba; 4],
+                    depth_format: Some(vk::Format::D32_SFLOAT),
+                    bindings: &[
+                        Binding::storage_buffer(0),
+                        Binding::sampled(1, 1),
+                        Binding::sampled(2, 1),
+                        Binding::sampled(3, 1),
+                        Binding::sampled(4, 1),
+                    ],
+                    push_bytes: std::mem::size_of::<Push>() as u32,
+                    spec: &[u32::from(alpha_tested)],
+                    additive: false,
+                },
+            )
+        };
         Ok(Self {
             ctx: ctx.clone(),
-            pipeline,
+            pipeline: pipeline("gbuffer", false)?,
+            alpha_pipeline: pipeline("gbuffer (alpha-tested)", true)?,
             normal_variance: match specular_aa {
                 true => PIXEL_FILTER_VARIANCE / samples.max(1) as f32,
                 false => 0.0,
@@ -212,7 +219,8 @@ impl GBuffer {
             forward: camera.forward.extend(0.0).into(),
             material: 0,
             normal_variance: self.normal_variance,
-            _pad: [0; 2],
+            sample_index: sample.index,
+            samples: sample.count,
         };
         unsafe {
             begin_rendering(
@@ -222,16 +230,11 @@ impl GBuffer {
                 &colors,
                 Some((self.depth.view, depth_clear)),
             );
-            self.pipeline.bind(
-                cmd,
-                &DescriptorWrites::new(),
-                bytemuck::bytes_of(&push),
-                extent,
-            );
             ctx.device
                 .cmd_bind_vertex_buffers(cmd, 0, &[scene.vertices.raw], &[0]);
             ctx.device
                 .cmd_bind_index_buffer(cmd, scene.indices.raw, 0, vk::IndexType::UINT32);
+            let mut bound = None;
             for draw in &scene.draws {
                 push.material = draw.material;
                 // No dynamic indexing of sampler arrays on every device (lavapipe): push this material's textures.
@@ -249,8 +252,16 @@ impl GBuffer {
                     };
                     writes = writes.sampled(slot as u32 + 1, &[bound]);
                 }
-                self.pipeline.push_descriptors(cmd, &writes);
-                self.pipeline.push_constants(cmd, bytemuck::bytes_of(&push));
+                let pipeline = match draw.alpha_tested {
+                    true => &self.alpha_pipeline,
+                    false => &self.pipeline,
+                };
+                if bound != Some(draw.alpha_tested) {
+                    pipeline.bind(cmd, &writes, bytemuck::bytes_of(&push), extent);
+                    bound = Some(draw.alpha_tested);
+                }
+                pipeline.push_descriptors(cmd, &writes);
+                pipeline.push_constants(cmd, bytemuck::bytes_of(&push));
                 ctx.device
                     .cmd_draw_indexed(cmd, draw.index_count, 1, draw.first_index, 0, 0);
             }

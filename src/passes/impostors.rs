@@ -169,12 +169,21 @@ impl Impostors {
                 attributes: &[
                     (0, vk::Format::R32G32B32_SFLOAT, 0),
                     (1, vk::Format::R32G32B32_SFLOAT, 12),
+                    (2, vk::Format::R32G32_SFLOAT, 24),
+                    (3, vk::Format::R32_UINT, 32),
+                    (4, vk::Format::R32G32B32A32_SFLOAT, 36),
+                    (5, vk::Format::R32G32_SFLOAT, 68),
                 ],
                 color_formats: &[vk::Format::R32_SFLOAT, rgba],
                 depth_format: Some(vk::Format::D32_SFLOAT),
-                bindings: &[],
+                bindings: &[
+                    Binding::storage_buffer(0),
+                    Binding::sampled(1, 1),
+                    Binding::sampled(2, 1),
+                ],
                 push_bytes: std::mem::size_of::<Push>() as u32,
-                spec: &[],
+                // Alpha-tested fragments only where the scene has such materials.
+                spec: &[u32::from(scene.draws.iter().any(|d| d.alpha_tested))],
                 additive: false,
             },
         )?;
@@ -454,9 +463,13 @@ impl Impostors {
                 ],
                 Some((depth.view, Some(1.0))),
             );
+            let t = &scene.texture_arrays;
             self.pipeline.bind(
                 cmd,
-                &DescriptorWrites::new(),
+                &DescriptorWrites::new()
+                    .storage_buffer(0, &scene.materials)
+                    .sampled(1, &[(t.srgb_view, t.sampler.raw)])
+                    .sampled(2, &[(t.linear_view, t.sampler.raw)]),
                 bytemuck::bytes_of(push),
                 extent,
             );

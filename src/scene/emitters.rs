@@ -197,7 +197,7 @@ mod tests {
             normal: [0.0, 0.0, 1.0],
             uv: [0.0; 2],
             material,
-            color: [1.0; 3],
+            color: [1.0; 4],
             tangent: [1.0, 0.0, 0.0, 1.0],
             uv1: [0.0; 2],
         }

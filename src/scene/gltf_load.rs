@@ -6,8 +6,8 @@
 
 use super::light_power::ScenePower;
 use super::{
-    Bounds, Camera, Light, LightKind, Material, SamplerDesc, Scene, Texture, TextureRef, Vertex,
-    MAX_COORDINATE,
+    AlphaMode, Bounds, Camera, Light, LightKind, Material, SamplerDesc, Scene, Texture, TextureRef,
+    Vertex, MAX_COORDINATE,
 };
 use anyhow::{anyhow, bail, Context, Result};
 use base64::Engine as _;
@@ -605,8 +605,8 @@ struct LocalPrimitive {
     uvs: Vec<Vec2>,
     /// TEXCOORD_1 (zero without it).
     uvs1: Vec<Vec2>,
-    /// COLOR_0 (white without one).
-    colors: Vec<Vec3>,
+    /// COLOR_0 (opaque white without one).
+    colors: Vec<Vec4>,
     /// Per vertex, where the material has a normal map: TANGENT, or MikkTSpace's.
     tangents: Option<Vec<Vec4>>,
     triangles: Vec<[u32; 3]>,
@@ -1039,10 +1039,10 @@ impl Loader<'_> {
         let uvs1: Option<Vec<Vec2>> = reader
             .read_tex_coords(1)
             .map(|t| t.into_f32().map(Vec2::from).collect());
-        // Linear RGB (its alpha is coverage, which photongi does not read).
-        let colors: Option<Vec<Vec3>> = reader
+        // Linear RGBA (alpha 1 where the file has RGB).
+        let colors: Option<Vec<Vec4>> = reader
             .read_colors(0)
-            .map(|c| c.into_rgb_f32().map(Vec3::from).collect());
+            .map(|c| c.into_rgba_f32().map(Vec4::from).collect());
         let tangents: Option<Vec<Vec4>> =
             reader.read_tangents().map(|t| t.map(Vec4::from).collect());
         let sequence: Vec<u32> = match reader.read_indices() {
@@ -1075,7 +1075,7 @@ impl Loader<'_> {
             ensure_finite("TEXCOORD_1", uvs, Vec2::is_finite)?;
         }
         if let Some(colors) = &colors {
-            ensure_finite("COLOR_0", colors, Vec3::is_finite)?;
+            ensure_finite("COLOR_0", colors, Vec4::is_finite)?;
         }
         if let Some(tangents) = &tangents {
             ensure_finite("TANGENT", tangents, Vec4::is_finite)?;
@@ -1088,8 +1088,8 @@ impl Loader<'_> {
         let uvs1 = uvs1.unwrap_or_else(|| vec![Vec2::ZERO; positions.len()]);
         // glTF's colours lie in [0, 1]; float data outside is clamped.
         let colors = colors.map_or_else(
-            || vec![Vec3::ONE; positions.len()],
-            |c| c.iter().map(|c| c.clamp(Vec3::ZERO, Vec3::ONE)).collect(),
+            || vec![Vec4::ONE; positions.len()],
+            |c| c.iter().map(|c| c.clamp(Vec4::ZERO, Vec4::ONE)).collect(),
         );
         let material = self.material_slot(primitive.material())?;
         // Tangents only matter under a normal map; without TANGENT they are MikkTSpace's, as glTF asks.
@@ -1167,7 +1167,17 @@ impl Loader<'_> {
                 .map_or(default.specular_color, |s| s.specular_color_factor()),
             volume: m.volume().is_some(),
             double_sided: m.double_sided(),
+            alpha_mode: match m.alpha_mode() {
+                gltf::material::AlphaMode::Opaque => AlphaMode::Opaque,
+                gltf::material::AlphaMode::Mask => AlphaMode::Mask {
+                    cutoff: m.alpha_cutoff().unwrap_or(0.5),
+                },
+                gltf::material::AlphaMode::Blend => AlphaMode::Blend,
+            },
         };
+        if let AlphaMode::Mask { cutoff } = material.alpha_mode {
+            ensure_in("alphaCutoff", cutoff, 0.0, f32::INFINITY)?;
+        }
         // The schema's ranges, where the shading needs them; emission and specular colour only >= 0.
         let checks: [(&str, &[f32], f32, f32); 8] = [
             ("baseColorFactor", &material.base_color, 0.0, 1.0),

@@ -1,10 +1,12 @@
 //! The scene on the GPU: vertex and index buffers (triangles grouped by material for per-material draws),
 //! materials, lights and textures, in the std430 layouts of `glsl/common/scene.glsl`.
 
+use super::alpha::alpha_triangles;
 use super::bvh::Bvh;
 use super::emitters::{emitter_lights, emitter_table, emitter_triangles};
+use super::mipmaps::mip_chain;
 use super::texture_arrays::TextureArrays;
-use super::{LightKind, Scene, TextureRef};
+use super::{AlphaMode, LightKind, Scene, TextureRef};
 use crate::vk::{vk, Binding, Buffer, Context, DescriptorWrites, Image, ImageDesc, Sampler};
 use anyhow::Result;
 use glam::Vec3;
@@ -22,6 +24,8 @@ struct GpuMaterial {
     /// (bit k for slot k: base colour, metallic-roughness, emissive, normal) that read TEXCOORD_1.
     normal_texture: [i32; 4],
     uv_transform: [[f32; 4]; 8],
+    /// Alpha mode (0 opaque, 1 MASK, 2 BLEND: scene.glsl's ALPHA_*), MASK's cutoff.
+    alpha: [f32; 4],
 }
 
 #[repr(C)]
@@ -35,6 +39,8 @@ struct GpuLight {
 
 /// Where glsl/common/environment.glsl reads the environment, in every pass that does.
 pub const ENVIRONMENT_BINDING: u32 = 30;
+/// Where glsl/common/bvh.glsl reads the alpha triangles (`alpha::AlphaTriangle`), in every pass that traces rays.
+pub const ALPHA_TRIANGLES_BINDING: u32 = 31;
 
 /// Light type codes of scene.glsl.
 const LIGHT_POINT: f32 = 0.0;
@@ -45,6 +51,8 @@ const LIGHT_DIRECTIONAL: f32 = 2.0;
 #[derive(Clone, Copy, Debug)]
 pub struct DrawRange {
     pub material: u32,
+    /// MASK or BLEND: the raster passes test its alpha.
+    pub alpha_tested: bool,
     pub first_index: u32,
     pub index_count: u32,
 }
@@ -90,6 +98,11 @@ pub struct SceneGpu {
     /// The environment map with its sampling tables (`environment::Environment::gpu_data`; a header saying
     /// there is none without one), at [`ENVIRONMENT_BINDING`].
     pub environment: Buffer,
+    /// The MASK and BLEND triangles' alpha test (`alpha::AlphaTriangle`; one zeroed record where there are none),
+    /// at [`ALPHA_TRIANGLES_BINDING`].
+    pub alpha_triangles: Buffer,
+    /// Whether some material is BLEND: its coverage is stochastic, so every pixel takes every sub-pixel sample.
+    pub has_blend: bool,
     pub light_maps: Vec<LightMap>,
     pub draws: Vec<DrawRange>,
     /// The triangles in spatially compact runs with their boxes (distance maps cull them per cube face).
@@ -131,13 +144,20 @@ fn sampler_for(ctx: &Arc<Context>, name: &str, desc: &super::SamplerDesc) -> Res
     } else {
         vk::Filter::LINEAR
     };
+    // Filtered textures are trilinear over their mip levels; nearest ones stay crisp at level 0, as glTF's
+    // NEAREST (no mipmap) filters ask.
     let info = vk::SamplerCreateInfo::default()
         .mag_filter(filter)
         .min_filter(filter)
+        .mipmap_mode(vk::SamplerMipmapMode::LINEAR)
         .address_mode_u(wrap(desc.wrap_s))
         .address_mode_v(wrap(desc.wrap_t))
         .address_mode_w(vk::SamplerAddressMode::REPEAT)
-        .max_lod(0.0);
+        .max_lod(if desc.nearest {
+            0.0
+        } else {
+            vk::LOD_CLAMP_NONE
+        });
     Sampler::new(ctx, name, &info)
 }
 
@@ -239,6 +259,7 @@ impl SceneGpu {
                 Some(d) if d.material == material => d.index_count += 3,
                 _ => draws.push(DrawRange {
                     material,
+                    alpha_tested: scene.materials[material as usize].alpha_mode.is_tested(),
                     first_index: i as u32 * 3,
                     index_count: 3,
                 }),
@@ -318,6 +339,11 @@ impl SceneGpu {
                         .fold(0, |sets, (k, _)| sets | 1 << k),
                     ],
                     uv_transform,
+                    alpha: match m.alpha_mode {
+                        AlphaMode::Opaque => [0.0; 4],
+                        AlphaMode::Mask { cutoff } => [1.0, cutoff, 0.0, 0.0],
+                        AlphaMode::Blend => [2.0, 0.0, 0.0, 0.0],
+                    },
                 }
             })
             .collect();
@@ -392,7 +418,18 @@ impl SceneGpu {
             } else {
                 vk::Format::R8G8B8A8_UNORM
             };
-            let image = Image::new(
+            // The alpha test of a MASK material that reads it as base colour keeps its coverage at every level.
+            let mask_cutoff = scene.materials.iter().find_map(|m| match m.alpha_mode {
+                AlphaMode::Mask { cutoff }
+                    if m.base_color_texture
+                        .is_some_and(|b| b.texture as usize == i) =>
+                {
+                    Some(cutoff)
+                }
+                _ => None,
+            });
+            let levels = mip_chain(&t.rgba8, t.width, t.height, t.srgb, mask_cutoff);
+            let image = Image::with_levels(
                 ctx,
                 ImageDesc {
                     name: name.clone(),
@@ -402,13 +439,23 @@ impl SceneGpu {
                     layers: 1,
                     usage: vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST,
                 },
+                levels.len() as u32,
             )?;
-            image.upload(&t.rgba8)?;
+            let levels: Vec<&[u8]> = levels.iter().map(Vec::as_slice).collect();
+            image.upload_levels(&levels)?;
             textures.push(image);
             samplers.push(sampler_for(ctx, &name, &t.sampler)?);
         }
 
-        let bvh = Bvh::build(&scene.vertices, &triangles);
+        let mut bvh = Bvh::build(&scene.vertices, &triangles);
+        let (mut alpha_records, alpha_slots) =
+            alpha_triangles(scene, &triangles, &texture_arrays.layer_of);
+        for record in bvh.triangles.chunks_exact_mut(3) {
+            record[1][3] = f32::from_bits(alpha_slots[record[0][3].to_bits() as usize]);
+        }
+        if alpha_records.is_empty() {
+            alpha_records.push(bytemuck::Zeroable::zeroed());
+        }
         let (emitters, emitter_total) =
             emitter_table(&scene.vertices, &triangles, &scene.materials);
         let radius = scene.bounds.radius().max(1e-3);
@@ -440,6 +487,16 @@ impl SceneGpu {
                 )),
                 storage,
             )?,
+            alpha_triangles: Buffer::with_data(
+                ctx,
+                "alpha triangles",
+                bytemuck::cast_slice(&alpha_records),
+                storage,
+            )?,
+            has_blend: scene
+                .materials
+                .iter()
+                .any(|m| m.alpha_mode == AlphaMode::Blend),
             emitter_lights: Buffer::with_data(
                 ctx,
                 "emitter lights",
@@ -507,8 +564,8 @@ impl SceneGpu {
     }
 
     /// `writes` plus the scene as compute shaders read it: scene_hits.glsl's buffers at bindings 0-4, the BVH
-    /// at 5-6, the texture arrays at 9-10 and the environment at [`ENVIRONMENT_BINDING`] (the pass's own
-    /// resources take 7-8 and 11 on).
+    /// at 5-6 (with the alpha triangles at [`ALPHA_TRIANGLES_BINDING`]), the texture arrays at 9-10 and the
+    /// environment at [`ENVIRONMENT_BINDING`] (the pass's own resources take 7-8 and 11 on).
     pub fn bind(&self, writes: DescriptorWrites) -> DescriptorWrites {
         let t = &self.texture_arrays;
         writes
@@ -522,13 +579,14 @@ impl SceneGpu {
             .sampled(9, &[(t.srgb_view, t.sampler.raw)])
             .sampled(10, &[(t.linear_view, t.sampler.raw)])
             .storage_buffer(ENVIRONMENT_BINDING, &self.environment)
+            .storage_buffer(ALPHA_TRIANGLES_BINDING, &self.alpha_triangles)
     }
 
     /// The bindings of [`SceneGpu::bind`] with the pass's own storage buffers `own`.
     pub fn bindings(own: &[u32]) -> Vec<Binding> {
         (0..7)
             .chain(own.iter().copied())
-            .chain([ENVIRONMENT_BINDING])
+            .chain([ENVIRONMENT_BINDING, ALPHA_TRIANGLES_BINDING])
             .map(Binding::storage_buffer)
             .chain([Binding::sampled(9, 1), Binding::sampled(10, 1)])
             .collect()

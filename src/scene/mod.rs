@@ -3,6 +3,7 @@
 //! Loading validates what it reads and fails with an error that names the file and the problem; the renderer
 //! can then trust every index and every float in a `Scene`.
 
+pub mod alpha;
 pub mod analysis;
 pub mod bvh;
 mod camera;
@@ -13,6 +14,7 @@ mod gltf_load;
 pub mod gpu;
 pub mod light_power;
 mod lights_cli;
+mod mipmaps;
 pub mod probes;
 pub mod texture_arrays;
 
@@ -38,8 +40,8 @@ pub struct Vertex {
     pub uv: [f32; 2],
     /// Index into [`Scene::materials`].
     pub material: u32,
-    /// Linear RGB multiplying the material's base colour (glTF COLOR_0; white without it).
-    pub color: [f32; 3],
+    /// Linear RGBA multiplying the material's base colour and alpha (glTF COLOR_0; white and opaque without it).
+    pub color: [f32; 4],
     /// Unit tangent (xyz, along +u of the normal map) and bitangent sign (w: bitangent = w x normal x tangent), for
     /// normal maps: glTF TANGENT, else MikkTSpace's; (1, 0, 0, 1) where the material has no normal map.
     pub tangent: [f32; 4],
@@ -104,6 +106,28 @@ pub struct Material {
     /// KHR_materials_volume present: transmission is through a solid (refracting) body, else thin-walled.
     pub volume: bool,
     pub double_sided: bool,
+    /// How the base colour's alpha (factor x texture x COLOR_0) covers the surface.
+    pub alpha_mode: AlphaMode,
+}
+
+/// glTF alphaMode. Every pass (camera, impostors, shadows, photons, path tracer) reads it the same way: where the
+/// surface is not there, light passes straight through it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum AlphaMode {
+    /// Alpha is not read.
+    Opaque,
+    /// The surface is there where alpha >= the cutoff, and absent elsewhere.
+    Mask { cutoff: f32 },
+    /// The surface is there with probability alpha (stochastic transparency): its light is alpha x the surface's
+    /// plus (1 - alpha) x what lies behind it, unrefracted.
+    Blend,
+}
+
+impl AlphaMode {
+    /// Whether some of the surface may be missing: rays and rasterisation must test its alpha.
+    pub fn is_tested(self) -> bool {
+        self != AlphaMode::Opaque
+    }
 }
 
 impl Default for Material {
@@ -126,6 +150,7 @@ impl Default for Material {
             specular_color: [1.0; 3],
             volume: false,
             double_sided: false,
+            alpha_mode: AlphaMode::Opaque,
         }
     }
 }

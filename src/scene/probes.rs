@@ -449,7 +449,7 @@ mod tests {
                     normal: [0.0, 0.0, 1.0],
                     uv: [0.0; 2],
                     material: 0,
-                    color: [1.0; 3],
+                    color: [1.0; 4],
                     tangent: [1.0, 0.0, 0.0, 1.0],
                     uv1: [0.0; 2],
                 }

@@ -1,7 +1,8 @@
 //! Every texture of a scene resampled to one size in two 2D-array images, sRGB (base colour, emissive) and
 //! linear (metallic-roughness). Compute passes pick a texture per hit by array layer: indexing arrays of
 //! samplers dynamically is an optional Vulkan feature that lavapipe lacks. Wrap modes are applied in the shader
-//! (`glsl/common/textures.glsl`), which filters by hand (bilinear or nearest, no mipmaps).
+//! (`glsl/common/textures.glsl`), which filters by hand (bilinear or nearest, at full resolution: ray passes
+//! average many rays, so they need no mip levels).
 
 use super::Texture;
 use crate::vk::{vk, Context, Image, ImageDesc, Sampler};

@@ -208,6 +208,8 @@ pub struct Image {
     /// A view of every layer (2D, or 2D array when there are several).
     pub view: vk::ImageView,
     pub desc: ImageDesc,
+    /// Mip levels (1: the image alone).
+    pub levels: u32,
     allocation: Option<Allocation>,
     /// Extra views made by [`Image::layer_view`], destroyed with the image.
     extra_views: Mutex<Vec<vk::ImageView>>,
@@ -215,6 +217,11 @@ pub struct Image {
 
 impl Image {
     pub fn new(ctx: &Arc<Context>, desc: ImageDesc) -> Result<Self> {
+        Self::with_levels(ctx, desc, 1)
+    }
+
+    /// An image with `levels` mip levels (each half the size of the one before, down to 1 texel a side).
+    pub fn with_levels(ctx: &Arc<Context>, desc: ImageDesc, levels: u32) -> Result<Self> {
         let limit = ctx.limits.max_image_dimension2_d;
         if desc.width == 0 || desc.height == 0 || desc.width > limit || desc.height > limit {
             anyhow::bail!(
@@ -234,7 +241,7 @@ impl Image {
                         height: desc.height,
                         depth: 1,
                     })
-                    .mip_levels(1)
+                    .mip_levels(levels)
                     .array_layers(desc.layers)
                     .samples(vk::SampleCountFlags::TYPE_1)
                     .tiling(vk::ImageTiling::OPTIMAL)
@@ -275,6 +282,7 @@ impl Image {
             raw,
             view: vk::ImageView::null(),
             desc,
+            levels,
             allocation: Some(allocation),
             extra_views: Mutex::new(Vec::new()),
         };
@@ -294,11 +302,11 @@ impl Image {
         }
     }
 
-    /// Every layer of the image, for barriers.
+    /// Every layer and level of the image, for barriers.
     pub fn full_range(&self) -> vk::ImageSubresourceRange {
         vk::ImageSubresourceRange::default()
             .aspect_mask(self.aspect())
-            .level_count(1)
+            .level_count(self.levels)
             .layer_count(self.desc.layers)
     }
 
@@ -311,7 +319,7 @@ impl Image {
     ) -> Result<vk::ImageView> {
         let range = vk::ImageSubresourceRange::default()
             .aspect_mask(self.aspect())
-            .level_count(1)
+            .level_count(self.levels)
             .base_array_layer(base)
             .layer_count(count);
         let view = unsafe {
@@ -342,38 +350,69 @@ impl Image {
         Ok(view)
     }
 
-    /// Uploads tightly packed texels of layer 0 and leaves the image ready for sampling in any shader.
+    /// Uploads tightly packed texels of every layer (level 0) and leaves the image ready for sampling in any
+    /// shader.
     pub fn upload(&self, texels: &[u8]) -> Result<()> {
+        self.upload_levels(&[texels])
+    }
+
+    /// Uploads each level's tightly packed texels of every layer (`levels[k]`: level k, layer after layer) and
+    /// leaves the image ready for sampling in any shader.
+    pub fn upload_levels(&self, levels: &[&[u8]]) -> Result<()> {
         let ctx = &self.ctx;
-        let staging = Buffer::staging(ctx, &self.desc.name, texels)?;
+        let staging = Buffer::staging(ctx, &self.desc.name, &levels.concat())?;
+        let mut offset = 0;
+        let regions: Vec<vk::BufferImageCopy> = levels
+            .iter()
+            .enumerate()
+            .map(|(level, texels)| {
+                let region = self.copy_region(level as u32).buffer_offset(offset);
+                offset += texels.len() as u64;
+                region
+            })
+            .collect();
         ctx.submit_and_wait(&format!("upload {}", self.desc.name), |cmd| {
             image_barrier(ctx, cmd, self, Access::Undefined, Access::TransferDst);
-            self.record_copy_from(cmd, &staging);
+            self.record_copy_regions(cmd, &staging, &regions);
             image_barrier(ctx, cmd, self, Access::TransferDst, Access::AnySampled);
             Ok(())
         })
     }
 
-    /// Records a copy of tightly packed texels from `buffer` into layer 0 (in TransferDst).
-    pub fn record_copy_from(&self, cmd: vk::CommandBuffer, buffer: &Buffer) {
-        let region = [vk::BufferImageCopy::default()
+    /// The copy of every layer of mip level `level` from tightly packed texels.
+    fn copy_region(&self, level: u32) -> vk::BufferImageCopy {
+        vk::BufferImageCopy::default()
             .image_subresource(
                 vk::ImageSubresourceLayers::default()
                     .aspect_mask(self.aspect())
-                    .layer_count(1),
+                    .mip_level(level)
+                    .layer_count(self.desc.layers),
             )
             .image_extent(vk::Extent3D {
-                width: self.desc.width,
-                height: self.desc.height,
+                width: (self.desc.width >> level).max(1),
+                height: (self.desc.height >> level).max(1),
                 depth: 1,
-            })];
+            })
+    }
+
+    /// Records a copy of tightly packed texels from `buffer` into every layer of level 0 (in TransferDst).
+    pub fn record_copy_from(&self, cmd: vk::CommandBuffer, buffer: &Buffer) {
+        self.record_copy_regions(cmd, buffer, &[self.copy_region(0)]);
+    }
+
+    fn record_copy_regions(
+        &self,
+        cmd: vk::CommandBuffer,
+        buffer: &Buffer,
+        region: &[vk::BufferImageCopy],
+    ) {
         unsafe {
             self.ctx.device.cmd_copy_buffer_to_image(
                 cmd,
                 buffer.raw,
                 self.raw,
                 vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                &region,
+                region,
             )
         };
     }

@@ -1,0 +1,227 @@
+//! glTF alpha modes in every pass: MASK cuts the surface away below its cutoff, BLEND covers the fraction alpha of
+//! what reaches it (stochastic transparency), for the camera, shadow rays, shadow maps, impostors and the path
+//! tracer alike (src/scene/mod.rs `AlphaMode`).
+
+mod common;
+
+use common::gltf_builder::{plane, GltfBuilder, Light, Material, Node, Texture, TextureRef};
+use common::gpu::{self, at};
+use glam::Vec3;
+use photongi::frame::{FrameSettings, GiSettings, ShadowTest};
+use photongi::passes::impostors::Impostors;
+use photongi::passes::pathtrace::PathTraceSettings;
+use photongi::scene::gpu::SceneGpu;
+use photongi::scene::{self, choose_camera, AlphaMode, CameraOverride};
+use photongi::vk::{Access, GpuTimer};
+use std::collections::BTreeSet;
+use std::f32::consts::{FRAC_1_SQRT_2, PI};
+
+/// BLEND's alpha: the floor below sees 1 - alpha of the sun, the camera 1 - alpha of the floor.
+const BLEND_ALPHA: f32 = 0.25;
+
+/// A white floor (rho 0.8) under a sun straight down (1 W/m2), and 0.5 above it two black squares of 0.8: at
+/// x < 0 a MASK square whose -x half is cut away (a texture of an alpha-0 and an alpha-1 texel, nearest), at x > 0
+/// a BLEND square of alpha 0.25; the camera looks straight down. The camera sees the floor through the cut half,
+/// lit (rho / pi), and black where the square is there; through the BLEND square it sees 0.75 of the floor, which
+/// is itself 0.75 lit: 0.5625 rho / pi.
+fn squares_over_a_floor(dir: &std::path::Path) -> scene::Scene {
+    let black = || Material::diffuse([0.0; 3]).specular(0.0).double_sided();
+    let builder = GltfBuilder::new()
+        .texture(Texture::rgba(2, 1, &[255, 255, 255, 0, 255, 255, 255, 255]).nearest())
+        .material(Material::diffuse([0.8; 3]).specular(0.0))
+        .material(black().base_color_texture(TextureRef::new(0)))
+        .material(black())
+        .mesh(plane(2.0), Some(0))
+        .mesh(plane(0.8), Some(1))
+        .mesh(plane(0.8), Some(2))
+        .node(Node::new().mesh(0))
+        .node(Node::new().mesh(1).translation([-0.5, 0.5, 0.0]))
+        .node(Node::new().mesh(2).translation([0.5, 0.5, 0.0]))
+        .node(Node::new().light(Light::directional(1.0)).rotation([
+            -FRAC_1_SQRT_2,
+            0.0,
+            0.0,
+            FRAC_1_SQRT_2,
+        ]))
+        .edit_json(|j| {
+            j["materials"][1]["alphaMode"] = "MASK".into();
+            j["materials"][1]["alphaCutoff"] = 0.5.into();
+            j["materials"][2]["alphaMode"] = "BLEND".into();
+            j["materials"][2]["pbrMetallicRoughness"]["baseColorFactor"] =
+                serde_json::json!([0.0, 0.0, 0.0, BLEND_ALPHA]);
+        });
+    scene::load(&builder.write(dir, "alpha-squares")).unwrap()
+}
+
+/// The mean of `layer`'s red channel over the pixels that see points of the floor's rectangle [x0, x1] x [z0, z1]
+/// (y = 0), and how many pixels that is.
+fn floor_mean(
+    image: &photongi::output::Image,
+    layer: &str,
+    camera: &scene::Camera,
+    (x0, x1, z0, z1): (f32, f32, f32, f32),
+) -> (f32, usize) {
+    let steps = |a: f32, b: f32| (0..=100).map(move |i| a + (b - a) * i as f32 / 100.0);
+    let pixels: BTreeSet<(u32, u32)> = steps(x0, x1)
+        .flat_map(|x| steps(z0, z1).map(move |z| Vec3::new(x, 0.0, z)))
+        .filter_map(|p| gpu::project(camera, image.width, image.height, p))
+        .map(|(x, y, _)| (x, y))
+        .collect();
+    let sum: f32 = pixels.iter().map(|&(x, y)| at(image, layer, x, y)[0]).sum();
+    (sum / pixels.len().max(1) as f32, pixels.len())
+}
+
+#[test]
+fn mask_and_blend_cover_the_camera_shadows_and_the_path_tracer_alike() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = squares_over_a_floor(dir.path());
+    assert_eq!(
+        scene.materials[1].alpha_mode,
+        AlphaMode::Mask { cutoff: 0.5 }
+    );
+    assert_eq!(scene.materials[2].alpha_mode, AlphaMode::Blend);
+    let over = CameraOverride {
+        eye: Some(Vec3::new(0.0, 3.0, 0.001)),
+        target: Some(Vec3::ZERO),
+        fov_deg: Some(40.0),
+        select: None,
+    };
+    let camera = choose_camera(&scene.cameras, &over, &scene.bounds).unwrap();
+    let (w, h) = (48, 48);
+    let lit = 0.8 / PI;
+    let blended = (1.0 - BLEND_ALPHA) * (1.0 - BLEND_ALPHA) * lit;
+    // Floor rectangles seen through the cut-away half, the kept half and the BLEND square, and beside them, away
+    // from the edges of what the camera sees (the squares at 0.5 hide 3 / 2.5 of their size of the floor) and of
+    // the shadows (straight below the squares).
+    let cut = (-0.95, -0.65, -0.35, 0.35);
+    let kept = (-0.55, -0.2, -0.35, 0.35);
+    let blend = (0.2, 0.85, -0.35, 0.35);
+    let open = (-0.9, 0.9, 0.6, 0.9);
+    let traced = gpu::path_trace(
+        &scene,
+        &camera,
+        (w, h),
+        PathTraceSettings {
+            spp: 64,
+            max_depth: 2,
+            seed: 3,
+        },
+    );
+    let mut images = vec![("path tracer".to_owned(), traced)];
+    // With shadow rays the whole frame (photons, grids, the specular pass: all trace with alpha), with shadow maps
+    // the direct light alone.
+    for shadows in [ShadowTest::Rays, ShadowTest::Maps] {
+        let settings = FrameSettings {
+            width: w,
+            height: h,
+            gi: (shadows == ShadowTest::Rays).then(GiSettings::default),
+            shadows,
+            samples_per_pixel: 4,
+            ..FrameSettings::default()
+        };
+        let frame = gpu::render_with(&scene, &camera, &settings);
+        gpu::assert_finite(&frame.image);
+        images.push((format!("render, shadows from {shadows:?}"), frame.image));
+    }
+    for (what, image) in &images {
+        let (cut_mean, n_cut) = floor_mean(image, "direct", &camera, cut);
+        let (kept_mean, n_kept) = floor_mean(image, "direct", &camera, kept);
+        let (blend_mean, n_blend) = floor_mean(image, "direct", &camera, blend);
+        let (open_mean, _) = floor_mean(image, "direct", &camera, open);
+        eprintln!(
+            "{what}: cut away {cut_mean} ({n_cut} px), kept {kept_mean} ({n_kept}), blend {blend_mean} \
+             ({n_blend}; expected {blended}), open {open_mean} (expected {lit})"
+        );
+        assert!(n_cut > 20 && n_kept > 20 && n_blend > 50);
+        assert!(
+            (cut_mean / lit - 1.0).abs() < 0.01,
+            "{what}: the floor through MASK's cut-away half: {cut_mean} vs {lit}"
+        );
+        assert!(
+            kept_mean < 1e-3 * lit,
+            "{what}: MASK's kept half is black: {kept_mean}"
+        );
+        assert!(
+            (open_mean / lit - 1.0).abs() < 0.01,
+            "{what}: the open floor: {open_mean} vs {lit}"
+        );
+        // Stochastic: the camera's coverage is stratified (exact at 4 samples for alpha 1/4), the shadow's is
+        // random per ray or texel: 0.75 of about 4 x 300 binary shadow tests, a standard deviation of 1.3%.
+        assert!(
+            (blend_mean / blended - 1.0).abs() < 0.05,
+            "{what}: the floor through the BLEND square: {blend_mean} vs {blended}"
+        );
+    }
+}
+
+/// The direction through the centre of texel (i, j) of cube face `face` (Vulkan face table, row 0 on top).
+fn texel_direction(face: u32, i: u32, j: u32, res: u32) -> Vec3 {
+    let (sc, tc) = (
+        2.0 * (i as f32 + 0.5) / res as f32 - 1.0,
+        2.0 * (j as f32 + 0.5) / res as f32 - 1.0,
+    );
+    match face {
+        0 => Vec3::new(1.0, -tc, -sc),
+        1 => Vec3::new(-1.0, -tc, sc),
+        2 => Vec3::new(sc, 1.0, tc),
+        3 => Vec3::new(sc, -1.0, -tc),
+        4 => Vec3::new(sc, -tc, 1.0),
+        _ => Vec3::new(-sc, -tc, -1.0),
+    }
+    .normalize()
+}
+
+/// The impostors the fan tracer follows see what rays see: from a probe between the floor and the squares, the
+/// texels toward MASK's cut-away half see past it (nothing above: empty), toward its kept half the
+/// square, and toward the BLEND square the square in a fraction alpha of them.
+#[test]
+fn impostor_texels_leave_out_what_mask_cuts_away_and_cover_blend_by_its_alpha() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = squares_over_a_floor(dir.path());
+    let ctx = gpu::context();
+    let scene_gpu = SceneGpu::upload(&ctx, &scene).unwrap();
+    let probe = Vec3::new(0.0, 0.25, 0.0);
+    let res = 64;
+    let impostors = Impostors::new(&ctx, &scene_gpu, &[probe], res).unwrap();
+    let mut timer = GpuTimer::new(&ctx, 1).unwrap();
+    ctx.submit_and_wait("impostors", |cmd| {
+        impostors.record(cmd, &mut timer, &scene_gpu);
+        Ok(())
+    })
+    .unwrap();
+    let texels = impostors
+        .read_cube(0, Access::ColorAttachmentWrite)
+        .unwrap();
+    gpu::assert_no_validation_messages(&ctx);
+    let (mut cut, mut kept, mut blend) = ((0, 0), (0, 0), (0, 0));
+    for (k, &(distance, _)) in texels.iter().enumerate() {
+        let k = k as u32;
+        let d = texel_direction(k / (res * res), k % res, (k / res) % res, res);
+        if d.y <= 0.0 {
+            continue;
+        }
+        // Where the texel's centre ray meets the squares' plane y = 0.5, off their edges.
+        let t = 0.25 / d.y;
+        let p = probe + d * t;
+        let there = (distance - t).abs() < 1e-3 * t;
+        let counter = match p.x {
+            x if p.z.abs() > 0.38 || x.abs() > 0.88 => continue,
+            x if x < -0.52 => &mut cut,
+            x if x > -0.48 && x < -0.12 => &mut kept,
+            x if x > 0.12 => &mut blend,
+            _ => continue,
+        };
+        counter.0 += usize::from(there);
+        counter.1 += 1;
+    }
+    eprintln!("texels that see the square: cut away {cut:?}, kept {kept:?}, blend {blend:?}");
+    assert!(cut.1 > 100 && kept.1 > 1000 && blend.1 > 2000);
+    assert_eq!(cut.0, 0, "MASK's cut-away half is not there");
+    assert_eq!(kept.0, kept.1, "MASK's kept half is there");
+    // Binomial: about 2700 texels, p = 0.25: a standard deviation of 0.008 in the fraction.
+    let fraction = blend.0 as f32 / blend.1 as f32;
+    assert!(
+        (fraction - BLEND_ALPHA).abs() < 0.03,
+        "BLEND covers {fraction} of the texels, alpha {BLEND_ALPHA}"
+    );
+}
