@@ -726,6 +726,46 @@ fn textures_per_colour_space_with_sampler_and_texture_transform() {
     assert_eq!(s.extensions_used, ["KHR_texture_transform"]);
 }
 
+/// A normal map's KHR_texture_transform (which the gltf crate reads on texture infos only) is read from its JSON,
+/// its texCoord override included; a malformed one is an error naming it.
+#[test]
+fn a_normal_maps_texture_transform_is_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let transform = serde_json::json!({"offset": [0.5, 0.25], "rotation": FRAC_PI_2, "scale": [2.0, 3.0], "texCoord": 1});
+    let b = |t: serde_json::Value| {
+        GltfBuilder::new()
+            .texture(Texture::rgba(1, 1, &[128, 128, 255, 255]))
+            .material(Material::diffuse([1.0; 3]))
+            .mesh(plane(1.0).uvs1(vec![[0.0; 2]; 4]), Some(0))
+            .node(Node::new().mesh(0))
+            .edit_json(move |j| {
+                j["materials"][0]["normalTexture"] = serde_json::json!({
+                    "index": 0,
+                    "extensions": {"KHR_texture_transform": t.clone()}
+                });
+                j["extensionsUsed"] = serde_json::json!(["KHR_texture_transform"]);
+            })
+    };
+    let s = load(&b(transform).write(dir.path(), "normal-transform"));
+    let normal = s.materials[0].normal_texture.unwrap();
+    // The same matrix as the base colour's above.
+    let apply = |uv: Vec2| {
+        Vec2::from(normal.transform[0]) * uv.x
+            + Vec2::from(normal.transform[1]) * uv.y
+            + Vec2::from(normal.transform[2])
+    };
+    assert!((apply(Vec2::X) - Vec2::new(0.5, -1.75)).length() < 1e-6);
+    assert!((apply(Vec2::Y) - Vec2::new(3.5, 0.25)).length() < 1e-6);
+    assert_eq!(normal.tex_coord, 1);
+    assert!(s.warnings.is_empty(), "{:?}", s.warnings);
+    let path = b(serde_json::json!({"scale": "big"})).write(dir.path(), "bad-transform");
+    let err = format!("{:#}", photongi::scene::load(&path).unwrap_err());
+    assert!(
+        err.contains("normalTexture: KHR_texture_transform scale is not two numbers"),
+        "{err}"
+    );
+}
+
 // ---- lights and cameras ------------------------------------------------------------------------------------
 
 #[test]
@@ -989,4 +1029,94 @@ fn an_unread_extension_is_warned_about_once() {
     assert_eq!(warned.len(), 1, "{:?}", s.warnings);
     assert!(warned[0].contains("KHR_materials_clearcoat"), "{warned:?}");
     assert!(scene::describe(&s).contains("warning: extension KHR_materials_clearcoat"));
+}
+
+// ---- animation ---------------------------------------------------------------------------------------------
+
+/// InterpolationTest (Khronos, tests/data/scenes/animated): nine cubes, each moved by one animation. Posed by one
+/// of them, only its cube moves; the moved vertices' centroid follows the translation: held by STEP, halfway at
+/// the middle of a LINEAR interval, through each key value of a CUBICSPLINE.
+#[test]
+fn an_animation_poses_its_node_with_each_interpolation() {
+    let path = shared("animated/InterpolationTest/InterpolationTest.glb");
+    let rest = load(&path);
+    // A GLB: its one buffer is the binary chunk.
+    let gltf::Gltf {
+        document: doc,
+        blob,
+    } = gltf::Gltf::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+    let blob = blob.unwrap();
+    let keys = |name: &str| -> (Vec<f32>, Vec<Vec3>) {
+        let animation = doc.animations().find(|a| a.name() == Some(name)).unwrap();
+        let channel = animation.channels().next().unwrap();
+        let reader = channel.reader(|_| Some(&blob[..]));
+        let times = reader.read_inputs().unwrap().collect();
+        let Some(gltf::animation::util::ReadOutputs::Translations(v)) = reader.read_outputs()
+        else {
+            panic!("{name} translates");
+        };
+        (times, v.map(Vec3::from).collect())
+    };
+    // The centroid of the vertices the pose moved away from where the file puts them.
+    let moved = |name: &str, time: f32| -> Vec3 {
+        let pose = scene::animation::Pose {
+            animation: Some(name.into()),
+            time,
+        };
+        let s = scene::load_posed(&path, Some(&pose)).unwrap();
+        let cube: Vec<Vec3> = s
+            .vertices
+            .iter()
+            .zip(&rest.vertices)
+            .filter(|(a, b)| a.position != b.position)
+            .map(|(a, _)| Vec3::from(a.position))
+            .collect();
+        assert_eq!(cube.len(), 24, "{name} at {time}: one cube moves");
+        cube.iter().sum::<Vec3>() / cube.len() as f32
+    };
+    let close = |a: Vec3, b: Vec3, what: &str| assert!(a.distance(b) < 1e-4, "{what}: {a} vs {b}");
+
+    let (times, values) = keys("Linear Translation");
+    let (t0, t1) = (times[1], times[2]);
+    let mid = moved("Linear Translation", 0.5 * (t0 + t1));
+    close(
+        mid,
+        0.5 * (moved("Linear Translation", t0) + moved("Linear Translation", t1)),
+        "LINEAR halfway",
+    );
+    close(
+        moved("Linear Translation", t1) - moved("Linear Translation", t0),
+        values[2] - values[1],
+        "LINEAR keys",
+    );
+
+    let (times, _) = keys("Step Translation");
+    let (t0, t1) = (times[1], times[2]);
+    close(
+        moved("Step Translation", 0.5 * (t0 + t1)),
+        moved("Step Translation", t0),
+        "STEP holds",
+    );
+
+    // CUBICSPLINE outputs are (in-tangent, value, out-tangent) per key.
+    let (times, values) = keys("CubicSpline Translation");
+    let start = moved("CubicSpline Translation", times[0]);
+    for k in 1..times.len() {
+        let at = moved("CubicSpline Translation", times[k]);
+        close(
+            at - start,
+            values[3 * k + 1] - values[1],
+            &format!("CUBICSPLINE key {k}"),
+        );
+    }
+    // Unknown animations are refused with the list of those the file has.
+    let pose = scene::animation::Pose {
+        animation: Some("Wobble".into()),
+        time: 0.0,
+    };
+    let err = format!("{:#}", scene::load_posed(&path, Some(&pose)).unwrap_err());
+    assert!(
+        err.contains("no animation 'Wobble'") && err.contains("'Step Scale'"),
+        "{err}"
+    );
 }

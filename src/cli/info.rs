@@ -33,7 +33,7 @@ pub(crate) fn info(args: &InfoArgs) -> Result<()> {
         }
         return Ok(());
     }
-    let mut scene = load_scene(&args.scene)?;
+    let mut scene = load_scene(&args.scene, None)?;
     scene.environment = args.environment.environment()?;
     print!("{}", scene::describe(&scene));
     if !scene.lights.is_empty()

@@ -15,6 +15,7 @@ use glam::Vec3;
 use photongi::frame::ProbePlan;
 use photongi::passes::impostors::Impostors;
 use photongi::passes::photons::{Tracer, TracerSettings};
+use photongi::scene::animation::Pose;
 use photongi::scene::environment::Environment;
 use photongi::scene::gpu::SceneGpu;
 use photongi::scene::{self, CameraOverride, Light, Scene, MAX_COORDINATE};
@@ -123,6 +124,13 @@ pub(crate) struct SceneOptions {
     sun: Vec<Light>,
     #[command(flatten)]
     environment: EnvironmentArgs,
+    /// Pose the scene at this time (seconds) of its animation (--animation, else its first): node translation,
+    /// rotation and scale, moving meshes, cameras and lights.
+    #[arg(long, value_name = "SECONDS", value_parser = parse_non_negative)]
+    time: Option<f32>,
+    /// The animation --time plays, by name or index (`photongi info` lists them); alone, at time 0.
+    #[arg(long, value_name = "NAME|INDEX")]
+    animation: Option<String>,
 }
 
 /// Light from infinitely far away: an equirectangular map or a uniform sky.
@@ -297,10 +305,13 @@ fn steps() -> clap::builder::RangedI64ValueParser<u32> {
     clap::value_parser!(u32).range(1..=256)
 }
 
-fn load_scene(path: &Option<PathBuf>) -> Result<Scene> {
-    match path {
-        Some(p) => scene::load(p),
-        None => scene::load_default(),
+fn load_scene(path: &Option<PathBuf>, pose: Option<&Pose>) -> Result<Scene> {
+    match (path, pose) {
+        (Some(p), pose) => scene::load_posed(p, pose),
+        (None, None) => scene::load_default(),
+        (None, Some(_)) => {
+            bail!("--time/--animation: the default scene has no animations; name a glTF file")
+        }
     }
 }
 
@@ -327,7 +338,11 @@ impl SceneOptions {
 
     /// The scene at `path` (the default scene for None) with the command-line lights added.
     fn scene(&self, path: &Option<PathBuf>) -> Result<Scene> {
-        let mut scene = load_scene(path)?;
+        let pose = (self.time.is_some() || self.animation.is_some()).then(|| Pose {
+            animation: self.animation.clone(),
+            time: self.time.unwrap_or(0.0),
+        });
+        let mut scene = load_scene(path, pose.as_ref())?;
         scene
             .lights
             .extend(self.light.iter().chain(&self.sun).cloned());

@@ -416,6 +416,7 @@ mod tests {
             },
             extensions_used: vec![],
             warnings: vec![],
+            animations: vec![],
         }
     }
 

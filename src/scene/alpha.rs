@@ -125,6 +125,7 @@ mod tests {
             bounds: crate::scene::Bounds::empty(),
             extensions_used: Vec::new(),
             warnings: Vec::new(),
+            animations: Vec::new(),
         }
     }
 

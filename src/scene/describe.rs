@@ -151,6 +151,16 @@ pub fn describe(scene: &Scene) -> String {
         if scene.cameras.is_empty() {
             writeln!(s, "  (none: renders use an automatic camera framing the bounds, printed at render time)")?;
         }
+        if !scene.animations.is_empty() {
+            writeln!(
+                s,
+                "animations: {} (pose one with --animation, --time)",
+                scene.animations.len()
+            )?;
+            for (i, a) in scene.animations.iter().enumerate() {
+                writeln!(s, "  {i} '{}': {:.3} to {:.3} s", a.name, a.start, a.end)?;
+            }
+        }
         writeln!(
             s,
             "extensions used: {}",

@@ -4,6 +4,9 @@
 //! the file and the problem, and every accessor is range- and type-checked before gltf's reader touches it
 //! (the reader panics on some malformed input).
 
+use super::animation::{
+    self, Animation, AnimationRange, Channel, Interpolation, Pose, Property, Trs,
+};
 use super::light_power::ScenePower;
 use super::{
     AlphaMode, Bounds, Camera, Light, LightKind, Material, SamplerDesc, Scene, Texture, TextureRef,
@@ -13,6 +16,7 @@ use anyhow::{anyhow, bail, Context, Result};
 use base64::Engine as _;
 use glam::{Mat3, Mat4, Quat, Vec2, Vec3, Vec4};
 use gltf::accessor::{DataType, Dimensions};
+use gltf::animation::util::ReadOutputs;
 use gltf::mesh::{Mode, Semantic};
 use std::borrow::Cow;
 use std::collections::hash_map::Entry;
@@ -68,22 +72,30 @@ const MAX_TRIANGLES: usize = 1 << 24;
 /// Reads what a relative (still percent-encoded) URI names: a file beside the glTF, or an embedded asset.
 type UriReader<'a> = &'a dyn Fn(&str) -> Result<Vec<u8>>;
 
-/// Loads a `.gltf` or `.glb` file; errors start with the path and name the problem.
+/// Loads a `.gltf` or `.glb` file with its nodes as the file places them; errors start with the path and name
+/// the problem.
 pub fn load(path: &Path) -> Result<Scene> {
+    load_posed(path, None)
+}
+
+/// [`load`] with the nodes posed by one of the file's animations at a time.
+pub fn load_posed(path: &Path, pose: Option<&Pose>) -> Result<Scene> {
     let source = path.display().to_string();
     let bytes = read_file(path).map_err(|e| anyhow!("{source}: {e}"))?;
     let dir = path.parent().unwrap_or(Path::new(""));
-    load_bytes(&source, &bytes, &|uri| {
-        read_file(&dir.join(String::from_utf8_lossy(&percent_decode(uri)).as_ref()))
-    })
+    let read_uri =
+        |uri: &str| read_file(&dir.join(String::from_utf8_lossy(&percent_decode(uri)).as_ref()));
+    convert(&source, &bytes, &read_uri, pose).map_err(|e| anyhow!("{source}: {e:#}"))
 }
 
 /// The embedded default scene (assets/CornellBox-Point), resolved from memory.
 pub fn load_default() -> Result<Scene> {
-    load_bytes(DEFAULT_SCENE_NAME, DEFAULT_GLTF, &|uri| match uri {
+    let read_uri = |uri: &str| match uri {
         DEFAULT_BIN_URI => Ok(DEFAULT_BIN.to_vec()),
         _ => bail!("'{uri}' is not embedded"),
-    })
+    };
+    convert(DEFAULT_SCENE_NAME, DEFAULT_GLTF, &read_uri, None)
+        .map_err(|e| anyhow!("{DEFAULT_SCENE_NAME}: {e:#}"))
 }
 
 fn read_file(path: &Path) -> Result<Vec<u8>> {
@@ -96,11 +108,7 @@ fn read_file(path: &Path) -> Result<Vec<u8>> {
     })
 }
 
-fn load_bytes(source: &str, bytes: &[u8], read_uri: UriReader) -> Result<Scene> {
-    convert(source, bytes, read_uri).map_err(|e| anyhow!("{source}: {e:#}"))
-}
-
-fn convert(source: &str, bytes: &[u8], read_uri: UriReader) -> Result<Scene> {
+fn convert(source: &str, bytes: &[u8], read_uri: UriReader, pose: Option<&Pose>) -> Result<Scene> {
     let gltf::Gltf { document, blob } = parse(bytes)?;
     let buffers = resolve_buffers(&document, blob, read_uri)?;
     // Sorted, each once (a file may list one twice).
@@ -123,7 +131,30 @@ fn convert(source: &str, bytes: &[u8], read_uri: UriReader) -> Result<Scene> {
         textures: Vec::new(),
         texture_slots: HashMap::new(),
     };
-    let nodes = walk(&document)?;
+    // A broken animation only matters to a render that poses the file with it.
+    let animations = match read_animations(&document, &loader.buffers, &mut loader.warnings) {
+        Ok(animations) => animations,
+        Err(e) if pose.is_none() => {
+            loader
+                .warnings
+                .push(format!("{e:#}: the animations are ignored"));
+            Vec::new()
+        }
+        Err(e) => return Err(e),
+    };
+    let posed = match pose {
+        Some(pose) => {
+            if document.skins().len() > 0 {
+                loader.warnings.push(
+                    "skinning is not applied yet: skinned meshes are shown in their bind pose"
+                        .into(),
+                );
+            }
+            Some((animation::choose(&animations, pose)?, pose.time))
+        }
+        None => None,
+    };
+    let nodes = walk(&document, |node| local_transform(node, posed))?;
 
     let mut lights = Vec::new();
     let mut cameras = Vec::new();
@@ -190,6 +221,17 @@ fn convert(source: &str, bytes: &[u8], read_uri: UriReader) -> Result<Scene> {
         bounds,
         extensions_used,
         warnings: loader.warnings,
+        animations: animations
+            .iter()
+            .map(|a| {
+                let (start, end) = a.range;
+                AnimationRange {
+                    name: a.name.clone(),
+                    start,
+                    end,
+                }
+            })
+            .collect(),
     };
     // Photon emission divides this power among the photons.
     let power = ScenePower::of(&scene).total();
@@ -197,6 +239,20 @@ fn convert(source: &str, bytes: &[u8], read_uri: UriReader) -> Result<Scene> {
         bail!("the lights and emissive surfaces emit {power} W, more than f32 holds");
     }
     Ok(scene)
+}
+
+/// KHR_texture_transform as `T * R * S` (the extension's order), the columns of the 3x2 matrix that maps (u, v, 1).
+fn uv_transform(scale: [f32; 2], rotation: f32, offset: [f32; 2]) -> Result<[[f32; 2]; 3]> {
+    // The extension's rotation matrix [[cos, sin], [-sin, cos]] is glam's 2D rotation by -rotation.
+    let m = Mat3::from_scale_angle_translation(scale.into(), -rotation, offset.into());
+    if !m.is_finite() {
+        bail!("KHR_texture_transform is not finite");
+    }
+    Ok([
+        m.x_axis.truncate().into(),
+        m.y_axis.truncate().into(),
+        m.z_axis.truncate().into(),
+    ])
 }
 
 /// Fails unless `value` is finite and `valid`; `expected` says which values are.
@@ -429,9 +485,96 @@ fn label(kind: &str, index: usize, name: Option<&str>) -> String {
     }
 }
 
+/// A node's transform relative to its parent: its own, or `posed`'s animation of it at that time.
+fn local_transform(node: &gltf::Node, posed: Option<(&Animation, f32)>) -> Mat4 {
+    match posed {
+        Some((animation, time)) if animation.channels.iter().any(|c| c.node == node.index()) => {
+            let (translation, rotation, scale) = node.transform().decomposed();
+            let rest = Trs {
+                translation: translation.into(),
+                rotation: Quat::from_array(rotation),
+                scale: scale.into(),
+            };
+            animation.pose(node.index(), rest, time).matrix()
+        }
+        _ => Mat4::from_cols_array_2d(&node.transform().matrix()),
+    }
+}
+
+/// Every animation of the file, checked (morph target weights, not read yet, are warned about once).
+fn read_animations(
+    doc: &gltf::Document,
+    buffers: &[Vec<u8>],
+    warnings: &mut Vec<String>,
+) -> Result<Vec<Animation>> {
+    let mut morphs = false;
+    let mut animations = Vec::new();
+    for animation in doc.animations() {
+        let label = label("animation", animation.index(), animation.name());
+        let mut channels = Vec::new();
+        let mut range = (f32::INFINITY, f32::NEG_INFINITY);
+        for (k, channel) in animation.channels().enumerate() {
+            let what = || format!("{label}: channel {k}");
+            let reader = channel.reader(|b| buffers.get(b.index()).map(Vec::as_slice));
+            let times: Vec<f32> = reader
+                .read_inputs()
+                .with_context(|| format!("{}: its input times cannot be read", what()))?
+                .collect();
+            if let (Some(&first), Some(&last)) = (times.first(), times.last()) {
+                range = (range.0.min(first), range.1.max(last));
+            }
+            let property = match channel.target().property() {
+                gltf::animation::Property::Translation => Property::Translation,
+                gltf::animation::Property::Rotation => Property::Rotation,
+                gltf::animation::Property::Scale => Property::Scale,
+                gltf::animation::Property::MorphTargetWeights => {
+                    morphs = true;
+                    continue;
+                }
+            };
+            let interpolation = match channel.sampler().interpolation() {
+                gltf::animation::Interpolation::Step => Interpolation::Step,
+                gltf::animation::Interpolation::Linear => Interpolation::Linear,
+                gltf::animation::Interpolation::CubicSpline => Interpolation::CubicSpline,
+            };
+            let values: Vec<Vec4> = match reader.read_outputs() {
+                Some(ReadOutputs::Translations(v)) | Some(ReadOutputs::Scales(v)) => {
+                    v.map(|v| Vec3::from(v).extend(0.0)).collect()
+                }
+                Some(ReadOutputs::Rotations(r)) => r.into_f32().map(Vec4::from).collect(),
+                _ => bail!("{}: its output values cannot be read", what()),
+            };
+            let node = channel.target().node().index();
+            channels.push(
+                Channel::new(node, property, interpolation, times, values).with_context(what)?,
+            );
+        }
+        animations.push(Animation {
+            name: animation
+                .name()
+                .map_or_else(|| format!("animation {}", animation.index()), str::to_owned),
+            channels,
+            range: if range.0 <= range.1 {
+                range
+            } else {
+                (0.0, 0.0)
+            },
+        });
+    }
+    if morphs {
+        warnings
+            .push("morph target weights are not animated yet: the meshes keep their own".into());
+    }
+    Ok(animations)
+}
+
 /// The nodes of the default scene (else scene 0, else every root node) in depth-first pre-order, with their
-/// world transforms. glTF nodes form trees, so a node met twice (a cycle, a second parent) is an error.
-fn walk(doc: &gltf::Document) -> Result<Vec<(gltf::Node<'_>, Mat4)>> {
+/// world transforms (each its parent's times `local`'s). glTF nodes form trees, so a node met twice (a cycle, a
+/// second parent) is an error.
+fn walk<'a>(
+    doc: &'a gltf::Document,
+    local: impl Fn(&gltf::Node) -> Mat4,
+) -> Result<Vec<(gltf::Node<'a>, Mat4)>> {
     let roots: Vec<gltf::Node> = match doc.default_scene().or_else(|| doc.scenes().next()) {
         Some(scene) => scene.nodes().collect(),
         None => {
@@ -457,7 +600,7 @@ fn walk(doc: &gltf::Document) -> Result<Vec<(gltf::Node<'_>, Mat4)>> {
         if std::mem::replace(&mut seen[node.index()], true) {
             bail!("{label}: met twice in the node hierarchy (a cycle, or a second parent)");
         }
-        let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
+        let world = parent * local(&node);
         if !world.is_finite() {
             bail!("{label}: transform is not finite");
         }
@@ -1227,34 +1370,54 @@ impl Loader<'_> {
             .and_then(|t| t.tex_coord())
             .unwrap_or(info.tex_coord());
         let tex_coord = self.tex_coord(set, slot);
-        // The extension's rotation matrix [[cos, sin], [-sin, cos]] is glam's 2D rotation by -rotation.
-        let m = transform.map_or(Mat3::IDENTITY, |t| {
-            Mat3::from_scale_angle_translation(t.scale().into(), -t.rotation(), t.offset().into())
-        });
-        if !m.is_finite() {
-            bail!("{slot}: KHR_texture_transform is not finite");
+        let transform = match transform {
+            Some(t) => uv_transform(t.scale(), t.rotation(), t.offset()),
+            None => uv_transform([1.0; 2], 0.0, [0.0; 2]),
         }
+        .with_context(|| slot.to_owned())?;
         let texture = self
             .texture_slot(&info.texture(), srgb)
             .with_context(|| slot.to_owned())?;
         Ok(Some(TextureRef {
             texture,
             tex_coord,
-            transform: [
-                m.x_axis.truncate().into(),
-                m.y_axis.truncate().into(),
-                m.z_axis.truncate().into(),
-            ],
+            transform,
         }))
     }
 
-    /// A material's normal map (linear; gltf 1.4 does not read a KHR_texture_transform on it: warned).
+    /// A material's normal map (linear), with its KHR_texture_transform.
     fn normal_texture_ref(&mut self, normal: &gltf::material::NormalTexture) -> Result<TextureRef> {
-        let tex_coord = self.tex_coord(normal.tex_coord(), "normalTexture");
-        if normal.extension_value("KHR_texture_transform").is_some() {
-            self.warnings
-                .push("normalTexture's KHR_texture_transform is not read: untransformed".into());
-        }
+        // The gltf crate reads KHR_texture_transform on texture infos only: this one from its JSON. The tangents
+        // stay those of the mesh's uvs (as the Khronos sample viewer has them).
+        let extension = normal.extension_value("KHR_texture_transform");
+        let field = |name: &str| extension.and_then(|e| e.get(name));
+        let pair = |name: &str, default: [f32; 2]| -> Result<[f32; 2]> {
+            field(name).map_or(Ok(default), |v| {
+                serde_json::from_value(v.clone()).with_context(|| {
+                    format!("normalTexture: KHR_texture_transform {name} is not two numbers")
+                })
+            })
+        };
+        let rotation = match field("rotation") {
+            Some(v) => v
+                .as_f64()
+                .context("normalTexture: KHR_texture_transform rotation is not a number")?
+                as f32,
+            None => 0.0,
+        };
+        let transform = uv_transform(
+            pair("scale", [1.0; 2])?,
+            rotation,
+            pair("offset", [0.0; 2])?,
+        )
+        .context("normalTexture")?;
+        let set = match field("texCoord") {
+            Some(v) => v.as_u64().context(
+                "normalTexture: KHR_texture_transform texCoord is not an unsigned integer",
+            )? as u32,
+            None => normal.tex_coord(),
+        };
+        let tex_coord = self.tex_coord(set, "normalTexture");
         if !normal.scale().is_finite() {
             bail!("normalTexture: scale {} is not finite", normal.scale());
         }
@@ -1264,7 +1427,7 @@ impl Loader<'_> {
         Ok(TextureRef {
             texture,
             tex_coord,
-            transform: [[1.0, 0.0], [0.0, 1.0], [0.0, 0.0]],
+            transform,
         })
     }
 

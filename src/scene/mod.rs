@@ -5,6 +5,7 @@
 
 pub mod alpha;
 pub mod analysis;
+pub mod animation;
 pub mod bvh;
 mod camera;
 mod describe;
@@ -20,7 +21,7 @@ pub mod texture_arrays;
 
 pub use camera::{auto_camera, choose_camera, Camera, CameraOverride};
 pub use describe::describe;
-pub use gltf_load::{load, load_default, DEFAULT_SCENE_NAME};
+pub use gltf_load::{load, load_default, load_posed, DEFAULT_SCENE_NAME};
 pub use lights_cli::{parse_light, parse_sun};
 
 use glam::Vec3;
@@ -235,6 +236,8 @@ pub struct Scene {
     pub extensions_used: Vec<String>,
     /// Things skipped or defaulted while loading (non-triangle primitives, ...), printed by the CLI.
     pub warnings: Vec<String>,
+    /// The file's animations (`--animation`, `--time` pose the scene with one of them at load).
+    pub animations: Vec<animation::AnimationRange>,
 }
 
 impl Scene {

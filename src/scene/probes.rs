@@ -467,6 +467,7 @@ mod tests {
             bounds,
             extensions_used: Vec::new(),
             warnings: Vec::new(),
+            animations: Vec::new(),
         }
     }
 

@@ -82,12 +82,12 @@ impl TextureArrays {
             for t in &members {
                 let rgba = image::RgbaImage::from_raw(t.width, t.height, t.rgba8.clone())
                     .expect("decoded texture has width x height texels");
-                texels.extend_from_slice(&image::imageops::resize(
-                    &rgba,
-                    side,
-                    side,
-                    FilterType::Triangle,
-                ));
+                // A nearest-sampled texture keeps its texels' edges (an alpha cut-out's, a pixel-art's).
+                let filter = match t.sampler.nearest {
+                    true => FilterType::Nearest,
+                    false => FilterType::Triangle,
+                };
+                texels.extend_from_slice(&image::imageops::resize(&rgba, side, side, filter));
             }
             if members.is_empty() {
                 texels.resize((side * side * 4) as usize, 255);
