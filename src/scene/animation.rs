@@ -41,6 +41,8 @@ pub struct Animation {
     pub channels: Vec<Channel>,
     /// First and last key times over all its channels (those not read too: morph target weights).
     pub range: (f32, f32),
+    /// It animates morph target weights (not read yet).
+    pub morph_weights: bool,
 }
 
 /// What a scene says of each of its file's animations (`info`, and the range `--time` reads).
@@ -315,6 +317,7 @@ mod tests {
         let animation = Animation {
             name: "a".into(),
             range: (0.0, 4.0),
+            morph_weights: false,
             channels: vec![channel(
                 Property::Translation,
                 Interpolation::Linear,

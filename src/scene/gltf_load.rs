@@ -132,7 +132,7 @@ fn convert(source: &str, bytes: &[u8], read_uri: UriReader, pose: Option<&Pose>)
         texture_slots: HashMap::new(),
     };
     // A broken animation only matters to a render that poses the file with it.
-    let animations = match read_animations(&document, &loader.buffers, &mut loader.warnings) {
+    let animations = match read_animations(&document, &loader.buffers) {
         Ok(animations) => animations,
         Err(e) if pose.is_none() => {
             loader
@@ -150,7 +150,14 @@ fn convert(source: &str, bytes: &[u8], read_uri: UriReader, pose: Option<&Pose>)
                         .into(),
                 );
             }
-            Some((animation::choose(&animations, pose)?, pose.time))
+            let animation = animation::choose(&animations, pose)?;
+            if animation.morph_weights {
+                loader.warnings.push(format!(
+                    "animation '{}': morph target weights are not animated yet: the meshes keep their own",
+                    animation.name
+                ));
+            }
+            Some((animation, pose.time))
         }
         None => None,
     };
@@ -501,16 +508,12 @@ fn local_transform(node: &gltf::Node, posed: Option<(&Animation, f32)>) -> Mat4 
     }
 }
 
-/// Every animation of the file, checked (morph target weights, not read yet, are warned about once).
-fn read_animations(
-    doc: &gltf::Document,
-    buffers: &[Vec<u8>],
-    warnings: &mut Vec<String>,
-) -> Result<Vec<Animation>> {
-    let mut morphs = false;
+/// Every animation of the file, checked.
+fn read_animations(doc: &gltf::Document, buffers: &[Vec<u8>]) -> Result<Vec<Animation>> {
     let mut animations = Vec::new();
     for animation in doc.animations() {
         let label = label("animation", animation.index(), animation.name());
+        let mut morphs = false;
         let mut channels = Vec::new();
         let mut range = (f32::INFINITY, f32::NEG_INFINITY);
         for (k, channel) in animation.channels().enumerate() {
@@ -559,11 +562,8 @@ fn read_animations(
             } else {
                 (0.0, 0.0)
             },
+            morph_weights: morphs,
         });
-    }
-    if morphs {
-        warnings
-            .push("morph target weights are not animated yet: the meshes keep their own".into());
     }
     Ok(animations)
 }
@@ -1114,6 +1114,13 @@ struct Loader<'a> {
 
 impl Loader<'_> {
     fn read_mesh(&mut self, mesh: &gltf::Mesh) -> Result<Vec<LocalPrimitive>> {
+        let morphed = mesh.primitives().any(|p| p.morph_targets().len() > 0);
+        if morphed && mesh.weights().is_some_and(|w| w.iter().any(|&w| w != 0.0)) {
+            self.warnings.push(format!(
+                "{}: morph target weights are not applied yet: its base shape is shown",
+                label("mesh", mesh.index(), mesh.name())
+            ));
+        }
         let mut out = Vec::new();
         for primitive in mesh.primitives() {
             let label = format!(
