@@ -225,3 +225,46 @@ fn impostor_texels_leave_out_what_mask_cuts_away_and_cover_blend_by_its_alpha() 
         "BLEND covers {fraction} of the texels, alpha {BLEND_ALPHA}"
     );
 }
+
+/// `image` (`width` wide) averaged over 2 x 2 blocks: a box-filtered reference at half its size.
+fn half_size(image: &[[f32; 3]], width: usize) -> Vec<[f32; 3]> {
+    let height = image.len() / width;
+    let mut out = Vec::with_capacity(image.len() / 4);
+    for y in (0..height).step_by(2) {
+        for x in (0..width).step_by(2) {
+            let quad =
+                [(0, 0), (1, 0), (0, 1), (1, 1)].map(|(i, j)| image[(y + j) * width + x + i]);
+            out.push([0, 1, 2].map(|c| quad.iter().map(|p| p[c]).sum::<f32>() / 4.0));
+        }
+    }
+    out
+}
+
+/// The alpha test scene (tests/data/scenes/AlphaTest: a MASK checkerboard, a BLEND square of four alphas, their
+/// shadows on a floor and a wall, under a sun) rendered by default (the interactive preset) against Mitsuba 3's
+/// `mask` BSDF (tests/data/reference/AlphaTest, 128 x 128 averaged to 64 x 64): measured relMSE 0.0075 for
+/// direct light and 0.0079 for the whole image here (0.0040 and 0.0049 at 128 x 128; the goal: 0.05).
+#[test]
+fn the_alpha_test_scene_matches_mitsuba() {
+    let scene = scene::load(&gpu::shared("scenes/AlphaTest/AlphaTest.gltf")).unwrap();
+    let camera = choose_camera(&scene.cameras, &CameraOverride::default(), &scene.bounds).unwrap();
+    let settings = photongi::scene::analysis::Quality::Interactive.settings(64, 64);
+    let frame = gpu::render_with(&scene, &camera, &settings);
+    for (layer, file, bound) in [("direct", "direct", 0.02), ("", "full", 0.03)] {
+        let reference =
+            photongi::output::read_exr(gpu::shared(&format!("reference/AlphaTest/{file}.exr")))
+                .unwrap();
+        let expected = half_size(&reference.rgb("").unwrap(), reference.width as usize);
+        gpu::assert_image_metrics(
+            &format!("AlphaTest-{file}"),
+            &frame.image.rgb(layer).unwrap(),
+            &expected,
+            reference.width / 2,
+            |m| match ((m.luminance_ratio - 1.0).abs(), m.rel_mse) {
+                (r, _) if r >= 0.03 => Err(format!("mean luminance ratio {}", m.luminance_ratio)),
+                (_, e) if e >= bound => Err(format!("relMSE {e} (at most {bound})")),
+                _ => Ok(()),
+            },
+        );
+    }
+}

@@ -748,3 +748,44 @@ fn a_minified_texture_is_filtered_by_its_mip_levels() {
     assert!(worst.0 < 0.1, "render: {}", worst.0);
     assert!(worst.1 < 0.1, "path tracer: {}", worst.1);
 }
+
+/// The Khronos NormalTangentTest (normal maps with MikkTSpace tangents, a base-colour atlas, mirror-smooth and
+/// rough texels) under a sun, against Mitsuba 3 with glTF's normal mapping (tests/data/reference/NormalTangentTest,
+/// made by tools/mitsuba-render.py: its README has the commands). Direct light at the interactive preset's 4
+/// samples, 128 x 128: measured relMSE 0.0144, ratio 1.037 (the goal: 0.02). Most of it is the base
+/// colour's mip levels at 16 texels a pixel: the atlas's charts bleed into each other along their seams (without
+/// mipmaps 0.0036); roughness and normals are read at full resolution.
+#[test]
+fn the_normal_map_test_model_matches_mitsuba() {
+    let camera = CameraOverride {
+        eye: Some(Vec3::new(0.0, -0.125, 4.6)),
+        target: Some(Vec3::new(0.0, -0.125, 0.0)),
+        fov_deg: Some(30.0),
+        select: None,
+    };
+    let path = gpu::shared("scenes/khronos/NormalTangentTest.glb");
+    let mut scene = scene::load(&path).unwrap();
+    scene.lights.push(scene::parse_sun("1,-1,-2:3").unwrap());
+    let camera = choose_camera(&scene.cameras, &camera, &scene.bounds).unwrap();
+    let reference =
+        photongi::output::read_exr(gpu::shared("reference/NormalTangentTest/direct.exr")).unwrap();
+    let settings = FrameSettings {
+        width: reference.width,
+        height: reference.height,
+        samples_per_pixel: 4,
+        gi: None,
+        ..FrameSettings::default()
+    };
+    let frame = gpu::render_with(&scene, &camera, &settings);
+    gpu::assert_image_metrics(
+        "NormalTangentTest-direct",
+        &frame.image.rgb("direct").unwrap(),
+        &reference.rgb("").unwrap(),
+        reference.width,
+        |m| match ((m.luminance_ratio - 1.0).abs(), m.rel_mse) {
+            (r, _) if r >= 0.05 => Err(format!("mean luminance ratio {}", m.luminance_ratio)),
+            (_, e) if e >= 0.02 => Err(format!("relMSE {e} (at most 0.02)")),
+            _ => Ok(()),
+        },
+    );
+}

@@ -74,3 +74,89 @@ class Gltf:
                                 + base64.b64encode(bytes(self.bin)).decode()}]
         with open(path, "w") as f:
             json.dump(self.doc, f, indent=1)
+
+
+# Additions for textured scenes (tools/make-alpha-scene.py): TEXCOORD_0, images, samplers, textures,
+# KHR_lights_punctual lights and a look-at rotation. The methods above are unchanged.
+
+NEAREST, LINEAR = 9728, 9729
+REPEAT, CLAMP_TO_EDGE, MIRRORED_REPEAT = 10497, 33071, 33648
+
+
+def look_at_quaternion(eye, target):
+    """The rotation (x, y, z, w) that turns a glTF camera or light (looking, or shining, along -Z, +Y up) to look
+    from eye at target with +Y up: yaw about +Y, then pitch about the rotated X (as tools/make-env-scene.py)."""
+    import math
+    f = [t - e for t, e in zip(target, eye)]
+    f = [c / math.sqrt(sum(x * x for x in f)) for c in f]
+    yaw = math.atan2(-f[0], -f[2])
+    pitch = math.asin(f[1])
+    qy = (0.0, math.sin(yaw / 2), 0.0, math.cos(yaw / 2))
+    qx = (math.sin(pitch / 2), 0.0, 0.0, math.cos(pitch / 2))
+    return (qy[3] * qx[0] + qy[0] * qx[3] + qy[1] * qx[2] - qy[2] * qx[1],
+            qy[3] * qx[1] - qy[0] * qx[2] + qy[1] * qx[3] + qy[2] * qx[0],
+            qy[3] * qx[2] + qy[0] * qx[1] - qy[1] * qx[0] + qy[2] * qx[3],
+            qy[3] * qx[3] - qy[0] * qx[0] - qy[1] * qx[1] - qy[2] * qx[2])
+
+
+def _uses(self, extension):
+    used = self.doc.setdefault("extensionsUsed", [])
+    if extension not in used:
+        used.append(extension)
+
+
+def _accessor_vec2(self, values):
+    """A float32 VEC2 accessor (texture coordinates)."""
+    flat = [x for v in values for x in v]
+    data = struct.pack(f"<{len(flat)}f", *flat)
+    self.doc["accessors"].append({"bufferView": self.view(data, 34962), "componentType": 5126,
+                                  "count": len(values), "type": "VEC2"})
+    return len(self.doc["accessors"]) - 1
+
+
+def _mesh_uv(self, name, pos, nrm, uv, idx, material):
+    """As mesh(), with TEXCOORD_0 = uv."""
+    prim = {"attributes": {"POSITION": self.accessor(pos, "POSITION"), "NORMAL": self.accessor(nrm, "NORMAL"),
+                           "TEXCOORD_0": self.accessor_vec2(uv)},
+            "indices": self.accessor(idx, "SCALAR"), "material": material}
+    self.doc["meshes"].append({"name": name, "primitives": [prim]})
+    self.node({"name": name, "mesh": len(self.doc["meshes"]) - 1})
+
+
+def _texture(self, uri, mag_filter=LINEAR, min_filter=LINEAR, wrap_s=REPEAT, wrap_t=REPEAT):
+    """An image (by uri: a file beside the .gltf or a data URI) with a sampler of its own; the texture index."""
+    self.doc.setdefault("images", []).append({"uri": uri})
+    self.doc.setdefault("samplers", []).append({"magFilter": mag_filter, "minFilter": min_filter,
+                                                "wrapS": wrap_s, "wrapT": wrap_t})
+    self.doc.setdefault("textures", []).append({"source": len(self.doc["images"]) - 1,
+                                                "sampler": len(self.doc["samplers"]) - 1})
+    return len(self.doc["textures"]) - 1
+
+
+def _light(self, light, node):
+    """A KHR_lights_punctual light (its JSON) on a new root node (node: name, translation, rotation...)."""
+    self.uses("KHR_lights_punctual")
+    lights = self.doc.setdefault("extensions", {}).setdefault("KHR_lights_punctual", {"lights": []})["lights"]
+    lights.append(light)
+    self.node({**node, "extensions": {"KHR_lights_punctual": {"light": len(lights) - 1}}})
+
+
+Gltf.uses = _uses
+Gltf.accessor_vec2 = _accessor_vec2
+Gltf.mesh_uv = _mesh_uv
+Gltf.texture = _texture
+Gltf.light = _light
+
+
+def png_rgba(rows):
+    """The bytes of an 8-bit RGBA PNG (no interlace, filter 0) of rows (top row first) of (r, g, b, a) bytes."""
+    import zlib
+    h, w = len(rows), len(rows[0])
+
+    def chunk(kind, data):
+        return (struct.pack(">I", len(data)) + kind + data
+                + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF))
+
+    raw = b"".join(b"\0" + bytes(c for px in row for c in px) for row in rows)
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">2I5B", w, h, 8, 6, 0, 0, 0))
+            + chunk(b"IDAT", zlib.compress(raw, 9)) + chunk(b"IEND", b""))

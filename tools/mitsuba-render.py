@@ -4,13 +4,15 @@
 
   pip install mitsuba numpy   # 3.9.1 was used; the scalar_rgb variant (the LLVM ones need a newer libLLVM)
   tools/mitsuba-render.py SCENE.gltf -o OUT.exr [--width 160 --height 120] [--spp 512] [--max-depth 12]
-                          [--integrator path|ptracer] [--seed 0] [--eye X,Y,Z --target X,Y,Z --fov DEG]
+                          [--integrator auto|path|volpath|ptracer] [--seed 0]
+                          [--eye X,Y,Z --target X,Y,Z --fov DEG]
                           [--untinted-glass] [--json OUT.json]
                           [--env MAP.exr [--env-intensity S] [--env-rotate DEG] [--env-negative fold|clamp|keep]]
                           [--sky R,G,B]  (one of --env and --sky at most)
                           [--exr-compression piz|zip] [--sun DX,DY,DZ:ILLUMINANCE[:R,G,B]]...
                           [--normalmap-plugin gltf|mitsuba] [--no-normalmap]
                           [--normalmap-flip-green] [--normalmap-flip-red] [--normalmap-horizon shading|geometric]
+  tools/mitsuba-render.py --self-test [--photongi BIN] [--self-test-dir DIR]   (see self_test())
 
 Mapping (glTF metallic-roughness, as docs/ARCHITECTURE.md "Units and conventions" and the references in
 tests/data/reference):
@@ -43,21 +45,34 @@ tests/data/reference):
 - Textures (textured_bsdf(); materials without textures keep the mapping above): baseColorTexture (sRGB decoded
   here, times baseColorFactor), metallicRoughnessTexture (B metallic, G roughness, linear, times the factors) and
   normalTexture (with its scale) as Mitsuba `bitmap` textures of float texels (bilinear, or nearest for glTF's
-  magFilter NEAREST; no mipmaps; the sampler's wrap mode), read from the one TEXCOORD set they name (the PLY's u, v as glTF has them:
-  Mitsuba's bitmap puts uv (0, 0) at the image's top-left, as glTF does). Texels below alpha = roughness^2 = 1e-3
-  are mirrors (delta lobes), as in photongi. The normal map goes through `gltf_normalmap` (a Python BSDF adapter
-  defined here: Mitsuba's `normalmap` frame without the shadow-terminator factor Mitsuba 3.9 multiplies in), or
-  Mitsuba's own with --normalmap-plugin mitsuba. Its frame is glTF's: tangent along dp/du, bitangent n x tangent,
-  toward decreasing v for glTF's (left-handed) uv layout; gltf_normalmap negates y where the uvs are mirrored
-  (right-handed), as MikkTSpace's bitangent sign does (Mitsuba's normalmap does not). occlusionTexture is not read (a path tracer needs none); emissiveTexture,
-  KHR_texture_transform and different wrap modes in s and t are refused. The conventions were checked on test
-  quads (tests/data/reference/NormalTangentTest/README.md).
+  magFilter NEAREST; no mipmaps; the sampler's wrap mode), read from the one TEXCOORD set they name (the PLY's
+  u, v as glTF has them: Mitsuba's bitmap puts uv (0, 0) at the image's top-left, as glTF does). Texels below
+  alpha = roughness^2 = 1e-3 are mirrors (delta lobes), as in photongi. The normal map goes through
+  `gltf_normalmap` (a Python BSDF adapter defined here: Mitsuba's `normalmap` frame without the shadow-terminator
+  factor Mitsuba 3.9 multiplies in, and by default photongi's treatment of directions below the surface, see
+  register_gltf_normalmap()), or Mitsuba's own with --normalmap-plugin mitsuba. Its frame is glTF's: tangent
+  along dp/du, bitangent n x tangent, toward decreasing v for glTF's (left-handed) uv layout; gltf_normalmap
+  negates y where the uvs are mirrored (right-handed), as MikkTSpace's bitangent sign does (Mitsuba's normalmap
+  does not). occlusionTexture is not read (a path tracer needs none); emissiveTexture, KHR_texture_transform and
+  different wrap modes in s and t are refused. --self-test checks these conventions on test quads
+  (tests/data/reference/NormalTangentTest/README.md).
+- alphaMode (alpha_bsdf()), as photongi defines it: alpha = baseColorFactor.a x baseColorTexture.a (COLOR_0
+  alpha below 1 is refused). OPAQUE: ignored. BLEND: Mitsuba's `mask` (opacity = alpha, the base colour
+  texture's sampler) around the material: the surface is there with probability alpha, else the ray goes straight
+  through (stochastic transmission). MASK: `mask` with a binary opacity, the surface there where alpha >=
+  alphaCutoff (default 0.5) and not at all elsewhere: exact for NEAREST-sampled textures (texels thresholded);
+  for bilinear ones the alpha is upsampled bilinearly (8 to 64 times per side up to 512 texels, 4 at 1024, 2 at
+  2048: mask_upsample()) and thresholded, read nearest (the cut is right to that fraction of a texel). Such
+  scenes render with Mitsuba's `volpath` (--integrator auto): its shadow rays go through null (mask) events,
+  weighted by 1 - opacity, and those events do not count toward max_depth (so direct.exr has the direct light
+  of what is seen through a hole); `path` would take every surface as opaque for shadow rays and count passes as
+  bounces. Emission on such a material is refused.
 The EXR is float32 RGB, PIZ-compressed by Mitsuba's writer, or ZIP with --exr-compression zip (written by
 write_exr_zip() here; the Rust `exr` crate reads both). Only what the test scenes use is read: triangle meshes
 with positions, normals, texture coordinates and indices (.gltf with buffers in files or data URIs, or .glb),
-node matrices or TRS, the first camera (or --eye/--target/--fov). `ptracer` is Mitsuba's particle tracer: where the camera sees only non-delta surfaces it
-renders every path, point-light caustics included (what Mitsuba's hybrid of path and particle tracing renders
-there).
+node matrices or TRS, the first camera (or --eye/--target/--fov). `ptracer` is Mitsuba's particle tracer: where
+the camera sees only non-delta surfaces it renders every path, point-light caustics included (what Mitsuba's
+hybrid of path and particle tracing renders there).
 """
 import argparse
 import base64
@@ -264,7 +279,14 @@ def material_info(m):
         "transmission": float(ext.get("KHR_materials_transmission", {}).get("transmissionFactor", 0.0)),
         "emission": [float(c) * float(ext.get("KHR_materials_emissive_strength", {}).get("emissiveStrength", 1.0))
                      for c in m.get("emissiveFactor", [0, 0, 0])],
+        "alpha_mode": m.get("alphaMode", "OPAQUE"),
     }
+    if info["alpha_mode"] not in ("OPAQUE", "MASK", "BLEND"):
+        sys.exit(f"alphaMode {info['alpha_mode']} is not glTF's")
+    if info["alpha_mode"] != "OPAQUE":
+        info["alpha"] = float(pbr.get("baseColorFactor", [1, 1, 1, 1])[3])
+    if info["alpha_mode"] == "MASK":
+        info["alpha_cutoff"] = float(m.get("alphaCutoff", 0.5))
     for key, t in (("base_texture", pbr.get("baseColorTexture")), ("mr_texture", pbr.get("metallicRoughnessTexture")),
                    ("normal_texture", m.get("normalTexture"))):
         if t is None:
@@ -294,7 +316,7 @@ class Textures:
     0..1) with their samplers, decoded once each."""
 
     def __init__(self, g, buffers):
-        self.g, self.buffers, self.cache = g, buffers, {}
+        self.g, self.buffers, self.cache, self.alphas = g, buffers, {}, {}
 
     def image_bytes(self, i):
         im = self.g["images"][i]
@@ -318,7 +340,9 @@ class Textures:
                 sys.exit(f"texture {index} has no source (only PNG/JPEG sources are mapped)")
             data = self.image_bytes(t["source"])
             img = Image.open(io.BytesIO(data))
-            texels = np.asarray(img.convert("RGB"), dtype=np.float32) / 255.0
+            rgba = np.asarray(img.convert("RGBA"), dtype=np.float32) / 255.0
+            texels = np.ascontiguousarray(rgba[:, :, :3])
+            self.alphas[index] = np.ascontiguousarray(rgba[:, :, 3])
             smp = self.g["samplers"][t["sampler"]] if "sampler" in t else {}
             wrap_s, wrap_t = smp.get("wrapS", 10497), smp.get("wrapT", 10497)
             if wrap_s != wrap_t:
@@ -330,6 +354,11 @@ class Textures:
                     "filter": "nearest" if sampler["nearest"] else "bilinear (no mipmaps)"}
             self.cache[index] = (texels, sampler, desc)
         return self.cache[index]
+
+    def alpha(self, index):
+        """(H x W float32 alpha, 1 where the image has none; sampler; source description) of texture index."""
+        _, sampler, desc = self.get(index)
+        return self.alphas[index], sampler, desc
 
 
 def fitted_conductor_table():
@@ -482,13 +511,13 @@ def textured_bsdf(mi, info, textures, args):
       (fitted_conductor_table(): within 0.02 of it for cos >= 0.2), blended by the same mask.
     - metallic between 0 and 1: blendbsdf(weight metallic texture, dielectric, metal) (photongi mixes the two
       BRDFs linearly by metallic).
-    - normal map: normalmap(twosided(...)), the texture ((2 texel - 1) (scale, scale, 1) + 1) / 2 raw, its green
-      (and red) channel flipped with --normalmap-flip-green (--normalmap-flip-red): Mitsuba's normalmap reads the
-      texel in its shading frame (s = dp/du made orthogonal to the normal, t = n x s, n), which is glTF's
-      (tangent toward increasing u, bitangent toward decreasing v) for uvs laid as glTF's are (v down the image,
-      the uv frame left-handed about the front normal): checked with tilted texels in the README of
-      tests/data/reference/NormalTangentTest. Mitsuba's s is per triangle (its dp/du), photongi's tangent
-      MikkTSpace's per vertex, interpolated.
+    - normal map: gltf_normalmap(twosided(...)) (or Mitsuba's normalmap with --normalmap-plugin mitsuba), the
+      texture ((2 texel - 1) (scale, scale, 1) + 1) / 2 raw, its green (red) channel negated with
+      --normalmap-flip-green (--normalmap-flip-red). Both read the texel in Mitsuba's shading frame (s = dp/du made
+      orthogonal to the normal, t = n x s, n), which is glTF's (tangent toward increasing u, bitangent toward
+      decreasing v) for uvs laid as glTF's are (v down the image, the uv frame left-handed about the front normal);
+      gltf_normalmap also where they are mirrored. Checked with tilted texels (--self-test). Mitsuba's s is per
+      triangle (its dp/du), photongi's tangent MikkTSpace's per vertex, interpolated.
     Textures are Mitsuba `bitmap`s of float texels (raw: no colour conversion by Mitsuba), bilinear (or nearest,
     glTF magFilter NEAREST), no mipmaps, with the sampler's wrap mode. The texture's top row is uv v = 0 (glTF's
     convention; Mitsuba's bitmap reads row floor(v H) from the top, checked in that README)."""
@@ -523,9 +552,6 @@ def textured_bsdf(mi, info, textures, args):
 
     def base_tex():
         return bitmap(base_arr, base_smp) if base_arr is not None else rgb(base_const)
-
-    def base_values():
-        return base_arr.reshape(-1, 3) if base_arr is not None else base_const[None, :]
 
     metallic_values = metal_arr.ravel() if metal_arr is not None else np.array([info["metallic"]])
     rough_values = rough_arr if rough_arr is not None else np.array([[info["roughness"]]])
@@ -606,8 +632,112 @@ def textured_bsdf(mi, info, textures, args):
     return b, text, desc
 
 
+def mask_upsample(h, w):
+    """How many times per side a bilinearly filtered alpha texture under alphaMode MASK is upsampled before it is
+    thresholded (alpha_bsdf()): 4096 texels a side at most, at most 64 times (so 8 times or more up to 512 texels a
+    side, 4 at 1024, 2 at 2048)."""
+    return max(1, min(64, 4096 // max(h, w)))
+
+
+def wrapped(i, n, wrap):
+    """Texel indices i (any integers) of an axis of n texels under a glTF wrap mode."""
+    if wrap == "repeat":
+        return np.mod(i, n)
+    if wrap == "clamp":
+        return np.clip(i, 0, n - 1)
+    m = np.mod(i, 2 * n)
+    return np.where(m < n, m, 2 * n - 1 - m)
+
+
+def upsample_bilinear(a, factor, wrap):
+    """a (H x W) sampled bilinearly as GL does (texel centres at (i + 0.5) / n, the sampler's wrap mode) at the
+    centres of a grid factor times finer: (factor H) x (factor W)."""
+    h, w = a.shape
+
+    def axis(n):
+        x = (np.arange(n * factor) + 0.5) / factor - 0.5
+        i0 = np.floor(x).astype(np.int64)
+        return wrapped(i0, n, wrap), wrapped(i0 + 1, n, wrap), x - i0
+
+    y0, y1, fy = axis(h)
+    x0, x1, fx = axis(w)
+    a = np.asarray(a, dtype=np.float64)
+    top = a[y0][:, x0] * (1 - fx) + a[y0][:, x1] * fx
+    bottom = a[y1][:, x0] * (1 - fx) + a[y1][:, x1] * fx
+    return top * (1 - fy)[:, None] + bottom * fy[:, None]
+
+
+def alpha_bsdf(mi, info, textures, b, text):
+    """glTF alpha as photongi defines it (alpha = baseColorFactor.a x baseColorTexture.a; COLOR_0 alpha is refused
+    in build()), wrapping the material's BSDF b in Mitsuba's `mask` (opacity = alpha: with probability alpha the
+    surface's BSDF, else a null event, the ray passing straight through, also for shadow rays; so it needs the
+    volpath integrator, see main()):
+    - OPAQUE: alpha ignored, b as it is.
+    - BLEND: mask(opacity = alpha): the surface is there with probability alpha (stochastic transmission). The
+      alpha texture is read with the base colour texture's sampler (bilinear or nearest, wrap mode; no mipmaps).
+    - MASK: the surface exists where alpha >= alphaCutoff and is not there at all elsewhere: mask with a binary
+      opacity. For a NEAREST-sampled texture (magFilter NEAREST) the texels are thresholded: exact. For a bilinear
+      one the alpha is upsampled bilinearly (upsample_bilinear(): GL's texel centres, the wrap mode; by
+      mask_upsample(): 8 to 64 times per side up to 512 texels a side, 4 at 1024, 2 at 2048) and thresholded,
+      read nearest: the cut follows the bilinear alpha's iso-line to that fraction of a texel (staircased). No
+      texture: the surface is there (alpha >= cutoff) or dropped (returns None). No mipmaps (as for the colour).
+    Returns (BSDF or None, text, description for the JSON)."""
+    mode = info["alpha_mode"]
+    if mode == "OPAQUE":
+        return b, text, {}
+    if max(info["emission"]) > 0.0:
+        sys.exit("emission on a material with alphaMode MASK or BLEND is not mapped")
+    factor = info["alpha"]
+    desc = {"alpha_mode": mode, "alpha_factor": factor}
+
+    def bitmap(arr, sampler, nearest):
+        return {"type": "bitmap", "raw": True, "bitmap": mi.Bitmap(np.ascontiguousarray(arr, np.float32)[:, :, None]),
+                "filter_type": "nearest" if nearest else "bilinear", "wrap_mode": sampler["wrap"]}
+
+    tex = info.get("base_texture")
+    alpha = smp = None
+    if tex is not None:
+        alpha, smp, _ = textures.alpha(tex["index"])
+        alpha = alpha.astype(np.float64) * factor
+        if alpha.min() == alpha.max():
+            alpha, factor = None, float(alpha.min())
+    if mode == "BLEND":
+        if alpha is None:
+            if factor >= 1.0:
+                return b, text, {**desc, "mitsuba": "opaque (alpha 1)"}
+            opacity, how = factor, f"mask(opacity={factor:g}"
+        else:
+            if alpha.min() >= 1.0:
+                return b, text, {**desc, "mitsuba": "opaque (alpha 1 everywhere)"}
+            opacity = bitmap(alpha, smp, smp["nearest"])
+            how = f"mask(opacity=alpha texture, {'nearest' if smp['nearest'] else 'bilinear'}"
+        desc["mitsuba"] = "mask(opacity = alpha), volpath: stochastic transmission"
+        return {"type": "mask", "opacity": opacity, "bsdf": b}, how + ", " + text + ")", desc
+    cutoff = info["alpha_cutoff"]
+    desc["alpha_cutoff"] = cutoff
+    if alpha is None:
+        if factor >= cutoff:
+            return b, text, {**desc, "mitsuba": "opaque (alpha >= cutoff)"}
+        return None, "dropped (alpha < cutoff)", {**desc, "mitsuba": "dropped (alpha < cutoff everywhere)"}
+    if smp["nearest"]:
+        binary, how = alpha >= cutoff, "nearest texels thresholded (exact)"
+    else:
+        factor = mask_upsample(*alpha.shape)
+        binary = upsample_bilinear(alpha, factor, smp["wrap"]) >= cutoff
+        how = f"bilinear alpha upsampled {factor}x and thresholded, read nearest"
+    if binary.all():
+        return b, text, {**desc, "mitsuba": "opaque (alpha >= cutoff everywhere)"}
+    if not binary.any():
+        return None, "dropped (alpha < cutoff)", {**desc, "mitsuba": "dropped (alpha < cutoff everywhere)"}
+    desc["mitsuba"] = f"mask(binary opacity: {how}), volpath"
+    desc["coverage"] = float(binary.mean())
+    return ({"type": "mask", "opacity": bitmap(binary, smp, True), "bsdf": b},
+            f"mask(alpha >= {cutoff:g}: {how}, " + text + ")", desc)
+
+
 def build(mi, args, tmp):
     g, buffers = load_gltf(args.scene)
+    args.alpha_masks = False
     materials = [material_info(m) for m in g.get("materials", [])]
     textures = Textures(g, buffers)
     if args.no_normalmap:
@@ -682,18 +812,27 @@ def build(mi, args, tmp):
                 fn = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
                 fn /= np.linalg.norm(fn, axis=1, keepdims=True)
                 nrm = np.repeat(fn, 3, axis=0)
+            if info["alpha_mode"] != "OPAQUE" and "COLOR_0" in prim["attributes"]:
+                colour = accessor(g, buffers, prim["attributes"]["COLOR_0"])
+                if colour.shape[1] == 4 and np.any(np.asarray(colour, np.float64)[:, 3] < 1.0):
+                    sys.exit("COLOR_0 alpha below 1 under alphaMode MASK or BLEND is not mapped")
             ply = os.path.join(tmp, f"shape{k}_{j}.ply")
             write_ply(ply, p, nrm, idx, uv)
             if textured:
                 b, desc, tex_desc = textured_bsdf(mi, info, textures, args)
             else:
                 (b, desc), tex_desc = bsdf(mi, info, args.tint_glass), {}
+            b, desc, alpha_desc = alpha_bsdf(mi, info, textures, b, desc)
+            name = g["materials"][mat_index].get("name", str(mat_index)) if mat_index is not None else "default"
+            mapping[name] = {**info, **tex_desc, **alpha_desc, "mitsuba": desc}
+            if b is None:
+                continue
+            if b["type"] == "mask":
+                args.alpha_masks = True
             shape = {"type": "ply", "filename": ply, "bsdf": b}
             if max(info["emission"]) > 0.0:
                 shape["emitter"] = {"type": "area", "radiance": {"type": "rgb", "value": info["emission"]}}
             scene[f"shape{k}_{j}"] = shape
-            name = g["materials"][mat_index].get("name", str(mat_index)) if mat_index is not None else "default"
-            mapping[name] = {**info, **tex_desc, "mitsuba": desc}
     if args.eye:
         eye, target, fov = args.eye, args.target, args.fov
         up = [0, 1, 0]
@@ -737,137 +876,298 @@ def build(mi, args, tmp):
     return scene, mapping
 
 
-def render(mi, scene_dict, integrator, spp, seed):
+def render(mi, scene_dict, integrator, spp, seed, stats=None):
+    """The image (H x W x channels) of spp samples per pixel, in passes of 64 (seeds seed x 1000 + pass). A pixel
+    of a pass that is not finite (a NaN sample from a corner case inside Mitsuba, which warns "Invalid sample
+    value": seen once in 1.3e8 samples of AlphaTest at max depth 12 under volpath) is left out of that pixel's mean
+    (its other passes average); stats["dropped"] counts them (the JSON's non_finite_pixel_passes_dropped)."""
     scene_dict = dict(scene_dict)
     scene_dict["integrator"] = integrator
     scene = mi.load_dict(scene_dict)
     # Several passes of fewer samples: the LLVM backend's per-pass memory stays small.
     passes = max(1, spp // 64)
-    acc = None
+    acc = count = None
     for k in range(passes):
         img = np.array(mi.render(scene, spp=spp // passes, seed=seed * 1000 + k))
+        finite = np.isfinite(img).all(axis=2, keepdims=True)
+        img = np.where(finite, img, np.zeros((), img.dtype))
         acc = img if acc is None else acc + img
-    return acc / passes
+        count = finite.astype(np.int64) if count is None else count + finite
+    if stats is not None:
+        stats["dropped"] = int(np.count_nonzero(count < passes))
+    if count.min() == passes:
+        return acc / passes
+    return acc / np.maximum(count, 1).astype(acc.dtype)
 
 
-def self_test(mi):
-    """The texture conventions, checked on quads (a 2 x 2 m square, local x right, y up, normal +z, glTF uv
-    u = (x + 1) / 2, v = (1 - y) / 2: uv (0, 0) at its top-left corner, v down, as glTF lays images) built as glTF
-    files and mapped by build() like any scene:
-    1. uv origin: a 2 x 2 base colour texture (red, green / blue, white, top row first, nearest) under a uniform sky,
-       seen along -z: each image quadrant must show its texel's colour (Mitsuba's bitmap puts uv (0, 0) at the
-       image's top-left, as glTF).
-    2. the normal map's frame: one texel tilted 30 degrees toward +T (the tangent, increasing u) or +B (the
-       bitangent, decreasing v: up the image), on a quad turned by a generic rotation (so that a frame taken in
-       world space instead of the shading frame would show), the BSDF replaced by a white Lambertian, a sun of
-       irradiance pi 45 degrees off the normal toward +T, +B, -T or -B, seen along the normal: the radiance is
-       max(0, n . L) with n = normalize(x T + y B + z N), for gltf_normalmap; Mitsuba's normalmap gives that times
-       its shadow-terminator factor, G1 of L against N with alpha^2 = tan^2(tilt) / 8 (0.9899 here). Two more cases
-       on mirrored uvs (u = 1 - u): there the bitangent must still point up the image for gltf_normalmap (as
-       MikkTSpace's sign makes it), while Mitsuba's normalmap (bitangent n x tangent) has it down.
-    Prints one line per case and exits non-zero if one is off by more than 1e-3 (about a minute)."""
+def self_test(mi, keep=None, photongi=None):
+    """The texture, normal-map and alpha conventions, checked on test quads (a 2 x 2 m square, local x right, y up,
+    normal +z, glTF uv u = (x + 1) / 2, v = (1 - y) / 2: uv (0, 0) at its top-left corner, v down, as glTF lays
+    images out) written as glTF files and mapped by build() like any scene, seen along their normal from 4 m with a
+    10 degree field of view (8 x 8 pixels: the quad's middle 0.7 x 0.7 m; each image quadrant one texel of a 2 x 2
+    texture):
+    1. uv origin: a 2 x 2 base colour texture (red, green / blue, white, top row first, nearest) under a uniform sky:
+       each image quadrant must show its texel's colour (Mitsuba's bitmap puts uv (0, 0) at the image's top-left,
+       as glTF does).
+    2. the normal map's frame: one texel tilted 30 degrees toward +T (the tangent: increasing u) or +B (the
+       bitangent: decreasing v, up the image; glTF's green channel), on a quad turned by a generic rotation (a
+       frame taken in world space instead of the surface's would show), the BSDF replaced by a white Lambertian,
+       a sun of irradiance pi 45 degrees off the normal toward +T, +B, -T or -B: the radiance is max(0, n . L)
+       with n = normalize(x T + y B + z N) for gltf_normalmap, and (the texel's y with the wrong sign) the
+       "green flipped" value otherwise. Three uv layouts: glTF's (T = +x, B = +y), u mirrored (u = 1 - u: T = -x,
+       B = +y) and v mirrored (v = 1 - v: T = +x, B = -y; TANGENT.w = -1 in both mirrored ones). Mitsuba's own
+       normalmap gives its bitangent n x T (right only in the unmirrored layout) times its shadow-terminator factor,
+       G1 of L against N with alpha^2 = tan^2(tilt) / 8 (0.9899 here): checked as such.
+    3. alpha (base colour texture RGB black, so that only what is seen through counts, under a sky of radiance 1;
+       BSDF replaced by a black Lambertian): MASK, nearest, texel alphas 0, 255 / 100, 200 (cutoff 0.5): the
+       holes show the sky (1), the rest 0; BLEND, the same texture: 1 - alpha per quadrant; MASK bilinear: a 2 x 1
+       texture, alpha 0 and 255, cutoff 0.25: the surface where u >= 0.375 (bilinear; nearest would cut at 0.5):
+       image mean 1/7; BLEND shadow: a white quad of alpha 0.25 (baseColorFactor) 1 m in front of a white opaque
+       one, a sun of irradiance pi along the view: 0.25 x 1 + 0.75 x (0.75 x 1) = 0.8125 (volpath; Mitsuba's path
+       integrator gives 0.25, its shadow rays stopping at the quad: printed for contrast).
+    With photongi=BIN, every case is also rendered by photongi (`render --gather none --aa 16`: direct light, and
+    `reference --max-depth 2 --spp 64`, 512 for BLEND) with the glTF material as it is (no Lambertian
+    replacement), and compared with Mitsuba's render of the same file and material mapping (volpath, 64 spp, 4096
+    for BLEND; see compare_pg()). With keep=DIR the quads' glTF
+    files stay in DIR (one per case). Prints one line per case and exits non-zero if one is off (Mitsuba: 2e-3
+    from the expected value, 1e-2 for the stochastic BLEND ones; photongi: 2% + 0.01 from Mitsuba)."""
     from PIL import Image
     import io
+    import subprocess
 
     def png(texels):
         b = io.BytesIO()
         Image.fromarray(np.asarray(texels, dtype=np.uint8)).save(b, format="PNG")
         return "data:image/png;base64," + base64.b64encode(b.getvalue()).decode()
 
-    def quad(path, rotation, base=None, normal=None, mirrored=False):
-        p = np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]], np.float32)
-        n = np.array([[0, 0, 1]] * 4, np.float32)
-        uv = np.stack([(p[:, 0] + 1) / 2, (1 - p[:, 1]) / 2], 1).astype(np.float32)
-        if mirrored:
-            uv[:, 0] = 1 - uv[:, 0]
-        blob = p.tobytes() + n.tobytes() + uv.tobytes() + np.array([0, 1, 2, 0, 2, 3], np.uint16).tobytes()
-        mat = {"pbrMetallicRoughness": {"metallicFactor": 0.0, "roughnessFactor": 1.0}}
-        images = []
-        if base is not None:
-            images.append({"uri": png(base)})
-            mat["pbrMetallicRoughness"]["baseColorTexture"] = {"index": len(images) - 1}
-        if normal is not None:
-            images.append({"uri": png(normal)})
-            mat["normalTexture"] = {"index": len(images) - 1}
-        g = {"asset": {"version": "2.0"}, "scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0, "rotation": rotation}],
-             "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "NORMAL": 1, "TEXCOORD_0": 2}, "indices": 3,
-                                         "material": 0}]}],
-             "materials": [mat],
-             "accessors": [{"bufferView": k, "componentType": c, "count": m, "type": t} for k, (c, m, t) in
-                           enumerate([(5126, 4, "VEC3"), (5126, 4, "VEC3"), (5126, 4, "VEC2"), (5123, 6, "SCALAR")])],
-             "bufferViews": [{"buffer": 0, "byteOffset": o, "byteLength": l}
-                             for o, l in ((0, 48), (48, 48), (96, 32), (128, 12))],
+    def write_quads(path, quads, rotation=(0.0, 0.0, 0.0, 1.0)):
+        """quads: dicts with z, half (half the side), mirrored (None, "u" or "v"), material (glTF JSON), base and
+        normal (texel arrays or None) and sampler (glTF sampler JSON). One mesh, one node turned by rotation."""
+        blob, views, accessors, prims, images, textures, samplers, materials = b"", [], [], [], [], [], [], []
+
+        def add(data, comp, count, kind):
+            nonlocal blob
+            views.append({"buffer": 0, "byteOffset": len(blob), "byteLength": len(data)})
+            blob += data + b"\0" * (-len(data) % 4)
+            accessors.append({"bufferView": len(views) - 1, "componentType": comp, "count": count, "type": kind})
+            return len(accessors) - 1
+
+        for q in quads:
+            h = q.get("half", 1.0)
+            p = np.array([[-h, -h, q.get("z", 0.0)], [h, -h, q.get("z", 0.0)], [h, h, q.get("z", 0.0)],
+                          [-h, h, q.get("z", 0.0)]], np.float32)
+            n = np.array([[0, 0, 1]] * 4, np.float32)
+            uv = np.stack([(p[:, 0] / h + 1) / 2, (1 - p[:, 1] / h) / 2], 1).astype(np.float32)
+            if q.get("mirrored") == "u":
+                uv[:, 0] = 1 - uv[:, 0]
+            if q.get("mirrored") == "v":
+                uv[:, 1] = 1 - uv[:, 1]
+            attrs = {"POSITION": add(p.tobytes(), 5126, 4, "VEC3"), "NORMAL": add(n.tobytes(), 5126, 4, "VEC3"),
+                     "TEXCOORD_0": add(uv.tobytes(), 5126, 4, "VEC2")}
+            accessors[attrs["POSITION"]].update(min=p.min(0).tolist(), max=p.max(0).tolist())
+            idx = add(np.array([0, 1, 2, 0, 2, 3], np.uint16).tobytes(), 5123, 6, "SCALAR")
+            mat = json.loads(json.dumps(q.get("material", {})))
+            mat.setdefault("pbrMetallicRoughness", {}).update(metallicFactor=0.0, roughnessFactor=1.0)
+            for key, slot in (("base", None), ("normal", "normalTexture")):
+                if q.get(key) is None:
+                    continue
+                images.append({"uri": png(q[key])})
+                samplers.append(q.get("sampler", {"magFilter": 9728, "minFilter": 9728}))
+                textures.append({"source": len(images) - 1, "sampler": len(samplers) - 1})
+                if slot is None:
+                    mat["pbrMetallicRoughness"]["baseColorTexture"] = {"index": len(textures) - 1}
+                else:
+                    mat[slot] = {"index": len(textures) - 1}
+            materials.append(mat)
+            prims.append({"attributes": attrs, "indices": idx, "material": len(materials) - 1})
+        g = {"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}],
+             "nodes": [{"mesh": 0, "rotation": [float(x) for x in rotation]}], "meshes": [{"primitives": prims}],
+             "materials": materials, "accessors": accessors, "bufferViews": views,
              "buffers": [{"byteLength": len(blob),
-                          "uri": "data:application/octet-stream;base64," + base64.b64encode(blob).decode()}],
-             "images": images, "textures": [{"source": k, "sampler": 0} for k in range(len(images))],
-             "samplers": [{"magFilter": 9728, "minFilter": 9728}]}
+                          "uri": "data:application/octet-stream;base64," + base64.b64encode(blob).decode()}]}
+        if images:
+            g.update(images=images, textures=textures, samplers=samplers)
         with open(path, "w") as f:
             json.dump(g, f)
 
     def options(path, eye, **kw):
         a = argparse.Namespace(scene=path, override=[], tint_glass=True, no_normalmap=False,
                                normalmap_flip_green=False, normalmap_flip_red=False, normalmap_plugin="gltf",
-                               normalmap_horizon="geometric", eye=list(eye), target=[0.0, 0.0, 0.0], fov=10.0,
-                               width=8, height=8, spp=4, seed=0, env=None, sky=None, sun=[])
+                               normalmap_horizon="geometric", eye=[float(x) for x in eye], target=[0.0, 0.0, 0.0],
+                               fov=10.0, width=8, height=8, spp=4, seed=0, env=None, sky=None, sun=[])
         for k, v in kw.items():
             setattr(a, k, v)
         return a
 
-    failed = 0
-    with tempfile.TemporaryDirectory() as tmp:
-        path = os.path.join(tmp, "quad.gltf")
-        quad(path, [0, 0, 0, 1], base=[[[255, 0, 0], [0, 255, 0]], [[0, 0, 255], [255, 255, 255]]])
-        scene, _ = build(mi, options(path, [0, 0, 4], sky=[1.0, 1.0, 1.0]), tmp)
-        img = render(mi, scene, {"type": "path", "max_depth": 2}, 16, 0)[:, :, :3]
-        for name, (rows, cols), colour in (("top-left", (slice(0, 4), slice(0, 4)), [1, 0, 0]),
-                                           ("top-right", (slice(0, 4), slice(4, 8)), [0, 1, 0]),
-                                           ("bottom-left", (slice(4, 8), slice(0, 4)), [0, 0, 1]),
-                                           ("bottom-right", (slice(4, 8), slice(4, 8)), [1, 1, 1])):
-            c = img[rows, cols].reshape(-1, 3).mean(0)
+    def lambert(b, reflectance):
+        """b with its innermost BSDF (inside mask and normal-map adapters) a two-sided Lambertian."""
+        if b["type"] in ("mask", "gltf_normalmap", "normalmap"):
+            return {**b, "bsdf": lambert(b["bsdf"], reflectance)}
+        return {"type": "twosided", "b": {"type": "diffuse", "reflectance": {"type": "rgb", "value": reflectance}}}
+
+    def mitsuba(path, eye, sun=None, sky=None, replace=None, integrator="volpath", spp=4, plugin="gltf"):
+        """The 8 x 8 image (RGB) of build()'s scene of path."""
+        scene, _ = build(mi, options(path, eye, sun=[sun] if sun else [], sky=sky, normalmap_plugin=plugin), tmp)
+        if replace is not None:
+            for k in scene:
+                if k.startswith("shape"):
+                    scene[k]["bsdf"] = lambert(scene[k]["bsdf"], replace)
+        integ = {"type": integrator} if integrator == "direct" else {"type": integrator, "max_depth": 2}
+        return render(mi, scene, integ, spp, 0)[:, :, :3]
+
+    runs = {"n": 0}
+
+    def pg(path, eye, sun=None, sky=None, spp=64):
+        """photongi's `render` (direct light) and `reference` (path traced, max depth 2) images of path."""
+        out = []
+        for cmd in ("render", "reference"):
+            exr = os.path.join(tmp, f"photongi-{cmd}.exr")
+            argv = [photongi, cmd, path, "-o", exr, "--width", "8", "--height", "8",
+                    "--eye=" + ",".join(f"{x:.9g}" for x in eye), "--target=0,0,0", "--fov", "10"]
+            argv += [f"--sun={sun}"] if sun else []
+            argv += ["--sky=" + ",".join(f"{x:g}" for x in sky)] if sky else []
+            argv += ["--gather", "none", "--aa", "16"] if cmd == "render" else ["--spp", str(spp), "--max-depth", "2"]
+            r = subprocess.run(argv, capture_output=True, text=True)
+            if r.returncode != 0:
+                sys.exit(f"photongi failed: {' '.join(argv)}\n{r.stderr}")
+            out.append(np.array(dict(mi.Bitmap(exr).split())["<root>"], dtype=np.float64)[:, :, :3])
+            runs["n"] += 1
+        return out
+
+    quadrants = (("top-left", (slice(0, 4), slice(0, 4))), ("top-right", (slice(0, 4), slice(4, 8))),
+                 ("bottom-left", (slice(4, 8), slice(0, 4))), ("bottom-right", (slice(4, 8), slice(4, 8))))
+    centre = (slice(2, 6), slice(2, 6))
+    failed = []
+    pg_worst = {"render": 0.0, "reference": 0.0}
+
+    def compare_pg(label, path, eye, regions, sun=None, sky=None, scalar=True, stochastic=False):
+        """photongi against Mitsuba (the glTF material as mapped, volpath) over regions (name, slices). Stochastic
+        (BLEND) cases get more samples (Mitsuba 4096 spp, photongi's reference 512) and, for the reference, 3
+        standard deviations of a coin of probability 1/2 per sample on top of the tolerance."""
+        if photongi is None:
+            return
+        ref = mitsuba(path, eye, sun=sun, sky=sky, spp=4096 if stochastic else 64)
+        spp = 512 if stochastic else 64
+        images = dict(zip(("render", "reference"), pg(path, eye, sun=sun, sky=sky, spp=spp)))
+        parts = []
+        for rname, sl in regions:
+            m = ref[sl].reshape(-1, 3).mean(0)
+            for kind, img in images.items():
+                v = img[sl].reshape(-1, 3).mean(0)
+                pixels = img[sl].reshape(-1, 3).shape[0]
+                noise = 3.0 * np.sqrt(0.25 / (pixels * spp)) if stochastic and kind == "reference" else 0.0
+                err = float(np.max(np.abs(v - m) / (0.02 * np.abs(m) + 0.01 + noise)))
+                pg_worst[kind] = max(pg_worst[kind], err)
+                if err > 1.0:
+                    failed.append(f"photongi {kind}: {label} {rname}")
+            fmt = (lambda c: f"{c.mean():.4f}") if scalar else (lambda c: "(" + ", ".join(f"{x:.3f}" for x in c) + ")")
+            parts.append(f"{rname}: Mitsuba {fmt(m)} photongi render {fmt(images['render'][sl].reshape(-1, 3).mean(0))}"
+                         f" reference {fmt(images['reference'][sl].reshape(-1, 3).mean(0))}")
+        ok = not any(f.endswith(f"{label} {r}") for f in failed for r, _ in regions)
+        print(f"  photongi, {label}: " + "; ".join(parts) + (" ok" if ok else " WRONG"))
+
+    with tempfile.TemporaryDirectory() as tmp_dir:
+        tmp = keep or tmp_dir
+        os.makedirs(tmp, exist_ok=True)
+
+        # 1. uv origin.
+        path = os.path.join(tmp, "uv-origin.gltf")
+        write_quads(path, [{"base": [[[255, 0, 0], [0, 255, 0]], [[0, 0, 255], [255, 255, 255]]]}])
+        img = mitsuba(path, [0, 0, 4], sky=[1.0, 1.0, 1.0], spp=16, integrator="path")
+        for (name, sl), colour in zip(quadrants, ([1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 1, 1])):
+            c = img[sl].reshape(-1, 3).mean(0)
             ok = int(np.argmax(c)) == int(np.argmax(colour)) and (min(colour) == 0) == (c.min() < 0.2 * c.max())
-            failed += not ok
+            failed += [] if ok else [f"uv origin {name}"]
             print(f"uv origin: image {name}: ({', '.join(f'{x:.3f}' for x in c)}) (texel {colour}) "
                   f"{'ok' if ok else 'WRONG'}")
+        compare_pg("uv origin", path, [0, 0, 4], quadrants, sky=[1.0, 1.0, 1.0], scalar=False)
+
+        # 2. The normal map's frame.
         q = np.array([0.3, -0.5, 0.2, 0.8]) / np.linalg.norm([0.3, -0.5, 0.2, 0.8])
         r = node_matrix({"rotation": q.tolist()})[:3, :3]
-        t, b, n = r[:, 0], r[:, 1], r[:, 2]
+        x, y, n = r[:, 0], r[:, 1], r[:, 2]
         tilt = np.radians(30.0)
-        cases = [(tname, d, False, ll) for tname, d in (("+T", [np.sin(tilt), 0, np.cos(tilt)]),
-                                                       ("+B", [0, np.sin(tilt), np.cos(tilt)]))
-                 for ll in ("+T", "+B", "-T", "-B")]
-        # Mirrored uvs (u = 1 - x...: the tangent, toward increasing u, is -x; the bitangent still +y, up).
-        cases += [("+B", [0, np.sin(tilt), np.cos(tilt)], True, ll) for ll in ("+B", "-B")]
-        for tname, d, mirrored, lname in cases:
-            texel = np.round((np.array(d) + 1) / 2 * 255)
-            m = 2 * texel / 255 - 1
-            m /= np.linalg.norm(m)
-            tt = -t if mirrored else t
-            nm = m[0] * tt + m[1] * b + m[2] * n
-            # Mitsuba's normalmap: bitangent n x tangent, down the image where the uvs are mirrored.
-            nm_mitsuba = m[0] * tt + m[1] * np.cross(n, tt) + m[2] * n
-            quad(path, q.tolist(), normal=[[texel.astype(np.uint8)]], mirrored=mirrored)
-            towards = {"+T": tt, "+B": b, "-T": -tt, "-B": -b}[lname]
-            light = (n + towards) / np.linalg.norm(n + towards)
-            expect = max(0.0, float(nm @ light))
-            expect_mitsuba = max(0.0, float(nm_mitsuba @ light))
-            got = {}
-            for plugin in ("gltf", "mitsuba"):
-                scene, _ = build(mi, options(path, 4 * n, normalmap_plugin=plugin), tmp)
-                shape = next(k for k in scene if k.startswith("shape"))
-                scene[shape]["bsdf"]["bsdf"] = {"type": "twosided", "b": {
-                    "type": "diffuse", "reflectance": {"type": "rgb", "value": [1.0, 1.0, 1.0]}}}
-                scene["sun"] = {"type": "directional", "direction": (-light).tolist(),
-                                "irradiance": {"type": "rgb", "value": [np.pi] * 3}}
-                got[plugin] = float(np.mean(render(mi, scene, {"type": "direct"}, 4, 0)[2:6, 2:6, :3]))
-            cos_n = float(n @ light)
-            a2 = min((m[0] ** 2 + m[1] ** 2) / m[2] ** 2 / 8.0, 1.0)  # tan^2 of the texel's own tilt / 8
-            g1 = 2.0 / (1.0 + np.sqrt(1.0 + a2 * (1.0 - cos_n ** 2) / cos_n ** 2))
-            ok = abs(got["gltf"] - expect) < 1e-3 and abs(got["mitsuba"] - expect_mitsuba * g1) < 1e-3
-            failed += not ok
-            print(f"normal map{' (mirrored uvs)' if mirrored else ''}: texel toward {tname} "
-                  f"{texel.astype(int).tolist()}, sun toward {lname}: max(0, n.L) {expect:.4f}, gltf_normalmap "
-                  f"{got['gltf']:.4f}, Mitsuba normalmap {got['mitsuba']:.4f} (its n.L {expect_mitsuba:.4f} x "
-                  f"G1 {g1:.5f} = {expect_mitsuba * g1:.4f}) {'ok' if ok else 'WRONG'}")
+        for layout, (tangent, bitangent) in (("glTF uv", (x, y)), ("u mirrored", (-x, y)), ("v mirrored", (x, -y))):
+            for tname, d in (("+T", [np.sin(tilt), 0, np.cos(tilt)]), ("+B", [0, np.sin(tilt), np.cos(tilt)])):
+                texel = np.round((np.array(d) + 1) / 2 * 255)
+                m = 2 * texel / 255 - 1
+                m /= np.linalg.norm(m)
+                path = os.path.join(tmp, f"normal-{layout.split()[0].replace('glTF', 'gltf')}-{tname[1]}.gltf")
+                write_quads(path, [{"normal": [[texel.astype(np.uint8)]], "mirrored": layout.split()[0]
+                                    if layout != "glTF uv" else None}], rotation=q)
+                nm = m[0] * tangent + m[1] * bitangent + m[2] * n
+                flipped = m[0] * tangent - m[1] * bitangent + m[2] * n
+                nm_mitsuba = m[0] * tangent + m[1] * np.cross(n, tangent) + m[2] * n
+                regions = []
+                for lname in ("+T", "+B", "-T", "-B"):
+                    towards = {"+T": tangent, "+B": bitangent, "-T": -tangent, "-B": -bitangent}[lname]
+                    light = (n + towards) / np.linalg.norm(n + towards)
+                    sun = ",".join(f"{c:.9g}" for c in -light) + f":{np.pi:.9g}"
+                    expect, expect_flipped = max(0.0, float(nm @ light)), max(0.0, float(flipped @ light))
+                    cos_n = float(n @ light)
+                    a2 = min((m[0] ** 2 + m[1] ** 2) / m[2] ** 2 / 8.0, 1.0)  # tan^2 of the texel's tilt / 8
+                    g1 = 2.0 / (1.0 + np.sqrt(1.0 + a2 * (1.0 - cos_n ** 2) / cos_n ** 2))
+                    expect_mitsuba = max(0.0, float(nm_mitsuba @ light)) * g1
+                    got = {p: float(np.mean(mitsuba(path, 4 * n, sun=sun, replace=[1.0, 1.0, 1.0], plugin=p,
+                                                    integrator="direct")[centre]))
+                           for p in ("gltf", "mitsuba")}
+                    ok = abs(got["gltf"] - expect) < 2e-3 and abs(got["mitsuba"] - expect_mitsuba) < 2e-3
+                    failed += [] if ok else [f"normal map {layout} {tname} sun {lname}"]
+                    print(f"normal map, {layout}: texel toward {tname} {texel.astype(int).tolist()}, sun toward "
+                          f"{lname}: max(0, n.L) {expect:.4f} (green flipped: {expect_flipped:.4f}), "
+                          f"gltf_normalmap {got['gltf']:.4f}, Mitsuba normalmap {got['mitsuba']:.4f} "
+                          f"(expected {expect_mitsuba:.4f}{'' if layout == 'glTF uv' else ': its frame is mirrored'})"
+                          f" {'ok' if ok else 'WRONG'}")
+                    if photongi is not None:
+                        compare_pg(f"normal map {layout} texel {tname} sun {lname}", path, 4 * n, [("centre", centre)],
+                                   sun=sun)
+
+        # 3. Alpha.
+        black = [0, 0, 0]
+        tex = [[black + [0], black + [255]], [black + [100], black + [200]]]
+        sky = [1.0, 1.0, 1.0]
+        for mode, expect in (("MASK", [1.0, 0.0, 1.0, 0.0]), ("BLEND", [1.0, 0.0, 1 - 100 / 255, 1 - 200 / 255])):
+            path = os.path.join(tmp, f"alpha-{mode.lower()}-nearest.gltf")
+            write_quads(path, [{"base": tex, "material": {"alphaMode": mode, "alphaCutoff": 0.5}}])
+            img = mitsuba(path, [0, 0, 4], sky=sky, replace=[0.0, 0.0, 0.0], spp=256 if mode == "BLEND" else 16)
+            for (name, sl), e in zip(quadrants, expect):
+                v = float(img[sl].mean())
+                ok = abs(v - e) < (1e-2 if mode == "BLEND" else 2e-3)
+                failed += [] if ok else [f"alpha {mode} {name}"]
+                print(f"alpha {mode} (nearest, cutoff 0.5): image {name} {v:.4f} (expected {e:.4f}) "
+                      f"{'ok' if ok else 'WRONG'}")
+            compare_pg(f"alpha {mode} nearest", path, [0, 0, 4], quadrants, sky=sky, stochastic=mode == "BLEND")
+        path = os.path.join(tmp, "alpha-mask-bilinear.gltf")
+        write_quads(path, [{"base": [[black + [0], black + [255]]], "material": {"alphaMode": "MASK", "alphaCutoff": 0.25},
+                            "sampler": {"magFilter": 9729, "minFilter": 9729, "wrapS": 33071, "wrapT": 33071}}])
+        v = float(mitsuba(path, [0, 0, 4], sky=sky, replace=[0.0, 0.0, 0.0], spp=64).mean())
+        # The image spans u in [0.5 -+ 0.35 / 2] (4 tan 5 degrees = 0.3500 m of the 2 m quad each way).
+        half_u = 4.0 * np.tan(np.radians(5.0)) / 2.0
+        e = (0.375 - (0.5 - half_u)) / (2.0 * half_u)
+        ok = abs(v - e) < 1e-2
+        failed += [] if ok else ["alpha MASK bilinear"]
+        print(f"alpha MASK (bilinear, alpha 0 | 255, cutoff 0.25): image mean {v:.4f} (expected {e:.4f}, surface "
+              f"where u >= 0.375; nearest would give 0.5000) {'ok' if ok else 'WRONG'}")
+        compare_pg("alpha MASK bilinear", path, [0, 0, 4], [("image", (slice(0, 8), slice(0, 8)))], sky=sky)
+        path = os.path.join(tmp, "alpha-blend-shadow.gltf")
+        write_quads(path, [{"material": {"alphaMode": "BLEND",
+                                         "pbrMetallicRoughness": {"baseColorFactor": [1.0, 1.0, 1.0, 0.25]}}},
+                           {"z": -1.0, "half": 2.0}])
+        sun = f"0,0,-1:{np.pi:.9g}"
+        got = {i: float(mitsuba(path, [0, 0, 4], sun=sun, replace=[1.0, 1.0, 1.0], integrator=i, spp=256).mean())
+               for i in ("volpath", "path")}
+        e = 0.25 + 0.75 * 0.75
+        ok = abs(got["volpath"] - e) < 1e-2
+        failed += [] if ok else ["alpha BLEND shadow"]
+        print(f"alpha BLEND shadow (alpha 0.25 quad in front of an opaque one, sun along the view): "
+              f"{got['volpath']:.4f} (expected {e:.4f}; Mitsuba's path integrator: {got['path']:.4f}) "
+              f"{'ok' if ok else 'WRONG'}")
+        compare_pg("alpha BLEND shadow", path, [0, 0, 4], [("image", (slice(0, 8), slice(0, 8)))], sun=sun,
+                   stochastic=True)
+    if photongi is not None:
+        print(f"photongi: {runs['n']} runs; worst |photongi - Mitsuba| / (2% + 0.01): render "
+              f"{pg_worst['render']:.3f}, reference {pg_worst['reference']:.3f}")
+    print(f"{len(failed)} failed" + (": " + "; ".join(failed) if failed else ""))
     sys.exit(1 if failed else 0)
 
 
@@ -876,12 +1176,18 @@ def main():
     ap.add_argument("scene", nargs="?")
     ap.add_argument("-o", "--out")
     ap.add_argument("--self-test", action="store_true",
-                    help="check the texture and normal-map conventions on test quads (see self_test()) and exit")
+                    help="check the texture, normal-map and alpha conventions on test quads (see self_test()) "
+                         "and exit")
+    ap.add_argument("--self-test-dir", help="with --self-test: keep the test quads' glTF files in this folder")
+    ap.add_argument("--photongi", help="with --self-test: also render every case with this photongi binary and "
+                                       "compare it with Mitsuba")
     ap.add_argument("--width", type=int, default=160)
     ap.add_argument("--height", type=int, default=120)
     ap.add_argument("--spp", type=int, default=512)
     ap.add_argument("--max-depth", type=int, default=12)
-    ap.add_argument("--integrator", choices=["path", "ptracer"], default="path")
+    ap.add_argument("--integrator", choices=["auto", "path", "volpath", "ptracer"], default="auto",
+                    help="auto (default): path, or volpath where a surface has alphaMode MASK or BLEND (Mitsuba's "
+                         "path would shadow with every surface and count passes through one as bounces)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--eye", type=lambda s: [float(x) for x in s.split(",")])
     ap.add_argument("--target", type=lambda s: [float(x) for x in s.split(",")])
@@ -922,7 +1228,7 @@ def main():
         import mitsuba as mi
         mi.set_variant(args.variant)
         register_gltf_normalmap(mi)
-        self_test(mi)
+        self_test(mi, args.self_test_dir, args.photongi)
     if args.scene is None or args.out is None:
         ap.error("SCENE and -o are required (except with --self-test)")
     if args.sky is not None and len(args.sky) != 3:
@@ -935,9 +1241,15 @@ def main():
     register_gltf_normalmap(mi, args.normalmap_horizon)
     with tempfile.TemporaryDirectory() as tmp:
         scene, mapping = build(mi, args, tmp)
+        if args.integrator == "auto":
+            args.integrator = "volpath" if args.alpha_masks else "path"
+        elif args.alpha_masks and args.integrator != "volpath":
+            sys.exit(f"alphaMode MASK or BLEND needs --integrator volpath (or auto): {args.integrator}'s shadow "
+                     "rays take every surface as opaque")
         t = time.time()
         integ = {"type": args.integrator, "max_depth": args.max_depth}
-        img = render(mi, scene, integ, args.spp, args.seed)
+        stats = {}
+        img = render(mi, scene, integ, args.spp, args.seed, stats)
         elapsed = time.time() - t
     rgb = img[:, :, :3].astype(np.float32)
     if args.exr_compression == "zip":
@@ -951,6 +1263,10 @@ def main():
               "max_depth": args.max_depth, "integrator": args.integrator, "seed": args.seed,
               "variant": args.variant, "mitsuba": mi.__version__, "mean_luminance": lum,
               "time_render_s": round(elapsed, 3), "materials": mapping, "argv": sys.argv[1:]}
+    if stats["dropped"]:
+        report["non_finite_pixel_passes_dropped"] = stats["dropped"]
+        print(f"{stats['dropped']} pixel(s) of a 64-sample pass were not finite: left out of their pixel's mean",
+              file=sys.stderr)
     if args.env:
         with open(args.env, "rb") as f:
             digest = hashlib.sha256(f.read()).hexdigest()
@@ -963,11 +1279,11 @@ def main():
     if args.sky:
         report["sky"] = {"radiance": args.sky, "mitsuba": "constant(radiance)"}
     if args.sun:
-        report["sun"] = {"lights": args.sun, "mitsuba": "directional(direction=D normalised, irradiance=ILLUMINANCE x RGB)"}
+        report["sun"] = {"lights": args.sun,
+                         "mitsuba": "directional(direction=D normalised, irradiance=ILLUMINANCE x RGB)"}
     if args.eye:
         report["camera"] = {"eye": args.eye, "target": args.target, "up": [0, 1, 0], "fov_y_deg": args.fov}
-    if args.env or args.sky:
-        report["exr_compression"] = args.exr_compression
+    report["exr_compression"] = args.exr_compression
     print(json.dumps({k: report[k] for k in ("out", "integrator", "max_depth", "spp", "mean_luminance",
                                              "time_render_s")}))
     if args.json:

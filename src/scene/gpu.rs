@@ -428,7 +428,13 @@ impl SceneGpu {
                 }
                 _ => None,
             });
-            let levels = mip_chain(&t.rgba8, t.width, t.height, t.srgb, mask_cutoff);
+            // Only colours are mipmapped: light is linear in them, so a level's average is what the pixel's
+            // area averages. Roughness and normals shade non-linearly (an averaged mirror is a glossy lobe):
+            // their textures stay at full resolution, filtered by the sub-pixel samples.
+            let levels = match t.srgb {
+                true => mip_chain(&t.rgba8, t.width, t.height, mask_cutoff),
+                false => vec![t.rgba8.clone()],
+            };
             let image = Image::with_levels(
                 ctx,
                 ImageDesc {

@@ -1,6 +1,6 @@
-//! Mip chains of the material textures, made at load for the raster passes (the G-buffer samples them by the
-//! pixel footprint, trilinearly). Each level is the area average of the one before (a box filter that also
-//! handles odd sides), in linear light for sRGB textures (their alpha and linear textures as stored). A MASK
+//! Mip chains of the colour textures (base colour, emission: sRGB), made at load for the raster passes (the
+//! G-buffer samples them by the pixel footprint, trilinearly). Each level is the area average of the one before
+//! (a box filter that also handles odd sides), in linear light (alpha as stored). A MASK
 //! material's base colour keeps its alpha-tested coverage at every level (Castano 2010, "Computing alpha
 //! mipmaps"): averaged alpha alone makes cut-out foliage and fences thin out and vanish with distance.
 
@@ -105,21 +105,14 @@ fn keep_coverage(level: &mut Level, cutoff: f32, target: f32) {
     }
 }
 
-/// Every level of the `width` x `height` RGBA8 texture `rgba8`, level 0 first (a copy of it), each tightly packed;
-/// `srgb`: its RGB is sRGB-encoded; `mask_cutoff`: the alpha cutoff of the MASK material that reads it as base
-/// colour.
-pub fn mip_chain(
-    rgba8: &[u8],
-    width: u32,
-    height: u32,
-    srgb: bool,
-    mask_cutoff: Option<f32>,
-) -> Vec<Vec<u8>> {
-    let decode = |c: u8, channel: usize| match srgb && channel < 3 {
+/// Every level of the `width` x `height` RGBA8 texture `rgba8` (sRGB colour, linear alpha), level 0 first (a copy
+/// of it), each tightly packed; `mask_cutoff`: the alpha cutoff of the MASK material that reads it as base colour.
+pub fn mip_chain(rgba8: &[u8], width: u32, height: u32, mask_cutoff: Option<f32>) -> Vec<Vec<u8>> {
+    let decode = |c: u8, channel: usize| match channel < 3 {
         true => srgb_to_linear(c),
         false => f32::from(c) / 255.0,
     };
-    let encode = |c: f32, channel: usize| match srgb && channel < 3 {
+    let encode = |c: f32, channel: usize| match channel < 3 {
         true => linear_to_srgb(c),
         false => (c.clamp(0.0, 1.0) * 255.0).round() as u8,
     };
@@ -156,9 +149,9 @@ mod tests {
 
     #[test]
     fn levels_halve_down_to_one_texel() {
-        assert_eq!(mip_chain(&[0; 4], 1, 1, true, None).len(), 1);
-        assert_eq!(mip_chain(&[0; 4 * 4 * 4], 4, 4, true, None).len(), 3);
-        let chain = mip_chain(&[0; 5 * 3 * 4], 5, 3, false, None);
+        assert_eq!(mip_chain(&[0; 4], 1, 1, None).len(), 1);
+        assert_eq!(mip_chain(&[0; 4 * 4 * 4], 4, 4, None).len(), 3);
+        let chain = mip_chain(&[0; 5 * 3 * 4], 5, 3, None);
         let sizes: Vec<usize> = chain.iter().map(Vec::len).collect();
         assert_eq!(sizes, vec![5 * 3 * 4, 2 * 4, 4]);
     }
@@ -178,10 +171,8 @@ mod tests {
     #[test]
     fn srgb_averages_in_linear_light() {
         // Black and white average to linear 0.5, which sRGB encodes as 188, not 128.
-        let chain = mip_chain(&[0, 0, 0, 0, 255, 255, 255, 255], 2, 1, true, None);
+        let chain = mip_chain(&[0, 0, 0, 0, 255, 255, 255, 255], 2, 1, None);
         assert_eq!(chain[1], vec![188, 188, 188, 128]);
-        let linear = mip_chain(&[0, 0, 0, 0, 255, 255, 255, 255], 2, 1, false, None);
-        assert_eq!(linear[1], vec![128, 128, 128, 128]);
     }
 
     #[test]
@@ -191,9 +182,9 @@ mod tests {
         let rgba: Vec<u8> = (0..16)
             .flat_map(|i| [255, 255, 255, if i % 4 == 0 { 255 } else { 0 }])
             .collect();
-        let plain = mip_chain(&rgba, 4, 4, true, None);
+        let plain = mip_chain(&rgba, 4, 4, None);
         assert!(plain[2][3] < 153, "averaged: {}", plain[2][3]);
-        let kept = mip_chain(&rgba, 4, 4, true, Some(0.6));
+        let kept = mip_chain(&rgba, 4, 4, Some(0.6));
         let covered = |level: &[u8]| {
             let n = level.len() / 4;
             level.chunks_exact(4).filter(|t| t[3] >= 153).count() as f32 / n as f32
