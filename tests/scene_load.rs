@@ -1120,3 +1120,72 @@ fn an_animation_poses_its_node_with_each_interpolation() {
         "{err}"
     );
 }
+
+/// AnimatedMorphCube (Khronos): a cube whose two morph targets' weights are animated. Posed at each key time, its
+/// vertices are the base shape plus the key's weights times the targets' displacements, read here straight from
+/// the file's accessors; and the posed shape differs from the base one.
+#[test]
+fn morph_target_weights_blend_the_targets() {
+    let path = shared("animated/AnimatedMorphCube/AnimatedMorphCube.glb");
+    let gltf::Gltf { document, blob } =
+        gltf::Gltf::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+    let blob = blob.unwrap();
+    let node = document.nodes().find(|n| n.mesh().is_some()).unwrap();
+    let world = Mat4::from_cols_array_2d(&node.transform().matrix());
+    let primitive = node.mesh().unwrap().primitives().next().unwrap();
+    let reader = primitive.reader(|_| Some(&blob[..]));
+    let base: Vec<Vec3> = reader.read_positions().unwrap().map(Vec3::from).collect();
+    let targets: Vec<Vec<Vec3>> = reader
+        .read_morph_targets()
+        .map(|(p, _, _)| p.unwrap().map(Vec3::from).collect())
+        .collect();
+    let channel = document
+        .animations()
+        .next()
+        .unwrap()
+        .channels()
+        .next()
+        .unwrap();
+    let reader = channel.reader(|_| Some(&blob[..]));
+    let times: Vec<f32> = reader.read_inputs().unwrap().collect();
+    let Some(gltf::animation::util::ReadOutputs::MorphTargetWeights(w)) = reader.read_outputs()
+    else {
+        panic!("the animation animates weights");
+    };
+    let weights: Vec<f32> = w.into_f32().collect();
+    let n = targets.len();
+    let mut shapes_differ = false;
+    for (k, &time) in times.iter().enumerate() {
+        let pose = scene::animation::Pose {
+            animation: None,
+            time,
+        };
+        let s = scene::load_posed(&path, Some(&pose)).unwrap();
+        let expected: Vec<Vec3> = (0..base.len())
+            .map(|i| {
+                let p = base[i]
+                    + (0..n)
+                        .map(|t| weights[k * n + t] * targets[t][i])
+                        .sum::<Vec3>();
+                world.transform_point3(p)
+            })
+            .collect();
+        // The loader keeps the primitive's vertex order (it has normals: indexed as in the file).
+        assert_eq!(s.vertices.len(), expected.len());
+        for (v, e) in s.vertices.iter().zip(&expected) {
+            assert!(
+                Vec3::from(v.position).distance(*e) < 1e-5,
+                "key {k}: {:?} vs {e}",
+                v.position
+            );
+        }
+        shapes_differ |= expected
+            .iter()
+            .zip(&base)
+            .any(|(e, b)| e.distance(world.transform_point3(*b)) > 1e-3);
+    }
+    assert!(
+        shapes_differ,
+        "some key moves the vertices off the base shape"
+    );
+}

@@ -1,6 +1,7 @@
-//! glTF animation of node transforms: translation, rotation and scale channels with STEP, LINEAR and CUBICSPLINE
-//! samplers (glTF 2.0 section 3.11 and Appendix C), sampled at a time to give each animated node its local
-//! transform. Meshes, cameras and lights all hang off nodes, so sampling the nodes moves them all.
+//! glTF animation: translation, rotation, scale and morph-target weight channels with STEP, LINEAR and
+//! CUBICSPLINE samplers (glTF 2.0 section 3.11 and Appendix C), sampled at a time to give each animated node its
+//! local transform and its mesh's weights. Meshes, cameras and lights all hang off nodes, so sampling the nodes
+//! moves them all.
 
 use anyhow::{bail, Result};
 use glam::{Mat4, Quat, Vec3, Vec4};
@@ -21,17 +22,21 @@ pub enum Property {
     /// A unit quaternion (x, y, z, w).
     Rotation,
     Scale,
+    /// The weights of the node's mesh's morph targets, one per target.
+    Weights,
 }
 
-/// One animated property of one node: key times (seconds, increasing) and values (xyz, or xyzw for rotations;
-/// three per key for CUBICSPLINE: in-tangent, value, out-tangent).
+/// One animated property of one node: key times (seconds, increasing) and values, `width` numbers each (3 for
+/// translation and scale, 4 for a rotation's xyzw, the target count for weights); three per key for
+/// CUBICSPLINE: in-tangent, value, out-tangent.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Channel {
     pub node: usize,
     pub property: Property,
     pub interpolation: Interpolation,
     pub times: Vec<f32>,
-    pub values: Vec<Vec4>,
+    pub values: Vec<f32>,
+    pub width: usize,
 }
 
 /// A glTF animation: channels played together.
@@ -41,8 +46,6 @@ pub struct Animation {
     pub channels: Vec<Channel>,
     /// First and last key times over all its channels (those not read too: morph target weights).
     pub range: (f32, f32),
-    /// It animates morph target weights (not read yet).
-    pub morph_weights: bool,
 }
 
 /// What a scene says of each of its file's animations (`info`, and the range `--time` reads).
@@ -81,11 +84,11 @@ impl Channel {
     /// increasing; equal times would make a zero-length interval), as many values as the interpolation needs, all
     /// finite.
     pub fn new(
-        node: usize,
-        property: Property,
+        (node, property): (usize, Property),
         interpolation: Interpolation,
         times: Vec<f32>,
-        values: Vec<Vec4>,
+        values: Vec<f32>,
+        width: usize,
     ) -> Result<Self> {
         if times.is_empty() {
             bail!("the sampler has no keyframes");
@@ -107,9 +110,9 @@ impl Channel {
             Interpolation::CubicSpline => 3,
             _ => 1,
         };
-        if values.len() != per_key * times.len() {
+        if width == 0 || values.len() != per_key * times.len() * width {
             bail!(
-                "{} keyframes need {} values, the sampler has {}",
+                "{} keyframes need {} values of {width}, the sampler has {} numbers",
                 times.len(),
                 per_key * times.len(),
                 values.len()
@@ -124,25 +127,31 @@ impl Channel {
             interpolation,
             times,
             values,
+            width,
         })
     }
 
+    /// Element e of the sampler's output (key k's value, or one of its tangents for CUBICSPLINE).
+    fn element(&self, e: usize) -> &[f32] {
+        &self.values[e * self.width..(e + 1) * self.width]
+    }
+
     /// The key value k (the middle of a CUBICSPLINE triple).
-    fn value(&self, k: usize) -> Vec4 {
+    fn value(&self, k: usize) -> &[f32] {
         match self.interpolation {
-            Interpolation::CubicSpline => self.values[3 * k + 1],
-            _ => self.values[k],
+            Interpolation::CubicSpline => self.element(3 * k + 1),
+            _ => self.element(k),
         }
     }
 
     /// The value at time `t` (before the first key: the first; after the last: the last).
-    pub fn sample(&self, t: f32) -> Vec4 {
+    pub fn sample(&self, t: f32) -> Vec<f32> {
         let last = self.times.len() - 1;
         if t <= self.times[0] {
-            return self.value(0);
+            return self.value(0).to_vec();
         }
         if t >= self.times[last] {
-            return self.value(last);
+            return self.value(last).to_vec();
         }
         // The interval [t_k, t_k+1) holding t.
         let k = self.times.partition_point(|&x| x <= t) - 1;
@@ -150,26 +159,31 @@ impl Channel {
         let dt = t1 - t0;
         let s = (t - t0) / dt;
         let rotation = self.property == Property::Rotation;
+        let quat = |v: &[f32]| Quat::from_slice(v).normalize();
         match self.interpolation {
-            Interpolation::Step => self.value(k),
+            Interpolation::Step => self.value(k).to_vec(),
             Interpolation::Linear if rotation => {
-                let (a, b) = (
-                    Quat::from_vec4(self.value(k)),
-                    Quat::from_vec4(self.value(k + 1)),
-                );
-                Vec4::from(a.normalize().slerp(b.normalize(), s))
+                let q = quat(self.value(k)).slerp(quat(self.value(k + 1)), s);
+                q.to_array().to_vec()
             }
-            Interpolation::Linear => self.value(k).lerp(self.value(k + 1), s),
+            Interpolation::Linear => {
+                let (a, b) = (self.value(k), self.value(k + 1));
+                a.iter().zip(b).map(|(a, b)| a + (b - a) * s).collect()
+            }
             Interpolation::CubicSpline => {
-                let (p0, m0) = (self.values[3 * k + 1], dt * self.values[3 * k + 2]);
-                let (p1, m1) = (self.values[3 * k + 4], dt * self.values[3 * k + 3]);
+                let (p0, m0) = (self.element(3 * k + 1), self.element(3 * k + 2));
+                let (p1, m1) = (self.element(3 * k + 4), self.element(3 * k + 3));
                 let (s2, s3) = (s * s, s * s * s);
-                let p = (2.0 * s3 - 3.0 * s2 + 1.0) * p0
-                    + (s3 - 2.0 * s2 + s) * m0
-                    + (-2.0 * s3 + 3.0 * s2) * p1
-                    + (s3 - s2) * m1;
+                let (h00, h10) = (2.0 * s3 - 3.0 * s2 + 1.0, (s3 - 2.0 * s2 + s) * dt);
+                let (h01, h11) = (-2.0 * s3 + 3.0 * s2, (s3 - s2) * dt);
+                let p: Vec<f32> = (0..self.width)
+                    .map(|c| h00 * p0[c] + h10 * m0[c] + h01 * p1[c] + h11 * m1[c])
+                    .collect();
                 match rotation {
-                    true => p.normalize_or(Vec4::W),
+                    true => Vec4::from_slice(&p)
+                        .normalize_or(Vec4::W)
+                        .to_array()
+                        .to_vec(),
                     false => p,
                 }
             }
@@ -200,6 +214,13 @@ pub fn choose<'a>(animations: &'a [Animation], pose: &Pose) -> Result<&'a Animat
 }
 
 impl Animation {
+    /// Whether it animates node `node`'s transform.
+    pub fn moves(&self, node: usize) -> bool {
+        self.channels
+            .iter()
+            .any(|c| c.node == node && c.property != Property::Weights)
+    }
+
     /// `rest` (node `node`'s own transform) with this animation's channels for it sampled at `t`.
     pub fn pose(&self, node: usize, rest: Trs, t: f32) -> Trs {
         self.channels
@@ -209,19 +230,28 @@ impl Animation {
                 let v = c.sample(t);
                 match c.property {
                     Property::Translation => Trs {
-                        translation: v.truncate(),
+                        translation: Vec3::from_slice(&v),
                         ..trs
                     },
                     Property::Rotation => Trs {
-                        rotation: Quat::from_vec4(v).normalize(),
+                        rotation: Quat::from_slice(&v).normalize(),
                         ..trs
                     },
                     Property::Scale => Trs {
-                        scale: v.truncate(),
+                        scale: Vec3::from_slice(&v),
                         ..trs
                     },
+                    Property::Weights => trs,
                 }
             })
+    }
+
+    /// Node `node`'s morph target weights at `t`, where this animation has them.
+    pub fn weights(&self, node: usize, t: f32) -> Option<Vec<f32>> {
+        self.channels
+            .iter()
+            .find(|c| c.node == node && c.property == Property::Weights)
+            .map(|c| c.sample(t))
     }
 }
 
@@ -229,13 +259,23 @@ impl Animation {
 mod tests {
     use super::*;
 
+    /// A channel of node 0 with Vec4 values (rotations; the first three numbers otherwise).
     fn channel(
         property: Property,
         interpolation: Interpolation,
         times: &[f32],
         values: &[Vec4],
     ) -> Channel {
-        Channel::new(0, property, interpolation, times.to_vec(), values.to_vec()).unwrap()
+        let width = if property == Property::Rotation { 4 } else { 3 };
+        let flat = values
+            .iter()
+            .flat_map(|v| v.to_array()[..width].to_vec())
+            .collect();
+        Channel::new((0, property), interpolation, times.to_vec(), flat, width).unwrap()
+    }
+
+    fn v3(v: Vec<f32>) -> Vec4 {
+        Vec3::from_slice(&v).extend(0.0)
     }
 
     #[test]
@@ -253,11 +293,19 @@ mod tests {
             &[1.0, 3.0],
             &keys,
         );
-        assert_eq!(step.sample(0.0), keys[0], "before the first key: the first");
-        assert_eq!(step.sample(2.9), keys[0]);
-        assert_eq!(step.sample(3.0), keys[1]);
-        assert_eq!(linear.sample(2.0), Vec4::new(1.0, 2.0, 3.0, 0.0));
-        assert_eq!(linear.sample(9.0), keys[1], "after the last key: the last");
+        assert_eq!(
+            v3(step.sample(0.0)),
+            keys[0],
+            "before the first key: the first"
+        );
+        assert_eq!(v3(step.sample(2.9)), keys[0]);
+        assert_eq!(v3(step.sample(3.0)), keys[1]);
+        assert_eq!(v3(linear.sample(2.0)), Vec4::new(1.0, 2.0, 3.0, 0.0));
+        assert_eq!(
+            v3(linear.sample(9.0)),
+            keys[1],
+            "after the last key: the last"
+        );
     }
 
     #[test]
@@ -271,7 +319,7 @@ mod tests {
             &[0.0, 1.0],
             &[a.into(), (-b).into()],
         );
-        let mid = Quat::from_vec4(c.sample(0.5));
+        let mid = Quat::from_slice(&c.sample(0.5));
         assert!(mid.angle_between(Quat::from_rotation_y(std::f32::consts::FRAC_PI_4)) < 1e-5);
     }
 
@@ -286,25 +334,24 @@ mod tests {
             &[v(0.0), v(0.0), v(0.0), v(12.0), v(8.0), v(0.0)],
         );
         for t in [0.0f32, 0.5, 1.0, 1.5, 2.0] {
-            assert!(
-                (c.sample(t).x - t * t * t).abs() < 1e-5,
-                "t = {t}: {}",
-                c.sample(t).x
-            );
+            let x = c.sample(t)[0];
+            assert!((x - t * t * t).abs() < 1e-5, "t = {t}: {x}");
         }
     }
 
     #[test]
     fn bad_samplers_are_refused() {
-        let v = [Vec4::ZERO; 2];
-        let new = |times: &[f32], values: &[Vec4], i| {
-            Channel::new(0, Property::Scale, i, times.to_vec(), values.to_vec())
+        let v = [0.0; 6];
+        let new = |times: &[f32], values: &[f32], i| {
+            Channel::new((0, Property::Scale), i, times.to_vec(), values.to_vec(), 3)
         };
         assert!(new(&[], &[], Interpolation::Linear).is_err());
         assert!(new(&[1.0, 1.0], &v, Interpolation::Linear).is_err());
         assert!(new(&[1.0, f32::NAN], &v, Interpolation::Linear).is_err());
         assert!(new(&[0.0, 1.0], &v, Interpolation::CubicSpline).is_err());
-        assert!(new(&[0.0, 1.0], &[Vec4::ZERO, Vec4::NAN], Interpolation::Step).is_err());
+        assert!(new(&[0.0, 1.0], &v[..5], Interpolation::Step).is_err());
+        let nan = [0.0, 0.0, 0.0, 0.0, f32::NAN, 0.0];
+        assert!(new(&[0.0, 1.0], &nan, Interpolation::Step).is_err());
     }
 
     #[test]
@@ -317,7 +364,6 @@ mod tests {
         let animation = Animation {
             name: "a".into(),
             range: (0.0, 4.0),
-            morph_weights: false,
             channels: vec![channel(
                 Property::Translation,
                 Interpolation::Linear,
@@ -333,5 +379,22 @@ mod tests {
             rest,
             "another node keeps its own"
         );
+        assert!(animation.moves(0) && !animation.moves(1));
+        assert_eq!(animation.weights(0, 1.0), None);
+    }
+
+    #[test]
+    fn weights_interpolate_each_target() {
+        // Two targets: weights (0, 1) at 0 s and (1, 0) at 2 s.
+        let values = vec![0.0, 1.0, 1.0, 0.0];
+        let c = Channel::new(
+            (0, Property::Weights),
+            Interpolation::Linear,
+            vec![0.0, 2.0],
+            values,
+            2,
+        )
+        .unwrap();
+        assert_eq!(c.sample(0.5), vec![0.25, 0.75]);
     }
 }

@@ -150,14 +150,7 @@ fn convert(source: &str, bytes: &[u8], read_uri: UriReader, pose: Option<&Pose>)
                         .into(),
                 );
             }
-            let animation = animation::choose(&animations, pose)?;
-            if animation.morph_weights {
-                loader.warnings.push(format!(
-                    "animation '{}': morph target weights are not animated yet: the meshes keep their own",
-                    animation.name
-                ));
-            }
-            Some((animation, pose.time))
+            Some((animation::choose(&animations, pose)?, pose.time))
         }
         None => None,
     };
@@ -190,12 +183,19 @@ fn convert(source: &str, bytes: &[u8], read_uri: UriReader, pose: Option<&Pose>)
             };
             let instances = instance_transforms(&document, node, &loader.buffers)
                 .with_context(|| format!("{label}: EXT_mesh_gpu_instancing"))?;
+            // Morph weights: the animation's for this node, else the node's, else the mesh's (glTF 3.7.2.2).
+            let weights = posed
+                .and_then(|(a, t)| a.weights(node.index(), t))
+                .or_else(|| node.weights().map(<[f32]>::to_vec))
+                .or_else(|| mesh.weights().map(<[f32]>::to_vec))
+                .unwrap_or_default();
             for instance in &instances {
                 for primitive in primitives.iter() {
+                    let primitive = primitive.morphed(&weights);
                     if indices.len() / 3 + primitive.triangles.len() > MAX_TRIANGLES {
                         bail!("{label}: the scene has more than {MAX_TRIANGLES} triangles");
                     }
-                    emit(primitive, *world * *instance, &mut vertices, &mut indices)
+                    emit(&primitive, *world * *instance, &mut vertices, &mut indices)
                         .with_context(|| label.clone())?;
                 }
             }
@@ -495,7 +495,7 @@ fn label(kind: &str, index: usize, name: Option<&str>) -> String {
 /// A node's transform relative to its parent: its own, or `posed`'s animation of it at that time.
 fn local_transform(node: &gltf::Node, posed: Option<(&Animation, f32)>) -> Mat4 {
     match posed {
-        Some((animation, time)) if animation.channels.iter().any(|c| c.node == node.index()) => {
+        Some((animation, time)) if animation.moves(node.index()) => {
             let (translation, rotation, scale) = node.transform().decomposed();
             let rest = Trs {
                 translation: translation.into(),
@@ -513,7 +513,6 @@ fn read_animations(doc: &gltf::Document, buffers: &[Vec<u8>]) -> Result<Vec<Anim
     let mut animations = Vec::new();
     for animation in doc.animations() {
         let label = label("animation", animation.index(), animation.name());
-        let mut morphs = false;
         let mut channels = Vec::new();
         let mut range = (f32::INFINITY, f32::NEG_INFINITY);
         for (k, channel) in animation.channels().enumerate() {
@@ -530,26 +529,39 @@ fn read_animations(doc: &gltf::Document, buffers: &[Vec<u8>]) -> Result<Vec<Anim
                 gltf::animation::Property::Translation => Property::Translation,
                 gltf::animation::Property::Rotation => Property::Rotation,
                 gltf::animation::Property::Scale => Property::Scale,
-                gltf::animation::Property::MorphTargetWeights => {
-                    morphs = true;
-                    continue;
-                }
+                gltf::animation::Property::MorphTargetWeights => Property::Weights,
             };
             let interpolation = match channel.sampler().interpolation() {
                 gltf::animation::Interpolation::Step => Interpolation::Step,
                 gltf::animation::Interpolation::Linear => Interpolation::Linear,
                 gltf::animation::Interpolation::CubicSpline => Interpolation::CubicSpline,
             };
-            let values: Vec<Vec4> = match reader.read_outputs() {
+            let (values, width): (Vec<f32>, usize) = match reader.read_outputs() {
                 Some(ReadOutputs::Translations(v)) | Some(ReadOutputs::Scales(v)) => {
-                    v.map(|v| Vec3::from(v).extend(0.0)).collect()
+                    (v.flatten().collect(), 3)
                 }
-                Some(ReadOutputs::Rotations(r)) => r.into_f32().map(Vec4::from).collect(),
-                _ => bail!("{}: its output values cannot be read", what()),
+                Some(ReadOutputs::Rotations(r)) => (r.into_f32().flatten().collect(), 4),
+                Some(ReadOutputs::MorphTargetWeights(w)) => {
+                    // One weight per target of the node's mesh, for every output element.
+                    let target = channel.target().node();
+                    let targets = target
+                        .mesh()
+                        .and_then(|m| m.primitives().next())
+                        .map_or(0, |p| p.morph_targets().len());
+                    if targets == 0 {
+                        bail!(
+                            "{}: animates weights of a node without morph targets",
+                            what()
+                        );
+                    }
+                    (w.into_f32().collect(), targets)
+                }
+                None => bail!("{}: its output values cannot be read", what()),
             };
             let node = channel.target().node().index();
             channels.push(
-                Channel::new(node, property, interpolation, times, values).with_context(what)?,
+                Channel::new((node, property), interpolation, times, values, width)
+                    .with_context(what)?,
             );
         }
         animations.push(Animation {
@@ -562,7 +574,6 @@ fn read_animations(doc: &gltf::Document, buffers: &[Vec<u8>]) -> Result<Vec<Anim
             } else {
                 (0.0, 0.0)
             },
-            morph_weights: morphs,
         });
     }
     Ok(animations)
@@ -741,7 +752,15 @@ fn convert_camera(
     }))
 }
 
+/// A morph target's displacements of a primitive's vertices.
+#[derive(Clone)]
+struct MorphTarget {
+    positions: Option<Vec<Vec3>>,
+    normals: Option<Vec<Vec3>>,
+}
+
 /// A triangle primitive in its mesh's frame, validated: indices in range, finite attributes.
+#[derive(Clone)]
 struct LocalPrimitive {
     positions: Vec<Vec3>,
     normals: Option<Vec<Vec3>>,
@@ -754,6 +773,31 @@ struct LocalPrimitive {
     tangents: Option<Vec<Vec4>>,
     triangles: Vec<[u32; 3]>,
     material: u32,
+    /// Its morph targets (their TANGENT displacements are not read: tangents stay the base shape's).
+    targets: Vec<MorphTarget>,
+}
+
+impl LocalPrimitive {
+    /// The primitive with its morph targets blended in by `weights` (glTF 3.7.2.2: each attribute plus the sum of
+    /// weight x displacement; normals renormalised).
+    fn morphed(&self, weights: &[f32]) -> Cow<'_, LocalPrimitive> {
+        if self.targets.is_empty() || weights.iter().all(|&w| w == 0.0) {
+            return Cow::Borrowed(self);
+        }
+        let mut out = self.clone();
+        for (target, &w) in self.targets.iter().zip(weights) {
+            if let Some(d) = &target.positions {
+                out.positions
+                    .iter_mut()
+                    .zip(d)
+                    .for_each(|(p, d)| *p += w * *d);
+            }
+            if let (Some(normals), Some(d)) = (&mut out.normals, &target.normals) {
+                normals.iter_mut().zip(d).for_each(|(n, d)| *n += w * *d);
+            }
+        }
+        Cow::Owned(out)
+    }
 }
 
 /// Appends a primitive instance in world space. Normals go through the inverse transpose; a mirroring transform
@@ -1114,13 +1158,6 @@ struct Loader<'a> {
 
 impl Loader<'_> {
     fn read_mesh(&mut self, mesh: &gltf::Mesh) -> Result<Vec<LocalPrimitive>> {
-        let morphed = mesh.primitives().any(|p| p.morph_targets().len() > 0);
-        if morphed && mesh.weights().is_some_and(|w| w.iter().any(|&w| w != 0.0)) {
-            self.warnings.push(format!(
-                "{}: morph target weights are not applied yet: its base shape is shown",
-                label("mesh", mesh.index(), mesh.name())
-            ));
-        }
         let mut out = Vec::new();
         for primitive in mesh.primitives() {
             let label = format!(
@@ -1195,6 +1232,26 @@ impl Loader<'_> {
             .map(|c| c.into_rgba_f32().map(Vec4::from).collect());
         let tangents: Option<Vec<Vec4>> =
             reader.read_tangents().map(|t| t.map(Vec4::from).collect());
+        let targets: Vec<MorphTarget> = reader
+            .read_morph_targets()
+            .map(|(p, n, _)| MorphTarget {
+                positions: p.map(|p| p.map(Vec3::from).collect()),
+                normals: n.map(|n| n.map(Vec3::from).collect()),
+            })
+            .collect();
+        for (k, target) in targets.iter().enumerate() {
+            for (what, data) in [("POSITION", &target.positions), ("NORMAL", &target.normals)] {
+                let Some(data) = data else { continue };
+                if data.len() != positions.len() {
+                    bail!(
+                        "morph target {k}: {what} has {} elements but POSITION has {}",
+                        data.len(),
+                        positions.len()
+                    );
+                }
+                ensure_finite(&format!("morph target {k} {what}"), data, Vec3::is_finite)?;
+            }
+        }
         let sequence: Vec<u32> = match reader.read_indices() {
             Some(indices) => indices.into_u32().collect(),
             None => (0..positions.len() as u32).collect(),
@@ -1257,6 +1314,7 @@ impl Loader<'_> {
             tangents,
             triangles,
             material,
+            targets,
         })
     }
 
