@@ -1189,3 +1189,76 @@ fn morph_target_weights_blend_the_targets() {
         "some key moves the vertices off the base shape"
     );
 }
+
+/// RiggedSimple (Khronos): a cylinder skinned to two joints, the upper one animated. Without a pose its vertices
+/// are the blend of its joints' world matrices times their inverse bind matrices (glTF 3.7.3: the mesh node's own
+/// transform is not used), computed here from the file's accessors and node transforms; posed, the upper part
+/// bends while the base stays.
+#[test]
+fn a_skinned_mesh_follows_its_joints() {
+    let path = shared("animated/RiggedSimple/RiggedSimple.glb");
+    let gltf::Gltf { document, blob } =
+        gltf::Gltf::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+    let blob = blob.unwrap();
+    let rest = load(&path);
+    // A node's world matrix: the product of its ancestors' (RiggedSimple's are plain TRS).
+    let world_of = |node: usize| {
+        let mut world = Mat4::IDENTITY;
+        let mut at = Some(node);
+        while let Some(i) = at {
+            let local = document.nodes().nth(i).unwrap().transform().matrix();
+            world = Mat4::from_cols_array_2d(&local) * world;
+            at = document
+                .nodes()
+                .find(|p| p.children().any(|c| c.index() == i))
+                .map(|p| p.index());
+        }
+        world
+    };
+    let mesh_node = document.nodes().find(|n| n.skin().is_some()).unwrap();
+    let skin = mesh_node.skin().unwrap();
+    let inverse_binds: Vec<Mat4> = skin
+        .reader(|_| Some(&blob[..]))
+        .read_inverse_bind_matrices()
+        .unwrap()
+        .map(|m| Mat4::from_cols_array_2d(&m))
+        .collect();
+    let joints: Vec<Mat4> = skin
+        .joints()
+        .zip(&inverse_binds)
+        .map(|(j, ib)| world_of(j.index()) * *ib)
+        .collect();
+    let primitive = mesh_node.mesh().unwrap().primitives().next().unwrap();
+    let reader = primitive.reader(|_| Some(&blob[..]));
+    let positions: Vec<Vec3> = reader.read_positions().unwrap().map(Vec3::from).collect();
+    let joint_ids: Vec<[u16; 4]> = reader.read_joints(0).unwrap().into_u16().collect();
+    let weights: Vec<[f32; 4]> = reader.read_weights(0).unwrap().into_f32().collect();
+    assert_eq!(rest.vertices.len(), positions.len());
+    for (i, v) in rest.vertices.iter().enumerate() {
+        let skinned: Vec3 = (0..4)
+            .map(|k| {
+                weights[i][k] * joints[joint_ids[i][k] as usize].transform_point3(positions[i])
+            })
+            .sum();
+        assert!(
+            Vec3::from(v.position).distance(skinned) < 1e-3,
+            "{:?} vs {skinned}",
+            v.position
+        );
+    }
+    let pose = scene::animation::Pose {
+        animation: None,
+        time: 1.0,
+    };
+    let posed = scene::load_posed(&path, Some(&pose)).unwrap();
+    let low = rest.bounds.min.y + 0.05 * (rest.bounds.max.y - rest.bounds.min.y);
+    let mut moved = 0.0f32;
+    for (a, b) in posed.vertices.iter().zip(&rest.vertices) {
+        let d = Vec3::from(a.position).distance(Vec3::from(b.position));
+        if b.position[1] < low {
+            assert!(d < 1e-3, "the base stays: {:?} moved {d}", b.position);
+        }
+        moved = moved.max(d);
+    }
+    assert!(moved > 0.5, "the top bends: at most {moved} m");
+}

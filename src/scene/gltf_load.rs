@@ -143,15 +143,7 @@ fn convert(source: &str, bytes: &[u8], read_uri: UriReader, pose: Option<&Pose>)
         Err(e) => return Err(e),
     };
     let posed = match pose {
-        Some(pose) => {
-            if document.skins().len() > 0 {
-                loader.warnings.push(
-                    "skinning is not applied yet: skinned meshes are shown in their bind pose"
-                        .into(),
-                );
-            }
-            Some((animation::choose(&animations, pose)?, pose.time))
-        }
+        Some(pose) => Some((animation::choose(&animations, pose)?, pose.time)),
         None => None,
     };
     let nodes = walk(&document, |node| local_transform(node, posed))?;
@@ -189,13 +181,28 @@ fn convert(source: &str, bytes: &[u8], read_uri: UriReader, pose: Option<&Pose>)
                 .or_else(|| node.weights().map(<[f32]>::to_vec))
                 .or_else(|| mesh.weights().map(<[f32]>::to_vec))
                 .unwrap_or_default();
+            // A skinned mesh is placed by its joints alone (glTF 3.7.3: its node's transform is not used).
+            let joints = match node.skin() {
+                Some(skin) => Some(
+                    joint_matrices(&skin, &nodes, &loader.buffers)
+                        .with_context(|| format!("{label}: skin {}", skin.index()))?,
+                ),
+                None => None,
+            };
             for instance in &instances {
                 for primitive in primitives.iter() {
                     let primitive = primitive.morphed(&weights);
+                    let (primitive, world) = match joints.as_deref().map(|j| primitive.skinned(j)) {
+                        Some(skinned) => match skinned.with_context(|| label.clone())? {
+                            Some(skinned) => (Cow::Owned(skinned), *instance),
+                            None => (primitive, *world * *instance),
+                        },
+                        None => (primitive, *world * *instance),
+                    };
                     if indices.len() / 3 + primitive.triangles.len() > MAX_TRIANGLES {
                         bail!("{label}: the scene has more than {MAX_TRIANGLES} triangles");
                     }
-                    emit(&primitive, *world * *instance, &mut vertices, &mut indices)
+                    emit(&primitive, world, &mut vertices, &mut indices)
                         .with_context(|| label.clone())?;
                 }
             }
@@ -492,6 +499,41 @@ fn label(kind: &str, index: usize, name: Option<&str>) -> String {
     }
 }
 
+/// Each joint's world matrix times its inverse bind matrix (identity where the skin has none).
+fn joint_matrices(
+    skin: &gltf::Skin,
+    nodes: &[(gltf::Node, Mat4)],
+    buffers: &[Vec<u8>],
+) -> Result<Vec<Mat4>> {
+    let reader = skin.reader(|b| buffers.get(b.index()).map(Vec::as_slice));
+    let inverse_binds: Vec<Mat4> = match reader.read_inverse_bind_matrices() {
+        Some(m) => m.map(|m| Mat4::from_cols_array_2d(&m)).collect(),
+        None => vec![Mat4::IDENTITY; skin.joints().len()],
+    };
+    if inverse_binds.len() < skin.joints().len() {
+        bail!(
+            "{} inverse bind matrices for {} joints",
+            inverse_binds.len(),
+            skin.joints().len()
+        );
+    }
+    skin.joints()
+        .zip(inverse_binds)
+        .map(|(joint, inverse_bind)| {
+            let world = nodes
+                .iter()
+                .find(|(n, _)| n.index() == joint.index())
+                .map(|(_, w)| *w)
+                .with_context(|| format!("joint node {} is not in the scene", joint.index()))?;
+            let m = world * inverse_bind;
+            if !m.is_finite() {
+                bail!("joint node {}: its matrix is not finite", joint.index());
+            }
+            Ok(m)
+        })
+        .collect()
+}
+
 /// A node's transform relative to its parent: its own, or `posed`'s animation of it at that time.
 fn local_transform(node: &gltf::Node, posed: Option<(&Animation, f32)>) -> Mat4 {
     match posed {
@@ -775,6 +817,8 @@ struct LocalPrimitive {
     material: u32,
     /// Its morph targets (their TANGENT displacements are not read: tangents stay the base shape's).
     targets: Vec<MorphTarget>,
+    /// JOINTS_0 and WEIGHTS_0 per vertex, where it is skinned.
+    skin_weights: Option<Vec<([u16; 4], Vec4)>>,
 }
 
 impl LocalPrimitive {
@@ -797,6 +841,46 @@ impl LocalPrimitive {
             }
         }
         Cow::Owned(out)
+    }
+
+    /// The primitive in world space, each vertex moved by the blend of `joints` (joint world matrix x inverse
+    /// bind matrix) its weights give (glTF 3.7.3, linear blend skinning); `None` where it has no JOINTS_0.
+    fn skinned(&self, joints: &[Mat4]) -> Result<Option<LocalPrimitive>> {
+        let Some(skin) = &self.skin_weights else {
+            return Ok(None);
+        };
+        let mut out = self.clone();
+        for (i, (j, w)) in skin.iter().enumerate() {
+            let mut m = Mat4::ZERO;
+            for k in 0..4 {
+                if w[k] != 0.0 {
+                    let joint = joints.get(usize::from(j[k])).with_context(|| {
+                        format!(
+                            "JOINTS_0 names joint {} of a skin of {}",
+                            j[k],
+                            joints.len()
+                        )
+                    })?;
+                    m += *joint * w[k];
+                }
+            }
+            // Weights sum to 1 (glTF); quantised ones nearly: normalised by their sum.
+            let sum = w.x + w.y + w.z + w.w;
+            let m = if sum > 0.0 {
+                m * (1.0 / sum)
+            } else {
+                Mat4::IDENTITY
+            };
+            out.positions[i] = m.transform_point3(self.positions[i]);
+            if let Some(n) = &mut out.normals {
+                n[i] = Mat3::from_mat4(m).inverse().transpose() * self.normals.as_ref().unwrap()[i];
+            }
+            if let Some(t) = &mut out.tangents {
+                let along = m.transform_vector3(t[i].truncate());
+                t[i] = along.extend(t[i].w);
+            }
+        }
+        Ok(Some(out))
     }
 }
 
@@ -1232,6 +1316,23 @@ impl Loader<'_> {
             .map(|c| c.into_rgba_f32().map(Vec4::from).collect());
         let tangents: Option<Vec<Vec4>> =
             reader.read_tangents().map(|t| t.map(Vec4::from).collect());
+        let skin_weights = match (reader.read_joints(0), reader.read_weights(0)) {
+            (Some(j), Some(w)) => {
+                let joints: Vec<[u16; 4]> = j.into_u16().collect();
+                let weights: Vec<Vec4> = w.into_f32().map(Vec4::from).collect();
+                if joints.len() != positions.len() || weights.len() != positions.len() {
+                    bail!(
+                        "JOINTS_0 and WEIGHTS_0 have {} and {} elements but POSITION has {}",
+                        joints.len(),
+                        weights.len(),
+                        positions.len()
+                    );
+                }
+                ensure_finite("WEIGHTS_0", &weights, Vec4::is_finite)?;
+                Some(joints.into_iter().zip(weights).collect())
+            }
+            _ => None,
+        };
         let targets: Vec<MorphTarget> = reader
             .read_morph_targets()
             .map(|(p, n, _)| MorphTarget {
@@ -1315,6 +1416,7 @@ impl Loader<'_> {
             triangles,
             material,
             targets,
+            skin_weights,
         })
     }
 
