@@ -47,6 +47,30 @@ const SUPPORTED_EXTENSIONS: &[&str] = &[
 const MAX_IMAGE_SIDE: u32 = 16384;
 
 const VEC3_F32: &[(DataType, Dimensions)] = &[(DataType::F32, Dimensions::Vec3)];
+/// Animated rotations and weights may be normalised integers (glTF 3.11, animation samplers).
+const ROTATION: &[(DataType, Dimensions)] = &[
+    (DataType::F32, Dimensions::Vec4),
+    (DataType::I8, Dimensions::Vec4),
+    (DataType::U8, Dimensions::Vec4),
+    (DataType::I16, Dimensions::Vec4),
+    (DataType::U16, Dimensions::Vec4),
+];
+const WEIGHTS: &[(DataType, Dimensions)] = &[
+    (DataType::F32, Dimensions::Scalar),
+    (DataType::I8, Dimensions::Scalar),
+    (DataType::U8, Dimensions::Scalar),
+    (DataType::I16, Dimensions::Scalar),
+    (DataType::U16, Dimensions::Scalar),
+];
+const JOINTS: &[(DataType, Dimensions)] = &[
+    (DataType::U8, Dimensions::Vec4),
+    (DataType::U16, Dimensions::Vec4),
+];
+const SKIN_WEIGHTS: &[(DataType, Dimensions)] = &[
+    (DataType::F32, Dimensions::Vec4),
+    (DataType::U8, Dimensions::Vec4),
+    (DataType::U16, Dimensions::Vec4),
+];
 const TEXCOORD: &[(DataType, Dimensions)] = &[
     (DataType::F32, Dimensions::Vec2),
     (DataType::U8, Dimensions::Vec2),
@@ -372,6 +396,86 @@ fn check_what_gltf_assumes(json: &gltf::json::Root) -> Result<()> {
             }
         }
     }
+    // gltf 1.4.1 unwraps animation targets and samplers, and skins' joints, as if validation had checked them.
+    let index = |what: String, i: usize, len: usize, of: &str| match i < len {
+        true => Ok(()),
+        false => Err(anyhow!(
+            "invalid glTF: {what}: index {i} out of range ({len} {of})"
+        )),
+    };
+    let (nodes, accessors) = (json.nodes.len(), json.accessors.len());
+    for (a, animation) in json.animations.iter().enumerate() {
+        for (c, channel) in animation.channels.iter().enumerate() {
+            let at = format!("animations[{a}].channels[{c}]");
+            index(
+                format!("{at}.sampler"),
+                channel.sampler.value(),
+                animation.samplers.len(),
+                "samplers",
+            )?;
+            index(
+                format!("{at}.target.node"),
+                channel.target.node.value(),
+                nodes,
+                "nodes",
+            )?;
+            if !matches!(
+                channel.target.path,
+                gltf::json::validation::Checked::Valid(_)
+            ) {
+                bail!("invalid glTF: {at}.target.path: not a property glTF animates");
+            }
+        }
+        for (s, sampler) in animation.samplers.iter().enumerate() {
+            let at = format!("animations[{a}].samplers[{s}]");
+            index(
+                format!("{at}.input"),
+                sampler.input.value(),
+                accessors,
+                "accessors",
+            )?;
+            index(
+                format!("{at}.output"),
+                sampler.output.value(),
+                accessors,
+                "accessors",
+            )?;
+            if !matches!(
+                sampler.interpolation,
+                gltf::json::validation::Checked::Valid(_)
+            ) {
+                bail!("invalid glTF: {at}.interpolation: not STEP, LINEAR or CUBICSPLINE");
+            }
+        }
+    }
+    for (s, skin) in json.skins.iter().enumerate() {
+        if let Some(m) = skin.inverse_bind_matrices {
+            index(
+                format!("skins[{s}].inverseBindMatrices"),
+                m.value(),
+                accessors,
+                "accessors",
+            )?;
+        }
+        for (j, joint) in skin.joints.iter().enumerate() {
+            index(
+                format!("skins[{s}].joints[{j}]"),
+                joint.value(),
+                nodes,
+                "nodes",
+            )?;
+        }
+    }
+    for (n, node) in json.nodes.iter().enumerate() {
+        if let Some(skin) = node.skin {
+            index(
+                format!("nodes[{n}].skin"),
+                skin.value(),
+                json.skins.len(),
+                "skins",
+            )?;
+        }
+    }
     for (i, image) in json.images.iter().enumerate() {
         match (&image.uri, &image.buffer_view, &image.mime_type) {
             (Some(_), None, _) | (None, Some(_), Some(_)) => {}
@@ -505,6 +609,9 @@ fn joint_matrices(
     nodes: &[(gltf::Node, Mat4)],
     buffers: &[Vec<u8>],
 ) -> Result<Vec<Mat4>> {
+    if let Some(m) = skin.inverse_bind_matrices() {
+        check_accessor(&m, &[(DataType::F32, Dimensions::Mat4)]).context("inverseBindMatrices")?;
+    }
     let reader = skin.reader(|b| buffers.get(b.index()).map(Vec::as_slice));
     let inverse_binds: Vec<Mat4> = match reader.read_inverse_bind_matrices() {
         Some(m) => m.map(|m| Mat4::from_cols_array_2d(&m)).collect(),
@@ -559,6 +666,18 @@ fn read_animations(doc: &gltf::Document, buffers: &[Vec<u8>]) -> Result<Vec<Anim
         let mut range = (f32::INFINITY, f32::NEG_INFINITY);
         for (k, channel) in animation.channels().enumerate() {
             let what = || format!("{label}: channel {k}");
+            let output: &[(DataType, Dimensions)] = match channel.target().property() {
+                gltf::animation::Property::Translation | gltf::animation::Property::Scale => {
+                    VEC3_F32
+                }
+                gltf::animation::Property::Rotation => ROTATION,
+                gltf::animation::Property::MorphTargetWeights => WEIGHTS,
+            };
+            let sampler = channel.sampler();
+            check_accessor(&sampler.input(), &[(DataType::F32, Dimensions::Scalar)])
+                .with_context(|| format!("{}: input", what()))?;
+            check_accessor(&sampler.output(), output)
+                .with_context(|| format!("{}: output", what()))?;
             let reader = channel.reader(|b| buffers.get(b.index()).map(Vec::as_slice));
             let times: Vec<f32> = reader
                 .read_inputs()
@@ -1288,10 +1407,23 @@ impl Loader<'_> {
                 &[(DataType::F32, Dimensions::Vec4)],
             ),
             ("indices", primitive.indices(), INDEX),
+            ("JOINTS_0", primitive.get(&Semantic::Joints(0)), JOINTS),
+            (
+                "WEIGHTS_0",
+                primitive.get(&Semantic::Weights(0)),
+                SKIN_WEIGHTS,
+            ),
         ];
-        for (name, accessor, allowed) in &accessors {
+        let targets = primitive.morph_targets().flat_map(|t| {
+            [
+                ("morph target POSITION", t.positions(), VEC3_F32),
+                ("morph target NORMAL", t.normals(), VEC3_F32),
+                ("morph target TANGENT", t.tangents(), VEC3_F32),
+            ]
+        });
+        for (name, accessor, allowed) in accessors.into_iter().chain(targets) {
             if let Some(accessor) = accessor {
-                check_accessor(accessor, allowed)
+                check_accessor(&accessor, allowed)
                     .with_context(|| format!("{name} (accessor {})", accessor.index()))?;
             }
         }
