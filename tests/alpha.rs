@@ -8,11 +8,10 @@ use common::gltf_builder::{plane, GltfBuilder, Light, Material, Node, Texture, T
 use common::gpu::{self, at};
 use glam::Vec3;
 use photongi::frame::{FrameSettings, GiSettings, ShadowTest};
-use photongi::passes::impostors::Impostors;
 use photongi::passes::pathtrace::PathTraceSettings;
 use photongi::scene::gpu::SceneGpu;
 use photongi::scene::{self, choose_camera, AlphaMode, CameraOverride};
-use photongi::vk::{Access, GpuTimer};
+use photongi::vk::Access;
 use std::collections::BTreeSet;
 use std::f32::consts::{FRAC_1_SQRT_2, PI};
 
@@ -154,23 +153,6 @@ fn mask_and_blend_cover_the_camera_shadows_and_the_path_tracer_alike() {
     }
 }
 
-/// The direction through the centre of texel (i, j) of cube face `face` (Vulkan face table, row 0 on top).
-fn texel_direction(face: u32, i: u32, j: u32, res: u32) -> Vec3 {
-    let (sc, tc) = (
-        2.0 * (i as f32 + 0.5) / res as f32 - 1.0,
-        2.0 * (j as f32 + 0.5) / res as f32 - 1.0,
-    );
-    match face {
-        0 => Vec3::new(1.0, -tc, -sc),
-        1 => Vec3::new(-1.0, -tc, sc),
-        2 => Vec3::new(sc, 1.0, tc),
-        3 => Vec3::new(sc, -1.0, -tc),
-        4 => Vec3::new(sc, -tc, 1.0),
-        _ => Vec3::new(-sc, -tc, -1.0),
-    }
-    .normalize()
-}
-
 /// The impostors the fan tracer follows see what rays see: from a probe between the floor and the squares, the
 /// texels toward MASK's cut-away half see past it (nothing above: empty), toward its kept half the
 /// square, and toward the BLEND square the square in a fraction alpha of them.
@@ -182,13 +164,7 @@ fn impostor_texels_leave_out_what_mask_cuts_away_and_cover_blend_by_its_alpha() 
     let scene_gpu = SceneGpu::upload(&ctx, &scene).unwrap();
     let probe = Vec3::new(0.0, 0.25, 0.0);
     let res = 64;
-    let impostors = Impostors::new(&ctx, &scene_gpu, &[probe], res).unwrap();
-    let mut timer = GpuTimer::new(&ctx, 1).unwrap();
-    ctx.submit_and_wait("impostors", |cmd| {
-        impostors.record(cmd, &mut timer, &scene_gpu);
-        Ok(())
-    })
-    .unwrap();
+    let impostors = gpu::rendered_impostors(&ctx, &scene_gpu, &[probe], res);
     let texels = impostors
         .read_cube(0, Access::ColorAttachmentWrite)
         .unwrap();
@@ -196,7 +172,7 @@ fn impostor_texels_leave_out_what_mask_cuts_away_and_cover_blend_by_its_alpha() 
     let (mut cut, mut kept, mut blend) = ((0, 0), (0, 0), (0, 0));
     for (k, &(distance, _)) in texels.iter().enumerate() {
         let k = k as u32;
-        let d = texel_direction(k / (res * res), k % res, (k / res) % res, res);
+        let d = gpu::cube_texel_direction(k / (res * res), k % res, (k / res) % res, res);
         if d.y <= 0.0 {
             continue;
         }

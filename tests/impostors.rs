@@ -5,28 +5,10 @@
 mod common;
 use common::gpu;
 use glam::Vec3;
-use photongi::passes::impostors::Impostors;
 use photongi::passes::raycast::{Query, Ray, RayCast};
 use photongi::scene::bvh::MISS;
 use photongi::scene::gpu::SceneGpu;
-use photongi::vk::{Access, GpuTimer};
-
-/// The direction through the centre of texel (i, j) of cube face `face` (Vulkan face table, row 0 on top).
-fn texel_direction(face: usize, i: u32, j: u32, res: u32) -> Vec3 {
-    let (sc, tc) = (
-        2.0 * (i as f32 + 0.5) / res as f32 - 1.0,
-        2.0 * (j as f32 + 0.5) / res as f32 - 1.0,
-    );
-    match face {
-        0 => Vec3::new(1.0, -tc, -sc),
-        1 => Vec3::new(-1.0, -tc, sc),
-        2 => Vec3::new(sc, 1.0, tc),
-        3 => Vec3::new(sc, -1.0, -tc),
-        4 => Vec3::new(sc, -tc, 1.0),
-        _ => Vec3::new(-sc, -tc, -1.0),
-    }
-    .normalize()
-}
+use photongi::vk::Access;
 
 #[test]
 fn cube_texels_match_exact_hits_for_a_light_and_a_scene_probe() {
@@ -35,13 +17,7 @@ fn cube_texels_match_exact_hits_for_a_light_and_a_scene_probe() {
     let scene_gpu = SceneGpu::upload(&ctx, &scene).unwrap();
     let probe = Vec3::new(0.3, 1.1, 0.4);
     let res = 32;
-    let impostors = Impostors::new(&ctx, &scene_gpu, &[probe], res).unwrap();
-    let mut timer = GpuTimer::new(&ctx, 1).unwrap();
-    ctx.submit_and_wait("impostors", |cmd| {
-        impostors.record(cmd, &mut timer, &scene_gpu);
-        Ok(())
-    })
-    .unwrap();
+    let impostors = gpu::rendered_impostors(&ctx, &scene_gpu, &[probe], res);
     let (vertices, triangles) = (
         &scene.vertices,
         photongi::scene::gpu::triangles_by_material(&scene),
@@ -52,7 +28,7 @@ fn cube_texels_match_exact_hits_for_a_light_and_a_scene_probe() {
             .read_cube(cube, Access::ColorAttachmentWrite)
             .unwrap();
         let rays: Vec<Ray> = (0..6 * res * res)
-            .map(|k| texel_direction((k / (res * res)) as usize, k % res, (k / res) % res, res))
+            .map(|k| gpu::cube_texel_direction(k / (res * res), k % res, (k / res) % res, res))
             .map(|d| Ray::new(centre, d, f32::INFINITY))
             .collect();
         let hits = raycast

@@ -543,12 +543,51 @@ fn a_normal_map_tilts_the_shading_normal_in_the_raster_and_ray_passes() {
     }
 }
 
+/// The scene `builder` writes (as `name`), seen from 2 m straight above the origin with a vertical field of view
+/// of `fov_deg` at `w` x `h`: its camera, `render`'s frame without indirect light, and the path tracer's image
+/// (`spp` samples, `max_depth` hits).
+fn seen_from_above(
+    builder: &GltfBuilder,
+    name: &str,
+    fov_deg: f32,
+    (w, h): (u32, u32),
+    (spp, max_depth): (u32, u32),
+) -> (
+    scene::Camera,
+    photongi::output::Image,
+    photongi::output::Image,
+) {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = scene::load(&builder.write(dir.path(), name)).unwrap();
+    assert!(scene.warnings.is_empty(), "{:?}", scene.warnings);
+    let over = CameraOverride {
+        eye: Some(Vec3::new(0.0, 2.0, 0.01)),
+        target: Some(Vec3::ZERO),
+        fov_deg: Some(fov_deg),
+        select: None,
+    };
+    let camera = choose_camera(&scene.cameras, &over, &scene.bounds).unwrap();
+    let settings = FrameSettings {
+        width: w,
+        height: h,
+        gi: None,
+        ..FrameSettings::default()
+    };
+    let frame = gpu::render_with(&scene, &camera, &settings);
+    let settings = PathTraceSettings {
+        spp,
+        max_depth,
+        seed: 1,
+    };
+    let traced = gpu::path_trace(&scene, &camera, (w, h), settings);
+    (camera, frame.image, traced)
+}
+
 /// TEXCOORD_1 where a texture asks for it: a floor whose TEXCOORD_0 is all zeros and TEXCOORD_1 runs over the
 /// texture, base colour from a texture of a red and a green texel read through TEXCOORD_1: the G-buffer's and the
 /// path tracer's albedo are red on the floor's -x half and green on its +x half.
 #[test]
 fn a_texture_on_texcoord_1_is_read_through_it() {
-    let dir = tempfile::tempdir().unwrap();
     let builder = GltfBuilder::new()
         .texture(Texture::rgba(2, 1, &[255, 0, 0, 255, 0, 255, 0, 255]).nearest())
         .material(
@@ -571,36 +610,11 @@ fn a_texture_on_texcoord_1_is_read_through_it() {
                 .light(Light::point(1.0))
                 .translation([0.0, 1.0, 0.0]),
         );
-    let scene = scene::load(&builder.write(dir.path(), "texcoord-1")).unwrap();
-    assert!(scene.warnings.is_empty(), "{:?}", scene.warnings);
-    let over = CameraOverride {
-        eye: Some(Vec3::new(0.0, 2.0, 0.01)),
-        target: Some(Vec3::ZERO),
-        fov_deg: Some(40.0),
-        select: None,
-    };
-    let camera = choose_camera(&scene.cameras, &over, &scene.bounds).unwrap();
     let (w, h) = (16, 16);
-    let settings = FrameSettings {
-        width: w,
-        height: h,
-        gi: None,
-        ..FrameSettings::default()
-    };
-    let frame = gpu::render_with(&scene, &camera, &settings);
-    let traced = gpu::path_trace(
-        &scene,
-        &camera,
-        (w, h),
-        PathTraceSettings {
-            spp: 4,
-            max_depth: 2,
-            seed: 1,
-        },
-    );
+    let (camera, frame, traced) = seen_from_above(&builder, "texcoord-1", 40.0, (w, h), (4, 2));
     let left = gpu::project(&camera, w, h, Vec3::new(-0.4, 0.0, 0.0)).expect("on screen");
     let right = gpu::project(&camera, w, h, Vec3::new(0.4, 0.0, 0.0)).expect("on screen");
-    for (what, image) in [("render", &frame.image), ("path tracer", &traced)] {
+    for (what, image) in [("render", &frame), ("path tracer", &traced)] {
         assert_eq!(
             at(image, "albedo", left.0, left.1),
             vec![1.0, 0.0, 0.0],
@@ -618,7 +632,6 @@ fn a_texture_on_texcoord_1_is_read_through_it() {
 /// with a green 1 x 1 base-colour texture, have those albedos in the path tracer as in the G-buffer.
 #[test]
 fn every_texture_of_a_scene_reaches_the_ray_passes() {
-    let dir = tempfile::tempdir().unwrap();
     let textured = |t| {
         Material::diffuse([1.0; 3])
             .specular(0.0)
@@ -638,35 +651,11 @@ fn every_texture_of_a_scene_reaches_the_ray_passes() {
                 .light(Light::point(1.0))
                 .translation([0.0, 1.0, 0.0]),
         );
-    let scene = scene::load(&builder.write(dir.path(), "two-textures")).unwrap();
-    let over = CameraOverride {
-        eye: Some(Vec3::new(0.0, 2.0, 0.01)),
-        target: Some(Vec3::ZERO),
-        fov_deg: Some(40.0),
-        select: None,
-    };
-    let camera = choose_camera(&scene.cameras, &over, &scene.bounds).unwrap();
     let (w, h) = (16, 16);
-    let settings = FrameSettings {
-        width: w,
-        height: h,
-        gi: None,
-        ..FrameSettings::default()
-    };
-    let frame = gpu::render_with(&scene, &camera, &settings);
-    let traced = gpu::path_trace(
-        &scene,
-        &camera,
-        (w, h),
-        PathTraceSettings {
-            spp: 4,
-            max_depth: 2,
-            seed: 1,
-        },
-    );
+    let (camera, frame, traced) = seen_from_above(&builder, "two-textures", 40.0, (w, h), (4, 2));
     for (x, rgb) in [(-0.5, [1.0, 0.0, 0.0]), (0.5, [0.0, 1.0, 0.0])] {
         let (px, py, _) = gpu::project(&camera, w, h, Vec3::new(x, 0.0, 0.0)).expect("on screen");
-        for (what, image) in [("render", &frame.image), ("path tracer", &traced)] {
+        for (what, image) in [("render", &frame), ("path tracer", &traced)] {
             assert_eq!(
                 at(image, "albedo", px, py),
                 rgb.to_vec(),
@@ -682,7 +671,6 @@ fn every_texture_of_a_scene_reaches_the_ray_passes() {
 /// sampled at full resolution they would be black or white.
 #[test]
 fn a_minified_texture_is_filtered_by_its_mip_levels() {
-    let dir = tempfile::tempdir().unwrap();
     let n = 256;
     let rgba: Vec<u8> = (0..n * n)
         .flat_map(|i| {
@@ -704,36 +692,11 @@ fn a_minified_texture_is_filtered_by_its_mip_levels() {
                 .light(Light::point(1.0))
                 .translation([0.0, 1.0, 0.0]),
         );
-    let scene = scene::load(&builder.write(dir.path(), "checkerboard")).unwrap();
-    let over = CameraOverride {
-        eye: Some(Vec3::new(0.0, 2.0, 0.01)),
-        target: Some(Vec3::ZERO),
-        fov_deg: Some(60.0),
-        select: None,
-    };
-    let camera = choose_camera(&scene.cameras, &over, &scene.bounds).unwrap();
-    let (w, h) = (24, 24);
-    let settings = FrameSettings {
-        width: w,
-        height: h,
-        gi: None,
-        ..FrameSettings::default()
-    };
-    let frame = gpu::render_with(&scene, &camera, &settings);
-    let traced = gpu::path_trace(
-        &scene,
-        &camera,
-        (w, h),
-        PathTraceSettings {
-            spp: 64,
-            max_depth: 1,
-            seed: 1,
-        },
-    );
+    let (_, frame, traced) = seen_from_above(&builder, "checkerboard", 60.0, (24, 24), (64, 1));
     let mut worst = (0.0f32, 0.0f32);
     for y in 6..18 {
         for x in 6..18 {
-            let ours = at(&frame.image, "albedo", x, y)[0];
+            let ours = at(&frame, "albedo", x, y)[0];
             let theirs = at(&traced, "albedo", x, y)[0];
             worst = (
                 worst.0.max((ours - 0.5).abs()),

@@ -188,3 +188,37 @@ pub fn glass_sphere_box(version: &str) -> (Scene, Camera) {
     let camera = scene::choose_camera(&scene.cameras, &view, &scene.bounds).unwrap();
     (scene, camera)
 }
+
+/// The direction through the centre of texel (i, j) of cube face `face` (Vulkan face table, row 0 on top).
+pub fn cube_texel_direction(face: u32, i: u32, j: u32, res: u32) -> Vec3 {
+    let (sc, tc) = (
+        2.0 * (i as f32 + 0.5) / res as f32 - 1.0,
+        2.0 * (j as f32 + 0.5) / res as f32 - 1.0,
+    );
+    match face {
+        0 => Vec3::new(1.0, -tc, -sc),
+        1 => Vec3::new(-1.0, -tc, sc),
+        2 => Vec3::new(sc, 1.0, tc),
+        3 => Vec3::new(sc, -1.0, -tc),
+        4 => Vec3::new(sc, -tc, 1.0),
+        _ => Vec3::new(-sc, -tc, -1.0),
+    }
+    .normalize()
+}
+
+/// The impostors of `scene`'s lights and of `probes` (`res` texels a side), rendered.
+pub fn rendered_impostors(
+    ctx: &Arc<Context>,
+    scene: &SceneGpu,
+    probes: &[Vec3],
+    res: u32,
+) -> photongi::passes::impostors::Impostors {
+    let impostors = photongi::passes::impostors::Impostors::new(ctx, scene, probes, res).unwrap();
+    let mut timer = photongi::vk::GpuTimer::new(ctx, 1).unwrap();
+    ctx.submit_and_wait("impostors", |cmd| {
+        impostors.record(cmd, &mut timer, scene);
+        Ok(())
+    })
+    .unwrap();
+    impostors
+}
