@@ -373,3 +373,39 @@ fn info_reports_light_power_and_probe_coverage() {
         "coverage {alone} -> {placed}"
     );
 }
+
+/// `--time` and `--animation` on what cannot be posed: a clear error naming the file and what it has.
+#[test]
+fn posing_what_has_no_such_animation_is_a_clear_error() {
+    let boxes = shared("scenes/animated/BoxAnimated/BoxAnimated.glb");
+    let boxes = boxes.to_str().unwrap();
+    assert_render_fails(
+        boxes,
+        &["--sun", "0,-1,0:1", "--animation", "Wobble"],
+        &[
+            "BoxAnimated.glb",
+            "no animation 'Wobble'",
+            "0 'animation 0'",
+        ],
+    );
+    assert_render_fails(
+        boxes,
+        &["--sun", "0,-1,0:1", "--time=-1"],
+        &["--time", "-1", "expected"],
+    );
+    let out = tempfile::tempdir().unwrap();
+    let exr = out.path().join("x.exr");
+    let result = photongi(&["render", "-o", exr.to_str().unwrap(), "--time", "1"]);
+    let stderr = String::from_utf8_lossy(&result.stderr);
+    assert_eq!(result.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("the default scene has no animations"),
+        "{stderr}"
+    );
+    let cube = shared("scenes/khronos/Box.glb");
+    assert_render_fails(
+        cube.to_str().unwrap(),
+        &["--sun", "0,-1,0:1", "--time", "0.5"],
+        &["Box.glb", "the file has no animations"],
+    );
+}
