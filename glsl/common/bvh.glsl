@@ -127,11 +127,17 @@ bool bvh_alpha_covers(uint a, RayHit h, vec3 origin, vec3 dir) {
 }
 #endif
 
-// Depth-first, near child first. any_hit stops at the first hit found.
-bool bvh_trace(vec3 origin, vec3 dir, float t_max, bool any_hit, out RayHit hit) {
+// Depth-first, near child first, over hits with t in (t_min, t_max) except triangle `skip`. any_hit stops at the
+// first hit found, and passes over alpha-tested triangles (`flagged` says whether it met one); otherwise `alpha`
+// is the closest hit's alpha triangle + 1 (0: opaque). The alpha test itself runs outside this loop
+// (trace_closest): inlined here it made lavapipe's traversal 1.7x slower for every scene.
+bool bvh_trace(vec3 origin, vec3 dir, vec2 t_range, uint skip, bool any_hit, out RayHit hit, out uint alpha,
+               out bool flagged) {
     hit = RayHit(0.0, 0.0, 0.0, BVH_MISS);
+    alpha = 0u;
+    flagged = false;
     vec3 inv_dir = 1.0 / mix(dir, vec3(BVH_MIN_DIR), lessThan(abs(dir), vec3(BVH_MIN_DIR)));
-    float t_best = t_max;
+    float t_best = t_range.y;
     uint stack[BVH_STACK_SIZE];
     uint sp = 0u;
     uint index = 0u;
@@ -140,12 +146,14 @@ bool bvh_trace(vec3 origin, vec3 dir, float t_max, bool any_hit, out RayHit hit)
         if (bvh_is_leaf(node)) {
             for (uint i = node.left_or_first; i < node.left_or_first + node.count; ++i) {
                 RayHit h;
-                if (bvh_hit_triangle(i, origin, dir, t_best, h)) {
-#ifdef BVH_ALPHA_BINDING
+                if (bvh_hit_triangle(i, origin, dir, t_best, h) && h.t > t_range.x && h.triangle != skip) {
                     uint a = floatBitsToUint(bvh_triangles[3u * i + 1u].w);
-                    if (a != 0u && !bvh_alpha_covers(a - 1u, h, origin, dir)) continue;
-#endif
+                    if (any_hit && a != 0u) {
+                        flagged = true;
+                        continue;
+                    }
                     hit = h;
+                    alpha = a;
                     t_best = h.t;
                     if (any_hit) return true;
                 }
@@ -172,13 +180,56 @@ bool bvh_trace(vec3 origin, vec3 dir, float t_max, bool any_hit, out RayHit hit)
     return hit.triangle != BVH_MISS;
 }
 
-bool trace_closest(vec3 origin, vec3 dir, float t_max, out RayHit hit) {
-    return bvh_trace(origin, dir, t_max, false, hit);
+// Alpha-tested surfaces one behind the other that a ray passes through at most; past them the next is taken as
+// there.
+const uint BVH_MAX_ALPHA_LAYERS = 16u;
+
+// Whether the closest hit `hit` (alpha triangle + 1 `alpha`) is a surface that is there.
+bool bvh_surface_there(RayHit hit, uint alpha, vec3 origin, vec3 dir) {
+#ifdef BVH_ALPHA_BINDING
+    return alpha == 0u || bvh_alpha_covers(alpha - 1u, hit, origin, dir);
+#else
+    return true;
+#endif
 }
 
+// One traversal call site each (inlined once): past a MASK or BLEND surface that is not there, trace on from it.
+bool trace_closest(vec3 origin, vec3 dir, float t_max, out RayHit hit) {
+    vec2 range = vec2(0.0, t_max);
+    uint skip = BVH_MISS;
+    for (uint layer = 0u; layer < BVH_MAX_ALPHA_LAYERS; ++layer) {
+        uint alpha;
+        bool flagged;
+        if (!bvh_trace(origin, dir, range, skip, false, hit, alpha, flagged)) return false;
+        if (bvh_surface_there(hit, alpha, origin, dir)) return true;
+        range.x = hit.t;
+        skip = hit.triangle;
+    }
+    return true;
+}
+
+// Opaque blockers first (the common case, and cheap: any hit will do); only a ray that met alpha-tested triangles
+// and no opaque one then looks for the nearest surface that is there.
 bool trace_any(vec3 origin, vec3 dir, float t_max) {
-    RayHit hit;
-    return bvh_trace(origin, dir, t_max, true, hit);
+    vec2 range = vec2(0.0, t_max);
+    uint skip = BVH_MISS;
+    bool any_hit = true;
+    for (uint layer = 0u; layer <= BVH_MAX_ALPHA_LAYERS; ++layer) {
+        RayHit hit;
+        uint alpha;
+        bool flagged;
+        bool found = bvh_trace(origin, dir, range, skip, any_hit, hit, alpha, flagged);
+        if (any_hit) {
+            if (found || !flagged) return found;
+            any_hit = false;
+            continue;
+        }
+        if (!found) return false;
+        if (bvh_surface_there(hit, alpha, origin, dir)) return true;
+        range.x = hit.t;
+        skip = hit.triangle;
+    }
+    return true;
 }
 
 #endif
