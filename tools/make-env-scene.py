@@ -18,7 +18,7 @@ import math
 import os
 import sys
 
-from gltf_writer import Gltf, quad
+from gltf_writer import Gltf, look_at_quaternion, quad
 
 SEGMENTS, RINGS = 64, 32
 EYE, TARGET, YFOV, ASPECT = (0.0, 1.2, 3.2), (0.0, 0.4, 0.0), 40.0, 4.0 / 3.0
@@ -77,21 +77,6 @@ def check_winding(pos, nrm, idx):
 def pbr(name, rgb, metallic, roughness):
     return {"name": name, "pbrMetallicRoughness": {"baseColorFactor": [*rgb, 1.0], "metallicFactor": metallic,
                                                    "roughnessFactor": roughness}}
-
-
-def look_at_quaternion(eye, target):
-    """The rotation (x, y, z, w) that turns a glTF camera (looking along -Z, +Y up) to look from eye at target
-    with +Y up: yaw about +Y, then pitch about the rotated X."""
-    f = [t - e for t, e in zip(target, eye)]
-    f = [c / math.sqrt(sum(x * x for x in f)) for c in f]
-    yaw = math.atan2(-f[0], -f[2])
-    pitch = math.asin(f[1])
-    qy = (0.0, math.sin(yaw / 2), 0.0, math.cos(yaw / 2))
-    qx = (math.sin(pitch / 2), 0.0, 0.0, math.cos(pitch / 2))
-    return (qy[3] * qx[0] + qy[0] * qx[3] + qy[1] * qx[2] - qy[2] * qx[1],
-            qy[3] * qx[1] - qy[0] * qx[2] + qy[1] * qx[3] + qy[2] * qx[0],
-            qy[3] * qx[2] + qy[0] * qx[1] - qy[1] * qx[0] + qy[2] * qx[3],
-            qy[3] * qx[3] - qy[0] * qx[0] - qy[1] * qx[1] - qy[2] * qx[2])
 
 
 def scene():

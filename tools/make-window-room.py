@@ -8,6 +8,10 @@ import json
 import math
 import os
 import struct
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from gltf_writer import look_at_quaternion  # noqa: E402
 
 W, H, D = 4.0, 2.5, 4.0  # x, y, z extent; the room spans x, z in [-2, 2], y in [0, 2.5]
 WINDOW_Y = (1.0, 2.0)
@@ -100,17 +104,7 @@ def main():
                   "extensions": {"KHR_lights_punctual": {"light": 0}}})
     # The camera in the south-west corner looking north-east and down at the sunlit floor.
     eye, target = (-1.7, 1.5, 1.8), (0.6, 0.5, -1.0)
-    f = [t - e for t, e in zip(target, eye)]
-    f = [c / math.sqrt(sum(x * x for x in f)) for c in f]
-    yaw = math.atan2(-f[0], -f[2])
-    pitch = math.asin(f[1])
-    qy = (0.0, math.sin(yaw / 2), 0.0, math.cos(yaw / 2))
-    qx = (math.sin(pitch / 2), 0.0, 0.0, math.cos(pitch / 2))
-    # q = qy * qx (yaw about +Y, then pitch about the rotated X).
-    q = (qy[3] * qx[0] + qy[0] * qx[3] + qy[1] * qx[2] - qy[2] * qx[1],
-         qy[3] * qx[1] - qy[0] * qx[2] + qy[1] * qx[3] + qy[2] * qx[0],
-         qy[3] * qx[2] + qy[0] * qx[1] - qy[1] * qx[0] + qy[2] * qx[3],
-         qy[3] * qx[3] - qy[0] * qx[0] - qy[1] * qx[1] - qy[2] * qx[2])
+    q = look_at_quaternion(eye, target)
     nodes.append({"name": "camera", "camera": 0, "translation": list(eye), "rotation": list(q)})
     gltf = {
         "asset": {"version": "2.0", "generator": "photongi tools/make-window-room.py", "copyright": "CC0-1.0"},
