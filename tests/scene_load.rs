@@ -1033,6 +1033,13 @@ fn an_unread_extension_is_warned_about_once() {
 
 // ---- animation ---------------------------------------------------------------------------------------------
 
+/// A GLB file's document and its binary chunk (its one buffer), read here independently of photongi's loader.
+fn glb(path: &Path) -> (gltf::Document, Vec<u8>) {
+    let gltf::Gltf { document, blob } =
+        gltf::Gltf::from_slice(&std::fs::read(path).unwrap()).unwrap();
+    (document, blob.unwrap())
+}
+
 /// InterpolationTest (Khronos, tests/data/scenes/animated): nine cubes, each moved by one animation. Posed by one
 /// of them, only its cube moves; the moved vertices' centroid follows the translation: held by STEP, halfway at
 /// the middle of a LINEAR interval, through each key value of a CUBICSPLINE.
@@ -1040,12 +1047,7 @@ fn an_unread_extension_is_warned_about_once() {
 fn an_animation_poses_its_node_with_each_interpolation() {
     let path = shared("animated/InterpolationTest/InterpolationTest.glb");
     let rest = load(&path);
-    // A GLB: its one buffer is the binary chunk.
-    let gltf::Gltf {
-        document: doc,
-        blob,
-    } = gltf::Gltf::from_slice(&std::fs::read(&path).unwrap()).unwrap();
-    let blob = blob.unwrap();
+    let (doc, blob) = glb(&path);
     let keys = |name: &str| -> (Vec<f32>, Vec<Vec3>) {
         let animation = doc.animations().find(|a| a.name() == Some(name)).unwrap();
         let channel = animation.channels().next().unwrap();
@@ -1127,9 +1129,7 @@ fn an_animation_poses_its_node_with_each_interpolation() {
 #[test]
 fn morph_target_weights_blend_the_targets() {
     let path = shared("animated/AnimatedMorphCube/AnimatedMorphCube.glb");
-    let gltf::Gltf { document, blob } =
-        gltf::Gltf::from_slice(&std::fs::read(&path).unwrap()).unwrap();
-    let blob = blob.unwrap();
+    let (document, blob) = glb(&path);
     let node = document.nodes().find(|n| n.mesh().is_some()).unwrap();
     let world = Mat4::from_cols_array_2d(&node.transform().matrix());
     let primitive = node.mesh().unwrap().primitives().next().unwrap();
@@ -1197,9 +1197,7 @@ fn morph_target_weights_blend_the_targets() {
 #[test]
 fn a_skinned_mesh_follows_its_joints() {
     let path = shared("animated/RiggedSimple/RiggedSimple.glb");
-    let gltf::Gltf { document, blob } =
-        gltf::Gltf::from_slice(&std::fs::read(&path).unwrap()).unwrap();
-    let blob = blob.unwrap();
+    let (document, blob) = glb(&path);
     let rest = load(&path);
     // A node's world matrix: the product of its ancestors' (RiggedSimple's are plain TRS).
     let world_of = |node: usize| {

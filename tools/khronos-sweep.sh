@@ -1,12 +1,12 @@
 #!/usr/bin/env bash
-# Renders every glTF sample model of a folder (default ../shared/scenes/khronos, the Khronos corpus beside the
-# clone) with a sun at 64x64 (draft quality) and prints, per model, whether it rendered, its GPU time and the
-# warnings it gave (what photongi does not read): the check of issue 19's "every model renders, none silently
+# Renders every glTF sample model of a folder (default tests/data/scenes/khronos, the samples the tests use; point
+# it at a checkout of the Khronos glTF-Sample-Assets models for the whole corpus) with a sun at 64x64 (draft
+# quality) and prints, per model, whether it rendered, its GPU time and the warnings it gave (what photongi does not read): the check of issue 19's "every model renders, none silently
 # wrong". PHOTONGI selects the binary (default target/release/photongi).
 #   tools/khronos-sweep.sh [DIR] > sweep.md
 set -uo pipefail
 cd "$(dirname "$0")/.."
-dir=${1:-../shared/scenes/khronos}
+dir=${1:-tests/data/scenes/khronos}
 bin=${PHOTONGI:-target/release/photongi}
 out=$(mktemp -d)
 echo "| model | result | GPU ms | warnings |"

@@ -256,12 +256,13 @@ impl GBuffer {
                     true => &self.alpha_pipeline,
                     false => &self.pipeline,
                 };
-                if bound != Some(draw.alpha_tested) {
+                if bound == Some(draw.alpha_tested) {
+                    pipeline.push_descriptors(cmd, &writes);
+                    pipeline.push_constants(cmd, bytemuck::bytes_of(&push));
+                } else {
                     pipeline.bind(cmd, &writes, bytemuck::bytes_of(&push), extent);
                     bound = Some(draw.alpha_tested);
                 }
-                pipeline.push_descriptors(cmd, &writes);
-                pipeline.push_constants(cmd, bytemuck::bytes_of(&push));
                 ctx.device
                     .cmd_draw_indexed(cmd, draw.index_count, 1, draw.first_index, 0, 0);
             }

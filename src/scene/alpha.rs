@@ -51,11 +51,10 @@ pub fn alpha_triangles(
                 None => [0.0; 2],
             };
             let (layer, sampler) = match &m.base_color_texture {
-                Some(t) => {
-                    let s = scene.textures[t.texture as usize].sampler;
-                    let bits = s.wrap_s | s.wrap_t << 2 | u32::from(s.nearest) << 4;
-                    (layer_of[t.texture as usize] as i32, bits)
-                }
+                Some(t) => (
+                    layer_of[t.texture as usize] as i32,
+                    scene.textures[t.texture as usize].sampler.shader_bits(),
+                ),
                 None => (-1, 0),
             };
             let alpha = |k: usize| m.base_color[3] * v[k].color[3];

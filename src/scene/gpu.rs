@@ -299,9 +299,7 @@ impl SceneGpu {
                 .iter()
                 .enumerate()
                 .filter_map(|(i, t)| t.map(|t| (i, scene.textures[t.texture as usize].sampler)))
-                .fold(0u32, |bits, (i, s)| {
-                    bits | (s.wrap_s | s.wrap_t << 2 | u32::from(s.nearest) << 4) << (5 * i)
-                });
+                .fold(0u32, |bits, (i, s)| bits | s.shader_bits() << (5 * i));
                 GpuMaterial {
                     base_color: m.base_color,
                     emission_transmission: [

@@ -59,6 +59,13 @@ pub struct SamplerDesc {
     pub nearest: bool,
 }
 
+impl SamplerDesc {
+    /// The 5 bits glsl/common/textures.glsl filters a texture by: wrap s, wrap t (2 bits each), nearest.
+    pub fn shader_bits(&self) -> u32 {
+        self.wrap_s | self.wrap_t << 2 | u32::from(self.nearest) << 4
+    }
+}
+
 /// A decoded image, RGBA8, with the colour space it is read in (base colour and emissive are sRGB).
 #[derive(Clone, Debug)]
 pub struct Texture {
