@@ -213,20 +213,26 @@ fn convert(source: &str, bytes: &[u8], read_uri: UriReader, pose: Option<&Pose>)
                 ),
                 None => None,
             };
+            // Morphed and skinned once for all instances, each with the transform that places it (a skinned one
+            // is in world space already).
+            let mut prepared = Vec::with_capacity(primitives.len());
+            for primitive in primitives.iter() {
+                let morphed = primitive.morphed(&weights);
+                let skinned = match &joints {
+                    Some(joints) => morphed.skinned(joints).with_context(|| label.clone())?,
+                    None => None,
+                };
+                prepared.push(match skinned {
+                    Some(skinned) => (Cow::Owned(skinned), Mat4::IDENTITY),
+                    None => (morphed, *world),
+                });
+            }
             for instance in &instances {
-                for primitive in primitives.iter() {
-                    let primitive = primitive.morphed(&weights);
-                    let (primitive, world) = match joints.as_deref().map(|j| primitive.skinned(j)) {
-                        Some(skinned) => match skinned.with_context(|| label.clone())? {
-                            Some(skinned) => (Cow::Owned(skinned), *instance),
-                            None => (primitive, *world * *instance),
-                        },
-                        None => (primitive, *world * *instance),
-                    };
+                for (primitive, place) in &prepared {
                     if indices.len() / 3 + primitive.triangles.len() > MAX_TRIANGLES {
                         bail!("{label}: the scene has more than {MAX_TRIANGLES} triangles");
                     }
-                    emit(&primitive, world, &mut vertices, &mut indices)
+                    emit(primitive, *place * *instance, &mut vertices, &mut indices)
                         .with_context(|| label.clone())?;
                 }
             }
