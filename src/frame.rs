@@ -14,7 +14,7 @@
 use crate::output::Image as OutImage;
 use crate::passes::composite::{Composite, Shading};
 use crate::passes::lgv::{flux_bound, Lgv, LgvLookup, LgvSettings};
-use crate::passes::lgv_density::{DensityLgv, Orientation};
+use crate::passes::lgv_density::{cell_areas, DensityLgv, Orientation};
 use crate::passes::photons::{PhotonSettings, PhotonTracer};
 use crate::passes::specular::Specular;
 use crate::passes::splat::{default_radius, Splat};
@@ -22,7 +22,7 @@ use crate::passes::sslgv::{has_caustics, Sslgv, SslgvSettings};
 use crate::passes::SubPixelSample;
 use crate::passes::{direct::Direct, gbuffer::GBuffer, impostors::Impostors};
 use crate::scene::analysis::{lgv_grid, refractor_cubes};
-use crate::scene::gpu::SceneGpu;
+use crate::scene::gpu::{Geometry, SceneGpu};
 use crate::scene::probes::scene_probes;
 use crate::scene::{Camera, Scene};
 use crate::vk::{buffer_barrier, image_barrier, vk, Access, Context, GpuTimer, PassTiming};
@@ -276,6 +276,35 @@ pub fn frame_bytes(scene: &Scene, settings: &FrameSettings, binding_bytes: u64) 
         + gi_bytes
 }
 
+/// What moving a [`Renderer`]'s scene takes on the host, from [`Renderer::motion_plan`]: it can run on another
+/// thread while the renderer draws the frame before.
+#[derive(Clone, Debug)]
+pub struct MotionPlan {
+    samples: u32,
+    texture_layers: Vec<u32>,
+    /// The density LGV's grid and bins, whose cell areas follow the surfaces.
+    density: Option<(crate::passes::lgv::LgvGrid, Orientation)>,
+}
+
+/// A posed scene's buffers and cell areas, ready for [`Renderer::apply`].
+pub struct MovedScene {
+    geometry: Geometry,
+    cell_areas: Option<Vec<[f32; 6]>>,
+}
+
+impl MotionPlan {
+    /// The host's share of moving the renderer to `scene`: the triangles in draw order, their BVH, the lights
+    /// and emitters, and the surface area each LGV cell holds.
+    pub fn prepare(&self, scene: &Scene) -> MovedScene {
+        MovedScene {
+            geometry: Geometry::of(scene, self.samples, &self.texture_layers),
+            cell_areas: self
+                .density
+                .map(|(grid, orientation)| cell_areas(scene, &grid, orientation)),
+        }
+    }
+}
+
 /// The gatherer of a frame with global illumination.
 enum Gatherer {
     Density(Box<DensityLgv>),
@@ -437,6 +466,65 @@ impl Renderer {
             scene: gpu,
             ctx: ctx.clone(),
         })
+    }
+
+    /// Moves the scene to `scene`: [`Renderer::apply`] of [`MotionPlan::prepare`].
+    pub fn update(&mut self, scene: &Scene) -> Result<()> {
+        let moved = self.motion_plan().prepare(scene);
+        self.apply(scene, moved)
+    }
+
+    /// What moving this renderer's scene takes, to prepare off the render thread.
+    pub fn motion_plan(&self) -> MotionPlan {
+        MotionPlan {
+            samples: self.scene.emitter_light_sets,
+            texture_layers: self.scene.texture_arrays.layer_of.clone(),
+            density: match &self.gi {
+                Some(Gi {
+                    gatherer: Gatherer::Density(lgv),
+                    ..
+                }) => Some(lgv.layout()),
+                _ => None,
+            },
+        }
+    }
+
+    /// Moves the scene to `scene`, `moved` its [`MotionPlan::prepare`]: the scene this renderer was made for,
+    /// posed otherwise (the same triangles, materials and lights, and the same bounds: those of the whole
+    /// sequence). Rewrites what depends on where things are (vertices, BVH, lights, emitters, the LGV's cell
+    /// areas) between frames; everything else a frame computes (shadow maps, impostors, photons, grids) is
+    /// computed anew by every [`Renderer::render`]. The scene probes stay where the first pose placed them.
+    pub fn apply(&mut self, scene: &Scene, moved: MovedScene) -> Result<()> {
+        let gpu = &self.scene;
+        let triangles: u32 = gpu.draws.iter().map(|d| d.index_count / 3).sum();
+        if scene.triangle_count() != triangles as usize
+            || scene.lights.len() != gpu.light_count as usize
+        {
+            bail!(
+                "{}: a pose changes what the scene holds ({} triangles and {} lights, was {triangles} and {}); \
+                 only where things are may change from frame to frame",
+                scene.source,
+                scene.triangle_count(),
+                scene.lights.len(),
+                gpu.light_count
+            );
+        }
+        if scene.bounds.min != gpu.bounds.min || scene.bounds.max != gpu.bounds.max {
+            bail!(
+                "{}: every pose of a sequence is rendered within the bounds of the whole sequence",
+                scene.source
+            );
+        }
+        self.scene.update(&self.ctx, moved.geometry, scene.bounds)?;
+        self.shadows.update(&self.scene)?;
+        if let Some(gi) = &mut self.gi {
+            gi.impostors.update(&self.scene)?;
+            gi.photons.update(&self.scene, scene)?;
+            if let (Gatherer::Density(lgv), Some(areas)) = (&gi.gatherer, &moved.cell_areas) {
+                lgv.update(areas)?;
+            }
+        }
+        Ok(())
     }
 
     /// Impostor cubes the photons are traced against (`None` without global illumination).

@@ -3,7 +3,7 @@
 mod cli;
 
 use clap::{CommandFactory, Parser, Subcommand};
-use cli::{bench, compare, info, photons, preview, reference, render, SceneOptions};
+use cli::{animate, bench, compare, info, photons, preview, reference, render, SceneOptions};
 
 #[derive(Parser)]
 #[command(
@@ -20,6 +20,10 @@ struct Cli {
 enum Command {
     /// Render a scene (or the embedded default Cornell box) to a linear HDR EXR with AOV layers.
     Render(Box<render::RenderArgs>),
+    /// Render a sequence of frames of the scene's glTF animation (or of a still scene) with one frame loop:
+    /// DIR/frame_0000.exr, ... with the render options, DIR/timings.json of per-frame GPU times per pass, and a
+    /// summary (median and 95th percentile frame time, frames per second, first-frame overhead).
+    Animate(Box<animate::AnimateArgs>),
     /// Render the ground truth with the GPU path tracer: same scene, camera, lights, size and AOV layers as
     /// `render` (`indirect`: everything but emission, one-bounce direct light and caustics; `caustics`: paths
     /// E D S+ L).
@@ -45,6 +49,7 @@ impl Command {
     fn scene_options(&self) -> Option<&SceneOptions> {
         match self {
             Command::Render(a) => Some(&a.scene.options),
+            Command::Animate(a) => Some(&a.scene.options),
             Command::Reference(a) => Some(&a.scene.options),
             Command::Photons(a) => Some(&a.scene.options),
             Command::Bench(a) => Some(&a.options),
@@ -62,6 +67,7 @@ fn main() {
     }
     let result = match &cli.command {
         Command::Render(a) => render::render(a),
+        Command::Animate(a) => animate::animate(a),
         Command::Reference(a) => reference::reference(a),
         Command::Compare(a) => compare::compare(a),
         Command::Info(a) => info::info(a),

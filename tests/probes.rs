@@ -145,6 +145,16 @@ fn placement_covers_the_point_light_cornell_box() {
     // and placement stops when no candidate adds anything, before the 8 probes.
     assert!(placement.coverage.fraction > 0.94, "{placement:?}");
     assert!(placement.probes.len() < 1 + 8, "{placement:?}");
+    // The light cubes do not count against the scene probes asked for: none asked, none placed (`--probes 0`
+    // placed as many as there were lights).
+    for extra in [0, 1] {
+        let scene_probes =
+            scene::probes::scene_probes(&ctx, &scene_gpu, &scene, &[], &[], extra, 0.99).unwrap();
+        assert_eq!(
+            (scene_probes.placed, scene_probes.probes.len()),
+            (extra, extra)
+        );
+    }
 }
 
 #[test]

@@ -1,6 +1,7 @@
 //! The commands, one module each, and what several share: the argument groups, the value parsers, loading
 //! the scene and choosing its camera, and creating the Vulkan context.
 
+pub(crate) mod animate;
 pub(crate) mod bench;
 pub(crate) mod compare;
 pub(crate) mod info;
@@ -193,15 +194,22 @@ struct ImageArgs {
     /// Output EXR: radiance as R,G,B plus AOV layers (direct, indirect, caustics, albedo, normal, depth).
     #[arg(short, long, default_value = "out.exr")]
     output: PathBuf,
+    #[command(flatten)]
+    pixels: PixelArgs,
+    /// Also write a tone-mapped sRGB PNG preview; without a value, next to the EXR with .png.
+    #[arg(long, num_args = 0..=1)]
+    png: Option<Option<PathBuf>>,
+}
+
+/// How big an image is, and how its preview is exposed.
+#[derive(Args, Clone)]
+struct PixelArgs {
     /// Image width in pixels.
     #[arg(long, default_value_t = 512, value_parser = clap::value_parser!(u32).range(1..=16384))]
     width: u32,
     /// Image height in pixels.
     #[arg(long, default_value_t = 512, value_parser = clap::value_parser!(u32).range(1..=16384))]
     height: u32,
-    /// Also write a tone-mapped sRGB PNG preview; without a value, next to the EXR with .png.
-    #[arg(long, num_args = 0..=1)]
-    png: Option<Option<PathBuf>>,
     /// Preview exposure in stops (radiance x 2^EV before tone mapping).
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true, value_parser = parse_exposure)]
     exposure: f32,
@@ -342,10 +350,18 @@ impl SceneOptions {
             animation: self.animation.clone(),
             time: self.time.unwrap_or(0.0),
         });
-        let mut scene = load_scene(path, pose.as_ref())?;
-        scene
-            .lights
-            .extend(self.light.iter().chain(&self.sun).cloned());
+        self.complete(load_scene(path, pose.as_ref())?)
+    }
+
+    /// The lights the command line adds, after the file's.
+    fn extra_lights(&self) -> impl Iterator<Item = Light> + '_ {
+        self.light.iter().chain(&self.sun).cloned()
+    }
+
+    /// A loaded scene with the command-line lights and environment, its warnings printed; an error if nothing
+    /// lights it.
+    fn complete(&self, mut scene: Scene) -> Result<Scene> {
+        scene.lights.extend(self.extra_lights());
         scene.environment = self.environment.environment()?;
         for w in &scene.warnings {
             eprintln!("warning: {}: {w}", scene.source);
@@ -423,17 +439,33 @@ impl ImageArgs {
 
     /// Writes the EXR and, when asked, the PNG preview of its radiance.
     fn write(&self, image: &photongi::output::Image) -> Result<()> {
-        photongi::output::write_exr(&self.output, image)?;
+        self.pixels
+            .write(image, &self.output, self.png_path().as_deref())?;
         println!("wrote {}", self.output.display());
         if let Some(path) = self.png_path() {
+            println!("wrote {}", path.display());
+        }
+        Ok(())
+    }
+}
+
+impl PixelArgs {
+    /// Writes `image` as the EXR `exr` and, with `png`, its preview.
+    fn write(
+        &self,
+        image: &photongi::output::Image,
+        exr: &std::path::Path,
+        png: Option<&std::path::Path>,
+    ) -> Result<()> {
+        photongi::output::write_exr(exr, image)?;
+        if let Some(path) = png {
             photongi::output::write_png_preview(
-                &path,
+                path,
                 &image.rgb("")?,
                 image.width,
                 image.height,
                 self.exposure,
             )?;
-            println!("wrote {}", path.display());
         }
         Ok(())
     }

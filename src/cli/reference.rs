@@ -38,8 +38,8 @@ pub(crate) fn reference(args: &ReferenceArgs) -> Result<()> {
         .integrator
         .unwrap_or_else(|| Integrator::for_scene(&scene));
     println!("integrator: {integrator:?}");
-    let mut tracer =
-        PathTracer::new(&ctx, args.image.width, args.image.height)?.with_integrator(integrator);
+    let mut tracer = PathTracer::new(&ctx, args.image.pixels.width, args.image.pixels.height)?
+        .with_integrator(integrator);
     let settings = PathTraceSettings {
         spp: args.spp,
         max_depth: args.max_depth,
@@ -59,7 +59,7 @@ pub(crate) fn reference(args: &ReferenceArgs) -> Result<()> {
     bar.finish_and_clear();
     let wall = started.elapsed().as_secs_f64();
     args.image.write(&result.image)?;
-    let paths = args.spp as f64 * args.image.width as f64 * args.image.height as f64;
+    let paths = args.spp as f64 * args.image.pixels.width as f64 * args.image.pixels.height as f64;
     println!(
         "  {} spp in {wall:.2} s wall ({:.1} ms per spp), {:.2} M paths/s, {:.2} M rays/s, GPU {} ({})",
         args.spp,

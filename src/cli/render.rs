@@ -21,6 +21,17 @@ pub(crate) struct RenderArgs {
     gpu: DeviceArgs,
     #[command(flatten)]
     image: ImageArgs,
+    #[command(flatten)]
+    pub(crate) frame: FrameArgs,
+    /// Write per-pass GPU milliseconds as JSON.
+    #[arg(long)]
+    timings_json: Option<PathBuf>,
+}
+
+/// The options of a frame: quality preset, shadows, photons, tracer, gatherer, grids and probes (`render` and
+/// `animate` share them).
+#[derive(Args)]
+pub(crate) struct FrameArgs {
     /// Presets of photons, grids, impostors, probes and shadow maps; the options below override them.
     #[arg(long, value_enum, default_value = "interactive")]
     quality: Quality,
@@ -45,9 +56,6 @@ pub(crate) struct RenderArgs {
     /// are widened by how much the normal varies within each sample's share of the pixel).
     #[arg(long)]
     no_specular_aa: bool,
-    /// Write per-pass GPU milliseconds as JSON.
-    #[arg(long)]
-    timings_json: Option<PathBuf>,
     /// Indirect light: `lgv` (photons' irradiance gathered in the light gathering volume, by surface
     /// orientation), `lgv-sh` (the same with the SH of incident directions, the poster's literal reading), `lpv`
     /// (Kaplanyan's light propagation volume: hits as VPLs, propagated), `splat` (the baseline: photons splatted
@@ -128,9 +136,9 @@ enum GatherArg {
     None,
 }
 
-impl RenderArgs {
-    /// The --quality preset with the options given on top.
-    fn frame_settings(&self) -> FrameSettings {
+impl FrameArgs {
+    /// The --quality preset for `width` x `height` with the options given on top.
+    pub(crate) fn frame_settings(&self, width: u32, height: u32) -> FrameSettings {
         let gather = match self.gather {
             GatherArg::Lgv => Some(Gather::Lgv),
             GatherArg::LgvSh => Some(Gather::LgvSh),
@@ -138,7 +146,7 @@ impl RenderArgs {
             GatherArg::Splat => Some(Gather::Splat),
             GatherArg::None => None,
         };
-        let preset = self.quality.settings(self.image.width, self.image.height);
+        let preset = self.quality.settings(width, height);
         let gi = preset.gi.clone().unwrap_or_default();
         FrameSettings {
             shadow_resolution: self.shadow_res.unwrap_or(preset.shadow_resolution),
@@ -177,7 +185,9 @@ pub(crate) fn render(args: &RenderArgs) -> Result<()> {
     args.image.check_folders()?;
     let (scene, camera) = scene_and_camera(&args.scene)?;
     let ctx = context(&args.gpu)?;
-    let settings = args.frame_settings();
+    let settings = args
+        .frame
+        .frame_settings(args.image.pixels.width, args.image.pixels.height);
     let binding = ctx.limits.max_storage_buffer_range as u64;
     eprint!("{}", analyse(&scene, &settings, Some(binding))?.describe());
     let mut renderer = Renderer::new(&ctx, &scene, &settings)?;
@@ -195,8 +205,8 @@ pub(crate) fn render(args: &RenderArgs) -> Result<()> {
         let json = serde_json::json!({
             "device": ctx.info,
             "scene": scene.source,
-            "width": args.image.width,
-            "height": args.image.height,
+            "width": args.image.pixels.width,
+            "height": args.image.pixels.height,
             "passes": frame.timings,
             "total_ms": total,
         });

@@ -79,6 +79,24 @@ fn desc(name: &str, format: vk::Format, res: u32, layers: u32) -> ImageDesc {
     }
 }
 
+/// The cubes' centres as the shaders read them: a header with their count, then the light cubes' and the
+/// probes'.
+fn centre_table(scene: &SceneGpu, probes: &[Vec3]) -> Vec<[f32; 4]> {
+    let n_cubes = scene.cube_count() as usize + probes.len();
+    let mut centres = vec![[0.0f32; 4]; 1 + n_cubes];
+    for map in &scene.light_maps {
+        if let LightMap::Cube { index, centre } = *map {
+            centres[1 + index as usize] = centre.extend(0.0).into();
+        }
+    }
+    for (i, probe) in probes.iter().enumerate() {
+        centres[1 + scene.cube_count() as usize + i] = probe.extend(0.0).into();
+    }
+    // The header's count as a uint, as the shader reads it.
+    centres[0][0] = f32::from_bits(n_cubes as u32);
+    centres
+}
+
 impl Impostors {
     /// Cubes at the lights and at `probes`, `cube_res` texels per face side; directional maps get twice that
     /// (they cover the whole scene).
@@ -141,21 +159,10 @@ impl Impostors {
         let ortho_array = orthos.layer_view(0, orthos.desc.layers)?;
         let cube_surface_array = cube_surfaces.layer_view(0, cube_surfaces.desc.layers)?;
         let ortho_surface_array = ortho_surfaces.layer_view(0, ortho_surfaces.desc.layers)?;
-        let mut centres = vec![[0.0f32; 4]; 1 + n_cubes as usize];
-        for map in &scene.light_maps {
-            if let LightMap::Cube { index, centre } = *map {
-                centres[1 + index as usize] = centre.extend(0.0).into();
-            }
-        }
-        for (i, probe) in probes.iter().enumerate() {
-            centres[1 + scene.cube_count() as usize + i] = probe.extend(0.0).into();
-        }
-        // The header's count as a uint, as the shader reads it.
-        centres[0][0] = f32::from_bits(n_cubes);
         let centres = Buffer::with_data(
             ctx,
             "impostor centres",
-            bytemuck::cast_slice(&centres),
+            bytemuck::cast_slice(&centre_table(scene, probes)),
             vk::BufferUsageFlags::STORAGE_BUFFER,
         )?;
         // One face per draw rather than multiview: lavapipe (Mesa 22.3) writes wrong layers with multiview.
@@ -208,6 +215,16 @@ impl Impostors {
             nearest: Sampler::nearest_clamped(ctx, "impostor texels")?,
             timer_scope: "impostors",
         })
+    }
+
+    /// Follows the lights of `scene` moved by [`SceneGpu::update`] (the probes stay).
+    pub fn update(&self, scene: &SceneGpu) -> Result<()> {
+        let table = centre_table(scene, &self.probes);
+        Buffer::overwrite(
+            &self.ctx,
+            "impostor centres",
+            &[(&self.centres, bytemuck::cast_slice(&table))],
+        )
     }
 
     /// The texels of cube `cube` (faces in order, rows top first): radial distance and (normal, triangle), after

@@ -292,6 +292,17 @@ impl DensityLgv {
         })
     }
 
+    /// How it reads cells: its grid and orientation bins ([`cell_areas`] of a moved scene).
+    pub fn layout(&self) -> (LgvGrid, Orientation) {
+        (self.grid, self.orientation)
+    }
+
+    /// The surface area each cell holds after the scene has moved: [`cell_areas`] with [`DensityLgv::layout`].
+    pub fn update(&self, areas: &[[f32; 6]]) -> Result<()> {
+        let bytes = bytemuck::cast_slice(areas);
+        Buffer::overwrite(&self.ctx, "lgv density area", &[(&self.area, bytes)])
+    }
+
     /// Bytes of a density LGV on `grid`: the fixed-point sums, the areas and the resolved cells.
     pub fn bytes(grid: &LgvGrid) -> u64 {
         grid.cell_count() as u64 * (SUMS_PER_CELL * 8 + SLOTS_PER_CELL * 4 + SLOTS_PER_CELL * 16)

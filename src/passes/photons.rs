@@ -296,6 +296,31 @@ struct Push {
     batch_first: u32,
 }
 
+/// The runs of photons each light, the emissive surfaces and the environment emit: `photons` shared by power.
+fn photon_sources(scene: &Scene, photons: u32) -> Result<Vec<Source>> {
+    let counts = photon_counts(&ScenePower::of(scene), photons)?;
+    let mut first = 0;
+    Ok(counts
+        .iter()
+        .enumerate()
+        .filter(|(_, &count)| count > 0)
+        .map(|(i, &count)| {
+            let light = match i.checked_sub(scene.lights.len()) {
+                None => i as u32,
+                Some(0) => SOURCE_EMISSIVE,
+                Some(_) => SOURCE_ENVIRONMENT,
+            };
+            first += count;
+            Source {
+                first: first - count,
+                count,
+                light,
+                _pad: 0,
+            }
+        })
+        .collect())
+}
+
 /// IMPOSTOR_BINDING of photons.comp.
 const IMPOSTOR_BINDING: u32 = 12;
 
@@ -433,27 +458,7 @@ impl PhotonTracer {
             );
         }
 
-        let counts = photon_counts(&ScenePower::of(scene), photons)?;
-        let mut first = 0;
-        let sources: Vec<Source> = counts
-            .iter()
-            .enumerate()
-            .filter(|(_, &count)| count > 0)
-            .map(|(i, &count)| {
-                let light = match i.checked_sub(scene.lights.len()) {
-                    None => i as u32,
-                    Some(0) => SOURCE_EMISSIVE,
-                    Some(_) => SOURCE_ENVIRONMENT,
-                };
-                first += count;
-                Source {
-                    first: first - count,
-                    count,
-                    light,
-                    _pad: 0,
-                }
-            })
-            .collect();
+        let sources = photon_sources(scene, photons)?;
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
         let source_buffer = Buffer::with_data(
             ctx,
@@ -510,6 +515,24 @@ impl PhotonTracer {
             settings: settings.clone(),
             batch_photons,
         })
+    }
+
+    /// Follows `scene` moved by [`SceneGpu::update`] to `gpu`: its lights' and emitters' power may have changed
+    /// (a scaled emitter), and with it the photons each emits.
+    pub fn update(&mut self, gpu: &SceneGpu, scene: &Scene) -> Result<()> {
+        let sources = photon_sources(scene, self.settings.photons)?;
+        let bytes: &[u8] = bytemuck::cast_slice(&sources);
+        match bytes.len() as u64 <= self.sources.size {
+            true => Buffer::overwrite(&self.ctx, "photon sources", &[(&self.sources, bytes)])?,
+            false => {
+                let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
+                self.sources = Buffer::with_data(&self.ctx, "photon sources", bytes, storage)?;
+            }
+        }
+        self.push.source_count = sources.len() as u32;
+        self.push.emitter_total = gpu.emitter_total;
+        self.push.emitter_count = gpu.emitter_count;
+        Ok(())
     }
 
     /// Emits and traces the photons of batch `batch` (of [`PhotonTracer::batches`]); expects `impostors`

@@ -95,6 +95,8 @@ const MAX_TRIANGLES: usize = 1 << 24;
 
 /// Reads what a relative (still percent-encoded) URI names: a file beside the glTF, or an embedded asset.
 type UriReader<'a> = &'a dyn Fn(&str) -> Result<Vec<u8>>;
+/// The [`UriReader`] a [`SceneFile`] keeps.
+type BoxedUriReader = Box<dyn Fn(&str) -> Result<Vec<u8>> + Send>;
 
 /// Loads a `.gltf` or `.glb` file with its nodes as the file places them; errors start with the path and name
 /// the problem.
@@ -104,22 +106,12 @@ pub fn load(path: &Path) -> Result<Scene> {
 
 /// [`load`] with the nodes posed by one of the file's animations at a time.
 pub fn load_posed(path: &Path, pose: Option<&Pose>) -> Result<Scene> {
-    let source = path.display().to_string();
-    let bytes = read_file(path).map_err(|e| anyhow!("{source}: {e}"))?;
-    let dir = path.parent().unwrap_or(Path::new(""));
-    let read_uri =
-        |uri: &str| read_file(&dir.join(String::from_utf8_lossy(&percent_decode(uri)).as_ref()));
-    convert(&source, &bytes, &read_uri, pose).map_err(|e| anyhow!("{source}: {e:#}"))
+    SceneFile::open(path, pose.is_some())?.scene(pose)
 }
 
 /// The embedded default scene (assets/CornellBox-Point), resolved from memory.
 pub fn load_default() -> Result<Scene> {
-    let read_uri = |uri: &str| match uri {
-        DEFAULT_BIN_URI => Ok(DEFAULT_BIN.to_vec()),
-        _ => bail!("'{uri}' is not embedded"),
-    };
-    convert(DEFAULT_SCENE_NAME, DEFAULT_GLTF, &read_uri, None)
-        .map_err(|e| anyhow!("{DEFAULT_SCENE_NAME}: {e:#}"))
+    SceneFile::embedded_default()?.scene(None)
 }
 
 fn read_file(path: &Path) -> Result<Vec<u8>> {
@@ -132,157 +124,262 @@ fn read_file(path: &Path) -> Result<Vec<u8>> {
     })
 }
 
-fn convert(source: &str, bytes: &[u8], read_uri: UriReader, pose: Option<&Pose>) -> Result<Scene> {
-    let gltf::Gltf { document, blob } = parse(bytes)?;
-    let buffers = resolve_buffers(&document, blob, read_uri)?;
-    // Sorted, each once (a file may list one twice).
-    let extensions_used: Vec<String> = document
-        .extensions_used()
-        .map(str::to_owned)
-        .collect::<BTreeSet<_>>()
-        .into_iter()
-        .collect();
-    let mut loader = Loader {
-        read_uri,
-        buffers,
-        warnings: extensions_used
-            .iter()
-            .filter(|e| !SUPPORTED_EXTENSIONS.contains(&e.as_str()))
-            .map(|e| format!("extension {e} is not supported: ignored"))
-            .collect(),
-        materials: Vec::new(),
-        material_slots: HashMap::new(),
-        textures: Vec::new(),
-        texture_slots: HashMap::new(),
-    };
-    // A broken animation only matters to a render that poses the file with it.
-    let animations = match read_animations(&document, &loader.buffers) {
-        Ok(animations) => animations,
-        Err(e) if pose.is_none() => {
-            loader
-                .warnings
-                .push(format!("{e:#}: the animations are ignored"));
-            Vec::new()
-        }
-        Err(e) => return Err(e),
-    };
-    let posed = match pose {
-        Some(pose) => Some((animation::choose(&animations, pose)?, pose.time)),
-        None => None,
-    };
-    let nodes = walk(&document, |node| local_transform(node, posed))?;
+/// What a pose moves: the triangles' vertices (in the order of [`Scene::vertices`]), the file's lights and
+/// cameras, and the bounds of the posed triangles.
+#[derive(Clone, Debug)]
+pub struct Motion {
+    pub vertices: Vec<Vertex>,
+    pub indices: Vec<u32>,
+    pub lights: Vec<Light>,
+    pub cameras: Vec<Camera>,
+    pub bounds: Bounds,
+}
 
-    let mut lights = Vec::new();
-    let mut cameras = Vec::new();
-    let mut meshes: HashMap<usize, Vec<LocalPrimitive>> = HashMap::new();
-    let (mut vertices, mut indices) = (Vec::new(), Vec::new());
-    for (node, world) in &nodes {
-        let label = label("node", node.index(), node.name());
-        if let Some(light) = node.light() {
-            lights.push(convert_light(node, &light, world).with_context(|| label.clone())?);
+/// A glTF file read once and posed as often as asked (`photongi animate` poses it per frame): what no pose
+/// changes (buffers, materials, decoded textures, meshes' own vertices) is read once and kept.
+pub struct SceneFile {
+    source: String,
+    document: gltf::Document,
+    loader: Loader,
+    animations: Vec<Animation>,
+    extensions_used: Vec<String>,
+    /// glTF mesh index -> its primitives, read at the first pose that places the mesh.
+    meshes: HashMap<usize, Vec<LocalPrimitive>>,
+}
+
+impl SceneFile {
+    /// Reads and checks `path`; `posing`: whether it will be posed by an animation (else a broken animation is
+    /// only a warning).
+    pub fn open(path: &Path, posing: bool) -> Result<Self> {
+        let source = path.display().to_string();
+        let bytes = read_file(path).map_err(|e| anyhow!("{source}: {e}"))?;
+        let dir = path.parent().unwrap_or(Path::new("")).to_path_buf();
+        let read_uri = Box::new(move |uri: &str| {
+            read_file(&dir.join(String::from_utf8_lossy(&percent_decode(uri)).as_ref()))
+        });
+        Self::parse(&source, &bytes, read_uri, posing).map_err(|e| anyhow!("{source}: {e:#}"))
+    }
+
+    /// The embedded default scene (assets/CornellBox-Point): no animations.
+    pub fn embedded_default() -> Result<Self> {
+        let read_uri = Box::new(|uri: &str| match uri {
+            DEFAULT_BIN_URI => Ok(DEFAULT_BIN.to_vec()),
+            _ => bail!("'{uri}' is not embedded"),
+        });
+        let name = DEFAULT_SCENE_NAME;
+        Self::parse(name, DEFAULT_GLTF, read_uri, false).map_err(|e| anyhow!("{name}: {e:#}"))
+    }
+
+    /// First and last key times (seconds) of the animation `pose` names (its time unused), or `None` when the
+    /// file has no animations.
+    pub fn animation_range(&self, pose: &Pose) -> Result<Option<(f32, f32)>> {
+        if self.animations.is_empty() {
+            return Ok(None);
         }
-        if let Some(camera) = node.camera() {
-            match convert_camera(node, &camera, world, cameras.len())
-                .with_context(|| label.clone())?
-            {
-                Some(camera) => cameras.push(camera),
-                None => loader.warnings.push(format!(
-                    "{label}: orthographic camera {} skipped (only perspective)",
-                    camera.index()
-                )),
+        let animation = animation::choose(&self.animations, pose)
+            .map_err(|e| anyhow!("{}: {e:#}", self.source))?;
+        Ok(Some(animation.range))
+    }
+
+    fn parse(source: &str, bytes: &[u8], read_uri: BoxedUriReader, posing: bool) -> Result<Self> {
+        let gltf::Gltf { document, blob } = parse(bytes)?;
+        let buffers = resolve_buffers(&document, blob, &*read_uri)?;
+        // Sorted, each once (a file may list one twice).
+        let extensions_used: Vec<String> = document
+            .extensions_used()
+            .map(str::to_owned)
+            .collect::<BTreeSet<_>>()
+            .into_iter()
+            .collect();
+        let mut loader = Loader {
+            read_uri,
+            buffers,
+            warnings: extensions_used
+                .iter()
+                .filter(|e| !SUPPORTED_EXTENSIONS.contains(&e.as_str()))
+                .map(|e| format!("extension {e} is not supported: ignored"))
+                .collect(),
+            materials: Vec::new(),
+            material_slots: HashMap::new(),
+            textures: Vec::new(),
+            texture_slots: HashMap::new(),
+        };
+        // A broken animation only matters to a render that poses the file with it.
+        let animations = match read_animations(&document, &loader.buffers) {
+            Ok(animations) => animations,
+            Err(e) if !posing => {
+                loader
+                    .warnings
+                    .push(format!("{e:#}: the animations are ignored"));
+                Vec::new()
             }
+            Err(e) => return Err(e),
+        };
+        Ok(Self {
+            source: source.into(),
+            document,
+            loader,
+            animations,
+            extensions_used,
+            meshes: HashMap::new(),
+        })
+    }
+
+    /// The scene posed by `pose` (None: as the file places its nodes).
+    pub fn scene(&mut self, pose: Option<&Pose>) -> Result<Scene> {
+        let source = self.source.clone();
+        let with_source = |e: anyhow::Error| anyhow!("{source}: {e:#}");
+        let motion = self.pose(pose).map_err(with_source)?;
+        let scene = Scene {
+            source: self.source.clone(),
+            vertices: motion.vertices,
+            indices: motion.indices,
+            materials: self.loader.materials.clone(),
+            textures: self.loader.textures.clone(),
+            lights: motion.lights,
+            environment: None,
+            cameras: motion.cameras,
+            bounds: motion.bounds,
+            extensions_used: self.extensions_used.clone(),
+            warnings: self.loader.warnings.clone(),
+            animations: self
+                .animations
+                .iter()
+                .map(|a| {
+                    let (start, end) = a.range;
+                    AnimationRange {
+                        name: a.name.clone(),
+                        start,
+                        end,
+                    }
+                })
+                .collect(),
+        };
+        // Photon emission divides this power among the photons.
+        let power = ScenePower::of(&scene).total();
+        if !power.is_finite() {
+            return Err(with_source(anyhow!(
+                "the lights and emissive surfaces emit {power} W, more than f32 holds"
+            )));
         }
-        if let Some(mesh) = node.mesh() {
-            let primitives = match meshes.entry(mesh.index()) {
-                Entry::Occupied(read) => read.into_mut(),
-                Entry::Vacant(slot) => slot.insert(loader.read_mesh(&mesh)?),
-            };
-            let instances = instance_transforms(&document, node, &loader.buffers)
-                .with_context(|| format!("{label}: EXT_mesh_gpu_instancing"))?;
-            // Morph weights: the animation's for this node, else the node's, else the mesh's (glTF 3.7.2.2).
-            let weights = posed
-                .and_then(|(a, t)| a.weights(node.index(), t))
-                .or_else(|| node.weights().map(<[f32]>::to_vec))
-                .or_else(|| mesh.weights().map(<[f32]>::to_vec))
-                .unwrap_or_default();
-            // A skinned mesh is placed by its joints alone (glTF 3.7.3: its node's transform is not used).
-            let joints = match node.skin() {
-                Some(skin) => Some(
-                    joint_matrices(&skin, &nodes, &loader.buffers)
-                        .with_context(|| format!("{label}: skin {}", skin.index()))?,
-                ),
-                None => None,
-            };
-            // Morphed and skinned once for all instances, each with the transform that places it (a skinned one
-            // is in world space already).
-            let mut prepared = Vec::with_capacity(primitives.len());
-            for primitive in primitives.iter() {
-                let morphed = primitive.morphed(&weights);
-                let skinned = match &joints {
-                    Some(joints) => morphed.skinned(joints).with_context(|| label.clone())?,
+        Ok(scene)
+    }
+
+    /// What `pose` moves, for a scene made by [`SceneFile::scene`] of this file.
+    pub fn motion(&mut self, pose: &Pose) -> Result<Motion> {
+        let source = self.source.clone();
+        self.pose(Some(pose))
+            .map_err(|e| anyhow!("{source}: {e:#}"))
+    }
+
+    fn pose(&mut self, pose: Option<&Pose>) -> Result<Motion> {
+        let Self {
+            document,
+            loader,
+            animations,
+            meshes,
+            ..
+        } = self;
+        let posed = match pose {
+            Some(pose) => Some((animation::choose(animations, pose)?, pose.time)),
+            None => None,
+        };
+        let nodes = walk(document, |node| local_transform(node, posed))?;
+
+        let mut lights = Vec::new();
+        let mut cameras = Vec::new();
+        let (mut vertices, mut indices) = (Vec::new(), Vec::new());
+        for (node, world) in &nodes {
+            let label = label("node", node.index(), node.name());
+            if let Some(light) = node.light() {
+                lights.push(convert_light(node, &light, world).with_context(|| label.clone())?);
+            }
+            if let Some(camera) = node.camera() {
+                match convert_camera(node, &camera, world, cameras.len())
+                    .with_context(|| label.clone())?
+                {
+                    Some(camera) => cameras.push(camera),
+                    None => {
+                        let warning = format!(
+                            "{label}: orthographic camera {} skipped (only perspective)",
+                            camera.index()
+                        );
+                        // Once, however often the file is posed.
+                        if !loader.warnings.contains(&warning) {
+                            loader.warnings.push(warning);
+                        }
+                    }
+                }
+            }
+            if let Some(mesh) = node.mesh() {
+                let primitives = match meshes.entry(mesh.index()) {
+                    Entry::Occupied(read) => read.into_mut(),
+                    Entry::Vacant(slot) => slot.insert(loader.read_mesh(&mesh)?),
+                };
+                let instances = instance_transforms(document, node, &loader.buffers)
+                    .with_context(|| format!("{label}: EXT_mesh_gpu_instancing"))?;
+                // Morph weights: the animation's for this node, else the node's, else the mesh's (glTF 3.7.2.2).
+                let weights = posed
+                    .and_then(|(a, t)| a.weights(node.index(), t))
+                    .or_else(|| node.weights().map(<[f32]>::to_vec))
+                    .or_else(|| mesh.weights().map(<[f32]>::to_vec))
+                    .unwrap_or_default();
+                // A skinned mesh is placed by its joints alone (glTF 3.7.3: its node's transform is not used).
+                let joints = match node.skin() {
+                    Some(skin) => Some(
+                        joint_matrices(&skin, &nodes, &loader.buffers)
+                            .with_context(|| format!("{label}: skin {}", skin.index()))?,
+                    ),
                     None => None,
                 };
-                prepared.push(match skinned {
-                    Some(skinned) => (Cow::Owned(skinned), Mat4::IDENTITY),
-                    None => (morphed, *world),
-                });
-            }
-            for instance in &instances {
-                for (primitive, place) in &prepared {
-                    if indices.len() / 3 + primitive.triangles.len() > MAX_TRIANGLES {
-                        bail!("{label}: the scene has more than {MAX_TRIANGLES} triangles");
+                // Morphed and skinned once for all instances, each with the transform that places it (a skinned
+                // one is in world space already).
+                let mut prepared = Vec::with_capacity(primitives.len());
+                for primitive in primitives.iter() {
+                    let morphed = primitive.morphed(&weights);
+                    let skinned = match &joints {
+                        Some(joints) => morphed.skinned(joints).with_context(|| label.clone())?,
+                        None => None,
+                    };
+                    prepared.push(match skinned {
+                        Some(skinned) => (Cow::Owned(skinned), Mat4::IDENTITY),
+                        None => (morphed, *world),
+                    });
+                }
+                for instance in &instances {
+                    for (primitive, place) in &prepared {
+                        if indices.len() / 3 + primitive.triangles.len() > MAX_TRIANGLES {
+                            bail!("{label}: the scene has more than {MAX_TRIANGLES} triangles");
+                        }
+                        emit(primitive, *place * *instance, &mut vertices, &mut indices)
+                            .with_context(|| label.clone())?;
                     }
-                    emit(primitive, *place * *instance, &mut vertices, &mut indices)
-                        .with_context(|| label.clone())?;
                 }
             }
         }
-    }
-    if indices.is_empty() {
-        bail!("no triangles to render");
-    }
+        if indices.is_empty() {
+            bail!("no triangles to render");
+        }
 
-    let mut bounds = Bounds::empty();
-    for &i in &indices {
-        bounds.grow(Vec3::from(vertices[i as usize].position));
+        let mut bounds = Bounds::empty();
+        for &i in &indices {
+            bounds.grow(Vec3::from(vertices[i as usize].position));
+        }
+        // glTF's infinite projection (no zfar): keep its near plane, take a far plane that holds the scene.
+        for camera in cameras.iter_mut().filter(|c| c.zfar.is_infinite()) {
+            let znear = camera.znear;
+            camera.fit_clip_planes(&bounds);
+            camera.znear = znear;
+            camera.zfar = camera.zfar.max(2.0 * znear);
+        }
+        Ok(Motion {
+            vertices,
+            indices,
+            lights,
+            cameras,
+            bounds,
+        })
     }
-    // glTF's infinite projection (no zfar): keep its near plane, take a far plane that holds the scene.
-    for camera in cameras.iter_mut().filter(|c| c.zfar.is_infinite()) {
-        let znear = camera.znear;
-        camera.fit_clip_planes(&bounds);
-        camera.znear = znear;
-        camera.zfar = camera.zfar.max(2.0 * znear);
-    }
-    let scene = Scene {
-        source: source.into(),
-        vertices,
-        indices,
-        materials: loader.materials,
-        textures: loader.textures,
-        lights,
-        environment: None,
-        cameras,
-        bounds,
-        extensions_used,
-        warnings: loader.warnings,
-        animations: animations
-            .iter()
-            .map(|a| {
-                let (start, end) = a.range;
-                AnimationRange {
-                    name: a.name.clone(),
-                    start,
-                    end,
-                }
-            })
-            .collect(),
-    };
-    // Photon emission divides this power among the photons.
-    let power = ScenePower::of(&scene).total();
-    if !power.is_finite() {
-        bail!("the lights and emissive surfaces emit {power} W, more than f32 holds");
-    }
-    Ok(scene)
 }
 
 /// KHR_texture_transform as `T * R * S` (the extension's order), the columns of the 3x2 matrix that maps (u, v, 1).
@@ -1353,8 +1450,8 @@ fn triangulator(mode: Mode) -> Option<Triangulate> {
 }
 
 /// State shared while converting meshes and materials.
-struct Loader<'a> {
-    read_uri: UriReader<'a>,
+struct Loader {
+    read_uri: BoxedUriReader,
     buffers: Vec<Vec<u8>>,
     warnings: Vec<String>,
     materials: Vec<Material>,
@@ -1365,7 +1462,7 @@ struct Loader<'a> {
     texture_slots: HashMap<(usize, bool), u32>,
 }
 
-impl Loader<'_> {
+impl Loader {
     fn read_mesh(&mut self, mesh: &gltf::Mesh) -> Result<Vec<LocalPrimitive>> {
         let mut out = Vec::new();
         for primitive in mesh.primitives() {
@@ -1765,7 +1862,7 @@ impl Loader<'_> {
             }
             gltf::image::Source::Uri { uri, .. } => {
                 let label = format!("image {} '{}'", image.index(), uri_label(uri));
-                let bytes = resolve_uri(uri, self.read_uri).with_context(|| label.clone())?;
+                let bytes = resolve_uri(uri, &*self.read_uri).with_context(|| label.clone())?;
                 (label, Cow::Owned(bytes))
             }
         };

@@ -117,6 +117,184 @@ pub struct SceneGpu {
     pub bounds: super::Bounds,
 }
 
+/// What moves when the scene does, computed on the host: the triangles in draw order with their BVH and alpha
+/// records, the lights with their maps, the emitters' tables; [`SceneGpu`] uploads it and
+/// [`SceneGpu::update`] rewrites it.
+pub struct Geometry {
+    triangles: Vec<[u32; 3]>,
+    vertices: Vec<super::Vertex>,
+    draws: Vec<DrawRange>,
+    bvh: Bvh,
+    alpha_records: Vec<super::alpha::AlphaTriangle>,
+    lights: Vec<GpuLight>,
+    light_maps: Vec<LightMap>,
+    emitters: Vec<super::emitters::Emitter>,
+    emitter_total: f32,
+    emitter_lights: Vec<super::emitters::EmitterLight>,
+    emitter_light_sets: u32,
+    emitter_triangles: Vec<super::emitters::EmitterTriangle>,
+    chunks: Vec<TriangleChunk>,
+}
+
+impl Geometry {
+    /// With a set of emitter lights for each of `samples` sub-pixel samples; `layer_of`: the texture arrays'
+    /// layer of each texture.
+    pub fn of(scene: &Scene, samples: u32, layer_of: &[u32]) -> Self {
+        let triangles = triangles_by_material(scene);
+        let material_of = |t: &[u32; 3]| scene.vertices[t[0] as usize].material;
+        let mut draws: Vec<DrawRange> = Vec::new();
+        for (i, t) in triangles.iter().enumerate() {
+            let material = material_of(t);
+            match draws.last_mut() {
+                Some(d) if d.material == material => d.index_count += 3,
+                _ => draws.push(DrawRange {
+                    material,
+                    alpha_tested: scene.materials[material as usize].alpha_mode.is_tested(),
+                    first_index: i as u32 * 3,
+                    index_count: 3,
+                }),
+            }
+        }
+
+        let (centre, half_size) = (
+            scene.bounds.center(),
+            scene.bounds.radius().max(1e-3) * 1.01,
+        );
+        let (mut cubes, mut orthos) = (0u32, 0u32);
+        let mut light_maps = Vec::new();
+        let lights: Vec<GpuLight> = scene
+            .lights
+            .iter()
+            .map(|l| {
+                let (kind, map, cone_ortho) = match l.kind {
+                    LightKind::Directional => {
+                        light_maps.push(LightMap::Ortho {
+                            index: orthos,
+                            dir: l.direction,
+                            centre,
+                            half_size,
+                        });
+                        orthos += 1;
+                        (
+                            LIGHT_DIRECTIONAL,
+                            orthos - 1,
+                            [centre.x, centre.y, centre.z, half_size],
+                        )
+                    }
+                    LightKind::Point | LightKind::Spot { .. } => {
+                        light_maps.push(LightMap::Cube {
+                            index: cubes,
+                            centre: l.position,
+                        });
+                        cubes += 1;
+                        match l.kind {
+                            LightKind::Spot {
+                                inner_cone,
+                                outer_cone,
+                            } => {
+                                let (ci, co) = (inner_cone.cos(), outer_cone.cos());
+                                (
+                                    LIGHT_SPOT,
+                                    cubes - 1,
+                                    [co, 1.0 / (ci - co).max(1e-3), 0.0, 0.0],
+                                )
+                            }
+                            _ => (LIGHT_POINT, cubes - 1, [0.0; 4]),
+                        }
+                    }
+                };
+                GpuLight {
+                    position_type: [l.position.x, l.position.y, l.position.z, kind],
+                    direction_range: [
+                        l.direction.x,
+                        l.direction.y,
+                        l.direction.z,
+                        l.range.unwrap_or(0.0),
+                    ],
+                    intensity_map: [l.intensity.x, l.intensity.y, l.intensity.z, map as f32],
+                    cone_ortho,
+                }
+            })
+            .collect();
+
+        let mut bvh = Bvh::build(&scene.vertices, &triangles);
+        let (mut alpha_records, alpha_slots) = alpha_triangles(scene, &triangles, layer_of);
+        for record in bvh.triangles.chunks_exact_mut(3) {
+            record[1][3] = f32::from_bits(alpha_slots[record[0][3].to_bits() as usize]);
+        }
+        if alpha_records.is_empty() {
+            alpha_records.push(bytemuck::Zeroable::zeroed());
+        }
+        let (emitters, emitter_total) =
+            emitter_table(&scene.vertices, &triangles, &scene.materials);
+        let radius = scene.bounds.radius().max(1e-3);
+        let emitter_lights = emitter_lights(
+            &scene.vertices,
+            &triangles,
+            &scene.materials,
+            radius,
+            1e-4 * radius,
+            samples as usize,
+        );
+        let emitter_triangles = emitter_triangles(&scene.vertices, &triangles, &scene.materials);
+        Self {
+            chunks: triangle_chunks(scene, &triangles),
+            vertices: scene.vertices.clone(),
+            triangles,
+            draws,
+            bvh,
+            alpha_records,
+            lights,
+            light_maps,
+            emitters,
+            emitter_total,
+            emitter_lights,
+            emitter_light_sets: samples.max(1),
+            emitter_triangles,
+        }
+    }
+
+    /// Name, bytes and usage of each buffer, in [`SceneGpu::update`]'s order.
+    fn buffers(&self) -> [(&'static str, &[u8], vk::BufferUsageFlags); 9] {
+        let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
+        [
+            (
+                "vertices",
+                bytemuck::cast_slice(&self.vertices),
+                vk::BufferUsageFlags::VERTEX_BUFFER | storage,
+            ),
+            (
+                "indices (by material)",
+                bytemuck::cast_slice(&self.triangles),
+                vk::BufferUsageFlags::INDEX_BUFFER | storage,
+            ),
+            ("bvh nodes", bytemuck::cast_slice(&self.bvh.nodes), storage),
+            (
+                "bvh triangles",
+                bytemuck::cast_slice(&self.bvh.triangles),
+                storage,
+            ),
+            (
+                "alpha triangles",
+                bytemuck::cast_slice(&self.alpha_records),
+                storage,
+            ),
+            ("lights", bytemuck::cast_slice(&self.lights), storage),
+            ("emitters", bytemuck::cast_slice(&self.emitters), storage),
+            (
+                "emitter lights",
+                bytemuck::cast_slice(&self.emitter_lights),
+                storage,
+            ),
+            (
+                "emitter triangles",
+                bytemuck::cast_slice(&self.emitter_triangles),
+                storage,
+            ),
+        ]
+    }
+}
+
 fn texture_slot(slot: &Option<TextureRef>) -> (i32, [[f32; 4]; 2]) {
     match slot {
         Some(t) => {
@@ -250,22 +428,6 @@ impl SceneGpu {
 
     /// The same with a set of emitter lights for each of `samples` sub-pixel samples.
     pub fn upload_for_samples(ctx: &Arc<Context>, scene: &Scene, samples: u32) -> Result<Self> {
-        let triangles = triangles_by_material(scene);
-        let material_of = |t: &[u32; 3]| scene.vertices[t[0] as usize].material;
-        let mut draws: Vec<DrawRange> = Vec::new();
-        for (i, t) in triangles.iter().enumerate() {
-            let material = material_of(t);
-            match draws.last_mut() {
-                Some(d) if d.material == material => d.index_count += 3,
-                _ => draws.push(DrawRange {
-                    material,
-                    alpha_tested: scene.materials[material as usize].alpha_mode.is_tested(),
-                    first_index: i as u32 * 3,
-                    index_count: 3,
-                }),
-            }
-        }
-
         let texture_arrays = TextureArrays::upload(ctx, &scene.source, &scene.textures)?;
         let materials: Vec<GpuMaterial> = scene
             .materials
@@ -346,67 +508,6 @@ impl SceneGpu {
             })
             .collect();
 
-        let (centre, half_size) = (
-            scene.bounds.center(),
-            scene.bounds.radius().max(1e-3) * 1.01,
-        );
-        let (mut cubes, mut orthos) = (0u32, 0u32);
-        let mut light_maps = Vec::new();
-        let lights: Vec<GpuLight> = scene
-            .lights
-            .iter()
-            .map(|l| {
-                let (kind, map, cone_ortho) = match l.kind {
-                    LightKind::Directional => {
-                        light_maps.push(LightMap::Ortho {
-                            index: orthos,
-                            dir: l.direction,
-                            centre,
-                            half_size,
-                        });
-                        orthos += 1;
-                        (
-                            LIGHT_DIRECTIONAL,
-                            orthos - 1,
-                            [centre.x, centre.y, centre.z, half_size],
-                        )
-                    }
-                    LightKind::Point | LightKind::Spot { .. } => {
-                        light_maps.push(LightMap::Cube {
-                            index: cubes,
-                            centre: l.position,
-                        });
-                        cubes += 1;
-                        match l.kind {
-                            LightKind::Spot {
-                                inner_cone,
-                                outer_cone,
-                            } => {
-                                let (ci, co) = (inner_cone.cos(), outer_cone.cos());
-                                (
-                                    LIGHT_SPOT,
-                                    cubes - 1,
-                                    [co, 1.0 / (ci - co).max(1e-3), 0.0, 0.0],
-                                )
-                            }
-                            _ => (LIGHT_POINT, cubes - 1, [0.0; 4]),
-                        }
-                    }
-                };
-                GpuLight {
-                    position_type: [l.position.x, l.position.y, l.position.z, kind],
-                    direction_range: [
-                        l.direction.x,
-                        l.direction.y,
-                        l.direction.z,
-                        l.range.unwrap_or(0.0),
-                    ],
-                    intensity_map: [l.intensity.x, l.intensity.y, l.intensity.z, map as f32],
-                    cone_ortho,
-                }
-            })
-            .collect();
-
         let mut textures = Vec::with_capacity(scene.textures.len());
         let mut samplers = Vec::with_capacity(scene.textures.len());
         for (i, t) in scene.textures.iter().enumerate() {
@@ -451,37 +552,22 @@ impl SceneGpu {
             samplers.push(sampler_for(ctx, &name, &t.sampler)?);
         }
 
-        let mut bvh = Bvh::build(&scene.vertices, &triangles);
-        let (mut alpha_records, alpha_slots) =
-            alpha_triangles(scene, &triangles, &texture_arrays.layer_of);
-        for record in bvh.triangles.chunks_exact_mut(3) {
-            record[1][3] = f32::from_bits(alpha_slots[record[0][3].to_bits() as usize]);
-        }
-        if alpha_records.is_empty() {
-            alpha_records.push(bytemuck::Zeroable::zeroed());
-        }
-        let (emitters, emitter_total) =
-            emitter_table(&scene.vertices, &triangles, &scene.materials);
-        let radius = scene.bounds.radius().max(1e-3);
-        let emitter_lights = emitter_lights(
-            &scene.vertices,
-            &triangles,
-            &scene.materials,
-            radius,
-            1e-4 * radius,
-            samples as usize,
-        );
-        let emitter_triangles = emitter_triangles(&scene.vertices, &triangles, &scene.materials);
-        let sets = samples.max(1);
+        let g = Geometry::of(scene, samples, &texture_arrays.layer_of);
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
+        let upload = |name: &str, data: &[u8], usage| Buffer::with_data(ctx, name, data, usage);
+        let [vertices, indices, bvh_nodes, bvh_triangles, alpha_triangles, lights, emitters, emitter_lights, emitter_triangles] =
+            g.buffers()
+                .map(|(name, data, usage)| upload(name, data, usage));
         Ok(Self {
-            emitter_triangles: Buffer::with_data(
-                ctx,
-                "emitter triangles",
-                bytemuck::cast_slice(&emitter_triangles),
-                storage,
-            )?,
-            emitter_triangle_count: emitter_triangles.len() as u32,
+            vertices: vertices?,
+            indices: indices?,
+            bvh_nodes: bvh_nodes?,
+            bvh_triangles: bvh_triangles?,
+            alpha_triangles: alpha_triangles?,
+            lights: lights?,
+            emitters: emitters?,
+            emitter_lights: emitter_lights?,
+            emitter_triangles: emitter_triangles?,
             environment: Buffer::with_data(
                 ctx,
                 "environment",
@@ -491,59 +577,16 @@ impl SceneGpu {
                 )),
                 storage,
             )?,
-            alpha_triangles: Buffer::with_data(
-                ctx,
-                "alpha triangles",
-                bytemuck::cast_slice(&alpha_records),
-                storage,
-            )?,
             has_blend: scene
                 .materials
                 .iter()
                 .any(|m| m.alpha_mode == AlphaMode::Blend),
-            emitter_lights: Buffer::with_data(
-                ctx,
-                "emitter lights",
-                bytemuck::cast_slice(&emitter_lights),
-                storage,
-            )?,
-            emitter_light_count: emitter_lights.len() as u32 / sets,
-            emitter_light_sets: sets,
-            vertices: Buffer::with_data(
-                ctx,
-                "vertices",
-                bytemuck::cast_slice(&scene.vertices),
-                vk::BufferUsageFlags::VERTEX_BUFFER | storage,
-            )?,
-            indices: Buffer::with_data(
-                ctx,
-                "indices (by material)",
-                bytemuck::cast_slice(&triangles),
-                vk::BufferUsageFlags::INDEX_BUFFER | storage,
-            )?,
-            bvh_nodes: Buffer::with_data(
-                ctx,
-                "bvh nodes",
-                bytemuck::cast_slice(&bvh.nodes),
-                storage,
-            )?,
-            bvh_triangles: Buffer::with_data(
-                ctx,
-                "bvh triangles",
-                bytemuck::cast_slice(&bvh.triangles),
-                storage,
-            )?,
             materials: Buffer::with_data(
                 ctx,
                 "materials",
                 bytemuck::cast_slice(&materials),
                 storage,
             )?,
-            lights: Buffer::with_data(ctx, "lights", bytemuck::cast_slice(&lights), storage)?,
-            light_count: lights.len() as u32,
-            emitters: Buffer::with_data(ctx, "emitters", bytemuck::cast_slice(&emitters), storage)?,
-            emitter_count: emitters.len() as u32,
-            emitter_total,
             material_textures: scene
                 .materials
                 .iter()
@@ -557,14 +600,57 @@ impl SceneGpu {
                     .map(|t| t.map(|t| t.texture))
                 })
                 .collect(),
-            light_maps,
-            draws,
-            chunks: triangle_chunks(scene, &triangles),
             textures,
             samplers,
             texture_arrays,
+            light_count: g.lights.len() as u32,
+            emitter_count: g.emitters.len() as u32,
+            emitter_total: g.emitter_total,
+            emitter_light_count: g.emitter_lights.len() as u32 / g.emitter_light_sets,
+            emitter_light_sets: g.emitter_light_sets,
+            emitter_triangle_count: g.emitter_triangles.len() as u32,
+            light_maps: g.light_maps,
+            draws: g.draws,
+            chunks: g.chunks,
             bounds: scene.bounds,
         })
+    }
+
+    /// Moves the scene to where `g` (of the scene this was uploaded from, posed otherwise: the same triangles,
+    /// materials and lights; by [`Geometry::of`] with this one's [`SceneGpu::emitter_light_sets`] and texture
+    /// layers) has its vertices and lights: rewrites the buffers that depend on them (vertices, triangle order,
+    /// BVH, lights, emitters) in one transfer, in place where they still fit. Waits for it; call it between
+    /// frames.
+    pub fn update(&mut self, ctx: &Arc<Context>, g: Geometry, bounds: super::Bounds) -> Result<()> {
+        let buffers = [
+            &mut self.vertices,
+            &mut self.indices,
+            &mut self.bvh_nodes,
+            &mut self.bvh_triangles,
+            &mut self.alpha_triangles,
+            &mut self.lights,
+            &mut self.emitters,
+            &mut self.emitter_lights,
+            &mut self.emitter_triangles,
+        ];
+        let mut fitting = Vec::new();
+        for (buffer, (name, data, usage)) in buffers.into_iter().zip(g.buffers()) {
+            match data.len() as u64 <= buffer.size {
+                true => fitting.push((&*buffer, data)),
+                false => *buffer = Buffer::with_data(ctx, name, data, usage)?,
+            }
+        }
+        Buffer::overwrite(ctx, "scene update", &fitting)?;
+        self.light_count = g.lights.len() as u32;
+        self.emitter_count = g.emitters.len() as u32;
+        self.emitter_total = g.emitter_total;
+        self.emitter_light_count = g.emitter_lights.len() as u32 / g.emitter_light_sets;
+        self.emitter_triangle_count = g.emitter_triangles.len() as u32;
+        self.light_maps = g.light_maps;
+        self.draws = g.draws;
+        self.chunks = g.chunks;
+        self.bounds = bounds;
+        Ok(())
     }
 
     /// `writes` plus the scene as compute shaders read it: scene_hits.glsl's buffers at bindings 0-4, the BVH

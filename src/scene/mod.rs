@@ -21,7 +21,7 @@ pub mod texture_arrays;
 
 pub use camera::{auto_camera, choose_camera, Camera, CameraOverride};
 pub use describe::describe;
-pub use gltf_load::{load, load_default, load_posed, DEFAULT_SCENE_NAME};
+pub use gltf_load::{load, load_default, load_posed, Motion, SceneFile, DEFAULT_SCENE_NAME};
 pub use lights_cli::{parse_light, parse_sun};
 
 use glam::Vec3;

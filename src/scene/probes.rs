@@ -422,7 +422,7 @@ pub fn scene_probes(
         .chain(given)
         .copied()
         .collect();
-    let placement = place_probes(ctx, scene_gpu, scene, &fixed, fixed.len() + extra, target)?;
+    let placement = place_probes(ctx, scene_gpu, scene, &fixed, extra, target)?;
     Ok(ScenePlacement {
         refractors: refractors.len(),
         given: given.len(),

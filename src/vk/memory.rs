@@ -2,7 +2,7 @@
 
 use super::barrier::{buffer_barrier, image_barrier, Access};
 use super::Context;
-use anyhow::{Context as _, Result};
+use anyhow::{ensure, Context as _, Result};
 use ash::vk;
 use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
 pub use gpu_allocator::MemoryLocation;
@@ -104,6 +104,38 @@ impl Buffer {
             Ok(())
         })?;
         Ok(buffer)
+    }
+
+    /// Overwrites the start of each GPU buffer (TRANSFER_DST usage) with its bytes, which fit, in one transfer
+    /// named `name`, and waits for it. Earlier GPU work on the buffers must be done (as between frames); they are
+    /// ready for any read afterwards.
+    pub fn overwrite(ctx: &Arc<Context>, name: &str, writes: &[(&Buffer, &[u8])]) -> Result<()> {
+        let staged = writes
+            .iter()
+            .map(|(buffer, data)| {
+                ensure!(
+                    data.len() as u64 <= buffer.size,
+                    "{name}: {} bytes do not fit a buffer of {}",
+                    data.len(),
+                    buffer.size
+                );
+                Self::staging(ctx, name, data)
+            })
+            .collect::<Result<Vec<_>>>()?;
+        ctx.submit_and_wait(name, |cmd| {
+            for ((buffer, data), staging) in writes.iter().zip(&staged) {
+                buffer_barrier(ctx, cmd, buffer, Access::AnyRead, Access::TransferDst);
+                if !data.is_empty() {
+                    let region = [vk::BufferCopy::default().size(data.len() as u64)];
+                    unsafe {
+                        ctx.device
+                            .cmd_copy_buffer(cmd, staging.raw, buffer.raw, &region)
+                    };
+                }
+                buffer_barrier(ctx, cmd, buffer, Access::TransferDst, Access::AnyRead);
+            }
+            Ok(())
+        })
     }
 
     /// A host-visible buffer filled with `data`, the source of an upload copy.

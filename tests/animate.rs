@@ -1,0 +1,111 @@
+//! The frame loop of `animate`: a renderer made once and moved from pose to pose renders each frame as a renderer
+//! made for that pose does, and still frames are bit-identical.
+
+mod common;
+
+use common::gpu;
+use photongi::frame::{FrameSettings, GiSettings, ProbePlan, Renderer};
+use photongi::passes::photons::PhotonSettings;
+use photongi::scene::animation::Pose;
+use photongi::scene::{self, Scene, SceneFile};
+
+/// The moving-light, moving-box Cornell box of tools/make-animated-box.py.
+const ANIMATED_CORNELL: &str = "scenes/AnimatedCornell/AnimatedCornell.gltf";
+
+fn pose(animation: &str, time: f32) -> Pose {
+    Pose {
+        animation: Some(animation.into()),
+        time,
+    }
+}
+
+/// Small frames with few photons; no scene probes, whose placement follows the first pose a renderer sees
+/// (so that a moved renderer and a fresh one trace against the same cubes: the light's).
+fn settings() -> FrameSettings {
+    FrameSettings {
+        width: 48,
+        height: 48,
+        samples_per_pixel: 4,
+        gi: Some(GiSettings {
+            photons: PhotonSettings {
+                photons: 8192,
+                ..PhotonSettings::default()
+            },
+            probes: ProbePlan {
+                extra: 0,
+                ..ProbePlan::default()
+            },
+            ..GiSettings::default()
+        }),
+        ..FrameSettings::default()
+    }
+}
+
+fn layers(frame: &photongi::frame::FrameResult) -> Vec<(String, Vec<f32>)> {
+    frame
+        .image
+        .layers
+        .iter()
+        .map(|l| (l.name.clone(), l.data.clone()))
+        .collect()
+}
+
+#[test]
+fn a_renderer_moved_to_a_pose_renders_it_as_a_renderer_made_for_it() {
+    let mut file = SceneFile::open(&gpu::shared(ANIMATED_CORNELL), true).unwrap();
+    let first: Scene = file.scene(Some(&pose("both", 0.0))).unwrap();
+    let later = file.scene(Some(&pose("both", 1.5))).unwrap();
+    // Everything moves inside the room: one set of bounds for the whole sequence.
+    assert_eq!(
+        (first.bounds.min, first.bounds.max),
+        (later.bounds.min, later.bounds.max)
+    );
+    let camera = scene::choose_camera(&later.cameras, &Default::default(), &later.bounds).unwrap();
+    let ctx = gpu::context();
+    let fresh = Renderer::new(&ctx, &later, &settings())
+        .unwrap()
+        .render(&camera)
+        .unwrap();
+    let mut renderer = Renderer::new(&ctx, &first, &settings()).unwrap();
+    let before = renderer.render(&camera).unwrap();
+    renderer.update(&later).unwrap();
+    let moved = renderer.render(&camera).unwrap();
+    gpu::assert_no_validation_messages(&ctx);
+    for ((name, ours), (_, theirs)) in layers(&moved).iter().zip(layers(&fresh)) {
+        let differing = ours.iter().zip(&theirs).filter(|(a, b)| a != b).count();
+        assert_eq!(differing, 0, "layer '{name}': {differing} values differ");
+    }
+    // The light and the box did move: the frames differ.
+    assert_ne!(layers(&before), layers(&moved));
+}
+
+#[test]
+fn a_still_scene_renders_bit_identical_frames() {
+    let scene = scene::load_default().unwrap();
+    let camera = scene::choose_camera(&scene.cameras, &Default::default(), &scene.bounds).unwrap();
+    let ctx = gpu::context();
+    let mut renderer = Renderer::new(&ctx, &scene, &settings()).unwrap();
+    let first = layers(&renderer.render(&camera).unwrap());
+    // Moved to where it already is, and not moved at all.
+    renderer.update(&scene).unwrap();
+    let updated = layers(&renderer.render(&camera).unwrap());
+    let again = layers(&renderer.render(&camera).unwrap());
+    gpu::assert_no_validation_messages(&ctx);
+    assert!(first == updated && first == again);
+}
+
+#[test]
+fn a_pose_that_changes_what_the_scene_holds_or_leaves_its_bounds_is_refused() {
+    let mut file = SceneFile::open(&gpu::shared(ANIMATED_CORNELL), true).unwrap();
+    let scene = file.scene(Some(&pose("both", 0.0))).unwrap();
+    let ctx = gpu::context();
+    let mut renderer = Renderer::new(&ctx, &scene, &settings()).unwrap();
+    let mut fewer = scene.clone();
+    fewer.indices.truncate(fewer.indices.len() - 3);
+    let e = renderer.update(&fewer).unwrap_err().to_string();
+    assert!(e.contains("changes what the scene holds"), "{e}");
+    let mut outside = scene.clone();
+    outside.bounds.max.x += 1.0;
+    let e = renderer.update(&outside).unwrap_err().to_string();
+    assert!(e.contains("bounds of the whole sequence"), "{e}");
+}
