@@ -275,8 +275,95 @@ pub fn box_downsample(rgb: &[[f32; 3]], width: u32, factor: u32) -> Vec<[f32; 3]
         .collect()
 }
 
+/// The layers that say whether the motion reaches a pixel between two frames: what surface it sees (depth,
+/// normal, albedo) and the direct light there.
+const MOTION_LAYERS: [&str; 4] = ["depth", "normal", "albedo", "direct"];
+
+/// The flicker of frame `b` after frame `a` (two images of `render`'s layers): the relative change of the
+/// radiance, sum |L_b - L_a| / sum L_a over the luminance of the pixels the motion does not reach (each of
+/// [`MOTION_LAYERS`] the same in both), and the share of pixels that are such. The indirect light there may
+/// change a little as things move elsewhere; anything beyond that is shimmer. `None` where no pixel is
+/// untouched.
+pub fn flicker(a: &crate::output::Image, b: &crate::output::Image) -> Result<Option<Flicker>> {
+    ensure!(
+        (a.width, a.height) == (b.width, b.height),
+        "frames of {}x{} and {}x{}",
+        a.width,
+        a.height,
+        b.width,
+        b.height
+    );
+    let pixels = a.width as usize * a.height as usize;
+    let mut still = vec![true; pixels];
+    for name in MOTION_LAYERS {
+        let (Some(la), Some(lb)) = (a.layer(name), b.layer(name)) else {
+            anyhow::bail!("a frame without its '{name}' layer");
+        };
+        let n = la.channels.len();
+        for (p, s) in still.iter_mut().enumerate() {
+            *s &= la.data[p * n..(p + 1) * n] == lb.data[p * n..(p + 1) * n];
+        }
+    }
+    let (ra, rb) = (a.rgb("")?, b.rgb("")?);
+    let luminance =
+        |c: &[f32; 3]| 0.2126 * c[0] as f64 + 0.7152 * c[1] as f64 + 0.0722 * c[2] as f64;
+    let (mut change, mut total, mut count) = (0.0, 0.0, 0usize);
+    for ((x, y), _) in ra.iter().zip(&rb).zip(&still).filter(|(_, &s)| s) {
+        change += (luminance(y) - luminance(x)).abs();
+        total += luminance(x);
+        count += 1;
+    }
+    Ok((count > 0).then(|| Flicker {
+        relative_change: match total > 0.0 {
+            true => change / total,
+            false => 0.0,
+        },
+        still_share: count as f64 / pixels as f64,
+    }))
+}
+
+/// What [`flicker`] measures.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Flicker {
+    /// sum |L_b - L_a| / sum L_a over the untouched pixels.
+    pub relative_change: f64,
+    /// Their share of the image.
+    pub still_share: f64,
+}
+
 #[cfg(test)]
 mod tests {
+    fn frame(radiance: [f32; 2], direct: [f32; 2]) -> crate::output::Image {
+        use crate::output::Layer;
+        let rgb = |v: [f32; 2]| v.iter().flat_map(|&x| [x; 3]).collect::<Vec<f32>>();
+        crate::output::Image {
+            width: 2,
+            height: 1,
+            layers: vec![
+                Layer::new("", &["R", "G", "B"], rgb(radiance)),
+                Layer::new("direct", &["R", "G", "B"], rgb(direct)),
+                Layer::new("albedo", &["R", "G", "B"], vec![0.5; 6]),
+                Layer::new("normal", &["X", "Y", "Z"], vec![0.0; 6]),
+                Layer::new("depth", &["Z"], vec![1.0; 2]),
+            ],
+        }
+    }
+
+    #[test]
+    fn flicker_is_the_change_where_the_motion_does_not_reach() {
+        use super::flicker;
+        // Pixel 1's direct light changes: it is the motion's, and left out.
+        let (a, b) = (frame([1.0, 2.0], [0.5, 1.0]), frame([1.1, 5.0], [0.5, 3.0]));
+        let f = flicker(&a, &b).unwrap().unwrap();
+        assert!(
+            (f.relative_change - 0.1).abs() < 1e-6 && f.still_share == 0.5,
+            "{f:?}"
+        );
+        assert_eq!(flicker(&a, &a).unwrap().unwrap().relative_change, 0.0);
+        // Everything moved: nothing to measure.
+        let c = frame([1.0, 2.0], [0.7, 0.1]);
+        assert_eq!(flicker(&a, &c).unwrap(), None);
+    }
 
     #[test]
     fn edge_split_finds_a_step_and_weighs_its_error() {

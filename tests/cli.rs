@@ -409,3 +409,113 @@ fn posing_what_has_no_such_animation_is_a_clear_error() {
         &["Box.glb", "the file has no animations"],
     );
 }
+
+/// Runs `animate` into a fresh folder with `args` (after the scene); returns the folder and the output.
+fn animate(scene: Option<&str>, args: &[&str]) -> (tempfile::TempDir, Output) {
+    let out = tempfile::tempdir().unwrap();
+    let dir = out.path().join("frames");
+    let mut all = vec!["animate"];
+    all.extend(scene);
+    all.extend_from_slice(&[
+        "-o",
+        dir.to_str().unwrap(),
+        "--validate",
+        "--quality",
+        "draft",
+    ]);
+    all.extend_from_slice(&["--width", "24", "--height", "24", "--photons", "2048"]);
+    all.extend_from_slice(args);
+    let result = photongi(&all);
+    (out, result)
+}
+
+#[test]
+fn animate_writes_every_frame_and_its_timings() {
+    let scene = shared("scenes/AnimatedCornell/AnimatedCornell.gltf");
+    let (out, result) = animate(scene.to_str(), &["--fps", "1", "--png"]);
+    let stdout = String::from_utf8_lossy(&result.stdout);
+    assert!(
+        result.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&result.stderr)
+    );
+    // 0 to 2 s at 1 fps: both ends.
+    let dir = out.path().join("frames");
+    let frame = |k: usize| std::fs::read(dir.join(format!("frame_{k:04}.exr"))).unwrap();
+    for k in 0..3 {
+        assert!(dir.join(format!("frame_{k:04}.png")).is_file());
+    }
+    assert!(!dir.join("frame_0003.exr").exists());
+    assert!(
+        frame(0) != frame(1) && frame(1) != frame(2),
+        "the light moves"
+    );
+    let timings: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("timings.json")).unwrap()).unwrap();
+    let frames = timings["frames"].as_array().unwrap();
+    assert_eq!(frames.len(), 3);
+    assert_eq!(frames[2]["time"], 2.0);
+    assert!(frames.iter().all(
+        |f| f["gpu_ms"].as_f64().unwrap() > 0.0 && !f["passes"].as_array().unwrap().is_empty()
+    ));
+    let summary = &timings["summary"];
+    for key in [
+        "median_frame_ms",
+        "p95_frame_ms",
+        "frames_per_second",
+        "first_frame_overhead_ms",
+    ] {
+        assert!(summary[key].as_f64().unwrap() > 0.0, "{key}: {summary}");
+    }
+    assert!(stdout.contains("3 frames: median"), "{stdout}");
+
+    // A scene without animations: N frames of its still pose, bit-identical, and no flicker.
+    let (out, result) = animate(None, &["--frames", "2"]);
+    assert!(
+        result.status.success(),
+        "{}",
+        String::from_utf8_lossy(&result.stderr)
+    );
+    let dir = out.path().join("frames");
+    let read = |k: usize| std::fs::read(dir.join(format!("frame_{k:04}.exr"))).unwrap();
+    assert_eq!(read(0), read(1));
+    let timings: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("timings.json")).unwrap()).unwrap();
+    assert_eq!(timings["summary"]["mean_flicker"], 0.0);
+}
+
+#[test]
+fn animate_explains_what_it_cannot_render() {
+    let scene = shared("scenes/AnimatedCornell/AnimatedCornell.gltf");
+    for (scene, args, expect) in [
+        (None, vec![], "give --frames N"),
+        (
+            scene.to_str(),
+            vec!["--time", "1"],
+            "--time poses a still frame",
+        ),
+        (
+            scene.to_str(),
+            vec!["--animation", "spin"],
+            "no animation 'spin'",
+        ),
+        (
+            None,
+            vec!["--animation", "0", "--frames", "2"],
+            "no animations",
+        ),
+        (scene.to_str(), vec!["--fps", "0"], "frames per second"),
+    ] {
+        let (out, result) = animate(scene, &args);
+        let stderr = String::from_utf8_lossy(&result.stderr);
+        assert!(
+            matches!(result.status.code(), Some(1 | 2)),
+            "{args:?}: {stderr}"
+        );
+        assert!(
+            stderr.contains(expect) && !stderr.contains("panicked"),
+            "{args:?}: {stderr}"
+        );
+        assert!(!out.path().join("frames").join("frame_0000.exr").exists());
+    }
+}

@@ -9,6 +9,7 @@ use super::{check_validation, context, parse_non_negative, DeviceArgs, PixelArgs
 use anyhow::{bail, Context as _, Result};
 use clap::Args;
 use photongi::frame::{MovedScene, Renderer};
+use photongi::metrics::{flicker, Flicker};
 use photongi::scene::analysis::analyse;
 use photongi::scene::animation::Pose;
 use photongi::scene::{self, Bounds, Light, Motion, Scene, SceneFile};
@@ -81,6 +82,9 @@ struct FrameTiming {
     /// Sum of its passes' GPU times.
     gpu_ms: f64,
     passes: Vec<PassTiming>,
+    /// After the frame before, where the motion does not reach ([`flicker`]; none for the first frame, or where
+    /// everything moved).
+    flicker: Option<Flicker>,
 }
 
 /// The value below which `share` of the sorted values lie (nearest rank).
@@ -187,16 +191,22 @@ pub(crate) fn animate(args: &AnimateArgs) -> Result<()> {
                 }
             }
         });
-        // Writes each frame's files while the next renders.
+        // Writes each frame's files, and measures its flicker after the one before, while the next renders.
         let (image_sender, images) = mpsc::channel::<(usize, photongi::output::Image)>();
         let (pixels, output, png) = (&args.pixels, &args.output, args.png);
-        let writer = threads.spawn(move || -> Result<()> {
+        let writer = threads.spawn(move || -> Result<Vec<Option<Flicker>>> {
+            let mut flickers = vec![None];
+            let mut previous: Option<photongi::output::Image> = None;
             for (k, image) in images {
                 let exr = output.join(format!("frame_{k:04}.exr"));
                 let preview = png.then(|| exr.with_extension("png"));
                 pixels.write(&image, &exr, preview.as_deref())?;
+                if let Some(before) = &previous {
+                    flickers.push(flicker(before, &image)?);
+                }
+                previous = Some(image);
             }
-            Ok(())
+            Ok(flickers)
         });
         let mut last = Instant::now();
         for (k, &time) in times.iter().enumerate() {
@@ -217,6 +227,7 @@ pub(crate) fn animate(args: &AnimateArgs) -> Result<()> {
                 update_ms,
                 gpu_ms: frame.timings.iter().filter_map(|t| t.ms).sum(),
                 passes: frame.timings,
+                flicker: None,
             });
             last = now;
             if image_sender.send((k, frame.image)).is_err() {
@@ -227,7 +238,11 @@ pub(crate) fn animate(args: &AnimateArgs) -> Result<()> {
         drop(image_sender);
         drop(motions);
         poser.join().expect("the posing thread does not panic");
-        writer.join().expect("the writing thread does not panic")
+        let flickers = writer.join().expect("the writing thread does not panic")?;
+        for (timing, flicker) in timings.iter_mut().zip(flickers) {
+            timing.flicker = flicker;
+        }
+        Ok(())
     })?;
     bar.finish_and_clear();
     write_summary(args, &ctx.info, &scene, setup_ms, &timings)?;
@@ -265,6 +280,12 @@ fn write_summary(
     let wall = sorted(|t| t.wall_ms, steady);
     let gpu = sorted(|t| t.gpu_ms, steady);
     let median = percentile(&wall, 0.5);
+    let measured: Vec<Flicker> = timings.iter().filter_map(|t| t.flicker).collect();
+    let mean = |value: fn(&Flicker) -> f64| {
+        (!measured.is_empty())
+            .then(|| measured.iter().map(value).sum::<f64>() / measured.len() as f64)
+    };
+    let flicker = mean(|f| f.relative_change);
     let summary = serde_json::json!({
         "frames": timings.len(),
         "setup_ms": setup_ms,
@@ -276,6 +297,8 @@ fn write_summary(
         "median_update_ms": percentile(&sorted(|t| t.update_ms, steady), 0.5),
         "frames_per_second": 1e3 / median,
         "frame_over_gpu": median / percentile(&gpu, 0.5),
+        "mean_flicker": flicker,
+        "mean_still_share": mean(|f| f.still_share),
     });
     println!(
         "{} frames: median {:.1} ms (95th percentile {:.1} ms, {:.2} fps), GPU median {:.1} ms ({}); first frame \
@@ -289,6 +312,13 @@ fn write_summary(
         timings[0].wall_ms,
         setup_ms
     );
+    if let Some(flicker) = flicker {
+        println!(
+            "flicker: {flicker:.2e} (mean relative frame-to-frame change where the motion does not reach: {:.0}% \
+             of the pixels)",
+            100.0 * mean(|f| f.still_share).unwrap_or(0.0)
+        );
+    }
     let json = serde_json::json!({
         "device": device,
         "scene": scene.source,
