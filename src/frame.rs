@@ -25,6 +25,7 @@ use crate::scene::analysis::{lgv_grid, refractor_cubes};
 use crate::scene::gpu::{Geometry, SceneGpu};
 use crate::scene::probes::scene_probes;
 use crate::scene::{Camera, Scene};
+use crate::stopwatch::{HostPhase, Stopwatch};
 use crate::vk::{buffer_barrier, image_barrier, vk, Access, Context, GpuTimer, PassTiming};
 use anyhow::{bail, Result};
 use glam::Vec3;
@@ -223,6 +224,8 @@ pub fn sub_pixel_offsets(samples: u32) -> Result<Vec<glam::Vec2>> {
 pub struct FrameResult {
     pub image: OutImage,
     pub timings: Vec<PassTiming>,
+    /// The frame on the host: recording, submitting and waiting for the GPU ("frame"), reading back.
+    pub host: Vec<HostPhase>,
 }
 
 /// Bytes of distance maps with their surfaces (4 + 16 per texel) and one depth buffer (4 per texel) per map kind,
@@ -347,6 +350,9 @@ pub struct Renderer {
     /// [`sub_pixel_offsets`] of the frame's samples.
     samples: Vec<glam::Vec2>,
     shadow_test: ShadowTest,
+    /// What [`Renderer::new`] took on the host, by phase: the scene's upload, placing the probes (rays on the
+    /// GPU), the passes (pipelines, buffers, images).
+    pub setup: Vec<HostPhase>,
 }
 
 impl Renderer {
@@ -375,7 +381,9 @@ impl Renderer {
                 available as f64 / (1u64 << 30) as f64
             );
         }
+        let mut watch = Stopwatch::new();
         let gpu = SceneGpu::upload_for_samples(ctx, scene, settings.samples_per_pixel)?;
+        watch.lap("scene upload");
         let gi = match &settings.gi {
             Some(gi) => {
                 let p = &gi.probes;
@@ -383,6 +391,7 @@ impl Renderer {
                 let probes =
                     scene_probes(ctx, &gpu, scene, &refractors, &p.given, p.extra, p.coverage)?
                         .probes;
+                watch.lap("probe placement");
                 let impostors = Impostors::new(ctx, &gpu, &probes, gi.impostor_resolution)?;
                 let caustic_passes = gi.runs_caustic_passes(scene);
                 let bound = flux_bound(scene, gi.photons.max_bounces);
@@ -443,23 +452,29 @@ impl Renderer {
         // them up).
         let batches = gi.as_ref().map_or(0, |g| g.photons.batches());
         let timer = GpuTimer::new(ctx, 16 + 3 * batches + 4 * (samples.len() as u32 - 1))?;
+        let shadows = Impostors::new(ctx, &gpu, &[], settings.shadow_map_resolution())?
+            .with_timer_scope("shadow maps");
+        let gbuffer = GBuffer::new(
+            ctx,
+            settings.width,
+            settings.height,
+            (settings.samples_per_pixel, settings.specular_aa),
+        )?;
+        let direct = Direct::new(
+            ctx,
+            settings.width,
+            settings.height,
+            settings.shadows == ShadowTest::Rays,
+        )?;
+        let composite = Composite::new(ctx, settings.width, settings.height)?;
+        watch.lap("passes");
         Ok(Self {
-            shadows: Impostors::new(ctx, &gpu, &[], settings.shadow_map_resolution())?
-                .with_timer_scope("shadow maps"),
+            shadows,
             gi,
-            gbuffer: GBuffer::new(
-                ctx,
-                settings.width,
-                settings.height,
-                (settings.samples_per_pixel, settings.specular_aa),
-            )?,
-            direct: Direct::new(
-                ctx,
-                settings.width,
-                settings.height,
-                settings.shadows == ShadowTest::Rays,
-            )?,
-            composite: Composite::new(ctx, settings.width, settings.height)?,
+            gbuffer,
+            direct,
+            composite,
+            setup: watch.phases,
             timer,
             samples,
             shadow_test: settings.shadows,
@@ -549,6 +564,7 @@ impl Renderer {
             ..
         } = self;
         let sample_count = samples.len() as u32;
+        let mut watch = Stopwatch::new();
         ctx.submit_and_wait("frame", |cmd| {
             match shadow_test {
                 ShadowTest::Maps => {
@@ -654,9 +670,14 @@ impl Renderer {
             }
             Ok(())
         })?;
+        watch.lap("frame");
+        let image = composite.read()?;
+        let timings = timer.results()?;
+        watch.lap("readback");
         Ok(FrameResult {
-            image: composite.read()?,
-            timings: timer.results()?,
+            image,
+            timings,
+            host: watch.phases,
         })
     }
 }

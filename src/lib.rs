@@ -12,5 +12,6 @@ pub mod passes;
 pub mod random;
 pub mod scene;
 pub mod sh;
+pub mod stopwatch;
 pub mod tracing;
 pub mod vk;

@@ -11,6 +11,7 @@ use photongi::passes::lgv::LgvSettings;
 use photongi::passes::photons::{PhotonSettings, Tracer};
 use photongi::passes::sslgv::SslgvSettings;
 use photongi::scene::analysis::{analyse, Quality};
+use photongi::stopwatch::Stopwatch;
 use std::path::PathBuf;
 
 #[derive(Args)]
@@ -183,16 +184,23 @@ impl FrameArgs {
 
 pub(crate) fn render(args: &RenderArgs) -> Result<()> {
     args.image.check_folders()?;
+    let mut watch = Stopwatch::new();
     let (scene, camera) = scene_and_camera(&args.scene)?;
+    watch.lap("load");
     let ctx = context(&args.gpu)?;
+    watch.lap("device");
     let settings = args
         .frame
         .frame_settings(args.image.pixels.width, args.image.pixels.height);
     let binding = ctx.limits.max_storage_buffer_range as u64;
     eprint!("{}", analyse(&scene, &settings, Some(binding))?.describe());
+    watch.lap("analysis");
     let mut renderer = Renderer::new(&ctx, &scene, &settings)?;
+    watch.extend(&renderer.setup);
     let frame = renderer.render(&camera)?;
+    watch.extend(&frame.host);
     args.image.write(&frame.image)?;
+    watch.lap("write");
     let total: f64 = frame.timings.iter().filter_map(|t| t.ms).sum();
     for t in &frame.timings {
         match t.ms {
@@ -201,6 +209,17 @@ pub(crate) fn render(args: &RenderArgs) -> Result<()> {
         }
     }
     println!("  {:<12} {total:9.3} ms (GPU, {})", "total", ctx.info.name);
+    let phases: Vec<String> = watch
+        .phases
+        .iter()
+        .map(|p| format!("{} {:.0}", p.phase, p.ms))
+        .collect();
+    // "frame" holds the GPU's work and the waits for it; the rest is the host's alone.
+    println!(
+        "  host (wall ms): {}; total {:.0}",
+        phases.join(", "),
+        watch.total_ms()
+    );
     if let Some(path) = &args.timings_json {
         let json = serde_json::json!({
             "device": ctx.info,
@@ -209,6 +228,8 @@ pub(crate) fn render(args: &RenderArgs) -> Result<()> {
             "height": args.image.pixels.height,
             "passes": frame.timings,
             "total_ms": total,
+            "host": watch.phases,
+            "host_total_ms": watch.total_ms(),
         });
         std::fs::write(path, serde_json::to_string_pretty(&json)?)
             .with_context(|| format!("writing {}", path.display()))?;

@@ -1,6 +1,7 @@
 //! Instance, physical-device choice, logical device, allocator, the universal queue and its timeline semaphore.
 
 use super::debug::{on_message, MessageCounts};
+use super::pipeline_cache::PipelineCache;
 use anyhow::{anyhow, bail, Context as _, Result};
 use ash::vk;
 use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
@@ -49,6 +50,8 @@ pub struct Context {
     /// Mask of the meaningful bits of a timestamp (timestampValidBits), 0 when the queue has no timestamps.
     pub timestamp_mask: u64,
     allocator: ManuallyDrop<Mutex<Allocator>>,
+    /// Every pipeline is created through it; saved for the next run when the context is dropped.
+    pipeline_cache: ManuallyDrop<PipelineCache>,
     command_pool: Mutex<vk::CommandPool>,
     timeline: vk::Semaphore,
     timeline_value: AtomicU64,
@@ -263,6 +266,7 @@ impl Context {
             buffer_device_address: false,
             allocation_sizes: Default::default(),
         })?;
+        let pipeline_cache = PipelineCache::open(&device, &props)?;
         let command_pool = unsafe {
             device.create_command_pool(
                 &vk::CommandPoolCreateInfo::default()
@@ -310,6 +314,7 @@ impl Context {
                 (1u64 << valid_bits) - 1
             },
             allocator: ManuallyDrop::new(Mutex::new(allocator)),
+            pipeline_cache: ManuallyDrop::new(pipeline_cache),
             command_pool: Mutex::new(command_pool),
             timeline,
             timeline_value: AtomicU64::new(0),
@@ -337,6 +342,11 @@ impl Context {
         });
         unsafe { instance.destroy_instance(None) };
         devices
+    }
+
+    /// The pipeline cache every pipeline is created with.
+    pub fn pipeline_cache(&self) -> vk::PipelineCache {
+        self.pipeline_cache.raw
     }
 
     /// Size of the largest device-local memory heap, what a frame's resources must fit in.
@@ -518,6 +528,7 @@ impl Drop for Context {
             self.device
                 .destroy_command_pool(*self.command_pool.get_mut().expect("pool lock"), None);
             ManuallyDrop::drop(&mut self.allocator);
+            ManuallyDrop::take(&mut self.pipeline_cache).save_and_destroy(&self.device);
             self.device.destroy_device(None);
             if let Some((loader, messenger)) = self.debug_instance.take() {
                 loader.destroy_debug_utils_messenger(messenger, None);

@@ -7,6 +7,7 @@ mod context;
 mod debug;
 mod memory;
 mod pipeline;
+mod pipeline_cache;
 pub mod shaders;
 mod timer;
 

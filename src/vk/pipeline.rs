@@ -157,7 +157,7 @@ impl ComputePipeline {
             .specialization_info(&spec_info);
         let created = unsafe {
             ctx.device.create_compute_pipelines(
-                vk::PipelineCache::null(),
+                ctx.pipeline_cache(),
                 &[vk::ComputePipelineCreateInfo::default()
                     .stage(stage)
                     .layout(layout)],
@@ -381,7 +381,7 @@ impl GraphicsPipeline {
             .push_next(&mut rendering);
         let created = unsafe {
             ctx.device
-                .create_graphics_pipelines(vk::PipelineCache::null(), &[info], None)
+                .create_graphics_pipelines(ctx.pipeline_cache(), &[info], None)
         };
         unsafe {
             ctx.device.destroy_shader_module(vs, None);
