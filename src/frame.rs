@@ -388,10 +388,19 @@ impl Renderer {
             Some(gi) => {
                 let p = &gi.probes;
                 let refractors = refractor_cubes(scene, &gi.photons.tracing);
-                let probes =
-                    scene_probes(ctx, &gpu, scene, &refractors, &p.given, p.extra, p.coverage)?
-                        .probes;
-                watch.lap("probe placement");
+                // The photon tracer's pipeline, the largest to compile, is made while the probes are placed.
+                let (photons, probes) = std::thread::scope(|threads| {
+                    let photons =
+                        threads.spawn(|| PhotonTracer::new(ctx, &gpu, scene, &gi.photons));
+                    let probes =
+                        scene_probes(ctx, &gpu, scene, &refractors, &p.given, p.extra, p.coverage);
+                    let photons = photons
+                        .join()
+                        .expect("the photon tracer's setup does not panic");
+                    (photons, probes)
+                });
+                let (photons, probes) = (photons?, probes?.probes);
+                watch.lap("probe placement and photon tracer");
                 let impostors = Impostors::new(ctx, &gpu, &probes, gi.impostor_resolution)?;
                 let caustic_passes = gi.runs_caustic_passes(scene);
                 let bound = flux_bound(scene, gi.photons.max_bounces);
@@ -439,7 +448,7 @@ impl Renderer {
                     })
                     .transpose()?;
                 Some(Gi {
-                    photons: PhotonTracer::new(ctx, &gpu, scene, &gi.photons)?,
+                    photons,
                     gatherer,
                     caustics,
                     specular,

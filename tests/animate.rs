@@ -109,3 +109,43 @@ fn a_pose_that_changes_what_the_scene_holds_or_leaves_its_bounds_is_refused() {
     let e = renderer.update(&outside).unwrap_err().to_string();
     assert!(e.contains("bounds of the whole sequence"), "{e}");
 }
+
+/// The moving-light, moving-box sequence at 64x64 with the interactive preset, frames at 0, 1 and 2 s from one
+/// renderer moved from pose to pose, against our path tracer's image of each frame (1024 spp:
+/// tests/data/reference/AnimatedCornell). Measured relMSE 0.0066, 0.0073, 0.0064 and mean luminance 0.984,
+/// 0.983, 0.986 of the path tracer's (a still frame of the default scene: 0.0124, 0.988); the bounds of a still
+/// frame (issue 12: relMSE 0.03, mean within 2%) hold for every frame with room to spare.
+#[test]
+fn every_frame_of_a_moving_light_sequence_agrees_with_the_path_tracer() {
+    let mut file = SceneFile::open(&gpu::shared(ANIMATED_CORNELL), true).unwrap();
+    let first = file.scene(Some(&pose("both", 0.0))).unwrap();
+    let settings = photongi::scene::analysis::Quality::Interactive.settings(64, 64);
+    let ctx = gpu::context();
+    let mut renderer = Renderer::new(&ctx, &first, &settings).unwrap();
+    for time in [0u32, 1, 2] {
+        let scene = file.scene(Some(&pose("both", time as f32))).unwrap();
+        renderer.update(&scene).unwrap();
+        let camera =
+            scene::choose_camera(&scene.cameras, &Default::default(), &scene.bounds).unwrap();
+        let frame = renderer.render(&camera).unwrap();
+        gpu::assert_finite(&frame.image);
+        let reference = photongi::output::read_exr(gpu::shared(&format!(
+            "reference/AnimatedCornell/pathtrace-t{time}.exr"
+        )))
+        .unwrap();
+        gpu::assert_image_metrics(
+            &format!("animated-cornell-t{time}"),
+            &frame.image.rgb("").unwrap(),
+            &reference.rgb("").unwrap(),
+            64,
+            |m| match m.rel_mse < 0.012 && (0.97..1.02).contains(&m.luminance_ratio) {
+                true => Ok(()),
+                false => Err(format!(
+                    "frame at {time} s: relMSE {} and mean {}",
+                    m.rel_mse, m.luminance_ratio
+                )),
+            },
+        );
+    }
+    gpu::assert_no_validation_messages(&ctx);
+}
