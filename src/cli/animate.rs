@@ -77,8 +77,11 @@ struct FrameTiming {
     /// From the end of the frame before (for the first: the start of the loop) to this frame's image on the
     /// host: what the loop takes per frame.
     wall_ms: f64,
-    /// Of it, moving the scene on the host and uploading what moved.
+    /// Of it, waiting for the pose and uploading what moved.
     update_ms: f64,
+    /// Posing it and building its buffers on the host (the BVH, the cell areas), beside the frame before's GPU
+    /// work.
+    prepare_ms: f64,
     /// Sum of its passes' GPU times.
     gpu_ms: f64,
     passes: Vec<PassTiming>,
@@ -175,16 +178,18 @@ pub(crate) fn animate(args: &AnimateArgs) -> Result<()> {
     let mut timings: Vec<FrameTiming> = Vec::with_capacity(times.len());
     std::thread::scope(|threads| -> Result<()> {
         // Poses the next frame and prepares its buffers (BVH, cell areas) while this one renders (one ahead).
-        let (motion_sender, motions) = mpsc::sync_channel::<Result<(Motion, MovedScene)>>(1);
+        let (motion_sender, motions) = mpsc::sync_channel::<Result<(Motion, MovedScene, f64)>>(1);
         let later = &times[1..];
         let (plan, mut posed) = (renderer.motion_plan(), scene.clone());
         let extra = &extra_lights;
         let poser = threads.spawn(move || {
             for &time in later {
                 let Some(pose) = pose_at(time) else { break };
+                let started = Instant::now();
                 let prepared = file.motion(&pose).map(|motion| {
                     move_scene(&mut posed, motion.clone(), extra);
-                    (motion, plan.prepare(&posed))
+                    let moved = plan.prepare(&posed);
+                    (motion, moved, started.elapsed().as_secs_f64() * 1e3)
                 });
                 if motion_sender.send(prepared).is_err() {
                     break;
@@ -211,8 +216,10 @@ pub(crate) fn animate(args: &AnimateArgs) -> Result<()> {
         let mut last = Instant::now();
         for (k, &time) in times.iter().enumerate() {
             let update_started = Instant::now();
+            let mut prepare_ms = 0.0;
             if k > 0 && range.is_some() {
-                let (motion, moved) = motions.recv().context("posing the next frame")??;
+                let (motion, moved, ms) = motions.recv().context("posing the next frame")??;
+                prepare_ms = ms;
                 move_scene(&mut scene, motion, &extra_lights);
                 renderer.apply(&scene, moved)?;
             }
@@ -225,6 +232,7 @@ pub(crate) fn animate(args: &AnimateArgs) -> Result<()> {
                 time,
                 wall_ms: (now - last).as_secs_f64() * 1e3,
                 update_ms,
+                prepare_ms,
                 gpu_ms: frame.timings.iter().filter_map(|t| t.ms).sum(),
                 passes: frame.timings,
                 flicker: None,
@@ -295,6 +303,7 @@ fn write_summary(
         "p95_frame_ms": percentile(&wall, 0.95),
         "median_gpu_ms": percentile(&gpu, 0.5),
         "median_update_ms": percentile(&sorted(|t| t.update_ms, steady), 0.5),
+        "median_prepare_ms": percentile(&sorted(|t| t.prepare_ms, steady), 0.5),
         "frames_per_second": 1e3 / median,
         "frame_over_gpu": median / percentile(&gpu, 0.5),
         "mean_flicker": flicker,
