@@ -116,30 +116,50 @@ fn receiving_sides(scene: &Scene, grid: &LgvGrid) -> Vec<[bool; 2]> {
     };
     let offset = 1e-4 * scene.bounds.radius().max(1e-3);
     let far = THIN_BODY_CELLS * grid.cell_size();
-    triangles
-        .iter()
-        .map(|t| {
-            let [a, b, c] = corners(t);
-            let (centroid, n) = ((a + b + c) / 3.0, (b - a).cross(c - a).normalize_or_zero());
-            // From the centroid and halfway to each corner: a side is inside a body only if every ray says so
-            // (a floor under a block it carries is not).
-            let points = [
-                centroid,
-                0.5 * (centroid + a),
-                0.5 * (centroid + b),
-                0.5 * (centroid + c),
-            ];
-            [n, -n].map(|side| {
-                points.iter().any(|&p| {
-                    bvh.intersect(p + offset * side, side, far)
-                        .is_none_or(|hit| {
-                            shading(&triangles[hit.triangle as usize]).dot(side) <= 0.0
-                        })
-                })
+    in_parallel(&triangles, |t| {
+        let [a, b, c] = corners(t);
+        let (centroid, n) = ((a + b + c) / 3.0, (b - a).cross(c - a).normalize_or_zero());
+        // From the centroid and halfway to each corner: a side is inside a body only if every ray says so
+        // (a floor under a block it carries is not).
+        let points = [
+            centroid,
+            0.5 * (centroid + a),
+            0.5 * (centroid + b),
+            0.5 * (centroid + c),
+        ];
+        [n, -n].map(|side| {
+            points.iter().any(|&p| {
+                bvh.intersect(p + offset * side, side, far)
+                    .is_none_or(|hit| shading(&triangles[hit.triangle as usize]).dot(side) <= 0.0)
             })
         })
-        .collect()
+    })
+    .into_iter()
+    .flatten()
+    .collect()
 }
+
+/// `f` of every item, split into as many contiguous runs as the machine has cores (at most 16), each run on a
+/// thread of its own; the runs' results in order, so the caller sees the items' order whatever the core count.
+fn in_parallel<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec<Vec<R>> {
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get().min(16));
+    let run = items.len().div_ceil(threads).max(1);
+    std::thread::scope(|scope| {
+        let f = &f;
+        let handles: Vec<_> = items
+            .chunks(run)
+            .map(|chunk| scope.spawn(move || chunk.iter().map(f).collect::<Vec<R>>()))
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().expect("a cell-area worker does not panic"))
+            .collect()
+    })
+}
+
+/// Triangles whose pieces [`cell_areas`] finds at a time, on every core: bounds the pieces held before they are
+/// added up.
+const TRIANGLES_PER_ROUND: usize = 1 << 14;
 
 /// Bodies thinner than this many cells have their inner sides left out of the receiving area
 /// ([`receiving_sides`]): a receiver's lookup reaches a cell beyond its own.
@@ -158,13 +178,16 @@ pub fn cell_areas(scene: &Scene, grid: &LgvGrid, orientation: Orientation) -> Ve
         Orientation::Normal => receiving_sides(scene, grid),
         Orientation::IncidentSh => Vec::new(),
     };
-    let mut pieces = Vec::new();
-    for (k, t) in scene.indices.chunks_exact(3).enumerate() {
+    // Each triangle's shares (cell, slot, area) are found in parallel and added up in triangle order: the sums
+    // are those of one thread, bit for bit.
+    let shares_of = |&k: &usize| {
+        let mut shares: Vec<(usize, usize, f32)> = Vec::new();
+        let t = &scene.indices[3 * k..3 * k + 3];
         let v = [0, 1, 2].map(|k| scene.vertices[t[k] as usize]);
         let p = v.map(|v| Vec3::from(v.position));
         // The winding's normal: which side is the front (files may author shading normals against it).
         let geometric = (p[1] - p[0]).cross(p[2] - p[0]);
-        pieces.push((p, v.map(|v| Vec3::from(v.normal))));
+        let mut pieces = vec![(p, v.map(|v| Vec3::from(v.normal)))];
         while let Some((p, n)) = pieces.pop() {
             let area = 0.5 * (p[1] - p[0]).cross(p[2] - p[0]).length();
             if area.is_nan() || area <= 0.0 {
@@ -204,12 +227,23 @@ pub fn cell_areas(scene: &Scene, grid: &LgvGrid, orientation: Orientation) -> Ve
                         };
                         for axis in 0..3 {
                             let bin = 2 * axis + (facing[axis] < 0.0) as usize;
-                            areas[cell][bin] += area * facing[axis] * facing[axis];
+                            shares.push((cell, bin, area * facing[axis] * facing[axis]));
                         }
                     }
                 }
-                Orientation::IncidentSh => areas[cell][0] += area,
+                Orientation::IncidentSh => shares.push((cell, 0, area)),
             }
+        }
+        shares
+    };
+    let triangles: Vec<usize> = (0..scene.indices.len() / 3).collect();
+    for round in triangles.chunks(TRIANGLES_PER_ROUND) {
+        for (cell, slot, area) in in_parallel(round, shares_of)
+            .into_iter()
+            .flatten()
+            .flatten()
+        {
+            areas[cell][slot] += area;
         }
     }
     areas
