@@ -141,7 +141,24 @@ def _light(self, light, node):
     self.node({**node, "extensions": {"KHR_lights_punctual": {"light": len(lights) - 1}}})
 
 
+def _cornell_walls(self, white, red, green):
+    """The five walls of a 2 m Cornell box open at the front (x and z in [-1, 1], y in [0, 2]): white floor,
+    ceiling and back wall, red left and green right wall (material indices), each a quad facing inward."""
+    s = 1.0
+    walls = [  # name, corners counter-clockwise seen from inside, normal, material
+        ("floor", [(-s, 0, s), (s, 0, s), (s, 0, -s), (-s, 0, -s)], (0, 1, 0), white),
+        ("ceiling", [(-s, 2, -s), (s, 2, -s), (s, 2, s), (-s, 2, s)], (0, -1, 0), white),
+        ("back", [(-s, 0, -s), (s, 0, -s), (s, 2, -s), (-s, 2, -s)], (0, 0, 1), white),
+        ("left", [(-s, 0, s), (-s, 0, -s), (-s, 2, -s), (-s, 2, s)], (1, 0, 0), red),
+        ("right", [(s, 0, -s), (s, 0, s), (s, 2, s), (s, 2, -s)], (-1, 0, 0), green),
+    ]
+    for name, corners, n, m in walls:
+        pos, idx = quad(*corners)
+        self.mesh(name, pos, [n] * 4, idx, m)
+
+
 Gltf.uses = _uses
+Gltf.cornell_walls = _cornell_walls
 Gltf.accessor_vec2 = _accessor_vec2
 Gltf.mesh_uv = _mesh_uv
 Gltf.texture = _texture

@@ -83,17 +83,7 @@ def scene():
     red = g.material(diffuse("red", (0.8, 0.1, 0.1)))
     green = g.material(diffuse("green", (0.1, 0.8, 0.1)))
     box_white = g.material(diffuse("box", (0.7, 0.7, 0.7)))
-    s = 1.0
-    walls = [  # name, corners counter-clockwise seen from inside, normal, material
-        ("floor", [(-s, 0, s), (s, 0, s), (s, 0, -s), (-s, 0, -s)], (0, 1, 0), white),
-        ("ceiling", [(-s, 2, -s), (s, 2, -s), (s, 2, s), (-s, 2, s)], (0, -1, 0), white),
-        ("back", [(-s, 0, -s), (s, 0, -s), (s, 2, -s), (-s, 2, -s)], (0, 0, 1), white),
-        ("left", [(-s, 0, s), (-s, 0, -s), (-s, 2, -s), (-s, 2, s)], (1, 0, 0), red),
-        ("right", [(s, 0, -s), (s, 0, s), (s, 2, s), (s, 2, -s)], (-1, 0, 0), green),
-    ]
-    for name, corners, n, m in walls:
-        pos, idx = quad(*corners)
-        g.mesh(name, pos, [n] * 4, idx, m)
+    g.cornell_walls(white, red, green)
     pos, nrm, idx = cube(0.25)
     g.mesh("box", pos, nrm, idx, box_white)
     box = len(g.doc["nodes"]) - 1

@@ -14,7 +14,7 @@ import math
 import os
 import sys
 
-from gltf_writer import Gltf, quad
+from gltf_writer import Gltf
 
 LIGHT = (0.0, 1.9, 0.0)
 INTENSITY = 2.0
@@ -68,17 +68,7 @@ def scene(point_light):
                         "extensions": {"KHR_materials_transmission": {"transmissionFactor": 1.0},
                                        "KHR_materials_ior": {"ior": 1.5},
                                        "KHR_materials_volume": {"thicknessFactor": 2 * GLASS_RADIUS}}})
-    s = 1.0
-    walls = [  # name, corners counter-clockwise seen from inside, normal, material
-        ("floor", [(-s, 0, s), (s, 0, s), (s, 0, -s), (-s, 0, -s)], (0, 1, 0), white),
-        ("ceiling", [(-s, 2, -s), (s, 2, -s), (s, 2, s), (-s, 2, s)], (0, -1, 0), white),
-        ("back", [(-s, 0, -s), (s, 0, -s), (s, 2, -s), (-s, 2, -s)], (0, 0, 1), white),
-        ("left", [(-s, 0, s), (-s, 0, -s), (-s, 2, -s), (-s, 2, s)], (1, 0, 0), red),
-        ("right", [(s, 0, -s), (s, 0, s), (s, 2, s), (s, 2, -s)], (-1, 0, 0), green),
-    ]
-    for name, corners, n, m in walls:
-        pos, idx = quad(*corners)
-        g.mesh(name, pos, [n] * 4, idx, m)
+    g.cornell_walls(white, red, green)
     g.mesh("glass sphere", *sphere(GLASS_CENTRE, GLASS_RADIUS, 32), glass)
     extensions = ["KHR_materials_transmission", "KHR_materials_ior", "KHR_materials_volume"]
     if point_light:
