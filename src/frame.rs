@@ -23,8 +23,9 @@ use crate::passes::SubPixelSample;
 use crate::passes::{direct::Direct, gbuffer::GBuffer, impostors::Impostors};
 use crate::scene::analysis::{lgv_grid, refractor_cubes};
 use crate::scene::gpu::{Geometry, SceneGpu};
+use crate::scene::light_power::ScenePower;
 use crate::scene::probes::scene_probes;
-use crate::scene::{Camera, Scene};
+use crate::scene::{Camera, Scene, Vertex};
 use crate::stopwatch::{HostPhase, Stopwatch};
 use crate::vk::{buffer_barrier, image_barrier, vk, Access, Context, GpuTimer, PassTiming};
 use anyhow::{bail, Result};
@@ -283,7 +284,7 @@ pub fn frame_bytes(scene: &Scene, settings: &FrameSettings, binding_bytes: u64) 
 /// thread while the renderer draws the frame before.
 #[derive(Clone, Debug)]
 pub struct MotionPlan {
-    samples: u32,
+    emitter_light_sets: u32,
     texture_layers: Vec<u32>,
     /// The density LGV's grid and bins, whose cell areas follow the surfaces.
     density: Option<(crate::passes::lgv::LgvGrid, Orientation)>,
@@ -300,7 +301,7 @@ impl MotionPlan {
     /// and emitters, and the surface area each LGV cell holds.
     pub fn prepare(&self, scene: &Scene) -> MovedScene {
         MovedScene {
-            geometry: Geometry::of(scene, self.samples, &self.texture_layers),
+            geometry: Geometry::of(scene, self.emitter_light_sets, &self.texture_layers),
             cell_areas: self
                 .density
                 .map(|(grid, orientation)| cell_areas(scene, &grid, orientation)),
@@ -353,10 +354,29 @@ pub struct Renderer {
     /// What [`Renderer::new`] took on the host, by phase: the scene's upload, placing the probes (rays on the
     /// GPU), the passes (pipelines, buffers, images).
     pub setup: Vec<HostPhase>,
+    /// The most power (W, any channel) a pose may emit: the gatherers' fixed-point sums are scaled for it.
+    most_power: f32,
 }
 
 impl Renderer {
     pub fn new(ctx: &Arc<Context>, scene: &Scene, settings: &FrameSettings) -> Result<Self> {
+        Self::for_sequence(
+            ctx,
+            scene,
+            settings,
+            ScenePower::of(scene).total().max_element(),
+        )
+    }
+
+    /// [`Renderer::new`] for a sequence whose lights and emitters emit at most `most_power` W (any channel) in
+    /// any of its poses: the gatherers' fixed-point sums are scaled for it ([`flux_bound`]), and
+    /// [`Renderer::apply`] refuses a pose that emits more.
+    pub fn for_sequence(
+        ctx: &Arc<Context>,
+        scene: &Scene,
+        settings: &FrameSettings,
+        most_power: f32,
+    ) -> Result<Self> {
         let limit = ctx.limits.max_image_dimension2_d;
         for (what, v) in [
             ("width", settings.width),
@@ -403,7 +423,7 @@ impl Renderer {
                 watch.lap("probe placement and photon tracer");
                 let impostors = Impostors::new(ctx, &gpu, &probes, gi.impostor_resolution)?;
                 let caustic_passes = gi.runs_caustic_passes(scene);
-                let bound = flux_bound(scene, gi.photons.max_bounces);
+                let bound = flux_bound(most_power, gi.photons.max_bounces);
                 let density = |orientation| -> Result<Gatherer> {
                     let grid = lgv_grid(scene, gi)?;
                     let lgv =
@@ -484,6 +504,7 @@ impl Renderer {
             direct,
             composite,
             setup: watch.phases,
+            most_power,
             timer,
             samples,
             shadow_test: settings.shadows,
@@ -501,7 +522,7 @@ impl Renderer {
     /// What moving this renderer's scene takes, to prepare off the render thread.
     pub fn motion_plan(&self) -> MotionPlan {
         MotionPlan {
-            samples: self.scene.emitter_light_sets,
+            emitter_light_sets: self.scene.emitter_light_sets,
             texture_layers: self.scene.texture_arrays.layer_of.clone(),
             density: match &self.gi {
                 Some(Gi {
@@ -533,13 +554,29 @@ impl Renderer {
                 gpu.light_count
             );
         }
-        if scene.bounds.min != gpu.bounds.min || scene.bounds.max != gpu.bounds.max {
+        let inside = |p: &Vertex| {
+            let p = Vec3::from(p.position);
+            p.cmpge(gpu.bounds.min).all() && p.cmple(gpu.bounds.max).all()
+        };
+        if scene.bounds.min != gpu.bounds.min
+            || scene.bounds.max != gpu.bounds.max
+            || !scene.vertices.iter().all(inside)
+        {
             bail!(
                 "{}: every pose of a sequence is rendered within the bounds of the whole sequence",
                 scene.source
             );
         }
-        self.scene.update(&self.ctx, moved.geometry, scene.bounds)?;
+        let power = ScenePower::of(scene).total().max_element();
+        if power > self.most_power {
+            bail!(
+                "{}: a pose emits {power} W, more than the {} W the renderer was made for",
+                scene.source,
+                self.most_power
+            );
+        }
+        // An error from here on leaves the renderer partly moved: make a new one.
+        self.scene.update(&self.ctx, moved.geometry)?;
         self.shadows.update(&self.scene)?;
         if let Some(gi) = &mut self.gi {
             gi.impostors.update(&self.scene)?;

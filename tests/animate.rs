@@ -95,7 +95,7 @@ fn a_still_scene_renders_bit_identical_frames() {
 }
 
 #[test]
-fn a_pose_that_changes_what_the_scene_holds_or_leaves_its_bounds_is_refused() {
+fn a_pose_that_changes_what_the_scene_holds_leaves_its_bounds_or_outshines_it_is_refused() {
     let mut file = SceneFile::open(&gpu::shared(ANIMATED_CORNELL), true).unwrap();
     let scene = file.scene(Some(&pose("both", 0.0))).unwrap();
     let ctx = gpu::context();
@@ -108,6 +108,16 @@ fn a_pose_that_changes_what_the_scene_holds_or_leaves_its_bounds_is_refused() {
     outside.bounds.max.x += 1.0;
     let e = renderer.update(&outside).unwrap_err().to_string();
     assert!(e.contains("bounds of the whole sequence"), "{e}");
+    // A vertex beyond the bounds, though the bounds say otherwise.
+    let mut beyond = scene.clone();
+    beyond.vertices[0].position[1] += 10.0;
+    let e = renderer.update(&beyond).unwrap_err().to_string();
+    assert!(e.contains("bounds of the whole sequence"), "{e}");
+    // More light than the gatherers' fixed-point sums were scaled for.
+    let mut brighter = scene.clone();
+    brighter.lights[0].intensity *= 2.0;
+    let e = renderer.update(&brighter).unwrap_err().to_string();
+    assert!(e.contains("more than the"), "{e}");
 }
 
 /// The moving-light, moving-box sequence at 64x64 with the interactive preset, frames at 0, 1 and 2 s from one

@@ -18,6 +18,7 @@ use photongi::passes::pathtrace::PathTraceSettings;
 use photongi::passes::photons::{PhotonSettings, PhotonTracer, Tracer, TracerSettings};
 use photongi::scene::analysis::lgv_grid;
 use photongi::scene::gpu::SceneGpu;
+use photongi::scene::light_power::ScenePower;
 use photongi::scene::{self, Scene};
 use photongi::sh;
 use photongi::vk::{buffer_barrier, Access, GpuTimer};
@@ -71,7 +72,7 @@ fn gather(
     let ctx = context();
     let gpu = SceneGpu::upload(&ctx, scene).unwrap();
     let impostors = Impostors::new(&ctx, &gpu, &[], 64).unwrap();
-    let bound = flux_bound(scene, max_bounces);
+    let bound = flux_bound(ScenePower::of(scene).total().max_element(), max_bounces);
     let gi = GiSettings {
         gather: Gather::Lpv,
         lgv: *lgv,
@@ -127,7 +128,7 @@ fn the_density_lgv_holds_the_arrivals_flux_and_the_receiving_surface_area() {
     let gpu = SceneGpu::upload(&ctx, &scene).unwrap();
     let impostors = Impostors::new(&ctx, &gpu, &[], 64).unwrap();
     let grid = lgv_grid(&scene, &GiSettings::default()).unwrap();
-    let bound = flux_bound(&scene, 8);
+    let bound = flux_bound(ScenePower::of(&scene).total().max_element(), 8);
     let lgv = DensityLgv::new(&ctx, &scene, grid, Orientation::Normal, bound, false).unwrap();
     let tracer = trace_and_gather(
         &ctx,

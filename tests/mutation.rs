@@ -1024,7 +1024,12 @@ fn prepare(mut scene: Scene) -> anyhow::Result<(Scene, Camera)> {
     );
     scene::probes::refractor_probes(&scene);
     scene::probes::surface_samples(&scene, scene::probes::PLACEMENT_SAMPLES, 1);
-    flux_bound(&scene, 4);
+    flux_bound(
+        photongi::scene::light_power::ScenePower::of(&scene)
+            .total()
+            .max_element(),
+        4,
+    );
     default_radius(&scene, 512);
     Ok((scene, camera))
 }

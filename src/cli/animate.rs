@@ -1,6 +1,6 @@
 //! `animate`: a sequence of frames of a scene's glTF animation rendered by one frame loop. The renderer (its
-//! pipelines, layouts and buffers) is made once, sized for the whole sequence; per frame only what moved is
-//! uploaded (vertices, BVH, lights, emitters, cell areas) and every pass runs again: shadow maps, impostors,
+//! pipelines, layouts and buffers) is made once, sized for the whole sequence; per frame what depends on where
+//! things are is rewritten (vertices, BVH, lights, emitters, cell areas) and every pass runs again: shadow maps, impostors,
 //! photons, grids. Posing the next frame (with its BVH and cell areas) and writing the last one's files run on
 //! their own threads beside it.
 
@@ -12,6 +12,7 @@ use photongi::frame::{MovedScene, Renderer};
 use photongi::metrics::{flicker, Flicker};
 use photongi::scene::analysis::analyse;
 use photongi::scene::animation::Pose;
+use photongi::scene::light_power::ScenePower;
 use photongi::scene::{self, Bounds, Light, Motion, Scene, SceneFile};
 use photongi::vk::PassTiming;
 use std::path::{Path, PathBuf};
@@ -44,7 +45,7 @@ pub(crate) struct AnimateArgs {
     end: Option<f32>,
     /// Frames to render from --start at --fps [default: through --end]; a scene without animations renders
     /// this many frames of its still pose.
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=100_000))]
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=MAX_FRAMES as i64))]
     frames: Option<u32>,
     #[command(flatten)]
     frame: FrameArgs,
@@ -58,15 +59,29 @@ fn parse_fps(s: &str) -> Result<f32, String> {
     )
 }
 
-/// The times of a sequence's frames: from `start` at `fps`, `frames` of them or as many as reach `end`.
-pub(crate) fn frame_times(start: f32, end: Option<f32>, frames: Option<u32>, fps: f32) -> Vec<f32> {
+/// Most frames a sequence may have.
+const MAX_FRAMES: u32 = 100_000;
+
+/// The times of a sequence's frames: from `start` at `fps`, `frames` of them or as many as reach `end`; an
+/// error beyond [`MAX_FRAMES`].
+pub(crate) fn frame_times(
+    start: f32,
+    end: Option<f32>,
+    frames: Option<u32>,
+    fps: f32,
+) -> Result<Vec<f32>> {
     let count = match (frames, end) {
-        (Some(n), _) => n,
+        (Some(n), _) => n as f64,
         // The end included when a frame falls on it (within rounding).
-        (None, Some(end)) => ((end - start).max(0.0) * fps + 1e-3).floor() as u32 + 1,
-        (None, None) => 1,
+        (None, Some(end)) => ((end - start).max(0.0) as f64 * fps as f64 + 1e-3).floor() + 1.0,
+        (None, None) => 1.0,
     };
-    (0..count).map(|k| start + k as f32 / fps).collect()
+    if count > MAX_FRAMES as f64 {
+        bail!(
+            "{count} frames from {start} s at {fps} fps; at most {MAX_FRAMES} (use --frames, --end or --fps)"
+        );
+    }
+    Ok((0..count as u32).map(|k| start + k as f32 / fps).collect())
 }
 
 /// One frame's measurements.
@@ -101,8 +116,6 @@ pub(crate) fn animate(args: &AnimateArgs) -> Result<()> {
     if options.time.is_some() {
         bail!("animate: --time poses a still frame; give the sequence with --start, --end or --frames");
     }
-    std::fs::create_dir_all(&args.output)
-        .with_context(|| format!("creating the folder {}", args.output.display()))?;
     let setup_started = Instant::now();
     let mut file = match &args.scene.scene {
         Some(path) => SceneFile::open(path, true)?,
@@ -119,12 +132,12 @@ pub(crate) fn animate(args: &AnimateArgs) -> Result<()> {
             args.end.or(Some(end)),
             args.frames,
             args.fps,
-        ),
+        )?,
         None if options.animation.is_some() => {
             bail!("--animation: the scene has no animations")
         }
         None => match args.frames {
-            Some(_) => frame_times(args.start.unwrap_or(0.0), None, args.frames, args.fps),
+            Some(_) => frame_times(args.start.unwrap_or(0.0), None, args.frames, args.fps)?,
             None => bail!(
                 "the scene has no animations: give --frames N to render N frames of its still pose"
             ),
@@ -137,24 +150,33 @@ pub(crate) fn animate(args: &AnimateArgs) -> Result<()> {
         })
     };
 
-    // Everything is sized once for the whole sequence: the grids span where the scene goes at any frame.
+    // Everything is sized once for the whole sequence: the grids span where the scene goes at any frame, and
+    // the gatherers' sums hold the most light any frame emits.
     let mut scene = options.complete(file.scene(pose_at(times[0]).as_ref())?)?;
-    let mut bounds = scene.bounds;
-    for &time in &times[1..] {
-        if let Some(pose) = pose_at(time) {
-            let b = file.motion(&pose)?.bounds;
-            bounds.grow(b.min);
-            bounds.grow(b.max);
+    let extra_lights: Vec<Light> = options.extra_lights().collect();
+    let power = |scene: &Scene| ScenePower::of(scene).total().max_element();
+    let (mut bounds, mut most_power) = (scene.bounds, power(&scene));
+    if times.len() > 1 && range.is_some() {
+        let mut posed = scene.clone();
+        for &time in &times[1..] {
+            let Some(pose) = pose_at(time) else { break };
+            let motion = file.motion(&pose)?;
+            bounds.grow(motion.bounds.min);
+            bounds.grow(motion.bounds.max);
+            move_scene(&mut posed, motion, &extra_lights);
+            most_power = most_power.max(power(&posed));
         }
     }
     scene.bounds = bounds;
+    std::fs::create_dir_all(&args.output)
+        .with_context(|| format!("creating the folder {}", args.output.display()))?;
     let ctx = context(&args.gpu)?;
     let settings = args
         .frame
         .frame_settings(args.pixels.width, args.pixels.height);
     let binding = ctx.limits.max_storage_buffer_range as u64;
     eprint!("{}", analyse(&scene, &settings, Some(binding))?.describe());
-    let mut renderer = Renderer::new(&ctx, &scene, &settings)?;
+    let mut renderer = Renderer::for_sequence(&ctx, &scene, &settings, most_power)?;
     let setup_ms = setup_started.elapsed().as_secs_f64() * 1e3;
     eprintln!(
         "scene: {} ({} triangles, {} lights); {} frames from {:.3} s at {} fps",
@@ -173,7 +195,6 @@ pub(crate) fn animate(args: &AnimateArgs) -> Result<()> {
         .expect("valid template")
         .progress_chars("=> "),
     );
-    let extra_lights: Vec<Light> = options.extra_lights().collect();
     let camera_override = args.scene.camera_override();
     let mut timings: Vec<FrameTiming> = Vec::with_capacity(times.len());
     std::thread::scope(|threads| -> Result<()> {
@@ -196,8 +217,9 @@ pub(crate) fn animate(args: &AnimateArgs) -> Result<()> {
                 }
             }
         });
-        // Writes each frame's files, and measures its flicker after the one before, while the next renders.
-        let (image_sender, images) = mpsc::channel::<(usize, photongi::output::Image)>();
+        // Writes each frame's files, and measures its flicker after the one before, while the next renders (at
+        // most two frames wait for it).
+        let (image_sender, images) = mpsc::sync_channel::<(usize, photongi::output::Image)>(2);
         let (pixels, output, png) = (&args.pixels, &args.output, args.png);
         let writer = threads.spawn(move || -> Result<Vec<Option<Flicker>>> {
             let mut flickers = vec![None];
@@ -350,16 +372,22 @@ mod tests {
 
     #[test]
     fn frame_times_run_from_start_at_fps_through_the_end() {
+        let times = |start, end, frames, fps| frame_times(start, end, frames, fps).unwrap();
         assert_eq!(
-            frame_times(0.0, Some(1.0), None, 4.0),
+            times(0.0, Some(1.0), None, 4.0),
             [0.0, 0.25, 0.5, 0.75, 1.0]
         );
         // The end is reached within rounding, and never passed.
-        assert_eq!(frame_times(0.0, Some(0.3), None, 10.0).len(), 4);
-        assert_eq!(frame_times(0.0, Some(0.29), None, 10.0).len(), 3);
-        assert_eq!(frame_times(1.0, None, Some(3), 2.0), [1.0, 1.5, 2.0]);
+        assert_eq!(times(0.0, Some(0.3), None, 10.0).len(), 4);
+        assert_eq!(times(0.0, Some(0.29), None, 10.0).len(), 3);
+        assert_eq!(times(1.0, None, Some(3), 2.0), [1.0, 1.5, 2.0]);
         // An end before the start: the start alone.
-        assert_eq!(frame_times(2.0, Some(1.0), None, 24.0), [2.0]);
+        assert_eq!(times(2.0, Some(1.0), None, 24.0), [2.0]);
+        // Far too many frames: an error, not a wrapped count.
+        let e = frame_times(0.0, Some(1e6), None, 10_000.0)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("at most 100000"), "{e}");
     }
 
     #[test]

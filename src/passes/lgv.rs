@@ -18,8 +18,7 @@ use super::impostors::Impostors;
 use super::photons::PhotonTracer;
 use super::raycast::dispatch_rows;
 use crate::scene::gpu::SceneGpu;
-use crate::scene::light_power::ScenePower;
-use crate::scene::{Bounds, Scene};
+use crate::scene::Bounds;
 use crate::vk::{
     buffer_barrier, vk, Access, Binding, Buffer, ComputePipeline, Context, DescriptorWrites,
     GpuTimer, MemoryLocation,
@@ -156,10 +155,10 @@ pub struct LgvLookup<'a> {
 }
 
 /// A bound on the diffusely reflected flux of all photon records together (W, any channel), for
-/// [`Lgv::new`]: a record never carries more flux than its photon left its light with, and a photon has at most
-/// `max_bounces` records.
-pub fn flux_bound(scene: &Scene, max_bounces: u32) -> f64 {
-    ScenePower::of(scene).total().max_element() as f64 * max_bounces as f64
+/// [`Lgv::new`], when the lights emit `power` W (the largest channel of `ScenePower::total`): a record never
+/// carries more flux than its photon left its light with, and a photon has at most `max_bounces` records.
+pub fn flux_bound(power: f32, max_bounces: u32) -> f64 {
+    power as f64 * max_bounces as f64
 }
 
 /// The scale of 64-bit fixed-point sums whose magnitude stays below `bound`: the power of two that puts `bound`

@@ -621,7 +621,7 @@ impl SceneGpu {
     /// layers) has its vertices and lights: rewrites the buffers that depend on them (vertices, triangle order,
     /// BVH, lights, emitters) in one transfer, in place where they still fit. Waits for it; call it between
     /// frames.
-    pub fn update(&mut self, ctx: &Arc<Context>, g: Geometry, bounds: super::Bounds) -> Result<()> {
+    pub fn update(&mut self, ctx: &Arc<Context>, g: Geometry) -> Result<()> {
         let buffers = [
             &mut self.vertices,
             &mut self.indices,
@@ -649,7 +649,6 @@ impl SceneGpu {
         self.light_maps = g.light_maps;
         self.draws = g.draws;
         self.chunks = g.chunks;
-        self.bounds = bounds;
         Ok(())
     }
 

@@ -66,11 +66,17 @@ impl PipelineCache {
             .and_then(|p| std::fs::read(p).ok())
             .filter(|data| header_matches(data, props))
             .unwrap_or_default();
-        let raw = unsafe {
+        let create = |data: &[u8]| unsafe {
             device.create_pipeline_cache(
-                &vk::PipelineCacheCreateInfo::default().initial_data(&loaded),
+                &vk::PipelineCacheCreateInfo::default().initial_data(data),
                 None,
-            )?
+            )
+        };
+        // A driver that refuses the saved data (corrupt past its header) gets an empty cache instead.
+        let (raw, loaded) = match create(&loaded) {
+            Ok(raw) => (raw, loaded),
+            Err(_) if !loaded.is_empty() => (create(&[])?, Vec::new()),
+            Err(e) => return Err(e),
         };
         Ok(Self { raw, path, loaded })
     }
@@ -84,7 +90,10 @@ impl PipelineCache {
         if data.len() <= HEADER_BYTES || data == self.loaded {
             return;
         }
-        let temporary = path.with_extension(format!("{}.tmp", std::process::id()));
+        // Unique to this process and cache: several contexts of one process may save at once.
+        static SAVES: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+        let save = SAVES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let temporary = path.with_extension(format!("{}-{save}.tmp", std::process::id()));
         let written = path
             .parent()
             .map_or(Ok(()), std::fs::create_dir_all)
