@@ -159,3 +159,39 @@ fn every_frame_of_a_moving_light_sequence_agrees_with_the_path_tracer() {
     }
     gpu::assert_no_validation_messages(&ctx);
 }
+
+/// Where the motion does not reach, frames do not shimmer: the moving box's frames at 0.5 and 0.75 s, from one
+/// moved renderer, change by little there (`metrics::flicker`), while the same frames with another photon seed
+/// (the noise a per-frame seed would add) change several times as much. Measured at these small settings (48x48,
+/// 8192 photons): 0.0147 over 90% of the pixels, 0.060 with the other seed.
+#[test]
+fn still_parts_of_a_moving_scene_do_not_shimmer() {
+    let mut file = SceneFile::open(&gpu::shared(ANIMATED_CORNELL), true).unwrap();
+    let (a, b) = (
+        file.scene(Some(&pose("box", 0.5))).unwrap(),
+        file.scene(Some(&pose("box", 0.75))).unwrap(),
+    );
+    let camera = scene::choose_camera(&a.cameras, &Default::default(), &a.bounds).unwrap();
+    let ctx = gpu::context();
+    let mut renderer = Renderer::new(&ctx, &a, &settings()).unwrap();
+    let first = renderer.render(&camera).unwrap().image;
+    renderer.update(&b).unwrap();
+    let second = renderer.render(&camera).unwrap().image;
+    let mut reseeded = settings();
+    reseeded.gi.as_mut().unwrap().photons.seed = 1;
+    let other_seed = Renderer::new(&ctx, &b, &reseeded)
+        .unwrap()
+        .render(&camera)
+        .unwrap()
+        .image;
+    gpu::assert_no_validation_messages(&ctx);
+    let moved = photongi::metrics::flicker(&first, &second)
+        .unwrap()
+        .unwrap();
+    let noise = photongi::metrics::flicker(&first, &other_seed)
+        .unwrap()
+        .unwrap();
+    eprintln!("flicker: moved {moved:?}, another seed {noise:?}");
+    assert!(moved.still_share > 0.8, "{moved:?}");
+    assert!(moved.relative_change < 0.02 && noise.relative_change > 3.0 * moved.relative_change);
+}

@@ -1260,3 +1260,53 @@ fn a_skinned_mesh_follows_its_joints() {
     }
     assert!(moved > 0.5, "the top bends: at most {moved} m");
 }
+
+/// `animate` reads a file once and poses it frame after frame (`SceneFile::motion`): each pose must be what
+/// loading the file posed at that time gives, whatever was posed before (the meshes it keeps are the file's own,
+/// not a pose's), for node transforms, skins and morph targets.
+#[test]
+fn a_file_posed_frame_after_frame_gives_each_pose_as_loading_it_posed_does() {
+    for file in [
+        "animated/BoxAnimated/BoxAnimated.glb",
+        "animated/RiggedSimple/RiggedSimple.glb",
+        "animated/AnimatedMorphCube/AnimatedMorphCube.glb",
+        "animated/InterpolationTest/InterpolationTest.glb",
+        "AnimatedCornell/AnimatedCornell.gltf",
+    ] {
+        let path = shared(file);
+        let mut posed = scene::SceneFile::open(&path, true).unwrap();
+        let first = posed.scene(Some(&Default::default())).unwrap();
+        for time in [0.7f32, 0.2, 1.3] {
+            let pose = scene::animation::Pose {
+                animation: None,
+                time,
+            };
+            let motion = posed.motion(&pose).unwrap();
+            let loaded = scene::load_posed(&path, Some(&pose)).unwrap();
+            let positions = |v: &[scene::Vertex]| v.iter().map(|v| v.position).collect::<Vec<_>>();
+            assert_eq!(
+                positions(&motion.vertices),
+                positions(&loaded.vertices),
+                "{file} at {time}"
+            );
+            assert_eq!(motion.indices, loaded.indices, "{file}");
+            assert_eq!(
+                (motion.bounds.min, motion.bounds.max),
+                (loaded.bounds.min, loaded.bounds.max)
+            );
+            let lights = |l: &[scene::Light]| {
+                l.iter()
+                    .map(|l| (l.position, l.direction))
+                    .collect::<Vec<_>>()
+            };
+            assert_eq!(lights(&motion.lights), lights(&loaded.lights), "{file}");
+            let eyes =
+                |c: &[scene::Camera]| c.iter().map(|c| (c.eye, c.forward)).collect::<Vec<_>>();
+            assert_eq!(eyes(&motion.cameras), eyes(&loaded.cameras), "{file}");
+        }
+        assert!(!first
+            .warnings
+            .iter()
+            .any(|w| w.contains("animations are ignored")));
+    }
+}
