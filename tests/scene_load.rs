@@ -694,7 +694,7 @@ fn textures_per_colour_space_with_sampler_and_texture_transform() {
     );
     assert!(srgb.srgb && !linear.srgb);
     assert_eq!(
-        (srgb.width, srgb.height, srgb.rgba8.as_slice()),
+        (srgb.width, srgb.height, &srgb.rgba8[..]),
         (2, 2, pixels.as_slice())
     );
     assert_eq!(

@@ -5,4 +5,6 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source tools/setup-vulkan.sh
+# Pipelines cached in the build folder, not the user's cache (where a driver keeps any).
+export PHOTONGI_CACHE_DIR="${PHOTONGI_CACHE_DIR:-$PWD/target/pipeline-cache}"
 cargo test --locked "$@"

@@ -110,7 +110,7 @@ mod tests {
                 name: "t".into(),
                 width: 1,
                 height: 1,
-                rgba8: vec![255; 4],
+                rgba8: vec![255; 4].into(),
                 srgb: true,
                 sampler: SamplerDesc {
                     wrap_s: 1,

@@ -1892,7 +1892,7 @@ impl Loader {
                 .map_or_else(|| format!("texture {}", texture.index()), str::to_owned),
             width: rgba.width(),
             height: rgba.height(),
-            rgba8: rgba.into_raw(),
+            rgba8: rgba.into_raw().into(),
             srgb,
             sampler: SamplerDesc {
                 wrap_s: wrap(sampler.wrap_s()),

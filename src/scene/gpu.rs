@@ -532,7 +532,7 @@ impl SceneGpu {
             // their textures stay at full resolution, filtered by the sub-pixel samples.
             let levels = match t.srgb {
                 true => mip_chain(&t.rgba8, t.width, t.height, mask_cutoff),
-                false => vec![t.rgba8.clone()],
+                false => vec![t.rgba8.to_vec()],
             };
             let image = Image::with_levels(
                 ctx,

@@ -72,7 +72,8 @@ pub struct Texture {
     pub name: String,
     pub width: u32,
     pub height: u32,
-    pub rgba8: Vec<u8>,
+    /// Shared: posing a scene for every frame of a sequence copies its textures by reference.
+    pub rgba8: std::sync::Arc<[u8]>,
     pub srgb: bool,
     pub sampler: SamplerDesc,
 }

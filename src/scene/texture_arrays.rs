@@ -80,7 +80,7 @@ impl TextureArrays {
             )?;
             let mut texels = Vec::with_capacity((side * side * 4 * count) as usize);
             for t in &members {
-                let rgba = image::RgbaImage::from_raw(t.width, t.height, t.rgba8.clone())
+                let rgba = image::RgbaImage::from_raw(t.width, t.height, t.rgba8.to_vec())
                     .expect("decoded texture has width x height texels");
                 // A nearest-sampled texture keeps its texels' edges (an alpha cut-out's, a pixel-art's).
                 let filter = match t.sampler.nearest {
@@ -117,7 +117,7 @@ mod tests {
             name: "t".into(),
             width: w,
             height: h,
-            rgba8: vec![0; (w * h * 4) as usize],
+            rgba8: vec![0; (w * h * 4) as usize].into(),
             srgb,
             sampler: SamplerDesc {
                 wrap_s: 2,
