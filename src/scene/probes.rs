@@ -9,7 +9,6 @@ use super::gpu::{triangles_by_material, SceneGpu};
 use super::{Bounds, Scene};
 use crate::passes::raycast::{Query, Ray, RayCast};
 use crate::random::SplitMix64;
-use crate::scene::bvh::RayHit;
 use crate::vk::Context;
 use anyhow::Result;
 use glam::Vec3;
@@ -149,15 +148,21 @@ fn tolerance(bounds: &Bounds) -> f32 {
     1e-4 * bounds.radius() + 1e-6
 }
 
-/// Whether `probe` sees `sample`, given the closest hit of the ray from the probe to the sample (direction
-/// sample - probe, so the sample is at t = 1): nothing is in between and the surface does not lie edge-on to the
-/// probe (either side faces it: surfaces reflect on both sides).
-fn sees(probe: Vec3, (point, normal): (Vec3, Vec3), hit: &RayHit, tolerance: f32) -> bool {
+/// The ray that tells whether `probe` sees the sample at `point`: from the probe towards it (the sample at t = 1),
+/// ending `tolerance` short of it, so that any hit is something in between.
+fn sight_line(probe: Vec3, point: Vec3, tolerance: f32) -> Ray {
+    Ray::new(
+        probe,
+        point - probe,
+        1.0 - tolerance / probe.distance(point),
+    )
+}
+
+/// Whether `probe` sees `sample`, given whether anything blocks its [`sight_line`]: nothing does, and the surface
+/// does not lie edge-on to the probe (either side faces it: surfaces reflect on both sides).
+fn sees(probe: Vec3, (point, normal): (Vec3, Vec3), blocked: bool) -> bool {
     let to_probe = probe - point;
-    let distance = to_probe.length();
-    hit.is_hit()
-        && (hit.t - 1.0).abs() * distance < tolerance
-        && normal.dot(to_probe).abs() > MIN_COSINE * distance
+    !blocked && normal.dot(to_probe).abs() > MIN_COSINE * to_probe.length()
 }
 
 /// Which probes see which samples: row-major, one row of `samples.len()` per probe. One ray per pair, cast in as
@@ -182,15 +187,14 @@ fn visibility(
             .clone()
             .map(|i| {
                 let (probe, (point, _)) = pair(i);
-                // Just past the sample: the hit is there or in front of it, and traversal stops early.
-                let t_max = 1.0 + 2.0 * tolerance / probe.distance(point);
-                Ray::new(probe, point - probe, t_max)
+                sight_line(probe, point, tolerance)
             })
             .collect();
-        let hits = raycast.trace(scene_gpu, &rays, Query::Closest)?.hits;
+        // Any hit blocks: cheaper than the closest one, and the same answer.
+        let hits = raycast.trace(scene_gpu, &rays, Query::Any)?.hits;
         seen.extend(range.zip(&hits).map(|(i, hit)| {
             let (probe, sample) = pair(i);
-            sees(probe, sample, hit, tolerance)
+            sees(probe, sample, hit.is_hit())
         }));
     }
     Ok(seen)
@@ -365,7 +369,7 @@ fn greedy_cover(
 /// Deterministic: the same scene and arguments give the same probes.
 ///
 /// Cost: grid x 16 rays (6 axis and 10 random directions) to find the open candidates, then (fixed + open
-/// candidates) x [`PLACEMENT_SAMPLES`] rays for the visibility matrix, e.g. 512 x 16 + 512 x 4096 = 2.1 M rays
+/// candidates) x [`PLACEMENT_SAMPLES`] any-hit rays for the visibility matrix, e.g. 512 x 16 + 512 x 4096 = 2.1 M rays
 /// for a cube-shaped scene; the set cover itself is CPU work of at most max_probes x candidates x samples steps.
 pub fn place_probes(
     ctx: &Arc<Context>,
@@ -526,25 +530,17 @@ mod tests {
     }
 
     #[test]
-    fn a_probe_sees_a_sample_when_the_hit_is_at_it_and_not_edge_on() {
+    fn a_probe_sees_a_sample_when_nothing_blocks_it_and_not_edge_on() {
         let sample = (Vec3::new(0.0, 0.0, 0.0), Vec3::Z);
-        let hit = |t: f32| RayHit {
-            t,
-            u: 0.0,
-            v: 0.0,
-            triangle: 0,
-        };
-        let miss = RayHit {
-            triangle: crate::scene::bvh::MISS,
-            ..hit(1.0)
-        };
-        let tolerance = 1e-4;
         let above = Vec3::new(1.0, 0.0, 2.0);
-        assert!(sees(above, sample, &hit(1.0 - 1e-5), tolerance));
-        assert!(sees(-above, sample, &hit(1.0), tolerance), "the back side");
-        assert!(!sees(above, sample, &hit(0.5), tolerance), "occluded");
-        assert!(!sees(above, sample, &miss, tolerance));
-        assert!(!sees(Vec3::X, sample, &hit(1.0), tolerance), "edge-on");
+        assert!(sees(above, sample, false));
+        assert!(sees(-above, sample, false), "the back side");
+        assert!(!sees(above, sample, true), "occluded");
+        assert!(!sees(Vec3::X, sample, false), "edge-on");
+        // The sight line stops short of the sample, so the sample's own surface never blocks it.
+        let ray = sight_line(above, sample.0, 1e-4);
+        let end = Vec3::from(ray.origin) + ray.t_max * Vec3::from(ray.dir);
+        assert!(end.distance(sample.0) > 0.9e-4 && end.distance(sample.0) < 1.1e-4);
     }
 
     #[test]
