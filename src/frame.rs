@@ -543,6 +543,7 @@ impl Renderer {
         let gpu = &self.scene;
         let triangles: u32 = gpu.draws.iter().map(|d| d.index_count / 3).sum();
         if scene.triangle_count() != triangles as usize
+            || moved.geometry.triangle_count() != triangles as usize
             || scene.lights.len() != gpu.light_count as usize
         {
             bail!(

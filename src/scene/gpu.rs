@@ -254,6 +254,11 @@ impl Geometry {
         }
     }
 
+    /// Triangles it holds (those of the scene it was made from).
+    pub fn triangle_count(&self) -> usize {
+        self.triangles.len()
+    }
+
     /// Name, bytes and usage of each buffer, in [`SceneGpu::update`]'s order.
     fn buffers(&self) -> [(&'static str, &[u8], vk::BufferUsageFlags); 9] {
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
