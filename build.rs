@@ -12,13 +12,24 @@ use std::collections::BTreeSet;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-/// Resolves includes from disk and remembers every file read, for `rerun-if-changed`.
-struct Includes {
+// Its lookups are for the crate's tests; the build needs only the table.
+#[path = "src/brdf_albedo.rs"]
+#[allow(dead_code)]
+mod brdf_albedo;
+
+/// The header made here rather than read: the sizes of the rough specular lobe's albedo table, whose values
+/// go to OUT_DIR/brdf_albedo.bin (little-endian f32) for `SceneGpu` to upload.
+const ALBEDO_HEADER: &str = "brdf_albedo_table.glsl";
+
+/// Resolves includes from disk (and [`ALBEDO_HEADER`] from `albedo`), and remembers every file read, for
+/// `rerun-if-changed`.
+struct Includes<'a> {
     common: PathBuf,
+    albedo: &'a str,
     seen: BTreeSet<PathBuf>,
 }
 
-impl IncludeHandler for Includes {
+impl IncludeHandler for Includes<'_> {
     fn include(
         &mut self,
         _ty: IncludeType,
@@ -26,6 +37,12 @@ impl IncludeHandler for Includes {
         includer: &str,
         _depth: usize,
     ) -> Option<IncludeResult> {
+        if header == ALBEDO_HEADER {
+            return Some(IncludeResult {
+                name: header.to_string(),
+                data: self.albedo.to_string(),
+            });
+        }
         let beside = Path::new(includer).parent().map(|dir| dir.join(header));
         let candidates = beside.into_iter().chain([self.common.join(header)]);
         for path in candidates {
@@ -141,7 +158,14 @@ fn main() {
     );
     let root = manifest.join("glsl");
     let out_dir = PathBuf::from(std::env::var("OUT_DIR").unwrap());
+    let albedo_values: Vec<u8> = brdf_albedo::table()
+        .iter()
+        .flat_map(|v| v.to_le_bytes())
+        .collect();
+    std::fs::write(out_dir.join("brdf_albedo.bin"), albedo_values).unwrap();
     println!("cargo:rerun-if-changed={}", root.display());
+    println!("cargo:rerun-if-changed=src/brdf_albedo.rs");
+    let albedo = brdf_albedo::glsl_sizes();
     let compiler = Compiler::acquire().expect("glslang initialises");
     let options = CompilerOptions {
         target: Target::Vulkan {
@@ -159,6 +183,7 @@ fn main() {
         println!("cargo:rerun-if-changed={}", path.display());
         let mut includes = Includes {
             common: root.join("common"),
+            albedo: &albedo,
             seen: BTreeSet::new(),
         };
         let text =

@@ -5,6 +5,7 @@
 //! `output` writes EXR/PNG, `metrics` compares images, `bench` sweeps settings for speed against error.
 
 pub mod bench;
+pub mod brdf_albedo;
 pub mod frame;
 pub mod metrics;
 pub mod output;

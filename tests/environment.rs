@@ -247,6 +247,75 @@ fn a_diffuse_sphere_under_a_uniform_sky_has_radiance_albedo_times_sky() {
     }
 }
 
+/// A black dielectric sphere (only the GGX lobe of IOR 1.5 reflects) under a uniform sky of radiance 1: each pixel
+/// is the lobe's directional albedo at its view angle, which `render` reads from its table of our BRDF
+/// (src/brdf_albedo.rs) and the path tracer integrates. Compared in rings of cos(theta_v), where the old analytic
+/// fit (Karis') was 24% high face-on and 2.5x low at grazing angles at roughness 1.
+#[test]
+fn a_black_rough_dielectric_under_a_uniform_sky_reflects_its_lobes_albedo() {
+    for roughness in [0.5, 1.0] {
+        let dir = tempfile::tempdir().unwrap();
+        let mut scene = lone_sphere(dir.path(), Material::diffuse([0.0; 3]).roughness(roughness));
+        scene.environment = Some(Environment::uniform(Vec3::ONE));
+        let eye = Vec3::new(0.0, 0.0, 3.0);
+        let cam = camera(&scene, eye, Vec3::ZERO, 24.0);
+        let size = (48, 48);
+        // Without the specular antialiasing, which widens the lobe where the normal varies within a pixel (and
+        // so lowers its albedo at grazing angles on a sphere of 48 pixels).
+        let settings = FrameSettings {
+            width: size.0,
+            height: size.1,
+            specular_aa: false,
+            ..FrameSettings::default()
+        };
+        let frame = gpu::render_with(&scene, &cam, &settings);
+        gpu::assert_finite(&frame.image);
+        let traced = gpu::path_trace(
+            &scene,
+            &cam,
+            size,
+            PathTraceSettings {
+                spp: 256,
+                max_depth: 4,
+                seed: 5,
+            },
+        );
+        // Sums of ours and the path tracer's luminance in rings of cos(theta_v): [0, 0.35), [0.35, 0.7), [0.7, 1].
+        let mut rings = [[0.0f64; 2]; 3];
+        for y in 1..size.1 - 1 {
+            for x in 1..size.0 - 1 {
+                // Pixels the sphere covers whole: it is seen at them and at their neighbours (the AOVs are of
+                // the pixel's first sample, the path tracer's pixels average their area).
+                let on_sphere = |x: u32, y: u32| at(&frame.image, "depth", x, y)[0] > 0.0;
+                if !(on_sphere(x, y)
+                    && on_sphere(x - 1, y)
+                    && on_sphere(x + 1, y)
+                    && on_sphere(x, y - 1)
+                    && on_sphere(x, y + 1))
+                {
+                    continue;
+                }
+                let n = Vec3::from_slice(&at(&frame.image, "normal", x, y));
+                // The sphere has radius 0.5 at the origin: the point seen is 0.5 n.
+                let n = n.normalize();
+                let nv = n.dot((eye - 0.5 * n).normalize());
+                let ring = ((nv / 0.35) as usize).min(2);
+                rings[ring][0] += f64::from(luminance(&at(&frame.image, "", x, y)));
+                rings[ring][1] += f64::from(luminance(&at(&traced, "", x, y)));
+            }
+        }
+        for (ring, [ours, traced]) in rings.iter().enumerate() {
+            let ratio = ours / traced;
+            eprintln!("roughness {roughness}, ring {ring}: render / path tracer {ratio}");
+            // Measured: 0.993-1.001 (the path tracer's noise at 256 spp); Karis' fit was 0.5-1.24 of it.
+            assert!(
+                *traced > 0.0 && (ratio - 1.0).abs() < 0.02,
+                "roughness {roughness}, cos(theta_v) ring {ring}: render / path tracer = {ratio}"
+            );
+        }
+    }
+}
+
 /// A closed box of side 2 with a square window of side 0.6 in the middle of its ceiling, under a uniform sky L:
 /// the floor's direct light is L x the window's projected solid angle (the form factor of a parallel square
 /// above a point, pi F). A camera inside looking down at the middle of the floor.

@@ -66,19 +66,42 @@ vec3 specular_reflectance(Surface s, float nv) {
     return s.metallic * fresnel_schlick(s.base, nv) + (1.0 - s.metallic) * fd * s.specular_color;
 }
 
-// Directional albedo of the rough specular lobe seen at cos(theta_v) nv: F0 A + F90 B with (A, B) Karis' analytic
-// fit of the split-sum GGX integral ("Physically Based Shading on Mobile", 2014), shadowing and masking in. F90 is
-// 1 for metals and the specular factor and colour for dielectrics (KHR_materials_specular scales the whole
-// Fresnel term, as brdf_cos does).
+// The rough specular lobe's directional albedo, tabulated by cos(theta_v) and roughness (src/brdf_albedo.rs,
+// computed by build.rs, uploaded by SceneGpu): channels 0 and 1 the metal's Schlick terms, 2 on a dielectric's
+// by r = (ior - 1) / (ior + 1). Bound at BRDF_ALBEDO_BINDING by every pass that reads it.
+#include "brdf_albedo_table.glsl"
+#define BRDF_ALBEDO_BINDING 32
+layout(std430, binding = BRDF_ALBEDO_BINDING) readonly buffer BrdfAlbedo {
+    float ALBEDO_TABLE[];
+};
+
+// Channel `c` of the table at cos(theta_v) nv and roughness, bilinear (src/brdf_albedo.rs `lookup`).
+float albedo_table(int c, float nv, float roughness) {
+    float x = clamp(nv, 0.0, 1.0) * float(ALBEDO_NV - 1);
+    float y = clamp(roughness, 0.0, 1.0) * float(ALBEDO_ROUGHNESS - 1);
+    int i = min(int(x), ALBEDO_NV - 2);
+    int j = min(int(y), ALBEDO_ROUGHNESS - 2);
+    float fx = x - float(i), fy = y - float(j);
+    int at = (c * ALBEDO_ROUGHNESS + j) * ALBEDO_NV + i;
+    float low = mix(ALBEDO_TABLE[at], ALBEDO_TABLE[at + 1], fx);
+    float high = mix(ALBEDO_TABLE[at + ALBEDO_NV], ALBEDO_TABLE[at + ALBEDO_NV + 1], fx);
+    return mix(low, high, fy);
+}
+
+// Directional albedo of the rough specular lobe seen at cos(theta_v) nv, shadowing and masking in: our BRDF
+// integrated (src/brdf_albedo.rs), F0 A + B for metals (Schlick's Fresnel), for dielectrics the exact Fresnel of
+// the IOR interpolated between the table's IORs in r^2 (src/brdf_albedo.rs `dielectric`) and scaled by the
+// specular factor and colour (KHR_materials_specular scales the whole Fresnel term, as brdf_cos does).
 vec3 rough_specular_albedo(Surface s, float nv) {
-    vec4 r = s.roughness * vec4(-1.0, -0.0275, -0.572, 0.022) + vec4(1.0, 0.0425, 1.04, -0.04);
-    float a004 = min(r.x * r.x, exp2(-9.28 * nv)) * r.x + r.y;
-    vec2 ab = vec2(-1.04, 1.04) * a004 + r.zw;
-    float f0_dielectric = (s.ior - 1.0) / (s.ior + 1.0);
-    f0_dielectric *= f0_dielectric * s.specular;
-    vec3 f0 = mix(f0_dielectric * s.specular_color, s.base, s.metallic);
-    vec3 f90 = mix(s.specular * s.specular_color, vec3(1.0), s.metallic);
-    return max(f0 * ab.x + f90 * ab.y, vec3(0.0));
+    vec3 metal = s.base * albedo_table(0, nv, s.roughness) + albedo_table(1, nv, s.roughness);
+    float r_max = float(ALBEDO_R_COUNT - 1) * ALBEDO_R_STEP;
+    float r = clamp((s.ior - 1.0) / (s.ior + 1.0), 0.0, r_max);
+    int k = min(int(r / ALBEDO_R_STEP), ALBEDO_R_COUNT - 2);
+    float r0 = float(k) * ALBEDO_R_STEP, r1 = r0 + ALBEDO_R_STEP;
+    float t = (r * r - r0 * r0) / (r1 * r1 - r0 * r0);
+    float fresnel = mix(albedo_table(2 + k, nv, s.roughness), albedo_table(3 + k, nv, s.roughness), t);
+    vec3 dielectric = s.specular * s.specular_color * fresnel;
+    return mix(dielectric, metal, s.metallic);
 }
 
 // What photon gatherers treat as Lambertian at a surface seen (or lit) at cos(theta) nv: the diffuse albedo and,

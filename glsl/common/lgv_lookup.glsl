@@ -91,7 +91,7 @@ vec3 lgv_density_irradiance(LgvGrid grid, uint mode, vec3 p, vec3 n) {
 
 // Indirect light reflected toward v at p (shading normal n facing v) on surface s, from the LGV in `mode`. The
 // density LGV's irradiance is reflected as the splats' is: the diffuse albedo and rough specular lobes'
-// directional albedo (Karis' fit) over pi, treating both as Lambertian.
+// directional albedo (src/brdf_albedo.rs) over pi, treating both as Lambertian.
 vec3 lgv_indirect(LgvGrid grid, uint mode, Surface s, vec3 p, vec3 n, vec3 v) {
     if (mode == LGV_PROPAGATED) return lgv_propagated_indirect(grid, s, p, n, v);
     return gathered_albedo(s, max(dot(n, v), 0.0)) / PI * lgv_density_irradiance(grid, mode, p, n);

@@ -5,7 +5,7 @@ use super::gbuffer::GBuffer;
 use super::lgv::{LgvGrid, LgvLookup};
 use super::SubPixelSample;
 use crate::output::{Image as OutImage, Layer};
-use crate::scene::gpu::SceneGpu;
+use crate::scene::gpu::{SceneGpu, BRDF_ALBEDO_BINDING};
 use crate::vk::{
     buffer_barrier, image_barrier, vk, Access, Binding, Buffer, ComputePipeline, Context,
     DescriptorWrites, GpuTimer, Image, ImageDesc, MemoryLocation,
@@ -74,7 +74,7 @@ impl Composite {
             .map(Binding::storage_image)
             .chain((4..7).map(Binding::storage_buffer))
             .chain((7..11).map(Binding::storage_image))
-            .chain([Binding::storage_buffer(11), Binding::storage_buffer(12)])
+            .chain([11, 12, BRDF_ALBEDO_BINDING].map(Binding::storage_buffer))
             .collect();
         Ok(Self {
             pipeline: ComputePipeline::new(
@@ -218,7 +218,8 @@ impl Composite {
             .storage_image(9, image(sources.caustic_irradiance))
             .storage_image(10, image(sources.specular_radiance))
             .storage_buffer(11, &self.refined)
-            .storage_buffer(12, &self.refined_list);
+            .storage_buffer(12, &self.refined_list)
+            .storage_buffer(BRDF_ALBEDO_BINDING, &scene.brdf_albedo);
         let push = Push {
             grid: lgv.map_or(LgvGrid::zeroed(), |l| l.grid),
             eye: sources.eye.extend(1.0).into(),

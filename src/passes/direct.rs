@@ -8,7 +8,9 @@
 use super::gbuffer::GBuffer;
 use super::impostors::Impostors;
 use super::{previous_reader, SubPixelSample};
-use crate::scene::gpu::{SceneGpu, ALPHA_TRIANGLES_BINDING, ENVIRONMENT_BINDING};
+use crate::scene::gpu::{
+    SceneGpu, ALPHA_TRIANGLES_BINDING, BRDF_ALBEDO_BINDING, ENVIRONMENT_BINDING,
+};
 use crate::scene::Camera;
 use crate::vk::{
     image_barrier, vk, Access, Binding, ComputePipeline, Context, DescriptorWrites, GpuTimer,
@@ -64,6 +66,7 @@ impl Direct {
                 Binding::sampled(15, 1),
                 Binding::storage_buffer(ENVIRONMENT_BINDING),
                 Binding::storage_buffer(ALPHA_TRIANGLES_BINDING),
+                Binding::storage_buffer(BRDF_ALBEDO_BINDING),
             ])
             .collect();
         let usage = vk::ImageUsageFlags::STORAGE;
@@ -146,7 +149,8 @@ impl Direct {
                 )],
             )
             .storage_buffer(ENVIRONMENT_BINDING, &scene.environment)
-            .storage_buffer(ALPHA_TRIANGLES_BINDING, &scene.alpha_triangles);
+            .storage_buffer(ALPHA_TRIANGLES_BINDING, &scene.alpha_triangles)
+            .storage_buffer(BRDF_ALBEDO_BINDING, &scene.brdf_albedo);
         let (width, height) = (self.radiance.desc.width, self.radiance.desc.height);
         let tan = (0.5 * camera.yfov).tan();
         let right = camera.forward.cross(camera.up) * tan * width as f32 / height as f32;

@@ -41,6 +41,11 @@ struct GpuLight {
 pub const ENVIRONMENT_BINDING: u32 = 30;
 /// Where glsl/common/bvh.glsl reads the alpha triangles (`alpha::AlphaTriangle`), in every pass that traces rays.
 pub const ALPHA_TRIANGLES_BINDING: u32 = 31;
+/// Where glsl/common/brdf.glsl reads the rough specular lobe's albedo table (src/brdf_albedo.rs), in every pass
+/// that reflects gathered or environment light through the lobe.
+pub const BRDF_ALBEDO_BINDING: u32 = 32;
+/// That table, computed by build.rs.
+const BRDF_ALBEDO_TABLE: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/brdf_albedo.bin"));
 
 /// Light type codes of scene.glsl.
 const LIGHT_POINT: f32 = 0.0;
@@ -101,6 +106,8 @@ pub struct SceneGpu {
     /// The MASK and BLEND triangles' alpha test (`alpha::AlphaTriangle`; one zeroed record where there are none),
     /// at [`ALPHA_TRIANGLES_BINDING`].
     pub alpha_triangles: Buffer,
+    /// The rough specular lobe's albedo table, at [`BRDF_ALBEDO_BINDING`].
+    pub brdf_albedo: Buffer,
     /// Whether some material is BLEND: its coverage is stochastic, so every pixel takes every sub-pixel sample.
     pub has_blend: bool,
     pub light_maps: Vec<LightMap>,
@@ -582,6 +589,7 @@ impl SceneGpu {
                 )),
                 storage,
             )?,
+            brdf_albedo: Buffer::with_data(ctx, "brdf albedo", BRDF_ALBEDO_TABLE, storage)?,
             has_blend: scene
                 .materials
                 .iter()
@@ -659,7 +667,8 @@ impl SceneGpu {
 
     /// `writes` plus the scene as compute shaders read it: scene_hits.glsl's buffers at bindings 0-4, the BVH
     /// at 5-6 (with the alpha triangles at [`ALPHA_TRIANGLES_BINDING`]), the texture arrays at 9-10 and the
-    /// environment at [`ENVIRONMENT_BINDING`] (the pass's own resources take 7-8 and 11 on).
+    /// environment at [`ENVIRONMENT_BINDING`], the lobe albedo at [`BRDF_ALBEDO_BINDING`] (the pass's own resources
+    /// take 7-8 and 11 on).
     pub fn bind(&self, writes: DescriptorWrites) -> DescriptorWrites {
         let t = &self.texture_arrays;
         writes
@@ -674,13 +683,18 @@ impl SceneGpu {
             .sampled(10, &[(t.linear_view, t.sampler.raw)])
             .storage_buffer(ENVIRONMENT_BINDING, &self.environment)
             .storage_buffer(ALPHA_TRIANGLES_BINDING, &self.alpha_triangles)
+            .storage_buffer(BRDF_ALBEDO_BINDING, &self.brdf_albedo)
     }
 
     /// The bindings of [`SceneGpu::bind`] with the pass's own storage buffers `own`.
     pub fn bindings(own: &[u32]) -> Vec<Binding> {
         (0..7)
             .chain(own.iter().copied())
-            .chain([ENVIRONMENT_BINDING, ALPHA_TRIANGLES_BINDING])
+            .chain([
+                ENVIRONMENT_BINDING,
+                ALPHA_TRIANGLES_BINDING,
+                BRDF_ALBEDO_BINDING,
+            ])
             .map(Binding::storage_buffer)
             .chain([Binding::sampled(9, 1), Binding::sampled(10, 1)])
             .collect()
