@@ -19,16 +19,19 @@ layout(push_constant) uniform Push {
 void main() {
     uint c = gl_GlobalInvocationID.x;
     if (c >= pc.cells) return;
-    uint sums = LGV_DENSITY_SUMS * c, slots = LGV_DENSITY_SLOTS * c;
+    uint sums = LGV_DENSITY_SUMS * c, areas = LGV_DENSITY_AREAS * c, slots = LGV_DENSITY_SLOTS * c;
     for (uint s = 0u; s < LGV_DENSITY_SLOTS; ++s) {
         vec4 v = vec4(0.0);
-        if (pc.mode == LGV_DENSITY_NORMAL) {
+        if (pc.mode == LGV_DENSITY_NORMAL && s < LGV_DIRECTION_SLOTS) {
             for (uint ch = 0u; ch < 3u; ++ch) v[ch] = float(flux[sums + 3u * s + ch]) * pc.inv_scale;
-            v.w = area[slots + s];
+            v.w = area[areas + s];
+        } else if (pc.mode == LGV_DENSITY_NORMAL) {
+            uint d = sums + LGV_DIRECTION_SUMS + 4u * (s - LGV_DIRECTION_SLOTS);
+            for (uint j = 0u; j < 4u; ++j) v[j] = float(flux[d + j]) * pc.inv_scale;
         } else if (s < 3u) {
             for (uint j = 0u; j < 4u; ++j) v[j] = float(flux[sums + 4u * s + j]) * pc.inv_scale;
         } else if (s == 3u) {
-            v.x = area[slots];
+            v.x = area[areas];
         }
         cells[slots + s] = v;
     }

@@ -13,7 +13,7 @@ use photongi::frame::{FrameSettings, Gather, GiSettings, Renderer};
 use photongi::metrics::Metrics;
 use photongi::passes::impostors::Impostors;
 use photongi::passes::lgv::{flux_bound, Lgv, LgvSettings};
-use photongi::passes::lgv_density::{DensityLgv, Orientation, SLOTS_PER_CELL};
+use photongi::passes::lgv_density::{DensityLgv, Orientation, BINS_PER_CELL, SLOTS_PER_CELL};
 use photongi::passes::pathtrace::PathTraceSettings;
 use photongi::passes::photons::{PhotonSettings, PhotonTracer, Tracer, TracerSettings};
 use photongi::scene::analysis::lgv_grid;
@@ -118,9 +118,10 @@ fn relative(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs().max(1e-30)
 }
 
-/// The density LGV holds exactly the flux of the photon arrivals after a scattering event, and its bins twice
-/// the default box's surface area: both sides of every triangle count (the walls are single quads, and the
-/// blocks are thicker than the bodies whose inner sides are left out).
+/// The density LGV holds exactly the flux of the photon arrivals after a scattering event (and in its direction
+/// sums their luminance and luminance-weighted incident directions), and its bins twice the default box's surface
+/// area: both sides of every triangle count (the walls are single quads, and the blocks are thicker than the
+/// bodies whose inner sides are left out).
 #[test]
 fn the_density_lgv_holds_the_arrivals_flux_and_the_receiving_surface_area() {
     let scene = scene::load_default().unwrap();
@@ -147,21 +148,31 @@ fn the_density_lgv_holds_the_arrivals_flux_and_the_receiving_surface_area() {
         cells.len() as u64,
         grid.cell_count() as u64 * SLOTS_PER_CELL
     );
-    let mut arrived = [0.0f64; 3];
+    // Flux per channel, and luminance-weighted incident direction with the luminance.
+    let (mut arrived, mut arrived_direction) = ([0.0f64; 3], [0.0f64; 4]);
     for r in tracer.read().unwrap().records.iter() {
         if r.is_used() && r.bounces() > 0 {
-            for (c, sum) in arrived.iter_mut().enumerate() {
-                *sum += r.flux[c] as f64;
+            let lum = 0.2126 * r.flux[0] + 0.7152 * r.flux[1] + 0.0722 * r.flux[2];
+            for c in 0..3 {
+                arrived[c] += r.flux[c] as f64;
+                arrived_direction[c] -= f64::from(lum * r.direction[c]);
             }
+            arrived_direction[3] += f64::from(lum);
         }
     }
-    let (mut gathered, mut area) = ([0.0f64; 3], 0.0f64);
-    for bin in &cells {
+    let (mut gathered, mut gathered_direction, mut area) = ([0.0f64; 3], [0.0f64; 4], 0.0f64);
+    for (slot, bin) in cells.iter().enumerate() {
         assert!(bin.iter().all(|v| v.is_finite()), "{bin:?}");
-        for c in 0..3 {
-            gathered[c] += bin[c] as f64;
+        if slot as u64 % SLOTS_PER_CELL < BINS_PER_CELL {
+            for c in 0..3 {
+                gathered[c] += bin[c] as f64;
+            }
+            area += bin[3] as f64;
+        } else {
+            for (sum, v) in gathered_direction.iter_mut().zip(bin) {
+                *sum += f64::from(*v);
+            }
         }
-        area += bin[3] as f64;
     }
     for c in 0..3 {
         assert!(arrived[c] > 0.0);
@@ -170,6 +181,15 @@ fn the_density_lgv_holds_the_arrivals_flux_and_the_receiving_surface_area() {
             "channel {c}: gathered {} W, arrived {} W",
             gathered[c],
             arrived[c]
+        );
+    }
+    // The direction sums against the luminance (a component can sum to near 0).
+    for j in 0..4 {
+        assert!(
+            (gathered_direction[j] - arrived_direction[j]).abs() < 1e-5 * arrived_direction[3],
+            "direction sum {j}: gathered {}, arrived {}",
+            gathered_direction[j],
+            arrived_direction[j]
         );
     }
     let surface = 2.0 * scene.surface_area();

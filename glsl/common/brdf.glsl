@@ -68,7 +68,9 @@ vec3 specular_reflectance(Surface s, float nv) {
 
 // The rough specular lobe's directional albedo, tabulated by cos(theta_v) and roughness (src/brdf_albedo.rs,
 // computed by build.rs, uploaded by SceneGpu): channels 0 and 1 the metal's Schlick terms, 2 on a dielectric's
-// by r = (ior - 1) / (ior + 1). Bound at BRDF_ALBEDO_BINDING by every pass that reads it.
+// by r = (ior - 1) / (ior + 1); the albedo, then (from channel ALBEDO_CHANNELS on) the lobe's first moments along
+// the normal and along the tangent towards the mirror direction. Bound at BRDF_ALBEDO_BINDING by every pass that
+// reads it.
 #include "brdf_albedo_table.glsl"
 #define BRDF_ALBEDO_BINDING 32
 layout(std430, binding = BRDF_ALBEDO_BINDING) readonly buffer BrdfAlbedo {
@@ -88,21 +90,25 @@ float albedo_table(int c, float nv, float roughness) {
     return mix(low, high, fy);
 }
 
-// Directional albedo of the rough specular lobe seen at cos(theta_v) nv, shadowing and masking in: our BRDF
-// integrated (src/brdf_albedo.rs), F0 A + B for metals (Schlick's Fresnel), for dielectrics the exact Fresnel of
-// the IOR interpolated between the table's IORs in r^2 (src/brdf_albedo.rs `dielectric`) and scaled by the
-// specular factor and colour (KHR_materials_specular scales the whole Fresnel term, as brdf_cos does).
-vec3 rough_specular_albedo(Surface s, float nv) {
-    vec3 metal = s.base * albedo_table(0, nv, s.roughness) + albedo_table(1, nv, s.roughness);
+// Directional albedo (moment 0) or first moment along n (1) or the mirror tangent (2) of the rough specular lobe
+// seen at cos(theta_v) nv, shadowing and masking in: our BRDF integrated (src/brdf_albedo.rs), F0 A + B for
+// metals (Schlick's Fresnel), for dielectrics the exact Fresnel of the IOR interpolated between the table's IORs
+// in r^2 (src/brdf_albedo.rs `dielectric`) and scaled by the specular factor and colour (KHR_materials_specular
+// scales the whole Fresnel term, as brdf_cos does).
+vec3 rough_specular_moment(Surface s, float nv, int moment) {
+    int c = moment * ALBEDO_CHANNELS;
+    vec3 metal = s.base * albedo_table(c, nv, s.roughness) + albedo_table(c + 1, nv, s.roughness);
     float r_max = float(ALBEDO_R_COUNT - 1) * ALBEDO_R_STEP;
     float r = clamp((s.ior - 1.0) / (s.ior + 1.0), 0.0, r_max);
     int k = min(int(r / ALBEDO_R_STEP), ALBEDO_R_COUNT - 2);
     float r0 = float(k) * ALBEDO_R_STEP, r1 = r0 + ALBEDO_R_STEP;
     float t = (r * r - r0 * r0) / (r1 * r1 - r0 * r0);
-    float fresnel = mix(albedo_table(2 + k, nv, s.roughness), albedo_table(3 + k, nv, s.roughness), t);
+    float fresnel = mix(albedo_table(c + 2 + k, nv, s.roughness), albedo_table(c + 3 + k, nv, s.roughness), t);
     vec3 dielectric = s.specular * s.specular_color * fresnel;
     return mix(dielectric, metal, s.metallic);
 }
+
+vec3 rough_specular_albedo(Surface s, float nv) { return rough_specular_moment(s, nv, 0); }
 
 // What photon gatherers treat as Lambertian at a surface seen (or lit) at cos(theta) nv: the diffuse albedo and,
 // unless the surface is a mirror, its rough specular lobe's directional albedo.

@@ -10,6 +10,8 @@
 //!   its surface's orientation ([`Orientation`]).
 //! - **area** (CPU, once per scene: [`cell_areas`]): the surface area each cell holds, split the same way.
 //! - **resolve** (glsl/lgv_density_resolve.comp): flux and area as floats, per cell and orientation bin.
+//! - **direction**: each bin also sums its arrivals' luminance and luminance-weighted incident directions; a rough
+//!   specular lobe reflects the light by the mean direction it came from (lgv_lookup.glsl `lgv_lobe_reflection`).
 //! - **lookup** (glsl/common/lgv_lookup.glsl): E(y, n) = sum_c t_c(y) F_c(n) / sum_c t_c(y) A_c(n) over the 8
 //!   cells around the receiver y with trilinear weights t_c(y), a ratio of two kernel sums (the kernel: a cell
 //!   box convolved with a tent of one cell): exact for any uniformly lit surface whatever the cells hold, and
@@ -53,11 +55,16 @@ impl Orientation {
     }
 }
 
-/// Vec4 slots per cell in the resolved grid (lgv_lookup.glsl): six orientation bins of (flux RGB, area), or the SH
+/// Orientation bins per cell.
+pub const BINS_PER_CELL: u64 = 6;
+/// Vec4 slots per cell in the resolved grid (lgv_lookup.glsl): six orientation bins of (flux RGB, area), then the
+/// six bins' (luminance-weighted incident direction, luminance) sums, whose ratio is the mean direction their
+/// light arrived from (a rough lobe reflects it by its moments: lgv_lookup.glsl `lgv_lobe_reflection`); or the SH
 /// of R, G, B and (area, 0, 0, 0).
-pub const SLOTS_PER_CELL: u64 = 6;
-/// Fixed-point sums per cell: 6 bins x 3 channels (the SH reading uses the first 12).
-const SUMS_PER_CELL: u64 = 18;
+pub const SLOTS_PER_CELL: u64 = 2 * BINS_PER_CELL;
+/// Fixed-point sums per cell: 6 bins x 3 channels, then 6 bins x 4 direction sums (the SH reading uses the
+/// first 12).
+const SUMS_PER_CELL: u64 = BINS_PER_CELL * (3 + 4);
 
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
@@ -165,7 +172,7 @@ const TRIANGLES_PER_ROUND: usize = 1 << 14;
 /// ([`receiving_sides`]): a receiver's lookup reaches a cell beyond its own.
 const THIN_BODY_CELLS: f32 = 2.0;
 
-/// Per cell, the surface area it holds (m2), in its [`SLOTS_PER_CELL`] slots: for [`Orientation::Normal`] per
+/// Per cell, the surface area it holds (m2), in its [`BINS_PER_CELL`] bins: for [`Orientation::Normal`] per
 /// orientation bin (+x, -x, +y, -y, +z, -z: a side of unit normal n puts n_axis^2 of its area in the bin of
 /// n_axis' sign), counting the sides that can receive light ([`receiving_sides`]); for
 /// [`Orientation::IncidentSh`] the triangles' area in the first slot. Triangles are halved at their longest edge
@@ -339,7 +346,7 @@ impl DensityLgv {
 
     /// Bytes of a density LGV on `grid`: the fixed-point sums, the areas and the resolved cells.
     pub fn bytes(grid: &LgvGrid) -> u64 {
-        grid.cell_count() as u64 * (SUMS_PER_CELL * 8 + SLOTS_PER_CELL * 4 + SLOTS_PER_CELL * 16)
+        grid.cell_count() as u64 * (SUMS_PER_CELL * 8 + BINS_PER_CELL * 4 + SLOTS_PER_CELL * 16)
     }
 
     /// Adds the arrivals of batch `batch` of `photons` (ComputeRead-ready); the first batch starts from an empty
