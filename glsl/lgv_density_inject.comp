@@ -5,7 +5,7 @@
 // Density LGV injection (src/passes/lgv_density.rs): every photon arrival after at least one scattering event
 // adds its flux to the cell that holds the hit, split by orientation:
 // - LGV_DENSITY_NORMAL: into the bins (axis, sign of n_axis) of the surface normal n with weights n_axis^2, and
-//   its luminance times its incident direction (and the luminance) into the bins' direction sums;
+//   its luminance times its incident direction into the bins' direction sums;
 // - LGV_DENSITY_SH: as the L1 SH of the incident direction, scaled so that the lookup with the photon's own
 //   normal gives back its flux: <Y(w), C(n)> = 1/4 + <w, n> / 2 for a unit flux.
 // 64-bit fixed point (value x scale), order-independent like the other injections.
@@ -53,9 +53,8 @@ void main() {
                 if (share == 0.0) continue;
                 uint bin = lgv_orientation_bin(axis, n[axis]);
                 for (uint ch = 0u; ch < 3u; ++ch) add(base + 3u * bin + ch, share * weighted[ch]);
-                float lum = share * luminance(weighted);
-                vec4 direction = vec4(lum * w_in, lum);
-                for (uint j = 0u; j < 4u; ++j) add(base + LGV_DIRECTION_SUMS + 4u * bin + j, direction[j]);
+                vec3 direction = share * luminance(weighted) * w_in;
+                for (uint j = 0u; j < 3u; ++j) add(base + LGV_DIRECTION_SUMS + 3u * bin + j, direction[j]);
             }
         } else {
             for (uint ch = 0u; ch < 3u; ++ch) {

@@ -26,8 +26,8 @@ void main() {
             for (uint ch = 0u; ch < 3u; ++ch) v[ch] = float(flux[sums + 3u * s + ch]) * pc.inv_scale;
             v.w = area[areas + s];
         } else if (pc.mode == LGV_DENSITY_NORMAL) {
-            uint d = sums + LGV_DIRECTION_SUMS + 4u * (s - LGV_DIRECTION_SLOTS);
-            for (uint j = 0u; j < 4u; ++j) v[j] = float(flux[d + j]) * pc.inv_scale;
+            uint d = sums + LGV_DIRECTION_SUMS + 3u * (s - LGV_DIRECTION_SLOTS);
+            for (uint j = 0u; j < 3u; ++j) v[j] = float(flux[d + j]) * pc.inv_scale;
         } else if (s < 3u) {
             for (uint j = 0u; j < 4u; ++j) v[j] = float(flux[sums + 4u * s + j]) * pc.inv_scale;
         } else if (s == 3u) {

@@ -119,7 +119,7 @@ fn relative(a: f64, b: f64) -> f64 {
 }
 
 /// The density LGV holds exactly the flux of the photon arrivals after a scattering event (and in its direction
-/// sums their luminance and luminance-weighted incident directions), and its bins twice the default box's surface
+/// sums their luminance-weighted incident directions), and its bins twice the default box's surface
 /// area: both sides of every triangle count (the walls are single quads, and the blocks are thicker than the
 /// bodies whose inner sides are left out).
 #[test]
@@ -148,8 +148,9 @@ fn the_density_lgv_holds_the_arrivals_flux_and_the_receiving_surface_area() {
         cells.len() as u64,
         grid.cell_count() as u64 * SLOTS_PER_CELL
     );
-    // Flux per channel, and luminance-weighted incident direction with the luminance.
-    let (mut arrived, mut arrived_direction) = ([0.0f64; 3], [0.0f64; 4]);
+    // Flux per channel, luminance-weighted incident direction and luminance.
+    let (mut arrived, mut arrived_direction, mut arrived_luminance) =
+        ([0.0f64; 3], [0.0f64; 3], 0.0f64);
     for r in tracer.read().unwrap().records.iter() {
         if r.is_used() && r.bounces() > 0 {
             let lum = 0.2126 * r.flux[0] + 0.7152 * r.flux[1] + 0.0722 * r.flux[2];
@@ -157,10 +158,10 @@ fn the_density_lgv_holds_the_arrivals_flux_and_the_receiving_surface_area() {
                 arrived[c] += r.flux[c] as f64;
                 arrived_direction[c] -= f64::from(lum * r.direction[c]);
             }
-            arrived_direction[3] += f64::from(lum);
+            arrived_luminance += f64::from(lum);
         }
     }
-    let (mut gathered, mut gathered_direction, mut area) = ([0.0f64; 3], [0.0f64; 4], 0.0f64);
+    let (mut gathered, mut gathered_direction, mut area) = ([0.0f64; 3], [0.0f64; 3], 0.0f64);
     for (slot, bin) in cells.iter().enumerate() {
         assert!(bin.iter().all(|v| v.is_finite()), "{bin:?}");
         if slot as u64 % SLOTS_PER_CELL < BINS_PER_CELL {
@@ -184,9 +185,9 @@ fn the_density_lgv_holds_the_arrivals_flux_and_the_receiving_surface_area() {
         );
     }
     // The direction sums against the luminance (a component can sum to near 0).
-    for j in 0..4 {
+    for j in 0..3 {
         assert!(
-            (gathered_direction[j] - arrived_direction[j]).abs() < 1e-5 * arrived_direction[3],
+            (gathered_direction[j] - arrived_direction[j]).abs() < 1e-5 * arrived_luminance,
             "direction sum {j}: gathered {}, arrived {}",
             gathered_direction[j],
             arrived_direction[j]

@@ -65,7 +65,7 @@ vec3 lgv_density_irradiance(LgvGrid grid, uint mode, vec3 p, vec3 n, out vec3 ar
     ivec3 c0 = clamp(ivec3(floor(c)), ivec3(0), ivec3(grid.dims.xyz) - 2);
     vec3 f = c - vec3(c0);
     vec3 flux = vec3(0.0);
-    vec4 direction = vec4(0.0);
+    vec3 direction = vec3(0.0);
     float area = 0.0;
     // <Y(w), C(n)> = 1/4 + <w, n> / 2 per unit flux: the injection's normaliser.
     vec4 cosine = sh_clamped_cosine(n);
@@ -79,7 +79,7 @@ vec3 lgv_density_irradiance(LgvGrid grid, uint mode, vec3 p, vec3 n, out vec3 ar
                 uint bin = base + lgv_orientation_bin(axis, n[axis]);
                 float w = t * n[axis] * n[axis];
                 flux += w * lgv_cells[bin].rgb;
-                direction += w * lgv_cells[bin + LGV_DIRECTION_SLOTS];
+                direction += w * lgv_cells[bin + LGV_DIRECTION_SLOTS].xyz;
                 area += w * lgv_cells[bin].a;
             }
         } else {
@@ -90,7 +90,9 @@ vec3 lgv_density_irradiance(LgvGrid grid, uint mode, vec3 p, vec3 n, out vec3 ar
     }
     // Below a thousandth of a cell face of surface nothing here was sampled reliably.
     float s = grid.origin_cell.w;
-    arrival = direction.w > 0.0 ? direction.xyz / direction.w : vec3(0.0);
+    // Luminance is linear: the bins' flux luminance is the sum the directions were weighted by.
+    float lum = luminance(flux);
+    arrival = lum > 0.0 ? direction / lum : vec3(0.0);
     return area > 1e-3 * s * s ? flux / area : vec3(0.0);
 }
 

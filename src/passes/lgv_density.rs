@@ -10,7 +10,7 @@
 //!   its surface's orientation ([`Orientation`]).
 //! - **area** (CPU, once per scene: [`cell_areas`]): the surface area each cell holds, split the same way.
 //! - **resolve** (glsl/lgv_density_resolve.comp): flux and area as floats, per cell and orientation bin.
-//! - **direction**: each bin also sums its arrivals' luminance and luminance-weighted incident directions; a rough
+//! - **direction**: each bin also sums its arrivals' luminance-weighted incident directions; a rough
 //!   specular lobe reflects the light by the mean direction it came from (lgv_lookup.glsl `lgv_lobe_reflection`).
 //! - **lookup** (glsl/common/lgv_lookup.glsl): E(y, n) = sum_c t_c(y) F_c(n) / sum_c t_c(y) A_c(n) over the 8
 //!   cells around the receiver y with trilinear weights t_c(y), a ratio of two kernel sums (the kernel: a cell
@@ -58,13 +58,13 @@ impl Orientation {
 /// Orientation bins per cell.
 pub const BINS_PER_CELL: u64 = 6;
 /// Vec4 slots per cell in the resolved grid (lgv_lookup.glsl): six orientation bins of (flux RGB, area), then the
-/// six bins' (luminance-weighted incident direction, luminance) sums, whose ratio is the mean direction their
-/// light arrived from (a rough lobe reflects it by its moments: lgv_lookup.glsl `lgv_lobe_reflection`); or the SH
-/// of R, G, B and (area, 0, 0, 0).
+/// six bins' luminance-weighted incident direction sums (xyz, 0), whose ratio to the bin's flux luminance is the
+/// mean direction its light arrived from (a rough lobe reflects it by its moments: lgv_lookup.glsl
+/// `lgv_lobe_reflection`); or the SH of R, G, B and (area, 0, 0, 0).
 pub const SLOTS_PER_CELL: u64 = 2 * BINS_PER_CELL;
-/// Fixed-point sums per cell: 6 bins x 3 channels, then 6 bins x 4 direction sums (the SH reading uses the
+/// Fixed-point sums per cell: 6 bins x 3 channels, then 6 bins x 3 direction sums (the SH reading uses the
 /// first 12).
-const SUMS_PER_CELL: u64 = BINS_PER_CELL * (3 + 4);
+const SUMS_PER_CELL: u64 = BINS_PER_CELL * (3 + 3);
 
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
