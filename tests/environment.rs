@@ -31,6 +31,25 @@ fn lone_sphere(dir: &std::path::Path, material: Material) -> Scene {
     scene::load(&builder.write(dir, "sphere")).unwrap()
 }
 
+/// `scene` from `cam` at `settings`, checked finite, beside the path tracer's image of 256 spp at `max_depth`.
+fn rendered_and_traced(
+    scene: &Scene,
+    cam: &Camera,
+    settings: &FrameSettings,
+    max_depth: u32,
+    seed: u32,
+) -> (Image, Image) {
+    let frame = gpu::render_with(scene, cam, settings);
+    gpu::assert_finite(&frame.image);
+    let pt = PathTraceSettings {
+        spp: 256,
+        max_depth,
+        seed,
+    };
+    let traced = gpu::path_trace(scene, cam, (settings.width, settings.height), pt);
+    (frame.image, traced)
+}
+
 /// A diffuse material of albedo `albedo` without a specular lobe.
 fn lambert(albedo: f32) -> Material {
     Material::diffuse([albedo; 3]).specular(0.0)
@@ -180,28 +199,22 @@ fn a_diffuse_sphere_under_a_uniform_sky_has_radiance_albedo_times_sky() {
     scene.environment = Some(Environment::uniform(Vec3::new(1.0, 0.5, 0.25)));
     let cam = camera(&scene, Vec3::new(0.0, 0.3, 3.0), Vec3::ZERO, 30.0);
     let size = (48, 48);
-    let frame = gpu::render(&scene, &cam, size.0, size.1);
-    gpu::assert_finite(&frame.image);
-    let traced = gpu::path_trace(
-        &scene,
-        &cam,
-        size,
-        PathTraceSettings {
-            spp: 256,
-            max_depth: 12,
-            seed: 3,
-        },
-    );
+    let settings = FrameSettings {
+        width: size.0,
+        height: size.1,
+        ..FrameSettings::default()
+    };
+    let (image, traced) = rendered_and_traced(&scene, &cam, &settings, 12, 3);
     let expected = [0.8, 0.4, 0.2];
-    let covered = |x, y| (at(&frame.image, "albedo", x, y)[0] - 0.8).abs() < 1e-4;
+    let covered = |x, y| (at(&image, "albedo", x, y)[0] - 0.8).abs() < 1e-4;
     let (mut pixels, mut traced_sum, mut worst) = (0, [0.0f64; 3], 0.0f32);
     for y in 0..size.1 {
         for x in 0..size.0 {
             if !covered(x, y) {
                 // The background is the sky itself.
-                if at(&frame.image, "albedo", x, y)[0] == 0.0 {
+                if at(&image, "albedo", x, y)[0] == 0.0 {
                     assert_eq!(
-                        at(&frame.image, "", x, y),
+                        at(&image, "", x, y),
                         vec![1.0, 0.5, 0.25],
                         "background at {x},{y}"
                     );
@@ -209,16 +222,16 @@ fn a_diffuse_sphere_under_a_uniform_sky_has_radiance_albedo_times_sky() {
                 continue;
             }
             pixels += 1;
-            let ours = at(&frame.image, "", x, y);
+            let ours = at(&image, "", x, y);
             let off = (0..3)
                 .map(|c| (ours[c] / expected[c] - 1.0).abs())
                 .fold(0.0, f32::max);
             if off > 0.01 {
                 eprintln!(
                     "{x},{y}: {ours:?} indirect {:?} direct {:?} normal {:?}",
-                    at(&frame.image, "indirect", x, y),
-                    at(&frame.image, "direct", x, y),
-                    at(&frame.image, "normal", x, y)
+                    at(&image, "indirect", x, y),
+                    at(&image, "direct", x, y),
+                    at(&image, "normal", x, y)
                 );
             }
             for c in 0..3 {
@@ -268,25 +281,14 @@ fn a_black_rough_dielectric_under_a_uniform_sky_reflects_its_lobes_albedo() {
             specular_aa: false,
             ..FrameSettings::default()
         };
-        let frame = gpu::render_with(&scene, &cam, &settings);
-        gpu::assert_finite(&frame.image);
-        let traced = gpu::path_trace(
-            &scene,
-            &cam,
-            size,
-            PathTraceSettings {
-                spp: 256,
-                max_depth: 4,
-                seed: 5,
-            },
-        );
+        let (image, traced) = rendered_and_traced(&scene, &cam, &settings, 4, 5);
         // Sums of ours and the path tracer's luminance in rings of cos(theta_v): [0, 0.35), [0.35, 0.7), [0.7, 1].
         let mut rings = [[0.0f64; 2]; 3];
         for y in 1..size.1 - 1 {
             for x in 1..size.0 - 1 {
                 // Pixels the sphere covers whole: it is seen at them and at their neighbours (the AOVs are of
                 // the pixel's first sample, the path tracer's pixels average their area).
-                let on_sphere = |x: u32, y: u32| at(&frame.image, "depth", x, y)[0] > 0.0;
+                let on_sphere = |x: u32, y: u32| at(&image, "depth", x, y)[0] > 0.0;
                 if !(on_sphere(x, y)
                     && on_sphere(x - 1, y)
                     && on_sphere(x + 1, y)
@@ -295,12 +297,12 @@ fn a_black_rough_dielectric_under_a_uniform_sky_reflects_its_lobes_albedo() {
                 {
                     continue;
                 }
-                let n = Vec3::from_slice(&at(&frame.image, "normal", x, y));
+                let n = Vec3::from_slice(&at(&image, "normal", x, y));
                 // The sphere has radius 0.5 at the origin: the point seen is 0.5 n.
                 let n = n.normalize();
                 let nv = n.dot((eye - 0.5 * n).normalize());
                 let ring = ((nv / 0.35) as usize).min(2);
-                rings[ring][0] += f64::from(luminance(&at(&frame.image, "", x, y)));
+                rings[ring][0] += f64::from(luminance(&at(&image, "", x, y)));
                 rings[ring][1] += f64::from(luminance(&at(&traced, "", x, y)));
             }
         }
