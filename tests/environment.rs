@@ -284,11 +284,11 @@ fn a_black_rough_dielectric_under_a_uniform_sky_reflects_its_lobes_albedo() {
         let (image, traced) = rendered_and_traced(&scene, &cam, &settings, 4, 5);
         // Sums of ours and the path tracer's luminance in rings of cos(theta_v): [0, 0.35), [0.35, 0.7), [0.7, 1].
         let mut rings = [[0.0f64; 2]; 3];
+        let on_sphere = |x: u32, y: u32| at(&image, "depth", x, y)[0] > 0.0;
         for y in 1..size.1 - 1 {
             for x in 1..size.0 - 1 {
                 // Pixels the sphere covers whole: it is seen at them and at their neighbours (the AOVs are of
                 // the pixel's first sample, the path tracer's pixels average their area).
-                let on_sphere = |x: u32, y: u32| at(&image, "depth", x, y)[0] > 0.0;
                 if !(on_sphere(x, y)
                     && on_sphere(x - 1, y)
                     && on_sphere(x + 1, y)

@@ -153,7 +153,7 @@ fn the_density_lgv_holds_the_arrivals_flux_and_the_receiving_surface_area() {
         ([0.0f64; 3], [0.0f64; 3], 0.0f64);
     for r in tracer.read().unwrap().records.iter() {
         if r.is_used() && r.bounces() > 0 {
-            let lum = 0.2126 * r.flux[0] + 0.7152 * r.flux[1] + 0.0722 * r.flux[2];
+            let lum = photongi::scene::emitters::luminance(r.flux);
             for c in 0..3 {
                 arrived[c] += r.flux[c] as f64;
                 arrived_direction[c] -= f64::from(lum * r.direction[c]);

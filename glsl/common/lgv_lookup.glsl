@@ -108,9 +108,9 @@ vec3 lgv_lobe_reflection(Surface s, vec3 n, vec3 v, vec3 e, vec3 arrival) {
     if (dot(arrival, arrival) == 0.0) return albedo * e / PI;
     float m_n = clamp(dot(arrival, n), 0.0, 1.0);
     vec3 m_t = arrival - dot(arrival, n) * n;
-    // m_n = (2/3 + 3/2 b_n) / (1 + 2 b_n) solved for b_n, and m_t = 3/4 b_t / (1 + 2 b_n) for b_t.
-    float b_n = clamp((2.0 / 3.0 - m_n) / (2.0 * m_n - 1.5), -1.0 / 3.0, 1.0 / 3.0);
-    if (m_n >= 0.75) b_n = 1.0 / 3.0;
+    // m_n = (2/3 + 3/2 b_n) / (1 + 2 b_n) solved for b_n (m_n = 0.7 at the limit b_n = 1/3, 0.5 at -1/3), and
+    // m_t = 3/4 b_t / (1 + 2 b_n) for b_t.
+    float b_n = m_n >= 0.7 ? 1.0 / 3.0 : max((2.0 / 3.0 - m_n) / (2.0 * m_n - 1.5), -1.0 / 3.0);
     vec3 b_t = m_t * (1.0 + 2.0 * b_n) / 0.75;
     vec3 b = b_n * n + b_t;
     float len = length(b);
@@ -124,8 +124,9 @@ vec3 lgv_lobe_reflection(Surface s, vec3 n, vec3 v, vec3 e, vec3 arrival) {
 }
 
 // Indirect light reflected toward v at p (shading normal n facing v) on surface s, from the LGV in `mode`. The
-// density LGV's irradiance is reflected as the splats' is: the diffuse albedo and rough specular lobes'
-// directional albedo (src/brdf_albedo.rs) over pi, treating both as Lambertian.
+// density LGV's irradiance is reflected by the diffuse albedo over pi and, unless the surface is a mirror, by the
+// rough specular lobe from the light's mean arrival direction (lgv_lobe_reflection; the SH reading has none, so
+// its lobe reflects by the directional albedo alone, as the splats' does).
 vec3 lgv_indirect(LgvGrid grid, uint mode, Surface s, vec3 p, vec3 n, vec3 v) {
     if (mode == LGV_PROPAGATED) return lgv_propagated_indirect(grid, s, p, n, v);
     vec3 arrival;
