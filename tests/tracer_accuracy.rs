@@ -16,7 +16,9 @@ use photongi::passes::photons::{trace_photons, PhotonSettings, Tracer, TracerSet
 use photongi::scene::gpu::SceneGpu;
 use photongi::scene::probes::scene_probes;
 use photongi::scene::{self, Scene};
-use photongi::tracing::accuracy::{hit_accuracy, segments, DEFAULT_TOLERANCE};
+use photongi::tracing::accuracy::{hit_accuracy, segments, HitAccuracy, DEFAULT_TOLERANCE};
+use photongi::vk::Context;
+use std::sync::Arc;
 
 /// Hit accuracy at least, per tracer.
 fn threshold(tracer: Tracer) -> f64 {
@@ -26,31 +28,38 @@ fn threshold(tracer: Tracer) -> f64 {
     }
 }
 
+/// The photons of `tracer` in `scene` (placed probes, the default BVH fallback), their hit accuracy and texel
+/// fetches per impostor segment.
+fn traced(ctx: &Arc<Context>, scene: &Scene, tracer: Tracer) -> (HitAccuracy, f64) {
+    let gpu = SceneGpu::upload(ctx, scene).unwrap();
+    let placement = scene_probes(ctx, &gpu, scene, &[], &[], 8, 0.99).unwrap();
+    let impostors = Impostors::new(ctx, &gpu, &placement.probes, 128).unwrap();
+    let settings = PhotonSettings {
+        photons: 10_000,
+        max_bounces: 4,
+        seed: 3,
+        tracing: TracerSettings::with(tracer),
+        batch: None,
+    };
+    let photons = trace_photons(ctx, &gpu, scene, &impostors, &settings)
+        .unwrap()
+        .photons;
+    let tolerance = DEFAULT_TOLERANCE * scene.bounds.radius();
+    let accuracy = hit_accuracy(ctx, &gpu, &segments(&photons), tolerance).unwrap();
+    let per_segment = photons.fetches_per_impostor_segment();
+    eprintln!(
+        "{}: {}: {accuracy:?}, {per_segment:.1} fetches per segment",
+        scene.source,
+        tracer.name()
+    );
+    (accuracy, per_segment)
+}
+
 fn check(scene: &Scene) {
     let ctx = context();
-    let gpu = SceneGpu::upload(&ctx, scene).unwrap();
-    let placement = scene_probes(&ctx, &gpu, scene, &[], &[], 8, 0.99).unwrap();
-    let impostors = Impostors::new(&ctx, &gpu, &placement.probes, 128).unwrap();
-    let tolerance = DEFAULT_TOLERANCE * scene.bounds.radius();
     let (mut fetches, mut accuracies) = (Vec::new(), Vec::new());
     for tracer in [Tracer::Fan, Tracer::Yao2010] {
-        let settings = PhotonSettings {
-            photons: 10_000,
-            max_bounces: 4,
-            seed: 3,
-            tracing: TracerSettings::with(tracer),
-            batch: None,
-        };
-        let photons = trace_photons(&ctx, &gpu, scene, &impostors, &settings)
-            .unwrap()
-            .photons;
-        let accuracy = hit_accuracy(&ctx, &gpu, &segments(&photons), tolerance).unwrap();
-        let per_segment = photons.fetches_per_impostor_segment();
-        eprintln!(
-            "{}: {}: {accuracy:?}, {per_segment:.1} fetches per segment",
-            scene.source,
-            tracer.name()
-        );
+        let (accuracy, per_segment) = traced(&ctx, scene, tracer);
         assert!(
             accuracy.hit_accuracy >= threshold(tracer),
             "{}: {} hit accuracy {:.4} below {}",
@@ -81,4 +90,23 @@ fn fan_and_yao2010_hit_what_exact_rays_hit_in_the_point_light_cornell_box() {
 #[test]
 fn fan_and_yao2010_hit_what_exact_rays_hit_in_the_bevy_cornell_box() {
     check(&scene::load(&shared("scenes/CornellBox-Bevy/CornellBox.glb")).unwrap());
+}
+
+/// A game level lit by a sun (tests/data/scenes/zdm2-Sauerbraten-Godot): its 58k triangles are mostly smaller than
+/// a texel of the sun's map and of the 8 probes' cubes. With the fallback the fan misses no hit (an escape is
+/// the one answer no triangle confirms, so the BVH decides it: before, 7% of the first bounces' hits were lost)
+/// and a crossing beside a light map's texel is taken only where its 2x2 texels hold one surface (before, 2.4% of
+/// the sun's photons landed 2-16 m from where they should). Measured 0.9958 hit accuracy on 65536 photons
+/// (`photongi photons`, docs/TRACERS.md); before both rules 0.9854.
+#[test]
+fn the_fan_loses_no_hit_and_misplaces_few_in_a_sunlit_level() {
+    let mut scene = scene::load(&shared("scenes/zdm2-Sauerbraten-Godot/zdm2.glb")).unwrap();
+    scene
+        .lights
+        .push(scene::parse_sun("-0.3,-1,-0.2:3").unwrap());
+    let ctx = context();
+    let (accuracy, _) = traced(&ctx, &scene, Tracer::Fan);
+    assert_eq!(accuracy.misses, 0.0, "{accuracy:?}");
+    assert!(accuracy.hit_accuracy >= 0.99, "{accuracy:?}");
+    assert_no_validation_messages(&ctx);
 }

@@ -190,10 +190,13 @@ bool trace_fan(vec3 o, vec3 r, float s_min, out RayHit hit) {
             }
         } else {
             // No sign change anywhere: something thin between samples, if anything. First where the energy
-            // points, then densely over the whole fan.
+            // points, then densely over the whole fan. Finding nothing, the fan would say the ray escapes, the one
+            // answer no triangle confirms (a body thin or small between samples: on the zdm2 level 7% of the
+            // bounces' hits were lost so): with the fallback the BVH decides.
             return impostor_search(k, o, r, fan_param(f), lo, hi, SEARCH_STEPS, SECANT_STEPS, s_min, hit)
                 || impostor_search(k, o, r, fan_param(f), start, f.theta, FAN_INTERVALS * FAN_LEVELS, SECANT_STEPS,
-                                   s_min, hit);
+                                   s_min, hit)
+                || (BVH_FALLBACK != 0u && trace_fallback(o, r, hit));
         }
         // Rejected: the ray passed behind a silhouette, and what it hits there this probe cannot see. Another
         // probe that sees the last free point before it goes on from there; else this one, behind the bracket.
