@@ -7,6 +7,7 @@ mod common;
 use common::gltf_builder::{cube, plane, GltfBuilder, Light, Material, Node};
 use common::gpu::{
     assert_finite, assert_no_validation_messages, camera_looking, context, path_trace, shared,
+    sunlit_level,
 };
 use glam::{Vec3, Vec4};
 use photongi::frame::{FrameSettings, Gather, GiSettings, Renderer};
@@ -814,10 +815,7 @@ fn the_density_lgv_lights_a_room_through_its_window_as_the_path_tracer_does() {
 /// fails on a real loss (the fan alone, or a broken fallback, is near 0.45; the fan's lost escapes 0.74).
 #[test]
 fn the_default_render_lights_a_sunlit_level_as_the_path_tracer_does() {
-    let mut scene = scene::load(&shared("scenes/zdm2-Sauerbraten-Godot/zdm2.glb")).unwrap();
-    scene
-        .lights
-        .push(scene::parse_sun("-0.3,-1,-0.2:3").unwrap());
+    let scene = sunlit_level();
     let camera = scene::choose_camera(&scene.cameras, &Default::default(), &scene.bounds).unwrap();
     let settings = photongi::scene::analysis::Quality::Interactive.settings(64, 64);
     let (image, reference) = rendered_and_path_traced(&scene, &camera, &settings, 128);

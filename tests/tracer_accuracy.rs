@@ -10,7 +10,7 @@
 //! hit off the scene's triangles, since every accepted hit lies on the triangle a texel names.
 
 mod common;
-use common::gpu::{assert_no_validation_messages, context, shared};
+use common::gpu::{assert_no_validation_messages, context, shared, sunlit_level};
 use photongi::passes::impostors::Impostors;
 use photongi::passes::photons::{trace_photons, PhotonSettings, Tracer, TracerSettings};
 use photongi::scene::gpu::SceneGpu;
@@ -100,10 +100,7 @@ fn fan_and_yao2010_hit_what_exact_rays_hit_in_the_bevy_cornell_box() {
 /// (`photongi photons`, docs/TRACERS.md); before both rules 0.9854.
 #[test]
 fn the_fan_loses_no_hit_and_misplaces_few_in_a_sunlit_level() {
-    let mut scene = scene::load(&shared("scenes/zdm2-Sauerbraten-Godot/zdm2.glb")).unwrap();
-    scene
-        .lights
-        .push(scene::parse_sun("-0.3,-1,-0.2:3").unwrap());
+    let scene = sunlit_level();
     let ctx = context();
     let (accuracy, _) = traced(&ctx, &scene, Tracer::Fan);
     assert_eq!(accuracy.misses, 0.0, "{accuracy:?}");

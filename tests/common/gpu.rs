@@ -134,6 +134,17 @@ pub fn shared(path: &str) -> PathBuf {
     PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data")).join(path)
 }
 
+/// The zdm2 game level (tests/data/scenes/zdm2-Sauerbraten-Godot) lit by the sun the docs measure it with
+/// (`--sun=-0.3,-1,-0.2:3`): it has no lights of its own.
+pub fn sunlit_level() -> photongi::scene::Scene {
+    let mut scene =
+        photongi::scene::load(&shared("scenes/zdm2-Sauerbraten-Godot/zdm2.glb")).unwrap();
+    scene
+        .lights
+        .push(photongi::scene::parse_sun("-0.3,-1,-0.2:3").unwrap());
+    scene
+}
+
 /// The world point at `p` projected to its pixel (x, y) and its view depth, or None when off-screen.
 pub fn project(camera: &Camera, width: u32, height: u32, p: glam::Vec3) -> Option<(u32, u32, f32)> {
     let clip = camera.projection(width as f32 / height as f32) * camera.view() * p.extend(1.0);
