@@ -191,11 +191,11 @@ void impostor_quad(uint k, vec3 d, out ivec3 texels[4]) {
     }
 }
 
-// The margin a light's lookup in `texels` of `distances` accepts: `foot` where their stored distances agree within
+// The margin a lookup in `texels` of `distances` accepts: `foot` where their stored distances agree within
 // `slack` (one surface: a crossing just beside a texel's triangle is on its neighbour in that surface); across a
 // depth step (an edge) none when `exact_edges` (the plane beside an edge is a guess: on the zdm2 level 2-16 m off
 // for 2.4% of the sun's photons; the caller's BVH decides), else `foot` too.
-float light_lookup_margin(sampler2DArray distances, ivec3 texels[4], float slack, float foot, bool exact_edges) {
+float impostor_lookup_margin(sampler2DArray distances, ivec3 texels[4], float slack, float foot, bool exact_edges) {
     if (!exact_edges) return foot;
     float near = 1e38, far = 0.0;
     for (uint i = 0u; i < 4u; ++i) {
@@ -208,20 +208,13 @@ float light_lookup_margin(sampler2DArray distances, ivec3 texels[4], float slack
 }
 
 // The exact hit of the ray from o along r whose point at s_guess the centre of cube k sees along `seen`: the
-// triangles of the 2x2 texels around that direction decide.
-bool impostor_lookup(uint k, vec3 seen, vec3 o, vec3 r, float s_guess, float s_min, out RayHit hit) {
+// triangles of the 2x2 texels around that direction decide (a crossing beside them by impostor_lookup_margin).
+bool impostor_lookup(uint k, vec3 seen, vec3 o, vec3 r, float s_guess, float s_min, bool exact_edges,
+                     out RayHit hit) {
     ivec3 texels[4];
     impostor_quad(k, seen, texels);
     float foot = impostor_footprint(distance(o + s_guess * r, impostor_centre(k)));
-    return impostor_accept(impostor_surfaces, texels, 4u, o, r, s_guess, 4.0 * foot, foot, s_min, hit);
-}
-
-// impostor_lookup for a light's own cube: the margin by light_lookup_margin.
-bool impostor_light_lookup(uint k, vec3 o, vec3 r, float s_guess, float s_min, bool exact_edges, out RayHit hit) {
-    ivec3 texels[4];
-    impostor_quad(k, r, texels);
-    float foot = impostor_footprint(distance(o + s_guess * r, impostor_centre(k)));
-    float margin = light_lookup_margin(impostor_distances, texels, 4.0 * foot, foot, exact_edges);
+    float margin = impostor_lookup_margin(impostor_distances, texels, 4.0 * foot, foot, exact_edges);
     return impostor_accept(impostor_surfaces, texels, 4u, o, r, s_guess, 4.0 * foot, margin, s_min, hit);
 }
 
@@ -248,7 +241,7 @@ bool impostor_lookup_from_centre(uint k, vec3 o, vec3 r, float s_min, bool exact
         empty = impostor_all_empty(impostor_distances, texels);
         return false;
     }
-    return impostor_light_lookup(k, o, r, d, s_min, exact_edges, hit);
+    return impostor_lookup(k, r, o, r, d, s_min, exact_edges, hit);
 }
 
 // The exact first hit of a directional light's photon from the entry plane of its map `layer` (direction `dir`,
@@ -282,7 +275,7 @@ bool impostor_lookup_ortho(uint layer, vec3 dir, vec3 centre, float half_size, v
     }
     float s = d - (dot(q, dir) + half_size);
     float foot = 2.0 * half_size / float(res);
-    float margin = light_lookup_margin(ortho_distances, texels, 4.0 * foot, foot, exact_edges);
+    float margin = impostor_lookup_margin(ortho_distances, texels, 4.0 * foot, foot, exact_edges);
     return impostor_accept(ortho_surfaces, texels, 4u, o, dir, s, 4.0 * foot, margin, s_min, hit);
 }
 

@@ -79,7 +79,7 @@ bool fan_degenerate(uint k, vec3 o, vec3 r, float s_min, out RayHit hit) {
     hit = RayHit(0.0, 0.0, 0.0, BVH_MISS);
     if (d > IMPOSTOR_EMPTY) return false;
     float s = away ? d - q_len : (fan_at_centre(q_len) ? d : q_len + d);
-    return impostor_lookup(k, seen, o, r, s, s_min, hit);
+    return impostor_lookup(k, seen, o, r, s, s_min, false, hit);
 }
 
 // Below this cosine between the probe's view and the surface it sees at the origin, the surface is seen edge-on:
