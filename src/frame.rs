@@ -242,6 +242,18 @@ fn maps_bytes(resolution: u32, cubes: u64, orthos: u64) -> u64 {
 /// scene's buffers and textures; one batch of photon records, and the LGV ([`LgvGrid::bytes`]).
 /// `binding_bytes`: the device's storage buffer range, which sizes the photon batches.
 pub fn frame_bytes(scene: &Scene, settings: &FrameSettings, binding_bytes: u64) -> u64 {
+    let grid = settings.gi.as_ref().map(|gi| lgv_grid(scene, gi));
+    frame_bytes_on(scene, settings, binding_bytes, grid.and_then(Result::ok))
+}
+
+/// [`frame_bytes`] with the LGV on `grid` (the analysis's [`lgv_grid`], found once per renderer: it traces a
+/// pilot of the photons).
+fn frame_bytes_on(
+    scene: &Scene,
+    settings: &FrameSettings,
+    binding_bytes: u64,
+    grid: Option<crate::passes::lgv::LgvGrid>,
+) -> u64 {
     const BYTES_PER_PIXEL: u64 = 4 * 16 + 4 + 16 + 64 + 64;
     let pixels = settings.width as u64 * settings.height as u64;
     let orthos = scene
@@ -266,7 +278,6 @@ pub fn frame_bytes(scene: &Scene, settings: &FrameSettings, binding_bytes: u64) 
         // Two RGBA32F targets (splat: indirect and caustic; SSLGV: its steps and irradiance) and the specular
         // pass's radiance.
         let screen = pixels * 3 * 16;
-        let grid = lgv_grid(scene, gi);
         let lgv = match gi.gather {
             Gather::Lgv | Gather::LgvSh => grid.map_or(0, |g| DensityLgv::bytes(&g)),
             Gather::Lpv => grid.map_or(0, |g| g.bytes()),
@@ -388,7 +399,13 @@ impl Renderer {
             }
         }
         let samples = sub_pixel_offsets(settings.samples_per_pixel)?;
-        let needed = frame_bytes(scene, settings, ctx.limits.max_storage_buffer_range as u64);
+        let grid = settings
+            .gi
+            .as_ref()
+            .map(|gi| lgv_grid(scene, gi))
+            .transpose()?;
+        let binding = ctx.limits.max_storage_buffer_range as u64;
+        let needed = frame_bytes_on(scene, settings, binding, grid);
         let available = ctx.device_local_bytes();
         if needed > available {
             bail!(
@@ -424,8 +441,8 @@ impl Renderer {
                 let impostors = Impostors::new(ctx, &gpu, &probes, gi.impostor_resolution)?;
                 let caustic_passes = gi.runs_caustic_passes(scene);
                 let bound = flux_bound(most_power, gi.photons.max_bounces);
+                let grid = grid.map_or_else(|| lgv_grid(scene, gi), Ok)?;
                 let density = |orientation| -> Result<Gatherer> {
-                    let grid = lgv_grid(scene, gi)?;
                     let lgv =
                         DensityLgv::new(ctx, scene, grid, orientation, bound, caustic_passes)?;
                     Ok(Gatherer::Density(Box::new(lgv)))
@@ -436,7 +453,7 @@ impl Renderer {
                     Gather::Lpv => Gatherer::Propagated(Box::new(Lgv::new(
                         ctx,
                         &scene.bounds,
-                        lgv_grid(scene, gi)?,
+                        grid,
                         &gi.lgv,
                         bound,
                         &impostors,

@@ -783,7 +783,8 @@ fn the_density_lgv_lights_a_room_through_its_window_as_the_path_tracer_does() {
         ..FrameSettings::default()
     };
     let (image, reference) = rendered_and_path_traced(&scene, &camera, &settings, 256);
-    // Measured: indirect ratio 1.061, relMSE 0.0069; full image 1.006, 0.022 (most of it the path tracer's noise).
+    // Measured (session 14): indirect ratio 0.981, relMSE 0.0059; full image 0.995, 0.011 (most of it the path
+    // tracer's noise).
     for (layer, max_ratio_error, max_rel_mse) in [("indirect", 0.1, 0.02), ("", 0.05, 0.03)] {
         let m =
             photongi::metrics::compare(&image.rgb(layer).unwrap(), &reference.rgb(layer).unwrap())
@@ -804,15 +805,15 @@ fn the_density_lgv_lights_a_room_through_its_window_as_the_path_tracer_does() {
 }
 
 /// A game level of rooms and courtyards lit by a sun (tests/data/scenes/zdm2-Sauerbraten-Godot, from above):
-/// the default render's indirect light (fan photons, the density LGV) against the path tracer's. Measured 0.806
-/// here (0.738 before the fan's escapes went to the BVH and the sun map's edge lookups too, docs/TRACERS.md): the
-/// issue's goal of 15% is not met at 64x64, the automatic cells being too large for the lit part (docs/GI.md). The level has no materials, so it is glTF's
-/// default white metal of roughness 1, whose lobe the receivers read from our BRDF's table (src/brdf_albedo.rs:
-/// albedo 1 - ln 2 = 0.307 face-on) with the light's mean arrival direction (0.713 with the albedo alone); with
-/// Karis' fit (0.45) it measured 0.799, with exact photons 0.895, with the fan alone 0.50. The level has coplanar duplicate faces, so the order of its triangles decides
-/// ties (which face an impostor texel names, which side a cell counts): with triangles in file order instead of
-/// Morton order the Karis-fit render measured 0.841 (exact 0.915). The bound leaves room for that spread (5%) and
-/// fails on a real loss (the fan alone, or a broken fallback, is near 0.45; the fan's lost escapes 0.74).
+/// the default render's indirect light (fan photons, the density LGV) against the path tracer's, within the
+/// issue's 15%. Measured 0.861 here: the automatic cells follow the surface the light lands on (47% of the
+/// level's; 15 cells instead of 10), 0.806 with cells sized by the whole surface, 0.738 before the fan's escapes
+/// and the sun map's edge lookups went to the BVH (docs/TRACERS.md). At 128x128 the same rule gives 0.856, and
+/// fixed grids of 14-32 cells 0.843-0.874 (the plateau; exact photons about 0.90, docs/GI.md). The level has no
+/// materials, so it is glTF's default white metal of roughness 1, whose lobe the receivers read from our BRDF's
+/// table (src/brdf_albedo.rs: albedo 1 - ln 2 = 0.307 face-on) with the light's mean arrival direction. The bound
+/// is the goal (1.3% below the measurement, about the spread of grid placement); it fails on a real loss: cells
+/// sized by the whole surface (0.81), the fan's lost escapes (0.74), the fan alone (0.45).
 #[test]
 fn the_default_render_lights_a_sunlit_level_as_the_path_tracer_does() {
     let scene = sunlit_level();
@@ -827,7 +828,7 @@ fn the_default_render_lights_a_sunlit_level_as_the_path_tracer_does() {
     eprintln!("zdm2, indirect, default render / path tracer: {m:?}");
     assert!(m.mean_luminance_reference > 0.0);
     assert!(
-        (0.76..1.15).contains(&m.luminance_ratio),
+        (0.85..1.15).contains(&m.luminance_ratio),
         "indirect mean luminance ratio {}",
         m.luminance_ratio
     );

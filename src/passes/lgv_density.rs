@@ -430,47 +430,8 @@ impl DensityLgv {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene::{Bounds, Material, Vertex};
-
-    /// A scene of `quads` (corner, edge u, edge v), each two triangles with the normal u x v.
-    fn scene_of(quads: &[(Vec3, Vec3, Vec3)]) -> Scene {
-        let mut vertices = Vec::new();
-        let mut indices = Vec::new();
-        for &(o, u, v) in quads {
-            let n = u.cross(v).normalize();
-            let base = vertices.len() as u32;
-            for p in [o, o + u, o + u + v, o + v] {
-                vertices.push(Vertex {
-                    position: p.into(),
-                    normal: n.into(),
-                    uv: [0.0; 2],
-                    material: 0,
-                    color: [1.0; 4],
-                    tangent: [1.0, 0.0, 0.0, 1.0],
-                    uv1: [0.0; 2],
-                });
-            }
-            indices.extend([0, 1, 2, 0, 2, 3].map(|i| base + i));
-        }
-        let points: Vec<Vec3> = vertices.iter().map(|v| Vec3::from(v.position)).collect();
-        Scene {
-            source: "test".into(),
-            vertices,
-            indices,
-            materials: vec![Material::default()],
-            textures: vec![],
-            lights: vec![],
-            environment: None,
-            cameras: vec![],
-            bounds: Bounds {
-                min: points.iter().copied().fold(Vec3::MAX, Vec3::min),
-                max: points.iter().copied().fold(Vec3::MIN, Vec3::max),
-            },
-            extensions_used: vec![],
-            warnings: vec![],
-            animations: vec![],
-        }
-    }
+    use crate::scene::test_scenes::scene_of;
+    use crate::scene::Bounds;
 
     #[test]
     fn the_holding_cell_is_the_one_whose_box_contains_the_point() {

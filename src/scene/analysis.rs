@@ -5,6 +5,7 @@
 //! probes until a coverage target; buffers sized to the settings (each checked against the device when
 //! created: nothing is silently truncated).
 
+use super::landing::landing_area;
 use super::Scene;
 use crate::frame::{FrameSettings, Gather, GiSettings, ProbePlan, ShadowTest};
 use crate::passes::lgv::{LgvGrid, LgvSettings};
@@ -73,19 +74,19 @@ impl Quality {
 /// 180x dearer) on every shared scene, the L1 propagation's error growing with its steps (docs/BENCHMARKS.md).
 const PROPAGATED_RESOLUTION: u32 = 16;
 
-/// The density LGV's cells hold about this many photons' share of the surface (N s^2 / A, at
-/// [`DENSITY_REFERENCE_PHOTONS`]) ...
+/// The density LGV's cells hold about this many photons' share of the surface their light lands on (N s^2 /
+/// A_eff, at [`DENSITY_REFERENCE_PHOTONS`], A_eff the photon-weighted area of [`landing_area`]) ...
 const PHOTONS_PER_CELL_FACE: f64 = 125.0;
 const DENSITY_REFERENCE_PHOTONS: f64 = 65536.0;
 /// ... and shrink as N^(-1/6) with more photons N: a kernel density estimate's bias grows as s^2 and its
-/// variance as 1 / (N s^2), so their sum is least at s ~ N^(-1/6). Measured on the Cornell boxes: 9 cells best
-/// at 65536 photons (docs/GI.md).
+/// variance as 1 / (N s^2), so their sum is least at s ~ N^(-1/6). Measured on the Cornell boxes: 9-11 cells
+/// about equally good at 65536 photons (docs/GI.md).
 const DENSITY_EXPONENT: f64 = -1.0 / 6.0;
 /// The automatic density grid's cells along the longest side at most (64^3 cells: 70 MB).
 const MAX_DENSITY_RESOLUTION: u32 = 64;
 
 /// The LGV's grid over `scene` for `gi`: `--lgv-res` if given; else for the density LGV cells from the photons'
-/// density over the scene's surface area, for the propagated one [`PROPAGATED_RESOLUTION`].
+/// density over the surface their light lands on, for the propagated one [`PROPAGATED_RESOLUTION`].
 pub fn lgv_grid(scene: &Scene, gi: &GiSettings) -> Result<LgvGrid> {
     LgvGrid::over(&scene.bounds, lgv_resolution(scene, gi))
 }
@@ -94,18 +95,23 @@ pub fn lgv_grid(scene: &Scene, gi: &GiSettings) -> Result<LgvGrid> {
 pub fn lgv_resolution(scene: &Scene, gi: &GiSettings) -> u32 {
     gi.lgv.resolution.unwrap_or_else(|| match gi.gather {
         Gather::Lpv => PROPAGATED_RESOLUTION,
-        _ => density_resolution(scene, gi.photons.photons),
+        _ => density_resolution(scene, gi.photons.photons, gi.photons.max_bounces),
     })
 }
 
-/// Cells along the longest side of the density LGV for `photons` photons over `scene`.
-fn density_resolution(scene: &Scene, photons: u32) -> u32 {
+/// Cells along the longest side of the density LGV for `photons` photons over `scene`: sized for the whole
+/// surface, then for the share of it the light lands on, measured on bins of the first size (a sunlit level's
+/// light lands on about 40% of its surface, a Cornell box's on 75%: 1.6x and 1.15x finer; docs/GI.md).
+fn density_resolution(scene: &Scene, photons: u32, max_bounces: u32) -> u32 {
     let area = scene.surface_area().max(1e-12);
-    let n = photons.max(1) as f64;
-    let cell = (PHOTONS_PER_CELL_FACE * area / DENSITY_REFERENCE_PHOTONS).sqrt()
-        * (n / DENSITY_REFERENCE_PHOTONS).powf(DENSITY_EXPONENT);
     let extent = (scene.bounds.max - scene.bounds.min).max_element() as f64;
-    ((extent / cell).round() as u32).clamp(2, MAX_DENSITY_RESOLUTION)
+    let cell = |area: f64| {
+        (PHOTONS_PER_CELL_FACE * area / DENSITY_REFERENCE_PHOTONS).sqrt()
+            * (photons.max(1) as f64 / DENSITY_REFERENCE_PHOTONS).powf(DENSITY_EXPONENT)
+    };
+    let whole = cell(area);
+    let landing = landing_area(scene, whole as f32, max_bounces).unwrap_or(area);
+    ((extent / cell(landing)).round() as u32).clamp(2, MAX_DENSITY_RESOLUTION)
 }
 
 /// Whether light reaches diffuse surfaces from a punctual (delta) light through a mirror or glass: paths a path
@@ -285,12 +291,13 @@ mod tests {
         let scene = load_default().unwrap();
         let mut gi = GiSettings::default();
         let cells = |gi: &GiSettings| lgv_grid(&scene, gi).unwrap().dims().x - 2;
-        // The default box at the interactive preset's photons: the measured best, 9 cells.
-        assert_eq!(cells(&gi), 9);
+        // The default box at the interactive preset's photons: 10 cells (its light lands on 3/4 of its surface;
+        // 9-11 measured about equally good).
+        assert_eq!(cells(&gi), 10);
         gi.photons.photons = 1 << 18;
-        assert_eq!(cells(&gi), 12);
+        assert_eq!(cells(&gi), 13);
         gi.photons.photons = 1 << 14;
-        assert_eq!(cells(&gi), 7);
+        assert_eq!(cells(&gi), 8);
         gi.gather = Gather::Lpv;
         assert_eq!(cells(&gi), PROPAGATED_RESOLUTION);
         gi.lgv.resolution = Some(7);

@@ -13,10 +13,13 @@ pub mod emitters;
 pub mod environment;
 mod gltf_load;
 pub mod gpu;
+pub mod landing;
 pub mod light_power;
 mod lights_cli;
 mod mipmaps;
 pub mod probes;
+#[cfg(test)]
+pub mod test_scenes;
 pub mod texture_arrays;
 
 pub use camera::{auto_camera, choose_camera, Camera, CameraOverride};
