@@ -82,6 +82,13 @@ const DENSITY_REFERENCE_PHOTONS: f64 = 65536.0;
 /// variance as 1 / (N s^2), so their sum is least at s ~ N^(-1/6). Measured on the Cornell boxes: 9-11 cells
 /// about equally good at 65536 photons (docs/GI.md).
 const DENSITY_EXPONENT: f64 = -1.0 / 6.0;
+/// Cells sized by the surface the light lands on are at most this much finer along a side than by the whole
+/// surface: the photon-weighted area counts the light where it is densest, and where a small part of the
+/// surface holds most of it (GlassMirror's light trap between the emitting block and the ceiling: 8% of the
+/// surface) that part, mostly out of sight, would set the cells for the room around it (against Mitsuba at depth
+/// 12: 24 cells relMSE 0.023, FLIP 0.116; the capped 13 0.020, 0.107; the whole surface's 7 0.023, 0.096;
+/// docs/GI.md).
+const MAX_LANDING_REFINEMENT: f64 = 2.0;
 /// The automatic density grid's cells along the longest side at most (64^3 cells: 70 MB).
 const MAX_DENSITY_RESOLUTION: u32 = 64;
 
@@ -101,7 +108,7 @@ pub fn lgv_resolution(scene: &Scene, gi: &GiSettings) -> u32 {
 
 /// Cells along the longest side of the density LGV for `photons` photons over `scene`: sized for the whole
 /// surface, then for the share of it the light lands on, measured on bins of the first size (a sunlit level's
-/// light lands on about 40% of its surface, a Cornell box's on 75%: 1.6x and 1.15x finer; docs/GI.md).
+/// light lands on about 47% of its surface, a Cornell box's on 77%: 1.46x and 1.14x finer; docs/GI.md).
 fn density_resolution(scene: &Scene, photons: u32, max_bounces: u32) -> u32 {
     let area = scene.surface_area().max(1e-12);
     let extent = (scene.bounds.max - scene.bounds.min).max_element() as f64;
@@ -111,7 +118,8 @@ fn density_resolution(scene: &Scene, photons: u32, max_bounces: u32) -> u32 {
     };
     let whole = cell(area);
     let landing = landing_area(scene, whole as f32, max_bounces).unwrap_or(area);
-    ((extent / cell(landing)).round() as u32).clamp(2, MAX_DENSITY_RESOLUTION)
+    let finest = area / (MAX_LANDING_REFINEMENT * MAX_LANDING_REFINEMENT);
+    ((extent / cell(landing.max(finest))).round() as u32).clamp(2, MAX_DENSITY_RESOLUTION)
 }
 
 /// Whether light reaches diffuse surfaces from a punctual (delta) light through a mirror or glass: paths a path
@@ -275,6 +283,25 @@ mod tests {
         assert_eq!(a.dims(), b.dims());
         assert!((b.cell_size() / a.cell_size() - 2.0).abs() < 1e-5);
         assert!((b.origin() - 2.0 * a.origin()).length() < 1e-4);
+    }
+
+    #[test]
+    fn light_on_a_small_part_of_the_surface_makes_the_cells_at_most_twice_finer() {
+        use crate::scene::test_scenes::{cube, light, scene_of};
+        use crate::scene::LightKind;
+        // A 1 m box lit inside, beside a dark 4 m box: the light lands on 6 of the 102 m2.
+        let mut scene =
+            scene_of(&[cube(Vec3::ZERO, 1.0), cube(Vec3::new(2.0, 0.0, 0.0), 4.0)].concat());
+        let cells = |s: &Scene| density_resolution(s, 1 << 16, 8);
+        let whole = cells(&scene);
+        scene
+            .lights
+            .push(light(LightKind::Point, Vec3::splat(0.5), Vec3::NEG_Y));
+        let lit = cells(&scene);
+        assert!(
+            (lit as f64) >= 1.8 * whole as f64 && (lit as f64) <= 2.0 * whole as f64 + 1.0,
+            "{whole} cells without light, {lit} with"
+        );
     }
 
     #[test]

@@ -241,39 +241,15 @@ fn about(axis: Vec3, cos: f32, rng: &mut SplitMix64) -> Vec3 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene::test_scenes::scene_of;
-    use crate::scene::Light;
-
-    /// The six faces of the cube of side 1 with its least corner at `o`.
-    fn cube(o: Vec3) -> Vec<(Vec3, Vec3, Vec3)> {
-        let (x, y, z) = (Vec3::X, Vec3::Y, Vec3::Z);
-        vec![
-            (o, x, z),
-            (o + y, z, x),
-            (o, y, x),
-            (o + z, x, y),
-            (o, z, y),
-            (o + x, y, z),
-        ]
-    }
-
-    fn light(kind: LightKind, position: Vec3, direction: Vec3) -> Light {
-        Light {
-            name: "test".into(),
-            kind,
-            position,
-            direction,
-            intensity: Vec3::ONE,
-            range: None,
-        }
-    }
+    use crate::scene::test_scenes::{cube, light, scene_of};
 
     #[test]
     fn light_in_one_of_two_closed_boxes_lands_on_half_the_surface() {
-        let mut one = scene_of(&cube(Vec3::ZERO));
+        let mut one = scene_of(&cube(Vec3::ZERO, 1.0));
         one.lights
             .push(light(LightKind::Point, Vec3::splat(0.5), Vec3::NEG_Y));
-        let mut two = scene_of(&[cube(Vec3::ZERO), cube(Vec3::new(3.0, 0.0, 0.0))].concat());
+        let mut two =
+            scene_of(&[cube(Vec3::ZERO, 1.0), cube(Vec3::new(3.0, 0.0, 0.0), 1.0)].concat());
         two.lights = one.lights.clone();
         let share = |s: &Scene| landing_area(s, 0.25, 8).unwrap() / s.surface_area();
         let (alone, beside) = (share(&one), share(&two));

@@ -1,6 +1,6 @@
 //! Small scenes built in code for the library's unit tests.
 
-use super::{Bounds, Material, Scene, Vertex};
+use super::{Bounds, Light, LightKind, Material, Scene, Vertex};
 use glam::Vec3;
 
 /// A scene of `quads` (corner, edge u, edge v), each two triangles with the normal u x v.
@@ -40,5 +40,30 @@ pub fn scene_of(quads: &[(Vec3, Vec3, Vec3)]) -> Scene {
         extensions_used: vec![],
         warnings: vec![],
         animations: vec![],
+    }
+}
+
+/// The six faces (corner, edge u, edge v) of the cube of side `side` with its least corner at `o`.
+pub fn cube(o: Vec3, side: f32) -> Vec<(Vec3, Vec3, Vec3)> {
+    let (x, y, z) = (side * Vec3::X, side * Vec3::Y, side * Vec3::Z);
+    vec![
+        (o, x, z),
+        (o + y, z, x),
+        (o, y, x),
+        (o + z, x, y),
+        (o, z, y),
+        (o + x, y, z),
+    ]
+}
+
+/// A white light of unit intensity.
+pub fn light(kind: LightKind, position: Vec3, direction: Vec3) -> Light {
+    Light {
+        name: "test".into(),
+        kind,
+        position,
+        direction,
+        intensity: Vec3::ONE,
+        range: None,
     }
 }
