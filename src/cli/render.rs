@@ -87,7 +87,7 @@ pub(crate) struct FrameArgs {
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
     photon_batch: Option<u32>,
     /// LGV cells along the scene's longest side [default: the scene analysis's: for `lgv` from the photons'
-    /// density over the surface area, 16 for `lpv`].
+    /// density over the surface their light lands on, 16 for `lpv`].
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=256))]
     lgv_res: Option<u32>,
     /// LGV propagation steps (default: the grid's cells along its longest side).

@@ -1,7 +1,8 @@
 //! "Model only what the scene needs" (docs/ARCHITECTURE.md "Data flow"): what a scene gets, decided from the
 //! scene and a quality preset, and printed by `info` and at the start of `render`. Caustic passes (SSLGV, and
 //! camera rays through mirrors and glass) only where some material has a delta lobe; the LGV over the scene's
-//! bounds with cells from the photons' density over its surface ([`lgv_grid`]); photons per light by power;
+//! bounds with cells from the photons' density over the surface their light lands on ([`lgv_grid`],
+//! [`landing_area`]); photons per light by power;
 //! probes until a coverage target; buffers sized to the settings (each checked against the device when
 //! created: nothing is silently truncated).
 
