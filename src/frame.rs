@@ -555,7 +555,8 @@ impl Renderer {
     /// posed otherwise (the same triangles, materials and lights, and the same bounds: those of the whole
     /// sequence). Rewrites what depends on where things are (vertices, BVH, lights, emitters, the LGV's cell
     /// areas) between frames; everything else a frame computes (shadow maps, impostors, photons, grids) is
-    /// computed anew by every [`Renderer::render`]. The scene probes stay where the first pose placed them.
+    /// computed anew by every [`Renderer::render`]. The scene probes stay where the first pose placed them, and the
+    /// density LGV's cells keep the size the first pose's light gave them (`scene::analysis::lgv_grid`).
     pub fn apply(&mut self, scene: &Scene, moved: MovedScene) -> Result<()> {
         let gpu = &self.scene;
         let triangles: u32 = gpu.draws.iter().map(|d| d.index_count / 3).sum();

@@ -5,6 +5,7 @@ mod common;
 
 use common::gpu;
 use photongi::frame::{FrameSettings, GiSettings, ProbePlan, Renderer};
+use photongi::passes::lgv::LgvSettings;
 use photongi::passes::photons::PhotonSettings;
 use photongi::scene::animation::Pose;
 use photongi::scene::{self, Scene, SceneFile};
@@ -20,7 +21,8 @@ fn pose(animation: &str, time: f32) -> Pose {
 }
 
 /// Small frames with few photons; no scene probes, whose placement follows the first pose a renderer sees
-/// (so that a moved renderer and a fresh one trace against the same cubes: the light's).
+/// (so that a moved renderer and a fresh one trace against the same cubes: the light's), and the LGV's cells
+/// given (7, the first pose's automatic size), whose automatic size follows where the first pose's light lands.
 fn settings() -> FrameSettings {
     FrameSettings {
         width: 48,
@@ -34,6 +36,10 @@ fn settings() -> FrameSettings {
             probes: ProbePlan {
                 extra: 0,
                 ..ProbePlan::default()
+            },
+            lgv: LgvSettings {
+                resolution: Some(7),
+                ..LgvSettings::default()
             },
             ..GiSettings::default()
         }),

@@ -17,8 +17,8 @@ use crate::random::SplitMix64;
 use glam::Vec3;
 use std::collections::HashMap;
 
-/// Photons the pilot traces at most, and the arrivals after a scattering it stops at: enough for the sum of
-/// squared shares to within a few percent where a tenth of the photons scatter onto something (a sunlit level).
+/// Photons the pilot traces at most, and the arrivals after a scattering it stops at (a closed box gives them
+/// within 2000 photons; a sunlit level, whose photons mostly leave it after their first hit, takes all of them).
 const PILOT_PHOTONS: u32 = 1 << 16;
 const PILOT_ARRIVALS: usize = 4096;
 
@@ -169,6 +169,9 @@ fn pilot_arrivals(
                 LightKind::Directional => (from_far(light.direction, &mut rng), light.direction),
             }
         } else if source == scene.lights.len() {
+            if emitters.is_empty() {
+                continue;
+            }
             let x = rng.next_f32();
             let k = emitters
                 .partition_point(|e| e.cdf < x)
