@@ -7,11 +7,11 @@
 use crate::frame::{frame_bytes, FrameSettings, Gather, GiSettings, ProbePlan, Renderer};
 use crate::metrics::{compare, flip_ldr, Metrics};
 use crate::output::{read_exr, write_exr, Image};
-use crate::passes::lgv::LgvSettings;
+use crate::passes::lgv::{LgvGrid, LgvSettings};
 use crate::passes::pathtrace::{Integrator, PathTraceSettings, PathTracer};
 use crate::passes::photons::{PhotonSettings, Tracer, TracerSettings};
 use crate::passes::sslgv::SslgvSettings;
-use crate::scene::analysis::{lgv_grid, lgv_resolution};
+use crate::scene::analysis::lgv_resolution;
 use crate::scene::gpu::SceneGpu;
 use crate::scene::{Camera, Scene};
 use crate::vk::{Context, PassTiming};
@@ -212,8 +212,8 @@ impl Sweep {
                                         },
                                         ..GiSettings::default()
                                     };
-                                    let grid = lgv_grid(scene, &gi)?;
                                     let resolution = lgv_resolution(scene, &gi);
+                                    let grid = LgvGrid::over(&scene.bounds, resolution)?;
                                     for &iterations in &self.lgv_iterations {
                                         // Only the propagated LGV takes steps.
                                         let steps = (gather == Gather::Lpv).then(|| {

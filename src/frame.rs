@@ -13,7 +13,7 @@
 
 use crate::output::Image as OutImage;
 use crate::passes::composite::{Composite, Shading};
-use crate::passes::lgv::{flux_bound, Lgv, LgvLookup, LgvSettings};
+use crate::passes::lgv::{flux_bound, Lgv, LgvGrid, LgvLookup, LgvSettings};
 use crate::passes::lgv_density::{cell_areas, DensityLgv, Orientation};
 use crate::passes::photons::{PhotonSettings, PhotonTracer};
 use crate::passes::specular::Specular;
@@ -242,8 +242,13 @@ fn maps_bytes(resolution: u32, cubes: u64, orthos: u64) -> u64 {
 /// scene's buffers and textures; one batch of photon records, and the LGV ([`LgvGrid::bytes`]).
 /// `binding_bytes`: the device's storage buffer range, which sizes the photon batches.
 pub fn frame_bytes(scene: &Scene, settings: &FrameSettings, binding_bytes: u64) -> u64 {
-    let grid = settings.gi.as_ref().map(|gi| lgv_grid(scene, gi));
+    let grid = grid_gatherer(settings).map(|gi| lgv_grid(scene, gi));
     frame_bytes_on(scene, settings, binding_bytes, grid.and_then(Result::ok))
+}
+
+/// The GI settings of a frame whose gatherer is a grid (not splatting), which [`lgv_grid`] sizes.
+fn grid_gatherer(settings: &FrameSettings) -> Option<&GiSettings> {
+    settings.gi.as_ref().filter(|gi| gi.gather != Gather::Splat)
 }
 
 /// [`frame_bytes`] with the LGV on `grid` (the analysis's [`lgv_grid`], found once per renderer: it traces a
@@ -252,7 +257,7 @@ fn frame_bytes_on(
     scene: &Scene,
     settings: &FrameSettings,
     binding_bytes: u64,
-    grid: Option<crate::passes::lgv::LgvGrid>,
+    grid: Option<LgvGrid>,
 ) -> u64 {
     const BYTES_PER_PIXEL: u64 = 4 * 16 + 4 + 16 + 64 + 64;
     let pixels = settings.width as u64 * settings.height as u64;
@@ -298,7 +303,7 @@ pub struct MotionPlan {
     emitter_light_sets: u32,
     texture_layers: Vec<u32>,
     /// The density LGV's grid and bins, whose cell areas follow the surfaces.
-    density: Option<(crate::passes::lgv::LgvGrid, Orientation)>,
+    density: Option<(LgvGrid, Orientation)>,
 }
 
 /// A posed scene's buffers and cell areas, ready for [`Renderer::apply`].
@@ -399,9 +404,7 @@ impl Renderer {
             }
         }
         let samples = sub_pixel_offsets(settings.samples_per_pixel)?;
-        let grid = settings
-            .gi
-            .as_ref()
+        let grid = grid_gatherer(settings)
             .map(|gi| lgv_grid(scene, gi))
             .transpose()?;
         let binding = ctx.limits.max_storage_buffer_range as u64;
@@ -441,8 +444,10 @@ impl Renderer {
                 let impostors = Impostors::new(ctx, &gpu, &probes, gi.impostor_resolution)?;
                 let caustic_passes = gi.runs_caustic_passes(scene);
                 let bound = flux_bound(most_power, gi.photons.max_bounces);
-                let grid = grid.map_or_else(|| lgv_grid(scene, gi), Ok)?;
+                // The grid of the memory estimate.
+                let grid = || grid.map_or_else(|| lgv_grid(scene, gi), Ok);
                 let density = |orientation| -> Result<Gatherer> {
+                    let grid = grid()?;
                     let lgv =
                         DensityLgv::new(ctx, scene, grid, orientation, bound, caustic_passes)?;
                     Ok(Gatherer::Density(Box::new(lgv)))
@@ -453,7 +458,7 @@ impl Renderer {
                     Gather::Lpv => Gatherer::Propagated(Box::new(Lgv::new(
                         ctx,
                         &scene.bounds,
-                        grid,
+                        grid()?,
                         &gi.lgv,
                         bound,
                         &impostors,

@@ -806,7 +806,7 @@ fn the_density_lgv_lights_a_room_through_its_window_as_the_path_tracer_does() {
 
 /// A game level of rooms and courtyards lit by a sun (tests/data/scenes/zdm2-Sauerbraten-Godot, from above):
 /// the default render's indirect light (fan photons, the density LGV) against the path tracer's, within the
-/// issue's 15%. Measured 0.861 here: the automatic cells follow the surface the light lands on (47% of the
+/// issue's 15%. Measured 0.861 here: the automatic cells follow the surface the light lands on (50% of the
 /// level's; 15 cells instead of 10), 0.806 with cells sized by the whole surface, 0.738 before the fan's escapes
 /// and the sun map's edge lookups went to the BVH (docs/TRACERS.md). At 128x128 the same rule gives 0.856, and
 /// fixed grids of 14-32 cells 0.843-0.874 (the plateau; exact photons about 0.90, docs/GI.md). The level has no

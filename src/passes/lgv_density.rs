@@ -88,7 +88,7 @@ struct ResolvePush {
 
 /// The cell that holds `p` (as lgv_density_inject.comp finds it), if inside the grid (its margin keeps every
 /// surface inside).
-fn holding_cell(grid: &LgvGrid, p: Vec3) -> Option<usize> {
+pub fn holding_cell(grid: &LgvGrid, p: Vec3) -> Option<usize> {
     let dims = grid.dims().as_ivec3();
     let cell = ((p - grid.origin()) / grid.cell_size()).floor().as_ivec3();
     (cell.cmpge(IVec3::ZERO).all() && cell.cmplt(dims).all())

@@ -85,7 +85,7 @@ const DENSITY_REFERENCE_PHOTONS: f64 = 65536.0;
 const DENSITY_EXPONENT: f64 = -1.0 / 6.0;
 /// Cells sized by the surface the light lands on are at most this much finer along a side than by the whole
 /// surface: the photon-weighted area counts the light where it is densest, and where a small part of the
-/// surface holds most of it (GlassMirror's light trap between the emitting block and the ceiling: 8% of the
+/// surface holds most of it (GlassMirror's light trap between the emitting block and the ceiling: 9% of the
 /// surface) that part, mostly out of sight, would set the cells for the room around it (against Mitsuba at depth
 /// 12: 24 cells relMSE 0.023, FLIP 0.116; the capped 13 0.020, 0.107; the whole surface's 7 0.023, 0.096;
 /// docs/GI.md).
@@ -108,8 +108,8 @@ pub fn lgv_resolution(scene: &Scene, gi: &GiSettings) -> u32 {
 }
 
 /// Cells along the longest side of the density LGV for `photons` photons over `scene`: sized for the whole
-/// surface, then for the share of it the light lands on, measured on bins of the first size (a sunlit level's
-/// light lands on about 47% of its surface, a Cornell box's on 77%: 1.46x and 1.14x finer; docs/GI.md).
+/// surface, then for the share of it the light lands on, measured on the cells of the first size (a sunlit level's
+/// light lands on about half its surface, a Cornell box's on 79%: 1.41x and 1.12x finer; docs/GI.md).
 fn density_resolution(scene: &Scene, photons: u32, max_bounces: u32) -> u32 {
     let area = scene.surface_area().max(1e-12);
     let extent = (scene.bounds.max - scene.bounds.min).max_element() as f64;
@@ -117,8 +117,8 @@ fn density_resolution(scene: &Scene, photons: u32, max_bounces: u32) -> u32 {
         (PHOTONS_PER_CELL_FACE * area / DENSITY_REFERENCE_PHOTONS).sqrt()
             * (photons.max(1) as f64 / DENSITY_REFERENCE_PHOTONS).powf(DENSITY_EXPONENT)
     };
-    let whole = cell(area);
-    let landing = landing_area(scene, whole as f32, max_bounces).unwrap_or(area);
+    let whole = ((extent / cell(area)).round() as u32).clamp(1, MAX_DENSITY_RESOLUTION);
+    let landing = landing_area(scene, whole, max_bounces).unwrap_or(area);
     let finest = area / (MAX_LANDING_REFINEMENT * MAX_LANDING_REFINEMENT);
     ((extent / cell(landing.max(finest))).round() as u32).clamp(2, MAX_DENSITY_RESOLUTION)
 }
