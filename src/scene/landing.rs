@@ -24,6 +24,9 @@ use glam::Vec3;
 /// within 2000 photons; a sunlit level, whose photons mostly leave it after their first hit, takes all of them).
 const PILOT_PHOTONS: u32 = 1 << 16;
 const PILOT_ARRIVALS: usize = 4096;
+/// Bounces a pilot photon takes at most, whatever the GPU's take (`--max-bounces`): later ones add little to
+/// where light lands, and each is a ray on one CPU core.
+const PILOT_BOUNCES: u32 = 8;
 
 /// Transmission above this passes a photon on unchanged; metals smoother than [`MIRROR_ROUGHNESS`] reflect it.
 const GLASS_TRANSMISSION: f32 = 0.5;
@@ -124,7 +127,7 @@ fn pilot_photons(
         let share = f64::from(luminance(powers[s].into())) / f64::from(counts[s]);
         let mut path = Vec::new();
         let mut scattered = false;
-        for _ in 0..max_bounces {
+        for _ in 0..max_bounces.min(PILOT_BOUNCES) {
             let Some(hit) = bvh.intersect(origin, dir, f32::INFINITY) else {
                 break;
             };
