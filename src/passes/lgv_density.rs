@@ -108,11 +108,7 @@ const FINEST_PIECE: f32 = 1.0 / 4096.0;
 /// glass-and-mirror box's indirect light at 0.54x the splats'); a room modelled as a closed box seen from
 /// inside is farther across than that, and keeps its inner sides.
 fn receiving_sides(scene: &Scene, grid: &LgvGrid) -> Vec<[bool; 2]> {
-    let triangles: Vec<[u32; 3]> = scene
-        .indices
-        .chunks_exact(3)
-        .map(|t| [t[0], t[1], t[2]])
-        .collect();
+    let triangles = scene.triangles();
     let bvh = Bvh::build(&scene.vertices, &triangles);
     let corners = |t: &[u32; 3]| t.map(|i| Vec3::from(scene.vertices[i as usize].position));
     // Which way a surface faces is its authored (shading) normal's: files wind closed rooms either way.

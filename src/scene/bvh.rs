@@ -415,18 +415,10 @@ mod tests {
         crate::scene::load(std::path::Path::new(path)).expect("test scene")
     }
 
-    fn scene_triangles(scene: &crate::scene::Scene) -> Vec<[u32; 3]> {
-        scene
-            .indices
-            .chunks_exact(3)
-            .map(|t| [t[0], t[1], t[2]])
-            .collect()
-    }
-
     #[test]
     fn closest_hit_equals_brute_force_in_a_cornell_box_also_along_the_axes() {
         let scene = glass_mirror();
-        let triangles = scene_triangles(&scene);
+        let triangles = scene.triangles();
         let (min, max) = (scene.bounds.min, scene.bounds.max);
         let mut rng = Rng(2);
         let axes = [Vec3::X, Vec3::Y, Vec3::Z, -Vec3::X, -Vec3::Y, -Vec3::Z];
@@ -447,7 +439,7 @@ mod tests {
     #[test]
     fn every_triangle_with_a_plane_is_in_exactly_one_leaf() {
         let scene = glass_mirror();
-        let triangles = scene_triangles(&scene);
+        let triangles = scene.triangles();
         let bvh = Bvh::build(&scene.vertices, &triangles);
         let (deepest, mut seen) = depth_and_leaf_triangles(&bvh);
         assert!(deepest <= MAX_DEPTH);

@@ -356,11 +356,7 @@ fn sampler_for(ctx: &Arc<Context>, name: &str, desc: &super::SamplerDesc) -> Res
 /// that runs of them are compact in space ([`SceneGpu::chunks`]). BVH hits name triangles by their position in
 /// this list.
 pub fn triangles_by_material(scene: &Scene) -> Vec<[u32; 3]> {
-    let mut triangles: Vec<[u32; 3]> = scene
-        .indices
-        .chunks_exact(3)
-        .map(|t| [t[0], t[1], t[2]])
-        .collect();
+    let mut triangles = scene.triangles();
     let size = (scene.bounds.max - scene.bounds.min).max(Vec3::splat(1e-30));
     triangles.sort_by_cached_key(|t| {
         let centroid = t

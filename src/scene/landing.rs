@@ -40,11 +40,7 @@ const MIRROR_ROUGHNESS: f32 = 0.2;
 /// in one cell (no light, or light that leaves the scene at its first hit).
 pub fn landing_area(scene: &Scene, resolution: u32, max_bounces: u32) -> Option<f64> {
     let grid = LgvGrid::over(&scene.bounds, resolution).ok()?;
-    let triangles: Vec<[u32; 3]> = scene
-        .indices
-        .chunks_exact(3)
-        .map(|t| [t[0], t[1], t[2]])
-        .collect();
+    let triangles = scene.triangles();
     let bvh = Bvh::build(&scene.vertices, &triangles);
     let area = cell_areas(scene, &grid, Orientation::IncidentSh);
     // Per cell the light of every photon's arrivals (S_c) and the sum of each photon's share squared (Q_c), and
@@ -114,7 +110,7 @@ fn pilot_photons(
         .collect();
     photons.sort_by(|a, b| a.0.total_cmp(&b.0));
     let source = Source::new(scene, triangles);
-    let offset = 1e-4 * source.radius;
+    let offset = source.offset;
     let mut rng = SplitMix64(0x5eed);
     let (mut paths, mut arrivals) = (Vec::new(), 0);
     for (_, s) in photons {
@@ -174,15 +170,19 @@ struct Source<'a> {
     emitters: Vec<Emitter>,
     /// Of the disc that directional light and the environment cross the scene through (the GPU's footprint).
     radius: f32,
+    /// Rays leave a surface this far along its normal.
+    offset: f32,
 }
 
 impl<'a> Source<'a> {
     fn new(scene: &'a Scene, triangles: &'a [[u32; 3]]) -> Self {
+        let radius = scene.bounds.radius().max(1e-3) * 1.01;
         Self {
             scene,
             triangles,
             emitters: emitter_table(&scene.vertices, triangles, &scene.materials).0,
-            radius: scene.bounds.radius().max(1e-3) * 1.01,
+            radius,
+            offset: 1e-4 * radius,
         }
     }
 
@@ -212,7 +212,7 @@ impl<'a> Source<'a> {
                 (u, v) = (1.0 - u, 1.0 - v);
             }
             let n = (b - a).cross(c - a).normalize_or_zero();
-            let p = a + u * (b - a) + v * (c - a) + 1e-4 * self.radius * n;
+            let p = a + u * (b - a) + v * (c - a) + self.offset * n;
             return Some((p, about(n, rng.next_f32().sqrt(), rng)));
         }
         let env = scene.environment.as_ref()?;

@@ -252,6 +252,13 @@ pub struct Scene {
 }
 
 impl Scene {
+    /// The triangles as corner indices into `vertices`, in file order (BVH hits name them by this position).
+    pub fn triangles(&self) -> Vec<[u32; 3]> {
+        self.indices
+            .chunks_exact(3)
+            .map(|t| [t[0], t[1], t[2]])
+            .collect()
+    }
     pub fn triangle_count(&self) -> usize {
         self.indices.len() / 3
     }
