@@ -22,6 +22,7 @@
 #include "textures.glsl"
 #include "scene_hits.glsl"
 #define IMPOSTOR_BINDING 12
+#define IMPOSTOR_PYRAMID_BINDING 33
 #include "impostors.glsl"
 #include "tracers.glsl"
 #include "photon_records.glsl"

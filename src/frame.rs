@@ -441,7 +441,10 @@ impl Renderer {
                 });
                 let (photons, probes) = (photons?, probes?.probes);
                 watch.lap("probe placement and photon tracer");
-                let impostors = Impostors::new(ctx, &gpu, &probes, gi.impostor_resolution)?;
+                let mut impostors = Impostors::new(ctx, &gpu, &probes, gi.impostor_resolution)?;
+                if gi.photons.tracing.tracer.reads_pyramid() {
+                    impostors = impostors.with_pyramid()?;
+                }
                 let caustic_passes = gi.runs_caustic_passes(scene);
                 let bound = flux_bound(most_power, gi.photons.max_bounces);
                 // The grid of the memory estimate.

@@ -50,7 +50,7 @@ const SWEEP: Allowance = Allowance {
 };
 
 /// The impostor tracers under test.
-const TRACERS: [Tracer; 2] = [Tracer::Fan, Tracer::Yao2010];
+const TRACERS: [Tracer; 3] = [Tracer::Fan, Tracer::Yao2010, Tracer::Pyramid];
 
 /// `tracer` at its default settings, searching the impostors alone (no BVH fallback): the method under test.
 fn impostors_alone(tracer: Tracer) -> TracerSettings {
@@ -94,19 +94,13 @@ impl Bench {
         let scene = photongi::scene::load(&builder.write(dir.path(), "scene")).unwrap();
         let ctx = context();
         let gpu = SceneGpu::upload(&ctx, &scene).unwrap();
-        let impostors = Impostors::new(&ctx, &gpu, probes, RES).unwrap();
+        let impostors = Impostors::new(&ctx, &gpu, probes, RES)
+            .and_then(Impostors::with_pyramid)
+            .unwrap();
         let mut timer = GpuTimer::new(&ctx, 1).unwrap();
         ctx.submit_and_wait("impostors", |cmd| {
             impostors.record(cmd, &mut timer, &gpu);
-            for image in impostors.images() {
-                image_barrier(
-                    &ctx,
-                    cmd,
-                    image,
-                    Access::ColorAttachmentWrite,
-                    Access::ComputeSampled,
-                );
-            }
+            impostors.make_sampled(cmd);
             Ok(())
         })
         .unwrap();

@@ -5,7 +5,8 @@
 // placed), photons' first segments that no light's own map decides (emitters have none) and, for the fan,
 // origins no probe sees or sees only edge-on, and rays that pass behind a silhouette where no other probe sees.
 // (impostor hits need s > s_min, against self-intersection; the BVH's t > 0 is exact enough)
-// `exact` is the BVH (bvh.glsl); `fan` and `yao2010` search the impostors (impostors.glsl). Their parameters are
+// `exact` is the BVH (bvh.glsl); `fan`, `yao2010` and `pyramid` search the impostors (impostors.glsl; the
+// pyramid also their min pyramid at IMPOSTOR_PYRAMID_BINDING). Their parameters are
 // specialization constants too, set by src/passes/photons.rs (TracerSettings). Include after impostors.glsl,
 // and set trace_scene_radius before tracing.
 #ifndef TRACERS_GLSL
@@ -24,6 +25,7 @@ layout(constant_id = 8) const uint BVH_FALLBACK = 1u;
 const uint TRACER_EXACT = 0u;
 const uint TRACER_FAN = 1u;
 const uint TRACER_YAO2010 = 2u;
+const uint TRACER_PYRAMID = 3u;
 
 // Radius of the scene's bounding sphere: the length scale of the searches' guards.
 float trace_scene_radius = 1.0;
@@ -38,10 +40,12 @@ bool trace_fallback(vec3 o, vec3 r, out RayHit hit) {
 
 #include "tracer_fan.glsl"
 #include "tracer_yao2010.glsl"
+#include "tracer_pyramid.glsl"
 
 bool trace_segment(vec3 o, vec3 r, float s_min, out RayHit hit) {
     if (TRACER == TRACER_FAN) return trace_fan(o, r, s_min, hit);
     if (TRACER == TRACER_YAO2010) return trace_yao2010(o, r, s_min, hit);
+    if (TRACER == TRACER_PYRAMID) return trace_pyramid(o, r, s_min, hit);
     return trace_closest(o, r, 1e30, hit);
 }
 

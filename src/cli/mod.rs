@@ -499,7 +499,7 @@ impl ProbeArgs {
     }
 
     /// The scene probes (given, then placed) and the impostors of `res` texels per face at the lights and at
-    /// them; prints coverage.
+    /// them, with their min pyramid if `pyramid`; prints coverage.
     fn impostors(
         &self,
         ctx: &Arc<Context>,
@@ -507,6 +507,7 @@ impl ProbeArgs {
         scene: &Scene,
         res: u32,
         tracing: &TracerSettings,
+        pyramid: bool,
     ) -> Result<Impostors> {
         let plan = self.plan(&ProbePlan::default());
         let refractors = scene::analysis::refractor_cubes(scene, tracing);
@@ -529,7 +530,12 @@ impl ProbeArgs {
             placement.coverage.fraction,
             placement.coverage.samples
         );
-        Impostors::new(ctx, gpu, &placement.probes, res)
+        let impostors = Impostors::new(ctx, gpu, &placement.probes, res)?;
+        if pyramid {
+            impostors.with_pyramid()
+        } else {
+            Ok(impostors)
+        }
     }
 }
 

@@ -68,6 +68,7 @@ pub(crate) fn photons(args: &PhotonsArgs) -> Result<()> {
         &scene,
         args.impostor_res,
         &args.tracing.settings(Tracer::Fan),
+        args.tracer.iter().any(|t| t.reads_pyramid()),
     )?;
     let tolerance = args.tolerance * scene.bounds.radius().max(1e-3);
     println!(

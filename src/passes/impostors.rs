@@ -3,6 +3,7 @@
 //! index (RGBA32F). Probes are every point and spot light (its cube is its shadow map and the exact first-hit table of
 //! its photons), then the scene probes (`scene::probes`), cube index = light cubes + probe index.
 
+use super::impostor_pyramid::ImpostorPyramid;
 use crate::scene::gpu::{LightMap, SceneGpu, TriangleChunk};
 use crate::vk::{
     begin_rendering, buffer_barrier, image_barrier, vk, Access, Binding, Buffer, Context,
@@ -15,6 +16,10 @@ use std::sync::Arc;
 
 /// Stored where a texel sees no geometry: farther than anything, and finite.
 const EMPTY_DISTANCE: f32 = 1e30;
+
+/// The binding of the cubes' min pyramid in the shaders that include glsl/common/tracers.glsl
+/// (IMPOSTOR_PYRAMID_BINDING there).
+pub const PYRAMID_BINDING: u32 = 33;
 
 /// Texels keep their triangle index in a float, exact up to 2^24.
 const MAX_TRIANGLES: u32 = 1 << 24;
@@ -57,6 +62,8 @@ pub struct Impostors {
     ortho_surface_array: vk::ImageView,
     /// Point sampling: distances are never filtered.
     nearest: Sampler,
+    /// The cubes' min pyramid for the `pyramid` tracer ([`Impostors::with_pyramid`]); empty otherwise.
+    pyramid: ImpostorPyramid,
     /// The GPU timer scope of [`Impostors::record`].
     timer_scope: &'static str,
 }
@@ -213,8 +220,15 @@ impl Impostors {
             cube_surface_array,
             ortho_surface_array,
             nearest: Sampler::nearest_clamped(ctx, "impostor texels")?,
+            pyramid: ImpostorPyramid::empty(ctx)?,
             timer_scope: "impostors",
         })
+    }
+
+    /// Builds the cubes' min pyramid with every [`Impostors::record`], as the `pyramid` tracer reads it.
+    pub fn with_pyramid(mut self) -> Result<Self> {
+        self.pyramid = ImpostorPyramid::new(&self.ctx, self.resolution(), self.cubes.desc.layers)?;
+        Ok(self)
     }
 
     /// Follows the lights of `scene` moved by [`SceneGpu::update`] (the probes stay).
@@ -303,14 +317,16 @@ impl Impostors {
         self.cubes.desc.width
     }
 
-    /// The five bindings of glsl/common/impostors.glsl from `first` on.
-    pub fn bindings(first: u32) -> [Binding; 5] {
+    /// The five bindings of glsl/common/impostors.glsl from `first` on, and the min pyramid's
+    /// ([`PYRAMID_BINDING`]).
+    pub fn bindings(first: u32) -> [Binding; 6] {
         [
             Binding::sampled(first, 1),
             Binding::sampled(first + 1, 1),
             Binding::storage_buffer(first + 2),
             Binding::sampled(first + 3, 1),
             Binding::sampled(first + 4, 1),
+            Binding::storage_buffer(PYRAMID_BINDING),
         ]
     }
 
@@ -324,10 +340,18 @@ impl Impostors {
             .storage_buffer(first + 2, &self.centres)
             .sampled(first + 3, &[(self.ortho_array, s)])
             .sampled(first + 4, &[(self.ortho_surface_array, s)])
+            .storage_buffer(PYRAMID_BINDING, &self.pyramid.buffer)
     }
 
     /// Makes every map readable by compute shaders after [`Impostors::record`] (as [`Impostors::bind`] needs).
     pub fn make_sampled(&self, cmd: vk::CommandBuffer) {
+        buffer_barrier(
+            &self.ctx,
+            cmd,
+            &self.pyramid.buffer,
+            Access::ComputeWrite,
+            Access::ComputeRead,
+        );
         for image in self.images() {
             image_barrier(
                 &self.ctx,
@@ -450,6 +474,24 @@ impl Impostors {
                 };
                 self.draw(cmd, target, depth, &push, scene, sees);
             }
+        }
+        if self.pyramid.is_built() {
+            let cubes = &self.cubes;
+            image_barrier(
+                ctx,
+                cmd,
+                cubes,
+                Access::ColorAttachmentWrite,
+                Access::ComputeSampled,
+            );
+            self.pyramid.record(cmd, self.cube_array, self.nearest.raw);
+            image_barrier(
+                ctx,
+                cmd,
+                cubes,
+                Access::ComputeSampled,
+                Access::ColorAttachmentWrite,
+            );
         }
         timer.end(cmd);
     }

@@ -4,6 +4,7 @@
 pub mod composite;
 pub mod direct;
 pub mod gbuffer;
+pub mod impostor_pyramid;
 pub mod impostors;
 pub mod lgv;
 pub mod lgv_density;

@@ -25,16 +25,20 @@ pub enum Tracer {
     Fan,
     /// The baseline: Szirmay-Kalos search from the ray origin in every impostor.
     Yao2010,
+    /// Beyond the poster: the ray walked through the min pyramid of the fan's probe, skipping blocks of texels
+    /// no stored surface comes near (docs/TRACERS.md).
+    Pyramid,
 }
 
 impl Tracer {
-    pub const ALL: [Tracer; 3] = [Tracer::Fan, Tracer::Yao2010, Tracer::Exact];
+    pub const ALL: [Tracer; 4] = [Tracer::Fan, Tracer::Yao2010, Tracer::Pyramid, Tracer::Exact];
 
     pub fn name(self) -> &'static str {
         match self {
             Tracer::Exact => "exact",
             Tracer::Fan => "fan",
             Tracer::Yao2010 => "yao2010",
+            Tracer::Pyramid => "pyramid",
         }
     }
 
@@ -43,7 +47,13 @@ impl Tracer {
             Tracer::Exact => 0,
             Tracer::Fan => 1,
             Tracer::Yao2010 => 2,
+            Tracer::Pyramid => 3,
         }
+    }
+
+    /// Whether the tracer reads the impostors' min pyramid ([`super::impostors::Impostors::with_pyramid`]).
+    pub fn reads_pyramid(self) -> bool {
+        self == Tracer::Pyramid
     }
 }
 

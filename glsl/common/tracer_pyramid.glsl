@@ -1,0 +1,186 @@
+// The `pyramid` tracer (docs/TRACERS.md): the ray walked through the min pyramid of one probe's distance cube
+// (src/passes/impostor_pyramid.rs), as quadtree relief mapping walks a height field (Tevs, Ihrke and Seidel 2008,
+// "Maximum mipmaps"). Seen from the probe's centre c, the ray x(s) = o + s r - c crosses the cube's texels along
+// a line on each face; a block of texels at level l is the pyramid of directions bounded by four planes through c,
+// so the ray's stretch in it ends where it first leaves one of those half-spaces (closed form). |x(s)| is convex
+// in s, so its largest value over the stretch is at an end: a block whose nearest stored distance lies beyond
+// both ends has no surface in front of the ray there and is skipped whole, and the walk climbs a level; otherwise
+// it descends. At a texel that the ray reaches or passes behind, the acceptance test of impostors.glsl decides
+// with the triangles of that texel and the one before it. So no crossing is stepped over (the search visits every
+// texel the ray passes, O(log n) fetches for a stretch no surface comes near), and no energy or step count is
+// tuned. The probe is the fan's (the nearest that sees the origin and the ray leave it), as are the fallbacks:
+// an origin no probe sees or sees edge-on, a ray that passes behind a surface, and an escape go to the BVH.
+// Define IMPOSTOR_PYRAMID_BINDING; include from tracers.glsl after tracer_fan.glsl.
+#ifndef TRACER_PYRAMID_GLSL
+#define TRACER_PYRAMID_GLSL
+
+#ifndef IMPOSTOR_PYRAMID_BINDING
+#error "define IMPOSTOR_PYRAMID_BINDING before including tracers.glsl"
+#endif
+
+layout(std430, binding = IMPOSTOR_PYRAMID_BINDING) readonly buffer ImpostorPyramid {
+    uvec4 pyramid_header;       // x: levels above the texels, y: floats per face
+    uvec4 pyramid_offsets[4];   // where level l starts within a face: component l % 4 of entry l / 4
+    float pyramid_nearest[];
+};
+
+// Blocks visited at most per ray (a ray crosses a few hundred texels of a 128^2 face at most).
+const uint PYRAMID_MAX_STEPS = 512u;
+// A stretch's end is moved on by this share of the distance to the probe (and of the scene's radius), into the
+// next block.
+const float PYRAMID_NUDGE = 1e-5;
+
+// Skips at one level after a climb that failed at once, before climbing again.
+const uint PYRAMID_HOLD = 3u;
+
+float pyramid_next(float s_exit, vec3 q) {
+    return s_exit + PYRAMID_NUDGE * (s_exit + length(q) + 0.01 * trace_scene_radius);
+}
+
+// Whether the ray point x (relative to the centre) lies behind the surface that `texel` stores at distance d, by
+// more than `slack`: on the far side of the texel's plane from the probe.
+bool pyramid_behind(ivec3 texel, float d, vec3 x, float slack) {
+    ++impostor_fetches;
+    vec3 n = texelFetch(impostor_surfaces, texel, 0).xyz;
+    if (dot(n, n) == 0.0) return false;
+    n = normalize(n);
+    float res = impostor_resolution();
+    vec3 seen = d * cube_face_direction(uint(texel.z) % 6u, (vec2(texel.xy) + 0.5) * (2.0 / res) - 1.0);
+    // The probe's side of the plane (a plane seen edge-on says nothing).
+    float probe_side = -dot(n, seen);
+    if (abs(probe_side) < 1e-6 * d) return false;
+    return sign(probe_side) * dot(n, x - seen) < -slack;
+}
+
+// The nearest distance that block p of `level` on cube layer `layer` stores (level 0: the texel itself).
+float pyramid_block(int layer, ivec2 p, uint level) {
+    ++impostor_fetches;
+    if (level == 0u) return texelFetch(impostor_distances, ivec3(p, layer), 0).r;
+    int n = (textureSize(impostor_distances, 0).x + (1 << level) - 1) >> level;
+    return pyramid_nearest[uint(layer) * pyramid_header.y + pyramid_offsets[level / 4u][level % 4u]
+                           + uint(p.y * n + p.x)];
+}
+
+// Where the ray x(s) = q + s r (relative to the centre) leaves the block of texels lo..hi (exclusive, level 0
+// texel indices) of `face`, after s: the least s past which it is outside one of the block's four half-spaces
+// (1e30: it stays inside to infinity).
+float pyramid_block_exit(uint face, ivec2 lo, ivec2 hi, vec3 q, vec3 r, float s) {
+    // Face coordinates (sc, tc, ma) are linear in the direction: their rows, from the unit axes.
+    vec3 ex = cube_face_coords(face, vec3(1.0, 0.0, 0.0));
+    vec3 ey = cube_face_coords(face, vec3(0.0, 1.0, 0.0));
+    vec3 ez = cube_face_coords(face, vec3(0.0, 0.0, 1.0));
+    vec3 sc = vec3(ex.x, ey.x, ez.x), tc = vec3(ex.y, ey.y, ez.y), ma = vec3(ex.z, ey.z, ez.z);
+    float res = impostor_resolution();
+    vec2 st_lo = 2.0 * vec2(lo) / res - 1.0, st_hi = 2.0 * vec2(hi) / res - 1.0;
+    // Inside: sc >= st_lo.x ma, sc <= st_hi.x ma, and the same for tc.
+    vec3 normals[4] = vec3[4](sc - st_lo.x * ma, st_hi.x * ma - sc, tc - st_lo.y * ma, st_hi.y * ma - tc);
+    float exit = 1e30;
+    for (int i = 0; i < 4; ++i) {
+        float leaving = dot(normals[i], r);
+        if (leaving < 0.0) exit = min(exit, -dot(normals[i], q) / leaving);
+    }
+    return max(exit, s);
+}
+
+// The walk in cube k from s = 0. `behind`: the ray passed behind a stored surface without crossing a triangle
+// there (a silhouette: what it meets behind, this probe cannot see); `escaped`: it left through texels that
+// store nothing. Either way no hit.
+bool pyramid_walk(uint k, vec3 o, vec3 r, float s_min, out RayHit hit, out bool behind, out bool escaped) {
+    hit = RayHit(0.0, 0.0, 0.0, BVH_MISS);
+    behind = false;
+    escaped = false;
+    vec3 q = o - impostor_centre(k);
+    int res = textureSize(impostor_distances, 0).x;
+    uint top = pyramid_header.x;
+    uint level = 0u;
+    // Whether the last step climbed a level, and skips left before the next climb.
+    bool climbed = false;
+    uint hold = 0u;
+    // The probe saw the ray leave the origin into free space two footprints on (impostor_nearest_seeing).
+    float s = 2.0 * impostor_footprint(length(q));
+    // The texel the previous stretch ended in, and where that stretch began (the crossing may lie there).
+    ivec3 prev = ivec3(-1);
+    float s_prev = 0.0;
+    for (uint step = 0u; step < PYRAMID_MAX_STEPS; ++step) {
+        vec3 x = q + s * r;
+        // From the centre itself the ray is seen along r.
+        uint face = cube_face_of(dot(x, x) > 0.0 ? x : r);
+        vec3 fc = cube_face_coords(face, dot(x, x) > 0.0 ? x : r);
+        ivec2 texel = clamp(ivec2(floor(0.5 * (fc.xy / fc.z + 1.0) * float(res))), ivec2(0), ivec2(res - 1));
+        int layer = int(k * 6u + face);
+        ivec2 block = texel >> level;
+        ivec2 lo = block << level, hi = min((block + 1) << level, ivec2(res));
+        float s_exit = pyramid_block_exit(face, lo, hi, q, r, s);
+        float d = pyramid_block(layer, block, level);
+        float reach = s_exit >= 1e30 ? 1e38 : max(length(x), length(q + s_exit * r));
+        if (d > reach) {
+            // Nothing stored in front of the ray anywhere in this block: on to the next, a level up (unless the
+            // last climb failed at once: then the next block, a sibling, is tried first).
+            s = pyramid_next(s_exit, q);
+            if (hold > 0u) {
+                --hold;
+            } else if (level < top) {
+                ++level;
+                climbed = true;
+                continue;
+            }
+            climbed = false;
+            continue;
+        }
+        if (level > 0u) {
+            if (climbed) hold = PYRAMID_HOLD;
+            climbed = false;
+            --level;
+            continue;
+        }
+        climbed = false;
+        ivec3 here = ivec3(texel, layer);
+        if (d > IMPOSTOR_EMPTY) {
+            // The ray goes to infinity inside a texel that sees nothing.
+            escaped = true;
+            return false;
+        }
+        // The ray reaches the stored distance d in this texel: where |x(s)| = d, or here if it is past it already.
+        float along = dot(q, r);
+        float root = -along + sqrt(max(along * along - dot(q, q) + d * d, 0.0));
+        float s_guess = length(x) >= d ? s : clamp(root, s, s_exit);
+        float start = prev.z < 0 ? s : s_prev;
+        float foot = impostor_footprint(d);
+        float slack = max(s_guess - start, s_exit >= 1e30 ? 0.0 : s_exit - s_guess) + 4.0 * foot;
+        ivec3 texels[4] = ivec3[4](here, prev.z < 0 ? here : prev, here, here);
+        if (impostor_accept(impostor_surfaces, texels, prev.z < 0 ? 1u : 2u, o, r, s_guess, slack, foot, s_min, hit)) {
+            return true;
+        }
+        if (s_exit >= 1e30 || pyramid_behind(here, d, q + s_exit * r, 2.0 * foot)) {
+            // Past the surface this texel stores, and on none of its triangles: behind a silhouette.
+            behind = true;
+            if (BVH_FALLBACK != 0u || s_exit >= 1e30) return false;
+        }
+        prev = here;
+        s_prev = s;
+        s = pyramid_next(s_exit, q);
+    }
+    // Out of steps: as good as behind (the fallback decides).
+    behind = true;
+    return false;
+}
+
+bool trace_pyramid(vec3 o, vec3 r, float s_min, out RayHit hit) {
+    hit = RayHit(0.0, 0.0, 0.0, BVH_MISS);
+    uint k = impostor_nearest_seeing(o, r, FAN_PROBE_TRIES, impostor_count());
+    bool origin_seen = k != impostor_count();
+    if (BVH_FALLBACK != 0u && (!origin_seen || fan_sees_edge_on(k, o))) return trace_fallback(o, r, hit);
+    if (!origin_seen) k = impostor_nearest(o, -1.0, 0u);
+    if (k == impostor_count()) return false;
+    Fan f;
+    if (!make_fan(o, r, impostor_centre(k), f) && !fan_at_centre(f.q_len)) {
+        // The ray runs along the line through the centre: its texels are one direction, then the other.
+        return fan_degenerate(k, o, r, s_min, hit);
+    }
+    bool behind, escaped;
+    if (pyramid_walk(k, o, r, s_min, hit, behind, escaped)) return true;
+    // A hidden stretch or an escape is the one answer no triangle confirms: with the fallback the BVH decides.
+    return BVH_FALLBACK != 0u && trace_fallback(o, r, hit);
+}
+
+#endif
