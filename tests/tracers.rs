@@ -22,7 +22,7 @@ use photongi::passes::photons::{Tracer, TracerSettings};
 use photongi::passes::raycast::{Query, Ray, RayCast, TracerCast};
 use photongi::scene::bvh::{RayHit, MISS};
 use photongi::scene::gpu::{triangles_by_material, SceneGpu};
-use photongi::vk::{image_barrier, Access, Context, GpuTimer};
+use photongi::vk::{Context, GpuTimer};
 use std::sync::Arc;
 
 /// Cube map resolution of every impostor here.
@@ -696,7 +696,7 @@ fn thin_objects_in_front_of_a_wall() {
 /// onto a thin shelf 0.8 m ahead, near its far edge. Seen from the light, the ray is hidden by the shelf only
 /// over the 15 cm after it crosses the shelf; yao2010's steps in t (s = a t / (1 - t), a = 2.2 m, 10 steps) land
 /// before and after that stretch, so its first bracket is the wall behind, which it accepts: a farther, wrong
-/// surface. The fan's cascade finds the shelf. A family of 75 rays (origins and targets moved by up to 2 cm)
+/// surface. The fan's cascade finds the shelf, and so does the pyramid's walk (it skips only blocks whose nearest stored surface is beyond the ray). A family of 75 rays (origins and targets moved by up to 2 cm)
 /// behaves alike, so the case does not hang on a rounding. With four times the steps yao2010 finds the shelf
 /// too: the coarse initial search, not the impostor, is what fails.
 #[test]
@@ -753,6 +753,7 @@ fn figure_1_baseline_skips_a_thin_shelf_the_fan_finds() {
     );
 
     let fan = bench.traced(&impostors_alone(Tracer::Fan), &rays);
+    let pyramid = bench.traced(&impostors_alone(Tracer::Pyramid), &rays);
     let yao = bench.traced(&impostors_alone(Tracer::Yao2010), &rays);
     let many_steps = TracerSettings {
         yao_min_steps: 40,
@@ -782,12 +783,15 @@ fn figure_1_baseline_skips_a_thin_shelf_the_fan_finds() {
             yao_fine[i].triangle
         );
     }
-    let (fan_ok, yao_ok, fine_ok) = (agrees(&fan), agrees(&yao), agrees(&yao_fine));
+    let (fan_ok, pyramid_ok) = (agrees(&fan), agrees(&pyramid));
+    let (yao_ok, fine_ok) = (agrees(&yao), agrees(&yao_fine));
     let count = |ok: &[bool]| ok.iter().filter(|&&x| x).count();
     println!(
-        "figure 1: of {} rays, fan agrees with exact on {}, yao2010 on {}, yao2010 with 4x steps on {}",
+        "figure 1: of {} rays, fan agrees with exact on {}, pyramid on {}, yao2010 on {}, yao2010 with 4x steps \
+         on {}",
         rays.len(),
         count(&fan_ok),
+        count(&pyramid_ok),
         count(&yao_ok),
         count(&fine_ok)
     );
@@ -795,6 +799,11 @@ fn figure_1_baseline_skips_a_thin_shelf_the_fan_finds() {
         count(&fan_ok),
         rays.len(),
         "fan finds the shelf on every ray"
+    );
+    assert_eq!(
+        count(&pyramid_ok),
+        rays.len(),
+        "pyramid finds the shelf on every ray: no block it skips holds the shelf"
     );
     for (i, (h, want)) in yao.iter().zip(&exact).enumerate() {
         assert!(

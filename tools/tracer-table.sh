@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Traces photons in every test scene (tests/data/scenes) with fan, yao2010 and exact and prints a markdown table
+# Traces photons in every test scene (tests/data/scenes) with fan, yao2010, pyramid and exact and prints a markdown table
 # of GPU ms, segments, impostor fetches per segment and hit accuracy on the same rays (photongi photons
 # --compare-exact), with the BVH fallback's share of the segments. Usage: tools/tracer-table.sh [PHOTONS [photons
 # options...]] (default 65536; e.g. --bvh-fallback off for the impostors alone). JSON and PNGs in out/tracers/.
@@ -32,7 +32,7 @@ name, path = sys.argv[1:]
 j = json.load(open(path))
 t = j["tracers"]
 exact = t["exact"]["trace_ms"]
-for tracer in ("fan", "yao2010", "exact"):
+for tracer in [k for k in ("fan", "yao2010", "pyramid", "exact") if k in t]:
     r = t[tracer]
     print(f"| {name} | {tracer} | {j['cubes']} | {r['trace_ms']:.1f} | {r['segments']} | {r['fallback_share']:.3f} | "
           f"{r['fetches_per_segment']:.1f} | "

@@ -23,7 +23,7 @@ pub(crate) struct PhotonsArgs {
         long,
         value_enum,
         value_delimiter = ',',
-        default_value = "fan,yao2010,exact"
+        default_value = "fan,yao2010,pyramid,exact"
     )]
     tracer: Vec<Tracer>,
     /// Photons emitted over all lights.
