@@ -79,12 +79,10 @@ bool impostor_triangle_hit(uint t, vec3 o, vec3 r, float s_guess, float slack, f
     return true;
 }
 
-// The acceptance test for the ray point at s_guess, seen in `count` (<= 4) texels of `surfaces`: the nearest
-// crossing strictly inside one of their triangles, else the nearest within `margin` of one.
-bool impostor_accept(sampler2DArray surfaces, ivec3 texels[4], uint count, vec3 o, vec3 r, float s_guess,
-                     float slack, float margin, float s_min, out RayHit hit) {
-    uint tris[4];
-    for (uint i = 0u; i < count; ++i) tris[i] = impostor_triangle(surfaces, texels[i]);
+// The acceptance test for the ray point at s_guess against the first `count` (<= 4) of triangles `tris`: the
+// nearest crossing strictly inside one of them, else the nearest within `margin` of one.
+bool impostor_accept_triangles(uint tris[4], uint count, vec3 o, vec3 r, float s_guess, float slack, float margin,
+                               float s_min, out RayHit hit) {
     hit = RayHit(1e30, 0.0, 0.0, BVH_MISS);
     for (uint pass = 0u; pass < 2u && hit.triangle == BVH_MISS; ++pass) {
         for (uint i = 0u; i < count; ++i) {
@@ -98,6 +96,14 @@ bool impostor_accept(sampler2DArray surfaces, ivec3 texels[4], uint count, vec3 
         }
     }
     return hit.triangle != BVH_MISS;
+}
+
+// impostor_accept_triangles with the triangles that `count` (<= 4) texels of `surfaces` see.
+bool impostor_accept(sampler2DArray surfaces, ivec3 texels[4], uint count, vec3 o, vec3 r, float s_guess,
+                     float slack, float margin, float s_min, out RayHit hit) {
+    uint tris[4];
+    for (uint i = 0u; i < count; ++i) tris[i] = impostor_triangle(surfaces, texels[i]);
+    return impostor_accept_triangles(tris, count, o, r, s_guess, slack, margin, s_min, hit);
 }
 
 // Within this many footprints of the stored distance, a texel's surface is reconstructed as its plane.

@@ -19,10 +19,19 @@
 #endif
 
 layout(std430, binding = IMPOSTOR_PYRAMID_BINDING) readonly buffer ImpostorPyramid {
-    uvec4 pyramid_header;       // x: levels above the texels, y: floats per face
+    uvec4 pyramid_header;       // x: levels above the texels, y: entries per face
     uvec4 pyramid_offsets[4];   // where level l starts within a face: component l % 4 of entry l / 4
-    float pyramid_nearest[];
+    vec4 pyramid_children[];    // per block of level l >= 1: the nearest distances of its four children
 };
+
+// The two entries the walk read last, the newer first (key: level, block, layer): a block's siblings, and the
+// block just climbed to or descended from, cost no fetch.
+struct PyramidCache {
+    vec4 entry0, entry1;
+    ivec4 key0, key1;
+};
+
+PyramidCache pyramid_cache_empty() { return PyramidCache(vec4(0.0), vec4(0.0), ivec4(-1), ivec4(-1)); }
 
 // Blocks visited at most per ray (a ray crosses a few hundred texels of a 128^2 face at most).
 const uint PYRAMID_MAX_STEPS = 512u;
@@ -31,17 +40,16 @@ const uint PYRAMID_MAX_STEPS = 512u;
 const float PYRAMID_NUDGE = 1e-5;
 
 // Skips at one level after a climb that failed at once, before climbing again.
-const uint PYRAMID_HOLD = 3u;
+const uint PYRAMID_HOLD = 6u;
 
 float pyramid_next(float s_exit, vec3 q) {
     return s_exit + PYRAMID_NUDGE * (s_exit + length(q) + 0.01 * trace_scene_radius);
 }
 
-// Whether the ray point x (relative to the centre) lies behind the surface that `texel` stores at distance d, by
-// more than `slack`: on the far side of the texel's plane from the probe.
-bool pyramid_behind(ivec3 texel, float d, vec3 x, float slack) {
-    ++impostor_fetches;
-    vec3 n = texelFetch(impostor_surfaces, texel, 0).xyz;
+// Whether the ray point x (relative to the centre) lies behind the surface `surface` (normal, triangle) that
+// `texel` stores at distance d, by more than `slack`: on the far side of the texel's plane from the probe.
+bool pyramid_behind(ivec3 texel, vec4 surface, float d, vec3 x, float slack) {
+    vec3 n = surface.xyz;
     if (dot(n, n) == 0.0) return false;
     n = normalize(n);
     float res = impostor_resolution();
@@ -52,13 +60,45 @@ bool pyramid_behind(ivec3 texel, float d, vec3 x, float slack) {
     return sign(probe_side) * dot(n, x - seen) < -slack;
 }
 
-// The nearest distance that block p of `level` on cube layer `layer` stores (level 0: the texel itself).
-float pyramid_block(int layer, ivec2 p, uint level) {
+// Entry p of `level` (>= 1) on cube layer `layer`, through the cache.
+vec4 pyramid_entry(inout PyramidCache cache, int layer, ivec2 p, uint level) {
+    ivec4 key = ivec4(int(level), p, layer);
+    if (cache.key0 == key) return cache.entry0;
+    if (cache.key1 == key) {
+        cache.key1 = cache.key0;
+        cache.key0 = key;
+        vec4 e = cache.entry1;
+        cache.entry1 = cache.entry0;
+        cache.entry0 = e;
+        return e;
+    }
     ++impostor_fetches;
-    if (level == 0u) return texelFetch(impostor_distances, ivec3(p, layer), 0).r;
     int n = (textureSize(impostor_distances, 0).x + (1 << level) - 1) >> level;
-    return pyramid_nearest[uint(layer) * pyramid_header.y + pyramid_offsets[level / 4u][level % 4u]
-                           + uint(p.y * n + p.x)];
+    vec4 e = pyramid_children[uint(layer) * pyramid_header.y + pyramid_offsets[level / 4u][level % 4u]
+                              + uint(p.y * n + p.x)];
+    cache.key1 = cache.key0;
+    cache.entry1 = cache.entry0;
+    cache.key0 = key;
+    cache.entry0 = e;
+    return e;
+}
+
+float pyramid_least(vec4 e) { return min(min(e.x, e.y), min(e.z, e.w)); }
+
+// The nearest distance that block p of `level` on cube layer `layer` stores (level 0: the texel itself): a
+// component of its parent's entry, or the least of its own where that is at hand (and at the top).
+float pyramid_block(inout PyramidCache cache, int layer, ivec2 p, uint level) {
+    uint top = pyramid_header.x;
+    if (top == 0u) {
+        // A face of one texel has no levels.
+        ++impostor_fetches;
+        return texelFetch(impostor_distances, ivec3(p, layer), 0).r;
+    }
+    ivec4 own = ivec4(int(level), p, layer);
+    if (level >= top || (level > 0u && (cache.key0 == own || cache.key1 == own))) {
+        return pyramid_least(pyramid_entry(cache, layer, p, level));
+    }
+    return pyramid_entry(cache, layer, p >> 1, level + 1u)[(p.x & 1) | ((p.y & 1) << 1)];
 }
 
 // Where the ray x(s) = q + s r (relative to the centre) leaves the block of texels lo..hi (exclusive, level 0
@@ -93,13 +133,12 @@ bool pyramid_walk(uint k, vec3 o, vec3 r, float s_min, out RayHit hit, out bool 
     int res = textureSize(impostor_distances, 0).x;
     uint top = pyramid_header.x;
     uint level = 0u;
-    // Whether the last step climbed a level, and skips left before the next climb.
-    bool climbed = false;
-    uint hold = 0u;
+    PyramidCache cache = pyramid_cache_empty();
     // The probe saw the ray leave the origin into free space two footprints on (impostor_nearest_seeing).
     float s = 2.0 * impostor_footprint(length(q));
-    // The texel the previous stretch ended in, and where that stretch began (the crossing may lie there).
-    ivec3 prev = ivec3(-1);
+    // The triangle the texel of the previous stretch saw, and where that stretch began (the crossing may lie
+    // there).
+    uint prev_triangle = BVH_MISS;
     float s_prev = 0.0;
     for (uint step = 0u; step < PYRAMID_MAX_STEPS; ++step) {
         vec3 x = q + s * r;
@@ -111,29 +150,19 @@ bool pyramid_walk(uint k, vec3 o, vec3 r, float s_min, out RayHit hit, out bool 
         ivec2 block = texel >> level;
         ivec2 lo = block << level, hi = min((block + 1) << level, ivec2(res));
         float s_exit = pyramid_block_exit(face, lo, hi, q, r, s);
-        float d = pyramid_block(layer, block, level);
+        float d = pyramid_block(cache, layer, block, level);
         float reach = s_exit >= 1e30 ? 1e38 : max(length(x), length(q + s_exit * r));
         if (d > reach) {
-            // Nothing stored in front of the ray anywhere in this block: on to the next, a level up (unless the
-            // last climb failed at once: then the next block, a sibling, is tried first).
+            // Nothing stored in front of the ray anywhere in this block: on to the next, a level up (where the
+            // ray is still in the same parent, its entry is at hand).
             s = pyramid_next(s_exit, q);
-            if (hold > 0u) {
-                --hold;
-            } else if (level < top) {
-                ++level;
-                climbed = true;
-                continue;
-            }
-            climbed = false;
+            level = min(level + 1u, top);
             continue;
         }
         if (level > 0u) {
-            if (climbed) hold = PYRAMID_HOLD;
-            climbed = false;
             --level;
             continue;
         }
-        climbed = false;
         ivec3 here = ivec3(texel, layer);
         if (d > IMPOSTOR_EMPTY) {
             // The ray goes to infinity inside a texel that sees nothing.
@@ -144,19 +173,22 @@ bool pyramid_walk(uint k, vec3 o, vec3 r, float s_min, out RayHit hit, out bool 
         float along = dot(q, r);
         float root = -along + sqrt(max(along * along - dot(q, q) + d * d, 0.0));
         float s_guess = length(x) >= d ? s : clamp(root, s, s_exit);
-        float start = prev.z < 0 ? s : s_prev;
+        float start = prev_triangle == BVH_MISS ? s : s_prev;
         float foot = impostor_footprint(d);
         float slack = max(s_guess - start, s_exit >= 1e30 ? 0.0 : s_exit - s_guess) + 4.0 * foot;
-        ivec3 texels[4] = ivec3[4](here, prev.z < 0 ? here : prev, here, here);
-        if (impostor_accept(impostor_surfaces, texels, prev.z < 0 ? 1u : 2u, o, r, s_guess, slack, foot, s_min, hit)) {
+        ++impostor_fetches;
+        vec4 surface = texelFetch(impostor_surfaces, here, 0);
+        uint tris[4] = uint[4](uint(surface.w + 0.5), prev_triangle, 0u, 0u);
+        if (impostor_accept_triangles(tris, prev_triangle == BVH_MISS ? 1u : 2u, o, r, s_guess, slack, foot, s_min,
+                                      hit)) {
             return true;
         }
-        if (s_exit >= 1e30 || pyramid_behind(here, d, q + s_exit * r, 2.0 * foot)) {
+        if (s_exit >= 1e30 || pyramid_behind(here, surface, d, q + s_exit * r, 2.0 * foot)) {
             // Past the surface this texel stores, and on none of its triangles: behind a silhouette.
             behind = true;
             if (BVH_FALLBACK != 0u || s_exit >= 1e30) return false;
         }
-        prev = here;
+        prev_triangle = tris[0];
         s_prev = s;
         s = pyramid_next(s_exit, q);
     }

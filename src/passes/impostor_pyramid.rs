@@ -1,10 +1,11 @@
 //! The impostors' min pyramid (compute, glsl/impostor_pyramid.comp): above every cube face's texels, levels of
-//! half the resolution each, down to one texel, each holding the nearest distance its 2 x 2 texels below hold
-//! (a min mipmap, as in the maximum mipmaps of Tevs, Ihrke and Seidel 2008, "Maximum mipmaps for fast, accurate,
-//! and scalable dynamic height field rendering"). The `pyramid` tracer (glsl/common/tracer_pyramid.glsl) reads
-//! it to skip stretches of a ray that no stored surface comes near, in O(log n) fetches. One storage buffer: a
-//! header (levels, floats per face, where each level starts in a face), then every face's levels 1.. in turn;
-//! level 0 stays the distance maps.
+//! half the resolution each, down to one block, each block holding the nearest distance its texels hold (a min
+//! mipmap, as in the maximum mipmaps of Tevs, Ihrke and Seidel 2008, "Maximum mipmaps for fast, accurate, and
+//! scalable dynamic height field rendering"). The `pyramid` tracer (glsl/common/tracer_pyramid.glsl) reads it to
+//! skip stretches of a ray that no stored surface comes near, in O(log n) fetches. Entry p of level l is a vec4:
+//! the nearest distances of its four children at level l - 1 (level 1: four texels), so one fetch answers for a
+//! block and its three siblings. One storage buffer: a header (levels, entries per face, where each level starts
+//! in a face), then every face's levels 1.. in turn.
 
 use crate::vk::{
     buffer_barrier, vk, Access, Binding, Buffer, ComputePipeline, Context, DescriptorWrites,
@@ -15,14 +16,14 @@ use std::sync::Arc;
 /// Levels above the texels the header has room for (a face of 2^16 texels a side).
 const MAX_LEVELS: u32 = 16;
 
-/// Where each level of one face's pyramid lies in its floats.
+/// Where each level of one face's pyramid lies in its entries (a vec4 each).
 #[derive(Clone, Debug, PartialEq)]
 pub struct PyramidLayout {
     /// Texels per side of level 0.
     pub resolution: u32,
-    /// Start of level l within a face's floats, for l in 1..=top (index 0 unused).
+    /// Start of level l within a face's entries, for l in 1..=top (index 0 unused).
     pub offsets: Vec<u32>,
-    /// Floats per face: levels 1..=top.
+    /// Entries per face: levels 1..=top.
     pub per_face: u32,
 }
 
@@ -48,7 +49,7 @@ impl PyramidLayout {
         })
     }
 
-    /// Texels per side at `level` (a partial block at the edge counts as one).
+    /// Blocks per side at `level` (a partial block at the edge counts as one).
     fn size_at(resolution: u32, level: u32) -> u32 {
         resolution.div_ceil(1 << level)
     }
@@ -57,12 +58,12 @@ impl PyramidLayout {
         Self::size_at(self.resolution, level)
     }
 
-    /// Levels above the texels (the last is one texel a side).
+    /// Levels above the texels (the last is one block a side).
     pub fn top(&self) -> u32 {
         self.offsets.len() as u32 - 1
     }
 
-    /// The header of the buffer as the shaders read it: (top, floats per face, 0, 0), then the 16 level offsets.
+    /// The header of the buffer as the shaders read it: (top, entries per face, 0, 0), then the 16 level offsets.
     pub fn header(&self) -> [u32; 4 + MAX_LEVELS as usize] {
         let mut header = [0u32; 4 + MAX_LEVELS as usize];
         header[0] = self.top();
@@ -99,8 +100,8 @@ impl ImpostorPyramid {
             std::mem::size_of::<Push>() as u32,
             &[],
         )?;
-        let floats = layout.per_face as usize * faces as usize;
-        Self::with_layout(ctx, layout, faces, floats, Some(pipeline))
+        let entries = layout.per_face as usize * faces as usize;
+        Self::with_layout(ctx, layout, faces, entries, Some(pipeline))
     }
 
     /// A header without levels: the binding of impostors that no pyramid tracer reads.
@@ -112,11 +113,11 @@ impl ImpostorPyramid {
         ctx: &Arc<Context>,
         layout: PyramidLayout,
         faces: u32,
-        floats: usize,
+        entries: usize,
         pipeline: Option<ComputePipeline>,
     ) -> Result<Self> {
         let mut data = bytemuck::cast_slice(&layout.header()).to_vec();
-        data.resize(data.len() + 4 * floats.max(1), 0);
+        data.resize(data.len() + std::mem::size_of::<[f32; 4]>() * entries.max(1), 0);
         let buffer = Buffer::with_data(
             ctx,
             "impostor pyramid",
@@ -177,24 +178,26 @@ impl ImpostorPyramid {
 mod tests {
     use super::*;
 
-    /// The levels above `texels` (one face, rows first) as the GPU builds them: level l's texels in the order of
-    /// its offset.
-    fn build_on_cpu(layout: &PyramidLayout, texels: &[f32]) -> Vec<f32> {
-        let mut levels = vec![0.0; layout.per_face as usize];
+    /// The levels above `texels` (one face, rows first) as the GPU builds them: level l's entries in the order of
+    /// its offsets, each the nearest distances of its four children (a partial block repeating its last).
+    fn build_on_cpu(layout: &PyramidLayout, texels: &[f32]) -> Vec<[f32; 4]> {
+        let mut levels = vec![[0.0; 4]; layout.per_face as usize];
         for level in 1..=layout.top() {
             let (n, below) = (layout.size(level), layout.size(level - 1));
             for y in 0..n {
                 for x in 0..n {
-                    let mut d = f32::MAX;
-                    for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                    let mut entry = [0.0; 4];
+                    for (i, (dx, dy)) in [(0, 0), (1, 0), (0, 1), (1, 1)].into_iter().enumerate() {
                         let (cx, cy) = ((2 * x + dx).min(below - 1), (2 * y + dy).min(below - 1));
-                        d = d.min(if level == 1 {
+                        entry[i] = if level == 1 {
                             texels[(cy * below + cx) as usize]
                         } else {
-                            levels[(layout.offsets[level as usize - 1] + cy * below + cx) as usize]
-                        });
+                            let child =
+                                levels[(layout.offsets[level as usize - 1] + cy * below + cx) as usize];
+                            child.into_iter().fold(f32::MAX, f32::min)
+                        };
                     }
-                    levels[(layout.offsets[level as usize] + y * n + x) as usize] = d;
+                    levels[(layout.offsets[level as usize] + y * n + x) as usize] = entry;
                 }
             }
         }
@@ -202,7 +205,7 @@ mod tests {
     }
 
     #[test]
-    fn the_levels_of_a_face_follow_each_other_down_to_one_texel() {
+    fn the_levels_of_a_face_follow_each_other_down_to_one_block() {
         for resolution in [1u32, 2, 5, 64, 100, 128] {
             let layout = PyramidLayout::new(resolution).unwrap();
             assert_eq!(layout.size(layout.top()), 1, "{resolution}");
@@ -218,8 +221,17 @@ mod tests {
         assert!(PyramidLayout::new(0).is_err());
     }
 
+    /// The nearest distance over the texels of block (x, y) of `level`, by brute force.
+    fn nearest_texel(texels: &[f32], resolution: u32, level: u32, x: u32, y: u32) -> f32 {
+        let side = 1u32 << level;
+        (y * side..((y + 1) * side).min(resolution))
+            .flat_map(|ty| (x * side..((x + 1) * side).min(resolution)).map(move |tx| (tx, ty)))
+            .map(|(tx, ty)| texels[(ty * resolution + tx) as usize])
+            .fold(f32::MAX, f32::min)
+    }
+
     #[test]
-    fn a_block_holds_the_nearest_distance_of_its_texels() {
+    fn an_entry_holds_the_nearest_distance_of_each_child_block() {
         let resolution = 12u32;
         let texels: Vec<f32> = (0..resolution * resolution)
             .map(|i| ((i * 7919) % 113) as f32 + 1.0)
@@ -227,17 +239,15 @@ mod tests {
         let layout = PyramidLayout::new(resolution).unwrap();
         let levels = build_on_cpu(&layout, &texels);
         for level in 1..=layout.top() {
-            let (n, side) = (layout.size(level), 1u32 << level);
+            let (n, below) = (layout.size(level), layout.size(level - 1));
             for y in 0..n {
                 for x in 0..n {
-                    let brute = (y * side..((y + 1) * side).min(resolution))
-                        .flat_map(|ty| {
-                            (x * side..((x + 1) * side).min(resolution)).map(move |tx| (tx, ty))
-                        })
-                        .map(|(tx, ty)| texels[(ty * resolution + tx) as usize])
-                        .fold(f32::MAX, f32::min);
-                    let stored = levels[(layout.offsets[level as usize] + y * n + x) as usize];
-                    assert_eq!(stored, brute, "level {level} block ({x}, {y})");
+                    let entry = levels[(layout.offsets[level as usize] + y * n + x) as usize];
+                    for (i, (dx, dy)) in [(0, 0), (1, 0), (0, 1), (1, 1)].into_iter().enumerate() {
+                        let (cx, cy) = ((2 * x + dx).min(below - 1), (2 * y + dy).min(below - 1));
+                        let brute = nearest_texel(&texels, resolution, level - 1, cx, cy);
+                        assert_eq!(entry[i], brute, "level {level} block ({x}, {y}) child {i}");
+                    }
                 }
             }
         }
