@@ -231,6 +231,12 @@ impl Impostors {
         Ok(self)
     }
 
+    /// Whether [`Impostors::with_pyramid`] built the min pyramid (without it the `pyramid` tracer would walk
+    /// every texel).
+    pub fn has_pyramid(&self) -> bool {
+        self.pyramid.is_built()
+    }
+
     /// Follows the lights of `scene` moved by [`SceneGpu::update`] (the probes stay).
     pub fn update(&self, scene: &SceneGpu) -> Result<()> {
         let table = centre_table(scene, &self.probes);

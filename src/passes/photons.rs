@@ -684,6 +684,11 @@ pub fn trace_photons(
     impostors: &Impostors,
     settings: &PhotonSettings,
 ) -> Result<PhotonRun> {
+    ensure!(
+        !settings.tracing.tracer.reads_pyramid() || impostors.has_pyramid(),
+        "the {} tracer needs the impostors' min pyramid (Impostors::with_pyramid)",
+        settings.tracing.tracer.name()
+    );
     let tracer = PhotonTracer::new(ctx, gpu, scene, settings)?;
     ensure!(
         tracer.batches() == 1,
