@@ -124,7 +124,11 @@ fn the_fan_and_the_pyramid_lose_no_hit_and_misplace_few_in_a_sunlit_level() {
     for tracer in [Tracer::Fan, Tracer::Pyramid] {
         let (accuracy, _) = traced(&ctx, &scene, tracer);
         assert_eq!(accuracy.misses, 0.0, "{}: {accuracy:?}", tracer.name());
-        assert!(accuracy.hit_accuracy >= 0.99, "{}: {accuracy:?}", tracer.name());
+        assert!(
+            accuracy.hit_accuracy >= 0.99,
+            "{}: {accuracy:?}",
+            tracer.name()
+        );
     }
     assert_no_validation_messages(&ctx);
 }

@@ -122,20 +122,23 @@ float pyramid_block_exit(uint face, ivec2 lo, ivec2 hi, vec3 q, vec3 r, float s)
     return max(exit, s);
 }
 
-// The walk in cube k from s = 0. `behind`: the ray passed behind a stored surface without crossing a triangle
-// there (a silhouette: what it meets behind, this probe cannot see); `escaped`: it left through texels that
-// store nothing. Either way no hit.
-bool pyramid_walk(uint k, vec3 o, vec3 r, float s_min, out RayHit hit, out bool behind, out bool escaped) {
+// The walk in cube k from the ray point at s_from (which the probe sees, as the ray leaving it). `behind`: the
+// ray passed behind a stored surface without crossing a triangle there (a silhouette: what it meets behind,
+// this probe cannot see), at s_behind, the start of that texel's stretch; unless `go_on` the walk stops there.
+// `escaped`: it left through texels that store nothing. Either way no hit.
+bool pyramid_walk(uint k, vec3 o, vec3 r, float s_from, float s_min, bool go_on, out RayHit hit, out bool behind,
+                  out float s_behind, out bool escaped) {
     hit = RayHit(0.0, 0.0, 0.0, BVH_MISS);
     behind = false;
+    s_behind = s_from;
     escaped = false;
     vec3 q = o - impostor_centre(k);
     int res = textureSize(impostor_distances, 0).x;
     uint top = pyramid_header.x;
     uint level = 0u;
     PyramidCache cache = pyramid_cache_empty();
-    // The probe saw the ray leave the origin into free space two footprints on (impostor_nearest_seeing).
-    float s = 2.0 * impostor_footprint(length(q));
+    // The probe saw the ray leave that point into free space two footprints on (impostor_nearest_seeing).
+    float s = s_from + 2.0 * impostor_footprint(length(q + s_from * r));
     // The triangle the texel of the previous stretch saw, and where that stretch began (the crossing may lie
     // there).
     uint prev_triangle = BVH_MISS;
@@ -185,8 +188,9 @@ bool pyramid_walk(uint k, vec3 o, vec3 r, float s_min, out RayHit hit, out bool 
         }
         if (s_exit >= 1e30 || pyramid_behind(here, surface, d, q + s_exit * r, 2.0 * foot)) {
             // Past the surface this texel stores, and on none of its triangles: behind a silhouette.
+            if (!behind) s_behind = s;
             behind = true;
-            if (BVH_FALLBACK != 0u || s_exit >= 1e30) return false;
+            if (!go_on || s_exit >= 1e30) return false;
         }
         prev_triangle = tris[0];
         s_prev = s;
@@ -210,9 +214,23 @@ bool trace_pyramid(vec3 o, vec3 r, float s_min, out RayHit hit) {
         return fan_degenerate(k, o, r, s_min, hit);
     }
     bool behind, escaped;
-    if (pyramid_walk(k, o, r, s_min, hit, behind, escaped)) return true;
-    // A hidden stretch or an escape is the one answer no triangle confirms: with the fallback the BVH decides.
-    return BVH_FALLBACK != 0u && trace_fallback(o, r, hit);
+    float s_behind;
+    if (BVH_FALLBACK != 0u) {
+        // A hidden stretch or an escape is the one answer no triangle confirms: the BVH decides.
+        return pyramid_walk(k, o, r, 0.0, s_min, false, hit, behind, s_behind, escaped) || trace_fallback(o, r, hit);
+    }
+    // The impostors alone: behind a silhouette, the walk goes on from there in another probe that sees the ray
+    // leave that point (as the fan's cascade restarts); where none does, on behind it in the same probe.
+    float s_from = 0.0;
+    for (uint attempt = 0u; attempt < FAN_PROBE_TRIES; ++attempt) {
+        if (pyramid_walk(k, o, r, s_from, s_min, false, hit, behind, s_behind, escaped)) return true;
+        if (!behind) return false;
+        uint next = impostor_nearest_seeing(o + s_behind * r, r, FAN_PROBE_TRIES, k);
+        if (next == impostor_count()) break;
+        k = next;
+        s_from = s_behind;
+    }
+    return pyramid_walk(k, o, r, s_from, s_min, true, hit, behind, s_behind, escaped);
 }
 
 #endif

@@ -117,7 +117,10 @@ impl ImpostorPyramid {
         pipeline: Option<ComputePipeline>,
     ) -> Result<Self> {
         let mut data = bytemuck::cast_slice(&layout.header()).to_vec();
-        data.resize(data.len() + std::mem::size_of::<[f32; 4]>() * entries.max(1), 0);
+        data.resize(
+            data.len() + std::mem::size_of::<[f32; 4]>() * entries.max(1),
+            0,
+        );
         let buffer = Buffer::with_data(
             ctx,
             "impostor pyramid",
@@ -192,8 +195,8 @@ mod tests {
                         entry[i] = if level == 1 {
                             texels[(cy * below + cx) as usize]
                         } else {
-                            let child =
-                                levels[(layout.offsets[level as usize - 1] + cy * below + cx) as usize];
+                            let child = levels
+                                [(layout.offsets[level as usize - 1] + cy * below + cx) as usize];
                             child.into_iter().fold(f32::MAX, f32::min)
                         };
                     }
