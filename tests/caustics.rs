@@ -285,8 +285,8 @@ fn the_glass_mirror_box_caustic_under_its_glass_sphere_lands_where_the_path_trac
 }
 
 /// The glass-sphere box lit by a point light (tests/data/scenes/CornellBox-GlassSphere/point.gltf), the camera
-/// looking down at the floor under the sphere: the SSLGV's caustic from fan photons carries the exact photons'
-/// flux and lies where the reference's light tracer (its `caustics` AOV) puts it.
+/// looking down at the floor under the sphere: the SSLGV's caustic from fan (and pyramid) photons carries the exact
+/// photons' flux and lies where the reference's light tracer (its `caustics` AOV) puts it.
 #[test]
 fn a_point_light_caustic_under_a_glass_sphere_arrives_with_the_fan() {
     let (scene, camera) = glass_sphere_box("point");
@@ -304,10 +304,10 @@ fn a_point_light_caustic_under_a_glass_sphere_arrives_with_the_fan() {
     let (want, want_peak) = caustic(&reference.rgb("caustics").unwrap(), size.0);
     let total = |l: &[f32]| l.iter().map(|&v| v as f64).sum::<f64>();
     assert!(total(&want) > 0.0, "the light tracer finds the caustic");
-    // Measured: exact photons 1.003 of the reference's caustic flux, fan photons 1.017 (1.014 of exact's; 0.71
-    // without the BVH fallback); 4 of the 5 brightest blocks shared with either.
+    // Measured: exact photons 1.004 of the reference's caustic flux, fan and pyramid photons 1.018 (1.014 of
+    // exact's; the fan 0.71 without the BVH fallback); 4 of the 5 brightest blocks shared with each.
     let mut fluxes = Vec::new();
-    for tracer in [Tracer::Exact, Tracer::Fan] {
+    for tracer in [Tracer::Exact, Tracer::Fan, Tracer::Pyramid] {
         let image = render(&scene, &camera, size, tracer, Gather::Lgv);
         let (got, got_peak) = caustic(&image.rgb("caustics").unwrap(), size.0);
         let shared = got_peak.iter().filter(|i| want_peak.contains(i)).count();
@@ -327,10 +327,12 @@ fn a_point_light_caustic_under_a_glass_sphere_arrives_with_the_fan() {
         );
         fluxes.push(total(&got));
     }
-    let fan_share = fluxes[1] / fluxes[0];
-    eprintln!("the fan carries {fan_share:.3} of the exact tracer's caustic flux");
-    assert!(
-        fan_share >= 0.9,
-        "the fan carries {fan_share:.3} of the exact tracer's caustic flux"
-    );
+    for (tracer, flux) in [(Tracer::Fan, fluxes[1]), (Tracer::Pyramid, fluxes[2])] {
+        let share = flux / fluxes[0];
+        eprintln!("{tracer:?} carries {share:.3} of the exact tracer's caustic flux");
+        assert!(
+            share >= 0.9,
+            "{tracer:?} carries {share:.3} of the exact tracer's caustic flux"
+        );
+    }
 }

@@ -96,13 +96,21 @@ bool fan_sees_edge_on(uint k, vec3 x) {
     return abs(dot(n, d / len)) < FAN_MIN_VIEW_COS;
 }
 
+// The probe the fan (and the pyramid) searches in: the nearest of FAN_PROBE_TRIES that sees the origin and the
+// ray leave it, else (`origin_seen` false) the nearest. impostor_count(): none, or with the fallback an origin
+// no probe sees or sees only edge-on (the BVH's to trace).
+uint fan_probe(vec3 o, vec3 r, out bool origin_seen) {
+    uint k = impostor_nearest_seeing(o, r, FAN_PROBE_TRIES, impostor_count());
+    origin_seen = k != impostor_count();
+    if (BVH_FALLBACK != 0u && (!origin_seen || fan_sees_edge_on(k, o))) return impostor_count();
+    return origin_seen ? k : impostor_nearest(o, -1.0, 0u);
+}
+
 bool trace_fan(vec3 o, vec3 r, float s_min, out RayHit hit) {
     hit = RayHit(0.0, 0.0, 0.0, BVH_MISS);
-    uint k = impostor_nearest_seeing(o, r, FAN_PROBE_TRIES, impostor_count());
-    bool origin_seen = k != impostor_count();
-    if (BVH_FALLBACK != 0u && (!origin_seen || fan_sees_edge_on(k, o))) return trace_fallback(o, r, hit);
-    if (!origin_seen) k = impostor_nearest(o, -1.0, 0u);
-    if (k == impostor_count()) return false;
+    bool origin_seen;
+    uint k = fan_probe(o, r, origin_seen);
+    if (k == impostor_count()) return BVH_FALLBACK != 0u && trace_fallback(o, r, hit);
     Fan f;
     if (!make_fan(o, r, impostor_centre(k), f)) return fan_degenerate(k, o, r, s_min, hit);
     if (!origin_seen) {

@@ -101,23 +101,18 @@ float pyramid_block(inout PyramidCache cache, int layer, ivec2 p, uint level) {
     return pyramid_entry(cache, layer, p >> 1, level + 1u)[(p.x & 1) | ((p.y & 1) << 1)];
 }
 
-// Where the ray x(s) = q + s r (relative to the centre) leaves the block of texels lo..hi (exclusive, level 0
-// texel indices) of `face`, after s: the least s past which it is outside one of the block's four half-spaces
-// (1e30: it stays inside to infinity).
-float pyramid_block_exit(uint face, ivec2 lo, ivec2 hi, vec3 q, vec3 r, float s) {
-    // Face coordinates (sc, tc, ma) are linear in the direction: their rows, from the unit axes.
-    vec3 ex = cube_face_coords(face, vec3(1.0, 0.0, 0.0));
-    vec3 ey = cube_face_coords(face, vec3(0.0, 1.0, 0.0));
-    vec3 ez = cube_face_coords(face, vec3(0.0, 0.0, 1.0));
-    vec3 sc = vec3(ex.x, ey.x, ez.x), tc = vec3(ex.y, ey.y, ez.y), ma = vec3(ex.z, ey.z, ez.z);
+// Where the ray leaves the block of texels lo..hi (exclusive, level 0 texel indices) of a face, after s: the
+// least s past which it is outside one of the block's four half-spaces through the centre (1e30: it stays inside
+// to infinity). The ray in that face's coordinates (cube_face_coords, linear in the direction): fq + s fr.
+float pyramid_block_exit(vec3 fq, vec3 fr, ivec2 lo, ivec2 hi, float s) {
     float res = impostor_resolution();
     vec2 st_lo = 2.0 * vec2(lo) / res - 1.0, st_hi = 2.0 * vec2(hi) / res - 1.0;
-    // Inside: sc >= st_lo.x ma, sc <= st_hi.x ma, and the same for tc.
-    vec3 normals[4] = vec3[4](sc - st_lo.x * ma, st_hi.x * ma - sc, tc - st_lo.y * ma, st_hi.y * ma - tc);
+    // Inside: sc >= st_lo.x ma, sc <= st_hi.x ma, and the same for tc; each side's value at s = 0 and its rate.
+    vec4 at = vec4(fq.x - st_lo.x * fq.z, st_hi.x * fq.z - fq.x, fq.y - st_lo.y * fq.z, st_hi.y * fq.z - fq.y);
+    vec4 rate = vec4(fr.x - st_lo.x * fr.z, st_hi.x * fr.z - fr.x, fr.y - st_lo.y * fr.z, st_hi.y * fr.z - fr.y);
     float exit = 1e30;
     for (int i = 0; i < 4; ++i) {
-        float leaving = dot(normals[i], r);
-        if (leaving < 0.0) exit = min(exit, -dot(normals[i], q) / leaving);
+        if (rate[i] < 0.0) exit = min(exit, -at[i] / rate[i]);
     }
     return max(exit, s);
 }
@@ -143,16 +138,24 @@ bool pyramid_walk(uint k, vec3 o, vec3 r, float s_from, float s_min, bool go_on,
     // there).
     uint prev_triangle = BVH_MISS;
     float s_prev = 0.0;
+    // The face the walk is on, and the ray in its coordinates (changed only where the ray leaves it).
+    uint face = 6u;
+    vec3 fq = vec3(0.0), fr = vec3(0.0);
     for (uint step = 0u; step < PYRAMID_MAX_STEPS; ++step) {
         vec3 x = q + s * r;
-        // From the centre itself the ray is seen along r.
-        uint face = cube_face_of(dot(x, x) > 0.0 ? x : r);
-        vec3 fc = cube_face_coords(face, dot(x, x) > 0.0 ? x : r);
+        vec3 fc = fq + s * fr;
+        if (!(fc.z > 0.0 && abs(fc.x) <= fc.z && abs(fc.y) <= fc.z)) {
+            // From the centre itself the ray is seen along r.
+            face = cube_face_of(dot(x, x) > 0.0 ? x : r);
+            fq = cube_face_coords(face, q);
+            fr = cube_face_coords(face, r);
+            fc = dot(x, x) > 0.0 ? fq + s * fr : fr;
+        }
         ivec2 texel = clamp(ivec2(floor(0.5 * (fc.xy / fc.z + 1.0) * float(res))), ivec2(0), ivec2(res - 1));
         int layer = int(k * 6u + face);
         ivec2 block = texel >> level;
         ivec2 lo = block << level, hi = min((block + 1) << level, ivec2(res));
-        float s_exit = pyramid_block_exit(face, lo, hi, q, r, s);
+        float s_exit = pyramid_block_exit(fq, fr, lo, hi, s);
         float d = pyramid_block(cache, layer, block, level);
         float reach = s_exit >= 1e30 ? 1e38 : max(length(x), length(q + s_exit * r));
         if (d > reach) {
@@ -203,11 +206,9 @@ bool pyramid_walk(uint k, vec3 o, vec3 r, float s_from, float s_min, bool go_on,
 
 bool trace_pyramid(vec3 o, vec3 r, float s_min, out RayHit hit) {
     hit = RayHit(0.0, 0.0, 0.0, BVH_MISS);
-    uint k = impostor_nearest_seeing(o, r, FAN_PROBE_TRIES, impostor_count());
-    bool origin_seen = k != impostor_count();
-    if (BVH_FALLBACK != 0u && (!origin_seen || fan_sees_edge_on(k, o))) return trace_fallback(o, r, hit);
-    if (!origin_seen) k = impostor_nearest(o, -1.0, 0u);
-    if (k == impostor_count()) return false;
+    bool origin_seen;
+    uint k = fan_probe(o, r, origin_seen);
+    if (k == impostor_count()) return BVH_FALLBACK != 0u && trace_fallback(o, r, hit);
     Fan f;
     if (!make_fan(o, r, impostor_centre(k), f) && !fan_at_centre(f.q_len)) {
         // The ray runs along the line through the centre: its texels are one direction, then the other.
