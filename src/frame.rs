@@ -20,7 +20,9 @@ use crate::passes::specular::Specular;
 use crate::passes::splat::{default_radius, Splat};
 use crate::passes::sslgv::{has_caustics, Sslgv, SslgvSettings};
 use crate::passes::SubPixelSample;
-use crate::passes::{direct::Direct, gbuffer::GBuffer, impostors::Impostors};
+use crate::passes::{
+    direct::Direct, gbuffer::GBuffer, impostor_pyramid::ImpostorPyramid, impostors::Impostors,
+};
 use crate::scene::analysis::{lgv_grid, refractor_cubes};
 use crate::scene::gpu::{Geometry, SceneGpu};
 use crate::scene::light_power::ScenePower;
@@ -238,8 +240,9 @@ fn maps_bytes(resolution: u32, cubes: u64, orthos: u64) -> u64 {
 
 /// Bytes of GPU memory a frame needs, checked against the device before anything is allocated: per pixel the
 /// G-buffer (4 x RGBA32F + depth), direct radiance, the packed AOVs and their readback copy, and the gatherers'
-/// screen targets; the shadow maps and the photon tracers' impostors (at most the placement's probes); the
-/// scene's buffers and textures; one batch of photon records, and the LGV ([`LgvGrid::bytes`]).
+/// screen targets; the shadow maps and the photon tracers' impostors (at most the placement's probes; with their
+/// min pyramid where the tracer reads it); the scene's buffers and textures; one batch of photon records, and
+/// the LGV ([`LgvGrid::bytes`]).
 /// `binding_bytes`: the device's storage buffer range, which sizes the photon batches.
 pub fn frame_bytes(scene: &Scene, settings: &FrameSettings, binding_bytes: u64) -> u64 {
     let grid = grid_gatherer(settings).map(|gi| lgv_grid(scene, gi));
@@ -279,7 +282,11 @@ fn frame_bytes_on(
         let probes = refractor_cubes(scene, &gi.photons.tracing).len()
             + gi.probes.given.len()
             + gi.probes.extra;
-        let impostors = maps_bytes(gi.impostor_resolution, cubes + probes as u64, orthos);
+        let mut impostors = maps_bytes(gi.impostor_resolution, cubes + probes as u64, orthos);
+        if gi.photons.tracing.tracer.reads_pyramid() {
+            impostors +=
+                ImpostorPyramid::bytes(gi.impostor_resolution, 6 * (cubes + probes as u64));
+        }
         // Two RGBA32F targets (splat: indirect and caustic; SSLGV: its steps and irradiance) and the specular
         // pass's radiance.
         let screen = pixels * 3 * 16;

@@ -104,6 +104,12 @@ impl ImpostorPyramid {
         Self::with_layout(ctx, layout, faces, entries, Some(pipeline))
     }
 
+    /// Bytes of the pyramid over `faces` faces of `resolution` texels a side (for the frame's memory estimate).
+    pub fn bytes(resolution: u32, faces: u64) -> u64 {
+        let per_face = PyramidLayout::new(resolution).map_or(0, |l| l.per_face as u64);
+        (4 + MAX_LEVELS as u64) * 4 + per_face * faces * std::mem::size_of::<[f32; 4]>() as u64
+    }
+
     /// A header without levels: the binding of impostors that no pyramid tracer reads.
     pub fn empty(ctx: &Arc<Context>) -> Result<Self> {
         Self::with_layout(ctx, PyramidLayout::new(1)?, 0, 0, None)
