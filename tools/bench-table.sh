@@ -16,10 +16,10 @@ if [ -z "$bin" ]; then
 fi
 scenes=tests/data/scenes
 "$bin" bench "$scenes/CornellBox-Point/CornellBox-Point.gltf" --photons 4096,16384,65536,262144 \
-    --tracer fan,yao2010,exact --gather lgv,splat --reference-spp 1024 --out out/bench "$@"
+    --tracer fan,yao2010,pyramid,exact --gather lgv,splat --reference-spp 1024 --out out/bench "$@"
 "$bin" bench "$scenes/CornellBox-Bevy/CornellBox.glb" --eye=-278,273,800 --target=-278,273,-280 --fov 39.3 \
-    --photons 4096,16384,65536,262144 --tracer fan,yao2010,exact --gather lgv,splat --reference-spp 1024 \
-    --out out/bench "$@"
+    --photons 4096,16384,65536,262144 --tracer fan,yao2010,pyramid,exact --gather lgv,splat \
+    --reference-spp 1024 --out out/bench "$@"
 # Every gatherer (the density LGV, its SH reading, the propagated LGV, splatting) against photons, with the path
 # tracer at equal time, on the Cornell boxes and an interior lit through a window.
 "$bin" bench "$scenes/CornellBox-Point/CornellBox-Point.gltf" --photons 16384,65536,262144 --tracer fan \
@@ -30,7 +30,7 @@ scenes=tests/data/scenes
 "$bin" bench "$scenes/WindowRoom/WindowRoom.gltf" --photons 16384,65536,262144 --tracer fan --gather lgv,lpv,splat \
     --reference-spp 1024 --cache out/bench/cache --out out/bench/gatherers "$@"
 "$bin" bench "$scenes/zdm2-Sauerbraten-Godot/zdm2.glb" --sun=-0.3,-1,-0.2:3 --photons 65536 \
-    --tracer fan,yao2010 --gather lgv --probes 2,4,8,16 --reference-spp 256 --cache out/bench/cache \
+    --tracer fan,yao2010,pyramid --gather lgv --probes 2,4,8,16 --reference-spp 256 --cache out/bench/cache \
     --out out/bench/probes "$@"
 # Scaling with pixels (Point, 65536 photons) and with triangles (every test scene, 65536 photons, 128x128;
 # the references only need to exist: 64 spp).
