@@ -4,7 +4,7 @@
 //!
 //! With the BVH fallback (the default here), measured on these photons: fan 0.9940 / yao2010 0.9900 on
 //! CornellBox-Point and 0.9954 / 0.9909 on CornellBox-Bevy (the impostors alone got 0.986 / 0.988 and 0.981 /
-//! 0.983 in tools/tracer-table.sh, docs/TRACERS.md); pyramid 0.9968 on both at 16.2 and 23.0 fetches per
+//! 0.983 in tools/tracer-table.sh, docs/TRACERS.md); pyramid 0.9968 on both at 15.0 and 20.1 fetches per
 //! segment (65536 photons), the fan's 42.4 and 69.4. The fan and the pyramid are held to the 0.99 and to
 //! at least the baseline's accuracy, the baseline to 0.98; the pyramid to half the fan's fetches and, on the
 //! point-light box, to the 20. The rest are hits at sub-texel features (box edges
@@ -104,10 +104,10 @@ fn impostor_tracers_hit_what_exact_rays_hit_in_the_point_light_cornell_box() {
 
 #[test]
 fn impostor_tracers_hit_what_exact_rays_hit_in_the_bevy_cornell_box() {
-    // The 20 is not reached here (23.0 on 65536 photons): held to the measured figure's neighbourhood.
+    // Measured 20.0 here, 20.1 on 65536 photons (the 20 not quite reached): held a fetch above.
     check(
         &scene::load(&shared("scenes/CornellBox-Bevy/CornellBox.glb")).unwrap(),
-        25.0,
+        21.0,
     );
 }
 

@@ -97,10 +97,10 @@ bool fan_sees_edge_on(uint k, vec3 x) {
 }
 
 // The probe the fan (and the pyramid) searches in: the nearest of FAN_PROBE_TRIES that sees the origin and the
-// ray leave it, else (`origin_seen` false) the nearest. impostor_count(): none, or with the fallback an origin
-// no probe sees or sees only edge-on (the BVH's to trace).
-uint fan_probe(vec3 o, vec3 r, out bool origin_seen) {
-    uint k = impostor_nearest_seeing(o, r, FAN_PROBE_TRIES, impostor_count());
+// ray leave it along `leaving` (vec3(0): the origin alone), else (`origin_seen` false) the nearest.
+// impostor_count(): none, or with the fallback an origin no probe sees or sees only edge-on (the BVH's to trace).
+uint fan_probe(vec3 o, vec3 leaving, out bool origin_seen) {
+    uint k = impostor_nearest_seeing(o, leaving, FAN_PROBE_TRIES, impostor_count());
     origin_seen = k != impostor_count();
     if (BVH_FALLBACK != 0u && (!origin_seen || fan_sees_edge_on(k, o))) return impostor_count();
     return origin_seen ? k : impostor_nearest(o, -1.0, 0u);

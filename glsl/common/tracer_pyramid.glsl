@@ -94,11 +94,11 @@ float pyramid_block(inout PyramidCache cache, int layer, ivec2 p, uint level) {
         ++impostor_fetches;
         return texelFetch(impostor_distances, ivec3(p, layer), 0).r;
     }
-    ivec4 own = ivec4(int(level), p, layer);
-    if (level >= top || (level > 0u && (cache.key0 == own || cache.key1 == own))) {
-        return pyramid_least(pyramid_entry(cache, layer, p, level));
+    ivec4 parent = ivec4(int(level) + 1, p >> 1, layer);
+    if (level == 0u || (level < top && (cache.key0 == parent || cache.key1 == parent))) {
+        return pyramid_entry(cache, layer, p >> 1, level + 1u)[(p.x & 1) | ((p.y & 1) << 1)];
     }
-    return pyramid_entry(cache, layer, p >> 1, level + 1u)[(p.x & 1) | ((p.y & 1) << 1)];
+    return pyramid_least(pyramid_entry(cache, layer, p, level));
 }
 
 // Where the ray leaves the block of texels lo..hi (exclusive, level 0 texel indices) of a face, after s: the
@@ -117,10 +117,11 @@ float pyramid_block_exit(vec3 fq, vec3 fr, ivec2 lo, ivec2 hi, float s) {
     return max(exit, s);
 }
 
-// The walk in cube k from the ray point at s_from (which the probe sees, as the ray leaving it). `behind`: the
-// ray passed behind a stored surface without crossing a triangle there (a silhouette: what it meets behind,
-// this probe cannot see), at s_behind, the start of that texel's stretch; unless `go_on` the walk stops there.
-// `escaped`: it left through texels that store nothing. Either way no hit.
+// The walk in cube k from the ray point at s_from (which the probe sees). `behind`: the ray passed behind a
+// stored surface without crossing a triangle there (a silhouette: what it meets behind, this probe cannot see),
+// or, with the fallback, starts behind one (the probe does not see it leave s_from), at s_behind, the start of
+// that texel's stretch; unless `go_on` the walk stops there. `escaped`: it left through texels that store nothing. Either
+// way no hit.
 bool pyramid_walk(uint k, vec3 o, vec3 r, float s_from, float s_min, bool go_on, out RayHit hit, out bool behind,
                   out float s_behind, out bool escaped) {
     hit = RayHit(0.0, 0.0, 0.0, BVH_MISS);
@@ -132,8 +133,9 @@ bool pyramid_walk(uint k, vec3 o, vec3 r, float s_from, float s_min, bool go_on,
     uint top = pyramid_header.x;
     uint level = 0u;
     PyramidCache cache = pyramid_cache_empty();
-    // The probe saw the ray leave that point into free space two footprints on (impostor_nearest_seeing).
+    // From two footprints on, where the ray has left the surface it starts on.
     float s = s_from + 2.0 * impostor_footprint(length(q + s_from * r));
+    float s_start = s;
     // The triangle the texel of the previous stretch saw, and where that stretch began (the crossing may lie
     // there).
     uint prev_triangle = BVH_MISS;
@@ -184,6 +186,12 @@ bool pyramid_walk(uint k, vec3 o, vec3 r, float s_from, float s_min, bool go_on,
         float slack = max(s_guess - start, s_exit >= 1e30 ? 0.0 : s_exit - s_guess) + 4.0 * foot;
         ++impostor_fetches;
         vec4 surface = texelFetch(impostor_surfaces, here, 0);
+        if (BVH_FALLBACK != 0u && s == s_start && pyramid_behind(here, surface, d, x, 0.0)) {
+            // The probe does not see the ray leave its start (the check impostor_g makes when the probe is
+            // chosen, trace_pyramid): what it meets, this probe may not see.
+            behind = true;
+            return false;
+        }
         uint tris[4] = uint[4](uint(surface.w + 0.5), prev_triangle, 0u, 0u);
         if (impostor_accept_triangles(tris, prev_triangle == BVH_MISS ? 1u : 2u, o, r, s_guess, slack, foot, s_min,
                                       hit)) {
@@ -207,7 +215,10 @@ bool pyramid_walk(uint k, vec3 o, vec3 r, float s_from, float s_min, bool go_on,
 bool trace_pyramid(vec3 o, vec3 r, float s_min, out RayHit hit) {
     hit = RayHit(0.0, 0.0, 0.0, BVH_MISS);
     bool origin_seen;
-    uint k = fan_probe(o, r, origin_seen);
+    // With the fallback, the probe that sees the origin: whether it sees the ray leave, the walk's first texel
+    // tells (and the BVH takes the ray if not: a fetch or two fewer than asking each probe first). Alone, the
+    // nearest probe that sees both, as the fan's.
+    uint k = fan_probe(o, BVH_FALLBACK != 0u ? vec3(0.0) : r, origin_seen);
     if (k == impostor_count()) return BVH_FALLBACK != 0u && trace_fallback(o, r, hit);
     Fan f;
     if (!make_fan(o, r, impostor_centre(k), f) && !fan_at_centre(f.q_len)) {
