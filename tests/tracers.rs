@@ -692,13 +692,14 @@ fn thin_objects_in_front_of_a_wall() {
     });
 }
 
-/// The poster's Figure 1 case: one probe only (the light's cube), ray origins 2.2 m from it, rays descending
-/// onto a thin shelf 0.8 m ahead, near its far edge. Seen from the light, the ray is hidden by the shelf only
-/// over the 15 cm after it crosses the shelf; yao2010's steps in t (s = a t / (1 - t), a = 2.2 m, 10 steps) land
-/// before and after that stretch, so its first bracket is the wall behind, which it accepts: a farther, wrong
-/// surface. The fan's cascade finds the shelf, and so does the pyramid's walk (it skips only blocks whose nearest stored surface is beyond the ray). A family of 75 rays (origins and targets moved by up to 2 cm)
-/// behaves alike, so the case does not hang on a rounding. With four times the steps yao2010 finds the shelf
-/// too: the coarse initial search, not the impostor, is what fails.
+/// The poster's Figure 1 case: one probe only (the light's cube), ray origins 2.2 m from it, rays descending onto a
+/// thin shelf 0.8 m ahead, near its far edge. Seen from the light, the ray is hidden by the shelf only over the 15
+/// cm after it crosses the shelf; yao2010's steps in t (s = a t / (1 - t), a = 2.2 m, 10 steps) land before and
+/// after that stretch, so its first bracket is the wall behind, which it accepts: a farther, wrong surface. The
+/// fan's cascade finds the shelf, and so does the pyramid's walk (it skips only blocks whose nearest stored surface
+/// is beyond the ray). A family of 75 rays (origins and targets moved by up to 2 cm) behaves alike, so the case
+/// does not hang on a rounding. With four times the steps yao2010 finds the shelf too: the coarse initial search,
+/// not the impostor, is what fails.
 #[test]
 fn figure_1_baseline_skips_a_thin_shelf_the_fan_finds() {
     let light = Vec3::new(0.2, 2.7, -0.3);
