@@ -34,14 +34,22 @@ float impostor_resolution() { return float(textureSize(impostor_distances, 0).x)
 // World size of one texel seen from a probe at distance `dist` (a face spans 2 units of tangent at distance 1).
 float impostor_footprint(float dist) { return 2.0 * dist / impostor_resolution(); }
 
+// The texel of a face that face coordinates fc (cube_face_coords, fc.z > 0) fall in.
+ivec2 impostor_face_texel(vec3 fc) {
+    int res = textureSize(impostor_distances, 0).x;
+    vec2 uv = 0.5 * (fc.xy / fc.z + 1.0);
+    return clamp(ivec2(floor(uv * float(res))), ivec2(0), ivec2(res - 1));
+}
+
+// The unit direction from a cube's centre through the centre of `texel`.
+vec3 impostor_texel_direction(ivec3 texel) {
+    return cube_face_direction(uint(texel.z) % 6u, (vec2(texel.xy) + 0.5) * (2.0 / impostor_resolution()) - 1.0);
+}
+
 // The texel of cube k that direction d (from its centre) falls in.
 ivec3 impostor_texel(uint k, vec3 d) {
     uint face = cube_face_of(d);
-    vec3 fc = cube_face_coords(face, d);
-    int res = textureSize(impostor_distances, 0).x;
-    vec2 uv = 0.5 * (fc.xy / fc.z + 1.0);
-    ivec2 p = clamp(ivec2(floor(uv * float(res))), ivec2(0), ivec2(res - 1));
-    return ivec3(p, int(k * 6u + face));
+    return ivec3(impostor_face_texel(cube_face_coords(face, d)), int(k * 6u + face));
 }
 
 float impostor_distance(ivec3 texel) {
@@ -123,8 +131,7 @@ float impostor_g(uint k, vec3 o, vec3 r, float s, out ivec3 texel) {
     if (abs(len - d) < IMPOSTOR_PLANE_BAND * impostor_footprint(d)) {
         ++impostor_fetches;
         vec3 n = texelFetch(impostor_surfaces, texel, 0).xyz;
-        float res = impostor_resolution();
-        vec3 centre_dir = cube_face_direction(uint(texel.z) % 6u, (vec2(texel.xy) + 0.5) * (2.0 / res) - 1.0);
+        vec3 centre_dir = impostor_texel_direction(texel);
         float along = dot(n, x / len);
         // Planes seen nearly edge-on say little: keep the texel's distance.
         if (abs(along) > 0.05) d = d * dot(n, centre_dir) / along;

@@ -8,8 +8,8 @@
 // it descends. At a texel that the ray reaches or passes behind, the acceptance test of impostors.glsl decides
 // with the triangles of that texel and the one before it. So no crossing is stepped over (the search visits every
 // texel the ray passes, O(log n) fetches for a stretch no surface comes near), and no energy or step count is
-// tuned. The probe is the fan's (the nearest that sees the origin and the ray leave it), as are the fallbacks:
-// an origin no probe sees or sees edge-on, a ray that passes behind a surface, and an escape go to the BVH.
+// tuned. The probe and the fallbacks are the fan's (fan_probe): an origin no probe sees or sees edge-on, a ray that
+// passes behind a surface, and an escape go to the BVH.
 // Define IMPOSTOR_PYRAMID_BINDING; include from tracers.glsl after tracer_fan.glsl.
 #ifndef TRACER_PYRAMID_GLSL
 #define TRACER_PYRAMID_GLSL
@@ -39,9 +39,6 @@ const uint PYRAMID_MAX_STEPS = 512u;
 // next block.
 const float PYRAMID_NUDGE = 1e-5;
 
-// Skips at one level after a climb that failed at once, before climbing again.
-const uint PYRAMID_HOLD = 6u;
-
 float pyramid_next(float s_exit, vec3 q) {
     return s_exit + PYRAMID_NUDGE * (s_exit + length(q) + 0.01 * trace_scene_radius);
 }
@@ -52,8 +49,7 @@ bool pyramid_behind(ivec3 texel, vec4 surface, float d, vec3 x, float slack) {
     vec3 n = surface.xyz;
     if (dot(n, n) == 0.0) return false;
     n = normalize(n);
-    float res = impostor_resolution();
-    vec3 seen = d * cube_face_direction(uint(texel.z) % 6u, (vec2(texel.xy) + 0.5) * (2.0 / res) - 1.0);
+    vec3 seen = d * impostor_texel_direction(texel);
     // The probe's side of the plane (a plane seen edge-on says nothing).
     float probe_side = -dot(n, seen);
     if (abs(probe_side) < 1e-6 * d) return false;
@@ -120,14 +116,13 @@ float pyramid_block_exit(vec3 fq, vec3 fr, ivec2 lo, ivec2 hi, float s) {
 // The walk in cube k from the ray point at s_from (which the probe sees). `behind`: the ray passed behind a
 // stored surface without crossing a triangle there (a silhouette: what it meets behind, this probe cannot see),
 // or, with the fallback, starts behind one (the probe does not see it leave s_from), at s_behind, the start of
-// that texel's stretch; unless `go_on` the walk stops there. `escaped`: it left through texels that store nothing. Either
-// way no hit.
+// that texel's stretch; unless `go_on` the walk stops there. No hit and not behind: it left through texels that
+// store nothing.
 bool pyramid_walk(uint k, vec3 o, vec3 r, float s_from, float s_min, bool go_on, out RayHit hit, out bool behind,
-                  out float s_behind, out bool escaped) {
+                  out float s_behind) {
     hit = RayHit(0.0, 0.0, 0.0, BVH_MISS);
     behind = false;
     s_behind = s_from;
-    escaped = false;
     vec3 q = o - impostor_centre(k);
     int res = textureSize(impostor_distances, 0).x;
     uint top = pyramid_header.x;
@@ -153,7 +148,7 @@ bool pyramid_walk(uint k, vec3 o, vec3 r, float s_from, float s_min, bool go_on,
             fr = cube_face_coords(face, r);
             fc = dot(x, x) > 0.0 ? fq + s * fr : fr;
         }
-        ivec2 texel = clamp(ivec2(floor(0.5 * (fc.xy / fc.z + 1.0) * float(res))), ivec2(0), ivec2(res - 1));
+        ivec2 texel = impostor_face_texel(fc);
         int layer = int(k * 6u + face);
         ivec2 block = texel >> level;
         ivec2 lo = block << level, hi = min((block + 1) << level, ivec2(res));
@@ -172,11 +167,8 @@ bool pyramid_walk(uint k, vec3 o, vec3 r, float s_from, float s_min, bool go_on,
             continue;
         }
         ivec3 here = ivec3(texel, layer);
-        if (d > IMPOSTOR_EMPTY) {
-            // The ray goes to infinity inside a texel that sees nothing.
-            escaped = true;
-            return false;
-        }
+        // The ray goes to infinity inside a texel that sees nothing.
+        if (d > IMPOSTOR_EMPTY) return false;
         // The ray reaches the stored distance d in this texel: where |x(s)| = d, or here if it is past it already.
         float along = dot(q, r);
         float root = -along + sqrt(max(along * along - dot(q, q) + d * d, 0.0));
@@ -225,24 +217,24 @@ bool trace_pyramid(vec3 o, vec3 r, float s_min, out RayHit hit) {
         // The ray runs along the line through the centre: its texels are one direction, then the other.
         return fan_degenerate(k, o, r, s_min, hit);
     }
-    bool behind, escaped;
+    bool behind;
     float s_behind;
     if (BVH_FALLBACK != 0u) {
         // A hidden stretch or an escape is the one answer no triangle confirms: the BVH decides.
-        return pyramid_walk(k, o, r, 0.0, s_min, false, hit, behind, s_behind, escaped) || trace_fallback(o, r, hit);
+        return pyramid_walk(k, o, r, 0.0, s_min, false, hit, behind, s_behind) || trace_fallback(o, r, hit);
     }
     // The impostors alone: behind a silhouette, the walk goes on from there in another probe that sees the ray
     // leave that point (as the fan's cascade restarts); where none does, on behind it in the same probe.
     float s_from = 0.0;
     for (uint attempt = 0u; attempt < FAN_PROBE_TRIES; ++attempt) {
-        if (pyramid_walk(k, o, r, s_from, s_min, false, hit, behind, s_behind, escaped)) return true;
+        if (pyramid_walk(k, o, r, s_from, s_min, false, hit, behind, s_behind)) return true;
         if (!behind) return false;
         uint next = impostor_nearest_seeing(o + s_behind * r, r, FAN_PROBE_TRIES, k);
         if (next == impostor_count()) break;
         k = next;
         s_from = s_behind;
     }
-    return pyramid_walk(k, o, r, s_from, s_min, true, hit, behind, s_behind, escaped);
+    return pyramid_walk(k, o, r, s_from, s_min, true, hit, behind, s_behind);
 }
 
 #endif

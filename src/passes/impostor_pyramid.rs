@@ -16,6 +16,9 @@ use std::sync::Arc;
 /// Levels above the texels the header has room for (a face of 2^16 texels a side).
 const MAX_LEVELS: u32 = 16;
 
+/// The buffer's header as the shaders read it ([`PyramidLayout::header`]).
+type Header = [u32; 4 + MAX_LEVELS as usize];
+
 /// Where each level of one face's pyramid lies in its entries (a vec4 each).
 #[derive(Clone, Debug, PartialEq)]
 pub struct PyramidLayout {
@@ -64,8 +67,8 @@ impl PyramidLayout {
     }
 
     /// The header of the buffer as the shaders read it: (top, entries per face, 0, 0), then the 16 level offsets.
-    pub fn header(&self) -> [u32; 4 + MAX_LEVELS as usize] {
-        let mut header = [0u32; 4 + MAX_LEVELS as usize];
+    pub fn header(&self) -> Header {
+        let mut header: Header = [0; 4 + MAX_LEVELS as usize];
         header[0] = self.top();
         header[1] = self.per_face;
         header[4..4 + self.offsets.len()].copy_from_slice(&self.offsets);
@@ -107,7 +110,8 @@ impl ImpostorPyramid {
     /// Bytes of the pyramid over `faces` faces of `resolution` texels a side (for the frame's memory estimate).
     pub fn bytes(resolution: u32, faces: u64) -> u64 {
         let per_face = PyramidLayout::new(resolution).map_or(0, |l| l.per_face as u64);
-        (4 + MAX_LEVELS as u64) * 4 + per_face * faces * std::mem::size_of::<[f32; 4]>() as u64
+        std::mem::size_of::<Header>() as u64
+            + std::mem::size_of::<[f32; 4]>() as u64 * per_face * faces
     }
 
     /// A header without levels: the binding of impostors that no pyramid tracer reads.

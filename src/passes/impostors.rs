@@ -351,14 +351,21 @@ impl Impostors {
 
     /// Makes every map readable by compute shaders after [`Impostors::record`] (as [`Impostors::bind`] needs).
     pub fn make_sampled(&self, cmd: vk::CommandBuffer) {
-        buffer_barrier(
-            &self.ctx,
-            cmd,
-            &self.pyramid.buffer,
-            Access::ComputeWrite,
-            Access::ComputeRead,
-        );
+        let pyramid = self.pyramid.is_built();
+        if pyramid {
+            buffer_barrier(
+                &self.ctx,
+                cmd,
+                &self.pyramid.buffer,
+                Access::ComputeWrite,
+                Access::ComputeRead,
+            );
+        }
         for image in self.images() {
+            // The pyramid's build left the cubes readable already.
+            if pyramid && std::ptr::eq(image, &self.cubes) {
+                continue;
+            }
             image_barrier(
                 &self.ctx,
                 cmd,
@@ -392,7 +399,9 @@ impl Impostors {
         ]
     }
 
-    /// Renders every map. Leaves all of [`Impostors::images`] in ColorAttachmentWrite (also when unused).
+    /// Renders every map, then builds the min pyramid from the cubes if [`Impostors::with_pyramid`] asked for
+    /// it. Leaves all of [`Impostors::images`] in ColorAttachmentWrite (also when unused), except the cubes that
+    /// the pyramid was built from: ComputeSampled.
     pub fn record(&self, cmd: vk::CommandBuffer, timer: &mut GpuTimer, scene: &SceneGpu) {
         timer.begin(cmd, self.timer_scope);
         let ctx = &self.ctx;
@@ -482,22 +491,14 @@ impl Impostors {
             }
         }
         if self.pyramid.is_built() {
-            let cubes = &self.cubes;
             image_barrier(
                 ctx,
                 cmd,
-                cubes,
+                &self.cubes,
                 Access::ColorAttachmentWrite,
                 Access::ComputeSampled,
             );
             self.pyramid.record(cmd, self.cube_array, self.nearest.raw);
-            image_barrier(
-                ctx,
-                cmd,
-                cubes,
-                Access::ComputeSampled,
-                Access::ColorAttachmentWrite,
-            );
         }
         timer.end(cmd);
     }
