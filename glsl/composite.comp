@@ -1,7 +1,8 @@
 #version 460
 #extension GL_GOOGLE_include_directive : require
-// Composite: the final radiance and the AOVs, packed per pixel for one readback copy; each sub-pixel sample adds
-// its share (a box filter over the pixel), the later samples only where the first found an edge (needs_samples).
+// Composite: the final radiance and the AOVs, packed per pixel for one readback copy. The first sub-pixel sample,
+// at the pixel's centre, stands for the pixel where it finds no edge (needs_samples); elsewhere the later ones
+// (the box filter's) each add their share.
 // radiance = emission + direct + indirect + caustics; indirect and caustics are the diffuse albedo / pi times an
 // irradiance: for indirect, the LGV's at the pixel's surface (lgv_lookup.glsl: the density LGV's, or the
 // propagated one's) or a screen-space one (the splatting baseline); for caustics a screen-space one; mirrors
@@ -51,49 +52,61 @@ layout(push_constant) uniform Push {
     uint sources;
     uint lgv_mode;  // LGV_* (lgv_modes.glsl) when FROM_LGV
     uint sample_index;  // this sub-pixel sample, of
-    uint samples;       // the frame's (box filter: each weighs 1 / samples where a pixel takes them all)
+    uint samples;       // the box filter's (after the centre, sample 0), where a pixel takes them all
     uint refine_all;    // 1: every pixel takes every sample (the scene has BLEND materials: stochastic coverage)
 } pc;
 
 // A pixel takes the later sub-pixel samples where its first sample and its 4 neighbours' are not one smooth
 // surface: a silhouette or crease (another material, a normal turned by more than REFINE_NORMAL_COS, a neighbour
-// off the tangent plane by REFINE_PLANE of the view depth), or a step in what direct light and mirrors show
-// (shadow and beam edges, highlights, texture detail: luminance differing by REFINE_CONTRAST), or an emitter's
-// penumbra (direct.comp marks it: each sample's emitter lights see another share of the emitter). Elsewhere the first
-// sample stands for the whole pixel: the box filter of a smooth neighbourhood is its value.
+// off the tangent plane by REFINE_PLANE of the view depth), or what direct light and mirrors show not linear across
+// it (shadow and beam edges, highlights, texture detail): the second difference along a row or column more than
+// REFINE_CONTRAST of the pixel's radiance plus REFINE_NOISE standard deviations of the shadow rays' noise in it.
+// Elsewhere the first sample stands for the whole pixel: the box filter of a linear neighbourhood is its value, so
+// light that only falls off (near an emitter) takes no more samples, nor does a penumbra wider than a pixel, whose
+// first sample traced the shadow rays of all the samples (direct_light.glsl).
 const float REFINE_CONTRAST = 0.05;
+const float REFINE_NOISE = 3.0;
 const float REFINE_NORMAL_COS = 0.95;
 const float REFINE_PLANE = 0.01;
 
-// The direct light and what mirrors show at q; w: 1 in a penumbra of emitters (direct.comp).
-vec4 shown(ivec2 q) {
+// The luminance of the direct light and what mirrors show at q, and of its shadow rays' noise (direct.comp,
+// specular.comp).
+vec2 shown(ivec2 q) {
     vec4 d = imageLoad(direct, q);
-    vec3 c = d.rgb;
-    if ((pc.sources & FROM_SPECULAR_IMAGE) != 0u) c += imageLoad(specular_radiance, q).rgb;
-    return vec4(c, d.w);
+    if ((pc.sources & FROM_SPECULAR_IMAGE) != 0u) d += imageLoad(specular_radiance, q);
+    return vec2(luminance(d.rgb), d.w);
 }
 
-// `pd`, `n`, `material`: the pixel's G-buffer.
-bool needs_samples(ivec2 pixel, ivec2 size, vec4 pd, vec3 n, float material) {
-    vec4 here = shown(pixel);
-    // In an emitter's penumbra each sample's set of emitter lights sees another share of it; a neighbour's
-    // penumbra too, since one set of lights can miss a small blocked share.
-    if (here.w > 0.5) return true;
-    float lum = luminance(here.rgb);
+// `pd`, `n`, `material`: the pixel's G-buffer; `radiance`: its first sample's luminance, all light included.
+bool needs_samples(ivec2 pixel, ivec2 size, vec4 pd, vec3 n, float material, float radiance) {
+    vec2 here = shown(pixel);
+    // A change of less than this is not worth the samples; sky pixels (no light of their own) compare to their
+    // neighbours' light.
+    float least = REFINE_CONTRAST * max(radiance, here.x);
+    // Each axis: its two neighbours (one at the image's border): their luminance summed, how many, and the
+    // variance of their noise.
+    vec2 sum = vec2(0.0), count = vec2(0.0), variance = vec2(0.0);
     const ivec2 neighbours[4] = ivec2[4](ivec2(-1, 0), ivec2(1, 0), ivec2(0, -1), ivec2(0, 1));
     for (int k = 0; k < 4; ++k) {
         ivec2 q = clamp(pixel + neighbours[k], ivec2(0), size - 1);
         if (q == pixel) continue;
         vec4 qd = imageLoad(gb_position_depth, q);
         if ((qd.w > 0.0) != (pd.w > 0.0)) return true;
-        vec4 there = shown(q);
-        if (there.w > 0.5) return true;
-        float ql = luminance(there.rgb);
-        if (abs(ql - lum) > REFINE_CONTRAST * max(ql, lum)) return true;
+        vec2 there = shown(q);
+        sum[k / 2] += there.x;
+        count[k / 2] += 1.0;
+        variance[k / 2] += there.y * there.y;
         if (pd.w <= 0.0) continue;
         if (imageLoad(gb_emission_material, q).w != material) return true;
         if (dot(imageLoad(gb_normal_roughness, q).xyz, n) < REFINE_NORMAL_COS) return true;
         if (abs(dot(qd.xyz - pd.xyz, n)) > REFINE_PLANE * pd.w) return true;
+    }
+    // The second difference (a step or a peak between the neighbours; zero on a slope), or at the border the
+    // first, beyond what the noise explains.
+    for (int axis = 0; axis < 2; ++axis) {
+        if (count[axis] == 0.0) continue;
+        float noise = sqrt(variance[axis] + count[axis] * count[axis] * here.y * here.y);
+        if (abs(sum[axis] - count[axis] * here.x) > least + REFINE_NOISE * noise) return true;
     }
     return false;
 }
@@ -130,12 +143,15 @@ void main() {
     o.caustics = vec4(caustics, 1.0);
     o.albedo = hit ? vec4(bm.rgb, 1.0) : vec4(0.0);
     o.normal_depth = hit ? vec4(nr.xyz, pd.w) : vec4(0.0);
-    float weight = 1.0 / float(pc.samples);
+    // The box filter's samples weigh 1 / samples each; the centre (sample 0) all of a pixel it stands for, and
+    // nothing of a refined one.
+    float weight = pc.samples > 1u ? 1.0 / float(pc.samples) : 1.0;
     Pixel sum = Pixel(vec4(0.0), vec4(0.0), vec4(0.0), vec4(0.0), vec4(0.0), vec4(0.0));
     if (pc.sample_index > 0u) {
         sum = pixels[i];
     } else if (pc.samples > 1u) {
-        bool refine = pc.refine_all != 0u || needs_samples(pixel, size, pd, nr.xyz, material);
+        bool refine = pc.refine_all != 0u
+                      || needs_samples(pixel, size, pd, nr.xyz, material, luminance(o.radiance.rgb));
         refined[i] = refine ? floatBitsToUint(1.0) : 0u;
         if (refine) {
             uint k = atomicAdd(refined_dispatch.w, 1u);
@@ -143,7 +159,7 @@ void main() {
             // A workgroup of 64 for every 64 listed pixels.
             if (k % 64u == 0u) atomicAdd(refined_dispatch.x, 1u);
         }
-        if (!refine) weight = 1.0;
+        weight = refine ? 0.0 : 1.0;
     }
     sum.radiance += weight * o.radiance;
     sum.direct += weight * o.direct;

@@ -45,6 +45,7 @@ layout(push_constant) uniform Push {
     uint light_count;
     uint sample_index;   // this sub-pixel sample (from the second on, only the pixels composite.comp refines)
     uint shadow_rays;    // 1: punctual lights' shadows from BVH rays, 0: from their distance maps
+    uint batches;        // direct_light's `batches` (src/passes/mod.rs SubPixelSample)
 } pc;
 
 #include "direct_light.glsl"
@@ -72,11 +73,10 @@ void main() {
     vec3 p = pd.xyz;
     vec3 n = nr.xyz;
     vec3 v = normalize(pc.eye.xyz - p);
-    bool varies;
+    float noise;
     Rng rng = rng_seed(uint(pixel.x), uint(pixel.y), pc.sample_index);
     vec3 radiance = em.rgb + direct_light(s, p, n, v, pc.light_count, pc.emitters, pc.eye.w,
-                                           pc.shadow_rays != 0u, rng, varies);
-    // w: 1 where another sample's shadow rays to the emitters would give another value (an emitter's penumbra:
-    // composite.comp gives the pixel every sample), else 0.
-    imageStore(out_direct, pixel, vec4(radiance, varies ? 1.0 : 0.0));
+                                           pc.shadow_rays != 0u, pc.batches, rng, noise);
+    // w: the luminance of the shadow rays' noise in it (composite.comp: no reason to refine the pixel).
+    imageStore(out_direct, pixel, vec4(radiance, noise));
 }

@@ -52,6 +52,7 @@ layout(push_constant) uniform Push {
     float scene_radius;
     uint sample_index;   // this sub-pixel sample (from the second on, only the pixels composite.comp refines)
     uint shadow_rays;    // 1: punctual lights' shadows from BVH rays, 0: from their distance maps
+    uint batches;        // direct_light's `batches` (src/passes/mod.rs SubPixelSample)
 } pc;
 
 const uint MAX_DELTA_VERTICES = 6u;
@@ -78,8 +79,9 @@ vec3 delta_direction(bool transmit, Surface s, vec3 n, vec3 v, bool solid) {
     return dot(t, t) == 0.0 ? reflect(-v, n) : normalize(t);
 }
 
-// Radiance arriving at o along unit d, after at most MAX_DELTA_VERTICES delta vertices on the stronger lobe.
-vec3 radiance_along(vec3 o, vec3 d, inout Rng rng) {
+// Radiance arriving at o along unit d, after at most MAX_DELTA_VERTICES delta vertices on the stronger lobe;
+// `noise` gains the luminance of its shadow rays' noise (direct_light's).
+vec3 radiance_along(vec3 o, vec3 d, inout Rng rng, inout float noise) {
     vec3 throughput = vec3(1.0);
     for (uint k = 0u; k < MAX_DELTA_VERTICES; ++k) {
         RayHit rh;
@@ -96,9 +98,10 @@ vec3 radiance_along(vec3 o, vec3 d, inout Rng rng) {
         if (dot(reflect_weight + transmit_weight, vec3(1.0)) < 1.5) {
             // Mostly not delta: shade here.
             vec3 shaded = front ? emission_at(rh.triangle, rh.u, rh.v) : vec3(0.0);
-            bool varies;
+            float shaded_noise;
             shaded += direct_light(s, h.p, n, v, pc.light_count, pc.emitters, pc.eye_eps.w, pc.shadow_rays != 0u,
-                                   rng, varies);
+                                   pc.batches, rng, shaded_noise);
+            noise += luminance(throughput) * shaded_noise;
             if (pc.lgv_mode != 0u) shaded += lgv_indirect(pc.grid, pc.lgv_mode, s, h.p, n, v);
             return throughput * shaded;
         }
@@ -116,6 +119,7 @@ void main() {
     trace_scene_radius = pc.scene_radius;
     vec4 pd = imageLoad(gb_position_depth, pixel);
     vec3 radiance = vec3(0.0);
+    float noise = 0.0;
     Rng rng = rng_seed(uint(pixel.x), uint(pixel.y), pc.sample_index);
     if (pd.w > 0.0) {
         vec4 nr = imageLoad(gb_normal_roughness, pixel);
@@ -134,9 +138,12 @@ void main() {
                 if (max(max(w.r, w.g), w.b) <= 0.0) continue;
                 vec3 d = delta_direction(lobe == 1, s, n, v, solid);
                 vec3 o = pd.xyz + (dot(d, n) > 0.0 ? n : -n) * pc.eye_eps.w;
-                radiance += w * radiance_along(o, d, rng);
+                float along_noise = 0.0;
+                radiance += w * radiance_along(o, d, rng, along_noise);
+                noise += luminance(w) * along_noise;
             }
         }
     }
-    imageStore(out_specular, pixel, vec4(radiance, 1.0));
+    // w: the luminance of the shadow rays' noise in it (composite.comp).
+    imageStore(out_specular, pixel, vec4(radiance, noise));
 }

@@ -153,6 +153,11 @@ pub struct FrameSettings {
     /// are; photons and grids are made once and shared by all. 1 here (each pixel shaded at its centre); the
     /// presets choose more ([`crate::scene::analysis::Quality`]).
     pub samples_per_pixel: u32,
+    /// Batches of shadow rays (to the emitters, and the environment) that a pixel's first sample traces where its
+    /// first batch finds the light partly blocked (glsl/common/direct_light.glsl): a penumbra's noise falls as one
+    /// over its square root, with no more sub-pixel samples. 1 here; the presets take as many as their samples per
+    /// pixel, so that a penumbra gets as many rays as if every sample traced its own.
+    pub penumbra_batches: u32,
     /// Geometric specular antialiasing: GGX lobes widened by the normal's variation within each sample's
     /// footprint (glsl/gbuffer.frag).
     pub specular_aa: bool,
@@ -167,6 +172,7 @@ impl Default for FrameSettings {
             shadows: ShadowTest::Rays,
             gi: Some(GiSettings::default()),
             samples_per_pixel: 1,
+            penumbra_batches: 1,
             specular_aa: true,
         }
     }
@@ -186,13 +192,24 @@ impl FrameSettings {
 /// Most sub-pixel samples a frame takes (16 x 16).
 pub const MAX_SAMPLES_PER_PIXEL: u32 = 256;
 
-/// Where in the pixel each of `samples` sub-pixel samples falls, as offsets from its centre in pixels (within
-/// +-0.5): multi-jittered sampling (Chiu, Shirley and Wang 1994, shuffled as Kensler 2013 does): k^2 samples,
-/// one in each cell of a k x k grid over the pixel, and at the same time each at its own one of k^2 evenly spaced
-/// columns and rows, so an edge's coverage is measured to 1 / k^2 of a pixel whatever its direction. One sample
-/// is the centre. The same pattern every frame (a fixed shuffle), so still images stay bit-identical. An error
-/// unless `samples` is a square from 1 to [`MAX_SAMPLES_PER_PIXEL`].
+/// Where in the pixel each sub-pixel sample of a frame of `samples` per pixel falls, as offsets from its centre in
+/// pixels: first the centre, which alone stands for every pixel the composite does not refine (the box filter of a
+/// smooth neighbourhood is its centre's value: any other place would shift the image by the same fraction of a
+/// pixel everywhere), then, with more than one, the `samples` of the [`multi_jittered`] pattern that the refined
+/// pixels average. An error unless `samples` is a square from 1 to [`MAX_SAMPLES_PER_PIXEL`].
 pub fn sub_pixel_offsets(samples: u32) -> Result<Vec<glam::Vec2>> {
+    let pattern = multi_jittered(samples)?;
+    Ok(match samples {
+        1 => pattern,
+        _ => std::iter::once(glam::Vec2::ZERO).chain(pattern).collect(),
+    })
+}
+
+/// Multi-jittered sampling of a pixel (Chiu, Shirley and Wang 1994, shuffled as Kensler 2013 does), as offsets
+/// from its centre: k^2 samples, one in each cell of a k x k grid over the pixel, and at the same time each at its
+/// own one of k^2 evenly spaced columns and rows, so an edge's coverage is measured to 1 / k^2 of a pixel whatever
+/// its direction. The same pattern every frame (a fixed shuffle), so still images stay bit-identical.
+fn multi_jittered(samples: u32) -> Result<Vec<glam::Vec2>> {
     let k = (samples as f64).sqrt().round() as usize;
     if samples == 0 || k * k != samples as usize || samples > MAX_SAMPLES_PER_PIXEL {
         bail!(
@@ -373,6 +390,8 @@ pub struct Renderer {
     timer: GpuTimer,
     /// [`sub_pixel_offsets`] of the frame's samples.
     samples: Vec<glam::Vec2>,
+    /// [`FrameSettings::penumbra_batches`].
+    penumbra_batches: u32,
     shadow_test: ShadowTest,
     /// What [`Renderer::new`] took on the host, by phase: the scene's upload, placing the probes (rays on the
     /// GPU), the passes (pipelines, buffers, images).
@@ -429,7 +448,9 @@ impl Renderer {
             );
         }
         let mut watch = Stopwatch::new();
-        let gpu = SceneGpu::upload_for_samples(ctx, scene, settings.samples_per_pixel)?;
+        // A set of emitter lights for each sample, and for each batch of the penumbrae's shadow rays.
+        let light_sets = settings.samples_per_pixel.max(settings.penumbra_batches);
+        let gpu = SceneGpu::upload_for_samples(ctx, scene, light_sets)?;
         watch.lap("scene upload");
         let gi = match &settings.gi {
             Some(gi) => {
@@ -515,12 +536,7 @@ impl Renderer {
         let timer = GpuTimer::new(ctx, 16 + 3 * batches + 4 * (samples.len() as u32 - 1))?;
         let shadows = Impostors::new(ctx, &gpu, &[], settings.shadow_map_resolution())?
             .with_timer_scope("shadow maps");
-        let gbuffer = GBuffer::new(
-            ctx,
-            settings.width,
-            settings.height,
-            (settings.samples_per_pixel, settings.specular_aa),
-        )?;
+        let gbuffer = GBuffer::new(ctx, settings.width, settings.height, settings.specular_aa)?;
         let direct = Direct::new(
             ctx,
             settings.width,
@@ -539,6 +555,7 @@ impl Renderer {
             most_power,
             timer,
             samples,
+            penumbra_batches: settings.penumbra_batches,
             shadow_test: settings.shadows,
             scene: gpu,
             ctx: ctx.clone(),
@@ -640,10 +657,12 @@ impl Renderer {
             composite,
             timer,
             samples,
+            penumbra_batches,
             shadow_test,
             ..
         } = self;
-        let sample_count = samples.len() as u32;
+        // The box filter's samples (the centre's aside).
+        let sample_count = (samples.len() as u32 - 1).max(1);
         let mut watch = Stopwatch::new();
         ctx.submit_and_wait("frame", |cmd| {
             match shadow_test {
@@ -670,6 +689,10 @@ impl Renderer {
                 let of = SubPixelSample {
                     index: sample,
                     count: sample_count,
+                    shadow_ray_batches: match sample {
+                        0 => *penumbra_batches,
+                        _ => 1,
+                    },
                     refined: &composite.refined,
                     refined_list: &composite.refined_list,
                 };
@@ -850,11 +873,11 @@ mod tests {
     use super::*;
 
     #[test]
-    fn sub_pixel_samples_are_multi_jittered() {
+    fn sub_pixel_samples_are_multi_jittered_from_the_centre() {
         assert_eq!(sub_pixel_offsets(1).unwrap(), vec![glam::Vec2::ZERO]);
         for k in [2usize, 3, 4, 16] {
             let n = k * k;
-            let samples = sub_pixel_offsets(n as u32).unwrap();
+            let samples = multi_jittered(n as u32).unwrap();
             assert_eq!(samples.len(), n);
             // One sample per cell of the k x k grid ...
             let mut cells = vec![0; n];
@@ -872,8 +895,13 @@ mod tests {
             assert!(cells.iter().chain(&columns).chain(&rows).all(|&c| c == 1));
             assert_eq!(
                 samples,
-                sub_pixel_offsets(n as u32).unwrap(),
+                multi_jittered(n as u32).unwrap(),
                 "a fixed pattern"
+            );
+            assert_eq!(
+                sub_pixel_offsets(n as u32).unwrap(),
+                [vec![glam::Vec2::ZERO], samples].concat(),
+                "the centre first"
             );
         }
         for bad in [0, 2, 8, 17, 1024] {

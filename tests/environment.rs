@@ -419,6 +419,8 @@ fn a_closed_box_with_a_window_lets_in_the_windows_solid_angle_of_sky() {
             width: size.0,
             height: size.1,
             samples_per_pixel: 16,
+            // As the final preset: the sky's rays that find the window are those of 16 batches.
+            penumbra_batches: 16,
             ..FrameSettings::default()
         },
     );

@@ -99,14 +99,14 @@ fn bevy_cornell_box_with_a_point_light_has_lit_floor_and_box_shadows() {
 }
 
 /// The direct AOV of a test scene (tests/data/scenes/`scene_file`) against Mitsuba's direct render (max depth 2,
-/// tests/data/reference/`name`/direct.exr) at its size, with `samples`
-/// sub-pixel samples and `shadows`: mean-luminance ratio within `ratio` of 1 and relMSE below `max_rel_mse`;
-/// returns the relMSE.
+/// tests/data/reference/`name`/direct.exr) at its size, with `samples` sub-pixel samples, `batches` of shadow rays
+/// in penumbrae and `shadows`: mean-luminance ratio within `ratio` of 1 and relMSE below `max_rel_mse`; returns
+/// the relMSE.
 fn direct_against_mitsuba(
     name: &str,
     scene_file: &str,
     camera: CameraOverride,
-    (samples, shadows): (u32, ShadowTest),
+    (samples, batches, shadows): (u32, u32, ShadowTest),
     ratio: f64,
     max_rel_mse: f64,
 ) -> f64 {
@@ -118,6 +118,7 @@ fn direct_against_mitsuba(
         width: reference.width,
         height: reference.height,
         samples_per_pixel: samples,
+        penumbra_batches: batches,
         shadows,
         // Direct light alone: its error is the pixel filter's and the shadows'.
         gi: None,
@@ -127,7 +128,7 @@ fn direct_against_mitsuba(
     let ours = frame.image.rgb("direct").unwrap();
     let mut rel_mse = f64::NAN;
     gpu::assert_image_metrics(
-        &format!("{name}-direct-{samples}spp-{shadows:?}"),
+        &format!("{name}-direct-{samples}spp-{batches}batches-{shadows:?}"),
         &ours,
         &reference.rgb("").unwrap(),
         reference.width,
@@ -145,8 +146,9 @@ fn direct_against_mitsuba(
     rel_mse
 }
 
-/// [`direct_against_mitsuba`] with shadow rays at 1 and at 4 sub-pixel samples (relMSE below `bounds.0` and
-/// `bounds.1`), the 4 samples' relMSE less than `gain` times the 1 sample's; returns the 4 samples'.
+/// [`direct_against_mitsuba`] with shadow rays at 1 and at 4 sub-pixel samples, as many batches of shadow rays in
+/// penumbrae as the presets take (relMSE below `bounds.0` and `bounds.1`), the 4 samples' relMSE less than `gain`
+/// times the 1 sample's; returns the 4 samples'.
 fn samples_filter_the_edges(
     name: &str,
     scene_file: &str,
@@ -156,7 +158,7 @@ fn samples_filter_the_edges(
     gain: f64,
 ) -> f64 {
     let direct = |samples, bound| {
-        let how = (samples, ShadowTest::Rays);
+        let how = (samples, samples, ShadowTest::Rays);
         direct_against_mitsuba(name, scene_file, camera(), how, ratio, bound)
     };
     let (one, four) = (direct(1, bounds.0), direct(4, bounds.1));
@@ -182,7 +184,7 @@ fn direct_light_matches_mitsuba_and_sub_pixel_samples_filter_its_edges() {
         (0.01, 0.0013),
         0.2,
     );
-    let how = (4, ShadowTest::Maps);
+    let how = (4, 4, ShadowTest::Maps);
     let maps = direct_against_mitsuba(name, file, CameraOverride::default(), how, 0.03, 0.0022);
     assert!(
         four < 0.7 * maps,
@@ -208,8 +210,10 @@ fn spot_and_sun_direct_light_match_mitsuba() {
 }
 
 /// The emissive quad's direct light: exact where the quad is wholly seen or hidden, its penumbrae from 6 shadow
-/// rays a sample to random points of the quad; 4 sub-pixel samples take 4 times the rays there (measured relMSE
-/// 0.0015, against 0.0096 with one sample; the virtual point lights alone, before: 0.0026 and 0.0164).
+/// rays a batch to a lattice of points over the quad; with 4 sub-pixel samples the first traces 4 batches there
+/// (measured relMSE 0.00116, against 0.0081 with one sample and one batch; random points, each sample its own
+/// batch: 0.0015 and 0.0096; the virtual point lights alone: 0.0026 and 0.0164). The 4 batches without the
+/// samples: 0.0067, their penumbrae's noise gone and the edges' coverage not.
 #[test]
 fn emissive_direct_light_matches_mitsuba() {
     let camera = || CameraOverride {
@@ -220,6 +224,13 @@ fn emissive_direct_light_matches_mitsuba() {
     };
     let (name, file) = ("CornellBox-Bevy", "CornellBox-Bevy/CornellBox.glb");
     samples_filter_the_edges(name, file, camera, 0.02, (0.013, 0.0021), 0.25);
+    let one = direct_against_mitsuba(name, file, camera(), (1, 1, ShadowTest::Rays), 0.02, 0.013);
+    let batches =
+        direct_against_mitsuba(name, file, camera(), (1, 4, ShadowTest::Rays), 0.02, 0.013);
+    assert!(
+        batches < 0.9 * one,
+        "4 batches of shadow rays {batches} vs 1 {one}"
+    );
 }
 
 /// A diffuse sphere under a square emitter, nothing else: every point sees the emitter unblocked, its points on

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The tables of docs/PIXELS.md: the direct light of every scene with a Mitsuba direct render (tests/data/reference)
-# at 1, 4 and 16 sub-pixel samples, with shadow rays and shadow maps; then the cost of the sub-pixel samples in
-# the default render (global illumination, interactive preset) at 128^2 and 512^2.
+# at 1, 4 and 16 sub-pixel samples (with as many batches of shadow rays in penumbrae, as the presets), with shadow
+# rays and shadow maps; then the cost of the sub-pixel samples in the default render (global illumination,
+# interactive preset: 4 batches in penumbrae either way) at 128^2 and 512^2, and of one sample with one batch.
 #   tools/pixels-table.sh            # markdown on stdout, EXRs and JSON in out/pixels/
 #   PHOTONGI=target/debug/photongi tools/pixels-table.sh   # skip the release build
 set -euo pipefail
@@ -13,6 +14,7 @@ if [[ -z "${PHOTONGI:-}" ]]; then
 fi
 OUT=out/pixels
 mkdir -p "$OUT"
+REPEATS=${REPEATS:-3}
 BEVY_CAMERA="--eye=-278,273,800 --target=-278,273,-280 --fov 39.3"
 
 # ms of pass $2 in timings JSON $1 ("total" for the frame).
@@ -36,7 +38,7 @@ while read -r name scene camera; do
             stem="$OUT/$name-$aa-$shadows"
             # shellcheck disable=SC2086
             $PHOTONGI render "tests/data/scenes/$scene" $camera --width 256 --height 256 --gather none \
-                --aa "$aa" --shadows "$shadows" -o "$stem.exr" --timings-json "$stem.timings.json" >/dev/null 2>&1
+                --aa "$aa" --penumbra-batches "$aa" --shadows "$shadows" -o "$stem.exr" --timings-json "$stem.timings.json" >/dev/null 2>&1
             $PHOTONGI compare "$stem.exr" "tests/data/reference/$name/direct.exr" --layer direct \
                 --reference-layer "" >"$stem.compare.json"
             python3 -c "
@@ -57,19 +59,28 @@ CornellBox-Bevy CornellBox-Bevy/CornellBox.glb bevy
 EOF
 
 echo
-echo "| scene | size | frame ms, 1 sample | frame ms, 4 samples | ratio | gbuffer ms (1 / 4) | direct ms (1 / 4) | composite ms (1 / 4) |"
-echo "|---|---|---|---|---|---|---|---|"
+echo "| scene | size | frame ms, 1 sample | frame ms, 4 samples | ratio | gbuffer ms (1 / 4) | direct ms (1 / 4) | composite ms (1 / 4) | frame ms, 1 sample, 1 batch |"
+echo "|---|---|---|---|---|---|---|---|---|"
 while read -r name args; do
     for size in 128 512; do
-        for aa in 1 4; do
-            # shellcheck disable=SC2086
-            $PHOTONGI render $args --width $size --height $size --aa $aa -o "$OUT/cost.exr" \
-                --timings-json "$OUT/cost-$aa.json" >/dev/null 2>&1
+        # The fastest of $REPEATS runs of each (lavapipe's times vary from run to run by up to 2x).
+        for run in $(seq "$REPEATS"); do
+            for how in "1 4" "4 4" "1 1"; do
+                read -r aa batches <<<"$how"
+                # shellcheck disable=SC2086
+                $PHOTONGI render $args --width $size --height $size --aa $aa --penumbra-batches $batches \
+                    -o "$OUT/cost.exr" --timings-json "$OUT/cost-$aa-$batches-$run.json" >/dev/null 2>&1
+            done
         done
-        a="$OUT/cost-1.json"
-        b="$OUT/cost-4.json"
+        fastest() {
+            for run in $(seq "$REPEATS"); do echo "$(ms "$OUT/cost-$1-$run.json" total) $OUT/cost-$1-$run.json"; done |
+                sort -n | head -1 | cut -d' ' -f2
+        }
+        a=$(fastest 1-4)
+        b=$(fastest 4-4)
+        c=$(fastest 1-1)
         ratio=$(python3 -c "print(round($(ms "$b" total) / $(ms "$a" total), 2))")
-        echo "| $name | ${size}x$size | $(ms "$a" total) | $(ms "$b" total) | $ratio | $(ms "$a" gbuffer) / $(ms "$b" gbuffer) | $(ms "$a" direct) / $(ms "$b" direct) | $(ms "$a" composite) / $(ms "$b" composite) |"
+        echo "| $name | ${size}x$size | $(ms "$a" total) | $(ms "$b" total) | $ratio | $(ms "$a" gbuffer) / $(ms "$b" gbuffer) | $(ms "$a" direct) / $(ms "$b" direct) | $(ms "$a" composite) / $(ms "$b" composite) | $(ms "$c" total) |"
     done
 done <<EOF
 default

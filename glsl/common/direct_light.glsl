@@ -28,16 +28,19 @@ vec3 emitter_incident(EmitterLight e, vec3 p, vec3 n, out vec3 to_light, out flo
     return e.intensity.rgb * facing / (dist2 + e.patch_radius2);
 }
 
-// A point on the emissive triangles [0, count), the triangle chosen by its share of power and the point uniform on
-// it, for u uniform in [0, 1)^3. `normal`: the triangle's front normal. Its probability density per area is the
-// triangle's power share over its area: proportional to the emitted luminance.
-vec3 emitter_point(uint count, vec3 u, out vec3 normal) {
+// A point on the emissive triangles [0, count), the triangle chosen by u.x's place in their shares of power and the
+// point uniform on it, from where u.x falls within that triangle's share and u.y; u uniform in [0, 1)^2, so a
+// stratified set of u gives points stratified over the emitters. `normal`: the triangle's front normal. Its
+// probability density per area is the triangle's power share over its area: proportional to the emitted luminance.
+vec3 emitter_point(uint count, vec2 u, out vec3 normal) {
     uint i = 0u;
     while (i + 1u < count && emitter_triangles[i].a.w < u.x) ++i;
     EmitterTriangle t = emitter_triangles[i];
+    float below = i > 0u ? emitter_triangles[i - 1u].a.w : 0.0;
+    float across = clamp((u.x - below) / max(t.a.w - below, 1e-30), 0.0, 1.0);
     normal = normalize(cross(t.b.xyz - t.a.xyz, t.c.xyz - t.a.xyz));
     float r = sqrt(u.y);
-    return t.a.xyz * (1.0 - r) + t.b.xyz * (r * (1.0 - u.z)) + t.c.xyz * (r * u.z);
+    return t.a.xyz * (1.0 - r) + t.b.xyz * (r * (1.0 - across)) + t.c.xyz * (r * across);
 }
 
 // Unshadowed irradiance at p (normal n) from the emissive triangles [0, emitter_triangle_count), and `brightest`,
@@ -74,39 +77,93 @@ vec3 incident(Light l, vec3 p, vec3 n, float eps, bool shadow_rays, out vec3 to_
     return e * cube_visibility(cube_maps, map, l.position_type.xyz, p, n);
 }
 
+// The noise of a ratio estimate of visibility `visible` from `rays` rays, as a share of the unshadowed light:
+// binomial, so an overestimate where the rays are stratified.
+float visibility_noise(float visible, float rays) {
+    return sqrt(max(visible * (1.0 - visible), 0.0) / max(rays, 1.0));
+}
+
+// Point k of a shifted Kronecker lattice of `lattice` points in [0, 1)^2 (k / lattice, k / golden ratio): stratified
+// in 2D, and so is every `stride`-th of them. Shadow rays come in batches of lattice / stride: the first batch is
+// the points k = 0 mod stride, the others the rest, so that all the batches together are one lattice.
+vec2 lattice_point(uint k, uint lattice, vec2 shift) {
+    return fract(vec2(float(k) / float(lattice), float(k) * 0.618034) + shift);
+}
+
+// Whether lattice point k is in the first batch (`first`) or the others.
+bool in_batch(uint k, uint stride, bool first) {
+    return (k % stride == 0u) == first;
+}
+
+// Rays toward the environment's bright texels, ENV_BRIGHT_RAYS a batch (lattice_point over the choice of texel and
+// the first coordinate within it): adds the specular part of their light (relative to its density) to `specular`
+// and their light's luminance to `all_light`, and to `unblocked` where no geometry blocks them.
+void env_bright_rays(Surface s, vec3 o, vec3 n, vec3 v, vec3 diffuse, uint stride, bool first, vec2 shift,
+                     inout Rng rng, inout vec3 specular, inout float all_light, inout float unblocked) {
+    uint lattice = ENV_BRIGHT_RAYS * stride;
+    for (uint k = 0u; k < lattice; ++k) {
+        if (!in_batch(k, stride, first)) continue;
+        vec2 u = lattice_point(k, lattice, shift);
+        float pdf;
+        vec3 l = env_sample_bright(u.x, u.y, rng_next(rng), pdf);
+        float nl = dot(n, l);
+        if (pdf <= 0.0 || nl <= 0.0) continue;
+        vec3 light = env_radiance(l) / pdf;
+        vec3 f = brdf_cos(s, n, v, l);
+        specular += max(f - diffuse * nl, vec3(0.0)) * light;
+        float w = luminance(f * light);
+        if (!(w > 0.0)) continue;
+        all_light += w;
+        if (!trace_any(o, l, 1e30)) unblocked += w;
+    }
+}
+
+// Rays about n by cos toward the rest of the environment, ENV_REST_RAYS a batch (those near the horizon not
+// traced: there a faceted mesh's shading normal sees the neighbouring facets), adding as env_bright_rays.
+void env_rest_rays(Surface s, vec3 o, vec3 n, vec3 v, uint stride, bool first, vec2 shift, inout float all_light,
+                   inout float unblocked) {
+    uint lattice = ENV_REST_RAYS * stride;
+    for (uint k = 0u; k < lattice; ++k) {
+        if (!in_batch(k, stride, first)) continue;
+        vec2 u = lattice_point(k, lattice, shift);
+        vec3 l = sample_cosine(n, u.x, u.y);
+        float nl = dot(n, l);
+        if (nl < ENV_GRAZING_COS) continue;
+        float w = luminance(brdf_cos(s, n, v, l) * env_radiance(l)) / nl;
+        if (!(w > 0.0)) continue;
+        all_light += w;
+        if (!trace_any(o, l, 1e30)) unblocked += w;
+    }
+}
+
 // Reflected radiance toward v of the environment's light at p (shading normal n facing v), rays from `o`: each of
 // its two parts by the ratio estimator, as the emitters, its unshadowed light times the share of it that shadow rays
 // find unblocked. The bright texels (a sun, softboxes): the diffuse lobe from their irradiance map, the specular one
-// summed over ENV_BRIGHT_RAYS directions drawn from them, and the share of those rays' light; for a small source
-// every ray carries about the same light, so a few give it and its shadow. The rest: the diffuse lobe from its
-// irradiance map, the specular one from its prefiltered map times the lobe's albedo, and the share of the light of
-// ENV_REST_RAYS rays about n by cos (not by the map: with few rays a ratio of sums of uneven weights is biased, and
-// with the bright texels apart the rest is smooth). `varies`: another sample's rays would give another value.
-vec3 environment_light(Surface s, vec3 o, vec3 n, vec3 v, inout Rng rng, inout bool varies) {
+// summed over the rays drawn from them, and the share of those rays' light; for a small source every ray carries
+// about the same light, so a few give it and its shadow. The rest: the diffuse lobe from its irradiance map, the
+// specular one from its prefiltered map times the lobe's albedo, and the share of the light of rays about n by cos
+// (not by the map: with few rays a ratio of sums of uneven weights is biased, and with the bright texels apart the
+// rest is smooth). Each part takes one batch of rays, and `batches` where the first finds a share between none and
+// all (the rest: below all, since rays that all miss a small opening, a window, say none by chance). `noise` gains
+// the estimate's (visibility_noise times the unshadowed light's luminance).
+vec3 environment_light(Surface s, vec3 o, vec3 n, vec3 v, uint batches, inout Rng rng, inout float noise) {
     vec3 radiance = vec3(0.0);
     vec3 diffuse = diffuse_albedo(s) / PI;
     if (env_size.z > 0u) {
         vec3 specular = vec3(0.0);
         float all_light = 0.0, unblocked = 0.0;
-        for (uint k = 0u; k < ENV_BRIGHT_RAYS; ++k) {
-            float pdf;
-            vec3 l = env_sample_bright((float(k) + rng_next(rng)) / float(ENV_BRIGHT_RAYS), rng_next(rng), rng_next(rng),
-                                       pdf);
-            float nl = dot(n, l);
-            if (pdf <= 0.0 || nl <= 0.0) continue;
-            vec3 light = env_radiance(l) / pdf;
-            vec3 f = brdf_cos(s, n, v, l);
-            specular += max(f - diffuse * nl, vec3(0.0)) * light;
-            float w = luminance(f * light);
-            if (!(w > 0.0)) continue;
-            all_light += w;
-            if (!trace_any(o, l, 1e30)) unblocked += w;
+        vec2 shift = vec2(rng_next(rng), rng_next(rng));
+        env_bright_rays(s, o, n, v, diffuse, batches, true, shift, rng, specular, all_light, unblocked);
+        uint taken = 1u;
+        if (batches > 1u && unblocked > 0.0 && unblocked < all_light) {
+            env_bright_rays(s, o, n, v, diffuse, batches, false, shift, rng, specular, all_light, unblocked);
+            taken = batches;
         }
-        vec3 unshadowed = diffuse * env_bright_irradiance(n) + specular / float(ENV_BRIGHT_RAYS);
+        vec3 unshadowed = diffuse * env_bright_irradiance(n) + specular / float(taken * ENV_BRIGHT_RAYS);
         // No ray faced p: the bright texels are at its horizon, their light there next to nothing.
         float visible = all_light > 0.0 ? unblocked / all_light : 0.0;
         radiance += unshadowed * visible;
-        varies = varies || (visible > 0.0 && visible < 1.0);
+        noise += luminance(unshadowed) * visibility_noise(visible, float(taken * ENV_BRIGHT_RAYS));
     }
     if (env_weights.x <= 0.0) return radiance;
     vec3 unshadowed = diffuse * env_rest_irradiance(n);
@@ -115,20 +172,37 @@ vec3 environment_light(Surface s, vec3 o, vec3 n, vec3 v, inout Rng rng, inout b
     }
     if (all(equal(unshadowed, vec3(0.0)))) return radiance;
     float all_light = 0.0, unblocked = 0.0;
-    for (uint k = 0u; k < ENV_REST_RAYS; ++k) {
-        vec3 l = sample_cosine(n, (float(k) + rng_next(rng)) / float(ENV_REST_RAYS), rng_next(rng));
-        float nl = dot(n, l);
-        // Near the horizon a faceted mesh's shading normal sees the neighbouring facets.
-        if (nl < ENV_GRAZING_COS) continue;
-        float w = luminance(brdf_cos(s, n, v, l) * env_radiance(l)) / nl;
-        if (!(w > 0.0)) continue;
-        all_light += w;
-        if (!trace_any(o, l, 1e30)) unblocked += w;
+    vec2 shift = vec2(rng_next(rng), rng_next(rng));
+    env_rest_rays(s, o, n, v, batches, true, shift, all_light, unblocked);
+    uint taken = 1u;
+    if (batches > 1u && unblocked < all_light) {
+        env_rest_rays(s, o, n, v, batches, false, shift, all_light, unblocked);
+        taken = batches;
     }
     float visible = all_light > 0.0 ? unblocked / all_light : 1.0;
-    // Rays that all miss a small opening (a window) say 0 by chance: only an open sky is the same for every sample.
-    varies = varies || visible < 1.0;
+    noise += luminance(unshadowed) * visibility_noise(visible, float(taken * ENV_REST_RAYS));
     return radiance + unshadowed * visible;
+}
+
+// Shadow rays to points on the emissive triangles [0, count) (emitter_point of lattice_point), `rays` a batch:
+// adds the points' light relative to their density (which is proportional to the emitted luminance) to
+// `all_light`, and to `unblocked` where no geometry blocks the ray.
+void emitter_rays(Surface s, vec3 p, vec3 n, vec3 v, float eps, uint count, uint rays, uint stride, bool first,
+                  vec2 shift, inout float all_light, inout float unblocked) {
+    uint lattice = rays * stride;
+    for (uint k = 0u; k < lattice; ++k) {
+        if (!in_batch(k, stride, first)) continue;
+        vec2 u = lattice_point(k, lattice, shift);
+        vec3 normal;
+        vec3 d = emitter_point(count, u, normal) - p;
+        float dist2 = max(dot(d, d), 1e-4 * eps * eps);
+        float dist = sqrt(dist2);
+        vec3 l = d / dist;
+        float w = max(dot(normal, -l), 0.0) * luminance(brdf_cos(s, n, v, l)) / dist2;
+        if (w <= 0.0) continue;
+        all_light += w;
+        if (!trace_any(p + n * eps, l, dist - 4.0 * eps)) unblocked += w;
+    }
 }
 
 // Reflected radiance toward v of the direct light at p (shading normal n facing v) on surface s; rays start `eps`
@@ -137,31 +211,43 @@ vec3 environment_light(Surface s, vec3 o, vec3 n, vec3 v, inout Rng rng, inout b
 // ratio estimator of Heitz, Hill and McGuire (2018, "Combining analytic direct illumination and stochastic
 // shadows"): the unshadowed light, exact for the diffuse part (Lambert's formula over the triangles) and the
 // specular part summed over the emitter lights [0, z) (no rays: the same for every sample), times the share of the
-// light from y points on the triangles (drawn from `rng`) that shadow rays find unblocked. Where none or all are
-// blocked that share is exact; only penumbrae are noisy. Without triangles (too many), the emitter lights
-// [x, x + y) (this sub-pixel sample's set), shadowed by a ray each. `varies`: another sample's emitter rays would
-// give p another value (composite.comp refines the pixel). The environment's light is environment_light's.
+// light from y points on the triangles that shadow rays find unblocked. Where none or all are blocked that share is
+// exact; only penumbrae are noisy, and there the rays of `batches` samples are traced (y x batches points, one
+// lattice), so that where the surface is smooth one sample stands for the pixel (composite.comp). Without triangles
+// (too many), the emitter lights [x, x + y) (this sub-pixel sample's set) shadowed by a ray each, and where one
+// faces p the next sets up to `batches`. The environment's light is environment_light's, in as many batches.
+// `noise`: the luminance of the shadow rays' noise in the result (visibility_noise), which no more samples need
+// to bring down.
 vec3 direct_light(Surface s, vec3 p, vec3 n, vec3 v, uint light_count, uvec4 emitters, float eps, bool shadow_rays,
-                  inout Rng rng, out bool varies) {
+                  uint batches, inout Rng rng, out float noise) {
     vec3 radiance = vec3(0.0);
     for (uint i = 0u; i < light_count; ++i) {
         vec3 l;
         vec3 e = incident(lights[i], p, n, eps, shadow_rays, l);
         radiance += e * brdf_cos(s, n, v, l);
     }
-    varies = false;
-    if (env_present()) radiance += environment_light(s, p + n * eps, n, v, rng, varies);
+    noise = 0.0;
+    if (env_present()) radiance += environment_light(s, p + n * eps, n, v, batches, rng, noise);
     if (emitters.y == 0u) return radiance;
     if (emitters.w == 0u) {
-        for (uint i = emitters.x; i < emitters.x + emitters.y; ++i) {
-            vec3 l;
-            float dist;
-            vec3 e = emitter_incident(emitter_lights[i], p, n, l, dist);
-            if (all(equal(e, vec3(0.0)))) continue;
-            varies = true;
-            if (!trace_any(p + n * eps, l, dist - 2.0 * eps)) radiance += e * brdf_cos(s, n, v, l);
+        vec3 light = vec3(0.0), shadowed = vec3(0.0);
+        uint taken = 0u;
+        for (; taken < batches && (taken == 0u || luminance(light) > 0.0); ++taken) {
+            uint first = emitters.x + taken * emitters.y;
+            for (uint i = first; i < first + emitters.y; ++i) {
+                vec3 l;
+                float dist;
+                vec3 e = emitter_incident(emitter_lights[i], p, n, l, dist);
+                if (all(equal(e, vec3(0.0)))) continue;
+                vec3 f = e * brdf_cos(s, n, v, l);
+                light += f;
+                if (!trace_any(p + n * eps, l, dist - 2.0 * eps)) shadowed += f;
+            }
         }
-        return radiance;
+        float y = luminance(light);
+        float visible = y > 0.0 ? luminance(shadowed) / y : 1.0;
+        noise += y / float(taken) * visibility_noise(visible, float(taken * emitters.y));
+        return radiance + shadowed / float(taken);
     }
     vec3 diffuse = diffuse_albedo(s) / PI;
     vec3 specular = vec3(0.0);
@@ -176,19 +262,13 @@ vec3 direct_light(Surface s, vec3 p, vec3 n, vec3 v, uint light_count, uvec4 emi
     vec3 brightest;
     vec3 unshadowed = diffuse * emitter_irradiance(p, n, emitters.w, brightest) + specular;
     if (all(equal(unshadowed, vec3(0.0)))) return radiance;
-    // The points' light relative to their density (which is proportional to the emitted luminance).
     float all_light = 0.0, unblocked = 0.0;
-    for (uint k = 0u; k < emitters.y; ++k) {
-        vec3 u = vec3((float(k) + rng_next(rng)) / float(emitters.y), rng_next(rng), rng_next(rng));
-        vec3 normal;
-        vec3 d = emitter_point(emitters.w, u, normal) - p;
-        float dist2 = max(dot(d, d), 1e-4 * eps * eps);
-        float dist = sqrt(dist2);
-        vec3 l = d / dist;
-        float w = max(dot(normal, -l), 0.0) * luminance(brdf_cos(s, n, v, l)) / dist2;
-        if (w <= 0.0) continue;
-        all_light += w;
-        if (!trace_any(p + n * eps, l, dist - 4.0 * eps)) unblocked += w;
+    vec2 shift = vec2(rng_next(rng), rng_next(rng));
+    emitter_rays(s, p, n, v, eps, emitters.w, emitters.y, batches, true, shift, all_light, unblocked);
+    uint rays = emitters.y;
+    if (batches > 1u && unblocked > 0.0 && unblocked < all_light) {
+        emitter_rays(s, p, n, v, eps, emitters.w, emitters.y, batches, false, shift, all_light, unblocked);
+        rays *= batches;
     }
     float visible;
     if (all_light > 0.0) {
@@ -199,7 +279,7 @@ vec3 direct_light(Surface s, vec3 p, vec3 n, vec3 v, uint light_count, uvec4 emi
         float dist = length(d);
         visible = dist > 4.0 * eps && !trace_any(p + n * eps, d / dist, dist - 4.0 * eps) ? 1.0 : 0.0;
     }
-    varies = visible > 0.0 && visible < 1.0;
+    noise += luminance(unshadowed) * visibility_noise(visible, float(rays));
     return radiance + unshadowed * visible;
 }
 

@@ -178,6 +178,7 @@ pub(crate) fn bench(args: &BenchArgs) -> Result<()> {
                 shadow_resolution: args.shadow_res,
                 shadows: args.shadows,
                 samples_per_pixel: args.aa.unwrap_or(Quality::Interactive.samples_per_pixel()),
+                penumbra_batches: Quality::Interactive.samples_per_pixel(),
                 ..FrameSettings::default()
             };
             runs.extend(bench(

@@ -53,6 +53,11 @@ pub(crate) struct FrameArgs {
     /// finds an edge; photons and grids are shared by all [preset: 1, 4, 16].
     #[arg(long, value_parser = parse_samples_per_pixel)]
     aa: Option<u32>,
+    /// Batches of shadow rays to the emitters and the environment where a pixel's first batch finds them partly
+    /// blocked: in a penumbra, N times the rays of one batch at the pixel's first sample, whatever `--aa` is
+    /// (a penumbra's noise falls as 1 / sqrt(N); `info` says the rays of a batch) [preset: 1, 4, 16].
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=256))]
+    penumbra_batches: Option<u32>,
     /// Shade highlights with the lobes as they are: no geometric specular antialiasing (by default GGX lobes
     /// are widened by how much the normal varies within each sample's share of the pixel).
     #[arg(long)]
@@ -153,6 +158,7 @@ impl FrameArgs {
             shadow_resolution: self.shadow_res.unwrap_or(preset.shadow_resolution),
             shadows: self.shadows,
             samples_per_pixel: self.aa.unwrap_or(preset.samples_per_pixel),
+            penumbra_batches: self.penumbra_batches.unwrap_or(preset.penumbra_batches),
             specular_aa: !self.no_specular_aa,
             gi: gather.map(|gather| GiSettings {
                 gather,

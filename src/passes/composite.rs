@@ -139,8 +139,8 @@ impl Composite {
         })
     }
 
-    /// Adds sub-pixel sample `sample` (each weighing 1 / its count: a box filter); with the first, decides which
-    /// pixels take the others ([`Composite::refined`]: the rest keep the first for the whole pixel); after the
+    /// Adds sub-pixel sample `sample` (the box filter's each weighing 1 / their count); with the first, the centre,
+    /// decides which pixels take the others ([`Composite::refined`]: the rest keep the centre's value); after the
     /// last, copies the pixels for readback. Expects the G-buffer, `direct` and the `sources` readable by
     /// compute; leaves `refined` readable by the next sample's passes, and the readback buffer host-readable after
     /// the last sample.
@@ -247,7 +247,7 @@ impl Composite {
             Access::ComputeReadWrite,
             Access::AnyRead,
         );
-        if sample.index + 1 < sample.count {
+        if !sample.is_last() {
             return;
         }
 

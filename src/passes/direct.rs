@@ -34,6 +34,8 @@ struct Push {
     light_count: u32,
     sample_index: u32,
     shadow_rays: u32,
+    /// `SubPixelSample::shadow_ray_batches`.
+    batches: u32,
 }
 
 pub struct Direct {
@@ -166,6 +168,7 @@ impl Direct {
             light_count: scene.light_count,
             sample_index: sample.index,
             shadow_rays: self.shadow_rays as u32,
+            batches: sample.shadow_ray_batches,
         };
         sample.dispatch(&self.pipeline, cmd, &writes, &push, (width, height));
         timer.end(cmd);

@@ -35,8 +35,9 @@ pub struct GBuffer {
     /// The same for MASK and BLEND materials: it discards where their surface is not there, so the driver can no
     /// longer test depth before shading; the opaque pipeline keeps that.
     alpha_pipeline: GraphicsPipeline,
-    /// The filter variance each sample's lobes are widened over (0: no specular antialiasing).
-    normal_variance: f32,
+    /// The filter variance a whole pixel's lobes are widened over, each sample's over its share
+    /// ([`SubPixelSample::filter_share`]; 0: no specular antialiasing).
+    pixel_variance: f32,
     pub position_depth: Image,
     pub normal_roughness: Image,
     pub base_metallic: Image,
@@ -47,13 +48,8 @@ pub struct GBuffer {
 }
 
 impl GBuffer {
-    /// Targets of `width` x `height`; with `specular_aa`, lobes widened over 1 / `samples` of the pixel each.
-    pub fn new(
-        ctx: &Arc<Context>,
-        width: u32,
-        height: u32,
-        (samples, specular_aa): (u32, bool),
-    ) -> Result<Self> {
+    /// Targets of `width` x `height`; with `specular_aa`, lobes widened over each sample's share of the pixel.
+    pub fn new(ctx: &Arc<Context>, width: u32, height: u32, specular_aa: bool) -> Result<Self> {
         let target = |name: &str, format| {
             let usage = if format == vk::Format::D32_SFLOAT {
                 // Later sub-pixel samples start from a depth copied from the refined pixels' mask.
@@ -125,8 +121,8 @@ impl GBuffer {
             ctx: ctx.clone(),
             pipeline: pipeline("gbuffer", false)?,
             alpha_pipeline: pipeline("gbuffer (alpha-tested)", true)?,
-            normal_variance: match specular_aa {
-                true => PIXEL_FILTER_VARIANCE / samples.max(1) as f32,
+            pixel_variance: match specular_aa {
+                true => PIXEL_FILTER_VARIANCE,
                 false => 0.0,
             },
             position_depth: target("gbuffer position+depth", rgba)?,
@@ -213,14 +209,15 @@ impl GBuffer {
         // A shift of the clip-space image plane: x_ndc += 2 jitter.x / width (pixels are 2 / width wide in NDC).
         let size = Vec2::new(extent.width as f32, extent.height as f32);
         let shift = Mat4::from_translation((2.0 * jitter / size).extend(0.0));
+        let (share, of) = sample.filter_share();
         let mut push = Push {
             view_projection: (shift * camera.projection(aspect) * camera.view()).to_cols_array_2d(),
             eye: camera.eye.extend(1.0).into(),
             forward: camera.forward.extend(0.0).into(),
             material: 0,
-            normal_variance: self.normal_variance,
-            sample_index: sample.index,
-            samples: sample.count,
+            normal_variance: self.pixel_variance / of as f32,
+            sample_index: share,
+            samples: of,
         };
         unsafe {
             begin_rendering(

@@ -30,6 +30,8 @@ struct Push {
     scene_radius: f32,
     sample_index: u32,
     shadow_rays: u32,
+    /// `SubPixelSample::shadow_ray_batches`.
+    batches: u32,
 }
 
 /// IMPOSTOR_BINDING of specular.comp.
@@ -144,6 +146,7 @@ impl Specular {
             scene_radius: radius * 1.01,
             sample_index: sample.index,
             shadow_rays: self.shadow_rays as u32,
+            batches: sample.shadow_ray_batches,
         };
         let size = (self.radiance.desc.width, self.radiance.desc.height);
         sample.dispatch(&self.pipeline, cmd, &writes, &push, size);

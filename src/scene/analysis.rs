@@ -52,6 +52,7 @@ impl Quality {
             shadow_resolution,
             shadows: ShadowTest::Rays,
             samples_per_pixel: self.samples_per_pixel(),
+            penumbra_batches: self.samples_per_pixel(),
             specular_aa: true,
             gi: Some(GiSettings {
                 photons: PhotonSettings {

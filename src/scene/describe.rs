@@ -126,13 +126,15 @@ pub fn describe(scene: &Scene) -> String {
                 writeln!(
                     s,
                     "  emissive surfaces light the scene through their photons and, for direct light, their \
-                     triangles' exact irradiance, shadowed by {lights} rays a pixel per sub-pixel sample"
+                     triangles' exact irradiance, shadowed by {lights} rays a pixel per sub-pixel sample (a batch; \
+                     --penumbra-batches of them where the first finds the light partly blocked)"
                 )?;
             } else {
                 writeln!(
                     s,
                     "  emissive surfaces light the scene through their photons and, for direct light, {lights} \
-                     virtual point lights (a set of them per sub-pixel sample; over {} emissive triangles)",
+                     virtual point lights (a set of them per sub-pixel sample, and per batch of --penumbra-batches where \
+                     they light the point; over {} emissive triangles)",
                     crate::scene::emitters::MAX_EMITTER_TRIANGLES
                 )?;
             }
