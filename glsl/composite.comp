@@ -1,8 +1,8 @@
 #version 460
 #extension GL_GOOGLE_include_directive : require
 // Composite: the final radiance and the AOVs, packed per pixel for one readback copy. The first sub-pixel sample,
-// at the pixel's centre, stands for the pixel where it finds no edge (needs_samples); elsewhere the later ones
-// (the box filter's) each add their share.
+// at the pixel's centre, stands for the pixel where it finds no edge (needs_samples); elsewhere every sample adds
+// its share (a box filter over the pixel).
 // radiance = emission + direct + indirect + caustics; indirect and caustics are the diffuse albedo / pi times an
 // irradiance: for indirect, the LGV's at the pixel's surface (lgv_lookup.glsl: the density LGV's, or the
 // propagated one's) or a screen-space one (the splatting baseline); for caustics a screen-space one; mirrors
@@ -52,7 +52,7 @@ layout(push_constant) uniform Push {
     uint sources;
     uint lgv_mode;  // LGV_* (lgv_modes.glsl) when FROM_LGV
     uint sample_index;  // this sub-pixel sample, of
-    uint samples;       // the box filter's (after the centre, sample 0), where a pixel takes them all
+    uint samples;       // the frame's (box filter: each weighs 1 / samples where a pixel takes them all)
     uint refine_all;    // 1: every pixel takes every sample (the scene has BLEND materials: stochastic coverage)
 } pc;
 
@@ -143,9 +143,8 @@ void main() {
     o.caustics = vec4(caustics, 1.0);
     o.albedo = hit ? vec4(bm.rgb, 1.0) : vec4(0.0);
     o.normal_depth = hit ? vec4(nr.xyz, pd.w) : vec4(0.0);
-    // The box filter's samples weigh 1 / samples each; the centre (sample 0) all of a pixel it stands for, and
-    // nothing of a refined one.
-    float weight = pc.samples > 1u ? 1.0 / float(pc.samples) : 1.0;
+    // The samples weigh 1 / samples each in a refined pixel; the first, at the centre, stands for any other.
+    float weight = 1.0 / float(pc.samples);
     Pixel sum = Pixel(vec4(0.0), vec4(0.0), vec4(0.0), vec4(0.0), vec4(0.0), vec4(0.0));
     if (pc.sample_index > 0u) {
         sum = pixels[i];
@@ -159,7 +158,7 @@ void main() {
             // A workgroup of 64 for every 64 listed pixels.
             if (k % 64u == 0u) atomicAdd(refined_dispatch.x, 1u);
         }
-        weight = refine ? 0.0 : 1.0;
+        if (!refine) weight = 1.0;
     }
     sum.radiance += weight * o.radiance;
     sum.direct += weight * o.direct;

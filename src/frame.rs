@@ -192,17 +192,20 @@ impl FrameSettings {
 /// Most sub-pixel samples a frame takes (16 x 16).
 pub const MAX_SAMPLES_PER_PIXEL: u32 = 256;
 
-/// Where in the pixel each sub-pixel sample of a frame of `samples` per pixel falls, as offsets from its centre in
-/// pixels: first the centre, which alone stands for every pixel the composite does not refine (the box filter of a
-/// smooth neighbourhood is its centre's value: any other place would shift the image by the same fraction of a
-/// pixel everywhere), then, with more than one, the `samples` of the [`multi_jittered`] pattern that the refined
-/// pixels average. An error unless `samples` is a square from 1 to [`MAX_SAMPLES_PER_PIXEL`].
+/// Where in the pixel each of `samples` sub-pixel samples falls, as offsets from its centre in pixels: the
+/// [`multi_jittered`] pattern with its sample nearest the centre moved to the centre and put first. The first
+/// sample alone stands for every pixel the composite does not refine: at the centre it is a smooth pixel's
+/// box-filtered value, where any other place would shift the image by the same fraction of a pixel everywhere.
+/// For the refined pixels, which average all the samples, the move shifts the pattern's mean by 1 / `samples` of
+/// it (0.044 of a pixel at 4 samples). An error unless `samples` is a square from 1 to [`MAX_SAMPLES_PER_PIXEL`].
 pub fn sub_pixel_offsets(samples: u32) -> Result<Vec<glam::Vec2>> {
-    let pattern = multi_jittered(samples)?;
-    Ok(match samples {
-        1 => pattern,
-        _ => std::iter::once(glam::Vec2::ZERO).chain(pattern).collect(),
-    })
+    let mut pattern = multi_jittered(samples)?;
+    let nearest = (0..pattern.len())
+        .min_by(|&a, &b| pattern[a].length().total_cmp(&pattern[b].length()))
+        .unwrap_or(0);
+    pattern.swap(0, nearest);
+    pattern[0] = glam::Vec2::ZERO;
+    Ok(pattern)
 }
 
 /// Multi-jittered sampling of a pixel (Chiu, Shirley and Wang 1994, shuffled as Kensler 2013 does), as offsets
@@ -661,8 +664,7 @@ impl Renderer {
             shadow_test,
             ..
         } = self;
-        // The box filter's samples (the centre's aside).
-        let sample_count = (samples.len() as u32 - 1).max(1);
+        let sample_count = samples.len() as u32;
         let mut watch = Stopwatch::new();
         ctx.submit_and_wait("frame", |cmd| {
             match shadow_test {
@@ -898,11 +900,15 @@ mod tests {
                 multi_jittered(n as u32).unwrap(),
                 "a fixed pattern"
             );
-            assert_eq!(
-                sub_pixel_offsets(n as u32).unwrap(),
-                [vec![glam::Vec2::ZERO], samples].concat(),
-                "the centre first"
-            );
+            // The centre first, in place of the sample nearest it; the others as they were.
+            let offsets = sub_pixel_offsets(n as u32).unwrap();
+            assert_eq!(offsets[0], glam::Vec2::ZERO);
+            let moved = samples
+                .iter()
+                .filter(|s| !offsets.contains(s))
+                .collect::<Vec<_>>();
+            assert_eq!(moved.len(), 1);
+            assert!(samples.iter().all(|s| s.length() >= moved[0].length()));
         }
         for bad in [0, 2, 8, 17, 1024] {
             assert!(sub_pixel_offsets(bad).is_err(), "{bad} samples");

@@ -63,24 +63,36 @@ echo "| scene | size | frame ms, 1 sample | frame ms, 4 samples | ratio | gbuffe
 echo "|---|---|---|---|---|---|---|---|---|"
 while read -r name args; do
     for size in 128 512; do
-        # The fastest of $REPEATS runs of each (lavapipe's times vary from run to run by up to 2x).
+        stem="$OUT/cost-${name%% *}-$size"
         for run in $(seq "$REPEATS"); do
             for how in "1 4" "4 4" "1 1"; do
                 read -r aa batches <<<"$how"
                 # shellcheck disable=SC2086
                 $PHOTONGI render $args --width $size --height $size --aa $aa --penumbra-batches $batches \
-                    -o "$OUT/cost.exr" --timings-json "$OUT/cost-$aa-$batches-$run.json" >/dev/null 2>&1
+                    -o "$OUT/cost.exr" --timings-json "$stem-$aa-$batches-$run.json" >/dev/null 2>&1
             done
         done
-        fastest() {
-            for run in $(seq "$REPEATS"); do echo "$(ms "$OUT/cost-$1-$run.json" total) $OUT/cost-$1-$run.json"; done |
-                sort -n | head -1 | cut -d' ' -f2
-        }
-        a=$(fastest 1-4)
-        b=$(fastest 4-4)
-        c=$(fastest 1-1)
-        ratio=$(python3 -c "print(round($(ms "$b" total) / $(ms "$a" total), 2))")
-        echo "| $name | ${size}x$size | $(ms "$a" total) | $(ms "$b" total) | $ratio | $(ms "$a" gbuffer) / $(ms "$b" gbuffer) | $(ms "$a" direct) / $(ms "$b" direct) | $(ms "$a" composite) / $(ms "$b" composite) | $(ms "$c" total) |"
+        # lavapipe's times vary from run to run by up to 2x: each pass at its fastest of the runs, and the passes
+        # whose work the sub-pixel samples do not change (photons, impostors, grids) at their fastest of all.
+        python3 - "$name" "$size" "$stem" "$REPEATS" <<'PY'
+import json, sys
+name, size, stem, repeats = sys.argv[1], sys.argv[2], sys.argv[3], int(sys.argv[4])
+SCREEN = ("gbuffer", "direct", "specular", "composite", "readback")
+def runs(how):
+    return [json.load(open(f"{stem}-{how}-{r}.json")) for r in range(1, repeats + 1)]
+def fastest(how, p):
+    return min(sum(x["ms"] for x in t["passes"] if x["pass"] == p) for t in runs(how))
+hows = ("1-4", "4-4", "1-1")
+passes = {x["pass"] for how in hows for t in runs(how) for x in t["passes"]}
+common = sum(min(fastest(how, p) for how in ("1-4", "4-4")) for p in passes if p not in SCREEN)
+def frame(how, shared=common):
+    return shared + sum(fastest(how, p) for p in passes if p in SCREEN)
+one, four = frame("1-4"), frame("4-4")
+draft_common = sum(fastest("1-1", p) for p in passes if p not in SCREEN)
+cols = [f"{fastest('1-4', p):.1f} / {fastest('4-4', p):.1f}" for p in ("gbuffer", "direct", "composite")]
+print(f"| {name} | {size}x{size} | {one:.1f} | {four:.1f} | {four / one:.2f} | {' | '.join(cols)} | "
+      f"{frame('1-1', draft_common):.1f} |")
+PY
     done
 done <<EOF
 default

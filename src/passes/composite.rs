@@ -139,7 +139,7 @@ impl Composite {
         })
     }
 
-    /// Adds sub-pixel sample `sample` (the box filter's each weighing 1 / their count); with the first, the centre,
+    /// Adds sub-pixel sample `sample` (each weighing 1 / their count: a box filter); with the first, the centre,
     /// decides which pixels take the others ([`Composite::refined`]: the rest keep the centre's value); after the
     /// last, copies the pixels for readback. Expects the G-buffer, `direct` and the `sources` readable by
     /// compute; leaves `refined` readable by the next sample's passes, and the readback buffer host-readable after

@@ -35,8 +35,8 @@ pub struct GBuffer {
     /// The same for MASK and BLEND materials: it discards where their surface is not there, so the driver can no
     /// longer test depth before shading; the opaque pipeline keeps that.
     alpha_pipeline: GraphicsPipeline,
-    /// The filter variance a whole pixel's lobes are widened over, each sample's over its share
-    /// ([`SubPixelSample::filter_share`]; 0: no specular antialiasing).
+    /// The filter variance a whole pixel's lobes are widened over, each of n samples' over 1 / n of it (0: no
+    /// specular antialiasing).
     pixel_variance: f32,
     pub position_depth: Image,
     pub normal_roughness: Image,
@@ -209,15 +209,14 @@ impl GBuffer {
         // A shift of the clip-space image plane: x_ndc += 2 jitter.x / width (pixels are 2 / width wide in NDC).
         let size = Vec2::new(extent.width as f32, extent.height as f32);
         let shift = Mat4::from_translation((2.0 * jitter / size).extend(0.0));
-        let (share, of) = sample.filter_share();
         let mut push = Push {
             view_projection: (shift * camera.projection(aspect) * camera.view()).to_cols_array_2d(),
             eye: camera.eye.extend(1.0).into(),
             forward: camera.forward.extend(0.0).into(),
             material: 0,
-            normal_variance: self.pixel_variance / of as f32,
-            sample_index: share,
-            samples: of,
+            normal_variance: self.pixel_variance / sample.count as f32,
+            sample_index: sample.index,
+            samples: sample.count,
         };
         unsafe {
             begin_rendering(

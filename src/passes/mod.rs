@@ -18,11 +18,10 @@ pub mod sslgv;
 use crate::vk::{vk, Access, Buffer, ComputePipeline, DescriptorWrites};
 
 /// The sub-pixel sample a screen pass records (`crate::frame::sub_pixel_offsets`): its index (0: the pixel's
-/// centre, which alone stands for every pixel not refined, and is the only sample at one per pixel; 1 to `count`:
-/// the box filter's samples that the refined pixels average), the box filter's sample count, and the pixels that
-/// take the samples after the first, written by the composite with the first sample: as a mask (one u32 per pixel,
-/// the G-buffer's depth) and as a list (glsl/common/refined_pixels.glsl) over which the later samples' compute
-/// passes are dispatched.
+/// centre, which alone stands for every pixel not refined), the frame's sample count, and the pixels that take the
+/// samples after the first, written by the composite with the first sample: as a mask (one u32 per pixel, the
+/// G-buffer's depth) and as a list (glsl/common/refined_pixels.glsl) over which the later samples' compute passes
+/// are dispatched.
 #[derive(Clone, Copy)]
 pub struct SubPixelSample<'a> {
     pub index: u32,
@@ -36,18 +35,9 @@ pub struct SubPixelSample<'a> {
 }
 
 impl SubPixelSample<'_> {
-    /// Which share of the pixel this sample stands for, (k, n): the k-th of the box filter's n samples, or (0, 1)
-    /// at the centre, which stands for a whole pixel (its textures' footprint and its lobes' widening the pixel's).
-    pub fn filter_share(&self) -> (u32, u32) {
-        match self.index {
-            0 => (0, 1),
-            k => (k - 1, self.count),
-        }
-    }
-
-    /// Whether this is the frame's last sample: the centre at one per pixel, else the box filter's last.
+    /// Whether this is the frame's last sample.
     pub fn is_last(&self) -> bool {
-        self.index == if self.count > 1 { self.count } else { 0 }
+        self.index + 1 == self.count
     }
 
     /// Dispatches a screen pass (local size 8 x 8) of this sample: over a `width` x `height` image at the first,
