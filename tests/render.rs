@@ -170,7 +170,7 @@ fn samples_filter_the_edges(
 }
 
 /// Each pixel shaded at its centre misses the box filter's coverage on every edge; 4 multi-jittered samples
-/// (the interactive preset) measured 0.0010 against 0.0076 with one, the goal of issue "pixels filtered like the
+/// (the interactive preset) measured 0.00114 against 0.0076 with one, the goal of issue "pixels filtered like the
 /// reference" being 0.002. With shadow maps (512^2, 2x2 PCF) instead of shadow rays the shadows' boundaries are
 /// off by up to a texel: 0.0018.
 #[test]
@@ -193,7 +193,7 @@ fn direct_light_matches_mitsuba_and_sub_pixel_samples_filter_its_edges() {
 }
 
 /// A spot light's beam edge and a sun's shadows through a window, against Mitsuba: 4 samples with shadow rays
-/// measured 0.00086 (the spot-lit box) and 0.00056 (the window room), one sample 0.0053 and 0.0015; the sun's
+/// measured 0.00107 (the spot-lit box) and 0.00063 (the window room), one sample 0.0053 and 0.0015; the sun's
 /// shadow map (1024^2 over the scene) 0.0045 at 4 samples.
 #[test]
 fn spot_and_sun_direct_light_match_mitsuba() {
@@ -211,7 +211,7 @@ fn spot_and_sun_direct_light_match_mitsuba() {
 
 /// The emissive quad's direct light: exact where the quad is wholly seen or hidden, its penumbrae from 6 shadow
 /// rays a batch to a lattice of points over the quad; with 4 sub-pixel samples the first traces 4 batches there
-/// (measured relMSE 0.00116, against 0.0081 with one sample and one batch; random points, each sample its own
+/// (measured relMSE 0.00142, against 0.0081 with one sample and one batch; random points, each sample its own
 /// batch: 0.0015 and 0.0096; the virtual point lights alone: 0.0026 and 0.0164). The 4 batches without the
 /// samples: 0.0067, their penumbrae's noise gone and the edges' coverage not.
 #[test]
@@ -236,7 +236,7 @@ fn emissive_direct_light_matches_mitsuba() {
 /// A diffuse sphere under a square emitter, nothing else: every point sees the emitter unblocked, its points on
 /// the sides only the part above their horizon. The direct pass's Lambert formula (the emitter clipped to each
 /// point's horizon) against the path tracer at 2048 spp, 16 samples a pixel for the silhouette, in 4x4 blocks:
-/// measured relMSE 0.00007 and mean 0.9985 (the emitter's 16 virtual point lights alone: 0.0029 and 0.90).
+/// measured relMSE 0.00007 and mean 0.9976 (the emitter's 16 virtual point lights alone: 0.0029 and 0.90).
 #[test]
 fn an_unblocked_emitter_lights_a_sphere_as_the_path_tracer_does() {
     let dir = tempfile::tempdir().unwrap();
@@ -316,7 +316,8 @@ fn an_unblocked_emitter_lights_a_sphere_as_the_path_tracer_does() {
 /// than a pixel, so pixel samples either miss it or show the lobe's peak where the path tracer averages it over
 /// the pixel. The interactive preset (4 samples, geometric specular antialiasing) against the path tracer at 2048
 /// spp: no pixel above 10x the path tracer's and the image's total (all of it the highlight) within 5%; measured
-/// 8.4x and 0.984, and without the antialiasing a total of 0.42 (the highlight mostly missed).
+/// 8.6x and 1.044 (0.984 before the first sample moved to the pixel's centre), and without the antialiasing a
+/// total of 0.44 (the highlight mostly missed).
 #[test]
 fn a_highlight_narrower_than_a_pixel_keeps_its_energy_without_hot_pixels() {
     let dir = tempfile::tempdir().unwrap();
