@@ -50,9 +50,11 @@ print(f"| {name} | {gather} | {f['luminance_ratio']:.3f} | {f['rel_mse']:.4f} | 
       f"{i['luminance_ratio']:.3f} | {i['rel_mse']:.4f} | {ms.get('photons', 0):.0f} | {group:.0f} | {t['total_ms']:.0f} |")
 PY
     done
-    # Side by side: the density LGV, the propagated one, splatting, Mitsuba.
-    "$bin" preview "$out/$name-lgv.exr" "$out/$name-lpv.exr" "$out/$name-splat.exr" "$ref/full.exr" \
-        -o "$out/$name.png" >/dev/null
+    # Side by side: the density LGV, the propagated one, splatting, Mitsuba (with the default $GATHERS).
+    if [ -z "${GATHERS:-}" ]; then
+        "$bin" preview "$out/$name-lgv.exr" "$out/$name-lpv.exr" "$out/$name-splat.exr" "$ref/full.exr" \
+            -o "$out/$name.png" >/dev/null
+    fi
 done
 echo
 echo "device: $(python3 -c "import json; print(json.load(open('$out/CornellBox-Point-lgv.timings.json'))['device']['name'])")"
