@@ -43,6 +43,11 @@ fn values_that_cannot_work_are_usage_errors_naming_the_option() {
         (&["render", "--aa", "3"], "--aa"),
         (&["render", "--aa", "0"], "--aa"),
         (&["bench", "--aa", "512"], "--aa"),
+        (&["render", "--penumbra-batches", "0"], "--penumbra-batches"),
+        (
+            &["render", "--penumbra-batches", "257"],
+            "--penumbra-batches",
+        ),
         (&["render", "--sslgv-radius=-1"], "--sslgv-radius"),
         (&["render", "--splat-radius", "0"], "--splat-radius"),
         (&["render", "--splat-radius", "inf"], "--splat-radius"),
