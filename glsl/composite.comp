@@ -80,8 +80,7 @@ vec2 shown(ivec2 q) {
 // `pd`, `n`, `material`: the pixel's G-buffer; `radiance`: its first sample's luminance, all light included.
 bool needs_samples(ivec2 pixel, ivec2 size, vec4 pd, vec3 n, float material, float radiance) {
     vec2 here = shown(pixel);
-    // A change of less than this is not worth the samples; sky pixels (no light of their own) compare to their
-    // neighbours' light.
+    // A change of less than this is not worth the samples.
     float least = REFINE_CONTRAST * max(radiance, here.x);
     // Each axis: its two neighbours (one at the image's border): their luminance summed, how many, and the
     // variance of their noise.
