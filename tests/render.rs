@@ -148,7 +148,7 @@ fn direct_against_mitsuba(
 
 /// [`direct_against_mitsuba`] with shadow rays at 1 and at 4 sub-pixel samples, as many batches of shadow rays in
 /// penumbrae as the presets take (relMSE below `bounds.0` and `bounds.1`), the 4 samples' relMSE less than `gain`
-/// times the 1 sample's; returns the 4 samples'.
+/// times the 1 sample's; returns the 1 sample's and the 4 samples'.
 fn samples_filter_the_edges(
     name: &str,
     scene_file: &str,
@@ -156,7 +156,7 @@ fn samples_filter_the_edges(
     ratio: f64,
     bounds: (f64, f64),
     gain: f64,
-) -> f64 {
+) -> (f64, f64) {
     let direct = |samples, bound| {
         let how = (samples, samples, ShadowTest::Rays);
         direct_against_mitsuba(name, scene_file, camera(), how, ratio, bound)
@@ -166,7 +166,7 @@ fn samples_filter_the_edges(
         four < gain * one,
         "{name}: 4 samples {four} vs 1 sample {one}"
     );
-    four
+    (one, four)
 }
 
 /// Each pixel shaded at its centre misses the box filter's coverage on every edge; 4 multi-jittered samples
@@ -176,7 +176,7 @@ fn samples_filter_the_edges(
 #[test]
 fn direct_light_matches_mitsuba_and_sub_pixel_samples_filter_its_edges() {
     let (name, file) = ("CornellBox-Point", "CornellBox-Point/CornellBox-Point.gltf");
-    let four = samples_filter_the_edges(
+    let (_, four) = samples_filter_the_edges(
         name,
         file,
         CameraOverride::default,
@@ -223,8 +223,7 @@ fn emissive_direct_light_matches_mitsuba() {
         select: None,
     };
     let (name, file) = ("CornellBox-Bevy", "CornellBox-Bevy/CornellBox.glb");
-    samples_filter_the_edges(name, file, camera, 0.02, (0.013, 0.0021), 0.25);
-    let one = direct_against_mitsuba(name, file, camera(), (1, 1, ShadowTest::Rays), 0.02, 0.013);
+    let (one, _) = samples_filter_the_edges(name, file, camera, 0.02, (0.013, 0.0021), 0.25);
     let batches =
         direct_against_mitsuba(name, file, camera(), (1, 4, ShadowTest::Rays), 0.02, 0.013);
     assert!(

@@ -83,27 +83,27 @@ float visibility_noise(float visible, float rays) {
     return sqrt(max(visible * (1.0 - visible), 0.0) / max(rays, 1.0));
 }
 
-// Point k of a shifted Kronecker lattice of `lattice` points in [0, 1)^2 (k / lattice, k / golden ratio): stratified
-// in 2D, and so is every `stride`-th of them. Shadow rays come in batches of lattice / stride: the first batch is
-// the points k = 0 mod stride, the others the rest, so that all the batches together are one lattice.
-vec2 lattice_point(uint k, uint lattice, vec2 shift) {
-    return fract(vec2(float(k) / float(lattice), float(k) * 0.618034) + shift);
+// Shadow rays come in batches of `rays`, `batches` of them making one shifted Kronecker lattice of rays x batches
+// points in [0, 1)^2 (k / (rays x batches), k / golden ratio): stratified in 2D, and so is every batches-th of them. The
+// first batch is the points k = 0 mod batches; the others (traced only where the first finds a light partly
+// blocked, and only with batches > 1) are the rest. How many points the first batch or the others hold:
+uint batch_size(uint rays, uint batches, bool first) {
+    return first ? rays : rays * (batches - 1u);
 }
 
-// Whether lattice point k is in the first batch (`first`) or the others.
-bool in_batch(uint k, uint stride, bool first) {
-    return (k % stride == 0u) == first;
+// Point j of the first batch or of the others.
+vec2 batch_point(uint j, uint rays, uint batches, bool first, vec2 shift) {
+    uint k = first ? j * batches : j + j / (batches - 1u) + 1u;
+    return fract(vec2(float(k) / float(rays * batches), float(k) * 0.618034) + shift);
 }
 
-// Rays toward the environment's bright texels, ENV_BRIGHT_RAYS a batch (lattice_point over the choice of texel and
+// Rays toward the environment's bright texels, ENV_BRIGHT_RAYS a batch (batch_point over the choice of texel and
 // the first coordinate within it): adds the specular part of their light (relative to its density) to `specular`
 // and their light's luminance to `all_light`, and to `unblocked` where no geometry blocks them.
-void env_bright_rays(Surface s, vec3 o, vec3 n, vec3 v, vec3 diffuse, uint stride, bool first, vec2 shift,
+void env_bright_rays(Surface s, vec3 o, vec3 n, vec3 v, vec3 diffuse, uint batches, bool first, vec2 shift,
                      inout Rng rng, inout vec3 specular, inout float all_light, inout float unblocked) {
-    uint lattice = ENV_BRIGHT_RAYS * stride;
-    for (uint k = 0u; k < lattice; ++k) {
-        if (!in_batch(k, stride, first)) continue;
-        vec2 u = lattice_point(k, lattice, shift);
+    for (uint j = 0u; j < batch_size(ENV_BRIGHT_RAYS, batches, first); ++j) {
+        vec2 u = batch_point(j, ENV_BRIGHT_RAYS, batches, first, shift);
         float pdf;
         vec3 l = env_sample_bright(u.x, u.y, rng_next(rng), pdf);
         float nl = dot(n, l);
@@ -120,12 +120,10 @@ void env_bright_rays(Surface s, vec3 o, vec3 n, vec3 v, vec3 diffuse, uint strid
 
 // Rays about n by cos toward the rest of the environment, ENV_REST_RAYS a batch (those near the horizon not
 // traced: there a faceted mesh's shading normal sees the neighbouring facets), adding as env_bright_rays.
-void env_rest_rays(Surface s, vec3 o, vec3 n, vec3 v, uint stride, bool first, vec2 shift, inout float all_light,
+void env_rest_rays(Surface s, vec3 o, vec3 n, vec3 v, uint batches, bool first, vec2 shift, inout float all_light,
                    inout float unblocked) {
-    uint lattice = ENV_REST_RAYS * stride;
-    for (uint k = 0u; k < lattice; ++k) {
-        if (!in_batch(k, stride, first)) continue;
-        vec2 u = lattice_point(k, lattice, shift);
+    for (uint j = 0u; j < batch_size(ENV_REST_RAYS, batches, first); ++j) {
+        vec2 u = batch_point(j, ENV_REST_RAYS, batches, first, shift);
         vec3 l = sample_cosine(n, u.x, u.y);
         float nl = dot(n, l);
         if (nl < ENV_GRAZING_COS) continue;
@@ -184,15 +182,13 @@ vec3 environment_light(Surface s, vec3 o, vec3 n, vec3 v, uint batches, inout Rn
     return radiance + unshadowed * visible;
 }
 
-// Shadow rays to points on the emissive triangles [0, count) (emitter_point of lattice_point), `rays` a batch:
+// Shadow rays to points on the emissive triangles [0, count) (emitter_point of batch_point), `rays` a batch:
 // adds the points' light relative to their density (which is proportional to the emitted luminance) to
 // `all_light`, and to `unblocked` where no geometry blocks the ray.
-void emitter_rays(Surface s, vec3 p, vec3 n, vec3 v, float eps, uint count, uint rays, uint stride, bool first,
+void emitter_rays(Surface s, vec3 p, vec3 n, vec3 v, float eps, uint count, uint rays, uint batches, bool first,
                   vec2 shift, inout float all_light, inout float unblocked) {
-    uint lattice = rays * stride;
-    for (uint k = 0u; k < lattice; ++k) {
-        if (!in_batch(k, stride, first)) continue;
-        vec2 u = lattice_point(k, lattice, shift);
+    for (uint j = 0u; j < batch_size(rays, batches, first); ++j) {
+        vec2 u = batch_point(j, rays, batches, first, shift);
         vec3 normal;
         vec3 d = emitter_point(count, u, normal) - p;
         float dist2 = max(dot(d, d), 1e-4 * eps * eps);
