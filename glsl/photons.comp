@@ -142,25 +142,24 @@ void emit(Source src, uint j, out vec3 origin, out vec3 dir, out vec3 flux) {
     flux = l.intensity_map.rgb * ramp * ramp * 2.0 * PI * (1.0 - cos_outer) / n;
 }
 
-// The first segment of a photon from light src: for the impostor tracers a lookup in a punctual light's own map.
-// Texels at a silhouette may name a triangle the ray just misses (a crossing beside it is accepted only where the
-// 2x2 texels hold one surface), and an emitter has no centre for a map of its own: the scene's cubes are not
-// placed for those segments (trace_path_segment: the BVH fallback takes them).
-bool trace_first(Source src, vec3 origin, vec3 dir, out RayHit rh) {
-    if (TRACER == TRACER_EXACT) return trace_segment(origin, dir, pc.epsilon, rh);
-    if (src.light == SOURCE_EMISSIVE || src.light == SOURCE_ENVIRONMENT) {
-        return trace_path_segment(origin, dir, pc.epsilon, true, rh);
-    }
+// Whether a punctual light's own map decides the first segment of a photon from light src (for the impostor
+// tracers), and `found` a hit there. Texels at a silhouette may name a triangle the ray just misses (a crossing
+// beside it is accepted only where the 2x2 texels hold one surface), and an emitter has no centre for a map of its
+// own: the scene's cubes are not placed for the segments it leaves undecided (trace_path_segment's `blind`: the BVH
+// fallback takes them).
+bool first_segment_decided(Source src, vec3 origin, vec3 dir, out RayHit rh, out bool found) {
+    found = false;
+    if (TRACER == TRACER_EXACT || src.light == SOURCE_EMISSIVE || src.light == SOURCE_ENVIRONMENT) return false;
     Light l = lights[src.light];
     uint map = uint(l.intensity_map.w + 0.5);
     bool empty;
     // With the fallback, a lookup at a depth step (an edge the texels do not resolve) goes to the BVH.
     bool exact_edges = BVH_FALLBACK != 0u;
-    bool found = light_type(l) == LIGHT_DIRECTIONAL
+    found = light_type(l) == LIGHT_DIRECTIONAL
         ? impostor_lookup_ortho(map, dir, l.cone_ortho.xyz, l.cone_ortho.w, origin, pc.epsilon, exact_edges, rh, empty)
         : impostor_lookup_from_centre(map, origin, dir, pc.epsilon, exact_edges, rh, empty);
     // The light's map sees nothing around the photon's direction: it leaves the scene.
-    return found || (!empty && trace_path_segment(origin, dir, pc.epsilon, true, rh));
+    return found || empty;
 }
 
 void main() {
@@ -179,8 +178,12 @@ void main() {
     while (hits < pc.max_bounces) {
         RayHit rh;
         ++segments;
-        if (!(hits == 0u ? trace_first(src, origin, dir, rh)
-                            : trace_path_segment(origin, dir, pc.epsilon, after_delta, rh))) {
+        // One call of the tracers (each is inlined where it is called).
+        bool found;
+        if (!(hits == 0u && first_segment_decided(src, origin, dir, rh, found))) {
+            found = trace_path_segment(origin, dir, pc.epsilon, hits == 0u || after_delta, rh);
+        }
+        if (!found) {
             escape_origin = origin;
             escape_dir = dir;
             break;

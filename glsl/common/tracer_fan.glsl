@@ -106,17 +106,18 @@ uint fan_probe(vec3 o, vec3 leaving, out bool origin_seen) {
     return origin_seen ? k : impostor_nearest(o, -1.0, 0u);
 }
 
-bool trace_fan(vec3 o, vec3 r, float s_min, out RayHit hit) {
+// A TRACE_* answer (tracers.glsl).
+uint trace_fan(vec3 o, vec3 r, float s_min, out RayHit hit) {
     hit = RayHit(0.0, 0.0, 0.0, BVH_MISS);
     bool origin_seen;
     uint k = fan_probe(o, r, origin_seen);
-    if (k == impostor_count()) return BVH_FALLBACK != 0u && trace_fallback(o, r, hit);
+    if (k == impostor_count()) return trace_unanswered();
     Fan f;
-    if (!make_fan(o, r, impostor_centre(k), f)) return fan_degenerate(k, o, r, s_min, hit);
+    if (!make_fan(o, r, impostor_centre(k), f)) return trace_answer(fan_degenerate(k, o, r, s_min, hit));
     if (!origin_seen) {
         // No probe sees the origin: the whole ray in the nearest probe, as the baseline would.
-        return impostor_search(k, o, r, fan_param(f), 0.0, f.theta, FAN_INTERVALS * FAN_LEVELS, SECANT_STEPS,
-                               s_min, hit);
+        return trace_answer(impostor_search(k, o, r, fan_param(f), 0.0, f.theta, FAN_INTERVALS * FAN_LEVELS,
+                                            SECANT_STEPS, s_min, hit));
     }
     float texel_angle = 1.0 / impostor_resolution();
     float start = 0.0;
@@ -174,7 +175,7 @@ bool trace_fan(vec3 o, vec3 r, float s_min, out RayHit hit) {
         // The energy says the ray comes closer to a surface before the first crossing than at it: look there first.
         if (bracket && pre_e < 1e38
             && impostor_search(k, o, r, fan_param(f), pre_lo, pre_hi, SEARCH_STEPS, SECANT_STEPS, s_min, hit)) {
-            return true;
+            return TRACE_HIT;
         }
         // The initial test point: where the bracket's chord crosses g = 1, or the interval's lower-energy end.
         float a_star = e_lo <= e_hi || hi >= f.theta ? lo : hi;
@@ -189,22 +190,22 @@ bool trace_fan(vec3 o, vec3 r, float s_min, out RayHit hit) {
             float widen = 0.5 * (a2_hi - a2_lo);
             if (impostor_search(k2, o, r, fan_param(f2), max(a2_lo - widen, 0.0), min(a2_hi + widen, f2.theta),
                                 SEARCH_STEPS, SECANT_STEPS, s_min, hit)) {
-                return true;
+                return TRACE_HIT;
             }
         }
         if (bracket) {
             if (search_refine(k, o, r, fan_param(f), lo, g_lo, tex_lo, hi, g_hi, tex_hi, SECANT_STEPS, s_min, hit)) {
-                return true;
+                return TRACE_HIT;
             }
         } else {
             // No sign change anywhere: something thin between samples, if anything. First where the energy
             // points, then densely over the whole fan. Finding nothing, the fan would say the ray escapes, the one
             // answer no triangle confirms (a body thin or small between samples: on the zdm2 level 7% of the
             // bounces' hits were lost so): with the fallback the BVH decides.
-            return impostor_search(k, o, r, fan_param(f), lo, hi, SEARCH_STEPS, SECANT_STEPS, s_min, hit)
+            bool found = impostor_search(k, o, r, fan_param(f), lo, hi, SEARCH_STEPS, SECANT_STEPS, s_min, hit)
                 || impostor_search(k, o, r, fan_param(f), start, f.theta, FAN_INTERVALS * FAN_LEVELS, SECANT_STEPS,
-                                   s_min, hit)
-                || (BVH_FALLBACK != 0u && trace_fallback(o, r, hit));
+                                   s_min, hit);
+            return found ? TRACE_HIT : trace_unanswered();
         }
         // Rejected: the ray passed behind a silhouette, and what it hits there this probe cannot see. Another
         // probe that sees the last free point before it goes on from there; else this one, behind the bracket.
@@ -219,14 +220,14 @@ bool trace_fan(vec3 o, vec3 r, float s_min, out RayHit hit) {
             start_seen = true;
         } else if (BVH_FALLBACK != 0u) {
             // No cube sees where the ray went: a surface there would be hidden, and a hit behind it false.
-            return trace_fallback(o, r, hit);
+            return TRACE_BVH;
         } else {
             start = hi;
             start_seen = false;
         }
     }
     // Every seeing probe lost the ray behind a silhouette: what it hits there, no cube knows.
-    return BVH_FALLBACK != 0u && trace_fallback(o, r, hit);
+    return trace_unanswered();
 }
 
 #endif

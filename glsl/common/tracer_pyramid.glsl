@@ -204,37 +204,38 @@ bool pyramid_walk(uint k, vec3 o, vec3 r, float s_from, float s_min, bool go_on,
     return false;
 }
 
-bool trace_pyramid(vec3 o, vec3 r, float s_min, out RayHit hit) {
+// A TRACE_* answer (tracers.glsl).
+uint trace_pyramid(vec3 o, vec3 r, float s_min, out RayHit hit) {
     hit = RayHit(0.0, 0.0, 0.0, BVH_MISS);
     bool origin_seen;
     // With the fallback, the probe that sees the origin: whether it sees the ray leave, the walk's first texel
     // tells (and the BVH takes the ray if not: a fetch or two fewer than asking each probe first). Alone, the
     // nearest probe that sees both, as the fan's.
     uint k = fan_probe(o, BVH_FALLBACK != 0u ? vec3(0.0) : r, origin_seen);
-    if (k == impostor_count()) return BVH_FALLBACK != 0u && trace_fallback(o, r, hit);
+    if (k == impostor_count()) return trace_unanswered();
     Fan f;
     if (!make_fan(o, r, impostor_centre(k), f) && !fan_at_centre(f.q_len)) {
         // The ray runs along the line through the centre: its texels are one direction, then the other.
-        return fan_degenerate(k, o, r, s_min, hit);
+        return trace_answer(fan_degenerate(k, o, r, s_min, hit));
     }
     bool behind;
     float s_behind;
     if (BVH_FALLBACK != 0u) {
         // A hidden stretch or an escape is the one answer no triangle confirms: the BVH decides.
-        return pyramid_walk(k, o, r, 0.0, s_min, false, hit, behind, s_behind) || trace_fallback(o, r, hit);
+        return pyramid_walk(k, o, r, 0.0, s_min, false, hit, behind, s_behind) ? TRACE_HIT : TRACE_BVH;
     }
     // The impostors alone: behind a silhouette, the walk goes on from there in another probe that sees the ray
     // leave that point (as the fan's cascade restarts); where none does, on behind it in the same probe.
     float s_from = 0.0;
     for (uint attempt = 0u; attempt < FAN_PROBE_TRIES; ++attempt) {
-        if (pyramid_walk(k, o, r, s_from, s_min, false, hit, behind, s_behind)) return true;
-        if (!behind) return false;
+        if (pyramid_walk(k, o, r, s_from, s_min, false, hit, behind, s_behind)) return TRACE_HIT;
+        if (!behind) return TRACE_MISS;
         uint next = impostor_nearest_seeing(o + s_behind * r, r, FAN_PROBE_TRIES, k);
         if (next == impostor_count()) break;
         k = next;
         s_from = s_behind;
     }
-    return pyramid_walk(k, o, r, s_from, s_min, true, hit, behind, s_behind);
+    return trace_answer(pyramid_walk(k, o, r, s_from, s_min, true, hit, behind, s_behind));
 }
 
 #endif

@@ -1,8 +1,8 @@
 // The photon tracers behind one call (docs/ARCHITECTURE.md "Tracers"), chosen by specialization constant TRACER:
 //   bool trace_segment(vec3 o, vec3 r, float s_min, out RayHit hit);  // first hit, unit r
 // With BVH_FALLBACK, the impostor tracers hand the BVH what their cubes cannot answer (docs/TRACERS.md "The BVH
-// fallback"): path segments after a delta event (trace_path_segment: focused light goes where no probe is
-// placed), photons' first segments that no light's own map decides (emitters have none) and, for the fan,
+// fallback"; they return TRACE_BVH): path segments after a delta event (trace_path_segment: focused light goes
+// where no probe is placed), photons' first segments that no light's own map decides (emitters have none) and, for the fan,
 // origins no probe sees or sees only edge-on, and rays that pass behind a silhouette where no other probe sees.
 // (impostor hits need s > s_min, against self-intersection; the BVH's t > 0 is exact enough)
 // `exact` is the BVH (bvh.glsl); `fan`, `yao2010` and `pyramid` search the impostors (impostors.glsl; the
@@ -33,27 +33,44 @@ float trace_scene_radius = 1.0;
 // Segments of this invocation the impostor tracers handed to the BVH, for the tracers' cost figures.
 uint fallback_segments = 0u;
 
-bool trace_fallback(vec3 o, vec3 r, out RayHit hit) {
-    ++fallback_segments;
-    return trace_closest(o, r, 1e30, hit);
+// What an impostor tracer answers: a hit, no hit, or the BVH's to decide (the fallback). The tracers return this
+// rather than tracing the BVH themselves, so that a shader holds one BVH traversal and one copy of each tracer:
+// drivers inline every call, and with a traversal at each of the tracers' exits lavapipe spent 4.5 s creating
+// the photon pipeline.
+const uint TRACE_MISS = 0u;
+const uint TRACE_HIT = 1u;
+const uint TRACE_BVH = 2u;
+
+uint trace_answer(bool found) {
+    return found ? TRACE_HIT : TRACE_MISS;
+}
+
+// Where the cubes cannot answer: the BVH's with the fallback, else a miss.
+uint trace_unanswered() {
+    return BVH_FALLBACK != 0u ? TRACE_BVH : TRACE_MISS;
 }
 
 #include "tracer_fan.glsl"
 #include "tracer_yao2010.glsl"
 #include "tracer_pyramid.glsl"
 
-bool trace_segment(vec3 o, vec3 r, float s_min, out RayHit hit) {
-    if (TRACER == TRACER_FAN) return trace_fan(o, r, s_min, hit);
-    if (TRACER == TRACER_YAO2010) return trace_yao2010(o, r, s_min, hit);
-    if (TRACER == TRACER_PYRAMID) return trace_pyramid(o, r, s_min, hit);
-    return trace_closest(o, r, 1e30, hit);
-}
-
 // A segment of a photon's or a camera path; `blind`: the cubes are not placed to follow it (the path left a
 // mirror or glass last, or it is a photon's first segment that no light's own map decides).
 bool trace_path_segment(vec3 o, vec3 r, float s_min, bool blind, out RayHit hit) {
-    if (TRACER != TRACER_EXACT && BVH_FALLBACK != 0u && blind) return trace_fallback(o, r, hit);
-    return trace_segment(o, r, s_min, hit);
+    hit = RayHit(0.0, 0.0, 0.0, BVH_MISS);
+    uint answer = TRACE_BVH;
+    if (TRACER != TRACER_EXACT && !(BVH_FALLBACK != 0u && blind)) {
+        answer = TRACER == TRACER_FAN       ? trace_fan(o, r, s_min, hit)
+               : TRACER == TRACER_YAO2010   ? trace_answer(trace_yao2010(o, r, s_min, hit))
+                                            : trace_pyramid(o, r, s_min, hit);
+    }
+    if (answer != TRACE_BVH) return answer == TRACE_HIT;
+    if (TRACER != TRACER_EXACT) ++fallback_segments;
+    return trace_closest(o, r, 1e30, hit);
+}
+
+bool trace_segment(vec3 o, vec3 r, float s_min, out RayHit hit) {
+    return trace_path_segment(o, r, s_min, false, hit);
 }
 
 #endif

@@ -45,12 +45,16 @@ impl Coverage {
     fn of(covered: &[bool]) -> Self {
         let count = covered.iter().filter(|&&c| c).count();
         Self {
-            fraction: if covered.is_empty() {
-                1.0
-            } else {
-                count as f64 / covered.len() as f64
-            },
+            fraction: Self::fraction_of(count, covered.len()),
             samples: covered.len(),
+        }
+    }
+
+    fn fraction_of(covered: usize, samples: usize) -> f64 {
+        if samples == 0 {
+            1.0
+        } else {
+            covered as f64 / samples as f64
         }
     }
 }
@@ -326,20 +330,23 @@ fn open_candidates(
         .collect())
 }
 
-/// Greedy set cover on a [`visibility`] matrix whose first `fixed` rows are always kept: adds the row that sees
-/// the most still uncovered samples (the first of equals) until the covered fraction reaches `target`, `max_added`
-/// rows were added or no row adds anything. Returns the added rows and the samples covered in the end.
+/// Greedy set cover on a [`visibility`] matrix of the `samples` samples that `already` others (covered before, of
+/// `total` in all) leave: adds the row that sees the most still uncovered samples (the first of equals) until the
+/// covered fraction of all `total` reaches `target`, `max_added` rows were added or no row adds anything. Returns
+/// the added rows and which of the `samples` are covered in the end.
 fn greedy_cover(
     seen: &[bool],
     samples: usize,
-    fixed: usize,
+    already: usize,
+    total: usize,
     max_added: usize,
     target: f64,
 ) -> (Vec<usize>, Vec<bool>) {
     let rows = seen.len().checked_div(samples).unwrap_or(0);
-    let mut covered = union(seen, samples, 0..fixed);
+    let mut covered = vec![false; samples];
+    let mut count = already;
     let mut added = Vec::new();
-    while added.len() < max_added && Coverage::of(&covered).fraction < target {
+    while added.len() < max_added && Coverage::fraction_of(count, total) < target {
         let gain = |index: usize| {
             row(seen, samples, index)
                 .iter()
@@ -347,7 +354,7 @@ fn greedy_cover(
                 .filter(|&(&s, &c)| s && !c)
                 .count()
         };
-        let Some((best, best_gain)) = (fixed..rows)
+        let Some((best, best_gain)) = (0..rows)
             .map(|index| (index, gain(index)))
             .reduce(|best, next| if next.1 > best.1 { next } else { best })
         else {
@@ -357,6 +364,7 @@ fn greedy_cover(
             break;
         }
         added.push(best);
+        count += best_gain;
         cover_with(&mut covered, seen, best);
     }
     (added, covered)
@@ -368,9 +376,11 @@ fn greedy_cover(
 /// [`GRID_CANDIDATES`] equal cells over the scene bounds, less those inside closed objects or close to a surface.
 /// Deterministic: the same scene and arguments give the same probes.
 ///
-/// Cost: grid x 16 rays (6 axis and 10 random directions) to find the open candidates, then (fixed + open
-/// candidates) x [`PLACEMENT_SAMPLES`] any-hit rays for the visibility matrix, e.g. 512 x 16 + 512 x 4096 = 2.1 M rays
-/// for a cube-shaped scene; the set cover itself is CPU work of at most max_probes x candidates x samples steps.
+/// Cost: fixed x [`PLACEMENT_SAMPLES`] any-hit rays; then, unless the fixed probes reach `target`, grid x 16 rays
+/// (6 axis and 10 random directions) to find the open candidates and open candidates x the samples still uncovered
+/// any-hit rays for the visibility matrix, e.g. 512 x 16 + 512 x 4096 = 2.1 M rays for a cube-shaped scene without
+/// lights (a quarter of that where a light sees 3/4 of it); the set cover itself is CPU work of at most
+/// max_probes x candidates x samples steps.
 pub fn place_probes(
     ctx: &Arc<Context>,
     scene_gpu: &SceneGpu,
@@ -381,15 +391,35 @@ pub fn place_probes(
 ) -> Result<Placement> {
     let raycast = RayCast::new(ctx)?;
     let samples = surface_samples(scene, PLACEMENT_SAMPLES, PLACEMENT_SEED);
-    let candidates = open_candidates(&raycast, scene_gpu, scene, &candidate_grid(&scene.bounds))?;
-    let probes: Vec<Vec3> = fixed.iter().chain(&candidates).copied().collect();
-    let seen = visibility(ctx, &raycast, scene_gpu, &probes, &samples)?;
-    let (added, covered) = greedy_cover(&seen, samples.len(), fixed.len(), max_probes, target);
+    let fixed_seen = visibility(ctx, &raycast, scene_gpu, fixed, &samples)?;
+    let mut covered = union(&fixed_seen, samples.len(), 0..fixed.len());
+    let already = covered.iter().filter(|&&c| c).count();
+    let placing = max_probes > 0 && Coverage::fraction_of(already, samples.len()) < target;
+    // The candidates are asked only about the samples the fixed probes leave, the only ones the cover counts:
+    // the same probes for a fraction of the rays (a quarter in the default scene, whose light sees 76%).
+    let left: Vec<usize> = (0..samples.len()).filter(|&i| !covered[i]).collect();
+    let candidates = match placing {
+        true => open_candidates(&raycast, scene_gpu, scene, &candidate_grid(&scene.bounds))?,
+        false => Vec::new(),
+    };
+    let left_samples: Vec<(Vec3, Vec3)> = left.iter().map(|&i| samples[i]).collect();
+    let seen = visibility(ctx, &raycast, scene_gpu, &candidates, &left_samples)?;
+    let (added, left_covered) = greedy_cover(
+        &seen,
+        left.len(),
+        already,
+        samples.len(),
+        max_probes,
+        target,
+    );
+    for (&i, &c) in left.iter().zip(&left_covered) {
+        covered[i] = c;
+    }
     Ok(Placement {
         probes: fixed
             .iter()
             .copied()
-            .chain(added.iter().map(|&row| probes[row]))
+            .chain(added.iter().map(|&row| candidates[row]))
             .collect(),
         coverage: Coverage::of(&covered),
     })
@@ -576,18 +606,19 @@ mod tests {
             [true, false, false, false, false], // fixed
             [true, true, false, false, false],
             [false, true, true, false, false],
-            [false, false, true, true, false], // ties with row 2 at first, then adds one
+            [false, false, true, true, false], // ties with the one above at first, then adds one
         ];
-        let seen: Vec<bool> = rows.iter().flatten().copied().collect();
+        // The candidates' rows over samples 1..5, those the fixed row leaves.
+        let seen: Vec<bool> = rows[1..].iter().flat_map(|r| &r[1..]).copied().collect();
         // Sample 4 is seen by no row: coverage stops at 0.8 when nothing adds anything.
-        let (added, covered) = greedy_cover(&seen, 5, 1, 8, 1.0);
-        assert_eq!(added, vec![2, 3]);
-        assert_eq!(covered, vec![true, true, true, true, false]);
-        assert_eq!(greedy_cover(&seen, 5, 1, 1, 1.0).0, vec![2]);
-        assert_eq!(greedy_cover(&seen, 5, 1, 8, 0.6).0, vec![2]);
-        let (added, covered) = greedy_cover(&seen, 5, 1, 8, 0.2);
+        let (added, covered) = greedy_cover(&seen, 4, 1, 5, 8, 1.0);
+        assert_eq!(added, vec![1, 2]);
+        assert_eq!(covered, vec![true, true, true, false]);
+        assert_eq!(greedy_cover(&seen, 4, 1, 5, 1, 1.0).0, vec![1]);
+        assert_eq!(greedy_cover(&seen, 4, 1, 5, 8, 0.6).0, vec![1]);
+        let (added, covered) = greedy_cover(&seen, 4, 1, 5, 8, 0.2);
         assert!(added.is_empty());
-        assert_eq!(covered, rows[0]);
-        assert_eq!(greedy_cover(&[], 0, 0, 8, 1.0), (Vec::new(), Vec::new()));
+        assert_eq!(covered, vec![false; 4]);
+        assert_eq!(greedy_cover(&[], 0, 0, 0, 8, 1.0), (Vec::new(), Vec::new()));
     }
 }
