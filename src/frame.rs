@@ -455,84 +455,87 @@ impl Renderer {
         let light_sets = settings.samples_per_pixel.max(settings.penumbra_batches);
         let gpu = SceneGpu::upload_for_samples(ctx, scene, light_sets)?;
         watch.lap("scene upload");
-        let gi = match &settings.gi {
-            Some(gi) => {
-                let p = &gi.probes;
-                let refractors = refractor_cubes(scene, &gi.photons.tracing);
-                // The photon tracer's pipeline, the largest to compile, is made while the probes are placed.
-                let (photons, probes) = std::thread::scope(|threads| {
+        let (w, h) = (settings.width, settings.height);
+        let rays = settings.shadows == ShadowTest::Rays;
+        // The largest pipelines are made on threads while the probes are placed: drivers optimise a shader when
+        // its pipeline is made (lavapipe every run, about a second for the photon tracer's).
+        let (gi, direct, composite) = std::thread::scope(|threads| -> Result<_> {
+            let screen = threads.spawn(|| {
+                Ok::<_, anyhow::Error>((Direct::new(ctx, w, h, rays)?, Composite::new(ctx, w, h)?))
+            });
+            let gi = match &settings.gi {
+                Some(gi) => {
+                    let p = &gi.probes;
+                    let refractors = refractor_cubes(scene, &gi.photons.tracing);
+                    let caustic_passes = gi.runs_caustic_passes(scene);
                     let photons =
                         threads.spawn(|| PhotonTracer::new(ctx, &gpu, scene, &gi.photons));
+                    let specular = threads.spawn(move || {
+                        caustic_passes
+                            .then(|| Specular::new(ctx, w, h, &gi.photons.tracing, rays))
+                            .transpose()
+                    });
                     let probes =
-                        scene_probes(ctx, &gpu, scene, &refractors, &p.given, p.extra, p.coverage);
+                        scene_probes(ctx, &gpu, scene, &refractors, &p.given, p.extra, p.coverage)?
+                            .probes;
+                    watch.lap("probe placement");
                     let photons = photons
                         .join()
-                        .expect("the photon tracer's setup does not panic");
-                    (photons, probes)
-                });
-                let (photons, probes) = (photons?, probes?.probes);
-                watch.lap("probe placement and photon tracer");
-                let mut impostors = Impostors::new(ctx, &gpu, &probes, gi.impostor_resolution)?;
-                if gi.photons.tracing.tracer.reads_pyramid() {
-                    impostors = impostors.with_pyramid()?;
-                }
-                let caustic_passes = gi.runs_caustic_passes(scene);
-                let bound = flux_bound(most_power, gi.photons.max_bounces);
-                // The grid of the memory estimate.
-                let grid = || grid.map_or_else(|| lgv_grid(scene, gi), Ok);
-                let density = |orientation| -> Result<Gatherer> {
-                    let grid = grid()?;
-                    let lgv =
-                        DensityLgv::new(ctx, scene, grid, orientation, bound, caustic_passes)?;
-                    Ok(Gatherer::Density(Box::new(lgv)))
-                };
-                let gatherer = match gi.gather {
-                    Gather::Lgv => density(Orientation::Normal)?,
-                    Gather::LgvSh => density(Orientation::IncidentSh)?,
-                    Gather::Lpv => Gatherer::Propagated(Box::new(Lgv::new(
-                        ctx,
-                        &scene.bounds,
-                        grid()?,
-                        &gi.lgv,
-                        bound,
-                        &impostors,
-                    )?)),
-                    Gather::Splat => {
-                        let radius = gi
-                            .splat_radius
-                            .unwrap_or_else(|| default_radius(scene, gi.photons.photons));
-                        Gatherer::Splat(Box::new(Splat::new(
-                            ctx,
-                            settings.width,
-                            settings.height,
-                            radius,
-                        )?))
+                        .expect("the photon tracer's setup does not panic")?;
+                    let specular = specular
+                        .join()
+                        .expect("the specular pass's setup does not panic")?;
+                    watch.lap("photon tracer and specular pipelines");
+                    let mut impostors = Impostors::new(ctx, &gpu, &probes, gi.impostor_resolution)?;
+                    if gi.photons.tracing.tracer.reads_pyramid() {
+                        impostors = impostors.with_pyramid()?;
                     }
-                };
-                // The grid gatherers take their caustics from the SSLGV; splatting has its own.
-                let caustics = (caustic_passes && gi.gather != Gather::Splat)
-                    .then(|| {
-                        let (w, h) = (settings.width, settings.height);
-                        Sslgv::new(ctx, scene, w, h, &gi.sslgv, bound)
+                    let bound = flux_bound(most_power, gi.photons.max_bounces);
+                    // The grid of the memory estimate.
+                    let grid = || grid.map_or_else(|| lgv_grid(scene, gi), Ok);
+                    let density = |orientation| -> Result<Gatherer> {
+                        let grid = grid()?;
+                        let lgv =
+                            DensityLgv::new(ctx, scene, grid, orientation, bound, caustic_passes)?;
+                        Ok(Gatherer::Density(Box::new(lgv)))
+                    };
+                    let gatherer = match gi.gather {
+                        Gather::Lgv => density(Orientation::Normal)?,
+                        Gather::LgvSh => density(Orientation::IncidentSh)?,
+                        Gather::Lpv => Gatherer::Propagated(Box::new(Lgv::new(
+                            ctx,
+                            &scene.bounds,
+                            grid()?,
+                            &gi.lgv,
+                            bound,
+                            &impostors,
+                        )?)),
+                        Gather::Splat => {
+                            let radius = gi
+                                .splat_radius
+                                .unwrap_or_else(|| default_radius(scene, gi.photons.photons));
+                            Gatherer::Splat(Box::new(Splat::new(ctx, w, h, radius)?))
+                        }
+                    };
+                    // The grid gatherers take their caustics from the SSLGV; splatting has its own.
+                    let caustics = (caustic_passes && gi.gather != Gather::Splat)
+                        .then(|| Sslgv::new(ctx, scene, w, h, &gi.sslgv, bound))
+                        .transpose()?;
+                    Some(Gi {
+                        photons,
+                        gatherer,
+                        caustics,
+                        specular,
+                        impostors,
                     })
-                    .transpose()?;
-                let specular = caustic_passes
-                    .then(|| {
-                        let (w, h) = (settings.width, settings.height);
-                        let rays = settings.shadows == ShadowTest::Rays;
-                        Specular::new(ctx, w, h, &gi.photons.tracing, rays)
-                    })
-                    .transpose()?;
-                Some(Gi {
-                    photons,
-                    gatherer,
-                    caustics,
-                    specular,
-                    impostors,
-                })
-            }
-            None => None,
-        };
+                }
+                None => None,
+            };
+            let (direct, composite) = screen
+                .join()
+                .expect("the screen passes' setup does not panic")?;
+            Ok((gi, direct, composite))
+        })?;
         // Photons and their gatherers are timed once per batch, the screen passes once per sample (the timer adds
         // them up).
         let batches = gi.as_ref().map_or(0, |g| g.photons.batches());
@@ -540,13 +543,6 @@ impl Renderer {
         let shadows = Impostors::new(ctx, &gpu, &[], settings.shadow_map_resolution())?
             .with_timer_scope("shadow maps");
         let gbuffer = GBuffer::new(ctx, settings.width, settings.height, settings.specular_aa)?;
-        let direct = Direct::new(
-            ctx,
-            settings.width,
-            settings.height,
-            settings.shadows == ShadowTest::Rays,
-        )?;
-        let composite = Composite::new(ctx, settings.width, settings.height)?;
         watch.lap("passes");
         Ok(Self {
             shadows,
