@@ -1,5 +1,6 @@
 //! Compiles every shader under `glsl/` (`*.comp`, `*.vert`, `*.frag`) to SPIR-V in OUT_DIR with the vendored
-//! glslang, resolving `#include "..."` relative to the including file and to `glsl/common/`. Errors are
+//! glslang, resolving `#include "..."` relative to the including file and to `glsl/common/` (those including
+//! tracers.glsl once per photon tracer, [`TRACERS`]). Errors are
 //! reported as `file:line: message`. Writes `shaders.rs`, a table of every module, for `src/vk/shaders.rs`.
 //! Also sets `PHOTONGI_GIT_REVISION` for `--version`: the commit built from, or "unknown" without git.
 
@@ -16,6 +17,19 @@ use std::path::{Path, PathBuf};
 #[path = "src/brdf_albedo.rs"]
 #[allow(dead_code)]
 mod brdf_albedo;
+
+/// A shader that includes this header is compiled once per photon tracer, `TRACER` defined as its id, into the
+/// module `shader:name` (e.g. `photons.comp:fan`): a driver inlines every call before it drops the branches a
+/// specialization constant rules out, so with all four tracers in one module lavapipe took 0.37 s instead of 0.1 s
+/// to create the exact tracer's photon pipeline (the fan's: 0.8-0.95 s, 0.55-0.65 s alone). The names are
+/// `passes::photons::Tracer::name`'s (tests/shaders.rs).
+const TRACERS_HEADER: &str = "#include \"tracers.glsl\"";
+const TRACERS: [(&str, &str); 4] = [
+    ("exact", "0"),
+    ("fan", "1"),
+    ("yao2010", "2"),
+    ("pyramid", "3"),
+];
 
 /// The header made here rather than read: the sizes of the rough specular lobe's albedo table, whose values
 /// go to OUT_DIR/brdf_albedo.bin (little-endian f32) for `SceneGpu` to upload.
@@ -179,22 +193,31 @@ fn main() {
     shader_files(&root, &mut files);
     let mut table = String::from("/// Every compiled shader: (path under glsl/, SPIR-V words).\npub const MODULES: &[(&str, &[u8])] = &[\n");
     let mut failures = Vec::new();
+    // (file, its text, the tracer it is compiled for)
+    let mut compiles = Vec::new();
     for path in &files {
+        let text =
+            std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        match text.contains(TRACERS_HEADER) {
+            true => compiles.extend(TRACERS.map(|tracer| (path, text.clone(), Some(tracer)))),
+            false => compiles.push((path, text, None)),
+        }
+    }
+    for (path, text, variant) in compiles {
         println!("cargo:rerun-if-changed={}", path.display());
         let mut includes = Includes {
             common: root.join("common"),
             albedo: &albedo,
             seen: BTreeSet::new(),
         };
-        let text =
-            std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         let source = ShaderSource::from(text);
         let stage = stage_of(path).unwrap();
+        let defines = variant.map(|(_, id)| [("TRACER", Some(id))]);
         let result = ShaderInput::new(
             &source,
             stage,
             &options,
-            None::<&[(&str, Option<&str>)]>,
+            defines.as_ref().map(|d| &d[..]),
             Some(&mut includes),
         )
         .map_err(|e| e.to_string())
@@ -204,10 +227,13 @@ fn main() {
         for seen in &includes.seen {
             println!("cargo:rerun-if-changed={}", seen.display());
         }
-        let rel = path.strip_prefix(&root).unwrap().display().to_string();
+        let mut rel = path.strip_prefix(&root).unwrap().display().to_string();
+        if let Some((name, _)) = variant {
+            rel = format!("{rel}:{name}");
+        }
         match result {
             Ok(words) => {
-                let spv = out_dir.join(rel.replace('/', "__") + ".spv");
+                let spv = out_dir.join(rel.replace(['/', ':'], "__") + ".spv");
                 std::fs::write(&spv, bytemuck_bytes(&words)).unwrap();
                 writeln!(
                     table,

@@ -1,6 +1,6 @@
 #version 460
 #extension GL_GOOGLE_include_directive : require
-// A batch of rays through the photon tracers of tracers.glsl (the TRACER specialization constant): each ray's
+// A batch of rays through a photon tracer of tracers.glsl (one module per tracer, build.rs): each ray's
 // first hit, as the photons would find it, and the impostor texels it fetched. For hard cases and for
 // measuring tracers on given rays.
 #define BVH_NODES_BINDING 5

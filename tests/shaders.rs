@@ -1,6 +1,7 @@
 //! Every embedded SPIR-V module is accepted by a real device with validation on.
 
 mod common;
+use photongi::passes::photons::Tracer;
 use photongi::vk::shaders;
 
 #[test]
@@ -16,4 +17,19 @@ fn every_embedded_module_is_valid_on_the_device() {
         unsafe { ctx.device.destroy_shader_module(module, None) };
     }
     common::gpu::assert_no_validation_messages(&ctx);
+}
+
+#[test]
+fn every_tracer_has_a_module_of_each_shader_that_traces() {
+    let names: Vec<&str> = shaders::MODULES.iter().map(|(path, _)| *path).collect();
+    for shader in ["photons.comp", "specular.comp", "tracer_rays.comp"] {
+        assert!(
+            !names.contains(&shader),
+            "{shader} is compiled once per tracer, not alone"
+        );
+        for tracer in Tracer::ALL {
+            let module = tracer.module(shader);
+            assert!(names.contains(&module.as_str()), "no module {module}");
+        }
+    }
 }

@@ -1,4 +1,4 @@
-// The photon tracers behind one call (docs/ARCHITECTURE.md "Tracers"), chosen by specialization constant TRACER:
+// The photon tracers behind one call (docs/ARCHITECTURE.md "Tracers"), chosen by TRACER (below):
 //   bool trace_segment(vec3 o, vec3 r, float s_min, out RayHit hit);  // first hit, unit r
 // With BVH_FALLBACK, the impostor tracers hand the BVH what their cubes cannot answer (docs/TRACERS.md "The BVH
 // fallback"; they return TRACE_BVH): path segments after a delta event (trace_path_segment: focused light goes
@@ -12,20 +12,24 @@
 #ifndef TRACERS_GLSL
 #define TRACERS_GLSL
 
-layout(constant_id = 0) const uint TRACER = 0u;
-layout(constant_id = 1) const uint FAN_INTERVALS = 8u;
-layout(constant_id = 2) const uint FAN_LEVELS = 4u;
-layout(constant_id = 3) const float FAN_TOLERANCE = 0.05;
-layout(constant_id = 4) const uint SEARCH_STEPS = 8u;
-layout(constant_id = 5) const uint SECANT_STEPS = 6u;
-layout(constant_id = 6) const uint YAO_MIN_STEPS = 10u;
-layout(constant_id = 7) const uint YAO_MAX_STEPS = 30u;
-layout(constant_id = 8) const uint BVH_FALLBACK = 1u;
+// TRACER, the tracer of this module, is defined by build.rs, which compiles a shader that includes this file once
+// per tracer (the module `shader:name`): the others' code never reaches the driver.
+#define TRACER_EXACT 0
+#define TRACER_FAN 1
+#define TRACER_YAO2010 2
+#define TRACER_PYRAMID 3
+#if !defined(TRACER) || TRACER < TRACER_EXACT || TRACER > TRACER_PYRAMID
+#error "TRACER (0 exact, 1 fan, 2 yao2010, 3 pyramid) is defined by build.rs"
+#endif
 
-const uint TRACER_EXACT = 0u;
-const uint TRACER_FAN = 1u;
-const uint TRACER_YAO2010 = 2u;
-const uint TRACER_PYRAMID = 3u;
+layout(constant_id = 0) const uint FAN_INTERVALS = 8u;
+layout(constant_id = 1) const uint FAN_LEVELS = 4u;
+layout(constant_id = 2) const float FAN_TOLERANCE = 0.05;
+layout(constant_id = 3) const uint SEARCH_STEPS = 8u;
+layout(constant_id = 4) const uint SECANT_STEPS = 6u;
+layout(constant_id = 5) const uint YAO_MIN_STEPS = 10u;
+layout(constant_id = 6) const uint YAO_MAX_STEPS = 30u;
+layout(constant_id = 7) const uint BVH_FALLBACK = 1u;
 
 // Radius of the scene's bounding sphere: the length scale of the searches' guards.
 float trace_scene_radius = 1.0;
@@ -50,22 +54,30 @@ uint trace_unanswered() {
     return BVH_FALLBACK != 0u ? TRACE_BVH : TRACE_MISS;
 }
 
+#if TRACER == TRACER_FAN || TRACER == TRACER_PYRAMID
 #include "tracer_fan.glsl"
+#endif
+#if TRACER == TRACER_YAO2010
 #include "tracer_yao2010.glsl"
+uint trace_impostors(vec3 o, vec3 r, float s_min, out RayHit hit) {
+    return trace_answer(trace_yao2010(o, r, s_min, hit));
+}
+#elif TRACER == TRACER_FAN
+uint trace_impostors(vec3 o, vec3 r, float s_min, out RayHit hit) { return trace_fan(o, r, s_min, hit); }
+#elif TRACER == TRACER_PYRAMID
 #include "tracer_pyramid.glsl"
+uint trace_impostors(vec3 o, vec3 r, float s_min, out RayHit hit) { return trace_pyramid(o, r, s_min, hit); }
+#endif
 
 // A segment of a photon's or a camera path; `blind`: the cubes are not placed to follow it (the path left a
 // mirror or glass last, or it is a photon's first segment that no light's own map decides).
 bool trace_path_segment(vec3 o, vec3 r, float s_min, bool blind, out RayHit hit) {
     hit = RayHit(0.0, 0.0, 0.0, BVH_MISS);
-    uint answer = TRACE_BVH;
-    if (TRACER != TRACER_EXACT && !(BVH_FALLBACK != 0u && blind)) {
-        answer = TRACER == TRACER_FAN       ? trace_fan(o, r, s_min, hit)
-               : TRACER == TRACER_YAO2010   ? trace_answer(trace_yao2010(o, r, s_min, hit))
-                                            : trace_pyramid(o, r, s_min, hit);
-    }
+#if TRACER != TRACER_EXACT
+    uint answer = BVH_FALLBACK != 0u && blind ? TRACE_BVH : trace_impostors(o, r, s_min, hit);
     if (answer != TRACE_BVH) return answer == TRACE_HIT;
-    if (TRACER != TRACER_EXACT) ++fallback_segments;
+    ++fallback_segments;
+#endif
     return trace_closest(o, r, 1e30, hit);
 }
 

@@ -33,21 +33,18 @@ pub enum Tracer {
 impl Tracer {
     pub const ALL: [Tracer; 4] = [Tracer::Fan, Tracer::Yao2010, Tracer::Pyramid, Tracer::Exact];
 
+    /// The module of `shader` (one that includes tracers.glsl) that holds this tracer: build.rs compiles such a
+    /// shader once per tracer.
+    pub fn module(self, shader: &str) -> String {
+        format!("{shader}:{}", self.name())
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             Tracer::Exact => "exact",
             Tracer::Fan => "fan",
             Tracer::Yao2010 => "yao2010",
             Tracer::Pyramid => "pyramid",
-        }
-    }
-
-    fn spec_id(self) -> u32 {
-        match self {
-            Tracer::Exact => 0,
-            Tracer::Fan => 1,
-            Tracer::Yao2010 => 2,
-            Tracer::Pyramid => 3,
         }
     }
 
@@ -133,9 +130,8 @@ impl TracerSettings {
     }
 
     /// The specialization constants, ids 0.. of tracers.glsl.
-    pub fn spec(&self) -> [u32; 9] {
+    pub fn spec(&self) -> [u32; 8] {
         [
-            self.tracer.spec_id(),
             self.fan_intervals,
             self.fan_levels,
             self.fan_tolerance.to_bits(),
@@ -512,7 +508,7 @@ impl PhotonTracer {
         Ok(Self {
             pipeline: ComputePipeline::new(
                 ctx,
-                "photons.comp",
+                &tracing.tracer.module("photons.comp"),
                 &bindings,
                 std::mem::size_of::<Push>() as u32,
                 &tracing.spec(),

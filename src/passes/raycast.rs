@@ -217,7 +217,7 @@ impl TracerCast {
         Ok(Self {
             pipeline: ComputePipeline::new(
                 ctx,
-                "tracer_rays.comp",
+                &settings.tracer.module("tracer_rays.comp"),
                 &bindings,
                 std::mem::size_of::<TracerPush>() as u32,
                 &settings.spec(),

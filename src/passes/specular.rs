@@ -6,7 +6,7 @@
 use super::gbuffer::GBuffer;
 use super::impostors::Impostors;
 use super::lgv::{LgvGrid, LgvLookup};
-use super::photons::TracerSettings;
+use super::photons::{Tracer, TracerSettings};
 use super::{previous_reader, SubPixelSample};
 use crate::scene::gpu::SceneGpu;
 use crate::vk::{
@@ -62,11 +62,18 @@ impl Specular {
         bindings.extend([Binding::sampled(17, 1), Binding::sampled(18, 1)]);
         bindings.extend((19..23).map(Binding::storage_image));
         bindings.extend([Binding::storage_buffer(23), Binding::storage_buffer(24)]);
+        // The camera's paths through mirrors and glass are blind (no cube is placed to follow them): with the
+        // fallback the BVH traces them all, and the exact tracer's module holds nothing else.
+        let traced_by = match tracing.bvh_fallback {
+            true => Tracer::Exact,
+            false => tracing.tracer,
+        };
+        let module = traced_by.module("specular.comp");
         Ok(Self {
             shadow_rays,
             pipeline: ComputePipeline::new(
                 ctx,
-                "specular.comp",
+                &module,
                 &bindings,
                 std::mem::size_of::<Push>() as u32,
                 &tracing.spec(),
