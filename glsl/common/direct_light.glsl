@@ -86,24 +86,45 @@ float visibility_noise(float visible, float rays) {
 // Shadow rays come in batches of `rays`, `batches` of them making one shifted Kronecker lattice of rays x batches
 // points in [0, 1)^2 (k / (rays x batches), k / golden ratio): stratified in 2D, and so is every batches-th of them. The
 // first batch is the points k = 0 mod batches; the others (traced only where the first finds a light partly
-// blocked, and only with batches > 1) are the rest. How many points the first batch or the others hold:
-uint batch_size(uint rays, uint batches, bool first) {
-    return first ? rays : rays * (batches - 1u);
-}
-
-// Point j of the first batch or of the others.
+// blocked, and only with batches > 1) are the rest. Point j of the first batch or of the others:
 vec2 batch_point(uint j, uint rays, uint batches, bool first, vec2 shift) {
     uint k = first ? j * batches : j + j / (batches - 1u) + 1u;
     return fract(vec2(float(k) / float(rays * batches), float(k) * 0.618034) + shift);
 }
 
+// The points a ray loop walks: the first batch's, then the others' (only with batches > 1); point i of them is
+// batch_point(ray_index(i), ...) of batch ray_first(i). One loop with one shadow ray call site, not a call of it
+// per batch: drivers inline every call, so each site is another copy of the BVH traversal.
+uint ray_count(uint rays, uint batches) {
+    return batches > 1u ? rays * batches : rays;
+}
+bool ray_first(uint i, uint rays) {
+    return i < rays;
+}
+uint ray_index(uint i, uint rays) {
+    return i < rays ? i : i - rays;
+}
+
+// Whether a share `unblocked` of `all_light` that the first batch found asks for the other batches: some of the
+// light blocked and (unless `rest`, where all rays missing a small opening say none by chance) some not.
+bool partly_blocked(float unblocked, float all_light, bool rest) {
+    return unblocked < all_light && (rest || unblocked > 0.0);
+}
+
 // Rays toward the environment's bright texels, ENV_BRIGHT_RAYS a batch (batch_point over the choice of texel and
 // the first coordinate within it): adds the specular part of their light (relative to its density) to `specular`
-// and their light's luminance to `all_light`, and to `unblocked` where no geometry blocks them.
-void env_bright_rays(Surface s, vec3 o, vec3 n, vec3 v, vec3 diffuse, uint batches, bool first, vec2 shift,
-                     inout Rng rng, inout vec3 specular, inout float all_light, inout float unblocked) {
-    for (uint j = 0u; j < batch_size(ENV_BRIGHT_RAYS, batches, first); ++j) {
-        vec2 u = batch_point(j, ENV_BRIGHT_RAYS, batches, first, shift);
+// and their light's luminance to `all_light`, and to `unblocked` where no geometry blocks them. Returns the
+// batches it traced: 1, or `batches` where the first finds the light partly blocked.
+uint env_bright_rays(Surface s, vec3 o, vec3 n, vec3 v, vec3 diffuse, uint batches, vec2 shift, inout Rng rng,
+                     inout vec3 specular, inout float all_light, inout float unblocked) {
+    uint taken = 1u;
+    for (uint i = 0u; i < ray_count(ENV_BRIGHT_RAYS, batches); ++i) {
+        if (i == ENV_BRIGHT_RAYS) {
+            if (!partly_blocked(unblocked, all_light, false)) break;
+            taken = batches;
+        }
+        bool first = ray_first(i, ENV_BRIGHT_RAYS);
+        vec2 u = batch_point(ray_index(i, ENV_BRIGHT_RAYS), ENV_BRIGHT_RAYS, batches, first, shift);
         float pdf;
         vec3 l = env_sample_bright(u.x, u.y, rng_next(rng), pdf);
         float nl = dot(n, l);
@@ -116,14 +137,22 @@ void env_bright_rays(Surface s, vec3 o, vec3 n, vec3 v, vec3 diffuse, uint batch
         all_light += w;
         if (!trace_any(o, l, 1e30)) unblocked += w;
     }
+    return taken;
 }
 
 // Rays about n by cos toward the rest of the environment, ENV_REST_RAYS a batch (those near the horizon not
-// traced: there a faceted mesh's shading normal sees the neighbouring facets), adding as env_bright_rays.
-void env_rest_rays(Surface s, vec3 o, vec3 n, vec3 v, uint batches, bool first, vec2 shift, inout float all_light,
+// traced: there a faceted mesh's shading normal sees the neighbouring facets), adding and returning as
+// env_bright_rays (the other batches unless all of the first's light is unblocked).
+uint env_rest_rays(Surface s, vec3 o, vec3 n, vec3 v, uint batches, vec2 shift, inout float all_light,
                    inout float unblocked) {
-    for (uint j = 0u; j < batch_size(ENV_REST_RAYS, batches, first); ++j) {
-        vec2 u = batch_point(j, ENV_REST_RAYS, batches, first, shift);
+    uint taken = 1u;
+    for (uint i = 0u; i < ray_count(ENV_REST_RAYS, batches); ++i) {
+        if (i == ENV_REST_RAYS) {
+            if (!partly_blocked(unblocked, all_light, true)) break;
+            taken = batches;
+        }
+        bool first = ray_first(i, ENV_REST_RAYS);
+        vec2 u = batch_point(ray_index(i, ENV_REST_RAYS), ENV_REST_RAYS, batches, first, shift);
         vec3 l = sample_cosine(n, u.x, u.y);
         float nl = dot(n, l);
         if (nl < ENV_GRAZING_COS) continue;
@@ -132,6 +161,7 @@ void env_rest_rays(Surface s, vec3 o, vec3 n, vec3 v, uint batches, bool first, 
         all_light += w;
         if (!trace_any(o, l, 1e30)) unblocked += w;
     }
+    return taken;
 }
 
 // Reflected radiance toward v of the environment's light at p (shading normal n facing v), rays from `o`: each of
@@ -151,12 +181,7 @@ vec3 environment_light(Surface s, vec3 o, vec3 n, vec3 v, uint batches, inout Rn
         vec3 specular = vec3(0.0);
         float all_light = 0.0, unblocked = 0.0;
         vec2 shift = vec2(rng_next(rng), rng_next(rng));
-        env_bright_rays(s, o, n, v, diffuse, batches, true, shift, rng, specular, all_light, unblocked);
-        uint taken = 1u;
-        if (batches > 1u && unblocked > 0.0 && unblocked < all_light) {
-            env_bright_rays(s, o, n, v, diffuse, batches, false, shift, rng, specular, all_light, unblocked);
-            taken = batches;
-        }
+        uint taken = env_bright_rays(s, o, n, v, diffuse, batches, shift, rng, specular, all_light, unblocked);
         vec3 unshadowed = diffuse * env_bright_irradiance(n) + specular / float(taken * ENV_BRIGHT_RAYS);
         // No ray faced p: the bright texels are at its horizon, their light there next to nothing.
         float visible = all_light > 0.0 ? unblocked / all_light : 0.0;
@@ -171,12 +196,7 @@ vec3 environment_light(Surface s, vec3 o, vec3 n, vec3 v, uint batches, inout Rn
     if (all(equal(unshadowed, vec3(0.0)))) return radiance;
     float all_light = 0.0, unblocked = 0.0;
     vec2 shift = vec2(rng_next(rng), rng_next(rng));
-    env_rest_rays(s, o, n, v, batches, true, shift, all_light, unblocked);
-    uint taken = 1u;
-    if (batches > 1u && unblocked < all_light) {
-        env_rest_rays(s, o, n, v, batches, false, shift, all_light, unblocked);
-        taken = batches;
-    }
+    uint taken = env_rest_rays(s, o, n, v, batches, shift, all_light, unblocked);
     float visible = all_light > 0.0 ? unblocked / all_light : 1.0;
     noise += luminance(unshadowed) * visibility_noise(visible, float(taken * ENV_REST_RAYS));
     return radiance + unshadowed * visible;
@@ -184,11 +204,17 @@ vec3 environment_light(Surface s, vec3 o, vec3 n, vec3 v, uint batches, inout Rn
 
 // Shadow rays to points on the emissive triangles [0, count) (emitter_point of batch_point), `rays` a batch:
 // adds the points' light relative to their density (which is proportional to the emitted luminance) to
-// `all_light`, and to `unblocked` where no geometry blocks the ray.
-void emitter_rays(Surface s, vec3 p, vec3 n, vec3 v, float eps, uint count, uint rays, uint batches, bool first,
-                  vec2 shift, inout float all_light, inout float unblocked) {
-    for (uint j = 0u; j < batch_size(rays, batches, first); ++j) {
-        vec2 u = batch_point(j, rays, batches, first, shift);
+// `all_light`, and to `unblocked` where no geometry blocks the ray. Returns the batches traced (env_bright_rays').
+uint emitter_rays(Surface s, vec3 p, vec3 n, vec3 v, float eps, uint count, uint rays, uint batches, vec2 shift,
+                  inout float all_light, inout float unblocked) {
+    uint taken = 1u;
+    for (uint i = 0u; i < ray_count(rays, batches); ++i) {
+        if (i == rays) {
+            if (!partly_blocked(unblocked, all_light, false)) break;
+            taken = batches;
+        }
+        bool first = ray_first(i, rays);
+        vec2 u = batch_point(ray_index(i, rays), rays, batches, first, shift);
         vec3 normal;
         vec3 d = emitter_point(count, u, normal) - p;
         float dist2 = max(dot(d, d), 1e-4 * eps * eps);
@@ -199,6 +225,7 @@ void emitter_rays(Surface s, vec3 p, vec3 n, vec3 v, float eps, uint count, uint
         all_light += w;
         if (!trace_any(p + n * eps, l, dist - 4.0 * eps)) unblocked += w;
     }
+    return taken;
 }
 
 // Reflected radiance toward v of the direct light at p (shading normal n facing v) on surface s; rays start `eps`
@@ -260,12 +287,8 @@ vec3 direct_light(Surface s, vec3 p, vec3 n, vec3 v, uint light_count, uvec4 emi
     if (all(equal(unshadowed, vec3(0.0)))) return radiance;
     float all_light = 0.0, unblocked = 0.0;
     vec2 shift = vec2(rng_next(rng), rng_next(rng));
-    emitter_rays(s, p, n, v, eps, emitters.w, emitters.y, batches, true, shift, all_light, unblocked);
-    uint rays = emitters.y;
-    if (batches > 1u && unblocked > 0.0 && unblocked < all_light) {
-        emitter_rays(s, p, n, v, eps, emitters.w, emitters.y, batches, false, shift, all_light, unblocked);
-        rays *= batches;
-    }
+    uint rays = emitters.y
+              * emitter_rays(s, p, n, v, eps, emitters.w, emitters.y, batches, shift, all_light, unblocked);
     float visible;
     if (all_light > 0.0) {
         visible = unblocked / all_light;

@@ -14,6 +14,7 @@
 // Include from tracers.glsl.
 #ifndef TRACER_FAN_GLSL
 #define TRACER_FAN_GLSL
+#extension GL_EXT_control_flow_attributes : require
 
 // Probes tried, nearest first, for one that sees the ray origin.
 const uint FAN_PROBE_TRIES = 4u;
@@ -172,40 +173,51 @@ uint trace_fan(vec3 o, vec3 r, float s_min, out RayHit hit) {
             best_e = level_e;
             if (settled || hi - lo < texel_angle) break;
         }
-        // The energy says the ray comes closer to a surface before the first crossing than at it: look there first.
-        if (bracket && pre_e < 1e38
-            && impostor_search(k, o, r, fan_param(f), pre_lo, pre_hi, SEARCH_STEPS, SECANT_STEPS, s_min, hit)) {
+        // The searches that follow, each in a stretch of one cube, from one call site in a loop (drivers inline
+        // every call; five copies of the search made the fan's the slowest pipeline to create). 0: before the
+        // first crossing, where the energy says the ray comes closer to a surface than at it; 1: the bracket's
+        // stretch in the probe nearest its initial test point; without a bracket (no sign change anywhere:
+        // something thin between samples, if anything) 2: where the energy points, 3: densely over the whole fan.
+        [[dont_unroll]] for (uint step = 0u; step < 4u; ++step) {
+            uint k_search = k;
+            SearchParam sp = fan_param(f);
+            float a = lo, b = hi;
+            uint steps = SEARCH_STEPS;
+            if (step == 0u) {
+                if (!(bracket && pre_e < 1e38)) continue;
+                a = pre_lo;
+                b = pre_hi;
+            } else if (step == 1u) {
+                // The initial test point: where the bracket's chord crosses g = 1, or the interval's lower-energy end.
+                float a_star = e_lo <= e_hi || hi >= f.theta ? lo : hi;
+                if (bracket && g_hi < G_INFINITE) a_star = lo + (hi - lo) * (-g_lo) / (g_hi - g_lo);
+                vec3 x_star = o + search_s(fan_param(f), a_star) * r;
+                uint k2 = impostor_nearest_seeing(x_star, vec3(0.0), 1u, impostor_count());
+                Fan f2;
+                if (k2 == impostor_count() || k2 == k || !make_fan(o, r, impostor_centre(k2), f2)) continue;
+                // The same stretch of ray, widened by half its length each way, in the fan of the nearer probe.
+                float s_lo = search_s(fan_param(f), lo), s_hi = hi >= f.theta ? 1e30 : search_s(fan_param(f), hi);
+                float a2_lo = fan_angle_of(f2, s_lo), a2_hi = fan_angle_of(f2, s_hi);
+                float widen = 0.5 * (a2_hi - a2_lo);
+                k_search = k2;
+                sp = fan_param(f2);
+                a = max(a2_lo - widen, 0.0);
+                b = min(a2_hi + widen, f2.theta);
+            } else if (bracket) {
+                break;
+            } else if (step == 3u) {
+                a = start;
+                b = f.theta;
+                steps = FAN_INTERVALS * FAN_LEVELS;
+            }
+            if (impostor_search(k_search, o, r, sp, a, b, steps, SECANT_STEPS, s_min, hit)) return TRACE_HIT;
+        }
+        // Finding nothing without a bracket, the fan would say the ray escapes, the one answer no triangle confirms
+        // (a body thin or small between samples: on the zdm2 level 7% of the bounces' hits were lost so): with the
+        // fallback the BVH decides.
+        if (!bracket) return trace_unanswered();
+        if (search_refine(k, o, r, fan_param(f), lo, g_lo, tex_lo, hi, g_hi, tex_hi, SECANT_STEPS, s_min, hit)) {
             return TRACE_HIT;
-        }
-        // The initial test point: where the bracket's chord crosses g = 1, or the interval's lower-energy end.
-        float a_star = e_lo <= e_hi || hi >= f.theta ? lo : hi;
-        if (bracket && g_hi < G_INFINITE) a_star = lo + (hi - lo) * (-g_lo) / (g_hi - g_lo);
-        vec3 x_star = o + search_s(fan_param(f), a_star) * r;
-        uint k2 = impostor_nearest_seeing(x_star, vec3(0.0), 1u, impostor_count());
-        Fan f2;
-        if (k2 != impostor_count() && k2 != k && make_fan(o, r, impostor_centre(k2), f2)) {
-            // The same stretch of ray, widened by half its length each way, in the fan of the nearer probe.
-            float s_lo = search_s(fan_param(f), lo), s_hi = hi >= f.theta ? 1e30 : search_s(fan_param(f), hi);
-            float a2_lo = fan_angle_of(f2, s_lo), a2_hi = fan_angle_of(f2, s_hi);
-            float widen = 0.5 * (a2_hi - a2_lo);
-            if (impostor_search(k2, o, r, fan_param(f2), max(a2_lo - widen, 0.0), min(a2_hi + widen, f2.theta),
-                                SEARCH_STEPS, SECANT_STEPS, s_min, hit)) {
-                return TRACE_HIT;
-            }
-        }
-        if (bracket) {
-            if (search_refine(k, o, r, fan_param(f), lo, g_lo, tex_lo, hi, g_hi, tex_hi, SECANT_STEPS, s_min, hit)) {
-                return TRACE_HIT;
-            }
-        } else {
-            // No sign change anywhere: something thin between samples, if anything. First where the energy
-            // points, then densely over the whole fan. Finding nothing, the fan would say the ray escapes, the one
-            // answer no triangle confirms (a body thin or small between samples: on the zdm2 level 7% of the
-            // bounces' hits were lost so): with the fallback the BVH decides.
-            bool found = impostor_search(k, o, r, fan_param(f), lo, hi, SEARCH_STEPS, SECANT_STEPS, s_min, hit)
-                || impostor_search(k, o, r, fan_param(f), start, f.theta, FAN_INTERVALS * FAN_LEVELS, SECANT_STEPS,
-                                   s_min, hit);
-            return found ? TRACE_HIT : trace_unanswered();
         }
         // Rejected: the ray passed behind a silhouette, and what it hits there this probe cannot see. Another
         // probe that sees the last free point before it goes on from there; else this one, behind the bracket.
