@@ -397,7 +397,8 @@ pub struct Renderer {
     penumbra_batches: u32,
     shadow_test: ShadowTest,
     /// What [`Renderer::new`] took on the host, by phase: the scene's upload, placing the probes (rays on the
-    /// GPU), the passes (pipelines, buffers, images).
+    /// GPU; the largest pipelines are made on threads meanwhile), waiting for the photon and specular pipelines
+    /// after it, the other passes (pipelines, buffers, images).
     pub setup: Vec<HostPhase>,
     /// The most power (W, any channel) a pose may emit: the gatherers' fixed-point sums are scaled for it.
     most_power: f32,
@@ -485,7 +486,7 @@ impl Renderer {
                     let specular = specular
                         .join()
                         .expect("the specular pass's setup does not panic")?;
-                    watch.lap("photon tracer and specular pipelines");
+                    watch.lap("photon and specular pipelines (after placement)");
                     let mut impostors = Impostors::new(ctx, &gpu, &probes, gi.impostor_resolution)?;
                     if gi.photons.tracing.tracer.reads_pyramid() {
                         impostors = impostors.with_pyramid()?;
