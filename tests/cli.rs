@@ -485,6 +485,31 @@ fn animate_writes_every_frame_and_its_timings() {
 }
 
 #[test]
+fn animate_sizes_a_sun_and_a_sky_for_where_the_scene_goes() {
+    // A sun's and a sky's power is what falls on the sequence's bounds: a box that moves out of its first pose's
+    // bounds was refused ("a pose emits 76 W, more than the 14.8 W the renderer was made for").
+    let scene = shared("scenes/animated/BoxAnimated/BoxAnimated.glb");
+    let lights = [
+        "--sun",
+        "0.3,-1,-0.2:3",
+        "--sky",
+        "0.2,0.2,0.25",
+        "--fps",
+        "1",
+    ];
+    let (out, result) = animate(scene.to_str(), &lights);
+    assert!(
+        result.status.success(),
+        "{}",
+        String::from_utf8_lossy(&result.stderr)
+    );
+    let timings: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.path().join("frames/timings.json")).unwrap())
+            .unwrap();
+    assert!(timings["frames"].as_array().unwrap().len() >= 3);
+}
+
+#[test]
 fn animate_explains_what_it_cannot_render() {
     let scene = shared("scenes/AnimatedCornell/AnimatedCornell.gltf");
     for (scene, args, expect) in [

@@ -19,7 +19,7 @@ SCENES=(
     "default -"
     "CornellBox-Bevy tests/data/scenes/CornellBox-Bevy/CornellBox.glb"
     "CornellBox-GlassMirror tests/data/scenes/CornellBox-GlassMirror-nvpro/cornellBox.khr.gltf"
-    "zdm2 tests/data/scenes/zdm2-Sauerbraten-Godot/zdm2.glb"
+    "zdm2 tests/data/scenes/zdm2-Sauerbraten-Godot/zdm2.glb --sun=-0.3,-1,-0.2:3"
 )
 
 echo "device: $($PHOTONGI info --devices 2>/dev/null | head -1)"
@@ -28,7 +28,8 @@ for entry in "${SCENES[@]}"; do
     read -r name scene <<<"$entry"
     [[ "$scene" == "-" ]] && scene=""
     # shellcheck disable=SC2086
-    $PHOTONGI render $scene --width 128 --height 128 -o "$OUT/$name.exr" >/dev/null 2>&1
+    $PHOTONGI render $scene --width 128 --height 128 -o "$OUT/$name.exr" >"$OUT/$name.log" 2>&1 ||
+        { cat "$OUT/$name.log" >&2; exit 1; }
 done
 for run in $(seq "$REPEATS"); do
     for entry in "${SCENES[@]}"; do
@@ -37,7 +38,7 @@ for run in $(seq "$REPEATS"); do
         start=$(date +%s%N)
         # shellcheck disable=SC2086
         $PHOTONGI render $scene --width 128 --height 128 -o "$OUT/$name.exr" \
-            --timings-json "$OUT/$name-$run.json" >/dev/null 2>&1
+            --timings-json "$OUT/$name-$run.json" >"$OUT/$name.log" 2>&1 || { cat "$OUT/$name.log" >&2; exit 1; }
         end=$(date +%s%N)
         python3 -c "
 import json, sys

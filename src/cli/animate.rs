@@ -154,20 +154,27 @@ pub(crate) fn animate(args: &AnimateArgs) -> Result<()> {
     // the gatherers' sums hold the most light any frame emits.
     let mut scene = options.complete(file.scene(pose_at(times[0]).as_ref())?)?;
     let extra_lights: Vec<Light> = options.extra_lights().collect();
-    let power = |scene: &Scene| ScenePower::of(scene).total().max_element();
-    let (mut bounds, mut most_power) = (scene.bounds, power(&scene));
-    if times.len() > 1 && range.is_some() {
-        let mut posed = scene.clone();
-        for &time in &times[1..] {
-            let Some(pose) = pose_at(time) else { break };
-            let motion = file.motion(&pose)?;
-            bounds.grow(motion.bounds.min);
-            bounds.grow(motion.bounds.max);
-            move_scene(&mut posed, motion, &extra_lights);
-            most_power = most_power.max(power(&posed));
-        }
+    let later_poses: Vec<Pose> = match times.len() > 1 {
+        true => times[1..]
+            .iter()
+            .filter_map(|&time| pose_at(time))
+            .collect(),
+        false => Vec::new(),
+    };
+    for pose in &later_poses {
+        let motion = file.motion(pose)?;
+        scene.bounds.grow(motion.bounds.min);
+        scene.bounds.grow(motion.bounds.max);
     }
-    scene.bounds = bounds;
+    // Each pose's power within the sequence's bounds, which it is rendered with: a sun's and a sky's power is
+    // what falls on the disc the photons start from, which the bounds size.
+    let power = |scene: &Scene| ScenePower::of(scene).total().max_element();
+    let mut most_power = power(&scene);
+    let mut posed = scene.clone();
+    for pose in &later_poses {
+        move_scene(&mut posed, file.motion(pose)?, &extra_lights);
+        most_power = most_power.max(power(&posed));
+    }
     std::fs::create_dir_all(&args.output)
         .with_context(|| format!("creating the folder {}", args.output.display()))?;
     let ctx = context(&args.gpu)?;
