@@ -400,6 +400,8 @@ pub struct Renderer {
     /// GPU; the largest pipelines are made on threads meanwhile), waiting for the photon and specular pipelines
     /// after it, the other passes (pipelines, buffers, images).
     pub setup: Vec<HostPhase>,
+    /// What [`Renderer::new`] had the GPU do: probe placement's rays.
+    pub setup_gpu: Vec<PassTiming>,
     /// The most power (W, any channel) a pose may emit: the gatherers' fixed-point sums are scaled for it.
     most_power: f32,
 }
@@ -460,6 +462,7 @@ impl Renderer {
         let rays = settings.shadows == ShadowTest::Rays;
         // The largest pipelines are made on threads while the probes are placed: drivers optimise a shader when
         // its pipeline is made (lavapipe every run, about a second for the photon tracer's).
+        let mut setup_gpu = Vec::new();
         let (gi, direct, composite) = std::thread::scope(|threads| -> Result<_> {
             let screen = threads.spawn(|| {
                 Ok::<_, anyhow::Error>((Direct::new(ctx, w, h, rays)?, Composite::new(ctx, w, h)?))
@@ -476,10 +479,14 @@ impl Renderer {
                             .then(|| Specular::new(ctx, w, h, &gi.photons.tracing, rays))
                             .transpose()
                     });
-                    let probes =
-                        scene_probes(ctx, &gpu, scene, &refractors, &p.given, p.extra, p.coverage)?
-                            .probes;
+                    let placement =
+                        scene_probes(ctx, &gpu, scene, &refractors, &p.given, p.extra, p.coverage)?;
                     watch.lap("probe placement");
+                    setup_gpu.push(PassTiming {
+                        pass: "probe placement rays".into(),
+                        ms: Some(placement.gpu_ms),
+                    });
+                    let probes = placement.probes;
                     let photons = photons
                         .join()
                         .expect("the photon tracer's setup does not panic")?;
@@ -552,6 +559,7 @@ impl Renderer {
             direct,
             composite,
             setup: watch.phases,
+            setup_gpu,
             most_power,
             timer,
             samples,

@@ -114,6 +114,10 @@ fn render_writes_exr_png_and_timings() {
         ]
     );
     assert!(timings["total_ms"].as_f64().unwrap() > 0.0);
+    // Placing the probes is GPU work before the frame, reported apart from it.
+    let setup = &timings["setup_passes"][0];
+    assert_eq!(setup["pass"], "probe placement rays");
+    assert!(setup["ms"].as_f64().unwrap() > 0.0, "{setup}");
 
     // Direct light only: no impostors, photons or LGV passes, and no indirect light; shadow maps asked for.
     let result = photongi(&[

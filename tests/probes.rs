@@ -102,8 +102,9 @@ fn placement_adds_a_probe_in_the_second_room() {
     let (ctx, scene_gpu) = upload(&scene);
     let in_a = Vec3::new(2.0, 1.5, 2.0);
     let alone = coverage_of(&ctx, &scene_gpu, &scene, &[in_a]);
-    let Placement { probes, coverage } =
-        place_probes(&ctx, &scene_gpu, &scene, &[in_a], 8, 0.98).unwrap();
+    let Placement {
+        probes, coverage, ..
+    } = place_probes(&ctx, &scene_gpu, &scene, &[in_a], 8, 0.98).unwrap();
     assert_no_validation_messages(&ctx);
     println!("room A probe alone: {alone:.4}; placed {probes:?}: {coverage:?}");
     assert!((0.4..0.8).contains(&alone), "coverage from room A {alone}");
@@ -123,7 +124,10 @@ fn placement_is_deterministic() {
     let first = place_probes(&ctx, &scene_gpu, &scene, &fixed, 4, 1.0).unwrap();
     let second = place_probes(&ctx, &scene_gpu, &scene, &fixed, 4, 1.0).unwrap();
     assert_no_validation_messages(&ctx);
-    assert_eq!(first, second);
+    assert_eq!(
+        (&first.probes, first.coverage),
+        (&second.probes, second.coverage)
+    );
     assert!(first.probes.len() > 1, "{first:?}");
 }
 

@@ -69,6 +69,8 @@ for phase in phases:
     print(f"| {phase} | " + " | ".join(f"{med(phase_ms(t, phase) for t in runs[n]):.0f}" for n in scenes) + " |")
 print("| **process wall** | " + " | ".join(f"**{med(t['process_wall_ms'] for t in runs[n]):.0f}**" for n in scenes) + " |")
 print("| GPU (the frame's passes) | " + " | ".join(f"{med(t['total_ms'] for t in runs[n]):.0f}" for n in scenes) + " |")
+setup_gpu = lambda t: sum(p["ms"] or 0.0 for p in t.get("setup_passes", []))
+print("| GPU before the frame (probe placement's rays) | " + " | ".join(f"{med(setup_gpu(t) for t in runs[n]):.0f}" for n in scenes) + " |")
 ratio = lambda t: t["process_wall_ms"] / (t["total_ms"] + phase_ms(t, "load"))
 print("| wall / (GPU + load) | " + " | ".join(f"{med(ratio(t) for t in runs[n]):.2f}" for n in scenes) + " |")
 EOF

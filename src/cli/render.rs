@@ -215,6 +215,12 @@ pub(crate) fn render(args: &RenderArgs) -> Result<()> {
         }
     }
     println!("  {:<12} {total:9.3} ms (GPU, {})", "total", ctx.info.name);
+    // Setting up for the frame, not the frame: printed apart from its total.
+    for t in &renderer.setup_gpu {
+        if let Some(ms) = t.ms {
+            println!("  setup (GPU, before the frame): {} {ms:.3} ms", t.pass);
+        }
+    }
     let phases: Vec<String> = watch
         .phases
         .iter()
@@ -234,6 +240,7 @@ pub(crate) fn render(args: &RenderArgs) -> Result<()> {
             "height": args.image.pixels.height,
             "passes": frame.timings,
             "total_ms": total,
+            "setup_passes": renderer.setup_gpu,
             "host": watch.phases,
             "host_total_ms": watch.total_ms(),
         });
