@@ -73,4 +73,6 @@ setup_gpu = lambda t: sum(p["ms"] or 0.0 for p in t.get("setup_passes", []))
 print("| GPU before the frame (probe placement's rays) | " + " | ".join(f"{med(setup_gpu(t) for t in runs[n]):.0f}" for n in scenes) + " |")
 ratio = lambda t: t["process_wall_ms"] / (t["total_ms"] + phase_ms(t, "load"))
 print("| wall / (GPU + load) | " + " | ".join(f"{med(ratio(t) for t in runs[n]):.2f}" for n in scenes) + " |")
+all_gpu = lambda t: t["process_wall_ms"] / (t["total_ms"] + setup_gpu(t) + phase_ms(t, "load"))
+print("| wall / (GPU with placement's + load) | " + " | ".join(f"{med(all_gpu(t) for t in runs[n]):.2f}" for n in scenes) + " |")
 EOF
