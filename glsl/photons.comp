@@ -175,13 +175,15 @@ void main() {
     uint hits = 0u, segments = 0u;
     vec3 escape_origin = vec3(0.0), escape_dir = vec3(0.0);
     bool specular_only = true, after_delta = false;
+    // The surface the next segment leaves (none from a light).
+    vec3 origin_normal = vec3(0.0);
     while (hits < pc.max_bounces) {
         RayHit rh;
         ++segments;
         // One call of the tracers (each is inlined where it is called).
         bool found;
         if (!(hits == 0u && first_segment_decided(src, origin, dir, rh, found))) {
-            found = trace_path_segment(origin, dir, pc.epsilon, hits == 0u || after_delta, rh);
+            found = trace_path_segment(origin, dir, pc.epsilon, hits == 0u || after_delta, origin_normal, rh);
         }
         if (!found) {
             escape_origin = origin;
@@ -212,6 +214,7 @@ void main() {
         specular_only = specular_only && after_delta;
         // Offset to the side the new ray leaves on (through the surface for transmission).
         origin = h.p + (dot(bs.dir, ng) > 0.0 ? ng : -ng) * pc.epsilon;
+        origin_normal = ng;
         dir = bs.dir;
     }
     emitted[photon - pc.batch_first] = PhotonEmitted(emitted_flux, hits, escape_origin, segments | (fallback_segments << 16),

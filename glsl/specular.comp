@@ -85,7 +85,7 @@ vec3 radiance_along(vec3 o, vec3 d, inout Rng rng, inout float noise) {
     vec3 throughput = vec3(1.0);
     for (uint k = 0u; k < MAX_DELTA_VERTICES; ++k) {
         RayHit rh;
-        if (!trace_path_segment(o, d, pc.eye_eps.w, true, rh)) return throughput * env_radiance_smooth(d);
+        if (!trace_path_segment(o, d, pc.eye_eps.w, true, vec3(0.0), rh)) return throughput * env_radiance_smooth(d);
         Hit h = surface(rh);
         vec3 v = -d;
         bool front = dot(h.ng, v) > 0.0;

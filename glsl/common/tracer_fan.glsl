@@ -87,31 +87,35 @@ bool fan_degenerate(uint k, vec3 o, vec3 r, float s_min, out RayHit hit) {
 // a texel spans a long stretch of it, and what lies just off it (a gap under a close surface) is not resolved.
 const float FAN_MIN_VIEW_COS = 0.1;
 
-// Whether cube k sees the surface at x edge-on.
-bool fan_sees_edge_on(uint k, vec3 x) {
+// Whether cube k sees the surface at x edge-on: by `n`, that surface's normal where the caller knows it (a path
+// leaving a surface), else (vec3(0)) by the normal the cube stores for it, a fetch.
+bool fan_sees_edge_on(uint k, vec3 x, vec3 n) {
     vec3 d = x - impostor_centre(k);
     float len = length(d);
     if (len == 0.0) return false;
-    ++impostor_fetches;
-    vec3 n = texelFetch(impostor_surfaces, impostor_texel(k, d), 0).xyz;
+    if (n == vec3(0.0)) {
+        ++impostor_fetches;
+        n = texelFetch(impostor_surfaces, impostor_texel(k, d), 0).xyz;
+    }
     return abs(dot(n, d / len)) < FAN_MIN_VIEW_COS;
 }
 
 // The probe the fan (and the pyramid) searches in: the nearest of FAN_PROBE_TRIES that sees the origin and the
 // ray leave it along `leaving` (vec3(0): the origin alone), else (`origin_seen` false) the nearest.
-// impostor_count(): none, or with the fallback an origin no probe sees or sees only edge-on (the BVH's to trace).
-uint fan_probe(vec3 o, vec3 leaving, out bool origin_seen) {
+// impostor_count(): none, or with the fallback an origin no probe sees or sees only edge-on (the BVH's to trace;
+// `n`: the normal of the surface at o, or vec3(0), fan_sees_edge_on's).
+uint fan_probe(vec3 o, vec3 leaving, vec3 n, out bool origin_seen) {
     uint k = impostor_nearest_seeing(o, leaving, FAN_PROBE_TRIES, impostor_count());
     origin_seen = k != impostor_count();
-    if (BVH_FALLBACK != 0u && (!origin_seen || fan_sees_edge_on(k, o))) return impostor_count();
+    if (BVH_FALLBACK != 0u && (!origin_seen || fan_sees_edge_on(k, o, n))) return impostor_count();
     return origin_seen ? k : impostor_nearest(o, -1.0, 0u);
 }
 
 // A TRACE_* answer (tracers.glsl).
-uint trace_fan(vec3 o, vec3 r, float s_min, out RayHit hit) {
+uint trace_fan(vec3 o, vec3 r, float s_min, vec3 n, out RayHit hit) {
     hit = RayHit(0.0, 0.0, 0.0, BVH_MISS);
     bool origin_seen;
-    uint k = fan_probe(o, r, origin_seen);
+    uint k = fan_probe(o, r, n, origin_seen);
     if (k == impostor_count()) return trace_unanswered();
     Fan f;
     if (!make_fan(o, r, impostor_centre(k), f)) return trace_answer(fan_degenerate(k, o, r, s_min, hit));

@@ -205,13 +205,13 @@ bool pyramid_walk(uint k, vec3 o, vec3 r, float s_from, float s_min, bool go_on,
 }
 
 // A TRACE_* answer (tracers.glsl).
-uint trace_pyramid(vec3 o, vec3 r, float s_min, out RayHit hit) {
+uint trace_pyramid(vec3 o, vec3 r, float s_min, vec3 n, out RayHit hit) {
     hit = RayHit(0.0, 0.0, 0.0, BVH_MISS);
     bool origin_seen;
     // With the fallback, the probe that sees the origin: whether it sees the ray leave, the walk's first texel
     // tells (and the BVH takes the ray if not: a fetch or two fewer than asking each probe first). Alone, the
     // nearest probe that sees both, as the fan's.
-    uint k = fan_probe(o, BVH_FALLBACK != 0u ? vec3(0.0) : r, origin_seen);
+    uint k = fan_probe(o, BVH_FALLBACK != 0u ? vec3(0.0) : r, n, origin_seen);
     if (k == impostor_count()) return trace_unanswered();
     Fan f;
     if (!make_fan(o, r, impostor_centre(k), f) && !fan_at_centre(f.q_len)) {

@@ -1,5 +1,6 @@
 // The photon tracers behind one call (docs/ARCHITECTURE.md "Tracers"), chosen by TRACER (below):
 //   bool trace_segment(vec3 o, vec3 r, float s_min, out RayHit hit);  // first hit, unit r
+//   bool trace_path_segment(vec3 o, vec3 r, float s_min, bool blind, vec3 n, out RayHit hit);  // below
 // With BVH_FALLBACK, the impostor tracers hand the BVH what their cubes cannot answer (docs/TRACERS.md "The BVH
 // fallback"; they return TRACE_BVH): path segments after a delta event (trace_path_segment: focused light goes
 // where no probe is placed), photons' first segments that no light's own map decides (emitters have none) and, for the fan,
@@ -59,22 +60,25 @@ uint trace_unanswered() {
 #endif
 #if TRACER == TRACER_YAO2010
 #include "tracer_yao2010.glsl"
-uint trace_impostors(vec3 o, vec3 r, float s_min, out RayHit hit) {
+uint trace_impostors(vec3 o, vec3 r, float s_min, vec3 n, out RayHit hit) {
     return trace_answer(trace_yao2010(o, r, s_min, hit));
 }
 #elif TRACER == TRACER_FAN
-uint trace_impostors(vec3 o, vec3 r, float s_min, out RayHit hit) { return trace_fan(o, r, s_min, hit); }
+uint trace_impostors(vec3 o, vec3 r, float s_min, vec3 n, out RayHit hit) { return trace_fan(o, r, s_min, n, hit); }
 #elif TRACER == TRACER_PYRAMID
 #include "tracer_pyramid.glsl"
-uint trace_impostors(vec3 o, vec3 r, float s_min, out RayHit hit) { return trace_pyramid(o, r, s_min, hit); }
+uint trace_impostors(vec3 o, vec3 r, float s_min, vec3 n, out RayHit hit) {
+    return trace_pyramid(o, r, s_min, n, hit);
+}
 #endif
 
 // A segment of a photon's or a camera path; `blind`: the cubes are not placed to follow it (the path left a
-// mirror or glass last, or it is a photon's first segment that no light's own map decides).
-bool trace_path_segment(vec3 o, vec3 r, float s_min, bool blind, out RayHit hit) {
+// mirror or glass last, or it is a photon's first segment that no light's own map decides); `n`: the geometric
+// normal of the surface the segment leaves (vec3(0) where none), which spares the fan's probe choice a fetch.
+bool trace_path_segment(vec3 o, vec3 r, float s_min, bool blind, vec3 n, out RayHit hit) {
     hit = RayHit(0.0, 0.0, 0.0, BVH_MISS);
 #if TRACER != TRACER_EXACT
-    uint answer = BVH_FALLBACK != 0u && blind ? TRACE_BVH : trace_impostors(o, r, s_min, hit);
+    uint answer = BVH_FALLBACK != 0u && blind ? TRACE_BVH : trace_impostors(o, r, s_min, n, hit);
     if (answer != TRACE_BVH) return answer == TRACE_HIT;
     ++fallback_segments;
 #endif
@@ -82,7 +86,7 @@ bool trace_path_segment(vec3 o, vec3 r, float s_min, bool blind, out RayHit hit)
 }
 
 bool trace_segment(vec3 o, vec3 r, float s_min, out RayHit hit) {
-    return trace_path_segment(o, r, s_min, false, hit);
+    return trace_path_segment(o, r, s_min, false, vec3(0.0), hit);
 }
 
 #endif
