@@ -92,23 +92,22 @@ vec2 batch_point(uint j, uint rays, uint batches, bool first, vec2 shift) {
     return fract(vec2(float(k) / float(rays * batches), float(k) * 0.618034) + shift);
 }
 
-// The points a ray loop walks: the first batch's, then the others' (only with batches > 1); point i of them is
-// batch_point(ray_index(i), ...) of batch ray_first(i). One loop with one shadow ray call site, not a call of it
-// per batch: drivers inline every call, so each site is another copy of the BVH traversal.
-uint ray_count(uint rays, uint batches) {
-    return batches > 1u ? rays * batches : rays;
-}
-bool ray_first(uint i, uint rays) {
-    return i < rays;
-}
-uint ray_index(uint i, uint rays) {
-    return i < rays ? i : i - rays;
-}
-
-// Whether a share `unblocked` of `all_light` that the first batch found asks for the other batches: some of the
-// light blocked and (unless `rest`, where all rays missing a small opening say none by chance) some not.
-bool partly_blocked(float unblocked, float all_light, bool rest) {
-    return unblocked < all_light && (rest || unblocked > 0.0);
+// Ray i of a loop over the first batch's points and then, with batches > 1 and where the first batch found a share
+// `unblocked` of `all_light` between none and all (below all for the `rest` of the environment, where rays that
+// all miss a small opening say none by chance), the others': false where the loop ends; else the ray's lattice
+// point `u`, and `taken` the batches traced. One loop with one shadow-ray call site, not a call of it per batch:
+// drivers inline every call, so each site is another copy of the BVH traversal.
+bool batch_ray(uint i, uint rays, uint batches, vec2 shift, float unblocked, float all_light, bool rest,
+               inout uint taken, out vec2 u) {
+    u = vec2(0.0);
+    if (i >= (batches > 1u ? rays * batches : rays)) return false;
+    if (i == rays) {
+        if (!(unblocked < all_light && (rest || unblocked > 0.0))) return false;
+        taken = batches;
+    }
+    bool first = i < rays;
+    u = batch_point(first ? i : i - rays, rays, batches, first, shift);
+    return true;
 }
 
 // Rays toward the environment's bright texels, ENV_BRIGHT_RAYS a batch (batch_point over the choice of texel and
@@ -118,13 +117,8 @@ bool partly_blocked(float unblocked, float all_light, bool rest) {
 uint env_bright_rays(Surface s, vec3 o, vec3 n, vec3 v, vec3 diffuse, uint batches, vec2 shift, inout Rng rng,
                      inout vec3 specular, inout float all_light, inout float unblocked) {
     uint taken = 1u;
-    for (uint i = 0u; i < ray_count(ENV_BRIGHT_RAYS, batches); ++i) {
-        if (i == ENV_BRIGHT_RAYS) {
-            if (!partly_blocked(unblocked, all_light, false)) break;
-            taken = batches;
-        }
-        bool first = ray_first(i, ENV_BRIGHT_RAYS);
-        vec2 u = batch_point(ray_index(i, ENV_BRIGHT_RAYS), ENV_BRIGHT_RAYS, batches, first, shift);
+    vec2 u;
+    for (uint i = 0u; batch_ray(i, ENV_BRIGHT_RAYS, batches, shift, unblocked, all_light, false, taken, u); ++i) {
         float pdf;
         vec3 l = env_sample_bright(u.x, u.y, rng_next(rng), pdf);
         float nl = dot(n, l);
@@ -146,13 +140,8 @@ uint env_bright_rays(Surface s, vec3 o, vec3 n, vec3 v, vec3 diffuse, uint batch
 uint env_rest_rays(Surface s, vec3 o, vec3 n, vec3 v, uint batches, vec2 shift, inout float all_light,
                    inout float unblocked) {
     uint taken = 1u;
-    for (uint i = 0u; i < ray_count(ENV_REST_RAYS, batches); ++i) {
-        if (i == ENV_REST_RAYS) {
-            if (!partly_blocked(unblocked, all_light, true)) break;
-            taken = batches;
-        }
-        bool first = ray_first(i, ENV_REST_RAYS);
-        vec2 u = batch_point(ray_index(i, ENV_REST_RAYS), ENV_REST_RAYS, batches, first, shift);
+    vec2 u;
+    for (uint i = 0u; batch_ray(i, ENV_REST_RAYS, batches, shift, unblocked, all_light, true, taken, u); ++i) {
         vec3 l = sample_cosine(n, u.x, u.y);
         float nl = dot(n, l);
         if (nl < ENV_GRAZING_COS) continue;
@@ -208,13 +197,8 @@ vec3 environment_light(Surface s, vec3 o, vec3 n, vec3 v, uint batches, inout Rn
 uint emitter_rays(Surface s, vec3 p, vec3 n, vec3 v, float eps, uint count, uint rays, uint batches, vec2 shift,
                   inout float all_light, inout float unblocked) {
     uint taken = 1u;
-    for (uint i = 0u; i < ray_count(rays, batches); ++i) {
-        if (i == rays) {
-            if (!partly_blocked(unblocked, all_light, false)) break;
-            taken = batches;
-        }
-        bool first = ray_first(i, rays);
-        vec2 u = batch_point(ray_index(i, rays), rays, batches, first, shift);
+    vec2 u;
+    for (uint i = 0u; batch_ray(i, rays, batches, shift, unblocked, all_light, false, taken, u); ++i) {
         vec3 normal;
         vec3 d = emitter_point(count, u, normal) - p;
         float dist2 = max(dot(d, d), 1e-4 * eps * eps);
