@@ -460,21 +460,23 @@ impl Renderer {
         watch.lap("scene upload");
         let (w, h) = (settings.width, settings.height);
         let rays = settings.shadows == ShadowTest::Rays;
+        let caustic_passes = settings
+            .gi
+            .as_ref()
+            .is_some_and(|gi| gi.runs_caustic_passes(scene));
         // The largest pipelines are made on threads while the probes are placed: drivers optimise a shader when
         // its pipeline is made (lavapipe every run, about a second for the photon tracer's).
-        let mut setup_gpu = Vec::new();
-        let (gi, direct, composite) = std::thread::scope(|threads| -> Result<_> {
+        let (placed, direct, composite) = std::thread::scope(|threads| -> Result<_> {
             let screen = threads.spawn(|| {
                 Ok::<_, anyhow::Error>((Direct::new(ctx, w, h, rays)?, Composite::new(ctx, w, h)?))
             });
-            let gi = match &settings.gi {
+            let placed = match &settings.gi {
                 Some(gi) => {
                     let p = &gi.probes;
                     let refractors = refractor_cubes(scene, &gi.photons.tracing);
-                    let caustic_passes = gi.runs_caustic_passes(scene);
                     let photons =
                         threads.spawn(|| PhotonTracer::new(ctx, &gpu, scene, &gi.photons));
-                    let specular = threads.spawn(move || {
+                    let specular = threads.spawn(|| {
                         caustic_passes
                             .then(|| Specular::new(ctx, w, h, &gi.photons.tracing, rays))
                             .transpose()
@@ -482,11 +484,6 @@ impl Renderer {
                     let placement =
                         scene_probes(ctx, &gpu, scene, &refractors, &p.given, p.extra, p.coverage)?;
                     watch.lap("probe placement");
-                    setup_gpu.push(PassTiming {
-                        pass: "probe placement rays".into(),
-                        ms: Some(placement.gpu_ms),
-                    });
-                    let probes = placement.probes;
                     let photons = photons
                         .join()
                         .expect("the photon tracer's setup does not panic")?;
@@ -494,56 +491,68 @@ impl Renderer {
                         .join()
                         .expect("the specular pass's setup does not panic")?;
                     watch.lap("photon and specular pipelines (after placement)");
-                    let mut impostors = Impostors::new(ctx, &gpu, &probes, gi.impostor_resolution)?;
-                    if gi.photons.tracing.tracer.reads_pyramid() {
-                        impostors = impostors.with_pyramid()?;
-                    }
-                    let bound = flux_bound(most_power, gi.photons.max_bounces);
-                    // The grid of the memory estimate.
-                    let grid = || grid.map_or_else(|| lgv_grid(scene, gi), Ok);
-                    let density = |orientation| -> Result<Gatherer> {
-                        let grid = grid()?;
-                        let lgv =
-                            DensityLgv::new(ctx, scene, grid, orientation, bound, caustic_passes)?;
-                        Ok(Gatherer::Density(Box::new(lgv)))
-                    };
-                    let gatherer = match gi.gather {
-                        Gather::Lgv => density(Orientation::Normal)?,
-                        Gather::LgvSh => density(Orientation::IncidentSh)?,
-                        Gather::Lpv => Gatherer::Propagated(Box::new(Lgv::new(
-                            ctx,
-                            &scene.bounds,
-                            grid()?,
-                            &gi.lgv,
-                            bound,
-                            &impostors,
-                        )?)),
-                        Gather::Splat => {
-                            let radius = gi
-                                .splat_radius
-                                .unwrap_or_else(|| default_radius(scene, gi.photons.photons));
-                            Gatherer::Splat(Box::new(Splat::new(ctx, w, h, radius)?))
-                        }
-                    };
-                    // The grid gatherers take their caustics from the SSLGV; splatting has its own.
-                    let caustics = (caustic_passes && gi.gather != Gather::Splat)
-                        .then(|| Sslgv::new(ctx, scene, w, h, &gi.sslgv, bound))
-                        .transpose()?;
-                    Some(Gi {
-                        photons,
-                        gatherer,
-                        caustics,
-                        specular,
-                        impostors,
-                    })
+                    Some((placement, photons, specular))
                 }
                 None => None,
             };
             let (direct, composite) = screen
                 .join()
                 .expect("the screen passes' setup does not panic")?;
-            Ok((gi, direct, composite))
+            Ok((placed, direct, composite))
         })?;
+        let mut setup_gpu = Vec::new();
+        let gi = match (&settings.gi, placed) {
+            (Some(gi), Some((placement, photons, specular))) => {
+                setup_gpu.push(PassTiming {
+                    pass: "probe placement rays".into(),
+                    ms: Some(placement.gpu_ms),
+                });
+                let mut impostors =
+                    Impostors::new(ctx, &gpu, &placement.probes, gi.impostor_resolution)?;
+                if gi.photons.tracing.tracer.reads_pyramid() {
+                    impostors = impostors.with_pyramid()?;
+                }
+                let bound = flux_bound(most_power, gi.photons.max_bounces);
+                // The grid of the memory estimate.
+                let grid = || grid.map_or_else(|| lgv_grid(scene, gi), Ok);
+                let density = |orientation| -> Result<Gatherer> {
+                    let grid = grid()?;
+                    let lgv =
+                        DensityLgv::new(ctx, scene, grid, orientation, bound, caustic_passes)?;
+                    Ok(Gatherer::Density(Box::new(lgv)))
+                };
+                let gatherer = match gi.gather {
+                    Gather::Lgv => density(Orientation::Normal)?,
+                    Gather::LgvSh => density(Orientation::IncidentSh)?,
+                    Gather::Lpv => Gatherer::Propagated(Box::new(Lgv::new(
+                        ctx,
+                        &scene.bounds,
+                        grid()?,
+                        &gi.lgv,
+                        bound,
+                        &impostors,
+                    )?)),
+                    Gather::Splat => {
+                        let radius = gi
+                            .splat_radius
+                            .unwrap_or_else(|| default_radius(scene, gi.photons.photons));
+                        Gatherer::Splat(Box::new(Splat::new(ctx, w, h, radius)?))
+                    }
+                };
+                // The grid gatherers take their caustics from the SSLGV; splatting has its own.
+                let caustics = (caustic_passes && gi.gather != Gather::Splat)
+                    .then(|| Sslgv::new(ctx, scene, w, h, &gi.sslgv, bound))
+                    .transpose()?;
+                Some(Gi {
+                    photons,
+                    gatherer,
+                    caustics,
+                    specular,
+                    impostors,
+                })
+            }
+            _ => None,
+        };
         // Photons and their gatherers are timed once per batch, the screen passes once per sample (the timer adds
         // them up).
         let batches = gi.as_ref().map_or(0, |g| g.photons.batches());

@@ -94,6 +94,8 @@ const IMPOSTOR_BINDING: u32 = 12;
 pub struct RayCast {
     pipeline: ComputePipeline,
     ctx: Arc<Context>,
+    /// GPU ms of every [`RayCast::trace`] so far (0 on a device without timestamps).
+    gpu_ms: std::cell::Cell<f64>,
 }
 
 impl RayCast {
@@ -108,7 +110,13 @@ impl RayCast {
                 &[],
             )?,
             ctx: ctx.clone(),
+            gpu_ms: Default::default(),
         })
+    }
+
+    /// GPU milliseconds of all the rays this has traced.
+    pub fn gpu_ms(&self) -> f64 {
+        self.gpu_ms.get()
     }
 
     /// Expects the batch's rays readable by compute; leaves its hits ComputeWrite.
@@ -183,6 +191,8 @@ impl RayCast {
         })?;
         let hits = bytemuck::cast_slice(&hit_buffer.mapped()?[..hit_bytes]).to_vec();
         let timing = timer.results()?.pop().expect("the raycast scope");
+        self.gpu_ms
+            .set(self.gpu_ms.get() + timing.ms.unwrap_or(0.0));
         Ok(Traced { hits, timing })
     }
 }

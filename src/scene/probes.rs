@@ -179,7 +179,6 @@ fn visibility(
     scene_gpu: &SceneGpu,
     probes: &[Vec3],
     samples: &[(Vec3, Vec3)],
-    gpu_ms: &mut f64,
 ) -> Result<Vec<bool>> {
     // Batches fit the storage buffer range; 2^21 rays (64 MiB) also bound the host memory of one.
     let batch = (ctx.limits.max_storage_buffer_range as usize / std::mem::size_of::<Ray>())
@@ -198,9 +197,7 @@ fn visibility(
             })
             .collect();
         // Any hit blocks: cheaper than the closest one, and the same answer.
-        let traced = raycast.trace(scene_gpu, &rays, Query::Any)?;
-        *gpu_ms += traced.timing.ms.unwrap_or(0.0);
-        let hits = traced.hits;
+        let hits = raycast.trace(scene_gpu, &rays, Query::Any)?.hits;
         seen.extend(range.zip(&hits).map(|(i, hit)| {
             let (probe, sample) = pair(i);
             sees(probe, sample, hit.is_hit())
@@ -240,14 +237,7 @@ pub fn coverage(
     probes: &[Vec3],
     samples: &[(Vec3, Vec3)],
 ) -> Result<(Coverage, Vec<bool>)> {
-    let seen = visibility(
-        ctx,
-        &RayCast::new(ctx)?,
-        scene_gpu,
-        probes,
-        samples,
-        &mut 0.0,
-    )?;
+    let seen = visibility(ctx, &RayCast::new(ctx)?, scene_gpu, probes, samples)?;
     let covered = union(&seen, samples.len(), 0..probes.len());
     Ok((Coverage::of(&covered), covered))
 }
@@ -295,7 +285,6 @@ fn open_candidates(
     scene_gpu: &SceneGpu,
     scene: &Scene,
     grid: &[Vec3],
-    gpu_ms: &mut f64,
 ) -> Result<Vec<Vec3>> {
     let mut rng = SplitMix64(PLACEMENT_SEED);
     let directions: Vec<Vec3> = [Vec3::X, Vec3::Y, Vec3::Z, -Vec3::X, -Vec3::Y, -Vec3::Z]
@@ -310,9 +299,7 @@ fn open_candidates(
                 .map(move |&d| Ray::new(p, d, f32::INFINITY))
         })
         .collect();
-    let traced = raycast.trace(scene_gpu, &rays, Query::Closest)?;
-    *gpu_ms += traced.timing.ms.unwrap_or(0.0);
-    let hits = traced.hits;
+    let hits = raycast.trace(scene_gpu, &rays, Query::Closest)?.hits;
     // BVH hits index the triangles in the GPU order.
     let triangles = triangles_by_material(scene);
     let winding_normal = |triangle: u32| {
@@ -406,8 +393,7 @@ pub fn place_probes(
 ) -> Result<Placement> {
     let raycast = RayCast::new(ctx)?;
     let samples = surface_samples(scene, PLACEMENT_SAMPLES, PLACEMENT_SEED);
-    let mut gpu_ms = 0.0;
-    let fixed_seen = visibility(ctx, &raycast, scene_gpu, fixed, &samples, &mut gpu_ms)?;
+    let fixed_seen = visibility(ctx, &raycast, scene_gpu, fixed, &samples)?;
     let mut covered = union(&fixed_seen, samples.len(), 0..fixed.len());
     let already = covered.iter().filter(|&&c| c).count();
     let placing = max_probes > 0 && Coverage::fraction_of(already, samples.len()) < target;
@@ -415,21 +401,11 @@ pub fn place_probes(
     // the same probes for a fraction of the rays (a quarter in the default scene, whose light sees 76%).
     let left: Vec<usize> = (0..samples.len()).filter(|&i| !covered[i]).collect();
     let candidates = match placing {
-        true => {
-            let grid = candidate_grid(&scene.bounds);
-            open_candidates(&raycast, scene_gpu, scene, &grid, &mut gpu_ms)?
-        }
+        true => open_candidates(&raycast, scene_gpu, scene, &candidate_grid(&scene.bounds))?,
         false => Vec::new(),
     };
     let left_samples: Vec<(Vec3, Vec3)> = left.iter().map(|&i| samples[i]).collect();
-    let seen = visibility(
-        ctx,
-        &raycast,
-        scene_gpu,
-        &candidates,
-        &left_samples,
-        &mut gpu_ms,
-    )?;
+    let seen = visibility(ctx, &raycast, scene_gpu, &candidates, &left_samples)?;
     let (added, left_covered) = greedy_cover(
         &seen,
         left.len(),
@@ -448,7 +424,7 @@ pub fn place_probes(
             .chain(added.iter().map(|&row| candidates[row]))
             .collect(),
         coverage: Coverage::of(&covered),
-        gpu_ms,
+        gpu_ms: raycast.gpu_ms(),
     })
 }
 
