@@ -3,8 +3,9 @@
 //   bool trace_path_segment(vec3 o, vec3 r, float s_min, bool blind, vec3 n, out RayHit hit);  // below
 // With BVH_FALLBACK, the impostor tracers hand the BVH what their cubes cannot answer (docs/TRACERS.md "The BVH
 // fallback"; they return TRACE_BVH): path segments after a delta event (trace_path_segment: focused light goes
-// where no probe is placed), photons' first segments that no light's own map decides (emitters have none) and, for the fan,
-// origins no probe sees or sees only edge-on, and rays that pass behind a silhouette where no other probe sees.
+// where no probe is placed), photons' first segments that no light's own map decides (emitters have none) and,
+// for the fan, origins no probe sees or sees only edge-on, and rays that pass behind a silhouette where no other
+// probe sees.
 // (impostor hits need s > s_min, against self-intersection; the BVH's t > 0 is exact enough)
 // `exact` is the BVH (bvh.glsl); `fan`, `yao2010` and `pyramid` search the impostors (impostors.glsl; the
 // pyramid also their min pyramid at IMPOSTOR_PYRAMID_BINDING). Their parameters are
