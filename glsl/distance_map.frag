@@ -28,6 +28,7 @@ layout(push_constant) uniform Push {
     float far_plane;
     uint ortho;
     uint face;
+    uint first_triangle;   // the scene triangle of the draw's first (gl_PrimitiveID restarts in every draw)
 } pc;
 
 // A number in [0, 1) per texel, face and triangle: the BLEND surface covers a fraction alpha of the texels.
@@ -39,12 +40,12 @@ float texel_number(uvec2 p, uint triangle) {
 }
 
 void main() {
+    uint triangle = pc.first_triangle + uint(gl_PrimitiveID);
     if (ALPHA_TESTED) {
         Material m = materials[surface_material];
         float alpha = m.base_color.a * vertex_alpha * material_texture(m, 0u, tex_uv, tex_uv1).a;
-        if (!alpha_covers(m, alpha, texel_number(uvec2(gl_FragCoord.xy), uint(gl_PrimitiveID)))) discard;
+        if (!alpha_covers(m, alpha, texel_number(uvec2(gl_FragCoord.xy), triangle))) discard;
     }
     distance = pc.ortho == 0u ? length(from_centre) : dot(from_centre, pc.dir_half.xyz) + pc.dir_half.w;
-    // One draw covers the whole index buffer, so the primitive index is the scene's triangle index.
-    normal_triangle = vec4(normalize(surface_normal), float(gl_PrimitiveID));
+    normal_triangle = vec4(normalize(surface_normal), float(triangle));
 }

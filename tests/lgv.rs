@@ -806,14 +806,16 @@ fn the_density_lgv_lights_a_room_through_its_window_as_the_path_tracer_does() {
 
 /// A game level of rooms and courtyards lit by a sun (tests/data/scenes/zdm2-Sauerbraten-Godot, from above):
 /// the default render's indirect light (fan photons, the density LGV) against the path tracer's, within the
-/// issue's 15%. Measured 0.861 here: the automatic cells follow the surface the light lands on (50% of the
-/// level's; 15 cells instead of 10), 0.806 with cells sized by the whole surface, 0.738 before the fan's escapes
-/// and the sun map's edge lookups went to the BVH (docs/TRACERS.md). At 128x128 the same rule gives 0.856, and
+/// issue's 15%. Measured 0.850 here (0.861 while impostor texels drawn after a face's first run of chunks named
+/// the wrong triangle: the fan rejected those hits and the BVH traced the segment; named right, the fan keeps
+/// them, and its false hits on this level rise from 0.42% to 0.71% of segments): the automatic cells follow the
+/// surface the light lands on (50% of the level's; 15 cells instead of 10), 0.806 with cells sized by the whole
+/// surface, 0.738 before the fan's escapes and the sun map's edge lookups went to the BVH (docs/TRACERS.md). At 128x128 the same rule gives 0.856, and
 /// fixed grids of 14-32 cells 0.843-0.874 (the plateau; exact photons about 0.90, docs/GI.md). The level has no
 /// materials, so it is glTF's default white metal of roughness 1, whose lobe the receivers read from our BRDF's
 /// table (src/brdf_albedo.rs: albedo 1 - ln 2 = 0.307 face-on) with the light's mean arrival direction. The bound
-/// is the goal (1.3% below the measurement, about the spread of grid placement); it fails on a real loss: cells
-/// sized by the whole surface (0.81), the fan's lost escapes (0.74), the fan alone (0.45).
+/// is the goal, met with no room to spare; it fails on a real loss: cells sized by the whole surface (0.81), the
+/// fan's lost escapes (0.74), the fan alone (0.45).
 #[test]
 fn the_default_render_lights_a_sunlit_level_as_the_path_tracer_does() {
     let scene = sunlit_level();

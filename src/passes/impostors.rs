@@ -32,7 +32,8 @@ struct Push {
     far_plane: f32,
     ortho: u32,
     face: u32,
-    _pad: u32,
+    /// The scene triangle of the draw's first (gl_PrimitiveID counts from 0 in every draw).
+    first_triangle: u32,
 }
 
 pub struct Impostors {
@@ -423,7 +424,7 @@ impl Impostors {
                 far_plane: far,
                 ortho: 0,
                 face: 0,
-                _pad: 0,
+                first_triangle: 0,
             };
             (
                 &self.cube_targets[6 * index as usize..6 * index as usize + 6],
@@ -449,7 +450,7 @@ impl Impostors {
                         far_plane: 0.0,
                         ortho: 1,
                         face: 0,
-                        _pad: 0,
+                        first_triangle: 0,
                     };
                     (
                         std::slice::from_ref(&self.ortho_targets[index as usize]),
@@ -541,6 +542,14 @@ impl Impostors {
             );
             device.cmd_bind_vertex_buffers(cmd, 0, &[scene.vertices.raw], &[0]);
             device.cmd_bind_index_buffer(cmd, scene.indices.raw, 0, vk::IndexType::UINT32);
+            let draw_run = |first: u32, count: u32| {
+                let push = Push {
+                    first_triangle: first / 3,
+                    ..*push
+                };
+                self.pipeline.push_constants(cmd, bytemuck::bytes_of(&push));
+                device.cmd_draw_indexed(cmd, count, 1, first, 0, 0);
+            };
             let mut run: Option<(u32, u32)> = None;
             for chunk in scene.chunks.iter().filter(|c| sees(c)) {
                 run = match run {
@@ -548,14 +557,14 @@ impl Impostors {
                         Some((first, count + chunk.index_count))
                     }
                     Some((first, count)) => {
-                        device.cmd_draw_indexed(cmd, count, 1, first, 0, 0);
+                        draw_run(first, count);
                         Some((chunk.first_index, chunk.index_count))
                     }
                     None => Some((chunk.first_index, chunk.index_count)),
                 };
             }
             if let Some((first, count)) = run {
-                device.cmd_draw_indexed(cmd, count, 1, first, 0, 0);
+                draw_run(first, count);
             }
             device.cmd_end_rendering(cmd);
         }
