@@ -1,6 +1,6 @@
 #version 460
 #extension GL_GOOGLE_include_directive : require
-// Composite: the final radiance and the AOVs, packed per pixel for one readback copy. The first sub-pixel sample,
+// Composite: the final radiance and the AOVs, a layer each of `aovs` for one readback copy. The first sub-pixel sample,
 // at the pixel's centre, stands for the pixel where it finds no edge (needs_samples); elsewhere every sample adds
 // its share (a box filter over the pixel).
 // radiance = emission + direct + indirect + caustics; indirect and caustics are the diffuse albedo / pi times an
@@ -26,7 +26,22 @@ struct Pixel {
     vec4 albedo;
     vec4 normal_depth;
 };
-layout(std430, binding = 4) buffer Out { Pixel pixels[]; };
+// Layers 0-5: Pixel's members in order (src/passes/composite.rs AOV_LAYERS).
+layout(binding = 4, rgba32f) uniform image2DArray aovs;
+
+Pixel load_pixel(ivec2 p) {
+    return Pixel(imageLoad(aovs, ivec3(p, 0)), imageLoad(aovs, ivec3(p, 1)), imageLoad(aovs, ivec3(p, 2)),
+                 imageLoad(aovs, ivec3(p, 3)), imageLoad(aovs, ivec3(p, 4)), imageLoad(aovs, ivec3(p, 5)));
+}
+
+void store_pixel(ivec2 p, Pixel o) {
+    imageStore(aovs, ivec3(p, 0), o.radiance);
+    imageStore(aovs, ivec3(p, 1), o.direct);
+    imageStore(aovs, ivec3(p, 2), o.indirect);
+    imageStore(aovs, ivec3(p, 3), o.caustics);
+    imageStore(aovs, ivec3(p, 4), o.albedo);
+    imageStore(aovs, ivec3(p, 5), o.normal_depth);
+}
 layout(std430, binding = 5) readonly buffer LgvCells { vec4 lgv_cells[]; };
 layout(std430, binding = 6) readonly buffer Materials { Material materials[]; };
 layout(binding = 7, rgba32f) uniform readonly image2D gb_emission_material;
@@ -146,7 +161,7 @@ void main() {
     float weight = 1.0 / float(pc.samples);
     Pixel sum = Pixel(vec4(0.0), vec4(0.0), vec4(0.0), vec4(0.0), vec4(0.0), vec4(0.0));
     if (pc.sample_index > 0u) {
-        sum = pixels[i];
+        sum = load_pixel(pixel);
     } else if (pc.samples > 1u) {
         bool refine = pc.refine_all != 0u
                       || needs_samples(pixel, size, pd, nr.xyz, material, luminance(o.radiance.rgb));
@@ -165,5 +180,5 @@ void main() {
     sum.caustics += weight * o.caustics;
     sum.albedo += weight * o.albedo;
     sum.normal_depth += weight * o.normal_depth;
-    pixels[i] = sum;
+    store_pixel(pixel, sum);
 }

@@ -32,7 +32,8 @@ layout(local_size_x = 8, local_size_y = 8) in;
 
 struct Accum { vec4 radiance; vec4 direct; vec4 albedo; vec4 normal_depth; vec4 caustics; };
 
-layout(std430, binding = 7) buffer Sums { Accum sums[]; };
+// Layers 0-4: Accum's members in order (an image: a storage buffer binding is too small for large frames).
+layout(binding = 7, rgba32f) uniform image2DArray sums;
 // Rays traced (closest-hit and shadow), for rays/s.
 layout(std430, binding = 8) buffer RayCount { uint64_t ray_count; };
 
@@ -56,7 +57,9 @@ void main() {
     float eps = pc.eye_epsilon.w;
     vec3 forward = pc.forward_tan.xyz;
     uint max_segments = pc.counts.z;
-    Accum acc = sums[pixel.y * width + pixel.x];
+    ivec2 at = ivec2(pixel);
+    Accum acc = Accum(imageLoad(sums, ivec3(at, 0)), imageLoad(sums, ivec3(at, 1)), imageLoad(sums, ivec3(at, 2)),
+                      imageLoad(sums, ivec3(at, 3)), imageLoad(sums, ivec3(at, 4)));
     uint rays = 0u;
 
     {
@@ -190,6 +193,10 @@ void main() {
         acc.direct.rgb += direct;
         acc.caustics.rgb += caustics;
     }
-    sums[pixel.y * width + pixel.x] = acc;
+    imageStore(sums, ivec3(at, 0), acc.radiance);
+    imageStore(sums, ivec3(at, 1), acc.direct);
+    imageStore(sums, ivec3(at, 2), acc.albedo);
+    imageStore(sums, ivec3(at, 3), acc.normal_depth);
+    imageStore(sums, ivec3(at, 4), acc.caustics);
     atomicAdd(ray_count, uint64_t(rays));
 }

@@ -282,7 +282,9 @@ fn frame_bytes_on(
     binding_bytes: u64,
     grid: Option<LgvGrid>,
 ) -> u64 {
-    const BYTES_PER_PIXEL: u64 = 4 * 16 + 4 + 16 + 64 + 64;
+    // G-buffer (4 RGBA32F and depth), direct light, the composite's AOVs and their readback (6 RGBA32F each),
+    // the refined pixels' mask and list.
+    const BYTES_PER_PIXEL: u64 = 4 * 16 + 4 + 16 + 2 * 96 + 8;
     let pixels = settings.width as u64 * settings.height as u64;
     let orthos = scene
         .lights
@@ -307,9 +309,9 @@ fn frame_bytes_on(
             impostors +=
                 ImpostorPyramid::bytes(gi.impostor_resolution, 6 * (cubes + probes as u64));
         }
-        // Two RGBA32F targets (splat: indirect and caustic; SSLGV: its steps and irradiance) and the specular
-        // pass's radiance.
-        let screen = pixels * 3 * 16;
+        // The SSLGV's fixed-point flux, steps and irradiance (24 + 2 x 16 + 16; splatting's two targets are less)
+        // and the specular pass's radiance.
+        let screen = pixels * (72 + 16);
         let lgv = match gi.gather {
             Gather::Lgv | Gather::LgvSh => grid.map_or(0, |g| DensityLgv::bytes(&g)),
             Gather::Lpv => grid.map_or(0, |g| g.bytes()),

@@ -763,3 +763,64 @@ fn the_normal_map_test_model_matches_mitsuba() {
         },
     );
 }
+
+/// Mean luminance of `layer` over rows [y0, y1).
+fn rows_luminance(image: &photongi::output::Image, layer: &str, y0: u32, y1: u32) -> f32 {
+    let mut sum = 0.0;
+    for y in y0..y1 {
+        for x in 0..image.width {
+            sum += luminance(&at(image, layer, x, y));
+        }
+    }
+    sum / ((y1 - y0) * image.width) as f32
+}
+
+/// A frame whose AOVs (96 bytes a pixel) are more than one storage buffer binding holds on lavapipe (128 MiB:
+/// 1.4 Mpx; a 1920x1080 frame is 199 MB) and whose reference sums (80 bytes) are too: every row is rendered (the
+/// rows past 128 MiB were black), with no validation message. The bottom quarter's direct light (the floor) is
+/// that of the same view at an eighth of the size, and the path tracer's there agrees with it. Direct light alone
+/// keeps it cheap.
+#[test]
+fn a_frame_larger_than_a_storage_buffer_binding_renders_every_row() {
+    let scene = scene::load_default().unwrap();
+    let camera = choose_camera(&scene.cameras, &CameraOverride::default(), &scene.bounds).unwrap();
+    let direct_only = |width, height| FrameSettings {
+        width,
+        height,
+        gi: None,
+        ..FrameSettings::default()
+    };
+    let (w, h) = (1376, 1248);
+    let frame = gpu::render_with(&scene, &camera, &direct_only(w, h));
+    gpu::assert_finite(&frame.image);
+    let small = gpu::render_with(&scene, &camera, &direct_only(w / 8, h / 8));
+    let reference = gpu::path_trace(
+        &scene,
+        &camera,
+        (w, h),
+        PathTraceSettings {
+            spp: 1,
+            max_depth: 2,
+            ..Default::default()
+        },
+    );
+    let bottom = |image: &photongi::output::Image| {
+        rows_luminance(image, "direct", image.height * 3 / 4, image.height)
+    };
+    let (large, small, traced) = (
+        bottom(&frame.image),
+        bottom(&small.image),
+        bottom(&reference),
+    );
+    eprintln!(
+        "bottom quarter's direct light: {large} ({small} at 1/8 the size; path tracer {traced})"
+    );
+    assert!(
+        small > 0.0 && (large / small - 1.0).abs() < 0.05,
+        "the bottom quarter's direct light {large}, {small} at an eighth of the size"
+    );
+    assert!(
+        (traced / large - 1.0).abs() < 0.05,
+        "the bottom quarter's path-traced direct light {traced}, rendered {large}"
+    );
+}

@@ -1,5 +1,5 @@
-//! Composite (compute): final radiance (emission + direct + indirect + caustics) and AOVs packed per pixel into
-//! one buffer, then copied to a host-visible buffer for readback.
+//! Composite (compute): final radiance (emission + direct + indirect + caustics) and AOVs, one layer each of an
+//! image array, then copied to a host-visible buffer for readback.
 
 use super::gbuffer::GBuffer;
 use super::lgv::{LgvGrid, LgvLookup};
@@ -14,9 +14,10 @@ use anyhow::Result;
 use bytemuck::Zeroable;
 use std::sync::Arc;
 
-/// Floats per pixel in the packed buffer: radiance, direct, indirect, caustics, albedo (RGBA each), normal +
-/// depth.
-const FLOATS_PER_PIXEL: usize = 24;
+/// Layers of [`Composite::aovs`] (RGBA32F each): radiance, direct, indirect, caustics, albedo, normal + depth.
+/// An image rather than a buffer: a storage buffer binding is limited (128 MiB on lavapipe, 24 floats a pixel
+/// of a 1920x1080 frame are 199 MB), an image only by its sides.
+const AOV_LAYERS: u32 = 6;
 
 /// Bits of `Push::sources` (composite.comp).
 const FROM_LGV: u32 = 1;
@@ -57,7 +58,7 @@ pub struct Composite {
     no_lgv: Buffer,
     no_image: Image,
     ctx: Arc<Context>,
-    packed: Buffer,
+    aovs: Image,
     /// The pixels that take the samples after the first, one u32 each (composite.comp `needs_samples`).
     pub refined: Buffer,
     /// The same as a list with its indirect dispatch (glsl/common/refined_pixels.glsl).
@@ -69,10 +70,14 @@ pub struct Composite {
 
 impl Composite {
     pub fn new(ctx: &Arc<Context>, width: u32, height: u32) -> Result<Self> {
-        let bytes = (width as u64) * (height as u64) * (FLOATS_PER_PIXEL as u64) * 4;
-        let bindings: Vec<Binding> = (0..4)
+        let bytes = (width as u64) * (height as u64) * (AOV_LAYERS as u64) * 16;
+        ctx.ensure_bindable(
+            &format!("the refined pixel list of a {width}x{height} frame"),
+            16 + (width as u64) * (height as u64) * 4,
+        )?;
+        let bindings: Vec<Binding> = (0..5)
             .map(Binding::storage_image)
-            .chain((4..7).map(Binding::storage_buffer))
+            .chain((5..7).map(Binding::storage_buffer))
             .chain((7..11).map(Binding::storage_image))
             .chain([11, 12, BRDF_ALBEDO_BINDING].map(Binding::storage_buffer))
             .collect();
@@ -103,12 +108,16 @@ impl Composite {
                 },
             )?,
             ctx: ctx.clone(),
-            packed: Buffer::new(
+            aovs: Image::new(
                 ctx,
-                "composite (packed AOVs)",
-                bytes,
-                vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_SRC,
-                MemoryLocation::GpuOnly,
+                ImageDesc {
+                    name: "composite (AOVs)".into(),
+                    format: vk::Format::R32G32B32A32_SFLOAT,
+                    width,
+                    height,
+                    layers: AOV_LAYERS,
+                    usage: vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::TRANSFER_SRC,
+                },
             )?,
             refined: Buffer::new(
                 ctx,
@@ -187,14 +196,22 @@ impl Composite {
         }
         if sample.index > 0 {
             // The previous sample's sums are read and added to.
-            buffer_barrier(
+            image_barrier(
                 &self.ctx,
                 cmd,
-                &self.packed,
+                &self.aovs,
                 Access::ComputeWrite,
                 Access::ComputeReadWrite,
             );
         } else {
+            // The first sample writes every pixel.
+            image_barrier(
+                &self.ctx,
+                cmd,
+                &self.aovs,
+                Access::Undefined,
+                Access::ComputeWrite,
+            );
             image_barrier(
                 &self.ctx,
                 cmd,
@@ -210,7 +227,7 @@ impl Composite {
             .storage_image(1, gbuffer.normal_roughness.view)
             .storage_image(2, gbuffer.base_metallic.view)
             .storage_image(3, direct.view)
-            .storage_buffer(4, &self.packed)
+            .storage_image(4, self.aovs.view)
             .storage_buffer(5, lgv.map_or(&self.no_lgv, |l| l.cells))
             .storage_buffer(6, &scene.materials)
             .storage_image(7, gbuffer.emission_material.view)
@@ -253,17 +270,33 @@ impl Composite {
 
         timer.begin(cmd, "readback");
         let ctx = &self.ctx;
-        buffer_barrier(
+        image_barrier(
             ctx,
             cmd,
-            &self.packed,
+            &self.aovs,
             Access::ComputeWrite,
             Access::TransferSrc,
         );
-        let region = [vk::BufferCopy::default().size(self.packed.size)];
+        // Layer after layer: each AOV's pixels in rows.
+        let region = [vk::BufferImageCopy::default()
+            .image_subresource(
+                vk::ImageSubresourceLayers::default()
+                    .aspect_mask(vk::ImageAspectFlags::COLOR)
+                    .layer_count(AOV_LAYERS),
+            )
+            .image_extent(vk::Extent3D {
+                width: self.width,
+                height: self.height,
+                depth: 1,
+            })];
         unsafe {
-            ctx.device
-                .cmd_copy_buffer(cmd, self.packed.raw, self.readback.raw, &region)
+            ctx.device.cmd_copy_image_to_buffer(
+                cmd,
+                self.aovs.raw,
+                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                self.readback.raw,
+                &region,
+            )
         };
         buffer_barrier(
             ctx,
@@ -278,29 +311,29 @@ impl Composite {
     /// The AOVs of the last completed frame: radiance (layer ""), direct, indirect, caustics, albedo, normal,
     /// depth.
     pub fn read(&self) -> Result<OutImage> {
-        let floats: &[f32] = bytemuck::cast_slice(
-            &self.readback.mapped()?
-                [..self.width as usize * self.height as usize * FLOATS_PER_PIXEL * 4],
-        );
-        let layer = |name: &str, channels: &[&str], offset: usize| Layer {
+        let pixels = self.width as usize * self.height as usize;
+        let floats: &[f32] =
+            bytemuck::cast_slice(&self.readback.mapped()?[..pixels * AOV_LAYERS as usize * 16]);
+        // Channels `channels` of AOV layer `aov` (RGBA per pixel).
+        let layer = |name: &str, channels: &[&str], aov: usize, first: usize| Layer {
             name: name.into(),
             channels: channels.iter().map(|c| c.to_string()).collect(),
-            data: floats
-                .chunks_exact(FLOATS_PER_PIXEL)
-                .flat_map(|p| p[offset..offset + channels.len()].to_vec())
+            data: floats[aov * pixels * 4..(aov + 1) * pixels * 4]
+                .chunks_exact(4)
+                .flat_map(|p| p[first..first + channels.len()].to_vec())
                 .collect(),
         };
         Ok(OutImage {
             width: self.width,
             height: self.height,
             layers: vec![
-                layer("", &["R", "G", "B"], 0),
-                layer("direct", &["R", "G", "B"], 4),
-                layer("indirect", &["R", "G", "B"], 8),
-                layer("caustics", &["R", "G", "B"], 12),
-                layer("albedo", &["R", "G", "B"], 16),
-                layer("normal", &["X", "Y", "Z"], 20),
-                layer("depth", &["Z"], 23),
+                layer("", &["R", "G", "B"], 0, 0),
+                layer("direct", &["R", "G", "B"], 1, 0),
+                layer("indirect", &["R", "G", "B"], 2, 0),
+                layer("caustics", &["R", "G", "B"], 3, 0),
+                layer("albedo", &["R", "G", "B"], 4, 0),
+                layer("normal", &["X", "Y", "Z"], 5, 0),
+                layer("depth", &["Z"], 5, 3),
             ],
         })
     }

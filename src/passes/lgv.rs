@@ -97,16 +97,7 @@ impl LgvGrid {
 
     /// Fails unless one storage buffer of `bytes` for `what` on this grid fits the device's binding range.
     pub fn ensure_bindable(&self, ctx: &Context, what: &str, bytes: u64) -> Result<()> {
-        let range = ctx.limits.max_storage_buffer_range as u64;
-        ensure!(
-            bytes <= range,
-            "{what} of {:?} cells needs {} MiB per grid; '{}' binds at most {} MiB per storage buffer",
-            self.dims(),
-            bytes >> 20,
-            ctx.info.name,
-            range >> 20
-        );
-        Ok(())
+        ctx.ensure_bindable(&format!("{what} of {:?} cells", self.dims()), bytes)
     }
 
     pub fn cell_size(&self) -> f32 {

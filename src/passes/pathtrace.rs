@@ -8,8 +8,8 @@ use crate::output::{Image as OutImage, Layer};
 use crate::scene::gpu::SceneGpu;
 use crate::scene::{Camera, Scene};
 use crate::vk::{
-    buffer_barrier, vk, Access, Buffer, ComputePipeline, Context, DescriptorWrites, GpuTimer,
-    MemoryLocation,
+    buffer_barrier, image_barrier, vk, Access, Binding, Buffer, ComputePipeline, Context,
+    DescriptorWrites, GpuTimer, Image, ImageDesc, MemoryLocation,
 };
 use anyhow::{bail, Result};
 use std::sync::Arc;
@@ -69,9 +69,10 @@ struct Push {
     _pad: [f32; 3],
 }
 
-/// Per-pixel sums: radiance, direct (paths of at most 2 segments), albedo, normal + depth, caustics (RGBA f32
-/// each).
-const FLOATS_PER_PIXEL: usize = 20;
+/// Per-pixel sums, a layer each of [`PathTracer::sums`] (RGBA32F): radiance, direct (paths of at most 2
+/// segments), albedo, normal + depth, caustics.
+const SUM_LAYERS: usize = 5;
+const FLOATS_PER_PIXEL: usize = 4 * SUM_LAYERS;
 /// The light tracer's per-pixel sums: caustic paths' RGB, then the other light-traced paths' RGB, in fixed point
 /// (u64, glsl/lighttrace.comp SPLAT_SCALE).
 const SPLATS_PER_PIXEL: usize = 6;
@@ -88,7 +89,9 @@ pub struct PathTracer {
     pipeline: ComputePipeline,
     light_pipeline: ComputePipeline,
     integrator: Integrator,
-    sums: Buffer,
+    /// An image, not a buffer: a storage buffer binding is limited (128 MiB on lavapipe, 80 bytes a pixel of a
+    /// 1920x1080 frame are 166 MB), an image only by its sides.
+    sums: Image,
     splats: Buffer,
     readback: Buffer,
     /// One u64: rays traced, read back with the sums.
@@ -112,7 +115,10 @@ impl PathTracer {
         let pixels = width as u64 * height as u64;
         let bytes = pixels * FLOATS_PER_PIXEL as u64 * 4;
         let splat_bytes = pixels * SPLATS_PER_PIXEL as u64 * 8;
-        let bindings = SceneGpu::bindings(&[7, 8]);
+        let light_bindings = SceneGpu::bindings(&[7, 8]);
+        let mut bindings = SceneGpu::bindings(&[8]);
+        bindings.push(Binding::storage_image(7));
+        ctx.ensure_bindable("the light tracer's sums", splat_bytes)?;
         let usage = vk::BufferUsageFlags::STORAGE_BUFFER
             | vk::BufferUsageFlags::TRANSFER_SRC
             | vk::BufferUsageFlags::TRANSFER_DST;
@@ -127,17 +133,23 @@ impl PathTracer {
             light_pipeline: ComputePipeline::new(
                 ctx,
                 "lighttrace.comp",
-                &bindings,
+                &light_bindings,
                 std::mem::size_of::<Push>() as u32,
                 &[],
             )?,
             integrator: Integrator::Path,
-            sums: Buffer::new(
+            sums: Image::new(
                 ctx,
-                "path tracer sums",
-                bytes,
-                usage,
-                MemoryLocation::GpuOnly,
+                ImageDesc {
+                    name: "path tracer sums".into(),
+                    format: vk::Format::R32G32B32A32_SFLOAT,
+                    width,
+                    height,
+                    layers: SUM_LAYERS as u32,
+                    usage: vk::ImageUsageFlags::STORAGE
+                        | vk::ImageUsageFlags::TRANSFER_SRC
+                        | vk::ImageUsageFlags::TRANSFER_DST,
+                },
             )?,
             splats: Buffer::new(
                 ctx,
@@ -165,6 +177,11 @@ impl PathTracer {
             width,
             height,
         })
+    }
+
+    /// Bytes of the sums read back (every layer's pixels).
+    fn sums_bytes(&self) -> u64 {
+        self.width as u64 * self.height as u64 * FLOATS_PER_PIXEL as u64 * 4
     }
 
     /// Traces with `integrator` (default: [`Integrator::Path`]; [`Integrator::for_scene`] picks the right one).
@@ -200,7 +217,7 @@ impl PathTracer {
         let ctx = self.ctx.clone();
         let writes = scene.bind(
             DescriptorWrites::new()
-                .storage_buffer(7, &self.sums)
+                .storage_image(7, self.sums.view)
                 .storage_buffer(8, &self.ray_count),
         );
         let light_writes = scene.bind(
@@ -257,8 +274,14 @@ impl PathTracer {
                     }
                 };
                 for sample in done..done + count {
-                    for buffer in [sums, splats, rays] {
+                    for buffer in [splats, rays] {
                         ready(buffer, sample == 0);
+                    }
+                    if sample == 0 {
+                        sums.record_zero(cmd, Access::ComputeReadWrite);
+                    } else {
+                        let next = Access::ComputeReadWrite;
+                        image_barrier(&ctx, cmd, sums, next, next);
                     }
                     push.size_sample[2] = sample;
                     pipeline.dispatch(
@@ -288,10 +311,11 @@ impl PathTracer {
             progress(done);
         }
         ctx.submit_and_wait("path tracer readback", |cmd| {
-            buffer_barrier(
+            let sums = &self.sums;
+            image_barrier(
                 &ctx,
                 cmd,
-                &self.sums,
+                sums,
                 Access::ComputeReadWrite,
                 Access::TransferSrc,
             );
@@ -304,15 +328,31 @@ impl PathTracer {
                     Access::TransferSrc,
                 );
             }
-            let region = [vk::BufferCopy::default().size(self.sums.size)];
+            // Layer after layer: each sum's pixels in rows.
+            let region = [vk::BufferImageCopy::default()
+                .image_subresource(
+                    vk::ImageSubresourceLayers::default()
+                        .aspect_mask(vk::ImageAspectFlags::COLOR)
+                        .layer_count(SUM_LAYERS as u32),
+                )
+                .image_extent(vk::Extent3D {
+                    width: self.width,
+                    height: self.height,
+                    depth: 1,
+                })];
             let splat_region = [vk::BufferCopy::default()
-                .dst_offset(self.sums.size)
+                .dst_offset(self.sums_bytes())
                 .size(self.splats.size)];
-            let counted = self.sums.size + self.splats.size;
+            let counted = self.sums_bytes() + self.splats.size;
             let count_region = [vk::BufferCopy::default().dst_offset(counted).size(8)];
             unsafe {
-                ctx.device
-                    .cmd_copy_buffer(cmd, self.sums.raw, self.readback.raw, &region);
+                ctx.device.cmd_copy_image_to_buffer(
+                    cmd,
+                    self.sums.raw,
+                    vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                    self.readback.raw,
+                    &region,
+                );
                 ctx.device
                     .cmd_copy_buffer(cmd, self.splats.raw, self.readback.raw, &splat_region);
                 ctx.device.cmd_copy_buffer(
@@ -332,7 +372,7 @@ impl PathTracer {
             Ok(())
         })?;
         let bytes = self.readback.mapped()?;
-        let counted = (self.sums.size + self.splats.size) as usize;
+        let counted = (self.sums_bytes() + self.splats.size) as usize;
         let rays = u64::from_le_bytes(bytes[counted..counted + 8].try_into()?);
         Ok(Reference {
             image: self.read(settings.spp)?,
@@ -347,18 +387,20 @@ impl PathTracer {
     fn read(&self, spp: u32) -> Result<OutImage> {
         let pixels = self.width as usize * self.height as usize;
         let bytes = self.readback.mapped()?;
-        let sums: &[f32] = bytemuck::cast_slice(&bytes[..pixels * FLOATS_PER_PIXEL * 4]);
+        let sums: &[[f32; 4]] = bytemuck::cast_slice(&bytes[..pixels * FLOATS_PER_PIXEL * 4]);
         let splat_bytes = &bytes[pixels * FLOATS_PER_PIXEL * 4..][..pixels * SPLATS_PER_PIXEL * 8];
         let splats: &[u64] = bytemuck::cast_slice(splat_bytes);
         let splat_scale = 1.0 / (SPLAT_SCALE * self.light_paths() as f64);
         let scale = 1.0 / spp as f32;
         // Per pixel: the path tracer's sums, then the light tracer's caustic and other RGB.
-        let per_pixel: Vec<[f32; FLOATS_PER_PIXEL + SPLATS_PER_PIXEL]> = sums
-            .chunks_exact(FLOATS_PER_PIXEL)
-            .zip(splats.chunks_exact(SPLATS_PER_PIXEL))
+        let per_pixel: Vec<[f32; FLOATS_PER_PIXEL + SPLATS_PER_PIXEL]> = splats
+            .chunks_exact(SPLATS_PER_PIXEL)
+            .enumerate()
             .map(|(p, l)| {
                 let mut v = [0.0; FLOATS_PER_PIXEL + SPLATS_PER_PIXEL];
-                v[..FLOATS_PER_PIXEL].copy_from_slice(p);
+                for (k, sum) in v[..FLOATS_PER_PIXEL].chunks_exact_mut(4).enumerate() {
+                    sum.copy_from_slice(&sums[k * pixels + p]);
+                }
                 for (o, &x) in v[FLOATS_PER_PIXEL..].iter_mut().zip(l) {
                     *o = (x as f64 * splat_scale) as f32;
                 }

@@ -123,6 +123,10 @@ impl Sslgv {
             settings.radius
         );
         let pixels = width as u64 * height as u64;
+        ctx.ensure_bindable(
+            &format!("the SSLGV of a {width}x{height} frame (its flux)"),
+            pixels * 3 * 8,
+        )?;
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
         let buffer = |name: &str, bytes: u64, usage: vk::BufferUsageFlags| {
             Buffer::new(ctx, name, bytes, storage | usage, MemoryLocation::GpuOnly)

@@ -349,6 +349,20 @@ impl Context {
         self.pipeline_cache.raw
     }
 
+    /// Fails, naming `what`, where `bytes` are more than one storage buffer binding may hold.
+    pub fn ensure_bindable(&self, what: &str, bytes: u64) -> Result<()> {
+        let range = self.limits.max_storage_buffer_range as u64;
+        if bytes > range {
+            bail!(
+                "{what} needs {} MiB in one buffer; '{}' binds at most {} MiB per storage buffer",
+                bytes.div_ceil(1 << 20),
+                self.info.name,
+                range >> 20
+            );
+        }
+        Ok(())
+    }
+
     /// Size of the largest device-local memory heap, what a frame's resources must fit in.
     pub fn device_local_bytes(&self) -> u64 {
         let props = unsafe {

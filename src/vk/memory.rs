@@ -252,6 +252,27 @@ impl Image {
         Self::with_levels(ctx, desc, 1)
     }
 
+    /// Records clearing every layer of level 0 to zero (its contents before are not needed); leaves it ready for
+    /// `next`.
+    pub fn record_zero(&self, cmd: vk::CommandBuffer, next: Access) {
+        let ctx = &self.ctx;
+        image_barrier(ctx, cmd, self, Access::Undefined, Access::TransferDst);
+        let range = vk::ImageSubresourceRange::default()
+            .aspect_mask(vk::ImageAspectFlags::COLOR)
+            .level_count(1)
+            .layer_count(self.desc.layers);
+        unsafe {
+            ctx.device.cmd_clear_color_image(
+                cmd,
+                self.raw,
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                &vk::ClearColorValue::default(),
+                &[range],
+            )
+        };
+        image_barrier(ctx, cmd, self, Access::TransferDst, next);
+    }
+
     /// An image with `levels` mip levels (each half the size of the one before, down to 1 texel a side).
     pub fn with_levels(ctx: &Arc<Context>, desc: ImageDesc, levels: u32) -> Result<Self> {
         let limit = ctx.limits.max_image_dimension2_d;
