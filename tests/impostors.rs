@@ -40,8 +40,9 @@ fn cube_texels_match_exact_hits_for_a_light_and_a_scene_probe() {
             let (distance, surface) = *texel;
             assert!(distance.is_finite() && surface.iter().all(|v| v.is_finite()));
             if hit.triangle == MISS {
-                // The box is open at the front: nothing there, stored as farther than anything.
-                agree += usize::from(distance >= 1e29);
+                // The box is open at the front: nothing there, stored as farther than anything, naming no
+                // triangle.
+                agree += usize::from(distance >= 1e29 && surface[3] < 0.0);
                 continue;
             }
             // The Cornell box is flat shaded: every vertex of a triangle has its normal.

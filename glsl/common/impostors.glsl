@@ -57,9 +57,14 @@ float impostor_distance(ivec3 texel) {
     return texelFetch(impostor_distances, texel, 0).r;
 }
 
+// The triangle a texel's surface (normal, triangle) names: BVH_MISS where the texel sees nothing (w < 0).
+uint surface_triangle(vec4 surface) {
+    return surface.w < 0.0 ? BVH_MISS : uint(surface.w + 0.5);
+}
+
 uint impostor_triangle(sampler2DArray surfaces, ivec3 texel) {
     ++impostor_fetches;
-    return uint(texelFetch(surfaces, texel, 0).w + 0.5);
+    return surface_triangle(texelFetch(surfaces, texel, 0));
 }
 
 // The ray o + s r (unit r) against the plane of triangle t: the hit when the plane point lies within `margin` of
@@ -87,14 +92,14 @@ bool impostor_triangle_hit(uint t, vec3 o, vec3 r, float s_guess, float slack, f
     return true;
 }
 
-// The acceptance test for the ray point at s_guess against the first `count` (<= 4) of triangles `tris`: the
-// nearest crossing strictly inside one of them, else the nearest within `margin` of one.
+// The acceptance test for the ray point at s_guess against the first `count` (<= 4) of triangles `tris` (BVH_MISS:
+// none): the nearest crossing strictly inside one of them, else the nearest within `margin` of one.
 bool impostor_accept_triangles(uint tris[4], uint count, vec3 o, vec3 r, float s_guess, float slack, float margin,
                                float s_min, out RayHit hit) {
     hit = RayHit(1e30, 0.0, 0.0, BVH_MISS);
     for (uint pass = 0u; pass < 2u && hit.triangle == BVH_MISS; ++pass) {
         for (uint i = 0u; i < count; ++i) {
-            bool repeated = false;
+            bool repeated = tris[i] == BVH_MISS;
             for (uint j = 0u; j < i; ++j) repeated = repeated || tris[j] == tris[i];
             RayHit h;
             if (!repeated && impostor_triangle_hit(tris[i], o, r, s_guess, slack, pass == 0u ? 0.0 : margin, s_min, h)

@@ -184,7 +184,7 @@ bool pyramid_walk(uint k, vec3 o, vec3 r, float s_from, float s_min, bool go_on,
             behind = true;
             return false;
         }
-        uint tris[4] = uint[4](uint(surface.w + 0.5), prev_triangle, 0u, 0u);
+        uint tris[4] = uint[4](surface_triangle(surface), prev_triangle, 0u, 0u);
         if (impostor_accept_triangles(tris, prev_triangle == BVH_MISS ? 1u : 2u, o, r, s_guess, slack, foot, s_min,
                                       hit)) {
             return true;

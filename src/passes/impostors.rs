@@ -16,6 +16,9 @@ use std::sync::Arc;
 
 /// Stored where a texel sees no geometry: farther than anything, and finite.
 const EMPTY_DISTANCE: f32 = 1e30;
+/// The surface (normal, triangle) stored there: no normal, and a triangle index below 0 (impostors.glsl
+/// `surface_triangle`), so that no tracer tests a triangle the texel does not see.
+const EMPTY_SURFACE: [f32; 4] = [0.0, 0.0, 0.0, -1.0];
 
 /// The binding of the cubes' min pyramid in the shaders that include glsl/common/tracers.glsl
 /// (IMPOSTOR_PYRAMID_BINDING there).
@@ -526,7 +529,7 @@ impl Impostors {
                 extent,
                 &[
                     (target[0], Some([EMPTY_DISTANCE; 4])),
-                    (target[1], Some([0.0; 4])),
+                    (target[1], Some(EMPTY_SURFACE)),
                 ],
                 Some((depth.view, Some(1.0))),
             );
