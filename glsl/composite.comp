@@ -169,8 +169,12 @@ void main() {
         if (refine) {
             uint k = atomicAdd(refined_dispatch.w, 1u);
             refined_pixels[k] = i;
-            // A workgroup of 64 for every 64 listed pixels.
-            if (k % 64u == 0u) atomicAdd(refined_dispatch.x, 1u);
+            // A workgroup of 64 for every 64 listed pixels, in rows of REFINED_ROW_GROUPS.
+            if (k % 64u == 0u) {
+                uint group = k / 64u;
+                atomicMax(refined_dispatch.x, min(group + 1u, REFINED_ROW_GROUPS));
+                atomicMax(refined_dispatch.y, group / REFINED_ROW_GROUPS + 1u);
+            }
         }
         if (!refine) weight = 1.0;
     }

@@ -54,7 +54,8 @@ void splat(uint pixel, vec3 c, bool caustic) {
 }
 
 void main() {
-    uint path = gl_GlobalInvocationID.x;
+    // In rows of the dispatch's width (src/passes/pathtrace.rs LIGHT_PATHS_PER_ROW).
+    uint path = gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x + gl_GlobalInvocationID.x;
     uint light_count = pc.counts.x, max_segments = pc.counts.z;
     if (path >= pc.size_sample.w || light_count == 0u || max_segments < 3u) return;
     Rng rng = rng_seed(path, pc.size_sample.z, pc.counts.w ^ LIGHT_STREAM);

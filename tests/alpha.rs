@@ -244,3 +244,42 @@ fn the_alpha_test_scene_matches_mitsuba() {
         );
     }
 }
+
+/// A scene with BLEND takes every sub-pixel sample in every pixel: at 320x320 the refined pixels' list (102400)
+/// needs 1600 workgroups, dispatched in rows of 1024 (a dispatch's x is limited to 65535 groups on some devices).
+/// The camera sees only the floor below the BLEND square: every row of the image is its 0.5625 rho / pi, as it is
+/// where a pixel takes all 4 samples (a pixel left with its first alone is 1/4 of one sample's light).
+#[test]
+fn every_pixel_of_a_large_blended_frame_takes_every_sample() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = squares_over_a_floor(dir.path());
+    let over = CameraOverride {
+        eye: Some(Vec3::new(0.5, 3.0, 0.001)),
+        target: Some(Vec3::new(0.5, 0.0, 0.0)),
+        fov_deg: Some(11.0),
+        select: None,
+    };
+    let camera = choose_camera(&scene.cameras, &over, &scene.bounds).unwrap();
+    let (w, h) = (320, 320);
+    let settings = FrameSettings {
+        width: w,
+        height: h,
+        gi: None,
+        samples_per_pixel: 4,
+        ..FrameSettings::default()
+    };
+    let frame = gpu::render_with(&scene, &camera, &settings);
+    let blended = (1.0 - BLEND_ALPHA) * (1.0 - BLEND_ALPHA) * 0.8 / PI;
+    for quarter in 0..4 {
+        let rows = quarter * h / 4..(quarter + 1) * h / 4;
+        let sum: f32 = rows
+            .flat_map(|y| (0..w).map(move |x| (x, y)))
+            .map(|(x, y)| at(&frame.image, "direct", x, y)[0])
+            .sum();
+        let mean = sum / (w * h / 4) as f32;
+        assert!(
+            (mean / blended - 1.0).abs() < 0.1,
+            "rows of quarter {quarter}: direct light {mean}, the BLEND square's floor {blended}"
+        );
+    }
+}

@@ -5,6 +5,10 @@
 #ifndef REFINED_PIXELS_GLSL
 #define REFINED_PIXELS_GLSL
 
+// The list's workgroups of 64 in rows of this many: a dispatch's x is limited (to 65535 on some devices, 4.2 M
+// pixels), its y as well (1024 x 65535 x 64 pixels: more than a 16384 x 16384 image).
+const uint REFINED_ROW_GROUPS = 1024u;
+
 layout(std430, binding = REFINED_LIST_BINDING) buffer RefinedList {
     uvec4 refined_dispatch;
     uint refined_pixels[];
@@ -16,7 +20,7 @@ bool screen_pixel(uint sample_index, ivec2 size, out ivec2 pixel) {
         pixel = ivec2(gl_GlobalInvocationID.xy);
         return all(lessThan(pixel, size));
     }
-    uint k = gl_WorkGroupID.x * 64u + gl_LocalInvocationIndex;
+    uint k = (gl_WorkGroupID.y * gl_NumWorkGroups.x + gl_WorkGroupID.x) * 64u + gl_LocalInvocationIndex;
     pixel = ivec2(0);
     if (k >= refined_dispatch.w) return false;
     uint i = refined_pixels[k];

@@ -95,9 +95,19 @@ impl LgvGrid {
         cells * (CELL_FLOATS * (8 + 4) + 2 * (CELL_FLOATS + 4) * 4) + corners * 4 * (8 + 4)
     }
 
-    /// Fails unless one storage buffer of `bytes` for `what` on this grid fits the device's binding range.
-    pub fn ensure_bindable(&self, ctx: &Context, what: &str, bytes: u64) -> Result<()> {
-        ctx.ensure_bindable(&format!("{what} of {:?} cells", self.dims()), bytes)
+    /// Fails unless one storage buffer of `bytes` for `what` on this grid fits the device's binding range, and one
+    /// dispatch of 64-cell workgroups (or of corners, one more a side) reaches every cell.
+    pub fn ensure_fits(&self, ctx: &Context, what: &str, bytes: u64) -> Result<()> {
+        let what = format!("{what} of {:?} cells", self.dims());
+        ctx.ensure_bindable(&what, bytes)?;
+        let groups = u64::from(self.corner_count().max(self.cell_count())).div_ceil(64);
+        let most = u64::from(ctx.limits.max_compute_work_group_count[0]);
+        ensure!(
+            groups <= most,
+            "{what} needs {groups} workgroups in one dispatch; '{}' dispatches at most {most}",
+            ctx.info.name
+        );
+        Ok(())
     }
 
     pub fn cell_size(&self) -> f32 {
@@ -237,7 +247,7 @@ impl Lgv {
     ) -> Result<Self> {
         let cells = grid.cell_count() as u64;
         let corners = grid.corner_count() as u64;
-        grid.ensure_bindable(ctx, "an LGV", cells * CELL_FLOATS * 8)?;
+        grid.ensure_fits(ctx, "an LGV", cells * CELL_FLOATS * 8)?;
         // A VPL's SH coefficients are at most C1 / pi of its flux in magnitude.
         let light_scale =
             fixed_point_scale(flux_bound * crate::sh::C1 as f64 / std::f64::consts::PI);

@@ -278,7 +278,7 @@ impl DensityLgv {
         skip_caustics: bool,
     ) -> Result<Self> {
         let cells = grid.cell_count() as u64;
-        grid.ensure_bindable(ctx, "a density LGV", cells * SUMS_PER_CELL * 8)?;
+        grid.ensure_fits(ctx, "a density LGV", cells * SUMS_PER_CELL * 8)?;
         // An arrival's weights sum to 1 over cells and bins; the SH reading's coefficients are below twice its
         // flux (Y1 over the lobe's normaliser, at least 1/4: lgv_density_inject.comp).
         let scale = fixed_point_scale(2.0 * flux_bound);

@@ -84,6 +84,19 @@ const MIN_LIGHT_PATHS: u32 = 1 << 16;
 /// submission short while amortising its overhead on small images.
 const SAMPLES_PER_SUBMIT: u64 = 1 << 19;
 
+/// Light paths a dispatch traces in rows of this many (glsl/lighttrace.comp): a dispatch's x is limited (to 65535
+/// workgroups on some devices), and as many paths as pixels exceed it from 4.2 M pixels.
+const LIGHT_PATHS_PER_ROW: u32 = 1 << 16;
+
+/// The invocations (x, y) of a dispatch of `paths` light paths in rows.
+fn light_path_rows(paths: u32) -> [u32; 3] {
+    [
+        paths.min(LIGHT_PATHS_PER_ROW),
+        paths.div_ceil(LIGHT_PATHS_PER_ROW),
+        1,
+    ]
+}
+
 pub struct PathTracer {
     ctx: Arc<Context>,
     pipeline: ComputePipeline,
@@ -297,7 +310,7 @@ impl PathTracer {
                             cmd,
                             &light_writes,
                             bytemuck::bytes_of(&push),
-                            [push.size_sample[3], 1, 1],
+                            light_path_rows(push.size_sample[3]),
                             [64, 1, 1],
                         );
                     }
@@ -437,5 +450,25 @@ impl PathTracer {
                 layer("depth", &["Z"], &|p| vec![p[15]]),
             ],
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn light_paths_are_dispatched_in_rows_that_cover_them() {
+        assert_eq!(light_path_rows(100), [100, 1, 1]);
+        assert_eq!(
+            light_path_rows(LIGHT_PATHS_PER_ROW),
+            [LIGHT_PATHS_PER_ROW, 1, 1]
+        );
+        // A 3840x2160 reference: as many paths as pixels.
+        let paths = 3840 * 2160;
+        let [x, y, _] = light_path_rows(paths);
+        assert!(x * y >= paths && x * (y - 1) < paths);
+        // Workgroups of 64 across a row: within the 65535 every device allows.
+        assert!(x.div_ceil(64) <= 65535 && y <= 65535);
     }
 }
