@@ -109,17 +109,50 @@ pub enum ReferenceSource {
 }
 
 /// FNV-1a, 64 bit: a stable hash of the bytes that decide a cached reference.
-fn fnv1a(bytes: impl IntoIterator<Item = u8>) -> u64 {
-    bytes.into_iter().fold(0xcbf2_9ce4_8422_2325, |h, b| {
-        (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
-    })
+struct Fnv1a(u64);
+
+impl Fnv1a {
+    fn new() -> Self {
+        Self(0xcbf2_9ce4_8422_2325)
+    }
+    fn add(&mut self, bytes: &[u8]) -> &mut Self {
+        for &b in bytes {
+            self.0 = (self.0 ^ b as u64).wrapping_mul(0x0100_0000_01b3);
+        }
+        self
+    }
 }
 
-/// Loads the reference, path-tracing and caching it when needed (`scene_key` names the scene's content).
+/// The hash of what a scene's reference depends on, as loaded: its triangles, materials, textures, lights and
+/// environment, with the command line's lights, environment and pose (`--sun`, `--env`, `--time`, ...) and the
+/// files a .gltf names, which the file's own bytes do not hold.
+fn scene_content_key(scene: &Scene) -> u64 {
+    let mut hash = Fnv1a::new();
+    hash.add(bytemuck::cast_slice(&scene.vertices))
+        .add(bytemuck::cast_slice(&scene.indices))
+        .add(format!("{:?} {:?}", scene.materials, scene.lights).as_bytes());
+    for t in &scene.textures {
+        hash.add(format!("{}x{} {} {:?}", t.width, t.height, t.srgb, t.sampler).as_bytes())
+            .add(&t.rgba8);
+    }
+    if let Some(env) = &scene.environment {
+        hash.add(
+            format!(
+                "{}x{} {:?} {}",
+                env.width, env.height, env.rotation, env.background
+            )
+            .as_bytes(),
+        )
+        .add(bytemuck::cast_slice(&env.radiance));
+    }
+    hash.0
+}
+
+/// Loads the reference, path-tracing and caching it when needed (`scene_key`: [`scene_content_key`]).
 fn reference(
     ctx: &Arc<Context>,
     gpu: &SceneGpu,
-    scene_key: &[u8],
+    scene_key: u64,
     camera: &Camera,
     size: (u32, u32),
     source: &ReferenceSource,
@@ -136,7 +169,10 @@ fn reference(
                 camera.yfov,
                 env!("CARGO_PKG_VERSION")
             );
-            let hash = fnv1a(scene_key.iter().copied().chain(key.bytes()));
+            let hash = Fnv1a::new()
+                .add(&scene_key.to_le_bytes())
+                .add(key.as_bytes())
+                .0;
             let path = cache.join(format!("reference-{hash:016x}.exr"));
             if path.exists() {
                 return read_exr(&path);
@@ -324,7 +360,6 @@ fn median(values: &mut [f64]) -> Option<f64> {
 pub fn bench(
     ctx: &Arc<Context>,
     scene: &Scene,
-    scene_key: &[u8],
     camera: &Camera,
     base: &FrameSettings,
     sweep: &Sweep,
@@ -336,6 +371,7 @@ pub fn bench(
     let gpu = SceneGpu::upload(ctx, scene)?;
     let size = (base.width, base.height);
     let integrator = Integrator::for_scene(scene);
+    let scene_key = scene_content_key(scene);
     let reference = reference(ctx, &gpu, scene_key, camera, size, source, integrator)?;
     ensure!(
         (reference.width, reference.height) == size,
@@ -345,8 +381,9 @@ pub fn bench(
         size.0,
         size.1
     );
-    // The path tracer's cost per sample, for the equal-time runs.
-    let mut tracer = PathTracer::new(ctx, size.0, size.1)?;
+    // The path tracer's cost per sample, for the equal-time runs: the reference's integrator (the hybrid one
+    // where point lights make caustics, which paths from the camera alone never find).
+    let mut tracer = PathTracer::new(ctx, size.0, size.1)?.with_integrator(integrator);
     let probe = PathTraceSettings {
         spp: 4,
         max_depth: 12,
@@ -726,7 +763,27 @@ mod tests {
 
     #[test]
     fn reference_hash_is_stable_and_sensitive() {
-        assert_eq!(fnv1a(*b"a"), 0xaf63_dc4c_8601_ec8c);
-        assert_ne!(fnv1a(*b"spp 256"), fnv1a(*b"spp 257"));
+        let hash = |b: &[u8]| Fnv1a::new().add(b).0;
+        assert_eq!(hash(b"a"), 0xaf63_dc4c_8601_ec8c);
+        assert_ne!(hash(b"spp 256"), hash(b"spp 257"));
+    }
+
+    /// The cached reference follows what the command line adds to a scene, not only its file.
+    #[test]
+    fn a_scene_key_changes_with_its_lights_and_environment() {
+        let scene = crate::scene::load_default().unwrap();
+        let key = scene_content_key(&scene);
+        assert_eq!(
+            key,
+            scene_content_key(&crate::scene::load_default().unwrap())
+        );
+        let mut brighter = scene.clone();
+        brighter.lights[0].intensity *= 2.0;
+        assert_ne!(scene_content_key(&brighter), key);
+        let mut sky = scene.clone();
+        sky.environment = Some(crate::scene::environment::Environment::uniform(
+            glam::Vec3::ONE,
+        ));
+        assert_ne!(scene_content_key(&sky), key);
     }
 }

@@ -445,11 +445,17 @@ impl Renderer {
         let needed = frame_bytes_on(scene, settings, binding, grid);
         let available = ctx.device_local_bytes();
         if needed > available {
+            let maps = match settings.shadows {
+                ShadowTest::Maps => format!(
+                    " with shadow maps of {}^2 texels",
+                    settings.shadow_resolution
+                ),
+                ShadowTest::Rays => String::new(),
+            };
             bail!(
-                "{}x{} with {} shadow texels needs about {:.1} GiB of GPU memory; '{}' has {:.1} GiB",
+                "{}x{}{maps} needs about {:.1} GiB of GPU memory; '{}' has {:.1} GiB",
                 settings.width,
                 settings.height,
-                settings.shadow_map_resolution(),
                 needed as f64 / (1u64 << 30) as f64,
                 ctx.info.name,
                 available as f64 / (1u64 << 30) as f64

@@ -184,3 +184,26 @@ fn version_names_the_git_revision() {
         None => assert_eq!(revision, "unknown"),
     }
 }
+
+/// `--png` takes an optional file: a scene named after a bare `--png` would be taken for it, and the preview
+/// written over the scene. A value that does not end in .png is a usage error, and the file is left as it was.
+#[test]
+fn a_scene_after_a_bare_png_is_not_overwritten() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("scene.gltf");
+    std::fs::write(&scene, b"{\"asset\": {\"version\": \"2.0\"}}").unwrap();
+    let out = photongi_in(
+        dir.path(),
+        &["render", "-o", "out.exr", "--png", scene.to_str().unwrap()],
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("--png") && stderr.contains(".png"),
+        "{stderr}"
+    );
+    assert_eq!(
+        std::fs::read(&scene).unwrap(),
+        b"{\"asset\": {\"version\": \"2.0\"}}"
+    );
+}

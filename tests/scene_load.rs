@@ -1310,3 +1310,36 @@ fn a_file_posed_frame_after_frame_gives_each_pose_as_loading_it_posed_does() {
             .any(|w| w.contains("animations are ignored")));
     }
 }
+
+/// Without TANGENT, a normal map's tangents are MikkTSpace's along the texture coordinates it reads: a plane whose
+/// TEXCOORD_1 is TEXCOORD_0 turned (u1 = v0, along +z) gets tangents along +z where its normal map reads
+/// TEXCOORD_1, and along +x (u0) where it reads TEXCOORD_0.
+#[test]
+fn generated_tangents_follow_the_normal_maps_texture_coordinates() {
+    let tangent_with = |set: u32| {
+        let dir = tempfile::tempdir().unwrap();
+        let turned = plane(2.0).uvs1(vec![[1.0, 0.0], [1.0, 1.0], [0.0, 1.0], [0.0, 0.0]]);
+        let builder = GltfBuilder::new()
+            .texture(Texture::rgba(1, 1, &[128, 128, 255, 255]))
+            .material(Material::diffuse([0.8; 3]))
+            .mesh(turned, Some(0))
+            .node(Node::new().mesh(0))
+            .edit_json(move |j| {
+                j["materials"][0]["normalTexture"] =
+                    serde_json::json!({"index": 0, "texCoord": set})
+            });
+        let scene = load(&builder.write(dir.path(), "turned"));
+        let t = scene.vertices[0].tangent;
+        Vec3::new(t[0], t[1], t[2])
+    };
+    assert!(
+        (tangent_with(1) - Vec3::Z).length() < 1e-4,
+        "{}",
+        tangent_with(1)
+    );
+    assert!(
+        (tangent_with(0) - Vec3::X).length() < 1e-4,
+        "{}",
+        tangent_with(0)
+    );
+}

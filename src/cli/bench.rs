@@ -152,11 +152,6 @@ pub(crate) fn bench(args: &BenchArgs) -> Result<()> {
             &args.options.camera_override(),
             &scene.bounds,
         )?;
-        // The scene's content decides the cached reference: its file's bytes (or the default scene's name).
-        let key = match path {
-            Some(p) => std::fs::read(p).with_context(|| p.display().to_string())?,
-            None => scene.source.clone().into_bytes(),
-        };
         let total: usize = args
             .sizes
             .iter()
@@ -184,7 +179,6 @@ pub(crate) fn bench(args: &BenchArgs) -> Result<()> {
             runs.extend(bench(
                 &ctx,
                 &scene,
-                &key,
                 &camera,
                 &base,
                 &sweep,

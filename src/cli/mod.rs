@@ -196,8 +196,9 @@ struct ImageArgs {
     output: PathBuf,
     #[command(flatten)]
     pixels: PixelArgs,
-    /// Also write a tone-mapped sRGB PNG preview; without a value, next to the EXR with .png.
-    #[arg(long, num_args = 0..=1)]
+    /// Also write a tone-mapped sRGB PNG preview; without a value, next to the EXR with .png. A value must end
+    /// in .png: a scene named after a bare --png would be taken for it and overwritten.
+    #[arg(long, num_args = 0..=1, value_parser = parse_png_path)]
     png: Option<Option<PathBuf>>,
 }
 
@@ -293,6 +294,17 @@ fn parse_radiance(s: &str) -> Result<Vec3, String> {
             Ok(Vec3::new(r, g, b))
         }
         _ => Err("expected three non-negative numbers R,G,B".into()),
+    }
+}
+
+fn parse_png_path(s: &str) -> Result<PathBuf, String> {
+    let path = PathBuf::from(s);
+    match path.extension() {
+        Some(e) if e.eq_ignore_ascii_case("png") => Ok(path),
+        _ => Err(
+            "a preview's file ends in .png (to name the scene too, put it before --png, or write --png last)"
+                .into(),
+        ),
     }
 }
 

@@ -1635,10 +1635,14 @@ impl Loader {
             |c| c.iter().map(|c| c.clamp(Vec4::ZERO, Vec4::ONE)).collect(),
         );
         let material = self.material_slot(primitive.material())?;
-        // Tangents only matter under a normal map; without TANGENT they are MikkTSpace's, as glTF asks.
-        let tangents = self.materials[material as usize].normal_texture.map(|_| {
+        // Tangents only matter under a normal map; without TANGENT they are MikkTSpace's, as glTF asks, along the
+        // texture coordinates the normal map reads (its set, its KHR_texture_transform applied).
+        let tangents = self.materials[material as usize].normal_texture.map(|map| {
             tangents.unwrap_or_else(|| {
-                mikktspace_tangents(&positions, normals.as_deref(), &uvs, &triangles)
+                let [c0, c1, c2] = map.transform.map(Vec2::from);
+                let set = if map.tex_coord == 1 { &uvs1 } else { &uvs };
+                let mapped: Vec<Vec2> = set.iter().map(|uv| c0 * uv.x + c1 * uv.y + c2).collect();
+                mikktspace_tangents(&positions, normals.as_deref(), &mapped, &triangles)
             })
         });
         Ok(LocalPrimitive {
