@@ -188,7 +188,15 @@ fn reference(
                 .image;
             std::fs::create_dir_all(cache)
                 .with_context(|| format!("creating {}", cache.display()))?;
-            write_exr(&path, &image)?;
+            // Whole or not at all: a bench stopped while writing, or another writing the same reference, leaves
+            // no truncated file for the next to read.
+            let partial = cache.join(format!(
+                "reference-{hash:016x}.{}.partial.exr",
+                std::process::id()
+            ));
+            write_exr(&partial, &image)?;
+            std::fs::rename(&partial, &path)
+                .with_context(|| format!("moving {} to {}", partial.display(), path.display()))?;
             Ok(image)
         }
     }

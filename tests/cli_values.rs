@@ -207,3 +207,72 @@ fn a_scene_after_a_bare_png_is_not_overwritten() {
         b"{\"asset\": {\"version\": \"2.0\"}}"
     );
 }
+
+/// `--timings-json`'s folder is checked with the images' before rendering.
+#[test]
+fn a_missing_timings_folder_is_named_before_rendering() {
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("no/such/folder/t.json");
+    let exr = dir.path().join("x.exr");
+    let out = photongi(&[
+        "render",
+        "-o",
+        exr.to_str().unwrap(),
+        "--timings-json",
+        json.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains(&format!("{}: the folder", json.display())) && !stderr.contains("device:"),
+        "{stderr}"
+    );
+}
+
+/// `compare` refuses an EXR with a NaN sample, naming the file and the pixel, where every metric would be NaN.
+#[test]
+fn compare_names_a_nan_sample_instead_of_printing_null_metrics() {
+    let dir = tempfile::tempdir().unwrap();
+    let write = |name: &str, nan: bool| {
+        let path = dir.path().join(name);
+        exr::prelude::write_rgb_file(&path, 2, 2, |x, y| {
+            let v = if nan && (x, y) == (1, 0) {
+                f32::NAN
+            } else {
+                0.5
+            };
+            (v, v, v)
+        })
+        .unwrap();
+        path
+    };
+    let (good, bad) = (write("good.exr", false), write("bad.exr", true));
+    let out = photongi(&["compare", bad.to_str().unwrap(), good.to_str().unwrap()]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains(&format!("{}: metrics need finite samples", bad.display()))
+            && stderr.contains("pixel (1, 0) is NaN"),
+        "{stderr}"
+    );
+}
+
+/// A bench's outputs are named by each scene's file stem: two scenes of one name are refused before any
+/// rendering, not written over each other.
+#[test]
+fn bench_refuses_two_scenes_of_one_file_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = photongi(&[
+        "bench",
+        "tests/data/scenes/CornellBox-Point/CornellBox-Point.gltf",
+        "tests/data/scenes/CornellBox-Point/../CornellBox-Point/CornellBox-Point.gltf",
+        "--out",
+        dir.path().to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("another scene of that file name") && !stderr.contains("device:"),
+        "{stderr}"
+    );
+}

@@ -7,13 +7,7 @@
 # Usage: tools/bench-table.sh [extra bench options...]
 set -euo pipefail
 cd "$(dirname "$0")/.."
-source tools/setup-vulkan.sh
-# PHOTONGI=path/to/photongi uses that binary (the GPU passes time the same in any build); else a release build.
-bin=${PHOTONGI:-}
-if [ -z "$bin" ]; then
-    cargo build --locked --release --quiet
-    bin=${CARGO_TARGET_DIR:-target}/release/photongi
-fi
+source tools/release-binary.sh
 scenes=tests/data/scenes
 "$bin" bench "$scenes/CornellBox-Point/CornellBox-Point.gltf" --photons 4096,16384,65536,262144 \
     --tracer fan,yao2010,pyramid,exact --gather lgv,splat --reference-spp 1024 --out out/bench "$@"

@@ -7,15 +7,9 @@
 # (NAME.png: render | path tracer | Mitsuba) in out/env/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-source tools/setup-vulkan.sh
+source tools/release-binary.sh
 out=out/env
 mkdir -p "$out"
-# PHOTONGI=path/to/photongi uses that binary (the GPU passes time the same in any build); else a release build.
-bin=${PHOTONGI:-}
-if [ -z "$bin" ]; then
-    cargo build --locked --release --quiet
-    bin=${CARGO_TARGET_DIR:-target}/release/photongi
-fi
 data=tests/data
 scene=$data/scenes/EnvSpheres/EnvSpheres.gltf
 echo "| map | render: lum ratio | render: relMSE | path tracer: lum ratio | path tracer: relMSE | direct vs PT: lum ratio | indirect vs PT: lum ratio | indirect vs PT: relMSE | photons ms | direct ms | total ms |"

@@ -7,15 +7,9 @@
 # JSON in out/gi/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-source tools/setup-vulkan.sh
+source tools/release-binary.sh
 out=out/gi
 mkdir -p "$out"
-# PHOTONGI=path/to/photongi uses that binary (the GPU passes time the same in any build); else a release build.
-bin=${PHOTONGI:-}
-if [ -z "$bin" ]; then
-    cargo build --locked --release --quiet
-    bin=${CARGO_TARGET_DIR:-target}/release/photongi
-fi
 data=tests/data
 declare -A files=([CornellBox-Point]=CornellBox-Point.gltf [CornellBox-Bevy]=CornellBox.glb
     [CornellBox-GlassMirror-nvpro]=cornellBox.khr.gltf)

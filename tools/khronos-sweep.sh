@@ -2,12 +2,12 @@
 # Renders every glTF sample model of a folder (default tests/data/scenes/khronos, the samples the tests use; point
 # it at a checkout of the Khronos glTF-Sample-Assets models for the whole corpus) with a sun at 64x64 (draft
 # quality) and prints, per model, whether it rendered, its GPU time and the warnings it gave (what photongi does not read): the check of issue 19's "every model renders, none silently
-# wrong". PHOTONGI selects the binary (default target/release/photongi).
+# wrong". PHOTONGI selects the binary (default: a release build).
 #   tools/khronos-sweep.sh [DIR] > sweep.md
 set -uo pipefail
 cd "$(dirname "$0")/.."
 dir=${1:-tests/data/scenes/khronos}
-bin=${PHOTONGI:-target/release/photongi}
+source tools/release-binary.sh
 out=$(mktemp -d)
 echo "| model | result | GPU ms | warnings |"
 echo "|---|---|---|---|"

@@ -5,17 +5,11 @@
 # out/agreement/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-source tools/setup-vulkan.sh
+source tools/release-binary.sh
 spp=${1:-256}
 data=tests/data
 out=out/agreement
 mkdir -p "$out"
-# PHOTONGI=path/to/photongi uses that binary (the GPU passes time the same in any build); else a release build.
-bin=${PHOTONGI:-}
-if [ -z "$bin" ]; then
-    cargo build --locked --release --quiet
-    bin=${CARGO_TARGET_DIR:-target}/release/photongi
-fi
 bevy_camera=(--eye=-278,273,800 --target=-278,273,-280 --fov 39.3)
 declare -A files=([CornellBox-Point]=CornellBox-Point.gltf [CornellBox-Bevy]=CornellBox.glb [CornellBox-GlassMirror-nvpro]=cornellBox.khr.gltf)
 declare -A sizes=([CornellBox-Point]="256 256" [CornellBox-Bevy]="256 256" [CornellBox-GlassMirror-nvpro]="320 240")

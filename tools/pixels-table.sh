@@ -7,11 +7,7 @@
 #   PHOTONGI=target/debug/photongi tools/pixels-table.sh   # skip the release build
 set -euo pipefail
 cd "$(dirname "$0")/.."
-source tools/setup-vulkan.sh >/dev/null
-if [[ -z "${PHOTONGI:-}" ]]; then
-    cargo build --release --quiet
-    PHOTONGI=target/release/photongi
-fi
+source tools/release-binary.sh
 OUT=out/pixels
 mkdir -p "$OUT"
 REPEATS=${REPEATS:-3}
@@ -26,7 +22,7 @@ print(round(t['total_ms'] if sys.argv[2] == 'total' else sum(p['ms'] for p in t[
 " "$1" "$2"
 }
 
-echo "device: $($PHOTONGI info --devices 2>/dev/null | head -1)"
+echo "device: $($bin info --devices 2>/dev/null | head -1)"
 echo
 echo "| scene | samples | shadows | relMSE | lum ratio | edge pixels | edge relMSE | interior relMSE | direct ms | frame ms |"
 echo "|---|---|---|---|---|---|---|---|---|---|"
@@ -37,9 +33,10 @@ while read -r name scene camera; do
         for aa in 1 4 16; do
             stem="$OUT/$name-$aa-$shadows"
             # shellcheck disable=SC2086
-            $PHOTONGI render "tests/data/scenes/$scene" $camera --width 256 --height 256 --gather none \
-                --aa "$aa" --penumbra-batches "$aa" --shadows "$shadows" -o "$stem.exr" --timings-json "$stem.timings.json" >/dev/null 2>&1
-            $PHOTONGI compare "$stem.exr" "tests/data/reference/$name/direct.exr" --layer direct \
+            $bin render "tests/data/scenes/$scene" $camera --width 256 --height 256 --gather none \
+                --aa "$aa" --penumbra-batches "$aa" --shadows "$shadows" -o "$stem.exr" --timings-json "$stem.timings.json" >"$stem.log" 2>&1 ||
+                { cat "$stem.log" >&2; exit 1; }
+            $bin compare "$stem.exr" "tests/data/reference/$name/direct.exr" --layer direct \
                 --reference-layer "" >"$stem.compare.json"
             python3 -c "
 import json, sys
@@ -68,8 +65,9 @@ while read -r name args; do
             for how in "1 4" "4 4" "1 1"; do
                 read -r aa batches <<<"$how"
                 # shellcheck disable=SC2086
-                $PHOTONGI render $args --width $size --height $size --aa $aa --penumbra-batches $batches \
-                    -o "$OUT/cost.exr" --timings-json "$stem-$aa-$batches-$run.json" >/dev/null 2>&1
+                $bin render $args --width $size --height $size --aa $aa --penumbra-batches $batches \
+                    -o "$OUT/cost.exr" --timings-json "$stem-$aa-$batches-$run.json" >"$stem.log" 2>&1 ||
+                    { cat "$stem.log" >&2; exit 1; }
             done
         done
         # lavapipe's times vary from run to run by up to 2x: each pass at its fastest of the runs, and the passes

@@ -5,18 +5,12 @@
 # options...]] (default 65536; e.g. --bvh-fallback off for the impostors alone). JSON and PNGs in out/tracers/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-source tools/setup-vulkan.sh
+source tools/release-binary.sh
 photons=${1:-65536}
 shift || true
 scenes=tests/data/scenes
 out=out/tracers
 mkdir -p "$out"
-# PHOTONGI=path/to/photongi uses that binary (the GPU passes time the same in any build); else a release build.
-bin=${PHOTONGI:-}
-if [ -z "$bin" ]; then
-    cargo build --locked --release --quiet
-    bin=${CARGO_TARGET_DIR:-target}/release/photongi
-fi
 declare -A files=([CornellBox-Point]=CornellBox-Point.gltf [CornellBox-Bevy]=CornellBox.glb
     [CornellBox-GlassMirror-nvpro]=cornellBox.khr.gltf [zdm2-Sauerbraten-Godot]=zdm2.glb)
 echo "| scene | tracer | cubes | trace ms | segments | BVH share | fetches / impostor segment | hit accuracy | false hits | misses | trace ms vs exact |"

@@ -7,11 +7,7 @@
 #   PHOTONGI=target/debug/photongi REPEATS=5 tools/wall-table.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
-source tools/setup-vulkan.sh >/dev/null
-if [[ -z "${PHOTONGI:-}" ]]; then
-    cargo build --release --quiet
-    PHOTONGI=target/release/photongi
-fi
+source tools/release-binary.sh
 OUT=out/wall
 mkdir -p "$OUT"
 REPEATS=${REPEATS:-5}
@@ -22,13 +18,13 @@ SCENES=(
     "zdm2 tests/data/scenes/zdm2-Sauerbraten-Godot/zdm2.glb --sun=-0.3,-1,-0.2:3"
 )
 
-echo "device: $($PHOTONGI info --devices 2>/dev/null | head -1)"
+echo "device: $($bin info --devices 2>/dev/null | head -1)"
 # Warm the driver's shader cache for every scene first: the table is of a warm cache.
 for entry in "${SCENES[@]}"; do
     read -r name scene <<<"$entry"
     [[ "$scene" == "-" ]] && scene=""
     # shellcheck disable=SC2086
-    $PHOTONGI render $scene --width 128 --height 128 -o "$OUT/$name.exr" >"$OUT/$name.log" 2>&1 ||
+    $bin render $scene --width 128 --height 128 -o "$OUT/$name.exr" >"$OUT/$name.log" 2>&1 ||
         { cat "$OUT/$name.log" >&2; exit 1; }
 done
 for run in $(seq "$REPEATS"); do
@@ -37,7 +33,7 @@ for run in $(seq "$REPEATS"); do
         [[ "$scene" == "-" ]] && scene=""
         start=$(date +%s%N)
         # shellcheck disable=SC2086
-        $PHOTONGI render $scene --width 128 --height 128 -o "$OUT/$name.exr" \
+        $bin render $scene --width 128 --height 128 -o "$OUT/$name.exr" \
             --timings-json "$OUT/$name-$run.json" >"$OUT/$name.log" 2>&1 || { cat "$OUT/$name.log" >&2; exit 1; }
         end=$(date +%s%N)
         python3 -c "

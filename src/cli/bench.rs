@@ -119,6 +119,18 @@ pub(crate) fn bench(args: &BenchArgs) -> Result<()> {
     if args.reference.is_some() && args.scenes.len() > 1 {
         bail!("--reference is one image: give one scene with it");
     }
+    // Each scene's outputs are named by its file's stem: two of one name would write over each other.
+    let mut stems = std::collections::HashSet::new();
+    for path in &args.scenes {
+        if !stems.insert(output_stem(&args.out, &path.to_string_lossy())) {
+            bail!(
+                "{}: another scene of that file name writes the same {}.json, .md and .svg (bench each in an \
+                 --out of its own)",
+                path.display(),
+                output_stem(&args.out, &path.to_string_lossy()).display()
+            );
+        }
+    }
     let ctx = context(&args.gpu)?;
     let sweep = Sweep {
         photons: args.photons.clone(),

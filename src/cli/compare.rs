@@ -25,9 +25,18 @@ pub(crate) struct CompareArgs {
     error_png: Option<PathBuf>,
 }
 
+/// An EXR whose samples are all finite: one NaN or infinite sample would make every metric NaN.
+fn read_finite(path: &std::path::Path) -> Result<photongi::output::Image> {
+    let image = photongi::output::read_exr(path)?;
+    image
+        .validate()
+        .with_context(|| format!("{}: metrics need finite samples", path.display()))?;
+    Ok(image)
+}
+
 pub(crate) fn compare(args: &CompareArgs) -> Result<()> {
-    let image = photongi::output::read_exr(&args.image)?;
-    let reference = photongi::output::read_exr(&args.reference)?;
+    let image = read_finite(&args.image)?;
+    let reference = read_finite(&args.reference)?;
     if (image.width, image.height) != (reference.width, reference.height) {
         bail!(
             "{} is {}x{} but {} is {}x{}",
@@ -47,7 +56,7 @@ pub(crate) fn compare(args: &CompareArgs) -> Result<()> {
         .rgb(ref_layer)
         .with_context(|| args.reference.display().to_string())?;
     if let Some(path) = &args.reference_minus {
-        let minus = photongi::output::read_exr(path)?;
+        let minus = read_finite(path)?;
         if (minus.width, minus.height) != (reference.width, reference.height) {
             bail!(
                 "{} is {}x{} but {} is {}x{}",

@@ -21,7 +21,7 @@ use photongi::scene::environment::Environment;
 use photongi::scene::gpu::SceneGpu;
 use photongi::scene::{self, CameraOverride, Light, Scene, MAX_COORDINATE};
 use photongi::vk::{Context, ContextOptions};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 /// Scene probes: the cube-map impostors besides the lights' own.
@@ -435,8 +435,14 @@ impl ImageArgs {
     }
 
     /// Fails before any rendering when a folder the images go to does not exist.
-    fn check_folders(&self) -> Result<()> {
-        for path in std::iter::once(self.output.clone()).chain(self.png_path()) {
+    /// Fails before any rendering where the folder of an output (these and `also`) does not exist.
+    fn check_folders(&self, also: Option<&Path>) -> Result<()> {
+        let outputs = [
+            Some(self.output.clone()),
+            self.png_path(),
+            also.map(Path::to_path_buf),
+        ];
+        for path in outputs.into_iter().flatten() {
             let dir = path.parent().filter(|d| !d.as_os_str().is_empty());
             if let Some(dir) = dir.filter(|d| !d.is_dir()) {
                 bail!(

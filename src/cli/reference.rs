@@ -30,7 +30,7 @@ pub(crate) struct ReferenceArgs {
 }
 
 pub(crate) fn reference(args: &ReferenceArgs) -> Result<()> {
-    args.image.check_folders()?;
+    args.image.check_folders(None)?;
     let (scene, camera) = scene_and_camera(&args.scene)?;
     let ctx = context(&args.gpu)?;
     let gpu = SceneGpu::upload(&ctx, &scene)?;

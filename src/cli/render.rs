@@ -189,7 +189,7 @@ impl FrameArgs {
 }
 
 pub(crate) fn render(args: &RenderArgs) -> Result<()> {
-    args.image.check_folders()?;
+    args.image.check_folders(args.timings_json.as_deref())?;
     let mut watch = Stopwatch::new();
     let (scene, camera) = scene_and_camera(&args.scene)?;
     watch.lap("load");
