@@ -78,7 +78,8 @@ void main() {
         if (!alpha_covers(m, base.a, u)) discard;
     }
     vec4 mr = texture(metallic_roughness_texture, slot_coords(m, 1u), lod_bias);
-    vec3 emission = m.emission_transmission.rgb * texture(emissive_texture, slot_coords(m, 2u), lod_bias).rgb;
+    vec3 emission = m.emission_transmission.rgb * texture(emissive_texture, slot_coords(m, 2u), lod_bias).rgb
+                  * emission_tint(m, vertex_color.rgb);
 
     vec3 to_eye = pc.eye.xyz - world_position;
     vec3 n = normalize(world_normal);

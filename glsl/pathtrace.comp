@@ -42,8 +42,7 @@ float emitter_pdf(uint triangle, vec3 p, vec3 q, vec3 ng_e) {
     uint i0 = indices[3u * triangle], i1 = indices[3u * triangle + 1u], i2 = indices[3u * triangle + 2u];
     vec3 p0 = vertex_position(i0), p1 = vertex_position(i1), p2 = vertex_position(i2);
     float area = 0.5 * length(cross(p1 - p0, p2 - p0));
-    vec3 e = materials[vertices[i0].material].emission_transmission.rgb;
-    float select = area * luminance(e) / pc.emitter_total;
+    float select = area * luminance(triangle_emission(triangle)) / pc.emitter_total;
     vec3 d = q - p;
     float cos_e = abs(dot(ng_e, normalize(d)));
     return select / area * dot(d, d) / max(cos_e, 1e-7);

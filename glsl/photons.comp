@@ -89,12 +89,11 @@ void emit(Source src, uint j, out vec3 origin, out vec3 dir, out vec3 flux) {
         float su = sqrt(kronecker(j, 1u, R5[1])), sv = kronecker(j, 2u, R5[2]);
         float b1 = su * (1.0 - sv), b2 = su * sv;
         vec3 ng = normalize(cross(p1 - p0, p2 - p0));
-        Material m = materials[vertices[i0].material];
         vec3 radiance = emission_at(t, b1, b2);
         origin = (1.0 - b1 - b2) * p0 + b1 * p1 + b2 * p2 + ng * pc.epsilon;
         dir = sample_cosine(ng, kronecker(j, 3u, R5[3]), kronecker(j, 4u, R5[4]));
         // L cos / (choice / area x cos / pi) = pi L area / choice = pi L total / luminance(emission factor).
-        flux = radiance * PI * pc.emitter_total / (luminance(m.emission_transmission.rgb) * n);
+        flux = radiance * PI * pc.emitter_total / (luminance(triangle_emission(t)) * n);
         return;
     }
     if (src.light == SOURCE_ENVIRONMENT) {

@@ -96,3 +96,51 @@ fn an_unlit_material_shows_its_base_colour_and_emits_it() {
         "the base colour, unlit by the point light"
     );
 }
+
+/// COLOR_0 multiplies an unlit surface's colour as it does a base colour: a quad of base colour (0.25, 0.5, 0.75)
+/// and vertex colour (1, 0.5, 0) shows and emits (0.25, 0.25, 0) in the frame, the path tracer and its power.
+#[test]
+fn vertex_colours_multiply_what_an_unlit_surface_emits() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = GltfBuilder::new()
+        .material(Material::diffuse([0.25, 0.5, 0.75]))
+        .mesh(
+            quad(vec![0, 1, 2, 0, 2, 3]).colors(vec![[1.0, 0.5, 0.0]; 4]),
+            Some(0),
+        )
+        .node(Node::new().mesh(0))
+        .require_extension("KHR_materials_unlit")
+        .edit_json(|j| {
+            j["materials"][0]["extensions"] = serde_json::json!({"KHR_materials_unlit": {}})
+        })
+        .write(dir.path(), "unlit-coloured");
+    let scene = scene::load(&path).unwrap();
+    let expected = [0.25, 0.25, 0.0];
+    let camera = front_camera();
+    let frame = gpu::render(&scene, &camera, 32, 32);
+    let shown = at(&frame.image, "", 16, 16);
+    let traced = gpu::path_trace(
+        &scene,
+        &camera,
+        (32, 32),
+        photongi::passes::pathtrace::PathTraceSettings {
+            spp: 4,
+            max_depth: 1,
+            seed: 1,
+        },
+    );
+    let traced = at(&traced, "", 16, 16);
+    for (what, rgb) in [("frame", &shown), ("path tracer", &traced)] {
+        assert!(
+            rgb.iter().zip(expected).all(|(a, b)| (a - b).abs() < 1e-5),
+            "{what}: {rgb:?}, expected {expected:?}"
+        );
+    }
+    // The quad (4 m2) emits pi L per m2 from its front.
+    let power = photongi::scene::light_power::ScenePower::of(&scene).emissive;
+    let want = Vec3::from(expected) * 4.0 * std::f32::consts::PI;
+    assert!(
+        (power - want).length() < 1e-4 * want.length(),
+        "{power} W, expected {want}"
+    );
+}

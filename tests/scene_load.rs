@@ -1343,3 +1343,23 @@ fn generated_tangents_follow_the_normal_maps_texture_coordinates() {
         tangent_with(0)
     );
 }
+
+/// KHR_materials_volume's thickness 0 (its default) is a thin wall: only a thickness above 0 makes a solid body
+/// that refracts.
+#[test]
+fn a_volume_of_thickness_zero_is_a_thin_wall() {
+    let volume_with = |thickness: f32| {
+        let dir = tempfile::tempdir().unwrap();
+        let b = GltfBuilder::new()
+            .material(
+                Material::diffuse([1.0; 3])
+                    .transmission(1.0)
+                    .volume(thickness),
+            )
+            .mesh(plane(1.0), Some(0))
+            .node(Node::new().mesh(0));
+        load(&b.write(dir.path(), "volume")).materials[0].volume
+    };
+    assert!(!volume_with(0.0));
+    assert!(volume_with(0.5));
+}

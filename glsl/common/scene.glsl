@@ -13,8 +13,14 @@ struct Material {
     ivec4 normal_texture;         // the normal map (slot 3): layer (-1 = none), sampler bits as above, scale (bits);
                                   // w: the slots (bit k for slot k) that read TEXCOORD_1
     vec4 uv_transform[8];         // per texture slot: (m00, m10, m01, m11), (m02, m12, -, -)
-    vec4 alpha;                   // x: ALPHA_* mode, y: MASK's cutoff
+    vec4 alpha;                   // x: ALPHA_* mode, y: MASK's cutoff; z: 1 where unlit (KHR_materials_unlit: the
+                                  // emission is the base colour, so COLOR_0 multiplies it too)
 };
+
+// What the vertex colour `color` (COLOR_0) does to m's emission: nothing, but where m is unlit.
+vec3 emission_tint(Material m, vec3 color) {
+    return m.alpha.z > 0.5 ? color : vec3(1.0);
+}
 
 // glTF alphaMode (src/scene/mod.rs AlphaMode): the base colour's alpha is ignored, cuts the surface at the cutoff,
 // or is the probability that the surface is there (light passes straight through where it is not).

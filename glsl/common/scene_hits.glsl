@@ -32,14 +32,25 @@ uint pick_emitter(float u, uint count) {
     return lo;
 }
 
-// Emitted radiance of triangle `t`'s material at barycentrics (b1, b2), with its emissive texture.
+// Emitted radiance of triangle `t`'s material at barycentrics (b1, b2), with its emissive texture (and vertex
+// colour, where unlit).
 vec3 emission_at(uint t, float b1, float b2) {
     uint i0 = indices[3u * t], i1 = indices[3u * t + 1u], i2 = indices[3u * t + 2u];
     Material m = materials[vertices[i0].material];
     float b0 = 1.0 - b1 - b2;
     vec2 uv0 = b0 * vertex_uv(i0) + b1 * vertex_uv(i1) + b2 * vertex_uv(i2);
     vec2 uv1 = b0 * vertex_uv1(i0) + b1 * vertex_uv1(i1) + b2 * vertex_uv1(i2);
-    return m.emission_transmission.rgb * material_texture(m, 2u, uv0, uv1).rgb;
+    vec3 color = b0 * vertex_color(i0) + b1 * vertex_color(i1) + b2 * vertex_color(i2);
+    return m.emission_transmission.rgb * material_texture(m, 2u, uv0, uv1).rgb * emission_tint(m, color);
+}
+
+// Triangle t's emission without its texture, the vertex colours (where unlit) averaged: what its share of the
+// emitters' power is chosen by (src/scene/emitters.rs triangle_emission).
+vec3 triangle_emission(uint t) {
+    uint i0 = indices[3u * t], i1 = indices[3u * t + 1u], i2 = indices[3u * t + 2u];
+    Material m = materials[vertices[i0].material];
+    vec3 color = (vertex_color(i0) + vertex_color(i1) + vertex_color(i2)) / 3.0;
+    return m.emission_transmission.rgb * emission_tint(m, color);
 }
 
 struct Hit {

@@ -18,6 +18,22 @@ pub fn luminance(c: [f32; 3]) -> f32 {
     0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]
 }
 
+/// Triangle `t`'s emitted radiance without its texture: its material's, times its vertex colours' mean where the
+/// material is unlit (COLOR_0 multiplies an unlit surface's colour). What its share of the emitters' power and its
+/// lights are made from; glsl/common/scene_hits.glsl `triangle_emission` is the same on the GPU.
+pub fn triangle_emission(vertices: &[Vertex], t: [u32; 3], materials: &[Material]) -> [f32; 3] {
+    let material = &materials[vertices[t[0] as usize].material as usize];
+    if !material.unlit {
+        return material.emissive;
+    }
+    let mean = t
+        .map(|k| Vec3::from_slice(&vertices[k as usize].color[..3]))
+        .iter()
+        .sum::<Vec3>()
+        / 3.0;
+    (Vec3::from(material.emissive) * mean).into()
+}
+
 /// The emitters of a triangle list and the total area x luminance that normalises their choice.
 pub fn emitter_table(
     vertices: &[Vertex],
@@ -28,7 +44,7 @@ pub fn emitter_table(
         .iter()
         .enumerate()
         .filter_map(|(i, t)| {
-            let emission = materials[vertices[t[0] as usize].material as usize].emissive;
+            let emission = triangle_emission(vertices, *t, materials);
             let p = t.map(|k| Vec3::from(vertices[k as usize].position));
             let area = 0.5 * (p[1] - p[0]).cross(p[2] - p[0]).length();
             let w = area as f64 * luminance(emission) as f64;
@@ -101,7 +117,7 @@ pub fn emitter_triangles(
         .iter()
         .map(|e| {
             let t = triangles[e.triangle as usize];
-            let [r, g, b] = materials[vertices[t[0] as usize].material as usize].emissive;
+            let [r, g, b] = triangle_emission(vertices, t, materials);
             let mut corners = t.map(|k| {
                 let [x, y, z] = vertices[k as usize].position;
                 [x, y, z, 0.0]
@@ -159,9 +175,7 @@ pub fn emitter_lights(
             let u = (i as f32 + (set as f32 + 0.5) / sets as f32) / count as f32;
             let e = table[table.partition_point(|e| e.cdf < u).min(table.len() - 1)];
             let [a, b, c] = corners(e.triangle);
-            let emission = materials
-                [vertices[triangles[e.triangle as usize][0] as usize].material as usize]
-                .emissive;
+            let emission = triangle_emission(vertices, triangles[e.triangle as usize], materials);
             let cross = (b - a).cross(c - a);
             let normal = cross.normalize_or_zero();
             let (r1, r2) = (

@@ -416,6 +416,7 @@ fn unlit(material: Material) -> Material {
         metallic: 0.0,
         specular: 0.0,
         transmission: 0.0,
+        unlit: true,
         ..material
     }
 }
@@ -1714,8 +1715,11 @@ impl Loader {
             specular_color: m
                 .specular()
                 .map_or(default.specular_color, |s| s.specular_color_factor()),
-            volume: m.volume().is_some(),
+            // A thickness of 0 (the default) is a thin wall (KHR_materials_volume).
+            volume: m.volume().is_some_and(|v| v.thickness_factor() > 0.0),
             double_sided: m.double_sided(),
+            // Set by `unlit` where the material has KHR_materials_unlit.
+            unlit: false,
             alpha_mode: match m.alpha_mode() {
                 gltf::material::AlphaMode::Opaque => AlphaMode::Opaque,
                 gltf::material::AlphaMode::Mask => AlphaMode::Mask {

@@ -24,7 +24,8 @@ struct GpuMaterial {
     /// (bit k for slot k: base colour, metallic-roughness, emissive, normal) that read TEXCOORD_1.
     normal_texture: [i32; 4],
     uv_transform: [[f32; 4]; 8],
-    /// Alpha mode (0 opaque, 1 MASK, 2 BLEND: scene.glsl's ALPHA_*), MASK's cutoff.
+    /// Alpha mode (0 opaque, 1 MASK, 2 BLEND: scene.glsl's ALPHA_*), MASK's cutoff; z: 1 where unlit (its
+    /// emission is times COLOR_0).
     alpha: [f32; 4],
 }
 
@@ -507,10 +508,13 @@ impl SceneGpu {
                         .fold(0, |sets, (k, _)| sets | 1 << k),
                     ],
                     uv_transform,
-                    alpha: match m.alpha_mode {
-                        AlphaMode::Opaque => [0.0; 4],
-                        AlphaMode::Mask { cutoff } => [1.0, cutoff, 0.0, 0.0],
-                        AlphaMode::Blend => [2.0, 0.0, 0.0, 0.0],
+                    alpha: {
+                        let (mode, cutoff) = match m.alpha_mode {
+                            AlphaMode::Opaque => (0.0, 0.0),
+                            AlphaMode::Mask { cutoff } => (1.0, cutoff),
+                            AlphaMode::Blend => (2.0, 0.0),
+                        };
+                        [mode, cutoff, f32::from(u8::from(m.unlit)), 0.0]
                     },
                 }
             })

@@ -54,11 +54,12 @@ impl ScenePower {
             .chunks_exact(3)
             .map(|t| {
                 let p = [t[0], t[1], t[2]].map(|i| Vec3::from(scene.vertices[i as usize].position));
-                let material = &scene.materials[scene.vertices[t[0] as usize].material as usize];
-                emitter_power(
-                    material.emissive,
-                    0.5 * (p[1] - p[0]).cross(p[2] - p[0]).length(),
-                )
+                let emission = super::emitters::triangle_emission(
+                    &scene.vertices,
+                    [t[0], t[1], t[2]],
+                    &scene.materials,
+                );
+                emitter_power(emission, 0.5 * (p[1] - p[0]).cross(p[2] - p[0]).length())
             })
             .sum();
         let environment = scene

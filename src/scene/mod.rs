@@ -115,9 +115,12 @@ pub struct Material {
     /// KHR_materials_specular: specular factor and colour (1 and white by default).
     pub specular: f32,
     pub specular_color: [f32; 3],
-    /// KHR_materials_volume present: transmission is through a solid (refracting) body, else thin-walled.
+    /// KHR_materials_volume with a thickness above 0: transmission is through a solid (refracting) body, else
+    /// thin-walled.
     pub volume: bool,
     pub double_sided: bool,
+    /// KHR_materials_unlit: its emission is its base colour, which COLOR_0 multiplies (as it does a base colour).
+    pub unlit: bool,
     /// How the base colour's alpha (factor x texture x COLOR_0) covers the surface.
     pub alpha_mode: AlphaMode,
 }
@@ -162,6 +165,7 @@ impl Default for Material {
             specular_color: [1.0; 3],
             volume: false,
             double_sided: false,
+            unlit: false,
             alpha_mode: AlphaMode::Opaque,
         }
     }
