@@ -428,14 +428,19 @@ impl Renderer {
         most_power: f32,
     ) -> Result<Self> {
         let limit = ctx.limits.max_image_dimension2_d;
-        for (what, v) in [
-            ("width", settings.width),
-            ("height", settings.height),
-            ("shadow resolution", settings.shadow_map_resolution() * 2),
-        ] {
+        for (what, v) in [("width", settings.width), ("height", settings.height)] {
             if v == 0 || v > limit {
                 bail!("{what} {v} is outside what the device supports (1..={limit})");
             }
+        }
+        // Directional lights' maps have twice the cubes' texels a side.
+        let shadow = settings.shadow_map_resolution();
+        if shadow == 0 || 2 * shadow > limit {
+            bail!(
+                "shadow resolution {shadow} is outside what the device supports (1..={}: directional maps \
+                 take twice as many texels a side)",
+                limit / 2
+            );
         }
         let samples = sub_pixel_offsets(settings.samples_per_pixel)?;
         let grid = grid_gatherer(settings)

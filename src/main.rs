@@ -65,6 +65,13 @@ fn main() {
             .error(clap::error::ErrorKind::ArgumentConflict, message)
             .exit();
     }
+    if let Command::Animate(a) = &cli.command {
+        if let Err(message) = a.check() {
+            Cli::command()
+                .error(clap::error::ErrorKind::ArgumentConflict, message)
+                .exit();
+        }
+    }
     let result = match &cli.command {
         Command::Render(a) => render::render(a),
         Command::Animate(a) => animate::animate(a),

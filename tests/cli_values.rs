@@ -71,6 +71,7 @@ fn values_that_cannot_work_are_usage_errors_naming_the_option() {
         ),
         (&["bench", "--probes", "100"], "--probes"),
         (&["info", "--probes", "100"], "--probes"),
+        (&["animate", "-o", "frames", "--time", "1"], "--time"),
     ];
     for (args, option) in cases {
         let out = photongi(args);

@@ -111,11 +111,20 @@ fn percentile(sorted: &[f64], share: f64) -> f64 {
     sorted[rank - 1]
 }
 
+impl AnimateArgs {
+    /// What clap cannot check: a sequence is not posed at one time.
+    pub(crate) fn check(&self) -> Result<(), String> {
+        match self.scene.options.time {
+            Some(_) => Err(
+                "--time poses a still frame: give animate's sequence with --start, --end or --frames".into(),
+            ),
+            None => Ok(()),
+        }
+    }
+}
+
 pub(crate) fn animate(args: &AnimateArgs) -> Result<()> {
     let options = &args.scene.options;
-    if options.time.is_some() {
-        bail!("animate: --time poses a still frame; give the sequence with --start, --end or --frames");
-    }
     let setup_started = Instant::now();
     let mut file = match &args.scene.scene {
         Some(path) => SceneFile::open(path, true)?,

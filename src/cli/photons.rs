@@ -164,7 +164,9 @@ pub(crate) fn photons(args: &PhotonsArgs) -> Result<()> {
             "max_bounces": args.max_bounces,
             "cubes": impostors.cube_count(),
             "impostor_res": args.impostor_res,
-            "tolerance": args.compare_exact.then_some(tolerance),
+            // --tolerance (a share of the scene radius) and the distance it makes.
+            "tolerance": args.compare_exact.then_some(args.tolerance),
+            "tolerance_m": args.compare_exact.then_some(tolerance),
             "tracers": tracers,
         });
         std::fs::write(path, serde_json::to_string_pretty(&json)?)
