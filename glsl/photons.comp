@@ -92,7 +92,7 @@ void emit(Source src, uint j, out vec3 origin, out vec3 dir, out vec3 flux) {
         vec3 radiance = emission_at(t, b1, b2);
         origin = (1.0 - b1 - b2) * p0 + b1 * p1 + b2 * p2 + ng * pc.epsilon;
         dir = sample_cosine(ng, kronecker(j, 3u, R5[3]), kronecker(j, 4u, R5[4]));
-        // L cos / (choice / area x cos / pi) = pi L area / choice = pi L total / luminance(emission factor).
+        // L cos / (choice / area x cos / pi) = pi L area / choice = pi L total / luminance(triangle_emission).
         flux = radiance * PI * pc.emitter_total / (luminance(triangle_emission(t)) * n);
         return;
     }

@@ -434,7 +434,6 @@ impl ImageArgs {
         })
     }
 
-    /// Fails before any rendering when a folder the images go to does not exist.
     /// Fails before any rendering where the folder of an output (these and `also`) does not exist.
     fn check_folders(&self, also: Option<&Path>) -> Result<()> {
         let outputs = [

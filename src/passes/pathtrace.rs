@@ -131,7 +131,6 @@ impl PathTracer {
         let light_bindings = SceneGpu::bindings(&[7, 8]);
         let mut bindings = SceneGpu::bindings(&[8]);
         bindings.push(Binding::storage_image(7));
-        ctx.ensure_bindable("the light tracer's sums", splat_bytes)?;
         let usage = vk::BufferUsageFlags::STORAGE_BUFFER
             | vk::BufferUsageFlags::TRANSFER_SRC
             | vk::BufferUsageFlags::TRANSFER_DST;
@@ -239,6 +238,15 @@ impl PathTracer {
                 .storage_buffer(8, &self.ray_count),
         );
         let light_tracing = self.integrator == Integrator::Hybrid && scene.light_count > 0;
+        if light_tracing {
+            ctx.ensure_bindable(
+                &format!(
+                    "the light tracer's sums of a {}x{} reference",
+                    self.width, self.height
+                ),
+                self.splats.size,
+            )?;
+        }
         let (w, h) = (self.width, self.height);
         let mut push = Push {
             eye_epsilon: camera

@@ -404,7 +404,7 @@ fn ensure_value(name: &str, value: f32, valid: bool, expected: &str) -> Result<(
     Ok(())
 }
 
-/// KHR_materials_unlit: the surface shows its base colour (factor x texture) whatever the light, so in a renderer
+/// KHR_materials_unlit: the surface shows its base colour (factor x texture x COLOR_0) whatever the light, so in a renderer
 /// of light it emits that radiance and reflects and transmits nothing. Emitting, it also lights the scene, as an
 /// emissive surface of that colour would.
 fn unlit(material: Material) -> Material {
@@ -1797,8 +1797,8 @@ impl Loader {
 
     /// A material's normal map (linear), with its KHR_texture_transform.
     fn normal_texture_ref(&mut self, normal: &gltf::material::NormalTexture) -> Result<TextureRef> {
-        // The gltf crate reads KHR_texture_transform on texture infos only: this one from its JSON. The tangents
-        // stay those of the mesh's uvs (as the Khronos sample viewer has them).
+        // The gltf crate reads KHR_texture_transform on texture infos only: this one from its JSON. A file's
+        // TANGENT is kept as it is; generated tangents follow this map's coordinates, transformed (read_mesh).
         let extension = normal.extension_value("KHR_texture_transform");
         let field = |name: &str| extension.and_then(|e| e.get(name));
         let pair = |name: &str, default: [f32; 2]| -> Result<[f32; 2]> {
