@@ -352,6 +352,20 @@ fn sampler_for(ctx: &Arc<Context>, name: &str, desc: &super::SamplerDesc) -> Res
     Sampler::new(ctx, name, &info)
 }
 
+/// The alpha cutoff of texture `texture`'s own texels where a MASK material reads it as its base colour: factor
+/// alpha x texel alpha >= cutoff, so cutoff / factor alpha; none where no texel could pass (or no MASK reads it).
+fn texel_mask_cutoff(materials: &[super::Material], texture: u32) -> Option<f32> {
+    materials.iter().find_map(|m| match m.alpha_mode {
+        AlphaMode::Mask { cutoff }
+            if m.base_color_texture.is_some_and(|b| b.texture == texture) =>
+        {
+            let texel_cutoff = cutoff / m.base_color[3];
+            (texel_cutoff <= 1.0).then_some(texel_cutoff)
+        }
+        _ => None,
+    })
+}
+
 /// The scene's triangles grouped by material, in the order of [`SceneGpu::indices`]: one draw per material keeps
 /// texture indices dynamically uniform. Within a material they follow the Morton order of their centroids, so
 /// that runs of them are compact in space ([`SceneGpu::chunks`]). BVH hits name triangles by their position in
@@ -530,15 +544,7 @@ impl SceneGpu {
                 vk::Format::R8G8B8A8_UNORM
             };
             // The alpha test of a MASK material that reads it as base colour keeps its coverage at every level.
-            let mask_cutoff = scene.materials.iter().find_map(|m| match m.alpha_mode {
-                AlphaMode::Mask { cutoff }
-                    if m.base_color_texture
-                        .is_some_and(|b| b.texture as usize == i) =>
-                {
-                    Some(cutoff)
-                }
-                _ => None,
-            });
+            let mask_cutoff = texel_mask_cutoff(&scene.materials, i as u32);
             // Only colours are mipmapped: light is linear in them, so a level's average is what the pixel's
             // area averages. Roughness and normals shade non-linearly (an averaged mirror is a glossy lobe):
             // their textures stay at full resolution, filtered by the sub-pixel samples.
@@ -720,5 +726,31 @@ impl SceneGpu {
 
     pub fn ortho_count(&self) -> u32 {
         self.light_maps.len() as u32 - self.cube_count()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{Material, TextureRef};
+
+    #[test]
+    fn a_mask_texture_keeps_coverage_at_the_cutoff_its_factor_alpha_leaves() {
+        let mask = |alpha: f32| Material {
+            base_color: [1.0, 1.0, 1.0, alpha],
+            base_color_texture: Some(TextureRef {
+                texture: 0,
+                tex_coord: 0,
+                transform: [[1.0, 0.0], [0.0, 1.0], [0.0, 0.0]],
+            }),
+            alpha_mode: AlphaMode::Mask { cutoff: 0.5 },
+            ..Material::default()
+        };
+        assert_eq!(texel_mask_cutoff(&[mask(1.0)], 0), Some(0.5));
+        // Half the factor: a texel needs twice the alpha.
+        assert_eq!(texel_mask_cutoff(&[mask(0.5)], 0), Some(1.0));
+        // No texel passes under a factor below the cutoff; another texture is not this one.
+        assert_eq!(texel_mask_cutoff(&[mask(0.25)], 0), None);
+        assert_eq!(texel_mask_cutoff(&[mask(1.0)], 1), None);
     }
 }
