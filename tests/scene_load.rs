@@ -1363,3 +1363,28 @@ fn a_volume_of_thickness_zero_is_a_thin_wall() {
     assert!(!volume_with(0.0));
     assert!(volume_with(0.5));
 }
+
+/// The textures of read extensions whose factors alone are used are warned about, each once, naming the
+/// material.
+#[test]
+fn unread_extension_textures_are_warned_about() {
+    let dir = tempfile::tempdir().unwrap();
+    let b = GltfBuilder::new()
+        .texture(Texture::rgba(1, 1, &[255, 255, 255, 255]))
+        .material(Material::diffuse([1.0; 3]).transmission(0.5).name("window"))
+        .mesh(plane(1.0), Some(0))
+        .node(Node::new().mesh(0))
+        .node(Node::new().mesh(0).translation([0.0, 1.0, 0.0]))
+        .edit_json(|j| {
+            j["materials"][0]["extensions"]["KHR_materials_transmission"]["transmissionTexture"] =
+                serde_json::json!({"index": 0})
+        });
+    let s = load(&b.write(dir.path(), "transmission-texture"));
+    let warned: Vec<_> = s
+        .warnings
+        .iter()
+        .filter(|w| w.contains("transmissionTexture is not read"))
+        .collect();
+    assert_eq!(warned.len(), 1, "{:?}", s.warnings);
+    assert!(warned[0].starts_with("material 0 'window'"), "{warned:?}");
+}

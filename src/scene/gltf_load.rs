@@ -1472,6 +1472,11 @@ impl Loader {
                 label("mesh", mesh.index(), mesh.name()),
                 primitive.index()
             );
+            if primitive.get(&Semantic::Joints(1)).is_some() {
+                self.warnings.push(format!(
+                    "{label}: JOINTS_1 and WEIGHTS_1 (joint influences past the fourth) are not read"
+                ));
+            }
             match triangulator(primitive.mode()) {
                 Some(triangulate) => out.push(
                     self.read_primitive(&primitive, triangulate)
@@ -1682,6 +1687,35 @@ impl Loader {
     fn convert_material(&mut self, m: &gltf::Material, index: usize) -> Result<Material> {
         let pbr = m.pbr_metallic_roughness();
         let default = Material::default();
+        // Textures of the extensions read whose factors alone are used.
+        let unread = [
+            (
+                "transmissionTexture",
+                m.transmission()
+                    .and_then(|t| t.transmission_texture())
+                    .is_some(),
+            ),
+            (
+                "thicknessTexture",
+                m.volume().and_then(|v| v.thickness_texture()).is_some(),
+            ),
+            (
+                "specularTexture",
+                m.specular().and_then(|s| s.specular_texture()).is_some(),
+            ),
+            (
+                "specularColorTexture",
+                m.specular()
+                    .and_then(|s| s.specular_color_texture())
+                    .is_some(),
+            ),
+        ];
+        for (texture, _) in unread.iter().filter(|(_, present)| *present) {
+            self.warnings.push(format!(
+                "{}: its {texture} is not read (its factor is)",
+                label("material", index, m.name())
+            ));
+        }
         let mut material = Material {
             name: m
                 .name()
