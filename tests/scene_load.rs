@@ -1388,3 +1388,50 @@ fn unread_extension_textures_are_warned_about() {
     assert_eq!(warned.len(), 1, "{:?}", s.warnings);
     assert!(warned[0].starts_with("material 0 'window'"), "{warned:?}");
 }
+
+/// EXT_mesh_gpu_instancing's ROTATION may be normalized shorts: read as glTF's normalized integers (c / 32767),
+/// it places the instance as the same rotation in floats does.
+#[test]
+fn gpu_instancing_reads_rotations_in_normalized_shorts() {
+    let dir = tempfile::tempdir().unwrap();
+    let h = std::f32::consts::FRAC_1_SQRT_2;
+    let floats = load(
+        &instanced(&[("ROTATION", vec![vec![0.0, h, 0.0, h]])]).write(dir.path(), "float-rotation"),
+    );
+    let shorts = instanced(&[("ROTATION", vec![vec![0.0, h, 0.0, h]])]).edit_json(|j| {
+        let bytes: Vec<u8> = [0i16, 23170, 0, 23170]
+            .iter()
+            .flat_map(|c| c.to_le_bytes())
+            .collect();
+        let uri = format!(
+            "data:application/octet-stream;base64,{}",
+            base64::Engine::encode(&base64::engine::general_purpose::STANDARD, &bytes)
+        );
+        let buffer = j["buffers"].as_array().unwrap().len();
+        j["buffers"]
+            .as_array_mut()
+            .unwrap()
+            .push(serde_json::json!({"uri": uri, "byteLength": 8}));
+        let view = j["bufferViews"].as_array().unwrap().len();
+        j["bufferViews"]
+            .as_array_mut()
+            .unwrap()
+            .push(serde_json::json!({"buffer": buffer, "byteLength": 8}));
+        let accessor = j["nodes"][1]["extensions"]["EXT_mesh_gpu_instancing"]["attributes"]
+            ["ROTATION"]
+            .as_u64()
+            .unwrap() as usize;
+        j["accessors"][accessor] = serde_json::json!({"bufferView": view, "componentType": 5122,
+            "normalized": true, "count": 1, "type": "VEC4"});
+    });
+    let shorts = load(&shorts.write(dir.path(), "short-rotation"));
+    assert_eq!(floats.vertices.len(), shorts.vertices.len());
+    for (a, b) in floats.vertices.iter().zip(&shorts.vertices) {
+        assert!(
+            (Vec3::from(a.position) - Vec3::from(b.position)).length() < 1e-4,
+            "{:?} and {:?}",
+            a.position,
+            b.position
+        );
+    }
+}

@@ -1214,11 +1214,26 @@ fn instance_transforms(
             .with_context(|| format!("{name}: {index} is not an accessor"))?;
         check_accessor(&accessor, allowed)
             .with_context(|| format!("{name} (accessor {})", accessor.index()))?;
+        if accessor.data_type() != DataType::F32 && !accessor.normalized() {
+            bail!(
+                "{name} (accessor {}) is integer but not normalized",
+                accessor.index()
+            );
+        }
         let get = |b: gltf::Buffer| buffers.get(b.index()).map(Vec::as_slice);
-        let values: Vec<Vec<f32>> = match accessor.dimensions() {
-            Dimensions::Vec3 => gltf::accessor::Iter::<[f32; 3]>::new(accessor, get)
+        // Normalized signed integers (ROTATION may be) as glTF reads them: max(c / (2^(bits-1) - 1), -1).
+        let values: Vec<Vec<f32>> = match (accessor.dimensions(), accessor.data_type()) {
+            (Dimensions::Vec3, _) => gltf::accessor::Iter::<[f32; 3]>::new(accessor, get)
                 .context(name.to_string())?
                 .map(|v| v.to_vec())
+                .collect(),
+            (_, DataType::I8) => gltf::accessor::Iter::<[i8; 4]>::new(accessor, get)
+                .context(name.to_string())?
+                .map(|v| v.map(|c| (f32::from(c) / 127.0).max(-1.0)).to_vec())
+                .collect(),
+            (_, DataType::I16) => gltf::accessor::Iter::<[i16; 4]>::new(accessor, get)
+                .context(name.to_string())?
+                .map(|v| v.map(|c| (f32::from(c) / 32767.0).max(-1.0)).to_vec())
                 .collect(),
             _ => gltf::accessor::Iter::<[f32; 4]>::new(accessor, get)
                 .context(name.to_string())?
@@ -1231,7 +1246,15 @@ fn instance_transforms(
         Ok(Some(values))
     };
     let translations = read("TRANSLATION", VEC3_F32)?;
-    let rotations = read("ROTATION", &[(DataType::F32, Dimensions::Vec4)])?;
+    // Floats, or normalized bytes or shorts (EXT_mesh_gpu_instancing).
+    let rotations = read(
+        "ROTATION",
+        &[
+            (DataType::F32, Dimensions::Vec4),
+            (DataType::I8, Dimensions::Vec4),
+            (DataType::I16, Dimensions::Vec4),
+        ],
+    )?;
     let scales = read("SCALE", VEC3_F32)?;
     let counts: Vec<usize> = [&translations, &rotations, &scales]
         .iter()
