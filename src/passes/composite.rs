@@ -278,26 +278,8 @@ impl Composite {
             Access::TransferSrc,
         );
         // Layer after layer: each AOV's pixels in rows.
-        let region = [vk::BufferImageCopy::default()
-            .image_subresource(
-                vk::ImageSubresourceLayers::default()
-                    .aspect_mask(vk::ImageAspectFlags::COLOR)
-                    .layer_count(AOV_LAYERS),
-            )
-            .image_extent(vk::Extent3D {
-                width: self.width,
-                height: self.height,
-                depth: 1,
-            })];
-        unsafe {
-            ctx.device.cmd_copy_image_to_buffer(
-                cmd,
-                self.aovs.raw,
-                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                self.readback.raw,
-                &region,
-            )
-        };
+        self.aovs
+            .record_copy_to_buffer(cmd, 0..AOV_LAYERS, &self.readback, 0);
         buffer_barrier(
             ctx,
             cmd,

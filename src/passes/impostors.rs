@@ -268,28 +268,7 @@ impl Impostors {
         ctx.submit_and_wait("impostor readback", |cmd| {
             for (image, offset) in [(&self.cubes, 0), (&self.cube_surfaces, texels * 4)] {
                 image_barrier(ctx, cmd, image, current, Access::TransferSrc);
-                let region = [vk::BufferImageCopy::default()
-                    .buffer_offset(offset)
-                    .image_subresource(
-                        vk::ImageSubresourceLayers::default()
-                            .aspect_mask(vk::ImageAspectFlags::COLOR)
-                            .base_array_layer(6 * cube)
-                            .layer_count(6),
-                    )
-                    .image_extent(vk::Extent3D {
-                        width: res,
-                        height: res,
-                        depth: 1,
-                    })];
-                unsafe {
-                    ctx.device.cmd_copy_image_to_buffer(
-                        cmd,
-                        image.raw,
-                        vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                        readback.raw,
-                        &region,
-                    )
-                };
+                image.record_copy_to_buffer(cmd, 6 * cube..6 * cube + 6, &readback, offset);
                 image_barrier(ctx, cmd, image, Access::TransferSrc, current);
             }
             buffer_barrier(ctx, cmd, &readback, Access::TransferDst, Access::HostRead);

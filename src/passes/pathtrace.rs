@@ -349,31 +349,14 @@ impl PathTracer {
                     Access::TransferSrc,
                 );
             }
-            // Layer after layer: each sum's pixels in rows.
-            let region = [vk::BufferImageCopy::default()
-                .image_subresource(
-                    vk::ImageSubresourceLayers::default()
-                        .aspect_mask(vk::ImageAspectFlags::COLOR)
-                        .layer_count(SUM_LAYERS as u32),
-                )
-                .image_extent(vk::Extent3D {
-                    width: self.width,
-                    height: self.height,
-                    depth: 1,
-                })];
             let splat_region = [vk::BufferCopy::default()
                 .dst_offset(self.sums_bytes())
                 .size(self.splats.size)];
             let counted = self.sums_bytes() + self.splats.size;
             let count_region = [vk::BufferCopy::default().dst_offset(counted).size(8)];
+            // Layer after layer: each sum's pixels in rows.
+            sums.record_copy_to_buffer(cmd, 0..SUM_LAYERS as u32, &self.readback, 0);
             unsafe {
-                ctx.device.cmd_copy_image_to_buffer(
-                    cmd,
-                    self.sums.raw,
-                    vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                    self.readback.raw,
-                    &region,
-                );
                 ctx.device
                     .cmd_copy_buffer(cmd, self.splats.raw, self.readback.raw, &splat_region);
                 ctx.device.cmd_copy_buffer(

@@ -252,6 +252,39 @@ impl Image {
         Self::with_levels(ctx, desc, 1)
     }
 
+    /// Records copying level 0 of `layers` (in TRANSFER_SRC_OPTIMAL) into `buffer` from byte `offset`, layer after
+    /// layer, each in rows of texels.
+    pub fn record_copy_to_buffer(
+        &self,
+        cmd: vk::CommandBuffer,
+        layers: std::ops::Range<u32>,
+        buffer: &Buffer,
+        offset: u64,
+    ) {
+        let region = [vk::BufferImageCopy::default()
+            .buffer_offset(offset)
+            .image_subresource(
+                vk::ImageSubresourceLayers::default()
+                    .aspect_mask(vk::ImageAspectFlags::COLOR)
+                    .base_array_layer(layers.start)
+                    .layer_count(layers.len() as u32),
+            )
+            .image_extent(vk::Extent3D {
+                width: self.desc.width,
+                height: self.desc.height,
+                depth: 1,
+            })];
+        unsafe {
+            self.ctx.device.cmd_copy_image_to_buffer(
+                cmd,
+                self.raw,
+                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                buffer.raw,
+                &region,
+            )
+        };
+    }
+
     /// Records clearing every layer of level 0 to zero (its contents before are not needed); leaves it ready for
     /// `next`.
     pub fn record_zero(&self, cmd: vk::CommandBuffer, next: Access) {
