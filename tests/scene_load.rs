@@ -358,6 +358,80 @@ fn sparse_accessors_are_read_and_range_checked() {
     );
 }
 
+/// A sparse accessor without a bufferView is zeros that its sparse values replace (glTF 2.0 3.6.2.3): exporters
+/// write morph targets that move a few vertices this way. Its count must be POSITION's, which bounds it; POSITION
+/// itself without one is refused by name, and so (by gltf's validation) is an accessor of zeros alone.
+#[test]
+fn a_sparse_morph_target_without_a_buffer_view_moves_its_vertices() {
+    let dir = tempfile::tempdir().unwrap();
+    // Target 0 moves vertex 0 (index 0, from the index buffer) by vertex 2's position (0, 1, 0); weight 0.5.
+    let target = |j: &mut serde_json::Value| {
+        let accessors = j["accessors"].as_array_mut().unwrap();
+        accessors.push(serde_json::json!({
+            "componentType": 5126, "count": 3, "type": "VEC3",
+            "sparse": {
+                "count": 1,
+                "indices": { "bufferView": 1, "byteOffset": 0, "componentType": 5125 },
+                "values": { "bufferView": 0, "byteOffset": 24 },
+            },
+        }));
+        let target = accessors.len() - 1;
+        j["meshes"][0]["primitives"][0]["targets"] = serde_json::json!([{ "POSITION": target }]);
+        j["meshes"][0]["weights"] = serde_json::json!([0.5]);
+    };
+    let s = load(
+        &single(triangle())
+            .edit_json(target)
+            .write(dir.path(), "sparse_target"),
+    );
+    let base = load(&single(triangle()).write(dir.path(), "base"));
+    assert_eq!(
+        s.vertices[0].position,
+        (Vec3::from(base.vertices[0].position) + Vec3::new(0.0, 0.5, 0.0)).to_array()
+    );
+    assert_eq!(s.vertices[1].position, base.vertices[1].position);
+
+    let miscounted = move |j: &mut serde_json::Value| {
+        target(j);
+        j["accessors"].as_array_mut().unwrap().last_mut().unwrap()["count"] = 1000000000.into();
+    };
+    assert_fails(
+        &single(triangle())
+            .edit_json(miscounted)
+            .write(dir.path(), "miscounted"),
+        &["morph target POSITION (accessor 2): has 1000000000 elements but POSITION has 3"],
+    );
+    let viewless_position = |j: &mut serde_json::Value| {
+        j["accessors"][0]
+            .as_object_mut()
+            .unwrap()
+            .remove("bufferView");
+        j["accessors"][0]["sparse"] = serde_json::json!({
+            "count": 1,
+            "indices": { "bufferView": 1, "byteOffset": 0, "componentType": 5125 },
+            "values": { "bufferView": 0, "byteOffset": 24 },
+        });
+    };
+    assert_fails(
+        &single(triangle())
+            .edit_json(viewless_position)
+            .write(dir.path(), "viewless_position"),
+        &["POSITION (accessor 0): has no bufferView"],
+    );
+    let zero_colors = |j: &mut serde_json::Value| {
+        let accessors = j["accessors"].as_array_mut().unwrap();
+        accessors.push(serde_json::json!({ "componentType": 5126, "count": 3, "type": "VEC3" }));
+        let colors = accessors.len() - 1;
+        j["meshes"][0]["primitives"][0]["attributes"]["COLOR_0"] = colors.into();
+    };
+    assert_fails(
+        &single(triangle())
+            .edit_json(zero_colors)
+            .write(dir.path(), "zero_colors"),
+        &["accessors[2].bufferView: missing data"],
+    );
+}
+
 #[test]
 fn node_cycles_are_refused() {
     let dir = tempfile::tempdir().unwrap();

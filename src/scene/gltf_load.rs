@@ -1364,6 +1364,18 @@ fn unit_vector(n: Vec3) -> Option<Vec3> {
 /// Fails unless the accessor has one of the `allowed` layouts and every element it reads (including sparse
 /// indices and values) lies inside its buffer view: what gltf's reader assumes.
 fn check_accessor(accessor: &gltf::Accessor, allowed: &[(DataType, Dimensions)]) -> Result<()> {
+    check_accessor_of(accessor, allowed, None)
+}
+
+/// [`check_accessor`] for an accessor that must have `vertices` elements, the count of its primitive's POSITION
+/// (a vertex attribute or a morph target's): then it may also have no bufferView (zeros, which its sparse values
+/// replace: glTF 2.0 3.6.2.3, what exporters write for morph targets that move a few vertices), since that
+/// count is bounded by POSITION's bufferView.
+fn check_accessor_of(
+    accessor: &gltf::Accessor,
+    allowed: &[(DataType, Dimensions)],
+    vertices: Option<usize>,
+) -> Result<()> {
     let layout = (accessor.data_type(), accessor.dimensions());
     if !allowed.contains(&layout) {
         let names: Vec<String> = allowed
@@ -1377,10 +1389,19 @@ fn check_accessor(accessor: &gltf::Accessor, allowed: &[(DataType, Dimensions)])
             names.join(", ")
         );
     }
-    match accessor.view() {
-        Some(view) => check_elements(&view, accessor.offset(), accessor.size(), accessor.count())?,
-        // Its `count` zeros would be bounded by nothing in the file (a huge count is an allocation bomb).
-        None => bail!("a sparse accessor without bufferView is not supported"),
+    match (accessor.view(), vertices) {
+        (Some(view), _) => {
+            check_elements(&view, accessor.offset(), accessor.size(), accessor.count())?
+        }
+        (None, Some(vertices)) if accessor.count() != vertices => bail!(
+            "has {} elements but POSITION has {vertices}",
+            accessor.count()
+        ),
+        (None, Some(_)) => {}
+        // Its `count` zeros would be bounded by nothing else in the file (a huge count is an allocation bomb).
+        (None, None) => {
+            bail!("has no bufferView, which only a vertex attribute other than POSITION may lack")
+        }
     }
     if let Some(sparse) = accessor.sparse() {
         let (indices, values) = (sparse.indices(), sparse.values());
@@ -1553,10 +1574,16 @@ impl Loader {
                 ("morph target TANGENT", t.tangents(), VEC3_F32),
             ]
         });
+        // POSITION first: the other attributes' counts are bounded by its.
+        let mut vertices = None;
         for (name, accessor, allowed) in accessors.into_iter().chain(targets) {
             if let Some(accessor) = accessor {
-                check_accessor(&accessor, allowed)
+                let bound = if name == "indices" { None } else { vertices };
+                check_accessor_of(&accessor, allowed, bound)
                     .with_context(|| format!("{name} (accessor {})", accessor.index()))?;
+                if name == "POSITION" {
+                    vertices = Some(accessor.count());
+                }
             }
         }
 
