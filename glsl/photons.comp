@@ -199,7 +199,12 @@ void main() {
         Surface s = material_surface(h, front, solid);
         // What the LGV re-emits from here as Lambertian (a mirror's reflection is the photon's next segment only).
         vec3 gathered = gathered_albedo(s, max(dot(n, v), 0.0));
-        records[base + hits] = PhotonRecord(h.p, flags, n, h.material, dir, rh.t, flux, pack_albedo(gathered));
+        // Recorded with the normal before the normal map: the gatherers bin arrivals by orientation against
+        // cell areas binned by the vertex normals (src/passes/lgv_density.rs), and a map's tilts would move
+        // a floor's light into the bins of the walls beside it.
+        vec3 ng_unused, n_record;
+        facing_normals_of(h, h.nv, v, ng_unused, n_record);
+        records[base + hits] = PhotonRecord(h.p, flags, n_record, h.material, dir, rh.t, flux, pack_albedo(gathered));
         ++hits;
         if (hits == pc.max_bounces) break;
 

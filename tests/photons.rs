@@ -3,7 +3,7 @@
 //! are deterministic and finite, and budgets beyond the device are refused clearly.
 
 mod common;
-use common::gltf_builder::{cube, plane, GltfBuilder, Light, Material, Node};
+use common::gltf_builder::{cube, plane, GltfBuilder, Light, Material, Node, Texture};
 use common::gpu::{assert_no_validation_messages, context};
 use glam::Vec3;
 use photongi::passes::impostors::Impostors;
@@ -240,6 +240,47 @@ fn mirror_paths_arrive_as_caustics() {
     }
     // The mirror subtends 2 pi (1 - 1/sqrt(5)) of the light's 4 pi: about 28% of the photons.
     assert!(caustics > PHOTONS / 5, "only {caustics} caustic arrivals");
+}
+
+/// Records carry the surface's normal before its normal map: the density LGV bins arrivals by orientation
+/// against cell areas binned by vertex normals, so a floor whose map tilts every normal by 30 degrees keeps its
+/// light in its own (up-facing) bins. The map still shades: the records' diffuse albedo is the tilted normal's.
+#[test]
+fn records_keep_the_normal_a_normal_map_tilts() {
+    let tilt = 30f32.to_radians();
+    let texel = [0.5 * (tilt.sin() + 1.0), 0.5, 0.5 * (tilt.cos() + 1.0)]
+        .map(|c| (c * 255.0).round() as u8);
+    let rgba: Vec<u8> = (0..4)
+        .flat_map(|_| [texel[0], texel[1], texel[2], 255])
+        .collect();
+    let scene = floor_scene("normal_map", |b| {
+        b.texture(Texture::rgba(2, 2, &rgba))
+            .edit_json(|j| {
+                j["materials"][0]["normalTexture"] = serde_json::json!({"index": 0, "scale": 1.0})
+            })
+            .node(
+                Node::new()
+                    .light(Light::point(INTENSITY))
+                    .translation([0.0, HEIGHT, 0.0]),
+            )
+    });
+    assert!(scene.materials[0].normal_texture.is_some());
+    let photons = trace(
+        &scene,
+        &PhotonSettings {
+            photons: 2048,
+            max_bounces: 1,
+            ..settings(2)
+        },
+    );
+    let floor: Vec<_> = photons.records.iter().filter(|r| r.is_used()).collect();
+    assert!(floor.len() > 800, "{} records", floor.len());
+    for r in floor {
+        assert!(
+            (Vec3::from(r.normal) - Vec3::Y).length() < 1e-4,
+            "normal {r:?}"
+        );
+    }
 }
 
 #[test]

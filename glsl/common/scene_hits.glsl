@@ -57,6 +57,7 @@ struct Hit {
     vec3 p;
     vec3 ng;      // geometric normal of the CCW front face
     vec3 ns;      // interpolated shading normal, turned by the material's normal map
+    vec3 nv;      // interpolated shading normal before the normal map (what the LGV's cell areas are binned by)
     vec2 uv;
     vec2 uv1;     // TEXCOORD_1
     vec3 color;   // interpolated vertex colour (COLOR_0), multiplying the base colour
@@ -75,6 +76,7 @@ Hit surface(RayHit h) {
     vec3 n2 = vec3(vertices[i2].nx, vertices[i2].ny, vertices[i2].nz);
     vec3 ns = w * n0 + h.u * n1 + h.v * n2;
     o.ns = dot(ns, ns) > 0.0 ? normalize(ns) : o.ng;
+    o.nv = o.ns;
     o.uv = w * vertex_uv(i0) + h.u * vertex_uv(i1) + h.v * vertex_uv(i2);
     o.uv1 = w * vertex_uv1(i0) + h.u * vertex_uv1(i1) + h.v * vertex_uv1(i2);
     vec4 t0 = vertex_tangent(i0);
@@ -85,13 +87,17 @@ Hit surface(RayHit h) {
     return o;
 }
 
-// Both sides reflect: the geometric and shading normals turned toward v (the shading one replaced by the
+// Both sides reflect: the geometric and shading normal `s` turned toward v (the shading one replaced by the
 // geometric one when it points away).
-void facing_normals(Hit h, vec3 v, out vec3 ng, out vec3 n) {
+void facing_normals_of(Hit h, vec3 s, vec3 v, out vec3 ng, out vec3 n) {
     bool front = dot(h.ng, v) > 0.0;
     ng = front ? h.ng : -h.ng;
-    n = front ? h.ns : -h.ns;
+    n = front ? s : -s;
     if (dot(n, v) <= 0.0) n = ng;
+}
+
+void facing_normals(Hit h, vec3 v, out vec3 ng, out vec3 n) {
+    facing_normals_of(h, h.ns, v, ng, n);
 }
 
 // The BSDF of the hit's material at its uv (textures and vertex colour applied), seen from the front face or not;
