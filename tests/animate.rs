@@ -58,7 +58,7 @@ fn layers(frame: &photongi::frame::FrameResult) -> Vec<(String, Vec<f32>)> {
 
 #[test]
 fn a_renderer_moved_to_a_pose_renders_it_as_a_renderer_made_for_it() {
-    let mut file = SceneFile::open(&gpu::shared(ANIMATED_CORNELL), true).unwrap();
+    let mut file = SceneFile::open(&gpu::shared(ANIMATED_CORNELL)).unwrap();
     let first: Scene = file.scene(Some(&pose("both", 0.0))).unwrap();
     let later = file.scene(Some(&pose("both", 1.5))).unwrap();
     // Everything moves inside the room: one set of bounds for the whole sequence.
@@ -102,7 +102,7 @@ fn a_still_scene_renders_bit_identical_frames() {
 
 #[test]
 fn a_pose_that_changes_what_the_scene_holds_leaves_its_bounds_or_outshines_it_is_refused() {
-    let mut file = SceneFile::open(&gpu::shared(ANIMATED_CORNELL), true).unwrap();
+    let mut file = SceneFile::open(&gpu::shared(ANIMATED_CORNELL)).unwrap();
     let scene = file.scene(Some(&pose("both", 0.0))).unwrap();
     let ctx = gpu::context();
     let mut renderer = Renderer::new(&ctx, &scene, &settings()).unwrap();
@@ -133,7 +133,7 @@ fn a_pose_that_changes_what_the_scene_holds_leaves_its_bounds_or_outshines_it_is
 /// frame (issue 12: relMSE 0.03, mean within 2%) hold for every frame with room to spare.
 #[test]
 fn every_frame_of_a_moving_light_sequence_agrees_with_the_path_tracer() {
-    let mut file = SceneFile::open(&gpu::shared(ANIMATED_CORNELL), true).unwrap();
+    let mut file = SceneFile::open(&gpu::shared(ANIMATED_CORNELL)).unwrap();
     let first = file.scene(Some(&pose("both", 0.0))).unwrap();
     let settings = photongi::scene::analysis::Quality::Interactive.settings(64, 64);
     let ctx = gpu::context();
@@ -172,7 +172,7 @@ fn every_frame_of_a_moving_light_sequence_agrees_with_the_path_tracer() {
 /// 8192 photons): 0.0147 over 90% of the pixels, 0.060 with the other seed.
 #[test]
 fn still_parts_of_a_moving_scene_do_not_shimmer() {
-    let mut file = SceneFile::open(&gpu::shared(ANIMATED_CORNELL), true).unwrap();
+    let mut file = SceneFile::open(&gpu::shared(ANIMATED_CORNELL)).unwrap();
     let (a, b) = (
         file.scene(Some(&pose("box", 0.5))).unwrap(),
         file.scene(Some(&pose("box", 0.75))).unwrap(),

@@ -1197,6 +1197,62 @@ fn an_animation_poses_its_node_with_each_interpolation() {
     );
 }
 
+/// One animation that cannot be read leaves the file's others usable: it is a warning (`info` lists it as
+/// unreadable), and an error only where it is chosen. AnimatedCornell with a fourth animation that animates the
+/// floor's morph weights with translations (VEC3 outputs).
+#[test]
+fn a_broken_animation_is_an_error_only_where_it_is_chosen() {
+    let dir = tempfile::tempdir().unwrap();
+    let source = std::fs::read_to_string(shared("AnimatedCornell/AnimatedCornell.gltf")).unwrap();
+    let mut json: serde_json::Value = serde_json::from_str(&source).unwrap();
+    json["animations"]
+        .as_array_mut()
+        .unwrap()
+        .push(serde_json::json!({
+            "name": "broken",
+            "samplers": [{ "input": 18, "output": 19, "interpolation": "LINEAR" }],
+            "channels": [{ "sampler": 0, "target": { "node": 0, "path": "weights" } }],
+        }));
+    let path = dir.path().join("broken.gltf");
+    std::fs::write(&path, json.to_string()).unwrap();
+
+    let still = load(&path);
+    let names: Vec<(&str, bool)> = still
+        .animations
+        .iter()
+        .map(|a| (a.name.as_str(), a.broken))
+        .collect();
+    assert_eq!(
+        names,
+        [
+            ("both", false),
+            ("light", false),
+            ("box", false),
+            ("broken", true)
+        ]
+    );
+    assert!(
+        still.warnings.iter().any(|w| w
+            .contains("animation 3 'broken': channel 0: output: is F32 Vec3, allowed: F32 Scalar")),
+        "{:?}",
+        still.warnings
+    );
+    let pose = |name: &str| scene::animation::Pose {
+        animation: Some(name.into()),
+        time: 0.5,
+    };
+    assert!(scene::load_posed(&path, Some(&pose("box"))).is_ok());
+    assert!(scene::load_posed(&path, Some(&pose("1"))).is_ok());
+    let err = format!(
+        "{:#}",
+        scene::load_posed(&path, Some(&pose("broken"))).unwrap_err()
+    );
+    assert!(
+        err.contains("broken.gltf") && err.contains("channel 0: output: is F32 Vec3"),
+        "{err}"
+    );
+}
+
 /// AnimatedMorphCube (Khronos): a cube whose two morph targets' weights are animated. Posed at each key time, its
 /// vertices are the base shape plus the key's weights times the targets' displacements, read here straight from
 /// the file's accessors; and the posed shape differs from the base one.
@@ -1348,7 +1404,7 @@ fn a_file_posed_frame_after_frame_gives_each_pose_as_loading_it_posed_does() {
         "AnimatedCornell/AnimatedCornell.gltf",
     ] {
         let path = shared(file);
-        let mut posed = scene::SceneFile::open(&path, true).unwrap();
+        let mut posed = scene::SceneFile::open(&path).unwrap();
         let first = posed.scene(Some(&Default::default())).unwrap();
         for time in [0.7f32, 0.2, 1.3] {
             let pose = scene::animation::Pose {
@@ -1381,7 +1437,7 @@ fn a_file_posed_frame_after_frame_gives_each_pose_as_loading_it_posed_does() {
         assert!(!first
             .warnings
             .iter()
-            .any(|w| w.contains("animations are ignored")));
+            .any(|w| w.contains("animation is ignored")));
     }
 }
 

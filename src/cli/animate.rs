@@ -127,7 +127,7 @@ pub(crate) fn animate(args: &AnimateArgs) -> Result<()> {
     let options = &args.scene.options;
     let setup_started = Instant::now();
     let mut file = match &args.scene.scene {
-        Some(path) => SceneFile::open(path, true)?,
+        Some(path) => SceneFile::open(path)?,
         None => SceneFile::embedded_default()?,
     };
     let named = Pose {

@@ -46,6 +46,9 @@ pub struct Animation {
     pub channels: Vec<Channel>,
     /// First and last key times over all its channels (those not read too: morph target weights).
     pub range: (f32, f32),
+    /// Why it could not be read (then it has no channels): an error only where it is chosen, so that one
+    /// broken animation leaves the file's others usable.
+    pub broken: Option<String>,
 }
 
 /// What a scene says of each of its file's animations (`info`, and the range `--time` reads).
@@ -55,6 +58,8 @@ pub struct AnimationRange {
     /// First and last key times, seconds.
     pub start: f32,
     pub end: f32,
+    /// It could not be read (a warning says why).
+    pub broken: bool,
 }
 
 /// Which of a file's animations poses its nodes (a name or an index; the first without one), and when
@@ -204,13 +209,21 @@ pub fn choose<'a>(animations: &'a [Animation], pose: &Pose) -> Result<&'a Animat
     if animations.is_empty() {
         bail!("--time/--animation: the file has no animations");
     }
-    let Some(wanted) = &pose.animation else {
-        return Ok(&animations[0]);
+    let chosen = match &pose.animation {
+        None => &animations[0],
+        Some(wanted) => {
+            let by_index = wanted.parse::<usize>().ok().and_then(|i| animations.get(i));
+            by_index
+                .or_else(|| animations.iter().find(|a| &a.name == wanted))
+                .ok_or_else(|| {
+                    anyhow::anyhow!("no animation '{wanted}' (the file has {})", listed())
+                })?
+        }
     };
-    let by_index = wanted.parse::<usize>().ok().and_then(|i| animations.get(i));
-    by_index
-        .or_else(|| animations.iter().find(|a| &a.name == wanted))
-        .ok_or_else(|| anyhow::anyhow!("no animation '{wanted}' (the file has {})", listed()))
+    match &chosen.broken {
+        Some(error) => bail!("{error}"),
+        None => Ok(chosen),
+    }
 }
 
 impl Animation {
@@ -363,6 +376,7 @@ mod tests {
         };
         let animation = Animation {
             name: "a".into(),
+            broken: None,
             range: (0.0, 4.0),
             channels: vec![channel(
                 Property::Translation,

@@ -160,7 +160,11 @@ pub fn describe(scene: &Scene) -> String {
                 scene.animations.len()
             )?;
             for (i, a) in scene.animations.iter().enumerate() {
-                writeln!(s, "  {i} '{}': {:.3} to {:.3} s", a.name, a.start, a.end)?;
+                if a.broken {
+                    writeln!(s, "  {i} '{}': cannot be read (warnings below)", a.name)?;
+                } else {
+                    writeln!(s, "  {i} '{}': {:.3} to {:.3} s", a.name, a.start, a.end)?;
+                }
             }
         }
         writeln!(

@@ -106,7 +106,7 @@ pub fn load(path: &Path) -> Result<Scene> {
 
 /// [`load`] with the nodes posed by one of the file's animations at a time.
 pub fn load_posed(path: &Path, pose: Option<&Pose>) -> Result<Scene> {
-    SceneFile::open(path, pose.is_some())?.scene(pose)
+    SceneFile::open(path)?.scene(pose)
 }
 
 /// The embedded default scene (assets/CornellBox-Point), resolved from memory.
@@ -148,16 +148,15 @@ pub struct SceneFile {
 }
 
 impl SceneFile {
-    /// Reads and checks `path`; `posing`: whether it will be posed by an animation (else a broken animation is
-    /// only a warning).
-    pub fn open(path: &Path, posing: bool) -> Result<Self> {
+    /// Reads and checks `path`. An animation that cannot be read is a warning, and an error where it is chosen.
+    pub fn open(path: &Path) -> Result<Self> {
         let source = path.display().to_string();
         let bytes = read_file(path).map_err(|e| anyhow!("{source}: {e}"))?;
         let dir = path.parent().unwrap_or(Path::new("")).to_path_buf();
         let read_uri = Box::new(move |uri: &str| {
             read_file(&dir.join(String::from_utf8_lossy(&percent_decode(uri)).as_ref()))
         });
-        Self::parse(&source, &bytes, read_uri, posing).map_err(|e| anyhow!("{source}: {e:#}"))
+        Self::parse(&source, &bytes, read_uri).map_err(|e| anyhow!("{source}: {e:#}"))
     }
 
     /// The embedded default scene (assets/CornellBox-Point): no animations.
@@ -167,7 +166,7 @@ impl SceneFile {
             _ => bail!("'{uri}' is not embedded"),
         });
         let name = DEFAULT_SCENE_NAME;
-        Self::parse(name, DEFAULT_GLTF, read_uri, false).map_err(|e| anyhow!("{name}: {e:#}"))
+        Self::parse(name, DEFAULT_GLTF, read_uri).map_err(|e| anyhow!("{name}: {e:#}"))
     }
 
     /// First and last key times (seconds) of the animation `pose` names (its time unused), or `None` when the
@@ -181,7 +180,7 @@ impl SceneFile {
         Ok(Some(animation.range))
     }
 
-    fn parse(source: &str, bytes: &[u8], read_uri: BoxedUriReader, posing: bool) -> Result<Self> {
+    fn parse(source: &str, bytes: &[u8], read_uri: BoxedUriReader) -> Result<Self> {
         let gltf::Gltf { document, blob } = parse(bytes)?;
         let buffers = resolve_buffers(&document, blob, &*read_uri)?;
         // Sorted, each once (a file may list one twice).
@@ -204,17 +203,13 @@ impl SceneFile {
             textures: Vec::new(),
             texture_slots: HashMap::new(),
         };
-        // A broken animation only matters to a render that poses the file with it.
-        let animations = match read_animations(&document, &loader.buffers) {
-            Ok(animations) => animations,
-            Err(e) if !posing => {
-                loader
-                    .warnings
-                    .push(format!("{e:#}: the animations are ignored"));
-                Vec::new()
-            }
-            Err(e) => return Err(e),
-        };
+        // A broken animation only matters to a render that poses the file with it (`animation::choose`).
+        let animations = read_animations(&document, &loader.buffers);
+        for error in animations.iter().filter_map(|a| a.broken.as_ref()) {
+            loader.warnings.push(format!(
+                "{error}: this animation is ignored (an error where --animation chooses it)"
+            ));
+        }
         Ok(Self {
             source: source.into(),
             document,
@@ -251,6 +246,7 @@ impl SceneFile {
                         name: a.name.clone(),
                         start,
                         end,
+                        broken: a.broken.is_some(),
                     }
                 })
                 .collect(),
@@ -762,86 +758,98 @@ fn local_transform(node: &gltf::Node, posed: Option<(&Animation, f32)>) -> Mat4 
 }
 
 /// Every animation of the file, checked.
-fn read_animations(doc: &gltf::Document, buffers: &[Vec<u8>]) -> Result<Vec<Animation>> {
-    let mut animations = Vec::new();
-    for animation in doc.animations() {
-        let label = label("animation", animation.index(), animation.name());
-        let mut channels = Vec::new();
-        let mut range = (f32::INFINITY, f32::NEG_INFINITY);
-        for (k, channel) in animation.channels().enumerate() {
-            let what = || format!("{label}: channel {k}");
-            let output: &[(DataType, Dimensions)] = match channel.target().property() {
-                gltf::animation::Property::Translation | gltf::animation::Property::Scale => {
-                    VEC3_F32
-                }
-                gltf::animation::Property::Rotation => ROTATION,
-                gltf::animation::Property::MorphTargetWeights => WEIGHTS,
-            };
-            let sampler = channel.sampler();
-            check_accessor(&sampler.input(), &[(DataType::F32, Dimensions::Scalar)])
-                .with_context(|| format!("{}: input", what()))?;
-            check_accessor(&sampler.output(), output)
-                .with_context(|| format!("{}: output", what()))?;
-            let reader = channel.reader(|b| buffers.get(b.index()).map(Vec::as_slice));
-            let times: Vec<f32> = reader
-                .read_inputs()
-                .with_context(|| format!("{}: its input times cannot be read", what()))?
-                .collect();
-            if let (Some(&first), Some(&last)) = (times.first(), times.last()) {
-                range = (range.0.min(first), range.1.max(last));
-            }
-            let property = match channel.target().property() {
-                gltf::animation::Property::Translation => Property::Translation,
-                gltf::animation::Property::Rotation => Property::Rotation,
-                gltf::animation::Property::Scale => Property::Scale,
-                gltf::animation::Property::MorphTargetWeights => Property::Weights,
-            };
-            let interpolation = match channel.sampler().interpolation() {
-                gltf::animation::Interpolation::Step => Interpolation::Step,
-                gltf::animation::Interpolation::Linear => Interpolation::Linear,
-                gltf::animation::Interpolation::CubicSpline => Interpolation::CubicSpline,
-            };
-            let (values, width): (Vec<f32>, usize) = match reader.read_outputs() {
-                Some(ReadOutputs::Translations(v)) | Some(ReadOutputs::Scales(v)) => {
-                    (v.flatten().collect(), 3)
-                }
-                Some(ReadOutputs::Rotations(r)) => (r.into_f32().flatten().collect(), 4),
-                Some(ReadOutputs::MorphTargetWeights(w)) => {
-                    // One weight per target of the node's mesh, for every output element.
-                    let target = channel.target().node();
-                    let targets = target
-                        .mesh()
-                        .and_then(|m| m.primitives().next())
-                        .map_or(0, |p| p.morph_targets().len());
-                    if targets == 0 {
-                        bail!(
-                            "{}: animates weights of a node without morph targets",
-                            what()
-                        );
-                    }
-                    (w.into_f32().collect(), targets)
-                }
-                None => bail!("{}: its output values cannot be read", what()),
-            };
-            let node = channel.target().node().index();
-            channels.push(
-                Channel::new((node, property), interpolation, times, values, width)
-                    .with_context(what)?,
-            );
-        }
-        animations.push(Animation {
-            name: animation
+/// Every animation of the file, each read on its own: one that cannot be read is kept, without channels, with
+/// its error.
+fn read_animations(doc: &gltf::Document, buffers: &[Vec<u8>]) -> Vec<Animation> {
+    doc.animations()
+        .map(|animation| {
+            let name = animation
                 .name()
-                .map_or_else(|| format!("animation {}", animation.index()), str::to_owned),
-            channels,
-            range: if range.0 <= range.1 {
-                range
-            } else {
-                (0.0, 0.0)
-            },
-        });
+                .map_or_else(|| format!("animation {}", animation.index()), str::to_owned);
+            read_animation(&animation, buffers).unwrap_or_else(|e| Animation {
+                name,
+                channels: Vec::new(),
+                range: (0.0, 0.0),
+                broken: Some(format!("{e:#}")),
+            })
+        })
+        .collect()
+}
+
+fn read_animation(animation: &gltf::Animation, buffers: &[Vec<u8>]) -> Result<Animation> {
+    let label = label("animation", animation.index(), animation.name());
+    let mut channels = Vec::new();
+    let mut range = (f32::INFINITY, f32::NEG_INFINITY);
+    for (k, channel) in animation.channels().enumerate() {
+        let what = || format!("{label}: channel {k}");
+        let output: &[(DataType, Dimensions)] = match channel.target().property() {
+            gltf::animation::Property::Translation | gltf::animation::Property::Scale => VEC3_F32,
+            gltf::animation::Property::Rotation => ROTATION,
+            gltf::animation::Property::MorphTargetWeights => WEIGHTS,
+        };
+        let sampler = channel.sampler();
+        check_accessor(&sampler.input(), &[(DataType::F32, Dimensions::Scalar)])
+            .with_context(|| format!("{}: input", what()))?;
+        check_accessor(&sampler.output(), output).with_context(|| format!("{}: output", what()))?;
+        let reader = channel.reader(|b| buffers.get(b.index()).map(Vec::as_slice));
+        let times: Vec<f32> = reader
+            .read_inputs()
+            .with_context(|| format!("{}: its input times cannot be read", what()))?
+            .collect();
+        if let (Some(&first), Some(&last)) = (times.first(), times.last()) {
+            range = (range.0.min(first), range.1.max(last));
+        }
+        let property = match channel.target().property() {
+            gltf::animation::Property::Translation => Property::Translation,
+            gltf::animation::Property::Rotation => Property::Rotation,
+            gltf::animation::Property::Scale => Property::Scale,
+            gltf::animation::Property::MorphTargetWeights => Property::Weights,
+        };
+        let interpolation = match channel.sampler().interpolation() {
+            gltf::animation::Interpolation::Step => Interpolation::Step,
+            gltf::animation::Interpolation::Linear => Interpolation::Linear,
+            gltf::animation::Interpolation::CubicSpline => Interpolation::CubicSpline,
+        };
+        let (values, width): (Vec<f32>, usize) = match reader.read_outputs() {
+            Some(ReadOutputs::Translations(v)) | Some(ReadOutputs::Scales(v)) => {
+                (v.flatten().collect(), 3)
+            }
+            Some(ReadOutputs::Rotations(r)) => (r.into_f32().flatten().collect(), 4),
+            Some(ReadOutputs::MorphTargetWeights(w)) => {
+                // One weight per target of the node's mesh, for every output element.
+                let target = channel.target().node();
+                let targets = target
+                    .mesh()
+                    .and_then(|m| m.primitives().next())
+                    .map_or(0, |p| p.morph_targets().len());
+                if targets == 0 {
+                    bail!(
+                        "{}: animates weights of a node without morph targets",
+                        what()
+                    );
+                }
+                (w.into_f32().collect(), targets)
+            }
+            None => bail!("{}: its output values cannot be read", what()),
+        };
+        let node = channel.target().node().index();
+        channels.push(
+            Channel::new((node, property), interpolation, times, values, width)
+                .with_context(what)?,
+        );
     }
-    Ok(animations)
+    Ok(Animation {
+        name: animation
+            .name()
+            .map_or_else(|| format!("animation {}", animation.index()), str::to_owned),
+        channels,
+        range: if range.0 <= range.1 {
+            range
+        } else {
+            (0.0, 0.0)
+        },
+        broken: None,
+    })
 }
 
 /// The nodes of the default scene (else scene 0, else every root node) in depth-first pre-order, with their
