@@ -1253,6 +1253,46 @@ fn a_broken_animation_is_an_error_only_where_it_is_chosen() {
     );
 }
 
+/// A node scaled to 0 (how animations hide things) keeps its light's and camera's directions: the limit of its
+/// world transform's as the scale goes to 0, its rotations' alone (a light's scale is not used otherwise). Its
+/// parent's rotation counts too.
+#[test]
+fn a_light_and_a_camera_scaled_to_zero_keep_their_rotations_direction() {
+    let dir = tempfile::tempdir().unwrap();
+    let down = Quat::from_rotation_x(-FRAC_PI_2);
+    let b = single(triangle())
+        .node(
+            Node::new()
+                .rotation(Quat::from_rotation_y(FRAC_PI_2).into())
+                .children([2, 3]),
+        )
+        .node(
+            Node::new()
+                .rotation(down.into())
+                .scale([0.0; 3])
+                .light(Light::spot(5.0, 0.2, 0.4)),
+        )
+        .node(
+            Node::new()
+                .translation([0.0, 0.0, 5.0])
+                .scale([0.0; 3])
+                .camera(Camera::perspective(0.8)),
+        );
+    let s = load(&b.write(dir.path(), "hidden"));
+    assert!(
+        (s.lights[0].direction - Vec3::NEG_Y).length() < 1e-6,
+        "{:?}",
+        s.lights[0].direction
+    );
+    let camera = &s.cameras[0];
+    assert!(
+        (camera.forward - Vec3::NEG_X).length() < 1e-6,
+        "{:?}",
+        camera.forward
+    );
+    assert!((camera.up - Vec3::Y).length() < 1e-6, "{:?}", camera.up);
+}
+
 /// AnimatedMorphCube (Khronos): a cube whose two morph targets' weights are animated. Posed at each key time, its
 /// vertices are the base shape plus the key's weights times the targets' displacements, read here straight from
 /// the file's accessors; and the posed shape differs from the base one.

@@ -281,17 +281,21 @@ impl SceneFile {
             None => None,
         };
         let nodes = walk(document, |node| local_transform(node, posed))?;
+        // Where a node's scale is 0 (an animation hiding it), its world matrix has no direction; the limit as
+        // the scale goes to 0 is its rotations' (and a light's or camera's scale is not used otherwise).
+        let turns = walk(document, |node| local_rotation(node, posed))?;
 
         let mut lights = Vec::new();
         let mut cameras = Vec::new();
         let (mut vertices, mut indices) = (Vec::new(), Vec::new());
-        for (node, world) in &nodes {
+        for ((node, world), (_, turn)) in nodes.iter().zip(&turns) {
             let label = label("node", node.index(), node.name());
+            let frames = [world, turn];
             if let Some(light) = node.light() {
-                lights.push(convert_light(node, &light, world).with_context(|| label.clone())?);
+                lights.push(convert_light(node, &light, frames).with_context(|| label.clone())?);
             }
             if let Some(camera) = node.camera() {
-                match convert_camera(node, &camera, world, cameras.len())
+                match convert_camera(node, &camera, frames, cameras.len())
                     .with_context(|| label.clone())?
                 {
                     Some(camera) => cameras.push(camera),
@@ -742,6 +746,23 @@ fn joint_matrices(
 }
 
 /// A node's transform relative to its parent: its own, or `posed`'s animation of it at that time.
+/// The rotation of [`local_transform`] alone.
+fn local_rotation(node: &gltf::Node, posed: Option<(&Animation, f32)>) -> Mat4 {
+    let (translation, rotation, scale) = node.transform().decomposed();
+    let rotation = match posed {
+        Some((animation, time)) if animation.moves(node.index()) => {
+            let rest = Trs {
+                translation: translation.into(),
+                rotation: Quat::from_array(rotation),
+                scale: scale.into(),
+            };
+            animation.pose(node.index(), rest, time).rotation
+        }
+        _ => Quat::from_array(rotation),
+    };
+    Mat4::from_quat(rotation)
+}
+
 fn local_transform(node: &gltf::Node, posed: Option<(&Animation, f32)>) -> Mat4 {
     match posed {
         Some((animation, time)) if animation.moves(node.index()) => {
@@ -757,7 +778,6 @@ fn local_transform(node: &gltf::Node, posed: Option<(&Animation, f32)>) -> Mat4 
     }
 }
 
-/// Every animation of the file, checked.
 /// Every animation of the file, each read on its own: one that cannot be read is kept, without channels, with
 /// its error.
 fn read_animations(doc: &gltf::Document, buffers: &[Vec<u8>]) -> Vec<Animation> {
@@ -895,10 +915,11 @@ fn walk<'a>(
     Ok(out)
 }
 
+/// `frames`: the node's world transform, then its rotations' alone (the direction where the first is singular).
 fn convert_light(
     node: &gltf::Node,
     light: &gltf::khr_lights_punctual::Light,
-    world: &Mat4,
+    [world, turn]: [&Mat4; 2],
 ) -> Result<Light> {
     use gltf::khr_lights_punctual::Kind;
     let kind = match light.kind() {
@@ -914,9 +935,12 @@ fn convert_light(
     };
     let position = world.transform_point3(Vec3::ZERO);
     check_light(light, kind, position).with_context(|| format!("light {}", light.index()))?;
-    let direction = match (unit_vector(world.transform_vector3(Vec3::NEG_Z)), kind) {
+    let direction = [world, turn]
+        .into_iter()
+        .find_map(|m| unit_vector(m.transform_vector3(Vec3::NEG_Z)));
+    let direction = match (direction, kind) {
         (Some(direction), _) => direction,
-        // A point light has no use for a direction; the others need a non-singular node transform.
+        // A point light has no use for a direction; the others need one.
         (None, LightKind::Point) => Vec3::NEG_Z,
         (None, _) => bail!(
             "light {}: the node's transform is singular, so it has no direction",
@@ -969,20 +993,21 @@ fn check_light(
 }
 
 /// A perspective camera (zfar infinite where glTF gives none), or None for an orthographic one.
+/// `frames` as [`convert_light`]'s.
 fn convert_camera(
     node: &gltf::Node,
     camera: &gltf::Camera,
-    world: &Mat4,
+    [world, turn]: [&Mat4; 2],
     slot: usize,
 ) -> Result<Option<Camera>> {
     let gltf::camera::Projection::Perspective(p) = camera.projection() else {
         return Ok(None);
     };
-    let forward = unit_vector(world.transform_vector3(Vec3::NEG_Z));
-    let up = unit_vector(world.transform_vector3(Vec3::Y));
-    let frame = forward
-        .zip(up)
-        .and_then(|(f, up)| Some((f, unit_vector(up - f * up.dot(f))?)));
+    let frame = [world, turn].into_iter().find_map(|m| {
+        let forward = unit_vector(m.transform_vector3(Vec3::NEG_Z))?;
+        let up = unit_vector(m.transform_vector3(Vec3::Y))?;
+        Some((forward, unit_vector(up - forward * up.dot(forward))?))
+    });
     let Some((forward, up)) = frame else {
         bail!(
             "camera {}: the node's transform is singular, so it has no view direction",
