@@ -157,6 +157,10 @@ bool first_segment_decided(Source src, vec3 origin, vec3 dir, out RayHit rh, out
     found = light_type(l) == LIGHT_DIRECTIONAL
         ? impostor_lookup_ortho(map, dir, l.cone_ortho.xyz, l.cone_ortho.w, origin, pc.epsilon, exact_edges, rh, empty)
         : impostor_lookup_from_centre(map, origin, dir, pc.epsilon, exact_edges, rh, empty);
+    // A cut-out where it is not there is no hit: the segment is traced as any other (trace_path_segment).
+    if (impostor_header.y != 0u) {
+        if (found && !triangle_covers(rh.triangle, rh.u, rh.v, origin, dir)) return false;
+    }
     // The light's map sees nothing around the photon's direction: it leaves the scene.
     return found || empty;
 }

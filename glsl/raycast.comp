@@ -1,10 +1,15 @@
 #version 460
 #extension GL_GOOGLE_include_directive : require
 // A batch of rays against the scene BVH: the closest hit of each, or (any_hit) whether anything is hit.
-#define BVH_NODES_BINDING 0
-#define BVH_TRIANGLES_BINDING 1
-// Geometry alone: probe placement and the tracers' accuracy need where surfaces are, whatever their alpha.
-#define BVH_OPAQUE
+// The scene's bindings (src/scene/gpu.rs SceneGpu::bind). Alpha as every pass reads it: MASK and BLEND
+// surfaces let rays through where they are not there, as they do the photons (so the tracers' accuracy is
+// measured against what the exact tracer does) and the probes' impostors (so placement sees what a probe
+// will).
+#define BVH_NODES_BINDING 5
+#define BVH_TRIANGLES_BINDING 6
+#define BVH_ALPHA_BINDING 31
+#define TEXTURES_SRGB_BINDING 9
+#define TEXTURES_LINEAR_BINDING 10
 #include "bvh.glsl"
 
 layout(local_size_x = 64) in;
@@ -16,8 +21,8 @@ struct Ray {
     float pad;
 };
 
-layout(std430, binding = 2) readonly buffer Rays { Ray rays[]; };
-layout(std430, binding = 3) writeonly buffer Hits { RayHit hits[]; };
+layout(std430, binding = 7) readonly buffer Rays { Ray rays[]; };
+layout(std430, binding = 8) writeonly buffer Hits { RayHit hits[]; };
 
 layout(push_constant) uniform Push {
     uint count;

@@ -132,3 +132,37 @@ fn the_fan_and_the_pyramid_lose_no_hit_and_misplace_few_in_a_sunlit_level() {
     }
     assert_no_validation_messages(&ctx);
 }
+
+/// Cut-outs are holes for every tracer, as for the BVH: AlphaTest (tests/data/scenes/AlphaTest) with its BLEND
+/// materials made MASK at 0.5 (a MASK surface's answer is the same for the photon and its exact re-trace; BLEND's
+/// coin depends on the ray's bits). The tracers accept a triangle as geometry, and a hit where the surface is not
+/// there goes to the BVH (tracers.glsl, and a light's first lookup, photons.comp); the re-trace honours alpha as
+/// the photons do. Measured here: exact 1.0000, fan 0.9975, pyramid 0.9990; before (`photongi photons
+/// --compare-exact` of the same scene), a ray through a hole stopped on the cut-out wherever its triangle was a
+/// candidate, and the re-trace took every cut-out as opaque: exact 0.9845, fan 0.9843, pyramid 0.9867.
+#[test]
+fn photons_pass_through_the_holes_of_cut_outs_with_every_tracer() {
+    let mut scene = scene::load(&shared("scenes/AlphaTest/AlphaTest.gltf")).unwrap();
+    let mut blended = 0;
+    for m in &mut scene.materials {
+        if m.alpha_mode == scene::AlphaMode::Blend {
+            m.alpha_mode = scene::AlphaMode::Mask { cutoff: 0.5 };
+            blended += 1;
+        }
+    }
+    assert!(blended > 0, "AlphaTest has BLEND materials");
+    let ctx = context();
+    for (tracer, at_least) in [
+        (Tracer::Exact, 0.9999),
+        (Tracer::Fan, 0.995),
+        (Tracer::Pyramid, 0.995),
+    ] {
+        let (accuracy, _) = traced(&ctx, &scene, tracer);
+        assert!(
+            accuracy.hit_accuracy >= at_least,
+            "{}: {accuracy:?}",
+            tracer.name()
+        );
+    }
+    assert_no_validation_messages(&ctx);
+}

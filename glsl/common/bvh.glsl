@@ -8,16 +8,15 @@
 // from (SceneGpu.indices[3 t .. 3 t + 3]); the hit point is v0 + u (v1 - v0) + v (v2 - v0).
 //
 // Alpha (glTF MASK and BLEND): define BVH_ALPHA_BINDING (the alpha triangles of src/scene/alpha.rs) and the
-// texture bindings of textures.glsl, and rays pass straight through where such a surface is not there; or define
-// BVH_OPAQUE for a pass that traces the geometry alone.
+// texture bindings of textures.glsl; rays pass straight through where such a surface is not there.
 #ifndef BVH_GLSL
 #define BVH_GLSL
 
 #if !defined(BVH_NODES_BINDING) || !defined(BVH_TRIANGLES_BINDING)
 #error "define BVH_NODES_BINDING and BVH_TRIANGLES_BINDING before including bvh.glsl"
 #endif
-#if !defined(BVH_ALPHA_BINDING) && !defined(BVH_OPAQUE)
-#error "define BVH_ALPHA_BINDING (or BVH_OPAQUE) before including bvh.glsl"
+#if !defined(BVH_ALPHA_BINDING)
+#error "define BVH_ALPHA_BINDING before including bvh.glsl"
 #endif
 
 // Inner node: count 0, children left_or_first and left_or_first + 1. Leaf: triangles left_or_first ..
@@ -85,7 +84,6 @@ bool bvh_hit_triangle(uint i, vec3 origin, vec3 dir, float t_max, out RayHit hit
     return hit.u >= 0.0 && hit.v >= 0.0 && hit.u + hit.v <= 1.0 && hit.t > 0.0 && hit.t < t_max;
 }
 
-#ifdef BVH_ALPHA_BINDING
 #include "textures.glsl"
 
 // What the alpha test needs of a MASK or BLEND triangle: its base-colour texture coordinates (the set the
@@ -125,7 +123,6 @@ bool bvh_alpha_covers(uint a, RayHit h, vec3 origin, vec3 dir) {
     float cutoff = t.alpha_cutoff.w;
     return cutoff >= 0.0 ? alpha >= cutoff : bvh_coverage_sample(origin, dir, h.triangle) < alpha;
 }
-#endif
 
 // Depth-first, near child first, over hits with t in (t_min, t_max) except triangle `skip`. any_hit stops at the
 // first hit found, and passes over alpha-tested triangles (`flagged` says whether it met one); otherwise `alpha`
@@ -186,11 +183,7 @@ const uint BVH_MAX_ALPHA_LAYERS = 16u;
 
 // Whether the closest hit `hit` (alpha triangle + 1 `alpha`) is a surface that is there.
 bool bvh_surface_there(RayHit hit, uint alpha, vec3 origin, vec3 dir) {
-#ifdef BVH_ALPHA_BINDING
     return alpha == 0u || bvh_alpha_covers(alpha - 1u, hit, origin, dir);
-#else
-    return true;
-#endif
 }
 
 // One traversal call site each (inlined once): past a MASK or BLEND surface that is not there, trace on from it.

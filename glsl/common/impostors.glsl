@@ -15,7 +15,7 @@
 layout(binding = IMPOSTOR_BINDING) uniform sampler2DArray impostor_distances;
 layout(binding = IMPOSTOR_BINDING + 1) uniform sampler2DArray impostor_surfaces;
 layout(std430, binding = IMPOSTOR_BINDING + 2) readonly buffer ImpostorCentres {
-    uvec4 impostor_header;   // x: number of cubes
+    uvec4 impostor_header;   // x: number of cubes; y: 1 where the scene has MASK or BLEND surfaces
     vec4 impostor_centres[];
 };
 layout(binding = IMPOSTOR_BINDING + 3) uniform sampler2DArray ortho_distances;
@@ -93,7 +93,8 @@ bool impostor_triangle_hit(uint t, vec3 o, vec3 r, float s_guess, float slack, f
 }
 
 // The acceptance test for the ray point at s_guess against the first `count` (<= 4) of triangles `tris` (BVH_MISS:
-// none): the nearest crossing strictly inside one of them, else the nearest within `margin` of one.
+// none): the nearest crossing strictly inside one of them, else the nearest within `margin` of one (as geometry:
+// tracers.glsl asks whether a MASK or BLEND surface is there).
 bool impostor_accept_triangles(uint tris[4], uint count, vec3 o, vec3 r, float s_guess, float slack, float margin,
                                float s_min, out RayHit hit) {
     hit = RayHit(1e30, 0.0, 0.0, BVH_MISS);

@@ -53,6 +53,22 @@ vec3 triangle_emission(uint t) {
     return m.emission_transmission.rgb * emission_tint(m, color);
 }
 
+// Whether triangle t's surface is there at barycentrics (b1, b2) for the ray (o, dir): its material's alpha
+// (factor x COLOR_0 alpha x base-colour texture) as the BVH's alpha test reads it (bvh.glsl bvh_alpha_covers,
+// from src/scene/alpha.rs's records of the same numbers).
+bool triangle_covers(uint t, float b1, float b2, vec3 o, vec3 dir) {
+    uint i0 = indices[3u * t], i1 = indices[3u * t + 1u], i2 = indices[3u * t + 2u];
+    Material m = materials[vertices[i0].material];
+    uint mode = uint(m.alpha.x + 0.5);
+    if (mode == ALPHA_OPAQUE) return true;
+    float b0 = 1.0 - b1 - b2;
+    vec2 uv0 = b0 * vertex_uv(i0) + b1 * vertex_uv(i1) + b2 * vertex_uv(i2);
+    vec2 uv1 = b0 * vertex_uv1(i0) + b1 * vertex_uv1(i1) + b2 * vertex_uv1(i2);
+    float alpha = m.base_color.a * (b0 * vertices[i0].a + b1 * vertices[i1].a + b2 * vertices[i2].a)
+                * material_texture(m, 0u, uv0, uv1).a;
+    return mode == ALPHA_MASK ? alpha >= m.alpha.y : bvh_coverage_sample(o, dir, t) < alpha;
+}
+
 struct Hit {
     vec3 p;
     vec3 ng;      // geometric normal of the CCW front face

@@ -80,6 +80,13 @@ bool trace_path_segment(vec3 o, vec3 r, float s_min, bool blind, vec3 n, out Ray
     hit = RayHit(0.0, 0.0, 0.0, BVH_MISS);
 #if TRACER != TRACER_EXACT
     uint answer = BVH_FALLBACK != 0u && blind ? TRACE_BVH : trace_impostors(o, r, s_min, n, hit);
+    // The tracers accept a triangle as geometry. A MASK or BLEND surface where it is not there (a ray through a
+    // hole) is no hit: the BVH's to decide, or a miss without it. The header's flag (the scene has such
+    // surfaces) is tested alone first: a uniform branch that lavapipe jumps over, where the lanes' mask of a
+    // combined condition ran the test in every scene (fan and pyramid tracing a third slower on zdm2).
+    if (impostor_header.y != 0u) {
+        if (answer == TRACE_HIT && !triangle_covers(hit.triangle, hit.u, hit.v, o, r)) answer = trace_unanswered();
+    }
     if (answer != TRACE_BVH) return answer == TRACE_HIT;
     ++fallback_segments;
 #endif

@@ -90,8 +90,8 @@ fn desc(name: &str, format: vk::Format, res: u32, layers: u32) -> ImageDesc {
     }
 }
 
-/// The cubes' centres as the shaders read them: a header with their count, then the light cubes' and the
-/// probes'.
+/// The cubes' centres as the shaders read them: a header with their count and whether the scene has alpha-tested
+/// surfaces (the acceptance test then asks whether a surface is there), then the light cubes' and the probes'.
 fn centre_table(scene: &SceneGpu, probes: &[Vec3]) -> Vec<[f32; 4]> {
     let n_cubes = scene.cube_count() as usize + probes.len();
     let mut centres = vec![[0.0f32; 4]; 1 + n_cubes];
@@ -105,6 +105,7 @@ fn centre_table(scene: &SceneGpu, probes: &[Vec3]) -> Vec<[f32; 4]> {
     }
     // The header's count as a uint, as the shader reads it.
     centres[0][0] = f32::from_bits(n_cubes as u32);
+    centres[0][1] = f32::from_bits(u32::from(scene.draws.iter().any(|d| d.alpha_tested)));
     centres
 }
 

@@ -6,8 +6,8 @@ use super::photons::TracerSettings;
 use crate::scene::bvh::RayHit;
 use crate::scene::gpu::SceneGpu;
 use crate::vk::{
-    buffer_barrier, vk, Access, Binding, Buffer, ComputePipeline, Context, DescriptorWrites,
-    GpuTimer, MemoryLocation, PassTiming,
+    buffer_barrier, vk, Access, Buffer, ComputePipeline, Context, DescriptorWrites, GpuTimer,
+    MemoryLocation, PassTiming,
 };
 use anyhow::{Context as _, Result};
 use glam::Vec3;
@@ -100,7 +100,7 @@ pub struct RayCast {
 
 impl RayCast {
     pub fn new(ctx: &Arc<Context>) -> Result<Self> {
-        let bindings: Vec<Binding> = (0..4).map(Binding::storage_buffer).collect();
+        let bindings = SceneGpu::bindings(&[7, 8]);
         Ok(Self {
             pipeline: ComputePipeline::new(
                 ctx,
@@ -129,11 +129,10 @@ impl RayCast {
         query: Query,
     ) {
         timer.begin(cmd, "raycast");
-        let writes = DescriptorWrites::new()
-            .storage_buffer(0, &scene.bvh_nodes)
-            .storage_buffer(1, &scene.bvh_triangles)
-            .storage_buffer(2, batch.rays)
-            .storage_buffer(3, batch.hits);
+        let writes = scene
+            .bind(DescriptorWrites::new())
+            .storage_buffer(7, batch.rays)
+            .storage_buffer(8, batch.hits);
         let push = Push {
             count: batch.count,
             any_hit: u32::from(query == Query::Any),
