@@ -12,7 +12,7 @@ use photongi::frame::{MovedScene, Renderer};
 use photongi::metrics::{flicker, Flicker};
 use photongi::scene::analysis::analyse;
 use photongi::scene::animation::Pose;
-use photongi::scene::light_power::ScenePower;
+use photongi::scene::light_power::{footprint_radius, ScenePower};
 use photongi::scene::{self, Bounds, Light, Motion, Scene, SceneFile};
 use photongi::vk::PassTiming;
 use std::path::{Path, PathBuf};
@@ -170,20 +170,26 @@ pub(crate) fn animate(args: &AnimateArgs) -> Result<()> {
             .collect(),
         false => Vec::new(),
     };
+    // Each pose's power within the sequence's bounds, which it is rendered with: a sun's and a sky's power is
+    // what falls on the disc the photons start from, which the bounds size. So each pose (posed once here) keeps
+    // what its power needs, its lights and its emitters' power, until the bounds are known.
+    let mut pose_lights = vec![(scene.lights.clone(), ScenePower::emissive_of(&scene))];
+    let mut posed = scene.clone();
     for pose in &later_poses {
         let motion = file.motion(pose)?;
         scene.bounds.grow(motion.bounds.min);
         scene.bounds.grow(motion.bounds.max);
+        move_scene(&mut posed, motion, &extra_lights);
+        pose_lights.push((posed.lights.clone(), ScenePower::emissive_of(&posed)));
     }
-    // Each pose's power within the sequence's bounds, which it is rendered with: a sun's and a sky's power is
-    // what falls on the disc the photons start from, which the bounds size.
-    let power = |scene: &Scene| ScenePower::of(scene).total().max_element();
-    let mut most_power = power(&scene);
-    let mut posed = scene.clone();
-    for pose in &later_poses {
-        move_scene(&mut posed, file.motion(pose)?, &extra_lights);
-        most_power = most_power.max(power(&posed));
-    }
+    let footprint = footprint_radius(&scene.bounds);
+    let most_power = pose_lights
+        .iter()
+        .map(|(lights, emissive)| {
+            let power = ScenePower::with(lights, *emissive, scene.environment.as_ref(), footprint);
+            power.total().max_element()
+        })
+        .fold(0.0, f32::max);
     std::fs::create_dir_all(&args.output)
         .with_context(|| format!("creating the folder {}", args.output.display()))?;
     let ctx = context(&args.gpu)?;

@@ -6,7 +6,7 @@
 use super::impostors::Impostors;
 use crate::scene::emitters::luminance;
 use crate::scene::gpu::SceneGpu;
-use crate::scene::light_power::ScenePower;
+use crate::scene::light_power::{footprint_radius, ScenePower};
 use crate::scene::Scene;
 use crate::vk::{
     buffer_barrier, vk, Access, Buffer, ComputePipeline, Context, DescriptorWrites, GpuTimer,
@@ -494,7 +494,11 @@ impl PhotonTracer {
         // The same footprint as light_power's directional power: the disc the photons start on.
         let radius = scene.bounds.radius().max(1e-3);
         let push = Push {
-            centre_footprint: scene.bounds.center().extend(radius * 1.01).into(),
+            centre_footprint: scene
+                .bounds
+                .center()
+                .extend(footprint_radius(&scene.bounds))
+                .into(),
             epsilon: 1e-5 * radius,
             emitter_total: gpu.emitter_total,
             photon_count: photons,

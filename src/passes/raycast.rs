@@ -5,6 +5,7 @@ use super::impostors::Impostors;
 use super::photons::TracerSettings;
 use crate::scene::bvh::RayHit;
 use crate::scene::gpu::SceneGpu;
+use crate::scene::light_power::footprint_radius;
 use crate::vk::{
     buffer_barrier, vk, Access, Buffer, ComputePipeline, Context, DescriptorWrites, GpuTimer,
     MemoryLocation, PassTiming,
@@ -265,7 +266,7 @@ impl TracerCast {
         );
         let push = TracerPush {
             count,
-            scene_radius: scene.bounds.radius().max(1e-3) * 1.01,
+            scene_radius: footprint_radius(&scene.bounds),
             epsilon: 1e-5 * scene.bounds.radius().max(1e-3),
         };
         let mut timer = GpuTimer::new(ctx, 1)?;

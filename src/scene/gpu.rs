@@ -166,7 +166,7 @@ impl Geometry {
 
         let (centre, half_size) = (
             scene.bounds.center(),
-            scene.bounds.radius().max(1e-3) * 1.01,
+            super::light_power::footprint_radius(&scene.bounds),
         );
         let (mut cubes, mut orthos) = (0u32, 0u32);
         let mut light_maps = Vec::new();

@@ -176,7 +176,7 @@ struct Source<'a> {
 
 impl<'a> Source<'a> {
     fn new(scene: &'a Scene, triangles: &'a [[u32; 3]]) -> Self {
-        let radius = scene.bounds.radius().max(1e-3) * 1.01;
+        let radius = super::light_power::footprint_radius(&scene.bounds);
         Self {
             scene,
             triangles,

@@ -1,7 +1,8 @@
 //! Emitted power of every light (W per channel, at efficacy 1), what photon emission splits its budget by and
 //! what the emitted photons' flux must add up to.
 
-use super::{emitters::luminance, Light, LightKind, Scene};
+use super::environment::Environment;
+use super::{emitters::luminance, Bounds, Light, LightKind, Scene};
 use glam::Vec3;
 use std::f32::consts::PI;
 
@@ -41,15 +42,42 @@ pub struct ScenePower {
     pub environment: Vec3,
 }
 
+/// The radius of the disc covering `bounds` that directional lights' and the environment's photons start from.
+pub fn footprint_radius(bounds: &Bounds) -> f32 {
+    bounds.radius().max(1e-3) * 1.01
+}
+
 impl ScenePower {
     pub fn of(scene: &Scene) -> Self {
-        let footprint = scene.bounds.radius().max(1e-3) * 1.01;
-        let punctual = scene
-            .lights
-            .iter()
-            .map(|l| punctual_power(l, footprint))
-            .collect();
-        let emissive = scene
+        Self::with(
+            &scene.lights,
+            Self::emissive_of(scene),
+            scene.environment.as_ref(),
+            footprint_radius(&scene.bounds),
+        )
+    }
+
+    /// The power of `lights`, of emissive surfaces of total `emissive` and of `environment`, in a scene whose
+    /// photons from afar start on a disc of radius `footprint` ([`footprint_radius`]).
+    pub fn with(
+        lights: &[Light],
+        emissive: Vec3,
+        environment: Option<&Environment>,
+        footprint: f32,
+    ) -> Self {
+        Self {
+            punctual: lights
+                .iter()
+                .map(|l| punctual_power(l, footprint))
+                .collect(),
+            emissive,
+            environment: environment.map_or(Vec3::ZERO, |e| e.power(footprint)),
+        }
+    }
+
+    /// The emissive triangles' power, summed (it does not depend on the scene's bounds).
+    pub fn emissive_of(scene: &Scene) -> Vec3 {
+        scene
             .indices
             .chunks_exact(3)
             .map(|t| {
@@ -61,16 +89,7 @@ impl ScenePower {
                 );
                 emitter_power(emission, 0.5 * (p[1] - p[0]).cross(p[2] - p[0]).length())
             })
-            .sum();
-        let environment = scene
-            .environment
-            .as_ref()
-            .map_or(Vec3::ZERO, |e| e.power(footprint));
-        Self {
-            punctual,
-            emissive,
-            environment,
-        }
+            .sum()
     }
 
     pub fn total(&self) -> Vec3 {
