@@ -101,7 +101,8 @@ const FINEST_PIECE: f32 = 1.0 / 4096.0;
 
 /// Which sides of each triangle (front: the side its winding's normal points to, back) count as receiving
 /// area: not a side that faces the inside of a closed body thinner than [`THIN_BODY_CELLS`] cells, whose
-/// area would share cells and bins with the body's lit outer faces. Rays along the side's normal from four
+/// area would share cells and bins with the body's lit outer faces (unless the body transmits: photons refract
+/// into glass and land on its inner sides). Rays along the side's normal from four
 /// points of the triangle that all hit other triangles from behind (their shading normals along the ray) within
 /// that distance are inside such a body: a wall with thickness seen from the wall's inside, a small block from
 /// within. Without the test a thick wall's cells would hold twice the area its photons land on (measured: the
@@ -120,6 +121,10 @@ fn receiving_sides(scene: &Scene, grid: &LgvGrid) -> Vec<[bool; 2]> {
     let offset = 1e-4 * scene.bounds.radius().max(1e-3);
     let far = THIN_BODY_CELLS * grid.cell_size();
     in_parallel(&triangles, |t| {
+        // Photons refract into a transmitting body and land on its inner sides: those receive as any.
+        if scene.materials[scene.vertices[t[0] as usize].material as usize].transmission > 0.0 {
+            return [true, true];
+        }
         let [a, b, c] = corners(t);
         let (centroid, n) = ((a + b + c) / 3.0, (b - a).cross(c - a).normalize_or_zero());
         // From the centroid and halfway to each corner: a side is inside a body only if every ray says so
@@ -477,7 +482,7 @@ mod tests {
     }
 
     #[test]
-    fn a_thin_closed_body_holds_area_only_on_its_outer_sides() {
+    fn a_thin_closed_body_holds_area_only_on_its_outer_sides_unless_it_transmits() {
         // The unit cube as six outward-facing quads: the inner sides face the inside of a closed body.
         let (o, x, y, z) = (Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::Z);
         let scene = scene_of(&[
@@ -489,10 +494,14 @@ mod tests {
             (z, x, y),
         ]);
         // One cell across it is a thin body: each face's outer side only, one face per bin. Eight cells across it
-        // is a room seen from inside: both sides count.
-        for (cells, faces_per_bin) in [(1, 1.0), (8, 2.0)] {
+        // is a room seen from inside: both sides count. A glass body's inner sides receive the photons that
+        // refract into it, at any size.
+        let mut glass = scene.clone();
+        glass.materials[0].transmission = 1.0;
+        for (scene, cells, faces_per_bin) in [(&scene, 1, 1.0), (&scene, 8, 2.0), (&glass, 1, 2.0)]
+        {
             let grid = LgvGrid::over(&scene.bounds, cells).unwrap();
-            let by_bin = total(&scene, &grid, Orientation::Normal);
+            let by_bin = total(scene, &grid, Orientation::Normal);
             for (k, area) in by_bin.iter().enumerate() {
                 assert!(
                     (area - faces_per_bin).abs() < 1e-4,
