@@ -820,3 +820,43 @@ fn figure_1_baseline_skips_a_thin_shelf_the_fan_finds() {
     );
     assert_no_validation_messages(&bench.ctx);
 }
+
+/// Rays on the line from a probe's centre through their origin, moving away (a degenerate fan: its closed form
+/// looks along that one direction): from just under a shelf the probe sees from above, down to the floor. The
+/// probe's texel there holds the shelf's top at the origin's own distance, so the closed form finds no crossing;
+/// with the BVH fallback that is the BVH's to decide, as every escape is (before, the pyramid, which picks its
+/// probe by the origin alone, answered a miss: the photon left the room through the floor; the fan's probe
+/// choice also asks that the probe see the ray leave, so it met the case only where no other probe did).
+#[test]
+fn a_degenerate_fan_without_a_crossing_goes_to_the_bvh() {
+    let shelf_y = 0.8;
+    let builder = room(LIGHT, |b| {
+        b.node(Node::new().mesh(2).translation([PROBE.x, shelf_y, PROBE.z]))
+    });
+    let bench = Bench::new(builder, &[PROBE]);
+    let rays: Vec<Ray> = (0..16)
+        .map(|i| {
+            let (a, b) = ((i % 4) as f32 / 3.0 - 0.5, (i / 4) as f32 / 3.0 - 0.5);
+            let origin = Vec3::new(PROBE.x + 0.6 * a, shelf_y - 1e-3, PROBE.z + 0.6 * b);
+            ray(origin, origin - PROBE)
+        })
+        .collect();
+    let exact = bench.exact(&rays);
+    assert!(
+        exact.iter().all(|h| h.triangle != MISS),
+        "the floor is below"
+    );
+    for tracer in [Tracer::Fan, Tracer::Pyramid] {
+        let hits = bench.traced(&TracerSettings::with(tracer), &rays);
+        for ((r, got), want) in rays.iter().zip(&hits).zip(&exact) {
+            assert_eq!(
+                bench.verdict(r, got, want),
+                Verdict::Agrees,
+                "{}: {}",
+                tracer.name(),
+                describe(r)
+            );
+        }
+    }
+    assert_no_validation_messages(&bench.ctx);
+}

@@ -118,7 +118,9 @@ uint trace_fan(vec3 o, vec3 r, float s_min, vec3 n, out RayHit hit) {
     uint k = fan_probe(o, r, n, origin_seen);
     if (k == impostor_count()) return trace_unanswered();
     Fan f;
-    if (!make_fan(o, r, impostor_centre(k), f)) return trace_answer(fan_degenerate(k, o, r, s_min, hit));
+    // A degenerate fan's closed form confirms a hit on its triangle; its "no hit" is an escape no triangle
+    // confirms, the BVH's to decide with the fallback (as every other).
+    if (!make_fan(o, r, impostor_centre(k), f)) return fan_degenerate(k, o, r, s_min, hit) ? TRACE_HIT : trace_unanswered();
     if (!origin_seen) {
         // No probe sees the origin: the whole ray in the nearest probe, as the baseline would.
         return trace_answer(impostor_search(k, o, r, fan_param(f), 0.0, f.theta, FAN_INTERVALS * FAN_LEVELS,

@@ -215,8 +215,9 @@ uint trace_pyramid(vec3 o, vec3 r, float s_min, vec3 n, out RayHit hit) {
     if (k == impostor_count()) return trace_unanswered();
     Fan f;
     if (!make_fan(o, r, impostor_centre(k), f) && !fan_at_centre(f.q_len)) {
-        // The ray runs along the line through the centre: its texels are one direction, then the other.
-        return trace_answer(fan_degenerate(k, o, r, s_min, hit));
+        // The ray runs along the line through the centre: its texels are one direction, then the other (no hit:
+        // the BVH's, as the fan's).
+        return fan_degenerate(k, o, r, s_min, hit) ? TRACE_HIT : trace_unanswered();
     }
     bool behind;
     float s_behind;
