@@ -23,7 +23,7 @@ use crate::passes::SubPixelSample;
 use crate::passes::{
     direct::Direct, gbuffer::GBuffer, impostor_pyramid::ImpostorPyramid, impostors::Impostors,
 };
-use crate::scene::analysis::{lgv_grid, refractor_cubes};
+use crate::scene::analysis::{lgv_grid, refractor_cubes, Analysis};
 use crate::scene::gpu::{Geometry, SceneGpu};
 use crate::scene::light_power::ScenePower;
 use crate::scene::probes::scene_probes;
@@ -415,17 +415,32 @@ impl Renderer {
             scene,
             settings,
             ScenePower::of(scene).total().max_element(),
+            None,
         )
+    }
+
+    /// [`Renderer::new`] with the scene analysis of `scene` for `settings` ([`crate::scene::analysis::analyse`]),
+    /// whose LGV grid is then not found again (it traces a pilot of the photons on the CPU).
+    pub fn analysed(
+        ctx: &Arc<Context>,
+        scene: &Scene,
+        settings: &FrameSettings,
+        analysis: &Analysis,
+    ) -> Result<Self> {
+        let power = ScenePower::of(scene).total().max_element();
+        Self::for_sequence(ctx, scene, settings, power, Some(analysis))
     }
 
     /// [`Renderer::new`] for a sequence whose lights and emitters emit at most `most_power` W (any channel) in
     /// any of its poses: the gatherers' fixed-point sums are scaled for it ([`flux_bound`]), and
-    /// [`Renderer::apply`] refuses a pose that emits more.
+    /// [`Renderer::apply`] refuses a pose that emits more. `analysis`: as [`Renderer::analysed`]'s, where the
+    /// caller has it.
     pub fn for_sequence(
         ctx: &Arc<Context>,
         scene: &Scene,
         settings: &FrameSettings,
         most_power: f32,
+        analysis: Option<&Analysis>,
     ) -> Result<Self> {
         let limit = ctx.limits.max_image_dimension2_d;
         for (what, v) in [("width", settings.width), ("height", settings.height)] {
@@ -443,9 +458,12 @@ impl Renderer {
             );
         }
         let samples = sub_pixel_offsets(settings.samples_per_pixel)?;
-        let grid = grid_gatherer(settings)
-            .map(|gi| lgv_grid(scene, gi))
-            .transpose()?;
+        let grid = match analysis {
+            Some(analysis) => analysis.lgv.filter(|_| grid_gatherer(settings).is_some()),
+            None => grid_gatherer(settings)
+                .map(|gi| lgv_grid(scene, gi))
+                .transpose()?,
+        };
         let binding = ctx.limits.max_storage_buffer_range as u64;
         let needed = frame_bytes_on(scene, settings, binding, grid);
         let available = ctx.device_local_bytes();

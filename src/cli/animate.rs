@@ -197,8 +197,10 @@ pub(crate) fn animate(args: &AnimateArgs) -> Result<()> {
         .frame
         .frame_settings(args.pixels.width, args.pixels.height);
     let binding = ctx.limits.max_storage_buffer_range as u64;
-    eprint!("{}", analyse(&scene, &settings, Some(binding))?.describe());
-    let mut renderer = Renderer::for_sequence(&ctx, &scene, &settings, most_power)?;
+    let analysis = analyse(&scene, &settings, Some(binding))?;
+    eprint!("{}", analysis.describe());
+    let mut renderer =
+        Renderer::for_sequence(&ctx, &scene, &settings, most_power, Some(&analysis))?;
     let setup_ms = setup_started.elapsed().as_secs_f64() * 1e3;
     eprintln!(
         "scene: {} ({} triangles, {} lights); {} frames from {:.3} s at {} fps",

@@ -199,9 +199,10 @@ pub(crate) fn render(args: &RenderArgs) -> Result<()> {
         .frame
         .frame_settings(args.image.pixels.width, args.image.pixels.height);
     let binding = ctx.limits.max_storage_buffer_range as u64;
-    eprint!("{}", analyse(&scene, &settings, Some(binding))?.describe());
+    let analysis = analyse(&scene, &settings, Some(binding))?;
+    eprint!("{}", analysis.describe());
     watch.lap("analysis");
-    let mut renderer = Renderer::new(&ctx, &scene, &settings)?;
+    let mut renderer = Renderer::analysed(&ctx, &scene, &settings, &analysis)?;
     watch.extend(&renderer.setup);
     let frame = renderer.render(&camera)?;
     watch.extend(&frame.host);
