@@ -146,7 +146,9 @@ void main() {
                 vec3 l = d / max(dist, 1e-20);
                 vec3 f = brdf_cos(s, n, v, l);
                 bool unoccluded = false;
-                if (dot(ng_e, -l) > 0.0 && dot(ng, l) > 0.0 && any(greaterThan(f, vec3(0.0)))) {
+                // A MASK or BLEND emitter emits where it is there (its coin for BLEND, as a ray that meets it).
+                if (dot(ng_e, -l) > 0.0 && dot(ng, l) > 0.0 && any(greaterThan(f, vec3(0.0)))
+                    && triangle_covers(em.triangle, su * (1.0 - sv), su * sv, lit_origin, l)) {
                     ++rays;
                     unoccluded = !trace_any(lit_origin, l, dist - eps);
                 }

@@ -94,6 +94,10 @@ void emit(Source src, uint j, out vec3 origin, out vec3 dir, out vec3 flux) {
         dir = sample_cosine(ng, kronecker(j, 3u, R5[3]), kronecker(j, 4u, R5[4]));
         // L cos / (choice / area x cos / pi) = pi L area / choice = pi L total / luminance(triangle_emission).
         flux = radiance * PI * pc.emitter_total / (luminance(triangle_emission(t)) * n);
+        // A MASK or BLEND emitter emits where it is there (its coin for BLEND): elsewhere the photon carries none.
+        if (impostor_header.y != 0u) {
+            if (!triangle_covers(t, b1, b2, origin, dir)) flux = vec3(0.0);
+        }
         return;
     }
     if (src.light == SOURCE_ENVIRONMENT) {

@@ -283,3 +283,87 @@ fn every_pixel_of_a_large_blended_frame_takes_every_sample() {
         );
     }
 }
+
+/// A BLEND emitter emits where it is there: a 1 m quad facing down 1 m above a white floor, emissive 1, black,
+/// alpha 0.5, lights the floor half as much as the same quad opaque: in the path tracer's next-event estimation
+/// (its points were taken as there at full strength: 0.99x the opaque quad's light, found by review) and in the
+/// emitted photons' flux.
+#[test]
+fn a_blended_emitter_emits_by_its_alpha() {
+    let dir = tempfile::tempdir().unwrap();
+    let quad = |alpha: Option<f32>| {
+        let builder = GltfBuilder::new()
+            .material(Material::diffuse([0.8; 3]).specular(0.0))
+            .material(
+                Material::diffuse([0.0; 3])
+                    .specular(0.0)
+                    .emissive([1.0; 3], 1.0),
+            )
+            .mesh(plane(4.0), Some(0))
+            .mesh(plane(1.0), Some(1))
+            .node(Node::new().mesh(0))
+            .node(
+                Node::new()
+                    .mesh(1)
+                    .translation([0.0, 1.0, 0.0])
+                    .rotation([1.0, 0.0, 0.0, 0.0]),
+            )
+            .edit_json(move |j| {
+                if let Some(alpha) = alpha {
+                    j["materials"][1]["alphaMode"] = "BLEND".into();
+                    j["materials"][1]["pbrMetallicRoughness"]["baseColorFactor"] =
+                        serde_json::json!([0.0, 0.0, 0.0, alpha]);
+                }
+            });
+        let name = if alpha.is_some() { "blend" } else { "opaque" };
+        scene::load(&builder.write(dir.path(), name)).unwrap()
+    };
+    let (opaque, blend) = (quad(None), quad(Some(0.5)));
+    let camera = gpu::camera_looking(&opaque, Vec3::new(0.0, 0.3, 3.0), Vec3::ZERO);
+    let floor = |s: &scene::Scene| {
+        let settings = PathTraceSettings {
+            spp: 64,
+            max_depth: 2,
+            seed: 1,
+        };
+        let image = gpu::path_trace(s, &camera, (32, 32), settings);
+        floor_mean(&image, "", &camera, (-0.5, 0.5, -0.5, 0.5)).0
+    };
+    let ratio = floor(&blend) / floor(&opaque);
+    assert!(
+        (ratio - 0.5).abs() < 0.05,
+        "path tracer: the BLEND quad's light / the opaque one's {ratio}"
+    );
+
+    let flux = |s: &scene::Scene| -> f64 {
+        let ctx = gpu::context();
+        let scene_gpu = SceneGpu::upload(&ctx, s).unwrap();
+        let impostors =
+            photongi::passes::impostors::Impostors::new(&ctx, &scene_gpu, &[], 32).unwrap();
+        let settings = photongi::passes::photons::PhotonSettings {
+            photons: 8192,
+            max_bounces: 1,
+            seed: 1,
+            tracing: photongi::passes::photons::TracerSettings::with(
+                photongi::passes::photons::Tracer::Exact,
+            ),
+            batch: None,
+        };
+        let photons =
+            photongi::passes::photons::trace_photons(&ctx, &scene_gpu, s, &impostors, &settings)
+                .unwrap()
+                .photons;
+        gpu::assert_no_validation_messages(&ctx);
+        photons
+            .records
+            .iter()
+            .filter(|r| r.is_used())
+            .map(|r| r.flux[0] as f64)
+            .sum()
+    };
+    let ratio = flux(&blend) / flux(&opaque);
+    assert!(
+        (ratio - 0.5).abs() < 0.05,
+        "photons: the BLEND quad's arriving flux / the opaque one's {ratio}"
+    );
+}
