@@ -95,8 +95,9 @@ vec3 radiance_along(vec3 o, vec3 d, inout Rng rng, inout float noise) {
         Surface s = material_surface(h, front, solid);
         vec3 reflect_weight, transmit_weight;
         delta_lobes(s, n, v, reflect_weight, transmit_weight);
-        if (dot(reflect_weight + transmit_weight, vec3(1.0)) < 1.5) {
-            // Mostly not delta: shade here.
+        if (luminance(reflect_weight + transmit_weight) <= luminance(gathered_albedo(s, max(dot(n, v), 0.0)))) {
+            // Mostly not delta (the delta lobes reflect less than the others): shade here. Against the others,
+            // not a fixed share: a tinted glass or a darker mirror-smooth metal is delta whatever its colour.
             vec3 shaded = front ? emission_at(rh.triangle, rh.u, rh.v) : vec3(0.0);
             float shaded_noise;
             shaded += direct_light(s, h.p, n, v, pc.light_count, pc.emitters, pc.eye_eps.w, pc.shadow_rays != 0u,

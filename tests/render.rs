@@ -824,3 +824,41 @@ fn a_frame_larger_than_a_storage_buffer_binding_renders_every_row() {
         "the bottom quarter's path-traced direct light {traced}, rendered {large}"
     );
 }
+
+/// A tinted solid glass sphere (tests/data/scenes/CornellBox-GlassSphere/point.gltf, its glass given a colour)
+/// is followed through its back face whatever the tint: its red channel does not depend on how much green and
+/// blue it passes. The specular pass took a surface whose delta lobes summed to less than half of white over
+/// R, G and B as not delta and shaded it as opaque: a transmitting one came out black (review: the sphere's mean
+/// red 0.126 for a tint of (0.8, 0.3, 0.3), 0.279 for (0.8, 0.35, 0.35)). It now follows the delta lobes where
+/// they reflect more than the surface's other lobes.
+#[test]
+fn a_tinted_glass_sphere_passes_its_red_whatever_its_green() {
+    let mut scene = scene::load(&gpu::shared("scenes/CornellBox-GlassSphere/point.gltf")).unwrap();
+    let glass = scene
+        .materials
+        .iter()
+        .position(|m| m.name == "glass")
+        .unwrap();
+    let camera = choose_camera(&scene.cameras, &CameraOverride::default(), &scene.bounds).unwrap();
+    let mut settings = FrameSettings {
+        width: 40,
+        height: 30,
+        ..FrameSettings::default()
+    };
+    settings.gi.as_mut().unwrap().photons.photons = 4096;
+    let mut red = |tint: [f32; 3]| -> f64 {
+        scene.materials[glass].base_color = [tint[0], tint[1], tint[2], 1.0];
+        let image = gpu::render_with(&scene, &camera, &settings).image;
+        let (w, h) = (image.width, image.height);
+        (0..h)
+            .flat_map(|y| (0..w).map(move |x| (x, y)))
+            .map(|(x, y)| at(&image, "", x, y)[0] as f64)
+            .sum::<f64>()
+            / (w * h) as f64
+    };
+    let (a, b) = (red([0.8, 0.3, 0.3]), red([0.8, 0.35, 0.35]));
+    assert!(
+        (a / b - 1.0).abs() < 0.01,
+        "mean red {a} with (0.8, 0.3, 0.3) against {b} with (0.8, 0.35, 0.35)"
+    );
+}
