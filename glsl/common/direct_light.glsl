@@ -144,7 +144,9 @@ uint env_rest_rays(Surface s, vec3 o, vec3 n, vec3 v, uint batches, vec2 shift, 
     for (uint i = 0u; batch_ray(i, ENV_REST_RAYS, batches, shift, unblocked, all_light, true, taken, u); ++i) {
         vec3 l = sample_cosine(n, u.x, u.y);
         float nl = dot(n, l);
-        if (nl < ENV_GRAZING_COS) continue;
+        // The rest's light has no bright texels (they are env_bright_rays'): a ray that meets one weighs
+        // thousands of sky rays, and its shadow would become the sky's.
+        if (nl < ENV_GRAZING_COS || env_bright_along(l)) continue;
         float w = luminance(brdf_cos(s, n, v, l) * env_radiance(l)) / nl;
         if (!(w > 0.0)) continue;
         all_light += w;

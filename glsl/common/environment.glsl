@@ -99,6 +99,11 @@ bool env_is_bright(uvec2 t) {
     return env_size.z > 0u && luminance(env_data[t.y * env_size.x + t.x].rgb) >= env_weights.w;
 }
 
+// Whether world direction d sees a bright texel (the part the environment's light samples apart).
+bool env_bright_along(vec3 d) {
+    return env_is_bright(env_texel_of(env_uv(env_to_local(d)), env_size.xy));
+}
+
 // Density of world direction d under the whole map's sampling (texels by weight): for MIS.
 float env_pdf(vec3 d) {
     if (!env_present() || env_rotation.w <= 0.0) return 0.0;
