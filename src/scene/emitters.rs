@@ -134,9 +134,14 @@ pub fn emitter_triangles(
 /// Most emitter lights a scene gets: each costs a shadow ray per pixel.
 pub const MAX_EMITTER_LIGHTS: usize = 16;
 
+/// Fewest emitter lights a scene with emitters gets: they are also the shadow rays of a batch (direct_light.glsl),
+/// and a batch of one ray finds an emitter all blocked or all not, so a small lamp's penumbrae went unseen (its
+/// first batch never partly blocked, no further batches, no noise flagged).
+pub const MIN_EMITTER_LIGHTS: usize = 4;
+
 /// Virtual point lights on the emissive triangles for direct light, in `sets` sets (one per sub-pixel sample of
 /// a frame, so the samples of a pixel see different points of each emitter): each set has one light per patch
-/// of (0.1 x `scene_radius`)^2 of emitting area, 1 to [`MAX_EMITTER_LIGHTS`], and carries all of the emitters'
+/// of (0.1 x `scene_radius`)^2 of emitting area, [`MIN_EMITTER_LIGHTS`] to [`MAX_EMITTER_LIGHTS`], and carries all of the emitters'
 /// power. Light i of set s takes the triangle at the cumulative power share (i + (s + 1/2) / sets) / count
 /// (stratified within a set, and the sets interleaved), its point inside by the R2 sequence's point
 /// s x count + i (so each set is a run of R2 points, well spread on its own, and all sets together are the first
@@ -164,7 +169,8 @@ pub fn emitter_lights(
         })
         .sum();
     let patch = (0.1 * scene_radius).max(1e-6);
-    let count = ((area / (patch * patch)).ceil() as usize).clamp(1, MAX_EMITTER_LIGHTS);
+    let count =
+        ((area / (patch * patch)).ceil() as usize).clamp(MIN_EMITTER_LIGHTS, MAX_EMITTER_LIGHTS);
     let sets = sets.max(1);
     let all = sets * count;
     // Roberts' R2 sequence.
@@ -314,8 +320,13 @@ mod tests {
         for (radius, sets) in [(1.0, 1), (100.0, 1), (1.0, 4)] {
             let materials = [bright.clone(), dim.clone()];
             let lights = emitter_lights(&vertices, &triangles, &materials, radius, 1e-3, sets);
-            // Patches of (0.1 radius)^2 over 2 m2: 16 (the most) for a 1 m scene, 1 for a 100 m one; per set.
-            let count = if radius == 1.0 { 16 } else { 1 };
+            // Patches of (0.1 radius)^2 over 2 m2: 16 (the most) for a 1 m scene; 1 for a 100 m one, raised to
+            // the fewest, 4 (a batch's shadow rays: one ray cannot see a penumbra); per set.
+            let count = if radius == 1.0 {
+                16
+            } else {
+                MIN_EMITTER_LIGHTS
+            };
             assert_eq!(lights.len(), count * sets);
             for l in &lights {
                 assert_eq!(l.normal, [0.0, 0.0, 1.0]);
