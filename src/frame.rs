@@ -18,12 +18,12 @@ use crate::passes::lgv_density::{cell_areas, DensityLgv, Orientation};
 use crate::passes::photons::{PhotonSettings, PhotonTracer};
 use crate::passes::specular::Specular;
 use crate::passes::splat::{default_radius, Splat};
-use crate::passes::sslgv::{has_caustics, Sslgv, SslgvSettings};
+use crate::passes::sslgv::{Sslgv, SslgvSettings};
 use crate::passes::SubPixelSample;
 use crate::passes::{
     direct::Direct, gbuffer::GBuffer, impostor_pyramid::ImpostorPyramid, impostors::Impostors,
 };
-use crate::scene::analysis::{lgv_grid, refractor_cubes, Analysis};
+use crate::scene::analysis::{has_caustics, lgv_grid, refractor_cubes, Analysis};
 use crate::scene::gpu::{Geometry, SceneGpu};
 use crate::scene::light_power::ScenePower;
 use crate::scene::probes::scene_probes;

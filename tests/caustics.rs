@@ -147,7 +147,7 @@ fn the_caustic_under_a_glass_sphere_lands_where_the_path_tracer_has_it() {
 #[test]
 fn a_scene_without_delta_lobes_gets_no_sslgv_pass() {
     let scene = scene::load_default().unwrap();
-    assert!(!photongi::passes::sslgv::has_caustics(&scene));
+    assert!(!photongi::scene::analysis::has_caustics(&scene));
     let camera = scene::choose_camera(&scene.cameras, &Default::default(), &scene.bounds).unwrap();
     let ctx = context();
     let settings = FrameSettings {

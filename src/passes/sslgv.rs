@@ -84,16 +84,6 @@ const START: u32 = 0;
 const STEP: u32 = 1;
 const FINISH: u32 = 2;
 
-/// Whether a scene can have caustics: some material with a delta lobe (transmission, or a roughness below
-/// bsdf.glsl's mirror threshold, alpha = roughness^2 < 1e-3). Textures may roughen a surface further, never
-/// smooth it beyond its factor.
-pub fn has_caustics(scene: &Scene) -> bool {
-    scene
-        .materials
-        .iter()
-        .any(|m| m.transmission > 0.0 || m.roughness * m.roughness < 1e-3)
-}
-
 pub struct Sslgv {
     ctx: Arc<Context>,
     settings: SslgvSettings,

@@ -11,7 +11,6 @@ use super::Scene;
 use crate::frame::{FrameSettings, Gather, GiSettings, ProbePlan, ShadowTest};
 use crate::passes::lgv::{LgvGrid, LgvSettings};
 use crate::passes::photons::{photon_counts, PhotonRecord, PhotonSettings, TracerSettings};
-use crate::passes::sslgv::has_caustics;
 use crate::scene::light_power::ScenePower;
 use crate::scene::probes::refractor_probes;
 use anyhow::Result;
@@ -122,6 +121,30 @@ fn density_resolution(scene: &Scene, photons: u32, max_bounces: u32) -> u32 {
     let landing = landing_area(scene, whole, max_bounces).unwrap_or(area);
     let finest = area / (MAX_LANDING_REFINEMENT * MAX_LANDING_REFINEMENT);
     ((extent / cell(landing.max(finest))).round() as u32).clamp(2, MAX_DENSITY_RESOLUTION)
+}
+
+/// Whether a scene can have caustics: some material with a delta lobe (transmission, or a roughness below
+/// bsdf.glsl's mirror threshold, alpha = roughness^2 < 1e-3) somewhere.
+pub fn has_caustics(scene: &Scene) -> bool {
+    scene.materials.iter().any(|m| {
+        let roughness = least_roughness(scene, m);
+        m.transmission > 0.0 || roughness * roughness < 1e-3
+    })
+}
+
+/// The least roughness material `m` takes anywhere: glTF multiplies its roughness factor by its metallic-roughness
+/// texture's G, so a texture only smooths it, down to its least texel (a factor of 1 over a texture of mirror
+/// texels is a mirror there).
+fn least_roughness(scene: &Scene, m: &super::Material) -> f32 {
+    let least_texel = m.metallic_roughness_texture.as_ref().map_or(255, |t| {
+        let rgba8 = &scene.textures[t.texture as usize].rgba8;
+        rgba8
+            .chunks_exact(4)
+            .map(|texel| texel[1])
+            .min()
+            .unwrap_or(255)
+    });
+    m.roughness * least_texel as f32 / 255.0
 }
 
 /// Whether light reaches diffuse surfaces from a punctual (delta) light through a mirror or glass: paths a path
@@ -247,6 +270,34 @@ impl Analysis {
 mod tests {
     use super::*;
     use crate::scene::load_default;
+
+    /// A roughness factor of 1 over a metallic-roughness texture with a mirror texel (G = 0) is a mirror there:
+    /// the scene has caustics (it was judged by the factor alone, and a textured mirror got no caustic passes nor
+    /// the reference's light tracer).
+    #[test]
+    fn a_textured_mirror_has_caustics() {
+        let mut scene = crate::scene::test_scenes::scene_of(&[(Vec3::ZERO, Vec3::X, Vec3::Z)]);
+        scene.materials[0].roughness = 1.0;
+        assert!(!has_caustics(&scene));
+        scene.textures.push(crate::scene::Texture {
+            name: "metallic-roughness".into(),
+            width: 2,
+            height: 1,
+            rgba8: vec![0, 255, 255, 255, 0, 0, 255, 255].into(),
+            srgb: false,
+            sampler: crate::scene::SamplerDesc {
+                wrap_s: 2,
+                wrap_t: 2,
+                nearest: false,
+            },
+        });
+        scene.materials[0].metallic_roughness_texture = Some(crate::scene::TextureRef {
+            texture: 0,
+            tex_coord: 0,
+            transform: [[1.0, 0.0], [0.0, 1.0], [0.0, 0.0]],
+        });
+        assert!(has_caustics(&scene));
+    }
 
     #[test]
     fn the_default_scene_gets_no_caustic_passes_and_its_photons_by_power() {
