@@ -210,8 +210,7 @@ void main() {
         // Recorded with the normal before the normal map: the gatherers bin arrivals by orientation against
         // cell areas binned by the vertex normals (src/passes/lgv_density.rs), and a map's tilts would move
         // a floor's light into the bins of the walls beside it.
-        vec3 ng_unused, n_record;
-        facing_normals_of(h, h.nv, v, ng_unused, n_record);
+        vec3 n_record = facing_shading(h, h.nv, v);
         records[base + hits] = PhotonRecord(h.p, flags, n_record, h.material, dir, rh.t, flux, pack_albedo(gathered));
         ++hits;
         if (hits == pc.max_bounces) break;

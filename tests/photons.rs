@@ -247,14 +247,9 @@ fn mirror_paths_arrive_as_caustics() {
 /// light in its own (up-facing) bins. The map still shades: the records' diffuse albedo is the tilted normal's.
 #[test]
 fn records_keep_the_normal_a_normal_map_tilts() {
-    let tilt = 30f32.to_radians();
-    let texel = [0.5 * (tilt.sin() + 1.0), 0.5, 0.5 * (tilt.cos() + 1.0)]
-        .map(|c| (c * 255.0).round() as u8);
-    let rgba: Vec<u8> = (0..4)
-        .flat_map(|_| [texel[0], texel[1], texel[2], 255])
-        .collect();
+    let (normal_map, _) = Texture::tilted_normals(30f32.to_radians());
     let scene = floor_scene("normal_map", |b| {
-        b.texture(Texture::rgba(2, 2, &rgba))
+        b.texture(normal_map)
             .edit_json(|j| {
                 j["materials"][0]["normalTexture"] = serde_json::json!({"index": 0, "scale": 1.0})
             })

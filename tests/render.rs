@@ -486,13 +486,9 @@ fn vertex_colours_multiply_the_base_colour_in_every_pass() {
 fn a_normal_map_tilts_the_shading_normal_in_the_raster_and_ray_passes() {
     let dir = tempfile::tempdir().unwrap();
     let tilt = 30f32.to_radians();
-    let texel = [0.5 * (tilt.sin() + 1.0), 0.5, 0.5 * (tilt.cos() + 1.0)]
-        .map(|c| (c * 255.0).round() as u8);
-    let rgba: Vec<u8> = (0..4)
-        .flat_map(|_| [texel[0], texel[1], texel[2], 255])
-        .collect();
+    let (normal_map, texel) = Texture::tilted_normals(tilt);
     let builder = GltfBuilder::new()
-        .texture(Texture::rgba(2, 2, &rgba))
+        .texture(normal_map)
         .material(Material::diffuse([0.8; 3]).specular(0.0))
         .mesh(plane(2.0), Some(0))
         .node(Node::new().mesh(0))

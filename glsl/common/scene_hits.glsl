@@ -103,17 +103,18 @@ Hit surface(RayHit h) {
     return o;
 }
 
-// Both sides reflect: the geometric and shading normal `s` turned toward v (the shading one replaced by the
-// geometric one when it points away).
-void facing_normals_of(Hit h, vec3 s, vec3 v, out vec3 ng, out vec3 n) {
+// A shading normal `s` of hit h turned toward v, as the geometric one is (replaced by the geometric one when it
+// points away).
+vec3 facing_shading(Hit h, vec3 s, vec3 v) {
     bool front = dot(h.ng, v) > 0.0;
-    ng = front ? h.ng : -h.ng;
-    n = front ? s : -s;
-    if (dot(n, v) <= 0.0) n = ng;
+    vec3 n = front ? s : -s;
+    return dot(n, v) > 0.0 ? n : (front ? h.ng : -h.ng);
 }
 
+// Both sides reflect: the geometric and shading normals turned toward v.
 void facing_normals(Hit h, vec3 v, out vec3 ng, out vec3 n) {
-    facing_normals_of(h, h.ns, v, ng, n);
+    ng = dot(h.ng, v) > 0.0 ? h.ng : -h.ng;
+    n = facing_shading(h, h.ns, v);
 }
 
 // The BSDF of the hit's material at its uv (textures and vertex colour applied), seen from the front face or not;

@@ -105,7 +105,7 @@ fn centre_table(scene: &SceneGpu, probes: &[Vec3]) -> Vec<[f32; 4]> {
     }
     // The header's count as a uint, as the shader reads it.
     centres[0][0] = f32::from_bits(n_cubes as u32);
-    centres[0][1] = f32::from_bits(u32::from(scene.draws.iter().any(|d| d.alpha_tested)));
+    centres[0][1] = f32::from_bits(u32::from(scene.has_alpha_tested()));
     centres
 }
 
@@ -202,7 +202,7 @@ impl Impostors {
                 ],
                 push_bytes: std::mem::size_of::<Push>() as u32,
                 // Alpha-tested fragments only where the scene has such materials.
-                spec: &[u32::from(scene.draws.iter().any(|d| d.alpha_tested))],
+                spec: &[u32::from(scene.has_alpha_tested())],
                 additive: false,
             },
         )?;

@@ -126,10 +126,11 @@ fn density_resolution(scene: &Scene, photons: u32, max_bounces: u32) -> u32 {
 /// Whether a scene can have caustics: some material with a delta lobe (transmission, or a roughness below
 /// bsdf.glsl's mirror threshold, alpha = roughness^2 < 1e-3) somewhere.
 pub fn has_caustics(scene: &Scene) -> bool {
-    scene.materials.iter().any(|m| {
-        let roughness = least_roughness(scene, m);
-        m.transmission > 0.0 || roughness * roughness < 1e-3
-    })
+    // Transmission first: the least roughness reads a texture's every texel.
+    scene
+        .materials
+        .iter()
+        .any(|m| m.transmission > 0.0 || least_roughness(scene, m).powi(2) < 1e-3)
 }
 
 /// The least roughness material `m` takes anywhere: glTF multiplies its roughness factor by its metallic-roughness

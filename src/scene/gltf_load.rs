@@ -745,37 +745,34 @@ fn joint_matrices(
         .collect()
 }
 
-/// A node's transform relative to its parent: its own, or `posed`'s animation of it at that time.
-/// The rotation of [`local_transform`] alone.
-fn local_rotation(node: &gltf::Node, posed: Option<(&Animation, f32)>) -> Mat4 {
+/// Node `node`'s own translation, rotation and scale as `posed`'s animation moves them at that time; `None`
+/// where it does not move the node.
+fn posed_trs(node: &gltf::Node, posed: Option<(&Animation, f32)>) -> Option<Trs> {
+    let (animation, time) = posed.filter(|(animation, _)| animation.moves(node.index()))?;
     let (translation, rotation, scale) = node.transform().decomposed();
-    let rotation = match posed {
-        Some((animation, time)) if animation.moves(node.index()) => {
-            let rest = Trs {
-                translation: translation.into(),
-                rotation: Quat::from_array(rotation),
-                scale: scale.into(),
-            };
-            animation.pose(node.index(), rest, time).rotation
-        }
-        _ => Quat::from_array(rotation),
+    let rest = Trs {
+        translation: translation.into(),
+        rotation: Quat::from_array(rotation),
+        scale: scale.into(),
     };
-    Mat4::from_quat(rotation)
+    Some(animation.pose(node.index(), rest, time))
 }
 
+/// A node's transform relative to its parent: its own, or `posed`'s animation of it at that time.
 fn local_transform(node: &gltf::Node, posed: Option<(&Animation, f32)>) -> Mat4 {
-    match posed {
-        Some((animation, time)) if animation.moves(node.index()) => {
-            let (translation, rotation, scale) = node.transform().decomposed();
-            let rest = Trs {
-                translation: translation.into(),
-                rotation: Quat::from_array(rotation),
-                scale: scale.into(),
-            };
-            animation.pose(node.index(), rest, time).matrix()
-        }
-        _ => Mat4::from_cols_array_2d(&node.transform().matrix()),
-    }
+    posed_trs(node, posed).map_or_else(
+        || Mat4::from_cols_array_2d(&node.transform().matrix()),
+        |trs| trs.matrix(),
+    )
+}
+
+/// The rotation of [`local_transform`] alone.
+fn local_rotation(node: &gltf::Node, posed: Option<(&Animation, f32)>) -> Mat4 {
+    let rotation = posed_trs(node, posed).map_or_else(
+        || Quat::from_array(node.transform().decomposed().1),
+        |trs| trs.rotation,
+    );
+    Mat4::from_quat(rotation)
 }
 
 /// Every animation of the file, each read on its own: one that cannot be read is kept, without channels, with

@@ -717,6 +717,11 @@ impl SceneGpu {
             .collect()
     }
 
+    /// Whether some material is MASK or BLEND (the passes that test alpha only where there is any).
+    pub fn has_alpha_tested(&self) -> bool {
+        self.draws.iter().any(|d| d.alpha_tested)
+    }
+
     pub fn cube_count(&self) -> u32 {
         self.light_maps
             .iter()

@@ -318,6 +318,16 @@ impl Texture {
             .expect("PNG encodes");
         Self::encoded(png.into_inner())
     }
+    /// A 2x2 tangent-space normal map whose every texel tilts the normal by `tilt` radians toward +u, and that
+    /// texel (RGB, as stored).
+    pub fn tilted_normals(tilt: f32) -> (Self, [u8; 3]) {
+        let texel = [0.5 * (tilt.sin() + 1.0), 0.5, 0.5 * (tilt.cos() + 1.0)]
+            .map(|c| (c * 255.0).round() as u8);
+        let rgba: Vec<u8> = (0..4)
+            .flat_map(|_| [texel[0], texel[1], texel[2], 255])
+            .collect();
+        (Self::rgba(2, 2, &rgba), texel)
+    }
     /// GL wrap codes: 33071 clamp-to-edge, 33648 mirrored repeat, 10497 repeat.
     pub fn wrap(mut self, s: u32, t: u32) -> Self {
         self.wrap = [s, t];
