@@ -10,10 +10,13 @@ layout(constant_id = 0) const bool ALPHA_TESTED = false;
 
 layout(location = 0) in vec3 world_position;
 layout(location = 1) in vec3 world_normal;
-layout(location = 2) in vec2 tex_uv;
+// Texture slots 0-3's coordinates and the normal map's presence and scale, from gbuffer.vert (not from the
+// material: see there).
+layout(location = 2) in vec4 slot_uv01;
 layout(location = 3) in vec4 vertex_color;
 layout(location = 4) in vec4 vertex_tangent;
-layout(location = 5) in vec2 tex_uv1;
+layout(location = 5) in vec4 slot_uv23;
+layout(location = 6) flat in vec2 normal_map;
 
 layout(location = 0) out vec4 out_position_depth;   // xyz world position, w view depth (0 = nothing hit)
 layout(location = 1) out vec4 out_normal_roughness; // shading normal facing the viewer, roughness
@@ -64,28 +67,26 @@ float filtered_roughness(float roughness, vec3 n) {
     return sqrt(sqrt(clamp(alpha2 + widening, 0.0, 1.0)));
 }
 
-// Where texture slot `slot` of m is sampled: its uv set, transformed.
-vec2 slot_coords(Material m, uint slot) { return transform_uv(m, slot, slot_uv(m, slot, tex_uv, tex_uv1)); }
 
 void main() {
     Material m = materials[pc.material];
     // Textures are mipmapped and sampled by this fragment's footprint; each of n sub-pixel samples stands for
     // 1 / n of the pixel, so its footprint is 1 / sqrt(n) as wide (the n together filter the pixel's area).
     float lod_bias = -0.5 * log2(float(max(pc.samples, 1u)));
-    vec4 base = m.base_color * texture(base_color_texture, slot_coords(m, 0u), lod_bias) * vertex_color;
+    vec4 base = m.base_color * texture(base_color_texture, slot_uv01.xy, lod_bias) * vertex_color;
     if (ALPHA_TESTED) {
         float u = (float(pc.sample_index) + pixel_number(uvec2(gl_FragCoord.xy))) / float(max(pc.samples, 1u));
         if (!alpha_covers(m, base.a, u)) discard;
     }
-    vec4 mr = texture(metallic_roughness_texture, slot_coords(m, 1u), lod_bias);
-    vec3 emission = m.emission_transmission.rgb * texture(emissive_texture, slot_coords(m, 2u), lod_bias).rgb
+    vec4 mr = texture(metallic_roughness_texture, slot_uv01.zw, lod_bias);
+    vec3 emission = m.emission_transmission.rgb * texture(emissive_texture, slot_uv23.xy, lod_bias).rgb
                   * emission_tint(m, vertex_color.rgb);
 
     vec3 to_eye = pc.eye.xyz - world_position;
     vec3 n = normalize(world_normal);
-    if (m.normal_texture.x >= 0) {
-        vec3 texel = texture(normal_texture, slot_coords(m, 3u), lod_bias).rgb;
-        n = normal_mapped(n, vertex_tangent, texel, intBitsToFloat(m.normal_texture.z));
+    if (normal_map.x > 0.5) {
+        vec3 texel = texture(normal_texture, slot_uv23.zw, lod_bias).rgb;
+        n = normal_mapped(n, vertex_tangent, texel, normal_map.y);
     }
     // Surfaces reflect on both sides (as the reference assumes): shade with the normal facing the viewer.
     if (dot(n, to_eye) < 0.0) n = -n;

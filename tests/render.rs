@@ -3,7 +3,7 @@
 
 mod common;
 use common::gltf_builder::{
-    plane, sphere, GltfBuilder, Light, Material, Node, Texture, TextureRef,
+    grid, plane, sphere, GltfBuilder, Light, Material, Node, Texture, TextureRef,
 };
 use common::gpu::{self, at, luminance};
 use glam::Vec3;
@@ -719,12 +719,69 @@ fn a_minified_texture_is_filtered_by_its_mip_levels() {
     assert!(worst.1 < 0.1, "path tracer: {}", worst.1);
 }
 
+/// A texture on triangles smaller than a pixel is filtered as on large ones: a floor of 2 triangles and the same
+/// floor of 48 x 48 squares, base colour from stripes 8 texels wide (64 x 64 texels, about 2 a pixel), have the
+/// same albedo in the G-buffer. A fragment's texture footprint comes from its 2x2 quad's coordinates, and the quad's
+/// pixels off the triangle (helper invocations) read zeros from storage buffers on lavapipe: with the material's
+/// uv transform applied there, every small triangle's footprint spanned the whole texture and its coarsest mip
+/// level (the mean grey) shaded it (found on a Khronos helmet whose emission came out at 0.5x the path tracer's).
+#[test]
+fn a_texture_on_small_triangles_is_filtered_as_on_large_ones() {
+    let n = 64;
+    let rgba: Vec<u8> = (0..n * n)
+        .flat_map(|i| {
+            let c = if (i % n) / 8 % 2 == 0 { 255 } else { 0 };
+            [c, c, c, 255]
+        })
+        .collect();
+    let floor = |geometry| {
+        GltfBuilder::new()
+            .texture(Texture::rgba(n, n, &rgba))
+            .material(
+                Material::diffuse([1.0; 3])
+                    .specular(0.0)
+                    .base_color_texture(TextureRef::new(0)),
+            )
+            .mesh(geometry, Some(0))
+            .node(Node::new().mesh(0))
+            .node(
+                Node::new()
+                    .light(Light::point(1.0))
+                    .translation([0.0, 1.0, 0.0]),
+            )
+    };
+    let (w, h) = (40, 40);
+    let (_, large, _) = seen_from_above(&floor(plane(2.0)), "large", 50.0, (w, h), (1, 1));
+    let (_, small, _) = seen_from_above(&floor(grid(2.0, 48)), "small", 50.0, (w, h), (1, 1));
+    let (mut worst, mut contrast) = (0.0f32, (1.0f32, 0.0f32));
+    for y in 8..32 {
+        for x in 8..32 {
+            let (a, b) = (at(&large, "albedo", x, y)[0], at(&small, "albedo", x, y)[0]);
+            worst = worst.max((a - b).abs());
+            contrast = (contrast.0.min(b), contrast.1.max(b));
+        }
+    }
+    eprintln!(
+        "largest albedo difference {worst}; small triangles' albedo from {} to {}",
+        contrast.0, contrast.1
+    );
+    assert!(
+        worst < 0.05,
+        "small triangles' albedo differs by up to {worst}"
+    );
+    assert!(
+        contrast.1 - contrast.0 > 0.8,
+        "the stripes are lost: {contrast:?}"
+    );
+}
+
 /// The Khronos NormalTangentTest (normal maps with MikkTSpace tangents, a base-colour atlas, mirror-smooth and
 /// rough texels) under a sun, against Mitsuba 3 with glTF's normal mapping (tests/data/reference/NormalTangentTest,
 /// made by tools/mitsuba-render.py: its README has the commands). Direct light at the interactive preset's 4
-/// samples, 128 x 128: measured relMSE 0.0144, ratio 1.037 (the goal: 0.02). Most of it is the base
-/// colour's mip levels at 16 texels a pixel: the atlas's charts bleed into each other along their seams (without
-/// mipmaps 0.0036); roughness and normals are read at full resolution.
+/// samples, 128 x 128: measured relMSE 0.0063, ratio 1.000 (the goal: 0.02; 0.0177 before the G-buffer's
+/// texture footprints were fixed, `a_texture_on_small_triangles_is_filtered_as_on_large_ones`). Part of what is
+/// left is the base colour's mip levels at 16 texels a pixel: the atlas's charts bleed into each other along their
+/// seams (without mipmaps 0.0036); roughness and normals are read at full resolution.
 #[test]
 fn the_normal_map_test_model_matches_mitsuba() {
     let camera = CameraOverride {

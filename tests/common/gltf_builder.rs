@@ -91,6 +91,36 @@ pub fn plane(size: f32) -> Geometry {
     .uvs(vec![[0.0, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]])
 }
 
+/// [`plane`] of `n` x `n` squares (2 n^2 triangles), with the same corners, normals and uvs.
+pub fn grid(size: f32, n: u32) -> Geometry {
+    let corners =
+        (0..=n).flat_map(|j| (0..=n).map(move |i| (i as f32 / n as f32, j as f32 / n as f32)));
+    let positions = corners
+        .clone()
+        .map(|(u, v)| [(u - 0.5) * size, 0.0, (0.5 - v) * size])
+        .collect::<Vec<_>>();
+    let uvs = corners.map(|(u, v)| [u, 1.0 - v]).collect();
+    let at = |i: u32, j: u32| j * (n + 1) + i;
+    let indices = (0..n)
+        .flat_map(|j| {
+            (0..n).flat_map(move |i| {
+                [
+                    at(i, j),
+                    at(i + 1, j),
+                    at(i + 1, j + 1),
+                    at(i, j),
+                    at(i + 1, j + 1),
+                    at(i, j + 1),
+                ]
+            })
+        })
+        .collect();
+    let count = positions.len();
+    Geometry::indexed(positions, indices)
+        .normals(vec![[0.0, 1.0, 0.0]; count])
+        .uvs(uvs)
+}
+
 /// The unit cube [-0.5, 0.5]^3: 6 faces of 4 vertices with outward normals, CCW seen from outside.
 pub fn cube() -> Geometry {
     // (normal, u, v) with u x v = normal, so that the corners (-u-v, +u-v, +u+v, -u+v) run CCW.
