@@ -4,34 +4,34 @@
 // the emissive surfaces (direct_light.glsl: their triangles' exact irradiance times the share of it that shadow
 // rays to random points of them find unblocked), the environment's (direct_light.glsl), and where nothing is hit the
 // environment as background.
-#define BVH_NODES_BINDING 9
-#define BVH_TRIANGLES_BINDING 10
+#define BVH_NODES_BINDING 5
+#define BVH_TRIANGLES_BINDING 6
 #define BVH_ALPHA_BINDING 31
-#define TEXTURES_SRGB_BINDING 14
-#define TEXTURES_LINEAR_BINDING 15
+#define TEXTURES_SRGB_BINDING 9
+#define TEXTURES_LINEAR_BINDING 10
 #include "scene.glsl"
 #include "brdf.glsl"
+#include "bvh.glsl"
+#include "textures.glsl"
+#include "scene_hits.glsl"
 #include "lights.glsl"
 #include "distance_map.glsl"
-#include "bvh.glsl"
 #include "emitter_lights.glsl"
 
 layout(local_size_x = 8, local_size_y = 8) in;
 
-layout(binding = 0, rgba32f) uniform readonly image2D gb_position_depth;
-layout(binding = 1, rgba32f) uniform readonly image2D gb_normal_roughness;
-layout(binding = 2, rgba32f) uniform readonly image2D gb_base_metallic;
-layout(binding = 3, rgba32f) uniform readonly image2D gb_emission_material;
-layout(std430, binding = 4) readonly buffer Materials { Material materials[]; };
-layout(std430, binding = 5) readonly buffer Lights { Light lights[]; };
-layout(binding = 6) uniform sampler2DArray cube_maps;
-layout(binding = 7) uniform sampler2DArray ortho_maps;
-layout(binding = 8, rgba32f) uniform writeonly image2D out_direct;
+// The scene at SceneGpu::bind's bindings (scene_hits.glsl, bvh.glsl, textures.glsl); the pass's own from 8 on.
+layout(std430, binding = 8) readonly buffer EmitterLights { EmitterLight emitter_lights[]; };
+layout(binding = 11, rgba32f) uniform writeonly image2D out_direct;
+layout(binding = 17) uniform sampler2DArray cube_maps;
+layout(binding = 18) uniform sampler2DArray ortho_maps;
+layout(binding = 19, rgba32f) uniform readonly image2D gb_position_depth;
+layout(binding = 20, rgba32f) uniform readonly image2D gb_normal_roughness;
+layout(binding = 21, rgba32f) uniform readonly image2D gb_base_metallic;
+layout(binding = 22, rgba32f) uniform readonly image2D gb_emission_material;
+layout(std430, binding = 24) readonly buffer EmitterTriangles { EmitterTriangle emitter_triangles[]; };
 
-layout(std430, binding = 11) readonly buffer EmitterLights { EmitterLight emitter_lights[]; };
-layout(std430, binding = 13) readonly buffer EmitterTriangles { EmitterTriangle emitter_triangles[]; };
-
-#define REFINED_LIST_BINDING 12
+#define REFINED_LIST_BINDING 23
 #include "refined_pixels.glsl"
 
 layout(push_constant) uniform Push {

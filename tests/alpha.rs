@@ -4,7 +4,9 @@
 
 mod common;
 
-use common::gltf_builder::{plane, GltfBuilder, Light, Material, Node, Texture, TextureRef};
+use common::gltf_builder::{
+    grid, plane, Geometry, GltfBuilder, Light, Material, Node, Texture, TextureRef,
+};
 use common::gpu::{self, at};
 use glam::Vec3;
 use photongi::frame::{FrameSettings, GiSettings, ShadowTest};
@@ -284,6 +286,45 @@ fn every_pixel_of_a_large_blended_frame_takes_every_sample() {
     }
 }
 
+/// A white floor (rho 0.8) of 4 m and 1 m above it an emitter facing down (emissive 1, black): `geometry`, a 1 m
+/// square in the plane y = 0 facing +y, turned over; BLEND with alpha `blend` where it has one, and with an
+/// emissive texture white on its -x half and black on its +x half where `textured`.
+fn emitter_over_a_floor(
+    dir: &std::path::Path,
+    name: &str,
+    geometry: Geometry,
+    blend: Option<f32>,
+    textured: bool,
+) -> scene::Scene {
+    let mut light = Material::diffuse([0.0; 3])
+        .specular(0.0)
+        .emissive([1.0; 3], 1.0);
+    if textured {
+        light = light.emissive_texture(TextureRef::new(0));
+    }
+    let builder = GltfBuilder::new()
+        .texture(Texture::rgba(2, 1, &[255, 255, 255, 255, 0, 0, 0, 255]).nearest())
+        .material(Material::diffuse([0.8; 3]).specular(0.0))
+        .material(light)
+        .mesh(plane(4.0), Some(0))
+        .mesh(geometry, Some(1))
+        .node(Node::new().mesh(0))
+        .node(
+            Node::new()
+                .mesh(1)
+                .translation([0.0, 1.0, 0.0])
+                .rotation([1.0, 0.0, 0.0, 0.0]),
+        )
+        .edit_json(move |j| {
+            if let Some(alpha) = blend {
+                j["materials"][1]["alphaMode"] = "BLEND".into();
+                j["materials"][1]["pbrMetallicRoughness"]["baseColorFactor"] =
+                    serde_json::json!([0.0, 0.0, 0.0, alpha]);
+            }
+        });
+    scene::load(&builder.write(dir, name)).unwrap()
+}
+
 /// A BLEND emitter emits where it is there: a 1 m quad facing down 1 m above a white floor, emissive 1, black,
 /// alpha 0.5, lights the floor half as much as the same quad opaque: in the path tracer's next-event estimation
 /// (its points were taken as there at full strength: 0.99x the opaque quad's light, found by review) and in the
@@ -292,31 +333,8 @@ fn every_pixel_of_a_large_blended_frame_takes_every_sample() {
 fn a_blended_emitter_emits_by_its_alpha() {
     let dir = tempfile::tempdir().unwrap();
     let quad = |alpha: Option<f32>| {
-        let builder = GltfBuilder::new()
-            .material(Material::diffuse([0.8; 3]).specular(0.0))
-            .material(
-                Material::diffuse([0.0; 3])
-                    .specular(0.0)
-                    .emissive([1.0; 3], 1.0),
-            )
-            .mesh(plane(4.0), Some(0))
-            .mesh(plane(1.0), Some(1))
-            .node(Node::new().mesh(0))
-            .node(
-                Node::new()
-                    .mesh(1)
-                    .translation([0.0, 1.0, 0.0])
-                    .rotation([1.0, 0.0, 0.0, 0.0]),
-            )
-            .edit_json(move |j| {
-                if let Some(alpha) = alpha {
-                    j["materials"][1]["alphaMode"] = "BLEND".into();
-                    j["materials"][1]["pbrMetallicRoughness"]["baseColorFactor"] =
-                        serde_json::json!([0.0, 0.0, 0.0, alpha]);
-                }
-            });
         let name = if alpha.is_some() { "blend" } else { "opaque" };
-        scene::load(&builder.write(dir.path(), name)).unwrap()
+        emitter_over_a_floor(dir.path(), name, plane(1.0), alpha, false)
     };
     let (opaque, blend) = (quad(None), quad(Some(0.5)));
     let camera = gpu::camera_looking(&opaque, Vec3::new(0.0, 0.3, 3.0), Vec3::ZERO);
@@ -366,4 +384,54 @@ fn a_blended_emitter_emits_by_its_alpha() {
         (ratio - 0.5).abs() < 0.05,
         "photons: the BLEND quad's arriving flux / the opaque one's {ratio}"
     );
+}
+
+/// `render`'s direct light from an emitter reads the emitter where each shadow ray ends, as the path tracer and
+/// the photons do: a 1 m quad facing down 1 m above a white floor, emissive 1, lights the floor (direct layer) 0.5x
+/// as much as the same quad plain when it is BLEND with alpha 0.5, and when its emissive texture is white on its -x
+/// half and black on its +x half; also as 128 triangles, which the direct pass lights by virtual point lights
+/// alone (over 64: `scene::emitters::MAX_EMITTER_TRIANGLES`). Without it the floor was lit as by the plain quad.
+#[test]
+fn direct_light_reads_an_emitter_where_its_shadow_rays_end() {
+    let dir = tempfile::tempdir().unwrap();
+    let emitter = |name: &str, geometry, blend: Option<f32>, textured| {
+        emitter_over_a_floor(dir.path(), name, geometry, blend, textured)
+    };
+    let plain = emitter("plain", plane(1.0), None, false);
+    let camera = gpu::camera_looking(&plain, Vec3::new(0.0, 0.3, 3.0), Vec3::ZERO);
+    let floor = |s: &scene::Scene| {
+        let settings = FrameSettings {
+            width: 32,
+            height: 32,
+            gi: None,
+            ..FrameSettings::default()
+        };
+        let frame = gpu::render_with(s, &camera, &settings);
+        floor_mean(&frame.image, "direct", &camera, (-0.5, 0.5, -0.5, 0.5)).0
+    };
+    let lit = floor(&plain);
+    for (name, scene, tolerance) in [
+        (
+            "BLEND",
+            emitter("blend", plane(1.0), Some(0.5), false),
+            0.05,
+        ),
+        (
+            "textured",
+            emitter("textured", plane(1.0), None, true),
+            0.05,
+        ),
+        (
+            "textured, 128 triangles",
+            emitter("textured-grid", grid(1.0, 8), None, true),
+            0.1,
+        ),
+    ] {
+        let ratio = floor(&scene) / lit;
+        eprintln!("{name}: the floor's direct light / the plain quad's {ratio}");
+        assert!(
+            (ratio - 0.5).abs() < tolerance,
+            "{name}: the floor's direct light / the plain quad's {ratio}"
+        );
+    }
 }

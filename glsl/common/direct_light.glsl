@@ -2,7 +2,7 @@
 // the emissive surfaces (below), through the glTF BRDF. Declare before including: `lights` (Light[]),
 // `emitter_lights` (EmitterLight[]) and `emitter_triangles` (EmitterTriangle[], emitter_lights.glsl), the samplers
 // `cube_maps` and `ortho_maps` of the lights' shadow maps, ENVIRONMENT_BINDING (environment.glsl); include lights.glsl,
-// distance_map.glsl and bvh.glsl first.
+// distance_map.glsl, bvh.glsl and scene_hits.glsl first.
 #ifndef DIRECT_LIGHT_GLSL
 #define DIRECT_LIGHT_GLSL
 #include "random.glsl"
@@ -30,17 +30,33 @@ vec3 emitter_incident(EmitterLight e, vec3 p, vec3 n, out vec3 to_light, out flo
 
 // A point on the emissive triangles [0, count), the triangle chosen by u.x's place in their shares of power and the
 // point uniform on it, from where u.x falls within that triangle's share and u.y; u uniform in [0, 1)^2, so a
-// stratified set of u gives points stratified over the emitters. `normal`: the triangle's front normal. Its
-// probability density per area is the triangle's power share over its area: proportional to the emitted luminance.
-vec3 emitter_point(uint count, vec2 u, out vec3 normal) {
+// stratified set of u gives points stratified over the emitters. `normal`: the triangle's front normal; `surface`
+// its EmitterTriangle.radiance.w and `b` the point's barycentrics (emitter_tint). Its probability density per
+// area is the triangle's power share over its area: proportional to the emitted luminance.
+vec3 emitter_point(uint count, vec2 u, out vec3 normal, out uint surface, out vec2 b) {
     uint i = 0u;
     while (i + 1u < count && emitter_triangles[i].a.w < u.x) ++i;
     EmitterTriangle t = emitter_triangles[i];
     float below = i > 0u ? emitter_triangles[i - 1u].a.w : 0.0;
     float across = clamp((u.x - below) / max(t.a.w - below, 1e-30), 0.0, 1.0);
     normal = normalize(cross(t.b.xyz - t.a.xyz, t.c.xyz - t.a.xyz));
+    surface = floatBitsToUint(t.radiance.w);
     float r = sqrt(u.y);
-    return t.a.xyz * (1.0 - r) + t.b.xyz * (r * (1.0 - across)) + t.c.xyz * (r * across);
+    b = vec2(r * (1.0 - across), r * across);
+    return t.a.xyz * (1.0 - r) + t.b.xyz * b.x + t.c.xyz * b.y;
+}
+
+// The emission at barycentrics b of an emitter whose light varies over its surface (`surface`: its scene triangle
+// + 1, 0 where it does not) relative to the triangle's uniform radiance, which its lights and its irradiance are
+// made from (src/scene/emitters.rs): its emissive texture, its vertex colours where unlit, and its alpha, zero
+// where a MASK or BLEND emitter is not there for the ray from o along dir (scene_hits.glsl triangle_covers).
+// The shadow rays then see a texture's dark parts and a cut-out's holes as they see a shadow.
+vec3 emitter_tint(uint surface, vec2 b, vec3 o, vec3 dir) {
+    if (surface == 0u) return vec3(1.0);
+    uint t = surface - 1u;
+    if (!triangle_covers(t, b.x, b.y, o, dir)) return vec3(0.0);
+    vec3 uniform_radiance = triangle_emission(t);
+    return mix(vec3(0.0), emission_at(t, b.x, b.y) / uniform_radiance, greaterThan(uniform_radiance, vec3(0.0)));
 }
 
 // Unshadowed irradiance at p (normal n) from the emissive triangles [0, emitter_triangle_count), and `brightest`,
@@ -195,21 +211,29 @@ vec3 environment_light(Surface s, vec3 o, vec3 n, vec3 v, uint batches, inout Rn
 
 // Shadow rays to points on the emissive triangles [0, count) (emitter_point of batch_point), `rays` a batch:
 // adds the points' light relative to their density (which is proportional to the emitted luminance) to
-// `all_light`, and to `unblocked` where no geometry blocks the ray. Returns the batches traced (env_bright_rays').
+// `all_light`, and to `unblocked` where no geometry blocks the ray (times the luminance of emitter_tint where the
+// emitter's light varies), per channel to `tinted` (times emitter_tint). Returns the batches traced
+// (env_bright_rays').
 uint emitter_rays(Surface s, vec3 p, vec3 n, vec3 v, float eps, uint count, uint rays, uint batches, vec2 shift,
-                  inout float all_light, inout float unblocked) {
+                  inout float all_light, inout float unblocked, inout vec3 tinted) {
     uint taken = 1u;
     vec2 u;
     for (uint i = 0u; batch_ray(i, rays, batches, shift, unblocked, all_light, false, taken, u); ++i) {
         vec3 normal;
-        vec3 d = emitter_point(count, u, normal) - p;
+        uint surface;
+        vec2 b;
+        vec3 d = emitter_point(count, u, normal, surface, b) - p;
         float dist2 = max(dot(d, d), 1e-4 * eps * eps);
         float dist = sqrt(dist2);
         vec3 l = d / dist;
         float w = max(dot(normal, -l), 0.0) * luminance(brdf_cos(s, n, v, l)) / dist2;
         if (w <= 0.0) continue;
         all_light += w;
-        if (!trace_any(p + n * eps, l, dist - 4.0 * eps)) unblocked += w;
+        if (!trace_any(p + n * eps, l, dist - 4.0 * eps)) {
+            vec3 tint = emitter_tint(surface, b, p, l);
+            unblocked += surface == 0u ? w : w * luminance(tint);
+            tinted += w * tint;
+        }
     }
     return taken;
 }
@@ -250,7 +274,11 @@ vec3 direct_light(Surface s, vec3 p, vec3 n, vec3 v, uint light_count, uvec4 emi
                 if (all(equal(e, vec3(0.0)))) continue;
                 vec3 f = e * brdf_cos(s, n, v, l);
                 light += f;
-                if (!trace_any(p + n * eps, l, dist - 2.0 * eps)) shadowed += f;
+                if (!trace_any(p + n * eps, l, dist - 2.0 * eps)) {
+                    EmitterLight el = emitter_lights[i];
+                    vec2 b = unpackUnorm2x16(floatBitsToUint(el.intensity.w));
+                    shadowed += f * emitter_tint(floatBitsToUint(el.pad), b, p, l);
+                }
             }
         }
         float y = luminance(light);
@@ -272,20 +300,24 @@ vec3 direct_light(Surface s, vec3 p, vec3 n, vec3 v, uint light_count, uvec4 emi
     vec3 unshadowed = diffuse * emitter_irradiance(p, n, emitters.w, brightest) + specular;
     if (all(equal(unshadowed, vec3(0.0)))) return radiance;
     float all_light = 0.0, unblocked = 0.0;
+    vec3 tinted = vec3(0.0);
     vec2 shift = vec2(rng_next(rng), rng_next(rng));
     uint rays = emitters.y
-              * emitter_rays(s, p, n, v, eps, emitters.w, emitters.y, batches, shift, all_light, unblocked);
+              * emitter_rays(s, p, n, v, eps, emitters.w, emitters.y, batches, shift, all_light, unblocked, tinted);
     float visible;
+    vec3 share;
     if (all_light > 0.0) {
         visible = unblocked / all_light;
+        share = tinted / all_light;
     } else {
         // No point faces p, though an emitter does (near its horizon): one ray to the one that gives the most.
         vec3 d = brightest - p;
         float dist = length(d);
         visible = dist > 4.0 * eps && !trace_any(p + n * eps, d / dist, dist - 4.0 * eps) ? 1.0 : 0.0;
+        share = vec3(visible);
     }
     noise += luminance(unshadowed) * visibility_noise(visible, float(rays));
-    return radiance + unshadowed * visible;
+    return radiance + unshadowed * share;
 }
 
 #endif

@@ -3,6 +3,8 @@
 #ifndef EMITTER_LIGHTS_GLSL
 #define EMITTER_LIGHTS_GLSL
 
+// pad: its emitter's scene triangle + 1 where the emitter's light varies over its surface (0: it does not), as uint
+// bits; intensity.w: the light's barycentrics on that triangle, packUnorm2x16 bits (direct_light.glsl emitter_tint).
 struct EmitterLight {
     vec3 position;
     float patch_radius2;
@@ -12,7 +14,7 @@ struct EmitterLight {
 };
 
 // Corners counter-clockwise seen from the emitting side; a.w: the cumulative share of the emitters' power (area x
-// luminance) up to and including this triangle; rgb: emitted radiance.
+// luminance) up to and including this triangle; rgb: emitted radiance; radiance.w: as EmitterLight.pad.
 struct EmitterTriangle {
     vec4 a;
     vec4 b;

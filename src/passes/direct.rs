@@ -8,13 +8,11 @@
 use super::gbuffer::GBuffer;
 use super::impostors::Impostors;
 use super::{previous_reader, SubPixelSample};
-use crate::scene::gpu::{
-    SceneGpu, ALPHA_TRIANGLES_BINDING, BRDF_ALBEDO_BINDING, ENVIRONMENT_BINDING,
-};
+use crate::scene::gpu::SceneGpu;
 use crate::scene::Camera;
 use crate::vk::{
     image_barrier, vk, Access, Binding, ComputePipeline, Context, DescriptorWrites, GpuTimer,
-    Image, ImageDesc, Sampler,
+    Image, ImageDesc,
 };
 use anyhow::Result;
 use std::sync::Arc;
@@ -38,39 +36,52 @@ struct Push {
     batches: u32,
 }
 
+/// The bindings of what glsl/common/direct_light.glsl reads besides the scene (SceneGpu::bind's) in the screen
+/// passes that light their pixels with it (direct.comp, specular.comp): the emitter lights at 8, the lights'
+/// distance maps at 17-18, the G-buffer at 19-22, the refined pixels' list at 23, the emitter triangles at 24.
+pub fn direct_light_bindings() -> Vec<Binding> {
+    let mut bindings = vec![Binding::storage_buffer(8)];
+    bindings.extend([Binding::sampled(17, 1), Binding::sampled(18, 1)]);
+    bindings.extend((19..23).map(Binding::storage_image));
+    bindings.extend([Binding::storage_buffer(23), Binding::storage_buffer(24)]);
+    bindings
+}
+
+/// `writes` plus [`direct_light_bindings`]' resources for sub-pixel sample `sample`.
+pub fn bind_direct_light(
+    writes: DescriptorWrites,
+    scene: &SceneGpu,
+    gbuffer: &GBuffer,
+    maps: &Impostors,
+    sample: &SubPixelSample,
+) -> DescriptorWrites {
+    let [g0, g1, g2, g3] = gbuffer.targets();
+    writes
+        .storage_buffer(8, &scene.emitter_lights)
+        .sampled(17, &[(maps.cube_array, maps.sampler())])
+        .sampled(18, &[(maps.ortho_array, maps.sampler())])
+        .storage_image(19, g0.view)
+        .storage_image(20, g1.view)
+        .storage_image(21, g2.view)
+        .storage_image(22, g3.view)
+        .storage_buffer(23, sample.refined_list)
+        .storage_buffer(24, &scene.emitter_triangles)
+}
+
 pub struct Direct {
     pipeline: ComputePipeline,
     /// Punctual lights' shadows from BVH rays, not their shadow maps.
     shadow_rays: bool,
     ctx: Arc<Context>,
-    /// Point sampling only: distance maps must never be filtered.
-    nearest: Sampler,
     /// Emission + direct light, RGBA32F.
     pub radiance: Image,
 }
 
 impl Direct {
     pub fn new(ctx: &Arc<Context>, width: u32, height: u32, shadow_rays: bool) -> Result<Self> {
-        let bindings: Vec<Binding> = (0..4)
-            .map(Binding::storage_image)
-            .chain([
-                Binding::storage_buffer(4),
-                Binding::storage_buffer(5),
-                Binding::sampled(6, 1),
-                Binding::sampled(7, 1),
-                Binding::storage_image(8),
-                Binding::storage_buffer(9),
-                Binding::storage_buffer(10),
-                Binding::storage_buffer(11),
-                Binding::storage_buffer(12),
-                Binding::storage_buffer(13),
-                Binding::sampled(14, 1),
-                Binding::sampled(15, 1),
-                Binding::storage_buffer(ENVIRONMENT_BINDING),
-                Binding::storage_buffer(ALPHA_TRIANGLES_BINDING),
-                Binding::storage_buffer(BRDF_ALBEDO_BINDING),
-            ])
-            .collect();
+        let mut bindings = SceneGpu::bindings(&[]);
+        bindings.push(Binding::storage_image(11));
+        bindings.extend(direct_light_bindings());
         let usage = vk::ImageUsageFlags::STORAGE;
         Ok(Self {
             pipeline: ComputePipeline::new(
@@ -82,7 +93,6 @@ impl Direct {
             )?,
             shadow_rays,
             ctx: ctx.clone(),
-            nearest: Sampler::nearest_clamped(ctx, "distance maps (nearest)")?,
             radiance: Image::new(
                 ctx,
                 ImageDesc {
@@ -120,39 +130,14 @@ impl Direct {
             previous_reader(sample.index),
             Access::ComputeWrite,
         );
-        let [g0, g1, g2, g3] = gbuffer.targets();
-        let writes = DescriptorWrites::new()
-            .storage_image(0, g0.view)
-            .storage_image(1, g1.view)
-            .storage_image(2, g2.view)
-            .storage_image(3, g3.view)
-            .storage_buffer(4, &scene.materials)
-            .storage_buffer(5, &scene.lights)
-            .sampled(6, &[(maps.cube_array, self.nearest.raw)])
-            .sampled(7, &[(maps.ortho_array, self.nearest.raw)])
-            .storage_image(8, self.radiance.view)
-            .storage_buffer(9, &scene.bvh_nodes)
-            .storage_buffer(10, &scene.bvh_triangles)
-            .storage_buffer(11, &scene.emitter_lights)
-            .storage_buffer(12, sample.refined_list)
-            .storage_buffer(13, &scene.emitter_triangles)
-            .sampled(
-                14,
-                &[(
-                    scene.texture_arrays.srgb_view,
-                    scene.texture_arrays.sampler.raw,
-                )],
-            )
-            .sampled(
-                15,
-                &[(
-                    scene.texture_arrays.linear_view,
-                    scene.texture_arrays.sampler.raw,
-                )],
-            )
-            .storage_buffer(ENVIRONMENT_BINDING, &scene.environment)
-            .storage_buffer(ALPHA_TRIANGLES_BINDING, &scene.alpha_triangles)
-            .storage_buffer(BRDF_ALBEDO_BINDING, &scene.brdf_albedo);
+        let writes = bind_direct_light(
+            scene.bind(DescriptorWrites::new()),
+            scene,
+            gbuffer,
+            maps,
+            &sample,
+        )
+        .storage_image(11, self.radiance.view);
         let (width, height) = (self.radiance.desc.width, self.radiance.desc.height);
         let tan = (0.5 * camera.yfov).tan();
         let right = camera.forward.cross(camera.up) * tan * width as f32 / height as f32;

@@ -3,6 +3,7 @@
 //! shaded where they land (emission, direct light, the LGV's indirect light). Writes the radiance the delta lobes
 //! add; the composite adds it to the pixel.
 
+use super::direct::{bind_direct_light, direct_light_bindings};
 use super::gbuffer::GBuffer;
 use super::impostors::Impostors;
 use super::lgv::{LgvGrid, LgvLookup};
@@ -56,12 +57,10 @@ impl Specular {
         tracing: &TracerSettings,
         shadow_rays: bool,
     ) -> Result<Self> {
-        let mut bindings = SceneGpu::bindings(&[7, 8]);
+        let mut bindings = SceneGpu::bindings(&[7]);
         bindings.push(Binding::storage_image(11));
         bindings.extend(Impostors::bindings(IMPOSTOR_BINDING));
-        bindings.extend([Binding::sampled(17, 1), Binding::sampled(18, 1)]);
-        bindings.extend((19..23).map(Binding::storage_image));
-        bindings.extend([Binding::storage_buffer(23), Binding::storage_buffer(24)]);
+        bindings.extend(direct_light_bindings());
         // The camera's paths through mirrors and glass are blind (no cube is placed to follow them): with the
         // fallback the BVH traces them all, and the exact tracer's module holds nothing else.
         let traced_by = match tracing.bvh_fallback {
@@ -124,25 +123,16 @@ impl Specular {
             previous_reader(sample.index),
             Access::ComputeWrite,
         );
-        let [g0, g1, g2, g3] = gbuffer.targets();
         let writes = impostors
             .bind(
                 scene.bind(
                     DescriptorWrites::new()
-                        .storage_buffer(7, lgv.map_or(&self.no_lgv, |l| l.cells))
-                        .storage_buffer(8, &scene.emitter_lights),
+                        .storage_buffer(7, lgv.map_or(&self.no_lgv, |l| l.cells)),
                 ),
                 IMPOSTOR_BINDING,
             )
-            .storage_image(11, self.radiance.view)
-            .sampled(17, &[(shadows.cube_array, shadows.sampler())])
-            .sampled(18, &[(shadows.ortho_array, shadows.sampler())])
-            .storage_image(19, g0.view)
-            .storage_image(20, g1.view)
-            .storage_image(21, g2.view)
-            .storage_image(22, g3.view)
-            .storage_buffer(23, sample.refined_list)
-            .storage_buffer(24, &scene.emitter_triangles);
+            .storage_image(11, self.radiance.view);
+        let writes = bind_direct_light(writes, scene, gbuffer, shadows, &sample);
         let radius = scene.bounds.radius().max(1e-3);
         let push = Push {
             grid: lgv.map_or(LgvGrid::zeroed(), |l| l.grid),

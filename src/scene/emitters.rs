@@ -82,8 +82,10 @@ pub struct EmitterLight {
     pub patch_radius2: f32,
     /// Unit front normal (counter-clockwise winding: emission is from the front face only).
     pub normal: [f32; 3],
-    pub _pad: f32,
-    /// Radiance x patch area (W/sr along the normal), per channel.
+    /// [`varying_surface`] of the triangle it stands on, as f32 bits.
+    pub surface: f32,
+    /// Radiance x patch area (W/sr along the normal), per channel; w: the light's barycentrics (b1, b2) on its
+    /// triangle as GLSL's packUnorm2x16 bits, for the direct pass to read the emission there.
     pub intensity: [f32; 4],
 }
 
@@ -95,8 +97,33 @@ pub struct EmitterTriangle {
     /// Counter-clockwise seen from the emitting side; `corners[0][3]`: the cumulative share of power up to and
     /// including this triangle (as [`Emitter::cdf`]).
     pub corners: [[f32; 4]; 3],
-    /// Emitted radiance, per channel.
+    /// Emitted radiance, per channel; w: [`varying_surface`] as f32 bits.
     pub radiance: [f32; 4],
+}
+
+/// Triangle `triangle` (of `t`) + 1 where its emission varies over its surface, so that the direct pass reads it at
+/// each shadow ray's point (glsl/common/direct_light.glsl `emitter_tint`): an emissive texture, vertex colours
+/// where unlit, MASK or BLEND alpha; 0 where [`triangle_emission`] is the same everywhere on it.
+pub fn varying_surface(
+    vertices: &[Vertex],
+    triangle: u32,
+    t: [u32; 3],
+    materials: &[Material],
+) -> u32 {
+    let m = &materials[vertices[t[0] as usize].material as usize];
+    let varies =
+        m.emissive_texture.is_some() || m.unlit || m.alpha_mode != super::AlphaMode::Opaque;
+    if varies {
+        triangle + 1
+    } else {
+        0
+    }
+}
+
+/// GLSL's packUnorm2x16 of (x, y) in [0, 1].
+fn pack_unorm_2x16(x: f32, y: f32) -> u32 {
+    let unorm = |v: f32| (v.clamp(0.0, 1.0) * 65535.0).round() as u32;
+    unorm(x) | unorm(y) << 16
 }
 
 /// Most emissive triangles whose irradiance the direct pass sums at every pixel; a scene with more (a tessellated
@@ -123,9 +150,10 @@ pub fn emitter_triangles(
                 [x, y, z, 0.0]
             });
             corners[0][3] = e.cdf;
+            let surface = varying_surface(vertices, e.triangle, t, materials);
             EmitterTriangle {
                 corners,
-                radiance: [r, g, b, 0.0],
+                radiance: [r, g, b, f32::from_bits(surface)],
             }
         })
         .collect()
@@ -181,26 +209,28 @@ pub fn emitter_lights(
             let u = (i as f32 + (set as f32 + 0.5) / sets as f32) / count as f32;
             let e = table[table.partition_point(|e| e.cdf < u).min(table.len() - 1)];
             let [a, b, c] = corners(e.triangle);
-            let emission = triangle_emission(vertices, triangles[e.triangle as usize], materials);
+            let t = triangles[e.triangle as usize];
+            let emission = triangle_emission(vertices, t, materials);
             let cross = (b - a).cross(c - a);
             let normal = cross.normalize_or_zero();
             let (r1, r2) = (
                 (0.5 + (j + 1) as f32 / G).fract().sqrt(),
                 (0.5 + (j + 1) as f32 / (G * G)).fract(),
             );
-            let p = a * (1.0 - r1) + b * (r1 * (1.0 - r2)) + c * (r1 * r2) + normal * offset;
+            let (b1, b2) = (r1 * (1.0 - r2), r1 * r2);
+            let p = a * (1.0 - r1) + b * b1 + c * b2 + normal * offset;
             // This light carries 1/count of the power; its radiance is the triangle's.
             let patch_area = total / (count as f32 * luminance(emission));
             EmitterLight {
                 position: p.into(),
                 patch_radius2: patch_area / std::f32::consts::PI,
                 normal: normal.into(),
-                _pad: 0.0,
+                surface: f32::from_bits(varying_surface(vertices, e.triangle, t, materials)),
                 intensity: [
                     emission[0] * patch_area,
                     emission[1] * patch_area,
                     emission[2] * patch_area,
-                    0.0,
+                    f32::from_bits(pack_unorm_2x16(b1, b2)),
                 ],
             }
         })
