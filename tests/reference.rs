@@ -172,6 +172,53 @@ fn white_furnace_radiance_is_le_over_one_minus_rho() {
     );
 }
 
+/// Glass loses no light, whatever its KHR_materials_specular: a smooth solid glass cube (IOR 1.5) inside a black
+/// box whose walls glow with radiance 1 is invisible (every pixel 1) at specular 1 and at 0.5. Rays that enter a
+/// cube meet its other faces beyond the critical angle, where all the light is reflected; with specular 0.5 half
+/// of it was sent into a refraction that does not exist and the path ended there (found by review).
+#[test]
+fn a_glass_cube_is_invisible_in_a_glowing_box_at_any_specular_factor() {
+    for specular in [1.0, 0.5] {
+        let scene = load(
+            GltfBuilder::new()
+                .material(
+                    Material::diffuse([0.0; 3])
+                        .specular(0.0)
+                        .emissive([1.0; 3], 1.0),
+                )
+                .material(Material::solid_glass([1.0; 3]).specular(specular))
+                .mesh(inward_cube(), Some(0))
+                .mesh(common::gltf_builder::cube(), Some(1))
+                .node(Node::new().mesh(0).scale([4.0; 3]))
+                .node(Node::new().mesh(1).rotation([0.2, 0.3, 0.1, 0.927])),
+        );
+        let camera = Camera::look_at(
+            "c",
+            Vec3::new(0.2, 0.3, 1.6),
+            Vec3::new(-0.2, -0.3, -1.6),
+            0.5,
+            0.01,
+            10.0,
+        );
+        let image = gpu::path_trace(
+            &scene,
+            &camera,
+            (16, 16),
+            PathTraceSettings {
+                spp: 64,
+                max_depth: 64,
+                seed: 3,
+            },
+        );
+        let got = mean(&image, "", (0, 0, 16, 16));
+        eprintln!("glass cube, specular {specular}: mean radiance {got}");
+        assert!(
+            (got - 1.0).abs() < 0.01,
+            "specular {specular}: mean radiance {got}, expected 1"
+        );
+    }
+}
+
 #[test]
 fn point_light_over_a_plane_matches_the_direct_pass() {
     let scene = load(

@@ -60,9 +60,17 @@ vec3 lambert_albedo(Surface s) {
 // diffuse, on both the sending and the receiving side.
 vec3 diffuse_albedo(Surface s) { return (1.0 - s.metallic) * lambert_albedo(s); }
 
+// The dielectric's share of light reflected at cos(theta_v) nv: KHR_materials_specular's factor times Fresnel's,
+// but all of it beyond the critical angle, where there is no refraction for the rest to go to (lost light
+// otherwise: glass with a factor below 1 darkened at every internal reflection).
+float dielectric_reflectance(Surface s, float nv) {
+    float f = fresnel_dielectric(nv, s.ior);
+    return f < 1.0 ? s.specular * f : 1.0;
+}
+
 // Fresnel reflectance of a smooth surface's mirror lobe seen at cos(theta_v) nv.
 vec3 specular_reflectance(Surface s, float nv) {
-    float fd = s.specular * fresnel_dielectric(nv, s.ior);
+    float fd = dielectric_reflectance(s, nv);
     return s.metallic * fresnel_schlick(s.base, nv) + (1.0 - s.metallic) * fd * s.specular_color;
 }
 

@@ -10,7 +10,7 @@
 struct LobeProbabilities { float diffuse; float reflect; float transmit; };
 
 LobeProbabilities lobe_probabilities(Surface s, float nv) {
-    float fd = s.specular * fresnel_dielectric(nv, s.ior);
+    float fd = dielectric_reflectance(s, nv);
     float d = 1.0 - s.metallic;
     return LobeProbabilities(d * (1.0 - fd) * (1.0 - s.transmission), s.metallic + d * fd, d * (1.0 - fd) * s.transmission);
 }
