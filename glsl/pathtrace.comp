@@ -70,6 +70,10 @@ void main() {
         // since (E D S+ ... once an emitter is hit after at least one of them).
         bool caustic_chain = false;
         float prev_pdf = 0.0;  // density of the last BSDF sample (0: delta or camera)
+        // Whether next-event estimation at the last vertex could have drawn this direction: it takes none below
+        // the geometric normal's horizon, which BSDF sampling about the shading normal can; light found along
+        // those takes MIS weight 1 (weighed against a light density NEE never realises, it was lost).
+        bool prev_nee = false;
         vec3 prev_p = eye;
         for (uint vertex = 0u; vertex + 1u <= max_segments; ++vertex) {
             RayHit rh;
@@ -78,7 +82,7 @@ void main() {
                 // Into the environment, weighed against sampling it at the previous vertex.
                 vec3 le = vec3(0.0);
                 if (prev_pdf > 0.0) {
-                    float pl = env_pdf(dir);
+                    float pl = prev_nee ? env_pdf(dir) : 0.0;
                     le = env_radiance(dir) * (prev_pdf * prev_pdf / (prev_pdf * prev_pdf + pl * pl));
                 } else if (vertex > 0u || env_background()) {
                     le = env_radiance_smooth(dir);
@@ -96,7 +100,7 @@ void main() {
             vec3 le = front ? emission_at(rh.triangle, rh.u, rh.v) : vec3(0.0);
             if (any(greaterThan(le, vec3(0.0)))) {
                 float w = 1.0;
-                if (prev_pdf > 0.0 && pc.counts.y > 0u) {
+                if (prev_pdf > 0.0 && pc.counts.y > 0u && prev_nee) {
                     float pl = emitter_pdf(rh.triangle, prev_p, h.p, h.ng);
                     w = prev_pdf * prev_pdf / (prev_pdf * prev_pdf + pl * pl);
                 }
@@ -184,6 +188,7 @@ void main() {
             throughput *= bs.weight;
             caustic_chain = vertex == 0u ? bs.pdf > 0.0 : caustic_chain && bs.pdf == 0.0;
             prev_pdf = bs.pdf;
+            prev_nee = dot(ng, bs.dir) > 0.0;
             prev_p = h.p;
             // Offset to the side the new ray leaves on (through the surface for transmission).
             origin = h.p + (dot(bs.dir, ng) > 0.0 ? ng : -ng) * eps;

@@ -219,6 +219,60 @@ fn a_glass_cube_is_invisible_in_a_glowing_box_at_any_specular_factor() {
     }
 }
 
+/// Light that only BSDF sampling can find keeps its whole weight: a white floor whose shading normals lean 60
+/// degrees towards +x, and below its plane a small emitter facing up, beside it: the directions to the emitter lie
+/// above the shading normal's horizon but below the geometric normal's, where next-event estimation takes none. The
+/// floor's radiance is rho / pi x the emitter's integral of Le cos(shading) cos(emitter) / r^2 (by quadrature here);
+/// MIS weighed those BSDF samples against the emitter's density and lost almost all of it (found by review).
+#[test]
+fn light_below_the_geometric_horizon_keeps_its_mis_weight() {
+    let lean = 60f32.to_radians();
+    let shading = Vec3::new(lean.sin(), lean.cos(), 0.0);
+    let (rho, side, centre) = (0.8f32, 0.6f32, Vec3::new(1.0, -0.3, 0.0));
+    let scene = load(
+        GltfBuilder::new()
+            .material(Material::diffuse([rho; 3]).specular(0.0))
+            .material(
+                Material::diffuse([0.0; 3])
+                    .specular(0.0)
+                    .emissive([1.0; 3], 1.0),
+            )
+            .mesh(plane(2.0).normals(vec![shading.into(); 4]), Some(0))
+            .mesh(plane(side), Some(1))
+            .node(Node::new().mesh(0))
+            .node(Node::new().mesh(1).translation(centre.into())),
+    );
+    let camera = Camera::look_at("c", Vec3::new(0.0, 2.0, 0.0), Vec3::ZERO, 0.05, 0.01, 10.0);
+    let image = gpu::path_trace(
+        &scene,
+        &camera,
+        (16, 16),
+        PathTraceSettings {
+            spp: 512,
+            max_depth: 2,
+            seed: 3,
+        },
+    );
+    let n = 400;
+    let cell = side / n as f32;
+    let irradiance: f32 = (0..n * n)
+        .map(|k| {
+            let (i, j) = ((k % n) as f32 + 0.5, (k / n) as f32 + 0.5);
+            let q = centre + Vec3::new(i * cell - 0.5 * side, 0.0, j * cell - 0.5 * side);
+            let r2 = q.length_squared();
+            let w = q / r2.sqrt();
+            w.dot(shading).max(0.0) * (-w.y) / r2 * cell * cell
+        })
+        .sum();
+    let expected = rho / PI * irradiance;
+    let got = mean(&image, "", (0, 0, 16, 16));
+    eprintln!("floor radiance {got}, expected {expected}");
+    assert!(
+        (got / expected - 1.0).abs() < 0.06,
+        "floor radiance {got}, expected {expected}"
+    );
+}
+
 #[test]
 fn point_light_over_a_plane_matches_the_direct_pass() {
     let scene = load(
