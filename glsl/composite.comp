@@ -47,8 +47,10 @@ layout(std430, binding = 6) readonly buffer Materials { Material materials[]; };
 layout(binding = 7, rgba32f) uniform readonly image2D gb_emission_material;
 layout(binding = 8, rgba32f) uniform readonly image2D indirect_irradiance;
 layout(binding = 9, rgba32f) uniform readonly image2D caustic_irradiance;
-// What mirrors and glass at the pixel add (specular.comp).
+// What mirrors and glass at the pixel add (specular.comp), and the part of it that emitters and the sky give after
+// one delta event (the `direct` layer's, as the reference's paths of two segments; the rest is `indirect`).
 layout(binding = 10, rgba32f) uniform readonly image2D specular_radiance;
+layout(binding = 13, rgba32f) uniform readonly image2D specular_seen_emission;
 // The pixels that take the frame's later sub-pixel samples, written with the first: depth 1.0's bits for each
 // (the later samples' G-buffer starts from it as its depth buffer), 0 elsewhere; and their list.
 layout(std430, binding = 11) writeonly buffer RefinedPixels { uint refined[]; };
@@ -149,11 +151,15 @@ void main() {
         if ((pc.sources & FROM_INDIRECT_IMAGE) != 0u) indirect = lambert * imageLoad(indirect_irradiance, pixel).rgb;
         if ((pc.sources & FROM_CAUSTIC_IMAGE) != 0u) caustics = lambert * imageLoad(caustic_irradiance, pixel).rgb;
     }
-    vec3 specular = (pc.sources & FROM_SPECULAR_IMAGE) != 0u ? imageLoad(specular_radiance, pixel).rgb : vec3(0.0);
+    vec3 specular = vec3(0.0), seen = vec3(0.0);
+    if ((pc.sources & FROM_SPECULAR_IMAGE) != 0u) {
+        specular = imageLoad(specular_radiance, pixel).rgb;
+        seen = imageLoad(specular_seen_emission, pixel).rgb;
+    }
     Pixel o;
     o.radiance = vec4(d + indirect + caustics + specular, 1.0);
-    o.direct = vec4(d, 1.0);
-    o.indirect = vec4(indirect, 1.0);
+    o.direct = vec4(d + seen, 1.0);
+    o.indirect = vec4(indirect + (specular - seen), 1.0);
     o.caustics = vec4(caustics, 1.0);
     o.albedo = hit ? vec4(bm.rgb, 1.0) : vec4(0.0);
     o.normal_depth = hit ? vec4(nr.xyz, pd.w) : vec4(0.0);

@@ -30,6 +30,9 @@ layout(std430, binding = 7) readonly buffer LgvCells { vec4 lgv_cells[]; };
 layout(std430, binding = 8) readonly buffer EmitterLights { EmitterLight emitter_lights[]; };
 layout(std430, binding = 24) readonly buffer EmitterTriangles { EmitterTriangle emitter_triangles[]; };
 layout(binding = 11, rgba32f) uniform writeonly image2D out_specular;
+// The part of out_specular that emitters and the sky give after one delta event: paths of two segments, which the
+// reference counts as direct light (the composite's `direct` layer; the rest is `indirect`).
+layout(binding = 25, rgba32f) uniform writeonly image2D out_seen_emission;
 layout(binding = 17) uniform sampler2DArray cube_maps;
 layout(binding = 18) uniform sampler2DArray ortho_maps;
 layout(binding = 19, rgba32f) uniform readonly image2D gb_position_depth;
@@ -80,12 +83,18 @@ vec3 delta_direction(bool transmit, Surface s, vec3 n, vec3 v, bool solid) {
 }
 
 // Radiance arriving at o along unit d, after at most MAX_DELTA_VERTICES delta vertices on the stronger lobe;
-// `noise` gains the luminance of its shadow rays' noise (direct_light's).
-vec3 radiance_along(vec3 o, vec3 d, inout Rng rng, inout float noise) {
+// `noise` gains the luminance of its shadow rays' noise (direct_light's); `seen`: the part of it that emission or
+// the sky gives where the ray from o lands (no delta vertex on the way).
+vec3 radiance_along(vec3 o, vec3 d, inout Rng rng, inout float noise, out vec3 seen) {
     vec3 throughput = vec3(1.0);
+    seen = vec3(0.0);
     for (uint k = 0u; k < MAX_DELTA_VERTICES; ++k) {
         RayHit rh;
-        if (!trace_path_segment(o, d, pc.eye_eps.w, true, vec3(0.0), rh)) return throughput * env_radiance_smooth(d);
+        if (!trace_path_segment(o, d, pc.eye_eps.w, true, vec3(0.0), rh)) {
+            vec3 sky = throughput * env_radiance_smooth(d);
+            if (k == 0u) seen = sky;
+            return sky;
+        }
         Hit h = surface(rh);
         vec3 v = -d;
         bool front = dot(h.ng, v) > 0.0;
@@ -99,6 +108,7 @@ vec3 radiance_along(vec3 o, vec3 d, inout Rng rng, inout float noise) {
             // Mostly not delta (the delta lobes reflect less than the others): shade here. Against the others,
             // not a fixed share: a tinted glass or a darker mirror-smooth metal is delta whatever its colour.
             vec3 shaded = front ? emission_at(rh.triangle, rh.u, rh.v) : vec3(0.0);
+            if (k == 0u) seen = throughput * shaded;
             float shaded_noise;
             shaded += direct_light(s, h.p, n, v, pc.light_count, pc.emitters, pc.eye_eps.w, pc.shadow_rays != 0u,
                                    pc.batches, rng, shaded_noise);
@@ -119,7 +129,7 @@ void main() {
     if (!screen_pixel(pc.sample_index, imageSize(out_specular), pixel)) return;
     trace_scene_radius = pc.scene_radius;
     vec4 pd = imageLoad(gb_position_depth, pixel);
-    vec3 radiance = vec3(0.0);
+    vec3 radiance = vec3(0.0), seen_emission = vec3(0.0);
     float noise = 0.0;
     Rng rng = rng_seed(uint(pixel.x), uint(pixel.y), pc.sample_index);
     if (pd.w > 0.0) {
@@ -140,11 +150,14 @@ void main() {
                 vec3 d = delta_direction(lobe == 1, s, n, v, solid);
                 vec3 o = pd.xyz + (dot(d, n) > 0.0 ? n : -n) * pc.eye_eps.w;
                 float along_noise = 0.0;
-                radiance += w * radiance_along(o, d, rng, along_noise);
+                vec3 seen;
+                radiance += w * radiance_along(o, d, rng, along_noise, seen);
+                seen_emission += w * seen;
                 noise += luminance(w) * along_noise;
             }
         }
     }
     // w: the luminance of the shadow rays' noise in it (composite.comp).
     imageStore(out_specular, pixel, vec4(radiance, noise));
+    imageStore(out_seen_emission, pixel, vec4(seen_emission, 0.0));
 }

@@ -799,14 +799,10 @@ impl Renderer {
                         camera.eye,
                         of,
                     );
-                    image_barrier(
-                        &ctx,
-                        cmd,
-                        &specular.radiance,
-                        Access::ComputeWrite,
-                        Access::ComputeRead,
-                    );
-                    sources.specular_radiance = Some(&specular.radiance);
+                    for image in [&specular.radiance, &specular.seen_emission] {
+                        image_barrier(&ctx, cmd, image, Access::ComputeWrite, Access::ComputeRead);
+                    }
+                    sources.specular = Some(specular);
                 }
                 direct.record(cmd, timer, scene, gbuffer, shadows, camera, jitter, of);
                 image_barrier(

@@ -336,3 +336,37 @@ fn a_point_light_caustic_under_a_glass_sphere_arrives_with_the_fan() {
         );
     }
 }
+
+/// The layers add up to the image on every pixel, mirrors and glass included: what the specular pass shows goes
+/// to `direct` where it is emission or sky seen after one delta event (a path of two segments, as the reference
+/// counts it) and to `indirect` otherwise. It was in no layer, so the glass-and-mirror box's layers fell short of
+/// its image by up to 13 (its light seen in the mirror).
+#[test]
+fn the_layers_add_up_to_the_image_through_mirrors_and_glass() {
+    let scene = scene::load(&shared(
+        "scenes/CornellBox-GlassMirror-nvpro/cornellBox.khr.gltf",
+    ))
+    .unwrap();
+    let camera = scene::choose_camera(&scene.cameras, &Default::default(), &scene.bounds).unwrap();
+    let frame = common::gpu::render(&scene, &camera, 64, 48);
+    assert!(
+        frame.timings.iter().any(|t| t.pass == "specular"),
+        "the specular pass runs"
+    );
+    let layer = |name: &str| frame.image.rgb(name).unwrap();
+    let (image, direct, indirect, caustics) = (
+        layer(""),
+        layer("direct"),
+        layer("indirect"),
+        layer("caustics"),
+    );
+    let mut worst = 0.0f32;
+    for p in 0..image.len() {
+        for c in 0..3 {
+            let sum = direct[p][c] + indirect[p][c] + caustics[p][c];
+            worst = worst.max((image[p][c] - sum).abs() / image[p][c].abs().max(1.0));
+        }
+    }
+    eprintln!("largest difference between the image and its layers' sum: {worst}");
+    assert!(worst < 1e-4, "the layers miss up to {worst} of the image");
+}

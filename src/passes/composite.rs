@@ -3,6 +3,7 @@
 
 use super::gbuffer::GBuffer;
 use super::lgv::{LgvGrid, LgvLookup};
+use super::specular::Specular;
 use super::SubPixelSample;
 use crate::output::{Image as OutImage, Layer};
 use crate::scene::gpu::{SceneGpu, BRDF_ALBEDO_BINDING};
@@ -48,8 +49,8 @@ pub struct Shading<'a> {
     pub indirect_irradiance: Option<&'a Image>,
     /// Screen-space irradiance of the caustics, ComputeRead.
     pub caustic_irradiance: Option<&'a Image>,
-    /// Radiance seen through mirrors and glass, ComputeRead.
-    pub specular_radiance: Option<&'a Image>,
+    /// What mirrors and glass show (its radiance and seen emission), ComputeRead.
+    pub specular: Option<&'a Specular>,
 }
 
 pub struct Composite {
@@ -80,6 +81,7 @@ impl Composite {
             .chain((5..7).map(Binding::storage_buffer))
             .chain((7..11).map(Binding::storage_image))
             .chain([11, 12, BRDF_ALBEDO_BINDING].map(Binding::storage_buffer))
+            .chain([Binding::storage_image(13)])
             .collect();
         Ok(Self {
             pipeline: ComputePipeline::new(
@@ -233,7 +235,8 @@ impl Composite {
             .storage_image(7, gbuffer.emission_material.view)
             .storage_image(8, image(sources.indirect_irradiance))
             .storage_image(9, image(sources.caustic_irradiance))
-            .storage_image(10, image(sources.specular_radiance))
+            .storage_image(10, image(sources.specular.map(|s| &s.radiance)))
+            .storage_image(13, image(sources.specular.map(|s| &s.seen_emission)))
             .storage_buffer(11, &self.refined)
             .storage_buffer(12, &self.refined_list)
             .storage_buffer(BRDF_ALBEDO_BINDING, &scene.brdf_albedo);
@@ -244,7 +247,7 @@ impl Composite {
                 (lgv.is_some(), FROM_LGV),
                 (sources.indirect_irradiance.is_some(), FROM_INDIRECT_IMAGE),
                 (sources.caustic_irradiance.is_some(), FROM_CAUSTIC_IMAGE),
-                (sources.specular_radiance.is_some(), FROM_SPECULAR_IMAGE),
+                (sources.specular.is_some(), FROM_SPECULAR_IMAGE),
             ]
             .iter()
             .filter(|(on, _)| *on)

@@ -1,7 +1,9 @@
 //! Mirrors and glass seen by the camera (compute, glsl/specular.comp): camera rays that meet a surface with delta
 //! lobes (smooth reflection, transmission) go on through the impostors with the frame's photon tracer and are
 //! shaded where they land (emission, direct light, the LGV's indirect light). Writes the radiance the delta lobes
-//! add; the composite adds it to the pixel.
+//! add, and apart the emission and sky they show after one delta event (paths of two segments, which the
+//! reference counts as direct light); the composite adds the one to the pixel, the other to its `direct` layer
+//! and the rest to `indirect`.
 
 use super::direct::{bind_direct_light, direct_light_bindings};
 use super::gbuffer::GBuffer;
@@ -35,6 +37,21 @@ struct Push {
     batches: u32,
 }
 
+/// A storage image of the screen, RGBA32F.
+fn screen_image(ctx: &Arc<Context>, name: &str, width: u32, height: u32) -> Result<Image> {
+    Image::new(
+        ctx,
+        ImageDesc {
+            name: name.into(),
+            format: vk::Format::R32G32B32A32_SFLOAT,
+            width,
+            height,
+            layers: 1,
+            usage: vk::ImageUsageFlags::STORAGE,
+        },
+    )
+}
+
 /// IMPOSTOR_BINDING of specular.comp.
 const IMPOSTOR_BINDING: u32 = 12;
 
@@ -45,6 +62,8 @@ pub struct Specular {
     no_lgv: Buffer,
     /// Radiance the delta lobes add, RGBA32F.
     pub radiance: Image,
+    /// The part of it that emitters and the sky give after one delta event (rgb), RGBA32F.
+    pub seen_emission: Image,
     /// Punctual lights' shadows from BVH rays, not their shadow maps.
     shadow_rays: bool,
 }
@@ -58,7 +77,7 @@ impl Specular {
         shadow_rays: bool,
     ) -> Result<Self> {
         let mut bindings = SceneGpu::bindings(&[7]);
-        bindings.push(Binding::storage_image(11));
+        bindings.extend([Binding::storage_image(11), Binding::storage_image(25)]);
         bindings.extend(Impostors::bindings(IMPOSTOR_BINDING));
         bindings.extend(direct_light_bindings());
         // The camera's paths through mirrors and glass are blind (no cube is placed to follow them): with the
@@ -84,23 +103,14 @@ impl Specular {
                 vk::BufferUsageFlags::STORAGE_BUFFER,
                 MemoryLocation::GpuOnly,
             )?,
-            radiance: Image::new(
-                ctx,
-                ImageDesc {
-                    name: "specular radiance".into(),
-                    format: vk::Format::R32G32B32A32_SFLOAT,
-                    width,
-                    height,
-                    layers: 1,
-                    usage: vk::ImageUsageFlags::STORAGE,
-                },
-            )?,
+            radiance: screen_image(ctx, "specular radiance", width, height)?,
+            seen_emission: screen_image(ctx, "specular seen emission", width, height)?,
             ctx: ctx.clone(),
         })
     }
 
     /// Expects the G-buffer readable by compute, `impostors` and `shadows` sampled, the `lgv` readable; leaves
-    /// `radiance` ComputeWrite. `sample`: the sub-pixel sample (its emitter lights; from the second on only
+    /// `radiance` and `seen_emission` ComputeWrite. `sample`: the sub-pixel sample (its emitter lights; from the second on only
     /// the refined pixels, and the previous sample's radiance was read by the composite).
     #[allow(clippy::too_many_arguments)]
     pub fn record(
@@ -116,13 +126,15 @@ impl Specular {
         sample: SubPixelSample,
     ) {
         timer.begin(cmd, "specular");
-        image_barrier(
-            &self.ctx,
-            cmd,
-            &self.radiance,
-            previous_reader(sample.index),
-            Access::ComputeWrite,
-        );
+        for image in [&self.radiance, &self.seen_emission] {
+            image_barrier(
+                &self.ctx,
+                cmd,
+                image,
+                previous_reader(sample.index),
+                Access::ComputeWrite,
+            );
+        }
         let writes = impostors
             .bind(
                 scene.bind(
@@ -131,7 +143,8 @@ impl Specular {
                 ),
                 IMPOSTOR_BINDING,
             )
-            .storage_image(11, self.radiance.view);
+            .storage_image(11, self.radiance.view)
+            .storage_image(25, self.seen_emission.view);
         let writes = bind_direct_light(writes, scene, gbuffer, shadows, &sample);
         let radius = scene.bounds.radius().max(1e-3);
         let push = Push {
