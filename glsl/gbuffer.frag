@@ -59,9 +59,10 @@ float pixel_number(uvec2 p) {
 // and only spread. Delta mirrors stay mirrors: the specular pass follows them.
 const float SPECULAR_AA_KAPPA = 0.18;
 
-float filtered_roughness(float roughness, vec3 n) {
+// `du`, `dv`: the normal's screen derivatives, taken in uniform control flow by the caller (helper invocations
+// read the material's roughness as 0 on lavapipe and would leave this function early).
+float filtered_roughness(float roughness, vec3 du, vec3 dv) {
     if (pc.normal_variance <= 0.0 || roughness * roughness < MIN_ALPHA) return roughness;
-    vec3 du = dFdx(n), dv = dFdy(n);
     float widening = min(2.0 * pc.normal_variance * (dot(du, du) + dot(dv, dv)), SPECULAR_AA_KAPPA);
     float alpha2 = roughness * roughness * roughness * roughness;
     return sqrt(sqrt(clamp(alpha2 + widening, 0.0, 1.0)));
@@ -88,11 +89,14 @@ void main() {
         vec3 texel = texture(normal_texture, slot_uv23.zw, lod_bias).rgb;
         n = normal_mapped(n, vertex_tangent, texel, normal_map.y);
     }
+    // The normal's variation over the pixel, before it is turned to face the viewer: where a quad straddles the
+    // point at which it turns away, the turned normal's derivative would be twice the normal, not its variation.
+    vec3 du = dFdx(n), dv = dFdy(n);
     // Surfaces reflect on both sides (as the reference assumes): shade with the normal facing the viewer.
     if (dot(n, to_eye) < 0.0) n = -n;
 
     out_position_depth = vec4(world_position, dot(-to_eye, pc.forward.xyz));
-    out_normal_roughness = vec4(n, filtered_roughness(clamp(m.params.y * mr.g, 0.0, 1.0), n));
+    out_normal_roughness = vec4(n, filtered_roughness(clamp(m.params.y * mr.g, 0.0, 1.0), du, dv));
     out_base_metallic = vec4(base.rgb, clamp(m.params.x * mr.b, 0.0, 1.0));
     // glTF front faces are counter-clockwise. Vulkan decides facing in framebuffer coordinates (y down) and the
     // camera projection flips clip-space y, so the flips cancel and CCW front faces are gl_FrontFacing under
