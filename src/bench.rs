@@ -159,20 +159,32 @@ fn reference(
     integrator: Integrator,
 ) -> Result<Image> {
     match source {
-        ReferenceSource::File(path) => read_exr(path),
+        ReferenceSource::File(path) => {
+            // As `compare` reads a reference: a NaN or an infinity would make every error null.
+            let image = read_exr(path)?;
+            image
+                .validate()
+                .with_context(|| format!("{}: metrics need finite samples", path.display()))?;
+            Ok(image)
+        }
         ReferenceSource::PathTraced { spp, cache } => {
+            // The build and the path tracer's code are in the key, so that a reference made by another path
+            // tracer is never read as this one's (the version number alone outlived three changes of its output).
             let key = format!(
-                "{:?} {:?} {:?} {:?} {size:?} spp {spp} depth 12 seed 0 {integrator:?} v{}",
+                "{:?} {:?} {:?} {:?} {size:?} spp {spp} depth 12 seed 0 {integrator:?} v{} git {}",
                 camera.eye,
                 camera.forward,
                 camera.up,
                 camera.yfov,
-                env!("CARGO_PKG_VERSION")
+                env!("CARGO_PKG_VERSION"),
+                env!("PHOTONGI_GIT_REVISION"),
             );
-            let hash = Fnv1a::new()
-                .add(&scene_key.to_le_bytes())
-                .add(key.as_bytes())
-                .0;
+            let mut hash = Fnv1a::new();
+            hash.add(&scene_key.to_le_bytes()).add(key.as_bytes());
+            for shader in crate::passes::pathtrace::SHADERS {
+                hash.add(bytemuck::cast_slice(&crate::vk::shaders::spirv(shader)?));
+            }
+            let hash = hash.0;
             let path = cache.join(format!("reference-{hash:016x}.exr"));
             if path.exists() {
                 return read_exr(&path);
@@ -383,7 +395,11 @@ pub fn bench(
     let reference = reference(ctx, &gpu, scene_key, camera, size, source, integrator)?;
     ensure!(
         (reference.width, reference.height) == size,
-        "the reference is {}x{}, the bench renders {}x{}",
+        "{}the reference is {}x{}, the bench renders {}x{}",
+        match source {
+            ReferenceSource::File(path) => format!("{}: ", path.display()),
+            ReferenceSource::PathTraced { .. } => String::new(),
+        },
         reference.width,
         reference.height,
         size.0,

@@ -256,6 +256,48 @@ fn compare_names_a_nan_sample_instead_of_printing_null_metrics() {
             && stderr.contains("pixel (1, 0) is NaN"),
         "{stderr}"
     );
+    // `bench --reference` reads it as `compare` does (review: the sweep ran, every error came out null, and no
+    // table was written).
+    let out = photongi(&[
+        "bench",
+        "tests/data/scenes/CornellBox-Point/CornellBox-Point.gltf",
+        "--reference",
+        bad.to_str().unwrap(),
+        "--sizes",
+        "2x2",
+        "--out",
+        dir.path().join("bench").to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains(&format!("{}: metrics need finite samples", bad.display())),
+        "{stderr}"
+    );
+}
+
+/// `bench --reference` is one image of one size: with several `--sizes` it is refused before any run (it ran
+/// every run of the first size and then stopped with nothing written).
+#[test]
+fn bench_refuses_one_reference_for_several_sizes() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = photongi(&[
+        "bench",
+        "tests/data/scenes/CornellBox-Point/CornellBox-Point.gltf",
+        "--reference",
+        "tests/data/reference/CornellBox-Point/full.exr",
+        "--sizes",
+        "16x16,8x8",
+        "--out",
+        dir.path().to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("full.exr: --reference is one image of one size")
+            && !stderr.contains("device:"),
+        "{stderr}"
+    );
 }
 
 /// A bench's outputs are named by each scene's file stem: two scenes of one name are refused before any

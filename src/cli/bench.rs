@@ -116,8 +116,17 @@ fn count_or_auto<T: TryFrom<u32>, const MAX: u32>(s: &str) -> Result<Option<T>, 
 
 pub(crate) fn bench(args: &BenchArgs) -> Result<()> {
     use photongi::bench::{bench, markdown, output_stem, plot, ReferenceSource, Sweep};
-    if args.reference.is_some() && args.scenes.len() > 1 {
-        bail!("--reference is one image: give one scene with it");
+    if let Some(path) = &args.reference {
+        if args.scenes.len() > 1 {
+            bail!("--reference is one image: give one scene with it");
+        }
+        // Checked before any run, not after the first size's runs.
+        if args.sizes.len() > 1 {
+            bail!(
+                "{}: --reference is one image of one size: give one --sizes with it",
+                path.display()
+            );
+        }
     }
     // Each scene's outputs are named by its file's stem: two of one name would write over each other.
     let mut stems = std::collections::HashSet::new();

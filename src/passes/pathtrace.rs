@@ -84,6 +84,9 @@ const MIN_LIGHT_PATHS: u32 = 1 << 16;
 /// submission short while amortising its overhead on small images.
 const SAMPLES_PER_SUBMIT: u64 = 1 << 19;
 
+/// The path tracer's shaders and the light tracer's: what a cached reference was made by (src/bench.rs).
+pub const SHADERS: [&str; 2] = ["pathtrace.comp", "lighttrace.comp"];
+
 /// Light paths a dispatch traces in rows of this many (glsl/lighttrace.comp): a dispatch's x is limited (to 65535
 /// workgroups on some devices), and as many paths as pixels exceed it from 4.2 M pixels.
 const LIGHT_PATHS_PER_ROW: u32 = 1 << 16;
@@ -137,14 +140,14 @@ impl PathTracer {
         Ok(Self {
             pipeline: ComputePipeline::new(
                 ctx,
-                "pathtrace.comp",
+                SHADERS[0],
                 &bindings,
                 std::mem::size_of::<Push>() as u32,
                 &[],
             )?,
             light_pipeline: ComputePipeline::new(
                 ctx,
-                "lighttrace.comp",
+                SHADERS[1],
                 &light_bindings,
                 std::mem::size_of::<Push>() as u32,
                 &[],
