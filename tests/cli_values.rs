@@ -319,3 +319,51 @@ fn bench_refuses_two_scenes_of_one_file_name() {
         "{stderr}"
     );
 }
+
+/// `render` says what runs and warns of what it will not read: the glass sphere box with `--gather none` gets no
+/// caustic passes (the analysis promised the SSLGV and the specular pass) and `--photons` is named as unused;
+/// with `--gather splat` there is no LGV grid (nor the pilot photons that size it), and options of other
+/// gatherers are named as unused (they were parsed and silently ignored).
+#[test]
+fn render_says_what_runs_and_names_options_it_does_not_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let exr = dir.path().join("out.exr");
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "render",
+            "tests/data/scenes/CornellBox-GlassSphere/point.gltf",
+            "--width",
+            "8",
+            "--height",
+            "8",
+            "-o",
+            exr.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        let out = photongi(&args);
+        let stderr = String::from_utf8_lossy(&out.stderr).to_string();
+        assert_eq!(out.status.code(), Some(0), "{stderr}");
+        stderr
+    };
+    let none = run(&["--gather", "none", "--photons", "100"]);
+    assert!(none.contains("caustics: none"), "{none}");
+    assert!(!none.contains("\n  specular"), "{none}");
+    assert!(
+        none.contains("warning: --photons has no effect with --gather none"),
+        "{none}"
+    );
+    let splat = run(&[
+        "--gather",
+        "splat",
+        "--photons",
+        "1024",
+        "--lgv-iterations",
+        "3",
+    ]);
+    assert!(!splat.contains("LGV:"), "{splat}");
+    assert!(splat.contains("caustics: the specular pass"), "{splat}");
+    assert!(
+        splat.contains("warning: --lgv-iterations has no effect with --gather splat"),
+        "{splat}"
+    );
+}

@@ -196,6 +196,9 @@ pub(crate) fn animate(args: &AnimateArgs) -> Result<()> {
     let settings = args
         .frame
         .frame_settings(args.pixels.width, args.pixels.height);
+    for line in args.frame.unused_options() {
+        eprintln!("warning: {line}");
+    }
     let binding = ctx.limits.max_storage_buffer_range as u64;
     let analysis = analyse(&scene, &settings, Some(binding))?;
     eprint!("{}", analysis.describe());

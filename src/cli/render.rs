@@ -95,10 +95,10 @@ pub(crate) struct FrameArgs {
     /// density over the surface their light lands on, 16 for `lpv`].
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=256))]
     lgv_res: Option<u32>,
-    /// LGV propagation steps (default: the grid's cells along its longest side).
+    /// LGV propagation steps of `--gather lpv` (default: the grid's cells along its longest side).
     #[arg(long, value_parser = clap::value_parser!(u32).range(0..=1024))]
     lgv_iterations: Option<u32>,
-    /// Propagate without the geometry volume's occlusion.
+    /// `--gather lpv`: propagate without the geometry volume's occlusion.
     #[arg(long)]
     no_occlusion: bool,
     /// The caustic passes (SSLGV, and camera rays through mirrors and glass): `auto` runs them where some
@@ -143,6 +143,55 @@ enum GatherArg {
 }
 
 impl FrameArgs {
+    /// The options given that the chosen gatherer does not read, one line each for a warning (they were
+    /// silently ignored: an unchanged image with no word why).
+    pub(crate) fn unused_options(&self) -> Vec<String> {
+        use clap::ValueEnum as _;
+        let gather = self.gather;
+        let name = gather
+            .to_possible_value()
+            .map_or_else(String::new, |v| v.get_name().to_string());
+        let unused = |given: bool, option: &str, read_by: &str| {
+            given.then(|| {
+                format!("{option} has no effect with --gather {name} (it is read by {read_by})")
+            })
+        };
+        let lpv = gather == GatherArg::Lpv;
+        let none = gather == GatherArg::None;
+        [
+            unused(
+                self.lgv_iterations.is_some() && !lpv,
+                "--lgv-iterations",
+                "--gather lpv",
+            ),
+            unused(self.no_occlusion && !lpv, "--no-occlusion", "--gather lpv"),
+            unused(
+                self.splat_radius.is_some() && gather != GatherArg::Splat,
+                "--splat-radius",
+                "--gather splat",
+            ),
+            unused(none && self.photons.is_some(), "--photons", "the gatherers"),
+            unused(
+                none && self.lgv_res.is_some(),
+                "--lgv-res",
+                "the grid gatherers",
+            ),
+            unused(
+                none && self.impostor_res.is_some(),
+                "--impostor-res",
+                "the photon tracers",
+            ),
+            unused(
+                none && self.caustics == CausticsArg::On,
+                "--caustics on",
+                "the gatherers",
+            ),
+        ]
+        .into_iter()
+        .flatten()
+        .collect()
+    }
+
     /// The --quality preset for `width` x `height` with the options given on top.
     pub(crate) fn frame_settings(&self, width: u32, height: u32) -> FrameSettings {
         let gather = match self.gather {
@@ -198,6 +247,9 @@ pub(crate) fn render(args: &RenderArgs) -> Result<()> {
     let settings = args
         .frame
         .frame_settings(args.image.pixels.width, args.image.pixels.height);
+    for line in args.frame.unused_options() {
+        eprintln!("warning: {line}");
+    }
     let binding = ctx.limits.max_storage_buffer_range as u64;
     let analysis = analyse(&scene, &settings, Some(binding))?;
     eprint!("{}", analysis.describe());

@@ -168,9 +168,12 @@ pub fn refractor_cubes(scene: &Scene, tracing: &TracerSettings) -> Vec<Vec3> {
 /// What a scene gets with given frame settings.
 #[derive(Clone, Debug)]
 pub struct Analysis {
-    /// The SSLGV and the specular pass run: some material has a delta lobe (or the settings force them).
+    /// The caustic passes run (global illumination on, and some material has a delta lobe, or the settings force
+    /// them): the specular pass, and the SSLGV where the gatherer is a grid (splatting has its own caustics).
     pub caustics: bool,
-    /// The LGV's grid (None without global illumination).
+    /// Splatting gathers the light: no grid, no SSLGV.
+    pub splats: bool,
+    /// The LGV's grid (None without global illumination, or with splatting).
     pub lgv: Option<LgvGrid>,
     /// Photons per source: each punctual light by name, then "emissive surfaces", then "environment".
     pub photons: Vec<(String, u32)>,
@@ -187,10 +190,15 @@ pub fn analyse(
     settings: &FrameSettings,
     binding_bytes: Option<u64>,
 ) -> Result<Analysis> {
+    // As the renderer decides (crate::frame): without global illumination no caustic pass runs.
     let caustics = settings
         .gi
         .as_ref()
-        .map_or_else(|| has_caustics(scene), |gi| gi.runs_caustic_passes(scene));
+        .is_some_and(|gi| gi.runs_caustic_passes(scene));
+    let splats = settings
+        .gi
+        .as_ref()
+        .is_some_and(|gi| gi.gather == Gather::Splat);
     let (lgv, photons, record_bytes) = match &settings.gi {
         Some(gi) => {
             let counts = photon_counts(&ScenePower::of(scene), gi.photons.photons)?;
@@ -203,7 +211,12 @@ pub fn analyse(
             let bytes = gi.photons.photons as u64
                 * gi.photons.max_bounces as u64
                 * std::mem::size_of::<PhotonRecord>() as u64;
-            (Some(lgv_grid(scene, gi)?), photons, bytes)
+            // Splatting has no grid: no grid to size, nor the pilot photons that size it.
+            let lgv = match splats {
+                true => None,
+                false => Some(lgv_grid(scene, gi)?),
+            };
+            (lgv, photons, bytes)
         }
         None => (None, Vec::new(), 0),
     };
@@ -214,6 +227,7 @@ pub fn analyse(
         .map(|(gi, bytes)| gi.photons.batches(bytes));
     Ok(Analysis {
         caustics,
+        splats,
         lgv,
         photons,
         record_bytes,
@@ -228,10 +242,15 @@ impl Analysis {
         let _ = writeln!(
             s,
             "caustics: {}",
-            if self.caustics {
-                "SSLGV and the specular pass (some material is a mirror or transmits, or --caustics on)"
-            } else {
-                "none (no mirror or transmitting material, or --caustics off): no SSLGV or specular pass"
+            match (self.caustics, self.splats) {
+                (true, false) => {
+                    "SSLGV and the specular pass (some material is a mirror or transmits, or --caustics on)"
+                }
+                (true, true) => "the specular pass; splatting gathers the caustics' photons itself",
+                (false, _) => {
+                    "none (no mirror or transmitting material, --caustics off, or no global illumination): no \
+                     SSLGV or specular pass"
+                }
             }
         );
         if let Some(g) = &self.lgv {
