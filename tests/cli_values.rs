@@ -367,3 +367,61 @@ fn render_says_what_runs_and_names_options_it_does_not_read() {
         "{splat}"
     );
 }
+
+/// Two outputs of one render that are one file are refused before any rendering: `-o a.png --png` wrote the PNG
+/// over the EXR, `--timings-json` named as `-o` wrote JSON over it.
+#[test]
+fn render_refuses_two_outputs_of_one_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let same = dir.path().join("same.png");
+    let exr = dir.path().join("x.exr");
+    for args in [
+        vec!["render", "-o", same.to_str().unwrap(), "--png"],
+        vec![
+            "render",
+            "-o",
+            exr.to_str().unwrap(),
+            "--timings-json",
+            exr.to_str().unwrap(),
+        ],
+    ] {
+        let out = photongi(&args);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {stderr}");
+        assert!(
+            stderr.contains("two outputs would be this one file") && !stderr.contains("device:"),
+            "{args:?}: {stderr}"
+        );
+    }
+}
+
+/// `compare` checks the layers it compares for finite samples, not the others: another renderer's depth layer
+/// may hold infinities for the background (a whole file was refused for them).
+#[test]
+fn compare_reads_past_infinities_in_a_layer_it_does_not_compare() {
+    use exr::prelude::{AnyChannel, AnyChannels, FlatSamples, WritableImage};
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("depth-inf.exr");
+    let channel = |name: &str, v: f32| AnyChannel::new(name, FlatSamples::F32(vec![v; 4]));
+    let channels = AnyChannels::sort(
+        vec![
+            channel("R", 0.5),
+            channel("G", 0.5),
+            channel("B", 0.5),
+            channel("depth.Z", f32::INFINITY),
+        ]
+        .into(),
+    );
+    exr::prelude::Image::from_channels((2, 2), channels)
+        .write()
+        .to_file(&path)
+        .unwrap();
+    let p = path.to_str().unwrap();
+    let out = photongi(&["compare", p, p]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    let out = photongi(&["compare", p, p, "--layer", "depth"]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("metrics need finite samples"), "{stderr}");
+}

@@ -26,17 +26,30 @@ pub(crate) struct CompareArgs {
 }
 
 /// An EXR whose samples are all finite: one NaN or infinite sample would make every metric NaN.
-fn read_finite(path: &std::path::Path) -> Result<photongi::output::Image> {
+/// The EXR at `path`, its layer `layer` checked for finite samples: the others are not compared (another
+/// renderer's depth layer may hold infinities for the background).
+fn read_finite(path: &std::path::Path, layer: &str) -> Result<photongi::output::Image> {
     let image = photongi::output::read_exr(path)?;
-    image
+    let compared = photongi::output::Image {
+        width: image.width,
+        height: image.height,
+        layers: image
+            .layers
+            .iter()
+            .filter(|l| l.name == layer)
+            .cloned()
+            .collect(),
+    };
+    compared
         .validate()
         .with_context(|| format!("{}: metrics need finite samples", path.display()))?;
     Ok(image)
 }
 
 pub(crate) fn compare(args: &CompareArgs) -> Result<()> {
-    let image = read_finite(&args.image)?;
-    let reference = read_finite(&args.reference)?;
+    let ref_layer = args.reference_layer.as_deref().unwrap_or(&args.layer);
+    let image = read_finite(&args.image, &args.layer)?;
+    let reference = read_finite(&args.reference, ref_layer)?;
     if (image.width, image.height) != (reference.width, reference.height) {
         bail!(
             "{} is {}x{} but {} is {}x{}",
@@ -48,7 +61,6 @@ pub(crate) fn compare(args: &CompareArgs) -> Result<()> {
             reference.height
         );
     }
-    let ref_layer = args.reference_layer.as_deref().unwrap_or(&args.layer);
     let ours = image
         .rgb(&args.layer)
         .with_context(|| args.image.display().to_string())?;
@@ -56,7 +68,7 @@ pub(crate) fn compare(args: &CompareArgs) -> Result<()> {
         .rgb(ref_layer)
         .with_context(|| args.reference.display().to_string())?;
     if let Some(path) = &args.reference_minus {
-        let minus = read_finite(path)?;
+        let minus = read_finite(path, "")?;
         if (minus.width, minus.height) != (reference.width, reference.height) {
             bail!(
                 "{} is {}x{} but {} is {}x{}",

@@ -434,14 +434,27 @@ impl ImageArgs {
         })
     }
 
-    /// Fails before any rendering where the folder of an output (these and `also`) does not exist.
+    /// Fails before any rendering where the folder of an output (these and `also`) does not exist, or where two
+    /// outputs are one file (the later would overwrite the earlier: `-o a.png --png` left a PNG and no EXR).
     fn check_folders(&self, also: Option<&Path>) -> Result<()> {
-        let outputs = [
+        let outputs: Vec<PathBuf> = [
             Some(self.output.clone()),
             self.png_path(),
             also.map(Path::to_path_buf),
-        ];
-        for path in outputs.into_iter().flatten() {
+        ]
+        .into_iter()
+        .flatten()
+        .collect();
+        for (i, path) in outputs.iter().enumerate() {
+            let same = |other: &PathBuf| {
+                let whole = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+                whole(other) == whole(path)
+            };
+            if outputs[..i].iter().any(same) {
+                bail!("{}: two outputs would be this one file", path.display());
+            }
+        }
+        for path in &outputs {
             let dir = path.parent().filter(|d| !d.as_os_str().is_empty());
             if let Some(dir) = dir.filter(|d| !d.is_dir()) {
                 bail!(
