@@ -45,7 +45,10 @@ void main() {
     vec2 st = (vec2(texel.xy) + 0.5) / float(res) * 2.0 - 1.0;
     vec3 view = cube_face_direction(uint(texel.z) % 6u, st);
     vec3 p = impostor_centre(k) + dist * view;
-    if (impostor_nearest_seeing(p, vec3(0.0), 4u, impostor_count()) != k) return;
+    // Counted once, by the nearest cube that sees it: every cube nearer than k is asked (k sees it, so the search
+    // ends there at the latest); trying only the 4 nearest dropped surfels whose 4 nearest cubes, across a wall,
+    // do not see them, and blocking is one-sided: light leaked through that wall's unseen side (review).
+    if (impostor_nearest_seeing(p, vec3(0.0), impostor_count(), impostor_count()) != k) return;
     vec3 n = texelFetch(impostor_surfaces, texel, 0).xyz;
     // The side the cube sees (texels keep the authored normal).
     if (dot(n, view) > 0.0) n = -n;
