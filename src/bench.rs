@@ -481,10 +481,11 @@ pub fn bench(
     Ok(runs)
 }
 
-/// A markdown table of `runs`: settings, frame ms, memory, errors, and the equal-time path tracer's.
-pub fn markdown(scene: &str, device: &str, runs: &[Run]) -> String {
+/// A markdown table of `runs`: settings, frame ms, memory, errors, and the equal-time path tracer's; `shared`: what
+/// every run shares (shadows, samples, reference), on the device line.
+pub fn markdown(scene: &str, device: &str, shared: &str, runs: &[Run]) -> String {
     let mut s = format!(
-        "### {scene}\n\ndevice: {device}\n\n| size | photons | tracer | gather | caustic passes | lgv res | lgv steps | \
+        "### {scene}\n\ndevice: {device}; every run: {shared}\n\n| size | photons | tracer | gather | caustic passes | lgv res | lgv steps | \
          sslgv radius | impostor res | probes | cubes | frame ms | MiB | MiB estimate | relMSE | SMAPE | FLIP | indirect relMSE | \
          caustics relMSE | PT spp (equal time) | PT relMSE | PT FLIP |\n|{}\n",
         "---|".repeat(22)

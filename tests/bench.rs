@@ -69,6 +69,12 @@ fn a_tiny_sweep_writes_finite_json_and_reuses_its_reference() {
     )
     .unwrap();
     assert_finite(&json["runs"], "runs");
+    // What every run shares is recorded (runs at another --aa or --shadows could not be told apart).
+    let shared = &json["settings"];
+    assert_eq!(shared["shadows"], "rays");
+    assert_eq!(shared["shadow_resolution"], 64);
+    assert_eq!(shared["reference"]["path_traced_spp"], 8);
+    assert!(shared["samples_per_pixel"].as_u64().unwrap() >= 1);
     let runs = json["runs"].as_array().unwrap();
     // The density LGV once (it takes no steps), the propagated one at two step counts (auto: the grid's 18
     // cells), splat once: it has no LGV settings.
@@ -92,6 +98,10 @@ fn a_tiny_sweep_writes_finite_json_and_reuses_its_reference() {
     let svg = std::fs::read_to_string(out.path().join("CornellBox-Point--embedded.svg")).unwrap();
     assert!(svg.starts_with("<svg") && svg.contains("Pareto front"));
     let table = std::fs::read_to_string(out.path().join("CornellBox-Point--embedded.md")).unwrap();
+    assert!(
+        table.contains("every run: rays shadows") && table.contains("the path tracer at 8 spp"),
+        "{table}"
+    );
     assert_eq!(
         table
             .lines()

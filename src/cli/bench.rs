@@ -22,13 +22,16 @@ pub(crate) struct BenchArgs {
     /// Reference EXR (one scene only); default: the path tracer at --reference-spp, cached in OUT/cache.
     #[arg(long)]
     reference: Option<PathBuf>,
+    /// Samples per pixel of the path-traced reference (without --reference).
     #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(1..))]
     reference_spp: u32,
     /// Swept: image sizes, WIDTHxHEIGHT (each with its own reference).
     #[arg(long, value_delimiter = ',', default_value = "128x128", value_parser = parse_size)]
     sizes: Vec<(u32, u32)>,
-    #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(16..=8192))]
-    shadow_res: u32,
+    /// Texels per side of each light's shadow cube-map face with `--shadows maps`, as `render --shadow-res`
+    /// [default: the interactive preset's].
+    #[arg(long, value_parser = clap::value_parser!(u32).range(16..=8192))]
+    shadow_res: Option<u32>,
     /// What shadows the punctual lights, as `render --shadows`.
     #[arg(long, value_enum, default_value = "rays")]
     shadows: ShadowTest,
@@ -187,16 +190,21 @@ pub(crate) fn bench(args: &BenchArgs) -> Result<()> {
         );
         bar.set_message(scene.source.clone());
         let mut runs = Vec::new();
+        let preset = |(width, height)| Quality::Interactive.settings(width, height);
+        // What every run shares, in the outputs too (runs at another --aa or --shadows told apart).
+        let fixed = |(width, height)| FrameSettings {
+            width,
+            height,
+            shadow_resolution: args
+                .shadow_res
+                .unwrap_or(preset((width, height)).shadow_resolution),
+            shadows: args.shadows,
+            samples_per_pixel: args.aa.unwrap_or(Quality::Interactive.samples_per_pixel()),
+            penumbra_batches: Quality::Interactive.samples_per_pixel(),
+            ..FrameSettings::default()
+        };
         for &(width, height) in &args.sizes {
-            let base = FrameSettings {
-                width,
-                height,
-                shadow_resolution: args.shadow_res,
-                shadows: args.shadows,
-                samples_per_pixel: args.aa.unwrap_or(Quality::Interactive.samples_per_pixel()),
-                penumbra_batches: Quality::Interactive.samples_per_pixel(),
-                ..FrameSettings::default()
-            };
+            let base = fixed((width, height));
             runs.extend(bench(
                 &ctx,
                 &scene,
@@ -210,9 +218,24 @@ pub(crate) fn bench(args: &BenchArgs) -> Result<()> {
         }
         bar.finish();
         let stem = output_stem(&args.out, &scene.source);
+        let shared = fixed(args.sizes[0]);
+        let reference = match &args.reference {
+            Some(path) => serde_json::json!({ "file": path.display().to_string() }),
+            None => serde_json::json!({ "path_traced_spp": args.reference_spp }),
+        };
         let json = serde_json::json!({
             "scene": scene.source,
             "device": ctx.info,
+            "build": env!("PHOTONGI_GIT_REVISION"),
+            "settings": {
+                "sizes": args.sizes,
+                "shadows": format!("{:?}", shared.shadows).to_lowercase(),
+                "shadow_resolution": shared.shadow_resolution,
+                "samples_per_pixel": shared.samples_per_pixel,
+                "penumbra_batches": shared.penumbra_batches,
+                "timed_frames": args.frames,
+                "reference": reference,
+            },
             "runs": runs,
         });
         let json_path = stem.with_extension("json");
@@ -220,7 +243,22 @@ pub(crate) fn bench(args: &BenchArgs) -> Result<()> {
             .with_context(|| format!("writing {}", json_path.display()))?;
         let svg_path = stem.with_extension("svg");
         plot(&svg_path, &scene.source, &runs)?;
-        let table = markdown(&scene.source, &ctx.info.name, &runs);
+        let every_run = format!(
+            "{} shadows{}, {} sub-pixel samples, {} penumbra batches, median of {} frames; reference: {}",
+            json["settings"]["shadows"].as_str().unwrap_or_default(),
+            match shared.shadows {
+                ShadowTest::Maps => format!(" ({} texels a side)", shared.shadow_resolution),
+                ShadowTest::Rays => String::new(),
+            },
+            shared.samples_per_pixel,
+            shared.penumbra_batches,
+            args.frames,
+            match &args.reference {
+                Some(path) => path.display().to_string(),
+                None => format!("the path tracer at {} spp", args.reference_spp),
+            }
+        );
+        let table = markdown(&scene.source, &ctx.info.name, &every_run, &runs);
         let md_path = stem.with_extension("md");
         std::fs::write(&md_path, &table)
             .with_context(|| format!("writing {}", md_path.display()))?;
