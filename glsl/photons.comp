@@ -26,6 +26,7 @@
 #include "impostors.glsl"
 #include "tracers.glsl"
 #include "photon_records.glsl"
+#include "lights.glsl"
 #include "environment.glsl"
 
 layout(local_size_x = 64) in;
@@ -45,7 +46,7 @@ layout(push_constant) uniform Push {
     vec4 centre_footprint;  // scene centre; w: radius of the disc directional photons start on (scene radius)
     float epsilon;          // ray offset against self-intersection (scene-scaled)
     float emitter_total;    // sum over emitters of area x luminance(emission factor)
-    uint photon_count;
+    uint batch_end;         // the photon after this batch's last: the dispatch's last group runs past it
     uint first_photon;      // of this dispatch
     uint max_bounces;
     uint seed;
@@ -137,7 +138,7 @@ void emit(Source src, uint j, out vec3 origin, out vec3 dir, out vec3 flux) {
         return;
     }
     // Spot: uniform in the outer cone, the smooth falloff folded into the flux. The range window is a falloff
-    // with distance, not of emitted power: photons ignore it.
+    // with distance, not of emitted power: the flux takes it at the first hit (main).
     float cos_outer = l.cone_ortho.x;
     float c = 1.0 - u1 * (1.0 - cos_outer), s = sqrt(max(0.0, 1.0 - c * c));
     dir = normalize(s * cos(phi) * t + s * sin(phi) * b + c * axis);
@@ -171,7 +172,7 @@ bool first_segment_decided(Source src, vec3 origin, vec3 dir, out RayHit rh, out
 
 void main() {
     uint photon = pc.first_photon + gl_GlobalInvocationID.x;
-    if (photon >= pc.photon_count) return;
+    if (photon >= pc.batch_end) return;
     trace_scene_radius = pc.centre_footprint.w;
     Source src = source_of(photon);
     vec3 origin, dir, flux;
@@ -198,6 +199,12 @@ void main() {
             break;
         }
         Hit h = surface(rh);
+        // A point or spot light's range window at the first hit, where direct light and the reference take it
+        // (lights.glsl punctual_incident): without it a ranged light's indirect light was as if it had none.
+        if (hits == 0u && src.light != SOURCE_EMISSIVE && src.light != SOURCE_ENVIRONMENT
+            && light_type(lights[src.light]) != LIGHT_DIRECTIONAL && lights[src.light].direction_range.w > 0.0) {
+            flux *= range_window(lights[src.light], rh.t);
+        }
         vec3 v = -dir;
         bool front = dot(h.ng, v) > 0.0;
         vec3 ng, n;

@@ -215,6 +215,44 @@ fn first_hits_of_a_point_light_follow_inverse_square_cosine() {
     }
 }
 
+/// A point light's KHR_lights_punctual range window falls off the flux its photons bring to their first hit, as
+/// it does direct light: the flux per ring of the floor is the integral of I cos w(d) / d^2 over it, with
+/// w(d) = clamp(1 - (d / range)^4, 0, 1) (photons took no window: the indirect light of a Cornell box with a 1 m
+/// range came out 2x the path tracer's, found by review).
+#[test]
+fn first_hits_of_a_ranged_point_light_take_its_range_window() {
+    let range = 2.0f64;
+    let photons = trace(
+        &with_light(Light::point(INTENSITY).range(range as f32), DOWN),
+        &settings(2),
+    );
+    let first: Vec<_> = photons.paths().filter_map(|p| p.first()).collect();
+    let h = HEIGHT as f64;
+    let window = |d: f64| (1.0 - (d / range).powi(4)).clamp(0.0, 1.0);
+    for ring in [0.0, 0.5, 1.0, 1.5, 2.0, 3.0].windows(2) {
+        let measured: f64 = first
+            .iter()
+            .filter(|r| (ring[0]..ring[1]).contains(&(r.position[0].hypot(r.position[2]) as f64)))
+            .map(|r| r.flux[0] as f64)
+            .sum();
+        // Midpoint rule over the ring's radius: 2 pi r dr I h / d^3 w(d).
+        let steps = 2000;
+        let dr = (ring[1] - ring[0]) / steps as f64;
+        let expected: f64 = (0..steps)
+            .map(|i| {
+                let r = ring[0] + (i as f64 + 0.5) * dr;
+                let d = (h * h + r * r).sqrt();
+                2.0 * PI * r * dr * INTENSITY as f64 * h / d.powi(3) * window(d)
+            })
+            .sum();
+        println!("ring {ring:?}: {measured:.4} vs {expected:.4} W");
+        assert!(
+            (measured - expected).abs() < 0.02 * expected.max(0.05),
+            "ring {ring:?}: {measured} vs {expected} W"
+        );
+    }
+}
+
 #[test]
 fn mirror_paths_arrive_as_caustics() {
     let photons = trace(&mirror_scene(), &settings(3));

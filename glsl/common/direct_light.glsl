@@ -246,7 +246,9 @@ uint emitter_rays(Surface s, vec3 p, vec3 n, vec3 v, float eps, uint count, uint
 // specular part summed over the emitter lights [0, z) (no rays: the same for every sample), times the share of the
 // light from y points on the triangles that shadow rays find unblocked. Where none or all are blocked that share is
 // exact; only penumbrae are noisy, and there the rays of `batches` samples are traced (y x batches points, one
-// lattice), so that where the surface is smooth one sample stands for the pixel (composite.comp). Without triangles
+// lattice), so that where the surface is smooth one sample stands for the pixel (composite.comp). An emitter whose
+// light varies (emitter_tint: a texture, alpha) reads as partly blocked wherever it is seen: its pixels take all
+// the batches and count its variation as shadow noise. Without triangles
 // (too many), the emitter lights [x, x + y) (this sub-pixel sample's set) shadowed by a ray each, and where one
 // faces p the next sets up to `batches`. The environment's light is environment_light's, in as many batches.
 // `noise`: the luminance of the shadow rays' noise in the result (visibility_noise), which no more samples need

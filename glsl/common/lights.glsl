@@ -3,6 +3,15 @@
 #define LIGHTS_GLSL
 #include "scene.glsl"
 
+// KHR_lights_punctual's recommended range window of point or spot light l at distance `dist` (1 without a range):
+// a falloff of the light arriving there, which the photons' flux takes at their first hit as direct light does.
+float range_window(Light l, float dist) {
+    float range = l.direction_range.w;
+    if (range <= 0.0) return 1.0;
+    float r = dist / range;
+    return clamp(1.0 - r * r * r * r, 0.0, 1.0);
+}
+
 // Irradiance-per-unit-cosine from light l at p (W/m2 on a surface facing the light) and the unit direction and
 // distance to it (a directional light is infinitely far: distance 1e30).
 vec3 punctual_incident(Light l, vec3 p, out vec3 to_light, out float dist) {
@@ -17,12 +26,7 @@ vec3 punctual_incident(Light l, vec3 p, out vec3 to_light, out float dist) {
     dist = sqrt(dist2);
     to_light = d / dist;
     float falloff = 1.0 / dist2;
-    float range = l.direction_range.w;
-    if (range > 0.0) {
-        // KHR_lights_punctual's recommended range window.
-        float r = dist / range;
-        falloff *= clamp(1.0 - r * r * r * r, 0.0, 1.0);
-    }
+    if (l.direction_range.w > 0.0) falloff *= range_window(l, dist);
     if (type == LIGHT_SPOT) {
         float cd = dot(-to_light, l.direction_range.xyz);
         float t = clamp((cd - l.cone_ortho.x) * l.cone_ortho.y, 0.0, 1.0);

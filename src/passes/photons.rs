@@ -293,7 +293,9 @@ struct Push {
     centre_footprint: [f32; 4],
     epsilon: f32,
     emitter_total: f32,
-    photon_count: u32,
+    /// The photon after the batch's last (the last group of a dispatch runs past it: the next batch's photons
+    /// would write past the batch's records).
+    batch_end: u32,
     first_photon: u32,
     max_bounces: u32,
     seed: u32,
@@ -501,7 +503,7 @@ impl PhotonTracer {
                 .into(),
             epsilon: 1e-5 * radius,
             emitter_total: gpu.emitter_total,
-            photon_count: photons,
+            batch_end: photons,
             first_photon: 0,
             max_bounces,
             seed,
@@ -579,6 +581,7 @@ impl PhotonTracer {
         let mut push = self.push;
         let (batch_first, batch_count) = self.batch_range(batch);
         push.batch_first = batch_first;
+        push.batch_end = batch_first + batch_count;
         for first in (batch_first..batch_first + batch_count).step_by(CHUNK as usize) {
             if first > batch_first {
                 // Chunks write disjoint slots, but the hazard tracking sees the whole bound buffers.

@@ -8,7 +8,8 @@ use std::f32::consts::PI;
 
 /// Power of a punctual light. Directional lights send their illuminance through the disc of radius
 /// `footprint_radius` that covers the scene (their photons start there). The KHR_lights_punctual `range` window
-/// is a falloff with distance, not a change of power, so it does not enter.
+/// is a falloff with distance, not a change of power, so it does not enter (the photons take it at their first
+/// hit, glsl/photons.comp).
 pub fn punctual_power(light: &Light, footprint_radius: f32) -> Vec3 {
     match light.kind {
         LightKind::Point => light.intensity * 4.0 * PI,
