@@ -1,8 +1,9 @@
 // Material textures for compute passes: layers of two 2D arrays (src/scene/texture_arrays.rs), sRGB for base
 // colour and emissive, linear for metallic-roughness and normal maps. Define TEXTURES_SRGB_BINDING and TEXTURES_LINEAR_BINDING
-// before including. Wrapping and nearest/bilinear filtering follow each texture's glTF sampler, at full resolution:
-// the ray passes (photons, the reference, what mirrors show) average many rays over each pixel or surface, so
-// the full-resolution texture is the unbiased choice; the G-buffer's raster samples mip levels (mipmaps.rs).
+// before including. Wrapping and nearest/bilinear filtering follow each texture's glTF sampler, without mip levels
+// (every texture resampled to the arrays' one size, at most 1024 texels a side): the ray passes (photons, the
+// reference, what mirrors show) average many rays over each pixel or surface, so the finest level is the unbiased
+// choice; the G-buffer's raster samples mip levels (mipmaps.rs).
 #ifndef TEXTURES_GLSL
 #define TEXTURES_GLSL
 #include "scene.glsl"

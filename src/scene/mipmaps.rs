@@ -5,7 +5,7 @@
 //! mipmaps"): averaged alpha alone makes cut-out foliage and fences thin out and vanish with distance.
 
 /// The sRGB transfer function's inverse: 8-bit encoded value to linear.
-fn srgb_to_linear(c: u8) -> f32 {
+pub(super) fn srgb_to_linear(c: u8) -> f32 {
     let c = f32::from(c) / 255.0;
     if c <= 0.04045 {
         c / 12.92
@@ -14,7 +14,7 @@ fn srgb_to_linear(c: u8) -> f32 {
     }
 }
 
-fn linear_to_srgb(c: f32) -> u8 {
+pub(super) fn linear_to_srgb(c: f32) -> u8 {
     let c = c.clamp(0.0, 1.0);
     let e = if c <= 0.003_130_8 {
         c * 12.92

@@ -1,9 +1,11 @@
 //! Every texture of a scene resampled to one size in two 2D-array images, sRGB (base colour, emissive) and
 //! linear (metallic-roughness). Compute passes pick a texture per hit by array layer: indexing arrays of
 //! samplers dynamically is an optional Vulkan feature that lavapipe lacks. Wrap modes are applied in the shader
-//! (`glsl/common/textures.glsl`), which filters by hand (bilinear or nearest, at full resolution: ray passes
-//! average many rays, so they need no mip levels).
+//! (`glsl/common/textures.glsl`), which filters by hand (bilinear or nearest, no mip levels: ray passes average
+//! many rays). The one size is the largest texture's side, at most [`MAX_SIDE`]: a larger texture is read at that
+//! resolution, a smaller one upsampled to it ([`resampled`]).
 
+use super::mipmaps::{linear_to_srgb, srgb_to_linear};
 use super::Texture;
 use crate::vk::{vk, Context, Image, ImageDesc, Sampler};
 use anyhow::{bail, Result};
@@ -48,6 +50,46 @@ fn layers(textures: &[Texture]) -> Vec<u32> {
         .collect()
 }
 
+/// `t`'s RGBA8 texels resampled to `side` x `side`: a nearest-sampled texture keeps its texels' edges (an alpha
+/// cut-out's, a pixel-art's); a filtered sRGB one is resampled in linear light (averaging encoded values darkens:
+/// a black and a white texel upsampled gave 0.21 between them, where the G-buffer's filtering gives 0.5).
+fn resampled(t: &Texture, side: u32) -> Vec<u8> {
+    let rgba = image::RgbaImage::from_raw(t.width, t.height, t.rgba8.to_vec())
+        .expect("decoded texture has width x height texels");
+    let same = t.width == side && t.height == side;
+    if t.sampler.nearest || !t.srgb || same {
+        let filter = match t.sampler.nearest {
+            true => FilterType::Nearest,
+            false => FilterType::Triangle,
+        };
+        return image::imageops::resize(&rgba, side, side, filter).into_raw();
+    }
+    let linear: Vec<f32> = rgba
+        .pixels()
+        .flat_map(|p| {
+            [
+                srgb_to_linear(p[0]),
+                srgb_to_linear(p[1]),
+                srgb_to_linear(p[2]),
+                f32::from(p[3]) / 255.0,
+            ]
+        })
+        .collect();
+    let linear = image::Rgba32FImage::from_raw(t.width, t.height, linear)
+        .expect("width x height texels of 4 channels");
+    image::imageops::resize(&linear, side, side, FilterType::Triangle)
+        .pixels()
+        .flat_map(|p| {
+            [
+                linear_to_srgb(p[0]),
+                linear_to_srgb(p[1]),
+                linear_to_srgb(p[2]),
+                (p[3].clamp(0.0, 1.0) * 255.0).round() as u8,
+            ]
+        })
+        .collect()
+}
+
 impl TextureArrays {
     pub fn upload(ctx: &Arc<Context>, source: &str, textures: &[Texture]) -> Result<Self> {
         let side = layer_side(textures);
@@ -80,14 +122,7 @@ impl TextureArrays {
             )?;
             let mut texels = Vec::with_capacity((side * side * 4 * count) as usize);
             for t in &members {
-                let rgba = image::RgbaImage::from_raw(t.width, t.height, t.rgba8.to_vec())
-                    .expect("decoded texture has width x height texels");
-                // A nearest-sampled texture keeps its texels' edges (an alpha cut-out's, a pixel-art's).
-                let filter = match t.sampler.nearest {
-                    true => FilterType::Nearest,
-                    false => FilterType::Triangle,
-                };
-                texels.extend_from_slice(&image::imageops::resize(&rgba, side, side, filter));
+                texels.extend_from_slice(&resampled(t, side));
             }
             if members.is_empty() {
                 texels.resize((side * side * 4) as usize, 255);
@@ -125,6 +160,22 @@ mod tests {
                 nearest: false,
             },
         }
+    }
+
+    /// A black and a white texel of an sRGB texture upsampled: the texels between them are their average in
+    /// linear light (the G-buffer's filtering), not in encoded values (0.21 at the middle).
+    #[test]
+    fn srgb_textures_are_resampled_in_linear_light() {
+        let mut t = texture(2, 1, true);
+        t.rgba8 = vec![0, 0, 0, 255, 255, 255, 255, 255].into();
+        let texels = resampled(&t, 8);
+        let row: Vec<f32> = texels[..8 * 4]
+            .chunks_exact(4)
+            .map(|p| srgb_to_linear(p[0]))
+            .collect();
+        let mean = row.iter().sum::<f32>() / row.len() as f32;
+        assert!((mean - 0.5).abs() < 0.02, "row {row:?}, mean {mean}");
+        assert!(row.windows(2).all(|w| w[0] <= w[1]), "row {row:?}");
     }
 
     #[test]
