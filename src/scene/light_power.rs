@@ -23,11 +23,19 @@ pub fn punctual_power(light: &Light, footprint_radius: f32) -> Vec3 {
 
 /// Integral over cos(theta) of the KHR_lights_punctual spot falloff t^2, t = clamp((cos - cos_outer) k, 0, 1) with
 /// k = 1 / max(cos_inner - cos_outer, 1e-3) (the same guard as the GPU light table): full intensity above the
-/// ramp, a quadratic ramp of width 1/k, whose integral is a third of its width.
+/// ramp, a quadratic ramp of width 1/k, whose integral is a third of its width. A cone narrower than the ramp
+/// (1 - cos_outer < 1/k: an outer cone under 2.6 degrees, where the guard widens the ramp) never reaches full
+/// intensity: the integral of (k (cos - cos_outer))^2 up to the axis (taking the ramp as reached gave a 0.6-degree
+/// spot 400x its power, and as many times its share of the photons).
 fn spot_solid_angle_factor(inner_cone: f32, outer_cone: f32) -> f32 {
     let co = outer_cone.cos();
-    let width = (inner_cone.cos() - co).max(1e-3).min(1.0 - co);
-    width / 3.0 + (1.0 - co - width)
+    let ramp = (inner_cone.cos() - co).max(1e-3);
+    let span = 1.0 - co;
+    if span <= ramp {
+        span * span * span / (3.0 * ramp * ramp)
+    } else {
+        ramp / 3.0 + (span - ramp)
+    }
 }
 
 /// Power of a one-sided Lambertian emitter of radiance `radiance` and area `area`: pi L A.
@@ -118,18 +126,21 @@ mod tests {
         }
     }
 
-    /// The spot falloff integrated numerically over the sphere.
+    /// The spot falloff integrated numerically over the sphere (over cos from the outer cone to the axis: it is
+    /// zero below), in f64.
     fn numeric_spot_power(inner: f32, outer: f32, intensity: f32) -> f32 {
-        let (ci, co) = (inner.cos(), outer.cos());
+        let (ci, co) = (f64::from(inner).cos(), f64::from(outer).cos());
         let k = 1.0 / (ci - co).max(1e-3);
         let n = 200_000;
-        (0..n)
+        let step = (1.0 - co) / n as f64;
+        let sum: f64 = (0..n)
             .map(|i| {
-                let mu = -1.0 + 2.0 * (i as f32 + 0.5) / n as f32;
+                let mu = co + (i as f64 + 0.5) * step;
                 let t = ((mu - co) * k).clamp(0.0, 1.0);
-                intensity * t * t * 2.0 * PI * 2.0 / n as f32
+                t * t * step
             })
-            .sum()
+            .sum();
+        (f64::from(intensity) * 2.0 * std::f64::consts::PI * sum) as f32
     }
 
     #[test]
@@ -141,7 +152,15 @@ mod tests {
 
     #[test]
     fn spot_power_matches_numeric_integration() {
-        for (inner, outer) in [(0.2f32, 0.5f32), (0.0, 0.785), (0.5, 0.5001), (0.1, 1.5)] {
+        // The last two: cones narrower than the guarded ramp (outer 0.6 and 2 degrees).
+        for (inner, outer) in [
+            (0.2f32, 0.5f32),
+            (0.0, 0.785),
+            (0.5, 0.5001),
+            (0.1, 1.5),
+            (0.005, 0.01),
+            (0.017, 0.035),
+        ] {
             let got = punctual_power(
                 &light(LightKind::Spot {
                     inner_cone: inner,
