@@ -186,10 +186,20 @@ pub fn cell_areas(scene: &Scene, grid: &LgvGrid, orientation: Orientation) -> Ve
         Orientation::Normal => receiving_sides(scene, grid),
         Orientation::IncidentSh => Vec::new(),
     };
-    // Each triangle's shares (cell, slot, area) are found in parallel and added up in triangle order: the sums
-    // are those of one thread, bit for bit.
+    // Each triangle's shares (cell, slot, area) are found in parallel, summed per cell and slot within the
+    // triangle in the order its pieces come, and added up in triangle order: the sums are those of one thread,
+    // bit for bit. Summed within the triangle, not kept piece by piece: a wall across R x R cells is split into
+    // some 64 R^2 pieces, and a round's pieces took 1.9 GB for a Cornell box at 64 cells (review).
     let shares_of = |&k: &usize| {
         let mut shares: Vec<(usize, usize, f32)> = Vec::new();
+        let mut share_of: std::collections::HashMap<(usize, usize), usize> = Default::default();
+        let mut add = |cell: usize, slot: usize, area: f32| {
+            let i = *share_of.entry((cell, slot)).or_insert_with(|| {
+                shares.push((cell, slot, 0.0));
+                shares.len() - 1
+            });
+            shares[i].2 += area;
+        };
         let t = &scene.indices[3 * k..3 * k + 3];
         let v = [0, 1, 2].map(|k| scene.vertices[t[k] as usize]);
         let p = v.map(|v| Vec3::from(v.position));
@@ -235,13 +245,14 @@ pub fn cell_areas(scene: &Scene, grid: &LgvGrid, orientation: Orientation) -> Ve
                         };
                         for axis in 0..3 {
                             let bin = 2 * axis + (facing[axis] < 0.0) as usize;
-                            shares.push((cell, bin, area * facing[axis] * facing[axis]));
+                            add(cell, bin, area * facing[axis] * facing[axis]);
                         }
                     }
                 }
-                Orientation::IncidentSh => shares.push((cell, 0, area)),
+                Orientation::IncidentSh => add(cell, 0, area),
             }
         }
+        drop(add);
         shares
     };
     let triangles: Vec<usize> = (0..scene.indices.len() / 3).collect();
