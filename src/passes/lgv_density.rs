@@ -252,7 +252,6 @@ pub fn cell_areas(scene: &Scene, grid: &LgvGrid, orientation: Orientation) -> Ve
                 Orientation::IncidentSh => add(cell, 0, area),
             }
         }
-        drop(add);
         shares
     };
     let triangles: Vec<usize> = (0..scene.indices.len() / 3).collect();
