@@ -70,7 +70,8 @@ pub struct Placement {
 }
 
 /// One probe inside every solid refracting object (KHR_materials_transmission with KHR_materials_volume): the
-/// centre of the bounding box of each connected set of such triangles (sharing vertices). From outside, no probe
+/// centre of the bounding box of each connected set of such triangles (sharing vertices, or vertices at the same
+/// position: a flat-shaded body's faces have vertices of their own, and each face was a body, its probe on it). From outside, no probe
 /// sees the inside of a glass body, where refracted photons travel; from its centre, a convex body's whole
 /// inner surface is seen (the refractor's own distance map of Szirmay-Kalos et al.).
 pub fn refractor_probes(scene: &Scene) -> Vec<Vec3> {
@@ -90,9 +91,14 @@ pub fn refractor_probes(scene: &Scene) -> Vec<Vec3> {
     let triangles: Vec<usize> = (0..scene.triangle_count())
         .filter(|&t| refracts(t))
         .collect();
+    let mut at_position: std::collections::HashMap<[u32; 3], usize> = Default::default();
     for &t in &triangles {
         let [a, b, c] = [0, 1, 2].map(|k| scene.indices[3 * t + k] as usize);
-        for other in [b, c] {
+        let welded = [a, b, c].map(|v| {
+            let bits = scene.vertices[v].position.map(f32::to_bits);
+            *at_position.entry(bits).or_insert(v)
+        });
+        for other in [b, c].into_iter().chain(welded) {
             let (ra, ro) = (root(&mut parent, a), root(&mut parent, other));
             parent[ro] = ra;
         }
@@ -519,6 +525,29 @@ mod tests {
         Vec3::new(5.0, 0.0, 3.0),
     ];
     const DEGENERATE: [Vec3; 3] = [Vec3::ZERO, Vec3::X, Vec3::new(2.0, 0.0, 0.0)];
+
+    /// A refracting body whose faces have vertices of their own is one body: two closed tetrahedra of unshared
+    /// vertices get a probe each, at their boxes' centres (one per triangle, on the glass, before).
+    #[test]
+    fn a_refracting_body_of_unwelded_faces_gets_one_probe() {
+        let tetrahedron = |o: Vec3| {
+            let [a, b, c, d] = [Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::Z].map(|p| p + o);
+            [[a, c, b], [a, b, d], [a, d, c], [b, c, d]]
+        };
+        let triangles: Vec<[Vec3; 3]> = [Vec3::ZERO, Vec3::new(5.0, 0.0, 0.0)]
+            .into_iter()
+            .flat_map(tetrahedron)
+            .collect();
+        let mut scene = scene(&triangles);
+        scene.materials[0].transmission = 1.0;
+        scene.materials[0].volume = true;
+        let probes = refractor_probes(&scene);
+        assert_eq!(
+            probes,
+            vec![Vec3::splat(0.5), Vec3::new(5.5, 0.5, 0.5)],
+            "{probes:?}"
+        );
+    }
 
     /// Whether `p` lies on triangle `t` (in its plane, inside its edges).
     fn on_triangle(p: Vec3, [a, b, c]: [Vec3; 3]) -> bool {

@@ -120,7 +120,7 @@ impl TextureArrays {
                     usage,
                 },
             )?;
-            let mut texels = Vec::with_capacity((side * side * 4 * count) as usize);
+            let mut texels = Vec::with_capacity(side as usize * side as usize * 4 * count as usize);
             for t in &members {
                 texels.extend_from_slice(&resampled(t, side));
             }
