@@ -68,7 +68,6 @@ float filtered_roughness(float roughness, vec3 du, vec3 dv) {
     return sqrt(sqrt(clamp(alpha2 + widening, 0.0, 1.0)));
 }
 
-
 void main() {
     Material m = materials[pc.material];
     // Textures are mipmapped and sampled by this fragment's footprint; each of n sub-pixel samples stands for

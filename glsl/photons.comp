@@ -202,7 +202,7 @@ void main() {
         // A point or spot light's range window at the first hit, where direct light and the reference take it
         // (lights.glsl punctual_incident): without it a ranged light's indirect light was as if it had none.
         if (hits == 0u && src.light != SOURCE_EMISSIVE && src.light != SOURCE_ENVIRONMENT
-            && light_type(lights[src.light]) != LIGHT_DIRECTIONAL && lights[src.light].direction_range.w > 0.0) {
+            && light_type(lights[src.light]) != LIGHT_DIRECTIONAL) {
             flux *= range_window(lights[src.light], rh.t);
         }
         vec3 v = -dir;

@@ -126,14 +126,40 @@ fn inward_cube() -> Geometry {
     inside
 }
 
-/// A closed cube seen from inside, every face emitting Le with albedo rho.
-fn furnace(material: Material) -> Scene {
-    let inside = inward_cube();
-    load(
+/// A closed cube of side 4 seen from inside, every face of `material` (material 0, mesh 0, node 0), and what
+/// `more` adds.
+fn furnace_with(material: Material, more: impl FnOnce(GltfBuilder) -> GltfBuilder) -> Scene {
+    load(more(
         GltfBuilder::new()
             .material(material)
-            .mesh(inside, Some(0))
+            .mesh(inward_cube(), Some(0))
             .node(Node::new().mesh(0).scale([4.0; 3])),
+    ))
+}
+
+/// A closed cube seen from inside, every face emitting Le with albedo rho.
+fn furnace(material: Material) -> Scene {
+    furnace_with(material, |b| b)
+}
+
+/// The path tracer's mean radiance over a 16 x 16 image of `scene` from `eye` towards `target` (vertical field
+/// of view `yfov` radians), seed 3.
+fn traced_mean(
+    scene: &Scene,
+    (eye, target, yfov): (Vec3, Vec3, f32),
+    spp: u32,
+    max_depth: u32,
+) -> f32 {
+    let camera = Camera::look_at("c", eye, target, yfov, 0.01, 10.0);
+    let settings = PathTraceSettings {
+        spp,
+        max_depth,
+        seed: 3,
+    };
+    mean(
+        &gpu::path_trace(scene, &camera, (16, 16), settings),
+        "",
+        (0, 0, 16, 16),
     )
 }
 
@@ -145,26 +171,9 @@ fn white_furnace_radiance_is_le_over_one_minus_rho() {
             .specular(0.0)
             .emissive([1.0; 3], le),
     );
-    let camera = Camera::look_at(
-        "c",
-        Vec3::new(0.3, -0.2, 0.4),
-        Vec3::new(-1.0, 0.5, -1.0),
-        1.4,
-        0.01,
-        10.0,
-    );
-    let image = gpu::path_trace(
-        &scene,
-        &camera,
-        (16, 16),
-        PathTraceSettings {
-            spp: 256,
-            max_depth: 200,
-            seed: 3,
-        },
-    );
+    let view = (Vec3::new(0.3, -0.2, 0.4), Vec3::new(-1.0, 0.5, -1.0), 1.4);
+    let got = traced_mean(&scene, view, 256, 200);
     let expected = le / (1.0 - rho);
-    let got = mean(&image, "", (0, 0, 16, 16));
     eprintln!("furnace: {got} vs {expected}");
     assert!(
         (got - expected).abs() < 0.01 * expected,
@@ -179,38 +188,16 @@ fn white_furnace_radiance_is_le_over_one_minus_rho() {
 #[test]
 fn a_glass_cube_is_invisible_in_a_glowing_box_at_any_specular_factor() {
     for specular in [1.0, 0.5] {
-        let scene = load(
-            GltfBuilder::new()
-                .material(
-                    Material::diffuse([0.0; 3])
-                        .specular(0.0)
-                        .emissive([1.0; 3], 1.0),
-                )
-                .material(Material::solid_glass([1.0; 3]).specular(specular))
-                .mesh(inward_cube(), Some(0))
+        let glowing = Material::diffuse([0.0; 3])
+            .specular(0.0)
+            .emissive([1.0; 3], 1.0);
+        let scene = furnace_with(glowing, |b| {
+            b.material(Material::solid_glass([1.0; 3]).specular(specular))
                 .mesh(common::gltf_builder::cube(), Some(1))
-                .node(Node::new().mesh(0).scale([4.0; 3]))
-                .node(Node::new().mesh(1).rotation([0.2, 0.3, 0.1, 0.927])),
-        );
-        let camera = Camera::look_at(
-            "c",
-            Vec3::new(0.2, 0.3, 1.6),
-            Vec3::new(-0.2, -0.3, -1.6),
-            0.5,
-            0.01,
-            10.0,
-        );
-        let image = gpu::path_trace(
-            &scene,
-            &camera,
-            (16, 16),
-            PathTraceSettings {
-                spp: 64,
-                max_depth: 64,
-                seed: 3,
-            },
-        );
-        let got = mean(&image, "", (0, 0, 16, 16));
+                .node(Node::new().mesh(1).rotation([0.2, 0.3, 0.1, 0.927]))
+        });
+        let view = (Vec3::new(0.2, 0.3, 1.6), Vec3::new(-0.2, -0.3, -1.6), 0.5);
+        let got = traced_mean(&scene, view, 64, 64);
         eprintln!("glass cube, specular {specular}: mean radiance {got}");
         assert!(
             (got - 1.0).abs() < 0.01,
@@ -242,17 +229,7 @@ fn light_below_the_geometric_horizon_keeps_its_mis_weight() {
             .node(Node::new().mesh(0))
             .node(Node::new().mesh(1).translation(centre.into())),
     );
-    let camera = Camera::look_at("c", Vec3::new(0.0, 2.0, 0.0), Vec3::ZERO, 0.05, 0.01, 10.0);
-    let image = gpu::path_trace(
-        &scene,
-        &camera,
-        (16, 16),
-        PathTraceSettings {
-            spp: 512,
-            max_depth: 2,
-            seed: 3,
-        },
-    );
+    let got = traced_mean(&scene, (Vec3::new(0.0, 2.0, 0.0), Vec3::ZERO, 0.05), 512, 2);
     let n = 400;
     let cell = side / n as f32;
     let irradiance: f32 = (0..n * n)
@@ -265,7 +242,6 @@ fn light_below_the_geometric_horizon_keeps_its_mis_weight() {
         })
         .sum();
     let expected = rho / PI * irradiance;
-    let got = mean(&image, "", (0, 0, 16, 16));
     eprintln!("floor radiance {got}, expected {expected}");
     assert!(
         (got / expected - 1.0).abs() < 0.06,

@@ -3,7 +3,7 @@
 
 mod common;
 use common::gltf_builder::{
-    grid, plane, sphere, GltfBuilder, Light, Material, Node, Texture, TextureRef,
+    grid, plane, sphere, Geometry, GltfBuilder, Light, Material, Node, Texture, TextureRef,
 };
 use common::gpu::{self, at, luminance};
 use glam::Vec3;
@@ -672,6 +672,24 @@ fn every_texture_of_a_scene_reaches_the_ray_passes() {
     }
 }
 
+/// A white floor of `geometry` whose base colour is an n x n texture of `rgba`, under a point light 1 m above.
+fn textured_floor(n: u32, rgba: &[u8], geometry: Geometry) -> GltfBuilder {
+    GltfBuilder::new()
+        .texture(Texture::rgba(n, n, rgba))
+        .material(
+            Material::diffuse([1.0; 3])
+                .specular(0.0)
+                .base_color_texture(TextureRef::new(0)),
+        )
+        .mesh(geometry, Some(0))
+        .node(Node::new().mesh(0))
+        .node(
+            Node::new()
+                .light(Light::point(1.0))
+                .translation([0.0, 1.0, 0.0]),
+        )
+}
+
 /// Textures are mipmapped for the camera: a floor with a checkerboard of 1-texel black and white squares (256 x 256
 /// over 2 m), seen from far enough that a pixel covers about 8 x 8 texels. Every pixel's albedo in the G-buffer
 /// is near the checkerboard's average (linear 0.5, for the path tracer too: its albedo averages the pixel's area);
@@ -685,20 +703,7 @@ fn a_minified_texture_is_filtered_by_its_mip_levels() {
             [c, c, c, 255]
         })
         .collect();
-    let builder = GltfBuilder::new()
-        .texture(Texture::rgba(n, n, &rgba))
-        .material(
-            Material::diffuse([1.0; 3])
-                .specular(0.0)
-                .base_color_texture(TextureRef::new(0)),
-        )
-        .mesh(plane(2.0), Some(0))
-        .node(Node::new().mesh(0))
-        .node(
-            Node::new()
-                .light(Light::point(1.0))
-                .translation([0.0, 1.0, 0.0]),
-        );
+    let builder = textured_floor(n, &rgba, plane(2.0));
     let (_, frame, traced) = seen_from_above(&builder, "checkerboard", 60.0, (24, 24), (64, 1));
     let mut worst = (0.0f32, 0.0f32);
     for y in 6..18 {
@@ -734,22 +739,7 @@ fn a_texture_on_small_triangles_is_filtered_as_on_large_ones() {
             [c, c, c, 255]
         })
         .collect();
-    let floor = |geometry| {
-        GltfBuilder::new()
-            .texture(Texture::rgba(n, n, &rgba))
-            .material(
-                Material::diffuse([1.0; 3])
-                    .specular(0.0)
-                    .base_color_texture(TextureRef::new(0)),
-            )
-            .mesh(geometry, Some(0))
-            .node(Node::new().mesh(0))
-            .node(
-                Node::new()
-                    .light(Light::point(1.0))
-                    .translation([0.0, 1.0, 0.0]),
-            )
-    };
+    let floor = |geometry| textured_floor(n, &rgba, geometry);
     let (w, h) = (40, 40);
     let (_, large, _) = seen_from_above(&floor(plane(2.0)), "large", 50.0, (w, h), (1, 1));
     let (_, small, _) = seen_from_above(&floor(grid(2.0, 48)), "small", 50.0, (w, h), (1, 1));

@@ -26,7 +26,7 @@ vec3 punctual_incident(Light l, vec3 p, out vec3 to_light, out float dist) {
     dist = sqrt(dist2);
     to_light = d / dist;
     float falloff = 1.0 / dist2;
-    if (l.direction_range.w > 0.0) falloff *= range_window(l, dist);
+    falloff *= range_window(l, dist);
     if (type == LIGHT_SPOT) {
         float cd = dot(-to_light, l.direction_range.xyz);
         float t = clamp((cd - l.cone_ortho.x) * l.cone_ortho.y, 0.0, 1.0);

@@ -5,7 +5,7 @@ use super::{
     check_validation, context, parse_positive, parse_samples_per_pixel, DeviceArgs, SceneOptions,
 };
 use anyhow::{bail, Context as _, Result};
-use clap::Args;
+use clap::{Args, ValueEnum as _};
 use photongi::frame::{FrameSettings, Gather, ShadowTest};
 use photongi::passes::photons::Tracer;
 use photongi::scene::{self, analysis::Quality};
@@ -190,14 +190,15 @@ pub(crate) fn bench(args: &BenchArgs) -> Result<()> {
         );
         bar.set_message(scene.source.clone());
         let mut runs = Vec::new();
-        let preset = |(width, height)| Quality::Interactive.settings(width, height);
         // What every run shares, in the outputs too (runs at another --aa or --shadows told apart).
         let fixed = |(width, height)| FrameSettings {
             width,
             height,
-            shadow_resolution: args
-                .shadow_res
-                .unwrap_or(preset((width, height)).shadow_resolution),
+            shadow_resolution: args.shadow_res.unwrap_or(
+                Quality::Interactive
+                    .settings(width, height)
+                    .shadow_resolution,
+            ),
             shadows: args.shadows,
             samples_per_pixel: args.aa.unwrap_or(Quality::Interactive.samples_per_pixel()),
             penumbra_batches: Quality::Interactive.samples_per_pixel(),
@@ -219,6 +220,10 @@ pub(crate) fn bench(args: &BenchArgs) -> Result<()> {
         bar.finish();
         let stem = output_stem(&args.out, &scene.source);
         let shared = fixed(args.sizes[0]);
+        let shadows = shared
+            .shadows
+            .to_possible_value()
+            .map_or_else(String::new, |v| v.get_name().to_string());
         let reference = match &args.reference {
             Some(path) => serde_json::json!({ "file": path.display().to_string() }),
             None => serde_json::json!({ "path_traced_spp": args.reference_spp }),
@@ -229,7 +234,7 @@ pub(crate) fn bench(args: &BenchArgs) -> Result<()> {
             "build": env!("PHOTONGI_GIT_REVISION"),
             "settings": {
                 "sizes": args.sizes,
-                "shadows": format!("{:?}", shared.shadows).to_lowercase(),
+                "shadows": shadows,
                 "shadow_resolution": shared.shadow_resolution,
                 "samples_per_pixel": shared.samples_per_pixel,
                 "penumbra_batches": shared.penumbra_batches,
@@ -244,8 +249,7 @@ pub(crate) fn bench(args: &BenchArgs) -> Result<()> {
         let svg_path = stem.with_extension("svg");
         plot(&svg_path, &scene.source, &runs)?;
         let every_run = format!(
-            "{} shadows{}, {} sub-pixel samples, {} penumbra batches, median of {} frames; reference: {}",
-            json["settings"]["shadows"].as_str().unwrap_or_default(),
+            "{shadows} shadows{}, {} sub-pixel samples, {} penumbra batches, median of {} frames; reference: {}",
             match shared.shadows {
                 ShadowTest::Maps => format!(" ({} texels a side)", shared.shadow_resolution),
                 ShadowTest::Rays => String::new(),

@@ -445,12 +445,12 @@ impl ImageArgs {
         .into_iter()
         .flatten()
         .collect();
+        let whole: Vec<PathBuf> = outputs
+            .iter()
+            .map(|p| std::path::absolute(p).unwrap_or_else(|_| p.clone()))
+            .collect();
         for (i, path) in outputs.iter().enumerate() {
-            let same = |other: &PathBuf| {
-                let whole = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
-                whole(other) == whole(path)
-            };
-            if outputs[..i].iter().any(same) {
+            if whole[..i].contains(&whole[i]) {
                 bail!("{}: two outputs would be this one file", path.display());
             }
         }

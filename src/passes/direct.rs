@@ -7,12 +7,11 @@
 
 use super::gbuffer::GBuffer;
 use super::impostors::Impostors;
-use super::{previous_reader, SubPixelSample};
+use super::{previous_reader, screen_image, SubPixelSample};
 use crate::scene::gpu::SceneGpu;
 use crate::scene::Camera;
 use crate::vk::{
-    image_barrier, vk, Access, Binding, ComputePipeline, Context, DescriptorWrites, GpuTimer,
-    Image, ImageDesc,
+    image_barrier, vk, Access, Binding, ComputePipeline, Context, DescriptorWrites, GpuTimer, Image,
 };
 use anyhow::Result;
 use std::sync::Arc;
@@ -82,7 +81,6 @@ impl Direct {
         let mut bindings = SceneGpu::bindings(&[]);
         bindings.push(Binding::storage_image(11));
         bindings.extend(direct_light_bindings());
-        let usage = vk::ImageUsageFlags::STORAGE;
         Ok(Self {
             pipeline: ComputePipeline::new(
                 ctx,
@@ -93,17 +91,7 @@ impl Direct {
             )?,
             shadow_rays,
             ctx: ctx.clone(),
-            radiance: Image::new(
-                ctx,
-                ImageDesc {
-                    name: "direct radiance".into(),
-                    format: vk::Format::R32G32B32A32_SFLOAT,
-                    width,
-                    height,
-                    layers: 1,
-                    usage,
-                },
-            )?,
+            radiance: screen_image(ctx, "direct radiance", width, height)?,
         })
     }
 

@@ -15,7 +15,8 @@ pub mod specular;
 pub mod splat;
 pub mod sslgv;
 
-use crate::vk::{vk, Access, Buffer, ComputePipeline, DescriptorWrites};
+use crate::vk::{vk, Access, Buffer, ComputePipeline, Context, DescriptorWrites, Image, ImageDesc};
+use std::sync::Arc;
 
 /// The sub-pixel sample a screen pass records (`crate::frame::sub_pixel_offsets`): its index (0: the pixel's
 /// centre, which alone stands for every pixel not refined), the frame's sample count, and the pixels that take the
@@ -65,4 +66,24 @@ pub fn previous_reader(sample: u32) -> Access {
         0 => Access::Undefined,
         _ => Access::ComputeRead,
     }
+}
+
+/// A screen-sized RGBA32F storage image that a compute pass writes and a later one reads (one layer).
+pub fn screen_image(
+    ctx: &Arc<Context>,
+    name: &str,
+    width: u32,
+    height: u32,
+) -> anyhow::Result<Image> {
+    Image::new(
+        ctx,
+        ImageDesc {
+            name: name.into(),
+            format: vk::Format::R32G32B32A32_SFLOAT,
+            width,
+            height,
+            layers: 1,
+            usage: vk::ImageUsageFlags::STORAGE,
+        },
+    )
 }

@@ -10,11 +10,11 @@ use super::gbuffer::GBuffer;
 use super::impostors::Impostors;
 use super::lgv::{LgvGrid, LgvLookup};
 use super::photons::{Tracer, TracerSettings};
-use super::{previous_reader, SubPixelSample};
+use super::{previous_reader, screen_image, SubPixelSample};
 use crate::scene::gpu::SceneGpu;
 use crate::vk::{
     image_barrier, vk, Access, Binding, Buffer, ComputePipeline, Context, DescriptorWrites,
-    GpuTimer, Image, ImageDesc, MemoryLocation,
+    GpuTimer, Image, MemoryLocation,
 };
 use anyhow::Result;
 use bytemuck::Zeroable;
@@ -35,21 +35,6 @@ struct Push {
     shadow_rays: u32,
     /// `SubPixelSample::shadow_ray_batches`.
     batches: u32,
-}
-
-/// A storage image of the screen, RGBA32F.
-fn screen_image(ctx: &Arc<Context>, name: &str, width: u32, height: u32) -> Result<Image> {
-    Image::new(
-        ctx,
-        ImageDesc {
-            name: name.into(),
-            format: vk::Format::R32G32B32A32_SFLOAT,
-            width,
-            height,
-            layers: 1,
-            usage: vk::ImageUsageFlags::STORAGE,
-        },
-    )
 }
 
 /// IMPOSTOR_BINDING of specular.comp.

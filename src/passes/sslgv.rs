@@ -12,10 +12,11 @@ use super::gbuffer::GBuffer;
 use super::lgv::fixed_point_scale;
 use super::photons::PhotonTracer;
 use super::raycast::dispatch_rows;
+use super::screen_image;
 use crate::scene::{Camera, Scene};
 use crate::vk::{
     buffer_barrier, image_barrier, vk, Access, Binding, Buffer, ComputePipeline, Context,
-    DescriptorWrites, GpuTimer, Image, ImageDesc, MemoryLocation,
+    DescriptorWrites, GpuTimer, Image, MemoryLocation,
 };
 use anyhow::{ensure, Result};
 use std::sync::Arc;
@@ -153,17 +154,7 @@ impl Sslgv {
                 buffer("sslgv step A", pixels * 16, vk::BufferUsageFlags::empty())?,
                 buffer("sslgv step B", pixels * 16, vk::BufferUsageFlags::empty())?,
             ],
-            irradiance: Image::new(
-                ctx,
-                ImageDesc {
-                    name: "sslgv caustic irradiance".into(),
-                    format: vk::Format::R32G32B32A32_SFLOAT,
-                    width,
-                    height,
-                    layers: 1,
-                    usage: vk::ImageUsageFlags::STORAGE,
-                },
-            )?,
+            irradiance: screen_image(ctx, "sslgv caustic irradiance", width, height)?,
             scale: fixed_point_scale(flux_bound),
             scene_radius: scene.bounds.radius().max(1e-3),
             settings: *settings,
